@@ -30,6 +30,9 @@ from .target import absorbed_power_efficiency
 
 __all__ = [
     "HostModel",
+    "AsBuiltCheck",
+    "as_built_check",
+    "opamp_models",
     "host_model",
     "efficiency",
     "stability_margin",
@@ -40,6 +43,7 @@ __all__ = [
     "series_nc_design",
     "dual_nc_design",
     "eq38_constrained_design",
+    "robust_design",
     "recommend_design",
 ]
 
@@ -77,6 +81,21 @@ class HostModel:
     C_LF: float
     n_patches: int
     _models: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def nyquist_source(self):
+        """``f -> Y_s`` (S) of the *undamped* (causal, radiation-only) infinite plate for the argument
+        principle (:mod:`shuntcircuit.nyquist`), tabulated once per host from 1e-4 Hz to 1 MHz (800 log
+        points, interpolation error < 3e-5 of the plate's share below 100 kHz) and continued as ``f^(-1/2)``
+        above 1 MHz, where the plate's share is below 0.2 % of ``j omega C_b``."""
+        if "nyquist" not in self._models:
+            from .mobility.infinite import line_moment_mobility_infinite
+            from .nyquist import tabulated_source
+
+            f = np.geomspace(1e-4, 1e6, 800)
+            Y_L = line_moment_mobility_infinite(self.plate, footprint(self.patch), f, damped=False)
+            Ys = Electromechanics(self.Cp, self.gamma, self.K).source_admittance(f, Y_L)
+            self._models["nyquist"] = tabulated_source(f, Ys, self.Cp, tail_exponent=0.5)
+        return self._models["nyquist"]
 
     def loop_model(self, f_cut: float) -> coupled.LoopModel:
         """The coupled plate + patch model with modes up to ``f_cut`` (Hz), built once per host."""
@@ -179,6 +198,77 @@ def stability_margin(host: HostModel, shunt: OnePort, *, drift: float = DEFAULT_
     out["min_damping_ratio"] = worst_z
     out["max_re"] = worst_re
     return out
+
+
+#: single-pole op-amp of the as-built checks (flat gain, gain-bandwidth product in Hz), as config.OpAmp
+DEFAULT_A0, DEFAULT_GBW = 1e5, 1e6
+#: the gain-bandwidth spread (factor either way) an as-built design must tolerate, besides ideal op-amps
+GBW_SPREAD = 2.0
+#: extra relative drift beyond ``drift`` the as-built drift range must cover (so that a design is not
+#: accepted on the edge); the robust search keeps a wider clearance (0.002) on its coarser grid
+DRIFT_MARGIN = 0.0005
+
+
+def opamp_models(A0: float = DEFAULT_A0, GBW: float = DEFAULT_GBW, spread: float = GBW_SPREAD) -> tuple:
+    """The op-amp models of the as-built checks: ideal ``(None, None)`` and single-pole ``(A0, GBW / spread)``,
+    ``(A0, GBW)``, ``(A0, GBW * spread)`` (GBW in Hz). ``spread = 1`` keeps ideal and nominal only."""
+    A0 = v.positive("A0", A0)
+    GBW = v.positive("GBW", GBW, "Hz")
+    spread = float(spread)
+    if not spread >= 1.0:
+        raise ValueError(f"spread must be >= 1; got {spread!r}")
+    gbws = (GBW,) if spread == 1.0 else (GBW / spread, GBW, GBW * spread)
+    return ((None, None), *((A0, g) for g in gbws))
+
+
+@dataclass(frozen=True)
+class AsBuiltCheck:
+    """Argument-principle check (:func:`shuntcircuit.nyquist.nyquist_check`, undamped infinite plate, no
+    modal truncation) of a shunt realised with NICs (:func:`shuntcircuit.circuits.realise`) for each op-amp
+    model. ``drift_range``: the relative drifts of ``Cp`` (exact crossing criterion, the whole interval, not
+    sampled) inside which the loop is stable for *every* model; ``stable``: that range covers
+    ``[-(drift + margin), drift + margin]``."""
+
+    models: tuple
+    results: tuple
+    drift: float
+    margin: float
+
+    @property
+    def drift_range(self) -> tuple:
+        if not all(r.stable for r in self.results):
+            return (math.nan, math.nan)
+        return (max(r.drift_range[0] for r in self.results), min(r.drift_range[1] for r in self.results))
+
+    @property
+    def stable(self) -> bool:
+        return all(r.stable_for(self.drift, self.margin) for r in self.results)
+
+    def to_dict(self) -> dict:
+        def op(m):
+            return "ideal" if m[0] is None else {"A0": m[0], "GBW_Hz": m[1]}
+
+        rows = zip(self.models, self.results, strict=True)
+        return {"stable": self.stable, "drift": self.drift, "margin": self.margin,
+                "drift_range": list(self.drift_range),
+                "models": [{"opamp": op(m), "status": r.status, "drift_range": list(r.drift_range),
+                            "drift_limits_hz": list(r.drift_limits_f)} for m, r in rows]}
+
+
+def as_built_check(host: HostModel, shunt: OnePort, *, drift: float = DEFAULT_DRIFT, margin: float = DRIFT_MARGIN,
+                   models=None) -> AsBuiltCheck:
+    """Check ``shunt`` (ideal values) as built with each op-amp model of ``models`` (default
+    :func:`opamp_models`) on the host's undamped infinite plate; see :class:`AsBuiltCheck`."""
+    from .circuits import realise
+    from .nyquist import nyquist_check
+
+    models = opamp_models() if models is None else tuple(models)
+    src = host.nyquist_source()
+    res = []
+    for A0, GBW in models:
+        built = realise(shunt) if A0 is None else realise(shunt, A0=A0, GBW=GBW)
+        res.append(nyquist_check(src, built, 1e9, C_source=host.Cp))
+    return AsBuiltCheck(models=models, results=tuple(res), drift=float(drift), margin=float(margin))
 
 
 @dataclass(frozen=True)
@@ -398,6 +488,149 @@ def eq38_constrained_design(host: HostModel, start: dict | None = None, *, drift
     if best is None:
         raise RuntimeError("no stable Eq. (38) design found from the starts")
     return best[0]
+
+
+# ------------------------------------------------------------------- drift-robust design as built
+
+
+#: Eq. (38) search box of :func:`robust_design` (absolute values; signs Cn < 0, Co < 0, the rest > 0), in
+#: units of the host: capacitances in Cp, Ro in 1 / (omega_lo Cp), inductances in 1 / (omega_lo^2 Cp)
+EQ38_BOX = {"Cn": (0.80, 0.995), "Ro": (0.01, 10.0), "Lo1": (1e-3, 10.0), "Co": (0.008, 0.5), "Lo2": (1e-6, 1.0)}
+EQ38_SIGNS = {"Cn": -1.0, "Ro": 1.0, "Lo1": 1.0, "Co": -1.0, "Lo2": 1.0}
+#: grid (Hz) of the slab clearance inside the search (the verdict uses the adaptive Nyquist grid)
+ROBUST_GRID = (1e-2, 1e9, 1500)
+
+
+def _eq38_as_built(vals: dict, A0: float, GBW: float, R1: float = 10e3, R2: float = 10e3) -> OnePort:
+    """Eq. (38) with ``Cn < 0``, ``Co < 0`` realised as :func:`shuntcircuit.circuits.realise` does it (Fig. 13:
+    NIC U1 on ``|Co|`` last in the series branch, open-circuit stable; NIC U2 on ``|Cn|``, short-circuit
+    stable), single-pole op-amps ``(A0, GBW)``, without realise's tree search (for inner loops)."""
+    from .circuits.nic import NIC
+    from .circuits.oneport import L
+
+    branch = ((R(vals["Ro"], "Ro") | L(vals["Lo1"], "Lo1")) + L(vals["Lo2"], "Lo2")
+              + NIC(C(-vals["Co"], "Co"), R1=R1, R2=R2, name="U1", A0=A0, GBW=GBW, orientation="ocs"))
+    return branch | NIC(C(-vals["Cn"], "Cn"), R1=R1, R2=R2, name="U2", A0=A0, GBW=GBW, orientation="scs")
+
+
+def _slab_violation(Phi: np.ndarray, phi_0: complex, phi_inf: float, D: float, eps: float) -> float:
+    """How far ``Phi = (Y_s + Y_sh) / (j omega Cp)`` comes into the forbidden set: the real segment
+    ``[-D, D]`` widened by ``eps`` (a loop zero crosses the ``j omega`` axis at drift ``delta`` exactly where
+    ``Phi = -delta``), plus the DC and high-frequency limits. Zero when the drift range covers
+    ``[-D - eps, D + eps]`` on the grid; continuous in the shunt's values (a penalty for the search)."""
+    d = np.abs(Phi - np.clip(Phi.real, -D, D))
+    out = float(np.sum(np.maximum(eps - d, 0.0)))
+    out += max(0.0, D + eps - phi_inf)
+    if abs(phi_0.imag) < 1e-3:  # a real DC limit (charge-conserving shunt)
+        out += max(0.0, D + eps - abs(phi_0.real))
+    return out
+
+
+def robust_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, margin: float = DRIFT_MARGIN,
+                  clearance: float = 0.002, A0: float = DEFAULT_A0, GBW: float = DEFAULT_GBW,
+                  spread: float = GBW_SPREAD, start: dict | None = None, seed=0, popsize: int = 8,
+                  maxiter: int = 60, polish_iter: int = 600) -> OnePort:
+    """Eq. (38) designed *as built*: the best band-averaged dB reduction with NICs on single-pole op-amps
+    ``(A0, GBW)`` subject to stability for every op-amp model of :func:`opamp_models` ``(A0, GBW, spread)``
+    (ideal, GBW / spread, GBW, GBW * spread) and every drift of ``Cp`` in ``[-drift, drift]``.
+
+    The constraint is the exact crossing criterion of :func:`shuntcircuit.nyquist.drift_crossings` on the
+    host's undamped infinite plate: the curve ``Phi = (Y_s + Y_sh) / (j omega Cp)`` keeps a distance
+    ``clearance`` from the real segment ``[-drift, drift]`` (and the DC and high-frequency limits lie
+    outside it by ``clearance``), so that no loop zero reaches the ``j omega`` axis for any drift in the
+    interval; nominal stability (winding number) is checked by :func:`~shuntcircuit.nyquist.nyquist_check`
+    for every model at every feasible point, with the drift range covering ``drift + margin``. Search:
+    differential evolution (``scipy``; reproducible: ``seed`` is an int or a ``numpy.random.Generator``) over
+    log-values in :data:`EQ38_BOX`, then Nelder-Mead from the best point; ``start`` (Eq. 38 values, e.g.
+    the pole-constrained design) joins the initial population.
+
+    Returns the ideal-valued Eq. (38) one-port; :func:`as_built_check` verifies it. Raises RuntimeError
+    when no feasible point is found. SI units (F, ohm, H, Hz).
+    """
+    from scipy.optimize import differential_evolution, minimize
+
+    from .circuits import realise
+    from .nyquist import nyquist_check
+
+    drift = v.nonnegative("drift", drift)
+    margin = v.nonnegative("margin", margin)
+    clearance = v.positive("clearance", clearance)
+    if not clearance >= margin:
+        raise ValueError(f"clearance must be >= margin; got clearance={clearance!r}, margin={margin!r}")
+    models = opamp_models(A0, GBW, spread)
+    nominal = (float(A0), float(GBW))
+    keys = tuple(EQ38_BOX)
+    w0 = 2.0 * math.pi * float(host.f[0])
+    unit = {"Cn": host.Cp, "Co": host.Cp, "Ro": 1.0 / (w0 * host.Cp), "Lo1": 1.0 / (w0**2 * host.Cp),
+            "Lo2": 1.0 / (w0**2 * host.Cp)}
+    bounds = [(math.log(EQ38_BOX[k][0]), math.log(EQ38_BOX[k][1])) for k in keys]
+    src = host.nyquist_source()
+    fg = np.geomspace(*ROBUST_GRID[:2], int(ROBUST_GRID[2]))
+    sg = 2j * np.pi * fg
+    Ysg = src(fg)
+
+    def build(x):
+        return eq38(**{k: EQ38_SIGNS[k] * unit[k] * math.exp(xi) for k, xi in zip(keys, x, strict=True)})
+
+    def built(sh, m):
+        return sh if m[0] is None else realise(sh, A0=m[0], GBW=m[1])  # ideal NICs: the same admittance
+
+    def built_fast(x, m):  # what realise() builds for these signs (checked in tests), 80 times faster
+        if m[0] is None:
+            return build(x)
+        return _eq38_as_built({k: EQ38_SIGNS[k] * unit[k] * math.exp(xi) for k, xi in zip(keys, x, strict=True)},
+                              A0=m[0], GBW=m[1])
+
+    def cost(x):
+        try:
+            trees = [built_fast(x, m) for m in models]
+            pen = 0.0
+            for t in trees:
+                Phi = (Ysg + t.admittance(fg)) / (sg * host.Cp)
+                if not np.all(np.isfinite(Phi)):
+                    return 10.0
+                # 1 GHz stands for infinity here (three decades above the op-amps); the verdict is exact
+                pen += _slab_violation(Phi, Phi[0], float(Phi[-1].real), drift, clearance)
+        except (ValueError, ZeroDivisionError, OverflowError, FloatingPointError):
+            return 10.0
+        if pen > 0.0:
+            return 2.0 + pen
+        val = -_ratio_db(host, efficiency(host, built_fast(x, nominal))) / host.eq6_db
+        feasible.append((val, np.array(x, dtype=float)))
+        return val
+
+    def verified(x):  # winding number (nominal stability) and the exact drift range, every model
+        sh = build(x)
+        return all(nyquist_check(src, built(sh, m), 1e9, C_source=host.Cp, n_points=1500).stable_for(drift, margin)
+                   for m in models)
+
+    def best_verified():
+        feasible.sort(key=lambda e: e[0])
+        for k, (_, x) in enumerate(feasible[:50]):
+            if verified(x):
+                del feasible[:k]
+                return x
+        return None
+
+    feasible: list = []  # slab-feasible points (cost, x); the answer is the best one that passes verified()
+
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    init = rng.uniform([b[0] for b in bounds], [b[1] for b in bounds], size=(int(popsize) * len(keys), len(keys)))
+    if start is not None:
+        x_start = [math.log(min(max(abs(start[k]) / unit[k], EQ38_BOX[k][0]), EQ38_BOX[k][1])) for k in keys]
+        init[0] = x_start
+    with np.errstate(all="ignore"):
+        differential_evolution(cost, bounds, init=init, maxiter=int(maxiter), tol=1e-8, polish=False, rng=rng)
+        x = best_verified()
+        if x is not None:
+            feasible.clear()
+            feasible.append((cost(x), x))
+            minimize(cost, x, method="Nelder-Mead",
+                     options={"maxiter": int(polish_iter), "xatol": 1e-7, "fatol": 1e-8})
+            x = best_verified()
+    if x is None:
+        raise RuntimeError("no Eq. (38) design is stable as built for every op-amp model and drift in the box")
+    return build(x)
 
 
 # ----------------------------------------------------------------------------------------- report

@@ -35,7 +35,8 @@ import numpy as np
 
 from . import _validation as v
 
-__all__ = ["NyquistResult", "nyquist_check", "capacitor_source", "patch_source", "shunt_polynomials"]
+__all__ = ["NyquistResult", "nyquist_check", "capacitor_source", "patch_source", "tabulated_source",
+           "shunt_polynomials", "drift_crossings"]
 
 #: largest phase step (rad) between neighbouring frequencies after refinement
 MAX_STEP = 0.25
@@ -71,6 +72,13 @@ class NyquistResult:
     min_abs_H : float
         Closest approach of ``H`` to the origin.
     notes : tuple of str
+    drift_range : tuple of float
+        For a stable loop, the open interval ``(delta_lo, delta_hi)`` of relative drifts of the drifting
+        capacitance (``C_drift`` of :func:`nyquist_check`, at fixed coupling) inside which the loop stays
+        stable: exact to the grid's resolution (see :func:`drift_crossings`); ``(nan, nan)`` otherwise.
+    drift_limits_f : tuple of float
+        Frequencies (Hz) where ``delta_lo`` and ``delta_hi`` are attained (0 for the DC limit, inf for the
+        high-frequency limit, nan when unbounded).
     """
 
     status: str
@@ -83,10 +91,19 @@ class NyquistResult:
     H: np.ndarray
     min_abs_H: float
     notes: tuple = ()
+    drift_range: tuple = (math.nan, math.nan)
+    drift_limits_f: tuple = (math.nan, math.nan)
 
     @property
     def stable(self) -> bool:
         return self.status == "stable"
+
+    def stable_for(self, drift: float, margin: float = 0.0) -> bool:
+        """True when the loop is stable and stays stable for every relative drift in
+        ``[-drift - margin, drift + margin]`` of the drifting capacitance."""
+        lo, hi = self.drift_range
+        d = float(drift) + float(margin)
+        return self.stable and lo < -d and hi > d
 
 
 def shunt_polynomials(shunt) -> tuple[np.ndarray, np.ndarray]:
@@ -150,8 +167,96 @@ def patch_source(plate, patch, *, mobility="infinite", damped: bool = False, cp_
     return Y
 
 
+def drift_crossings(F_of: Callable, f: np.ndarray, F: np.ndarray, C_drift: float,
+                    n_bisect: int = 40) -> tuple[np.ndarray, np.ndarray]:
+    """Real-axis crossings of ``Phi(f) = F / (j 2 pi f C_drift)`` on the grid ``f`` (Hz).
+
+    ``F = Y_s + Y_sh`` (S) sampled at ``f``; ``F_of`` evaluates it at new frequencies. A drift
+    ``C_drift -> C_drift (1 + delta)`` turns ``F`` into ``F + delta s C_drift = s C_drift (Phi + delta)``, so
+    a loop zero sits on the ``j omega`` axis exactly where ``Phi = -delta``: each crossing of the real axis
+    by ``Phi`` at ``x`` bounds the stable drift at ``delta = -x``. Every sign change of ``Im Phi`` between
+    neighbours is refined by ``n_bisect`` bisections in log-frequency; one where ``Phi`` passes through
+    infinity (a pole of ``F`` on the axis) instead of the real axis is dropped.
+
+    Returns
+    -------
+    f_cross, x_cross : ndarray
+        Crossing frequencies (Hz) and the real parts ``x`` of ``Phi`` there.
+    """
+    f = np.asarray(f, dtype=float)
+    phi = F / (2j * np.pi * f * C_drift)
+    im = phi.imag
+    i = np.flatnonzero((im[:-1] == 0.0) | (np.sign(im[:-1]) * np.sign(im[1:]) < 0))
+    if i.size == 0:
+        return np.zeros(0), np.zeros(0)
+    a, b = np.log(f[i]), np.log(f[i + 1])
+    ia, pa, pb = im[i], phi[i], phi[i + 1]
+    for _ in range(int(n_bisect)):
+        m = 0.5 * (a + b)
+        fm = np.exp(m)
+        pm = np.asarray(F_of(fm), dtype=complex) / (2j * np.pi * fm * C_drift)
+        left = np.sign(pm.imag) * np.sign(ia) <= 0
+        b = np.where(left, m, b)
+        pb = np.where(left, pm, pb)
+        a = np.where(left, a, m)
+        ia = np.where(left, ia, pm.imag)
+        pa = np.where(left, pa, pm)
+    # a genuine crossing closes up; a passage through infinity does not
+    ok = np.abs(pb - pa) <= 1e-6 * np.maximum(1.0, np.minimum(np.abs(pa), np.abs(pb)))
+    x = 0.5 * (pa.real + pb.real)
+    return np.exp(0.5 * (a + b))[ok], x[ok]
+
+
+def tabulated_source(f, Y, C_source: float, *, tail_exponent: float | None = None) -> Callable:
+    """A source admittance ``f -> Y_s`` (S) interpolated from samples ``Y`` at the frequencies ``f`` (Hz).
+
+    For sweeps that evaluate many shunts on one host (design searches): the expensive source (e.g. the
+    infinite plate up to GHz) is computed once. The smooth ratio ``Y_s / (j 2 pi f C_source) - 1`` (the
+    plate's share relative to the blocked capacitance ``C_source``, F) is interpolated by cubic splines in
+    ``log f``; the capacitive part is exact. Frequencies outside ``[f[0], f[-1]]`` raise ``ValueError``.
+    ``f`` must be strictly increasing and positive; use a grid dense enough for the resonances of ``Y``
+    (a modal source needs its peaks resolved; the undamped infinite plate is smooth: 60 points per decade
+    interpolate its share to 3e-5 below 100 kHz; above, the share ripples with the patch's edge-to-edge
+    interference and the same grid resolves it to ~1 %, i.e. to < 1e-5 of ``Y_s``).
+
+    ``tail_exponent = p`` continues the ratio above ``f[-1]`` as ``ratio(f[-1]) (f[-1] / f)^p`` instead of
+    raising (the infinite plate's share decays like ``f^(-1/2)``, measured between 1 MHz and 1 GHz; the
+    Kirchhoff model is not valid there anyway, and its share is below 0.2 % of ``j omega C_source``).
+    """
+    from scipy.interpolate import CubicSpline
+
+    f = np.asarray(f, dtype=float).ravel()
+    Y = np.asarray(Y, dtype=complex).ravel()
+    C_source = v.positive("C_source", C_source, "F")
+    if f.size < 4 or f.shape != Y.shape:
+        raise ValueError(f"f and Y must be 1-D of equal length >= 4; got {f.shape} and {Y.shape}")
+    if not (np.all(f > 0) and np.all(np.diff(f) > 0) and np.all(np.isfinite(Y))):
+        raise ValueError("f must be positive and strictly increasing, Y finite")
+    ratio = Y / (2j * np.pi * f * C_source) - 1.0
+    lf = np.log(f)
+    sr, si = CubicSpline(lf, ratio.real), CubicSpline(lf, ratio.imag)
+    lo, hi = f[0], f[-1]
+
+    p = None if tail_exponent is None else v.nonnegative("tail_exponent", tail_exponent)
+    top = complex(ratio[-1])
+
+    def Ys(fq):
+        fq = np.asarray(fq, dtype=float)
+        if fq.size and (np.min(fq) < lo * (1 - 1e-12) or (p is None and np.max(fq) > hi * (1 + 1e-12))):
+            raise ValueError(f"frequency outside the tabulated range [{lo:.6g}, {hi:.6g}] Hz: "
+                             f"[{np.min(fq):.6g}, {np.max(fq):.6g}] Hz")
+        x = np.log(np.clip(fq, lo, hi))
+        rq = sr(x) + 1j * si(x)
+        if p is not None:
+            rq = np.where(fq > hi, top * (hi / np.maximum(fq, hi)) ** p, rq)
+        return 2j * np.pi * fq * C_source * (1.0 + rq)
+
+    return Ys
+
+
 def nyquist_check(source, shunt, f_max: float, *, C_source: float, f_min: float = 1e-3,
-                  n_points: int = 4000, max_refine: int = 12, tol: float = 1e-9) -> NyquistResult:
+                  n_points: int = 4000, max_refine: int = 12, tol: float = 1e-9,
+                  C_drift: float | None = None) -> NyquistResult:
     """Count the growing modes of a patch (source admittance ``source``) shunted by ``shunt``.
 
     Parameters
@@ -175,6 +280,8 @@ def nyquist_check(source, shunt, f_max: float, *, C_source: float, f_min: float 
         ``max_refine`` times.
     tol : float
         ``|H|`` below this counts as passing through the origin ("marginal").
+    C_drift : float or None
+        The capacitance whose relative drift ``drift_range`` reports (F; default ``C_source``).
 
     Returns
     -------
@@ -187,6 +294,7 @@ def nyquist_check(source, shunt, f_max: float, *, C_source: float, f_min: float 
     if not f_min < f_max:
         raise ValueError(f"f_min must be < f_max; got f_min={f_min!r} Hz, f_max={f_max!r} Hz")
     C_source = v.positive("C_source", C_source, "F")
+    C_d = C_source if C_drift is None else v.positive("C_drift", C_drift, "F")
     if isinstance(n_points, bool) or not isinstance(n_points, int | np.integer) or n_points < 100:
         raise ValueError(f"n_points must be an integer >= 100; got {n_points!r}")
     num, den = shunt_polynomials(shunt)
@@ -218,10 +326,13 @@ def nyquist_check(source, shunt, f_max: float, *, C_source: float, f_min: float 
     r = 1 if m >= 1 else m
     a = 2.0 * math.pi * math.sqrt(f_min * f_max)
 
+    def F_of(f):
+        s = 2j * np.pi * f
+        return np.asarray(source(f), dtype=complex).reshape(f.shape) + np.polyval(num, s) / np.polyval(den, s)
+
     def H_of(f):
         s = 2j * np.pi * f
-        F = np.asarray(source(f), dtype=complex).reshape(f.shape) + np.polyval(num, s) / np.polyval(den, s)
-        return F * (s + a) ** (r - 1) / (C_tot * s**r)
+        return F_of(f) * (s + a) ** (r - 1) / (C_tot * s**r)
 
     f = np.geomspace(f_min, f_max, int(n_points))
     H = H_of(f)
@@ -261,5 +372,22 @@ def nyquist_check(source, shunt, f_max: float, *, C_source: float, f_min: float 
     if Z < 0:
         notes.append(f"negative count Z = {Z}: the source has RHP poles or the assumptions do not hold")
         status = "unresolved"
+    drift_range, drift_f = (math.nan, math.nan), (math.nan, math.nan)
+    if status == "stable":
+        F = H * C_tot * (2j * np.pi * f) ** r / (2j * np.pi * f + a) ** (r - 1)
+        fc, xc = drift_crossings(F_of, f, F, C_d)
+        cand_f, cand_x = list(fc), list(xc)
+        cand_f.append(math.inf)
+        cand_x.append(C_tot / C_d)  # high-frequency limit
+        if r == 1:  # F ~ s C_LF at DC: Phi tends to a real limit
+            cand_f.append(0.0)
+            cand_x.append(float((F[0] / (2j * np.pi * f[0] * C_d)).real))
+        d = -np.asarray(cand_x)
+        cf = np.asarray(cand_f)
+        lo, hi = d < 0, d > 0
+        drift_range = (float(np.max(d[lo])) if lo.any() else -math.inf, float(np.min(d[hi])) if hi.any() else math.inf)
+        drift_f = (float(cf[lo][np.argmax(d[lo])]) if lo.any() else math.nan,
+                   float(cf[hi][np.argmin(d[hi])]) if hi.any() else math.nan)
     return NyquistResult(status=status, n_rhp_zeros=Z, n_rhp_poles=P, winding=float(W), hidden_rhp=hidden_rhp,
-                         order_at_zero=r, f=v.readonly(f), H=v.readonly(H), min_abs_H=min_abs, notes=tuple(notes))
+                         order_at_zero=r, f=v.readonly(f), H=v.readonly(H), min_abs_H=min_abs, notes=tuple(notes),
+                         drift_range=drift_range, drift_limits_f=drift_f)

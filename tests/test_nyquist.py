@@ -123,3 +123,77 @@ def test_bad_inputs_and_unresolved_range():
     built = realise(eq38(**EQ38_856), A0=1e5, GBW=1e6)
     r = nyquist_check(capacitor_source(124.63e-9), built, 1e4, C_source=124.63e-9)
     assert r.status == "unresolved" and not r.stable
+
+
+# ------------------------------------------------------------------ drift range (exact crossing criterion)
+
+
+@pytest.mark.parametrize("ratio", [0.5, 0.9, 0.99])
+def test_drift_range_parallel_nc_on_capacitor_closed_form(ratio):
+    # F(delta) = s (Cp (1 + delta) - ratio Cp) + G: stable iff delta > ratio - 1; no upper bound (DC path)
+    r = nyquist_check(capacitor_source(CP), C(-ratio * CP) | R(1e3), 1e9, C_source=CP)
+    lo, hi = r.drift_range
+    assert lo == pytest.approx(ratio - 1.0, rel=1e-9, abs=1e-12)
+    assert hi == math.inf
+    assert r.drift_limits_f[0] == math.inf
+    assert r.stable_for(0.9 * (1 - ratio)) and not r.stable_for(1.1 * (1 - ratio))
+
+
+@pytest.mark.parametrize("ratio", [1.01, 1.1, 2.0])
+def test_drift_range_series_nc_on_capacitor_closed_form(ratio):
+    # zero at (Cp (1 + delta) - ratio Cp) / (...): stable iff delta < ratio - 1; the high-frequency limit of
+    # Phi is 1 (the series resistor), so the lower bound is delta = -1 (Cp -> 0)
+    r = nyquist_check(capacitor_source(CP), R(100.0) + C(-ratio * CP), 1e9, C_source=CP)
+    lo, hi = r.drift_range
+    assert hi == pytest.approx(ratio - 1.0, rel=1e-6)
+    assert lo == pytest.approx(-1.0, rel=1e-9)
+    assert r.drift_limits_f == (math.inf, 0.0)
+
+
+def test_drift_range_single_mode_host_matches_polynomial_roots():
+    # as-built Eq. (38) on a one-mode host: the loop just inside the reported drift range has no growing
+    # root of the characteristic polynomial, just outside it has some (independent: numpy roots)
+    built = realise(eq38(**EQ38_856), A0=1e5, GBW=1e6)
+    num, den = built.admittance_polynomials()
+    Cb, c_mode, f_mode = 124.63e-9, 11.5e-9, 300.0
+    Y, p, W = _single_mode_source(Cb, c_mode, f_mode, 0.02)
+
+    def growing(delta):
+        Cd = Cb * (1 + delta)
+        char = np.polyadd(np.polymul(np.polyadd(Cd * np.polymul([1.0, 0.0], p), [c_mode * W**2, 0.0]), den),
+                          np.polymul(num, p))
+        roots = np.roots(char)
+        return int(np.sum(roots.real > 1e-9 * np.abs(roots).max()))
+
+    r = nyquist_check(Y, built, 1e9, C_source=Cb)
+    assert r.stable and growing(0.0) == 0
+    lo, hi = r.drift_range
+    assert -0.2 < lo < 0 < hi < 0.2  # both bounds finite: the test probes both sides
+    for bound in (lo, hi):
+        assert growing(bound * 0.99) == 0
+        assert growing(bound * 1.01) > 0
+
+
+def test_tabulated_source_matches_direct_and_refuses_outside(benchmark_plate_patch):
+    from shuntcircuit import target
+    from shuntcircuit.nyquist import patch_source, tabulated_source
+
+    plate, patch = benchmark_plate_patch
+    Cb = target.blocked_capacitance(plate, patch)
+    src = patch_source(plate, patch)
+    fg = np.geomspace(1e-2, 1e6, 600)
+    tab = tabulated_source(fg, src(fg), Cb)
+    ft = np.geomspace(0.02, 1e5, 211)
+    Yd = src(ft)
+    err = np.abs(tab(ft) - Yd) / np.abs(Yd - 2j * np.pi * ft * Cb)  # relative to the plate's share
+    assert err.max() < 1e-4
+    with pytest.raises(ValueError, match="tabulated range"):
+        tab(np.array([2e6]))
+    tail = tabulated_source(fg, src(fg), Cb, tail_exponent=0.5)
+    f_hi = np.array([1e6, 4e6])
+    ratio = tail(f_hi) / (2j * np.pi * f_hi * Cb) - 1
+    assert ratio[1] == pytest.approx(ratio[0] / 2.0, rel=1e-12)  # (1 MHz / 4 MHz)^(1/2)
+    with pytest.raises(ValueError, match="C_source"):
+        tabulated_source(fg, src(fg), -1.0)
+    with pytest.raises(ValueError, match="increasing"):
+        tabulated_source(fg[::-1], src(fg)[::-1], Cb)
