@@ -47,6 +47,7 @@ class ShuntChoice:
     fraction: float
     realised: object | None = None  # the NIC realisation with the single-pole op-amp model (config opamp)
     realised_verdict: object | None = None  # blocked loop of ``realised`` on the patch
+    as_built: object | None = None  # designs.AsBuiltCheck: argument principle, op-amp models, drift range
 
     @property
     def stable(self) -> bool:
@@ -198,12 +199,26 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
         for i, (name, p) in enumerate(zip(names, patches, strict=True)):
             key = (p.geometry.a, p.geometry.b, p.thickness, p.material) if config.fit.target == "infinite" else i
             if key not in shared:
-                say(f"  searching stable designs for {name} (series/parallel NC + R, pole-constrained Eq. 38) ...")
-                shared[key] = recommend_design(plate, p, band, n_patches=N, eq38_continuation=1)
+                say(f"  searching stable designs for {name} (series/parallel NC + R, pole-constrained Eq. 38, "
+                    "Eq. 38 designed as built) ...")
+                shared[key] = recommend_design(plate, p, band, n_patches=N, eq38_continuation=1,
+                                               A0=config.opamp.A0, GBW=config.opamp.GBW)
             reports[i] = shared[key]
-        # candidates stable on the coupled plate (ideal op-amps, Cp +/- drift), best first; the first rank
-        # whose shunts also pass as built (NICs, single-pole op-amps) with all patches on the plate wins
-        ranked = [sorted((c for c in r.candidates if c.stable), key=lambda c: -c.fraction) for r in reports]
+        # candidates stable with ideal op-amps on the one-patch coupled plate and as built (argument principle,
+        # op-amp models, whole drift interval), best first; the first rank whose shunts also pass with all
+        # patches on the coupled plate (ideal op-amps, Cp +/- drift) and in the blocked loop as built wins
+        ranked = [sorted((c for c in r.candidates if c.recommendable), key=lambda c: -c.fraction) for r in reports]
+        seen_reports: list = []
+        for r in reports:
+            if any(r is q for q in seen_reports):
+                continue
+            seen_reports.append(r)
+            for c in r.candidates:
+                if c.stable and c.shunt is not None and not c.recommendable and c.as_built is not None:
+                    lo, hi = c.as_built.drift_range
+                    rejected.append(f"{c.name} ({c.fraction:.0%} of the Eq. (6) reduction): stable with ideal op-amps "
+                                    f"but as built (single-pole op-amps, GBW x/ 2) stable only for Cp drift "
+                                    f"{lo:+.4f} .. {hi:+.4f}, not +/-{c.as_built.drift:.0%}")
         for k in range(max((len(r) for r in ranked), default=0)):
             if any(not r for r in ranked):
                 break
@@ -213,21 +228,26 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
                 built = realise(c.shunt, A0=config.opamp.A0, GBW=config.opamp.GBW)
                 trial.append(replace(_choice(c.name, c.shunt, stability.assess(c.shunt, Cp), plate, p, f[mask],
                                              Zt[mask], N, band),
-                                     realised=built, realised_verdict=stability.assess(built, Cp)))
+                                     realised=built, realised_verdict=stability.assess(built, Cp),
+                                     as_built=c.as_built))
+            # the modal state space with one residual mode per patch misrepresents the plate above its cut-off,
+            # where NICs on real op-amps act (docs/stable_designs.md): all patches on it with ideal op-amps;
+            # the as-built loop was judged by the argument principle (Candidate.as_built)
             checks = tuple(
-                stability.assess([t.realised for t in trial], Cps[0], plate=plate, patches=patches,
+                stability.assess([t.oneport for t in trial], Cps[0], plate=plate, patches=patches,
                                  coupled_kwargs={"Cp": [c * (1 + d) for c in Cps]})
                 for d in DRIFTS)
             ok = (all(v.stable for v in checks) and all(t.stable and t.realised_verdict.stable for t in trial))
-            say(f"  as built, all patches on the coupled plate, {pick[0].name} ({pick[0].fraction:.0%} of Eq. 6), "
-                f"Cp drift {', '.join(f'{d:+.0%}' for d in DRIFTS)}: " + ", ".join(v.status for v in checks))
+            say(f"  all patches on the coupled plate (ideal op-amps), {pick[0].name} ({pick[0].fraction:.0%} of "
+                f"Eq. 6), Cp drift {', '.join(f'{d:+.0%}' for d in DRIFTS)}: " + ", ".join(v.status for v in checks)
+                + "; as built, blocked loop: " + ", ".join(t.realised_verdict.status for t in trial))
             if ok:
                 recs, coupled_rec = trial, checks
                 break
             worst = max(checks, key=lambda v: v.margin)
-            rejected.append(f"{pick[0].name} ({pick[0].fraction:.0%} of the Eq. (6) reduction): stable with ideal "
-                            f"op-amps but not as built with single-pole op-amps (A0 {config.opamp.A0:g}, GBW "
-                            f"{config.opamp.GBW:g} Hz): coupled plate max Re(s) {worst.margin:+.4g} 1/s")
+            rejected.append(f"{pick[0].name} ({pick[0].fraction:.0%} of the Eq. (6) reduction): not stable with all "
+                            f"patches on the coupled plate (max Re(s) {worst.margin:+.4g} 1/s) or as built in the "
+                            f"blocked loop")
         for name, r in zip(names, recs, strict=True):
             say(f"  recommended {name}: " + (f"{r.label}, {r.fraction:.0%} of the Eq. (6) reduction (dB)"
                                               if r else "NONE (no design passed every stability check)"))
@@ -287,6 +307,13 @@ def _choice(label, oneport, verdict, plate, patch, f, Zt, n_patches, band) -> Sh
     return ShuntChoice(label, oneport, verdict, rms, float(np.mean(eff)), float(got / np.mean(10 * np.log10(1 + x))))
 
 
+def _drift_text(choice) -> str:
+    if choice.as_built is None:
+        return "(not checked)"
+    lo, hi = choice.as_built.drift_range
+    return f"({lo:+.2%}, {hi:+.2%})"
+
+
 def _write_patch_netlists(out_dir: Path, name: str, fitted: ShuntChoice, rec: ShuntChoice | None,
                           coupled_fitted, config: DesignConfig) -> dict:
     """Write the fitted design (labelled when unstable) and the recommended one.
@@ -303,9 +330,11 @@ def _write_patch_netlists(out_dir: Path, name: str, fitted: ShuntChoice, rec: Sh
     jobs = [("fit", fitted, f"{name}_fit", f"Eq. (38) least-squares fit (paper method). Stability: {status}")]
     if rec is not None:
         jobs.append(("recommended", rec, name,
-                     f"Recommended stable design: {rec.label}; stable on the coupled plate with all patches at Cp "
-                     f"+/-5 %, NICs with single-pole op-amps (A0 {config.opamp.A0:g}, GBW {config.opamp.GBW:g} Hz); "
-                     f"blocked-loop max Re(s) {rec.realised_verdict.margin:.4g} 1/s"))
+                     f"Recommended stable design: {rec.label}; all patches on the coupled plate, ideal op-amps: "
+                     f"stable at Cp -5 %, 0, +5 %; as built with NICs (ideal, and single-pole op-amps A0 "
+                     f"{config.opamp.A0:g}, GBW {config.opamp.GBW:g} Hz x/ 2): stable for every Cp drift in "
+                     f"{_drift_text(rec)} (argument principle, infinite plate); blocked-loop max Re(s) "
+                     f"{rec.realised_verdict.margin:.4g} 1/s"))
     for key, choice, sub, note in jobs:
         for form in ("nic", "passive"):
             suffix = "" if form == "nic" else "_passive"

@@ -233,6 +233,7 @@ class AsBuiltCheck:
     results: tuple
     drift: float
     margin: float
+    fraction: float = math.nan  # band-averaged dB reduction / Eq. (6) with the nominal single-pole op-amps
 
     @property
     def drift_range(self) -> tuple:
@@ -250,25 +251,28 @@ class AsBuiltCheck:
 
         rows = zip(self.models, self.results, strict=True)
         return {"stable": self.stable, "drift": self.drift, "margin": self.margin,
-                "drift_range": list(self.drift_range),
+                "drift_range": list(self.drift_range), "fraction_of_eq6": self.fraction,
                 "models": [{"opamp": op(m), "status": r.status, "drift_range": list(r.drift_range),
                             "drift_limits_hz": list(r.drift_limits_f)} for m, r in rows]}
 
 
 def as_built_check(host: HostModel, shunt: OnePort, *, drift: float = DEFAULT_DRIFT, margin: float = DRIFT_MARGIN,
-                   models=None) -> AsBuiltCheck:
-    """Check ``shunt`` (ideal values) as built with each op-amp model of ``models`` (default
-    :func:`opamp_models`) on the host's undamped infinite plate; see :class:`AsBuiltCheck`."""
+                   A0: float = DEFAULT_A0, GBW: float = DEFAULT_GBW, spread: float = GBW_SPREAD) -> AsBuiltCheck:
+    """Check ``shunt`` (ideal values) as built with each op-amp model of :func:`opamp_models` ``(A0, GBW,
+    spread)`` on the host's undamped infinite plate; see :class:`AsBuiltCheck`. ``fraction`` is computed
+    with the nominal ``(A0, GBW)`` realisation."""
     from .circuits import realise
     from .nyquist import nyquist_check
 
-    models = opamp_models() if models is None else tuple(models)
+    models = opamp_models(A0, GBW, spread)
     src = host.nyquist_source()
     res = []
-    for A0, GBW in models:
-        built = realise(shunt) if A0 is None else realise(shunt, A0=A0, GBW=GBW)
+    for a0, gbw in models:
+        built = realise(shunt) if a0 is None else realise(shunt, A0=a0, GBW=gbw)
         res.append(nyquist_check(src, built, 1e9, C_source=host.Cp))
-    return AsBuiltCheck(models=models, results=tuple(res), drift=float(drift), margin=float(margin))
+    nominal = realise(shunt, A0=A0, GBW=GBW)
+    frac = _ratio_db(host, efficiency(host, nominal)) / host.eq6_db
+    return AsBuiltCheck(models=models, results=tuple(res), drift=float(drift), margin=float(margin), fraction=frac)
 
 
 @dataclass(frozen=True)
@@ -293,32 +297,49 @@ class Candidate:
     eq6_db: float
     notes: str = ""
     stability: dict = field(default_factory=dict, repr=False)
+    as_built: AsBuiltCheck | None = field(default=None, repr=False)
 
     @property
     def fraction(self) -> float:
         return self.ratio_db / self.eq6_db
+
+    @property
+    def recommendable(self) -> bool:
+        """Stable with ideal op-amps on the coupled modal plate (``stable``) *and* as built over the op-amp
+        models and the whole drift interval (``as_built``, argument principle on the infinite plate)."""
+        return bool(self.stable and self.as_built is not None and self.as_built.stable)
 
     def to_dict(self) -> dict:
         return {"name": self.name, "values": None if self.shunt is None else self.shunt.values(),
                 "stable": self.stable,
                 "min_damping_ratio": self.min_damping_ratio, "max_re": self.max_re,
                 "fit_error": self.fit_error, "efficiency": self.efficiency, "ratio_db": self.ratio_db,
-                "eq6_db": self.eq6_db, "fraction_of_eq6": self.fraction, "notes": self.notes}
+                "eq6_db": self.eq6_db, "fraction_of_eq6": self.fraction, "notes": self.notes,
+                "as_built": None if self.as_built is None else self.as_built.to_dict(),
+                "recommendable": self.recommendable}
 
 
 def evaluate(host: HostModel, shunt: OnePort, name: str, *, drift: float = DEFAULT_DRIFT,
-             zeta_min: float = DEFAULT_ZETA_MIN, f_cut: float = VERIFY_FCUT, notes: str = "") -> Candidate:
-    """Figures of merit of ``shunt`` on ``host`` (stability on the coupled model with modes up to
-    ``f_cut``)."""
+             zeta_min: float = DEFAULT_ZETA_MIN, f_cut: float = VERIFY_FCUT, notes: str = "",
+             as_built: dict | bool = True) -> Candidate:
+    """Figures of merit of ``shunt`` on ``host``: stability with ideal op-amps on the coupled model with modes
+    up to ``f_cut``; ``as_built`` (True, or keywords of :func:`as_built_check`; False to skip) adds the
+    as-built argument-principle check."""
     eff = efficiency(host, shunt)
     Z = shunt.impedance(host.f)
     rel = np.abs(Z - host.Z_target) / np.abs(host.Z_target)
     st = stability_margin(host, shunt, drift=drift, f_cut=f_cut)
+    ab = None
+    if as_built is not False:
+        try:
+            ab = as_built_check(host, shunt, drift=drift, **({} if as_built is True else dict(as_built)))
+        except ValueError as exc:  # e.g. no capacitive high-frequency limit: no as-built verdict
+            notes = f"{notes}; as-built check not possible: {exc}" if notes else f"as-built check not possible: {exc}"
     return Candidate(name=name, shunt=shunt,
                      stable=bool(st["min_damping_ratio"] >= zeta_min and st["max_re"] <= -DEFAULT_MARGIN),
                      min_damping_ratio=st["min_damping_ratio"], max_re=st["max_re"],
                      fit_error=float(np.sqrt(np.mean(rel**2))), efficiency=float(np.mean(eff)),
-                     ratio_db=_ratio_db(host, eff), eq6_db=host.eq6_db, notes=notes, stability=st)
+                     ratio_db=_ratio_db(host, eff), eq6_db=host.eq6_db, notes=notes, stability=st, as_built=ab)
 
 
 # --------------------------------------------------------------------------------------- optimiser
@@ -653,11 +674,16 @@ class DesignReport:
         lines = [f"band {self.host.f[0]:.1f}-{self.host.f[-1]:.0f} Hz, N = {self.host.n_patches}, "
                  f"Eq. (6) band-averaged {self.host.eq6_db:.3f} dB",
                  f"{'design':<28} {'stable':>6} {'zeta_min':>9} {'max Re':>10} {'fit err':>8} {'eff':>6} "
-                 f"{'E0/Ec dB':>9} {'of Eq.6':>7}"]
+                 f"{'E0/Ec dB':>9} {'of Eq.6':>7} {'as built':>9} {'drift range (as built)':>23}"]
         for c in self.candidates:
+            ab = c.as_built
+            lo, hi = (math.nan, math.nan) if ab is None else ab.drift_range
             lines.append(f"{c.name:<28} {('yes' if c.stable else 'NO'):>6} {c.min_damping_ratio:>9.4f} "
                          f"{c.max_re:>10.4g} {c.fit_error:>8.3f} {c.efficiency:>6.3f} {c.ratio_db:>9.3f} "
-                         f"{100 * c.fraction:>6.1f}%")
+                         f"{100 * c.fraction:>6.1f}% {('--' if ab is None else 'yes' if ab.stable else 'NO'):>9} "
+                         f"{f'{lo:+.4f} .. {hi:+.4f}':>23}")
+        lines.append("stable: coupled modal plate, ideal op-amps, Cp and Cp (1 +/- drift); as built: ideal and "
+                     "single-pole op-amps (GBW spread), argument principle over the whole drift interval")
         if self.recommended is None:
             lines.append("no stable design found: nothing recommended")
         else:
@@ -676,8 +702,10 @@ class DesignReport:
 def recommend_design(plate: Plate, patch, f_band=None, *, n_patches: int = 6, drift: float = DEFAULT_DRIFT,
                      zeta_min: float = DEFAULT_ZETA_MIN, verify_f_cut: float = VERIFY_FCUT,
                      extra: dict | None = None, eq38_start: dict | None = None,
-                     include: tuple = ("eq38-unconstrained", "parallel-nc", "series-nc", "eq38-constrained"),
-                     max_nfev: int | None = None, eq38_continuation: int = 5, **host_kwargs) -> DesignReport:
+                     include: tuple = ("eq38-unconstrained", "parallel-nc", "series-nc", "eq38-constrained",
+                                       "eq38-robust"),
+                     max_nfev: int | None = None, eq38_continuation: int = 5, A0: float = DEFAULT_A0,
+                     GBW: float = DEFAULT_GBW, spread: float = GBW_SPREAD, seed=0, **host_kwargs) -> DesignReport:
     """Build, evaluate and rank stable shunt designs for ``patch`` on ``plate`` (issue 5, section 3).
 
     Parameters
@@ -705,14 +733,27 @@ def recommend_design(plate: Plate, patch, f_band=None, *, n_patches: int = 6, dr
     eq38_continuation : int
         Steps of the drift continuation of the Eq. (38) search (``continuation`` of
         :func:`eq38_constrained_design`; 1: every start at the full drift).
+    A0, GBW, spread : float
+        Op-amp model of the as-built checks (:func:`as_built_check`) and of the "eq38-robust" search
+        (:func:`robust_design`): flat gain, gain-bandwidth product (Hz) and its spread (factor either way).
+    seed : int or numpy.random.Generator
+        Seed of the "eq38-robust" search (differential evolution).
+
+    Returns
+    -------
+    DesignReport
+        The recommended design is the best :attr:`Candidate.recommendable` one (stable with ideal op-amps
+        on the coupled plate and as built for every op-amp model over the whole drift interval); within one
+        percentage point of the best, the one with the fewest elements.
     """
     host = host_model(plate, patch, f_band, n_patches=n_patches, **host_kwargs)
     kw = {"drift": drift, "zeta_min": zeta_min}
+    opamp = {"A0": A0, "GBW": GBW, "spread": spread}
     it = {} if max_nfev is None else {"max_nfev": int(max_nfev)}
     cands = []
 
     def add(name, shunt, notes=""):
-        cands.append(evaluate(host, shunt, name, f_cut=verify_f_cut, notes=notes, **kw))
+        cands.append(evaluate(host, shunt, name, f_cut=verify_f_cut, notes=notes, as_built=opamp, **kw))
 
     start = eq38_start
     if "eq38-unconstrained" in include:
@@ -741,9 +782,16 @@ def recommend_design(plate: Plate, patch, f_band=None, *, n_patches: int = 6, dr
                 "all five values free, poles constrained")
         except RuntimeError as exc:
             cands.append(_failed(host, "eq38 constrained", str(exc)))
+    if "eq38-robust" in include:
+        try:
+            add("eq38 robust as built", robust_design(host, drift=drift, seed=seed, **opamp),
+                f"designed as built: stable for ideal and single-pole op-amps (A0 {A0:g}, GBW {GBW:g} Hz "
+                f"x/ {spread:g}) over Cp +/-{drift:.0%} (exact drift range, infinite plate)")
+        except RuntimeError as exc:
+            cands.append(_failed(host, "eq38 robust as built", str(exc)))
     for name, shunt in (extra or {}).items():
         add(name, shunt, "user design")
-    ok = [c for c in cands if c.stable and c.shunt is not None]
+    ok = [c for c in cands if c.recommendable and c.shunt is not None]
     rec = None
     if ok:
         top = max(c.fraction for c in ok)

@@ -55,6 +55,11 @@ def summary_text(result) -> str:
             if r.realised_verdict is not None:
                 out.append(f"    built with NICs and single-pole op-amps: blocked loop {r.realised_verdict.status} "
                            f"(max Re(s) {r.realised_verdict.margin:+.4g} 1/s)")
+            if r.as_built is not None:
+                lo, hi = r.as_built.drift_range
+                out.append(f"    as built on the plate (argument principle; ideal and single-pole op-amps, GBW x/ 2): "
+                           f"{'stable' if r.as_built.stable else 'NOT stable'} for Cp drift {lo:+.2%} .. {hi:+.2%}; "
+                           f"{r.as_built.fraction:.0%} of the Eq. (6) reduction with the nominal op-amps")
         else:
             out.append("    recommended: NONE (no design passed every stability check) - nothing to build")
         if d.spice_vs_model:
@@ -65,7 +70,7 @@ def summary_text(result) -> str:
     v = result.coupled_fitted
     out.append(f"coupled plate, all patches with the fitted shunts: {v.status} (max Re(s) {v.margin:+.4g} 1/s)")
     for d, v in zip(DRIFTS, result.coupled_recommended, strict=False):
-        out.append(f"coupled plate, all patches with the recommended shunts as built (op-amps), Cp {d:+.0%}: "
+        out.append(f"coupled plate, all patches with the recommended shunts (ideal op-amps), Cp {d:+.0%}: "
                    f"{v.status} (max Re(s) {v.margin:+.4g} 1/s)")
     for why in result.rejected:
         out.append(f"rejected: {why}")
@@ -88,7 +93,8 @@ def summary_dict(result) -> dict:
                 "rms_relative_error": c.rms_relative_error, "efficiency": c.efficiency,
                 "fraction_of_eq6_db": c.fraction, "values": c.oneport.values(),
                 "realised_verdict_blocked_loop": (c.realised_verdict.to_dict()
-                                                  if c.realised_verdict is not None else None)}
+                                                  if c.realised_verdict is not None else None),
+                "as_built": c.as_built.to_dict() if c.as_built is not None else None}
 
     cfg = result.config
     return _clean({

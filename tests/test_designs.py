@@ -124,7 +124,7 @@ def test_cheap_proxy_verdict_agrees_with_the_full_model_on_the_candidates():
              "series NC inside": R(100.0) + C(-0.99 * host.C_LF)}
     full = [c for c in rep.candidates if c.shunt is not None]  # verdicts of the full model (evaluate)
     full += [designs.evaluate(host, sh, name) for name, sh in extra.items()]
-    assert len(full) == 6
+    assert len(full) == 7
     verdicts = set()
     for c in full:
         proxy = designs.evaluate(host, c.shunt, c.name, f_cut=designs.PROXY_FCUT)
@@ -134,4 +134,69 @@ def test_cheap_proxy_verdict_agrees_with_the_full_model_on_the_candidates():
     names = {c.name: c for c in rep.candidates}
     assert names["eq38 constrained"].stable and names["series NC + R"].stable
     assert not names["eq38 fit (paper, Cn=-1.02Cp)"].stable
-    assert rep.recommended.name == "series NC + R"
+    # with real op-amps the pole-constrained Eq. (38) design loses its drift robustness; the one designed as
+    # built keeps it and is recommended (docs/stable_designs.md)
+    assert not names["eq38 constrained"].recommendable
+    assert names["eq38 robust as built"].recommendable
+    assert rep.recommended.name == "eq38 robust as built"
+
+
+# ------------------------------------------------------------------ designed as built (argument principle)
+
+
+def test_fast_eq38_builder_is_what_realise_builds():
+    from shuntcircuit.circuits import eq38, realise
+
+    rng = np.random.default_rng(3)
+    f = np.geomspace(1.0, 1e8, 400)
+    for _ in range(10):
+        vals = {"Cn": -10 ** rng.uniform(-7.5, -6.5), "Ro": 10 ** rng.uniform(2, 5), "Lo1": 10 ** rng.uniform(-2, 1),
+                "Co": -10 ** rng.uniform(-9, -7.3), "Lo2": 10 ** rng.uniform(-4, 0)}
+        ref = realise(eq38(**vals), A0=1e5, GBW=1e6)
+        fast = designs._eq38_as_built(vals, A0=1e5, GBW=1e6)
+        assert repr(fast) == repr(ref)
+        np.testing.assert_allclose(fast.admittance(f), ref.admittance(f), rtol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def robust(host):
+    return designs.robust_design(host, popsize=6, maxiter=25)
+
+
+def test_robust_design_is_stable_as_built_for_every_drift_and_op_amp(host, robust):
+    from shuntcircuit.circuits import realise
+    from shuntcircuit.nyquist import nyquist_check
+
+    chk = designs.as_built_check(host, robust)
+    assert chk.stable
+    lo, hi = chk.drift_range
+    assert lo < -0.05 - designs.DRIFT_MARGIN and hi > 0.05 + designs.DRIFT_MARGIN
+    # independent of the crossing formula: the winding number of the drifted loop itself (source capacitance
+    # scaled), inside the interval for every op-amp model, and just outside the reported bound
+    src = host.nyquist_source()
+    for (A0, GBW), res in zip(chk.models, chk.results, strict=True):
+        built = realise(robust) if A0 is None else realise(robust, A0=A0, GBW=GBW)
+        for delta in (-0.05, -0.025, 0.025, 0.05):
+            def drifted(f, d=delta):
+                return src(f) + 2j * np.pi * np.asarray(f) * d * host.Cp
+            assert nyquist_check(drifted, built, 1e9, C_source=host.Cp * (1 + delta)).status == "stable"
+        for bound in res.drift_range:
+            if np.isfinite(bound) and abs(bound) < 0.5:
+                def outside(f, d=bound * 1.02):
+                    return src(f) + 2j * np.pi * np.asarray(f) * d * host.Cp
+                r = nyquist_check(outside, built, 1e9, C_source=host.Cp * (1 + bound * 1.02))
+                assert r.n_rhp_zeros > 0
+    # ideal op-amps on the coupled modal plate (state space, another model of the host) at Cp -5 %, 0, +5 %
+    st = designs.stability_margin(host, robust, f_cut=400.0)
+    assert st["max_re"] < -designs.DEFAULT_MARGIN
+
+
+def test_robust_design_beats_the_nc_shunts_and_is_reproducible(host, robust):
+    rob = designs.evaluate(host, robust, "robust", f_cut=300.0)
+    ser = designs.evaluate(host, designs.series_nc_design(host), "series", f_cut=300.0)
+    assert rob.recommendable and ser.recommendable
+    assert rob.as_built.fraction > ser.as_built.fraction + 0.15
+    again = designs.robust_design(host, popsize=6, maxiter=25, seed=np.random.default_rng(0))
+    assert again.values() == robust.values()  # same seed, same design
+    with pytest.raises(ValueError, match="clearance"):
+        designs.robust_design(host, clearance=0.001, margin=0.002)

@@ -1,0 +1,883 @@
+"""Closed-loop stability of N shunted patches on one plate: the matrix argument principle.
+
+With N shunted patches the loop's natural frequencies are the zeros of
+
+    det F(s),      F(s) = Y_s(s) + diag(Y_sh,k(s)),
+
+``Y_s`` the N x N short-circuit admittance matrix of the patches on the plate (current into patch k per volt
+on patch l with the other patches short-circuited; S) and ``Y_sh,k = N_k / D_k`` the rational shunt
+admittances. As in :mod:`shuntcircuit.nyquist` (one patch), ``Y_s`` of a passive causal host is analytic in
+``Re s > 0``, so on the D-contour
+
+    Z = P - W,     W = (1/pi) * net change of arg H(j omega), omega from 0 to infinity,
+
+``P`` the right-half-plane (RHP) poles of the shunts (after removing common factors of ``N_k`` and ``D_k``),
+``Z`` the growing loop modes, and ``H`` the determinant normalised row by row::
+
+    H(s) = det( diag(d_k(s)) F(s) ),    d_k(s) = (s + a)^(r_k - 1) / (C_tot,k s^(r_k)),
+
+``C_tot,k = C_b,k + lim Y_sh,k / s`` (``C_b,k`` the blocked capacitance, ``Y_s -> s diag(C_b)`` at high
+frequency), ``r_k`` the order of row k at ``s = 0`` (1 when ``Y_sh,k(0) = 0``, the conserved-charge zero being
+excluded from the count as in :func:`shuntcircuit.stability.classify`; 0 with a DC conductance; -1 with a DC
+inductive path). ``H -> 1`` at infinity and ``H(0)`` is real, finite and non-zero.
+
+The same function also returns the exact range of a common relative drift ``delta`` of the blocked
+capacitances (``C_b,k -> C_b,k (1 + delta)``, coupling fixed) over which the loop stays stable: a zero is on
+the ``j omega`` axis exactly when ``-delta`` is a real eigenvalue of ``Phi(omega) = diag(1/(s C_b,k)) F(s)``.
+
+:func:`plate_source_matrix` builds ``Y_s`` from the modal basis of :mod:`shuntcircuit.coupled` (plate and
+residual modes, the spring patch model), so that its zeros of ``det F`` are the eigenvalues of the
+state-space :class:`shuntcircuit.coupled.LoopModel` for the same basis. Derivation, assumptions and checks:
+``docs/nyquist_multi.md``.
+
+SI units: S, F, Hz; ``s`` and ``omega`` in rad/s.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from . import _validation as v
+from .coupled import ModalBasis, _geometries, modal_basis, patch_parameters
+from .nyquist import END_TOL, MAX_STEP, _roots, shunt_polynomials
+from .plate import Plate
+
+__all__ = [
+    "PlateSourceMatrix",
+    "plate_source_matrix",
+    "capacitor_source_matrix",
+    "diagonal_source_matrix",
+    "MultiNyquistResult",
+    "nyquist_check_multi",
+]
+
+#: drift tracking: an interval is refined while the eigenvalue loci of Phi leave their chords (second difference
+#: in log frequency) by more than 1/DEV_FACTOR of their distance to the real axis
+DEV_FACTOR = 2.0
+#: drift tracking: ... or an eigenvalue moves by more than EIG_STEP times its distance to the nearest other one
+#: while that move could reach the real axis (ambiguous pairing)
+EIG_STEP = 0.5
+#: drift tracking: ... or an eigenvalue moves by more than EIG_JUMP (1 + |lambda|)
+EIG_JUMP = 0.05
+#: drift tracking: deviations and moves below EIG_FLOOR (1 + |lambda|) are not refined further; a locus that close
+#: to the real axis counts as touching it (conservative)
+EIG_FLOOR = 1e-9
+#: drift: a critical drift within this (times 1 + |delta|) of a DC or high-frequency limit value is that limit
+LIMIT_MERGE = 1e-8
+#: drift tracking: frequency intervals are not split below this relative width
+F_RESOLUTION = 1e-12
+#: drift tracking: refinement rounds (each bisects every interval that needs it)
+DRIFT_ROUNDS = 60
+#: relative half-widths (multiples of a resonance's damping ratio) of the extra grid points around each
+#: lightly damped resonance of the source and of the shunts
+_HINT_OFFSETS = np.array([-6.0, -4.0, -3.0, -2.0, -1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0])
+
+
+# ------------------------------------------------------------------------------------ source matrices
+
+
+class PlateSourceMatrix:
+    """``Y_s(s)`` (N x N, S) of patches on a modal plate; build it with :func:`plate_source_matrix`.
+
+    Calling the object, ``Ys(f)``, returns ``Y_s(j 2 pi f)`` of shape ``(f.size, N, N)`` for frequencies ``f``
+    in Hz; :meth:`at` evaluates at complex ``s`` (rad/s). With modal dynamic stiffness
+    ``Delta_i(s) = M (s^2 + 2 zeta Omega_i s + Omega_i^2)`` (plate and residual modes of ``basis``), coupling
+    matrix ``Psi`` (modes x patches), ``Gamma = diag(gamma)`` and the patch stiffness ``K = diag(K_k)``::
+
+        Y_s(s) = s diag(Cp) + s Gamma S (I + K S)^-1 Gamma,     S(s) = Psi^T Delta(s)^-1 Psi
+
+    (the elimination of the modal coordinates from the state-space equations of
+    :class:`shuntcircuit.coupled.LoopModel`; derivation in docs/nyquist_multi.md).
+
+    Attributes
+    ----------
+    basis : ModalBasis
+    Cp, gamma, stiffness : ndarray, shape (N,)
+        Blocked capacitances (F), couplings (N/V), edge-rotation stiffnesses (N/m).
+    zeta : float
+        Viscous modal damping ratio (0 for ``damping="none"``).
+    damping : {"viscous", "none"}
+    """
+
+    def __init__(self, basis: ModalBasis, Cp, gamma, stiffness, zeta: float, damping: str, chunk: int = 2048):
+        self.basis = basis
+        self.Cp = v.readonly(np.asarray(Cp, dtype=float))
+        self.gamma = v.readonly(np.asarray(gamma, dtype=float))
+        self.stiffness = v.readonly(np.asarray(stiffness, dtype=float))
+        self.zeta = float(zeta)
+        self.damping = damping
+        self._chunk = int(chunk)
+        psi = basis.psi
+        apsi = np.abs(psi)
+        keep = np.any(apsi > 1e-12 * float(apsi.max()), axis=1) if apsi.size else np.zeros(0, bool)
+        self._omega = basis.omega[keep]  # modes with psi = 0 on every patch do not contribute
+        p = psi[keep]
+        N = basis.n_patches
+        self._O = (p[:, :, None] * p[:, None, :]).reshape(p.shape[0], N * N) / basis.mass
+
+    @property
+    def n_patches(self) -> int:
+        return self.basis.n_patches
+
+    @property
+    def Cb(self) -> np.ndarray:
+        """High-frequency (blocked) capacitance of each patch, F: ``Y_s -> s diag(Cb)`` as ``s -> infinity``."""
+        return self.Cp
+
+    @property
+    def C_static(self) -> np.ndarray:
+        """Static (bonded) capacitance matrix ``lim Y_s / s`` at ``s -> 0`` (N x N, F), real symmetric."""
+        N = self.n_patches
+        S0 = self.basis.static_compliance()
+        X = np.linalg.solve(np.eye(N) + S0 * self.stiffness[None, :], S0)
+        return np.diag(self.Cp) + self.gamma[:, None] * X * self.gamma[None, :]
+
+    @property
+    def resonances(self) -> tuple[np.ndarray, np.ndarray]:
+        """Natural frequencies (Hz) of the coupled modes and their relative half-widths (the damping ratio):
+        the grid of :func:`nyquist_check_multi` is made dense around them."""
+        z = max(self.zeta, 1e-4)
+        return self._omega / (2.0 * math.pi), np.full(self._omega.size, z)
+
+    def at(self, s) -> np.ndarray:
+        """``Y_s(s)`` (S) at complex frequencies ``s`` (rad/s, any shape; flattened): shape ``(s.size, N, N)``."""
+        s = np.asarray(s, dtype=complex).ravel()
+        N = self.n_patches
+        out = np.empty((s.size, N, N), dtype=complex)
+        Om, z, K, g = self._omega, self.zeta, self.stiffness, self.gamma
+        eye = np.eye(N)[None]
+        idx = np.arange(N)
+        for i0 in range(0, s.size, self._chunk):
+            ss = s[i0:i0 + self._chunk]
+            a = 1.0 / (ss[:, None] ** 2 + 2.0 * z * Om[None, :] * ss[:, None] + Om[None, :] ** 2)
+            S = (a @ self._O).reshape(-1, N, N)
+            if np.any(K):
+                S = np.linalg.solve(eye + S * K[None, None, :], S)  # (I + S K)^-1 S = S (I + K S)^-1
+            Y = ss[:, None, None] * (g[None, :, None] * S * g[None, None, :])
+            Y[:, idx, idx] += ss[:, None] * self.Cp[None, :]
+            out[i0:i0 + self._chunk] = Y
+        return out
+
+    def __call__(self, f) -> np.ndarray:
+        f = v.frequency(f).ravel()
+        return self.at(2j * np.pi * f)
+
+    def __repr__(self) -> str:
+        return (f"PlateSourceMatrix(N={self.n_patches}, modes={self.basis.n_plate}+{self.basis.n_residual}, "
+                f"f_cut={self.basis.f_cut:.6g} Hz, damping={self.damping!r}, zeta={self.zeta:.6g})")
+
+
+def plate_source_matrix(plate: Plate, patches, *, f_cut: float | None = None, Cp=None, gamma=None,
+                        stiffness=None, model: str = "spring", damping: str = "viscous", residual: bool = True,
+                        zeta: float | None = None, basis: ModalBasis | None = None) -> PlateSourceMatrix:
+    """Short-circuit admittance matrix ``Y_s`` of ``patches`` on the simply supported ``plate`` (modal model).
+
+    Same modal basis (:func:`shuntcircuit.coupled.modal_basis`, residual modes included) and the same patch
+    parameters (:func:`shuntcircuit.coupled.patch_parameters`) as :class:`shuntcircuit.coupled.LoopModel`: for
+    the same inputs the zeros of ``det(Y_s + diag(Y_sh))`` are exactly the state-space closed-loop poles.
+
+    Parameters
+    ----------
+    plate : Plate
+    patches : sequence of PatchGeometry or piezo.Patch
+    f_cut : float
+        Modes up to ``f_cut`` (Hz) are retained (the residual modes carry the rest); or give ``basis``.
+    Cp, gamma, stiffness, model
+        Blocked capacitance (F), coupling (N/V), edge-rotation stiffness (N/m), one number or one per patch;
+        defaults and ``model`` ("spring", "paper", "pin-force") as :func:`shuntcircuit.coupled.patch_parameters`.
+    damping : {"viscous", "none"}
+        "viscous" (default): modal damping ratio ``zeta`` (default ``plate.eta / 2``, what the state space
+        uses); "none": undamped (poles on the ``j omega`` axis: for comparisons, not for
+        :func:`nyquist_check_multi`).
+    residual : bool
+        Add the residual modes (default True): exact static (bonded) capacitance, blocked one at high frequency.
+    zeta : float, optional
+        Viscous damping ratio (``damping="viscous"`` only).
+    basis : ModalBasis, optional
+        Use this basis (e.g. ``LoopModel(...).basis``) instead of building one; then ``f_cut`` must be None.
+
+    Returns
+    -------
+    PlateSourceMatrix
+        Callable ``f -> Y_s(j 2 pi f)``, shape ``(f.size, N, N)``, complex, S; its ``Cb`` are the blocked
+        capacitances that :func:`nyquist_check_multi` needs as ``C_source``.
+    """
+    if not isinstance(plate, Plate):
+        raise TypeError(f"plate must be a Plate; got {type(plate).__name__}")
+    if not isinstance(residual, bool | np.bool_):
+        raise TypeError(f"residual must be True or False; got {residual!r}")
+    geoms = _geometries(plate, patches)
+    Cp_a, gamma_a, K_a = patch_parameters(plate, patches, Cp, gamma, stiffness, model)
+    if damping == "viscous":
+        z = plate.eta / 2.0 if zeta is None else v.nonnegative("zeta", zeta)
+    elif damping == "none":
+        if zeta is not None and v.nonnegative("zeta", zeta) != 0.0:
+            raise ValueError(f"zeta must be None or 0 with damping='none'; got zeta={zeta!r}")
+        z = 0.0
+    else:
+        raise ValueError(f"damping must be 'viscous' or 'none'; got {damping!r}")
+    if basis is None:
+        if f_cut is None:
+            raise ValueError("f_cut must be given (Hz, > 0) unless a basis is; got f_cut=None")
+        basis = modal_basis(plate, geoms, f_cut, bool(residual))
+    else:
+        if not isinstance(basis, ModalBasis):
+            raise TypeError(f"basis must be a coupled.ModalBasis; got {type(basis).__name__}")
+        if f_cut is not None:
+            raise ValueError(f"give f_cut or basis, not both; got f_cut={f_cut!r} and a basis")
+        if basis.n_patches != len(geoms):
+            raise ValueError(f"basis must be built for the {len(geoms)} patches; it has {basis.n_patches}")
+    return PlateSourceMatrix(basis, Cp_a, gamma_a, K_a, z, damping)
+
+
+class _FunctionSource:
+    """A source matrix ``f -> (nf, N, N)`` with its blocked capacitances ``Cb`` (F) and, when known, its static
+    capacitance matrix ``C_static`` (F)."""
+
+    def __init__(self, fn, Cb, C_static=None):
+        self._fn = fn
+        self.Cb = v.readonly(Cb)
+        self.n_patches = self.Cb.size
+        if C_static is not None:
+            self.C_static = v.readonly(C_static)
+
+    def __call__(self, f):
+        f = v.frequency(f).ravel()
+        return self._fn(f)
+
+
+def capacitor_source_matrix(C) -> Callable:
+    """``Y_s = s diag(C)`` (S): N capacitors ``C`` (F, each > 0) and no plate, as a source matrix."""
+    C = np.atleast_1d(np.asarray(C, dtype=float)).ravel()
+    if C.size == 0:
+        raise ValueError("C must hold at least one capacitance (F); got an empty array")
+    for c in C:
+        v.positive("C", c, "F")
+    N = C.size
+
+    def fn(f):
+        out = np.zeros((f.size, N, N), dtype=complex)
+        out[:, np.arange(N), np.arange(N)] = 2j * np.pi * f[:, None] * C[None, :]
+        return out
+
+    return _FunctionSource(fn, C, np.diag(C))
+
+
+def diagonal_source_matrix(sources: Sequence[Callable], C_blocked, C_static=None) -> Callable:
+    """``Y_s = diag(Y_s,k)`` (S) from single-patch sources ``f -> Y_s,k`` (decoupled patches).
+
+    ``C_blocked`` (F, one per source): their high-frequency capacitances; ``C_static`` (F, optional): their
+    static capacitances ``lim Y_s,k / s`` (default: estimated by :func:`nyquist_check_multi` at ``f_min``).
+    """
+    sources = list(sources)
+    if not sources or not all(callable(s) for s in sources):
+        raise TypeError("sources must be a non-empty sequence of callables f -> Y_s (S)")
+    N = len(sources)
+    Cb = np.atleast_1d(np.asarray(C_blocked, dtype=float)).ravel()
+    if Cb.size != N:
+        raise ValueError(f"C_blocked must give one capacitance per source ({N}); got {Cb.size}")
+    for c in Cb:
+        v.positive("C_blocked", c, "F")
+
+    def fn(f):
+        out = np.zeros((f.size, N, N), dtype=complex)
+        for k, src in enumerate(sources):
+            out[:, k, k] = np.asarray(src(f), dtype=complex).reshape(f.shape)
+        return out
+
+    if C_static is None:
+        return _FunctionSource(fn, Cb)
+    Cs = np.atleast_1d(np.asarray(C_static, dtype=float)).ravel()
+    if Cs.size != N:
+        raise ValueError(f"C_static must give one capacitance per source ({N}); got {Cs.size}")
+    for c in Cs:
+        v.positive("C_static", c, "F")
+    return _FunctionSource(fn, Cb, np.diag(Cs))
+
+
+# ------------------------------------------------------------------------------------------ shunts
+
+
+@dataclass(frozen=True)
+class _Shunt:
+    num: np.ndarray
+    den: np.ndarray
+    n_rhp_poles: int
+    hidden_rhp: np.ndarray
+    c_inf: float  # lim Y / s at infinity (F)
+    order: int  # r: order of the row at s = 0
+    c0: float  # lim Y / s at 0 when Y(0) = 0 (F), else 0
+    dc_zero: bool  # Y(0) = 0 (row order 1)
+    poles: np.ndarray
+    zeros: np.ndarray
+
+    def Y(self, s):
+        return np.polyval(self.num, s) / np.polyval(self.den, s)
+
+
+def _is_open(shunt) -> bool:
+    return shunt is None or (isinstance(shunt, str) and shunt == "open")
+
+
+def _shunt_data(shunt, k: int) -> _Shunt:
+    if _is_open(shunt):
+        num, den = np.zeros(1), np.ones(1)
+    else:
+        if isinstance(shunt, str):
+            raise ValueError(f"shunts[{k}] must be a OnePort, a (num, den) pair, None or 'open'; got {shunt!r}")
+        try:
+            num, den = shunt_polynomials(shunt)
+        except TypeError as exc:
+            raise TypeError(f"shunts[{k}]: {exc}") from exc
+        except ValueError as exc:
+            raise ValueError(f"shunts[{k}]: {exc}") from exc
+    if num.size > den.size + 1:
+        raise ValueError(f"shunts[{k}] admittance is improper by more than one degree (numerator degree "
+                         f"{num.size - 1}, denominator degree {den.size - 1}): more than a capacitor at high "
+                         "frequency")
+    c_inf = float(num[0] / den[0]) if num.size == den.size + 1 else 0.0
+    if not np.any(num):  # open circuit: Y_sh = 0
+        return _Shunt(num, den, 0, np.zeros(0, complex), 0.0, 1, 0.0, True, np.zeros(0, complex),
+                      np.zeros(0, complex))
+    zr, kz = _roots(num)
+    pr, kp = _roots(den)
+    # common factors of num/den: hidden modes (not seen by the port), as nyquist.nyquist_check
+    scale = max(float(np.max(np.abs(np.concatenate([zr, pr, [1.0]])))), 1.0)
+    hidden, poles, zeros = [], list(pr), []
+    for z in zr:
+        if poles:
+            d = np.abs(np.array(poles) - z)
+            j = int(np.argmin(d))
+            if d[j] <= 1e-7 * max(abs(z), 1e-9 * scale):
+                hidden.append(poles.pop(j))
+                continue
+        zeros.append(z)
+    hidden = np.array(hidden, complex)
+    hidden_rhp = hidden[hidden.real > 1e-9 * np.maximum(np.abs(hidden), 1.0)]
+    poles = np.array(poles, complex)
+    P = int(np.sum(poles.real > 0))
+    m = kz - kp
+    c0 = float(num[num.size - 1 - kz] / den[den.size - 1 - kp]) if m == 1 else 0.0
+    return _Shunt(num, den, P, hidden_rhp, c_inf, 1 if m >= 1 else m, c0, m >= 1, poles, np.array(zeros))
+
+
+def _shunt_list(shunts, N: int) -> list:
+    if _is_open(shunts) or isinstance(shunts, str):
+        return [shunts] * N
+    if isinstance(shunts, tuple) and len(shunts) == 2 and not any(
+            hasattr(x, "admittance_polynomials") or _is_open(x) or isinstance(x, tuple) for x in shunts):
+        return [shunts] * N  # one (num, den) pair for every patch
+    if hasattr(shunts, "admittance_polynomials"):
+        return [shunts] * N
+    if isinstance(shunts, Sequence):
+        shunts = list(shunts)
+        if len(shunts) == 1:
+            return shunts * N
+        if len(shunts) != N:
+            raise ValueError(f"shunts must be one shunt or one per patch ({N}); got {len(shunts)}")
+        return shunts
+    raise TypeError(f"shunts must be a OnePort, a (num, den) pair, or a sequence of them (one per patch); got "
+                    f"{type(shunts).__name__}")
+
+
+# ------------------------------------------------------------------------------------------ result
+
+
+@dataclass(frozen=True)
+class MultiNyquistResult:
+    """Outcome of :func:`nyquist_check_multi`.
+
+    Attributes
+    ----------
+    status : {"stable", "unstable", "marginal", "unresolved"}
+        As :class:`shuntcircuit.nyquist.NyquistResult`.
+    n_rhp_zeros : int
+        ``Z = P - W``: growing loop modes (a complex pair counts 2), conserved-charge zeros at ``s = 0``
+        excluded.
+    n_rhp_poles : int
+        ``P``: RHP poles of all shunts (after removing common factors of each shunt's numerator and denominator).
+    winding : float
+        ``W`` before rounding.
+    hidden_rhp : ndarray
+        RHP roots common to a shunt's numerator and denominator (any of them makes the status "unstable").
+    order_at_zero : int
+        ``sum r_k``: order of ``det F`` at ``s = 0`` removed by the normalisation.
+    orders : tuple of int
+        ``r_k`` per patch.
+    C_total : ndarray
+        ``C_tot,k`` (F) per patch.
+    f : ndarray
+        Frequencies (Hz) of the refined Nyquist grid.
+    H : ndarray
+        Normalised determinant on ``f``.
+    min_abs_H : float
+        Closest approach of ``H`` to the origin.
+    min_sigma : float
+        Smallest singular value of the normalised matrix ``diag(d_k) F`` on the grid (``|H|`` for N = 1): the
+        status is "marginal" when it is below ``tol``.
+    drift_range : tuple of float or None
+        For a stable result (and ``drift=True``): ``(delta_lo, delta_hi)``, ``delta_lo < 0 < delta_hi``: the loop
+        is stable for every common drift ``C_b,k -> C_b,k (1 + delta)`` with ``delta_lo < delta < delta_hi``
+        and has a zero on the ``j omega`` axis (or at 0 or infinity) at each finite bound; ``-inf``/``inf``
+        when unbounded. ``delta_lo <= -1`` means the range reaches non-positive blocked capacitances.
+    drift_frequencies : tuple of float or None
+        Frequencies (Hz) where the bounds are attained: 0 for the DC limit, ``inf`` for the high-frequency
+        limit, ``nan`` for an unbounded side.
+    drift_crossings : ndarray, shape (n, 2)
+        The located real-axis crossings of the eigenvalue loci of ``Phi`` as rows ``(f Hz, delta)``, limits
+        included (DC at f = 0, high frequency at f = inf). Crossings that cannot tighten the range are not
+        all located.
+    notes : tuple of str
+    """
+
+    status: str
+    n_rhp_zeros: int
+    n_rhp_poles: int
+    winding: float
+    hidden_rhp: np.ndarray
+    order_at_zero: int
+    orders: tuple
+    C_total: np.ndarray
+    f: np.ndarray
+    H: np.ndarray
+    min_abs_H: float
+    min_sigma: float
+    drift_range: tuple | None = None
+    drift_frequencies: tuple | None = None
+    drift_crossings: np.ndarray | None = None
+    notes: tuple = ()
+
+    @property
+    def stable(self) -> bool:
+        return self.status == "stable"
+
+    @property
+    def n_patches(self) -> int:
+        return len(self.orders)
+
+
+# ------------------------------------------------------------------------------------------ check
+
+
+def _int_param(name, value, lo):
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < lo:
+        raise ValueError(f"{name} must be an integer >= {lo}; got {value!r}")
+    return int(value)
+
+
+def _hint_points(f0, width, f_min, f_max, spacing) -> np.ndarray:
+    """Extra grid points around the resonances ``f0`` (Hz) whose relative half-width is below twice the
+    relative grid ``spacing`` (the others are resolved by the log grid)."""
+    f0 = np.asarray(f0, dtype=float).ravel()
+    width = np.broadcast_to(np.asarray(width, dtype=float), f0.shape)
+    ok = (np.isfinite(f0) & (f0 > f_min) & (f0 < f_max) & np.isfinite(width) & (width > 0)
+          & (width < 2.0 * spacing))
+    if not np.any(ok):
+        return np.zeros(0)
+    pts = (f0[ok, None] * (1.0 + width[ok, None] * _HINT_OFFSETS[None, :])).ravel()
+    return pts[(pts > f_min) & (pts < f_max)]
+
+
+def nyquist_check_multi(source_matrix, shunts, f_max: float, *, C_source=None, f_min: float = 1e-3,
+                        n_points: int = 4000, max_refine: int = 12, tol: float = 1e-9,
+                        drift: bool = True) -> MultiNyquistResult:
+    """Count the growing modes of N patches (source matrix ``Y_s``) shunted by ``shunts``, and their drift range.
+
+    Parameters
+    ----------
+    source_matrix : callable
+        ``f -> Y_s(j 2 pi f)``, shape ``(f.size, N, N)``, complex, S, vectorised over frequencies in Hz (e.g.
+        :func:`plate_source_matrix`, :func:`capacitor_source_matrix`, :func:`diagonal_source_matrix`). Must
+        have no DC path (``Y_s(0) = 0``), no poles in ``Re s >= 0`` (passive, causal, damped) and tend to
+        ``j 2 pi f diag(C_source)``. Optional attributes used when present: ``Cb`` (default ``C_source``),
+        ``C_static`` (``lim Y_s/s`` at 0, N x N, F; the DC limit of the drift; estimated at ``f_min``
+        otherwise), ``resonances`` (``(f0 Hz, relative half-width)``: the grid is made dense there).
+    shunts : OnePort, (num, den), None/"open", or a sequence of them (one per patch)
+        Shunt admittances, polynomials in ``s`` (rad/s, highest power first); one shunt is used on every patch.
+    f_max : float
+        Highest frequency of the grid, Hz (``H`` must be back near 1 there; checked).
+    C_source : float or sequence, optional
+        Blocked (high-frequency) capacitance of each patch, F (> 0); default ``source_matrix.Cb``.
+    f_min : float
+        Lowest frequency, Hz (``H`` must be near its real DC value there; checked).
+    n_points : int
+        Initial log-spaced grid (>= 100), refined (up to ``max_refine`` bisections) until the phase of ``H``
+        changes by less than ``nyquist.MAX_STEP`` rad between neighbours.
+    max_refine : int
+        Refinement rounds of the Nyquist grid (>= 0).
+    tol : float
+        A smallest singular value of the normalised matrix ``diag(d_k) F`` below this (``|H|`` for one patch)
+        counts as a loop zero on the axis ("marginal"); > 0.
+    drift : bool
+        Compute ``drift_range`` for a stable result (default True).
+
+    Returns
+    -------
+    MultiNyquistResult
+
+    Notes
+    -----
+    **Drift range.** With ``C_b,k -> C_b,k (1 + delta)`` the loop matrix is ``F + delta s diag(C_b)``; as
+    ``delta`` moves from 0, ``Z`` can change only when a zero of ``det`` crosses the ``j omega`` axis, i.e.
+    at a real ``omega`` where ``det(Phi(omega) + delta I) = 0``: ``-delta`` is a *real* eigenvalue of
+    ``Phi = diag(1/(s C_b)) F`` (conjugate symmetry covers ``omega < 0``). So every real-axis crossing of an
+    eigenvalue locus of ``Phi(omega)``, ``0 < omega < infinity``, at real part ``x`` gives a critical drift
+    ``delta = -x``; the limits add ``omega -> infinity`` (``Phi -> diag(C_tot,k / C_b,k)``: a zero through
+    infinity) and ``omega -> 0`` (patches with ``Y_sh,k(0) = 0``: the eigenvalues of
+    ``diag(1/C_b) (C_static + diag(c_k))`` on that subset, ``c_k = lim Y_sh,k/s``; a zero through the origin;
+    the other patches' eigenvalues go to infinity). The range is bounded by the critical values nearest 0 on
+    each side.
+
+    The loci are tracked interval by interval on the Nyquist grid (no global ordering is needed): the
+    eigenvalues at the two ends of each interval are paired by minimum total distance (nearest neighbours,
+    Hungarian assignment where those are not a permutation). A pair whose imaginary part changes sign is a
+    crossing: its frequency is bisected (re-pairing at every midpoint) to a relative width ``F_RESOLUTION`` and
+    ``x`` interpolated at ``Im = 0``. Without a sign change, a hidden double crossing would need the locus to
+    leave its chord by more than its distance to the real axis, so an interval is bisected (in log frequency)
+    while that distance is below ``DEV_FACTOR`` times the locus' deviation from the chord of its neighbours
+    (second difference), while a move exceeds ``EIG_JUMP (1 + |lambda|)``, or while the pairing is ambiguous
+    (move above ``EIG_STEP`` times the distance to the nearest other eigenvalue) near the axis. Deviations
+    below ``EIG_FLOOR (1 + |lambda|)`` are not refined: a locus that close to the axis is counted as touching it
+    (conservative by about that much). Only intervals whose eigenvalues could still tighten the current bounds
+    are refined or bisected. Critical values within ``LIMIT_MERGE`` of a limit value are attributed to the
+    limit (a locus that runs into its limit along the real axis). The method assumes, like the winding count,
+    that the loci are resolved by the grid at the scale of their curvature (aliasing of a whole excursion
+    between two grid points is not detected) and that ``f_min``/``f_max`` are in the asymptotic ranges.
+    """
+    if not callable(source_matrix):
+        raise TypeError(f"source_matrix must be a callable f -> Y_s (S, shape (nf, N, N)); got "
+                        f"{type(source_matrix).__name__}")
+    f_max = v.positive("f_max", f_max, "Hz")
+    f_min = v.positive("f_min", f_min, "Hz")
+    if not f_min < f_max:
+        raise ValueError(f"f_min must be < f_max; got f_min={f_min!r} Hz, f_max={f_max!r} Hz")
+    n_points = _int_param("n_points", n_points, 100)
+    max_refine = _int_param("max_refine", max_refine, 0)
+    tol = v.positive("tol", tol)
+    if not isinstance(drift, bool | np.bool_):
+        raise TypeError(f"drift must be True or False; got {drift!r}")
+    if getattr(source_matrix, "damping", None) == "none":
+        raise ValueError("source_matrix is undamped (damping='none'): its poles lie on the j omega axis, where the "
+                         "argument principle needs an indented contour; use damping='viscous'")
+
+    def source(f):
+        Y = np.array(source_matrix(f), dtype=complex)
+        if Y.ndim != 3 or Y.shape[0] != f.size or Y.shape[1] != Y.shape[2]:
+            raise ValueError(f"source_matrix must return an array of shape (nf, N, N) for nf = {f.size} "
+                             f"frequencies; got shape {Y.shape}")
+        return Y
+
+    N = source(np.array([f_min])).shape[1]
+    if C_source is None:
+        C_source = getattr(source_matrix, "Cb", None)
+        if C_source is None:
+            raise ValueError("C_source must be given (blocked capacitance per patch, F) when source_matrix has no "
+                             "Cb attribute; got C_source=None")
+    Cb = np.atleast_1d(np.asarray(C_source, dtype=float)).ravel()
+    if Cb.size == 1:
+        Cb = np.full(N, float(Cb[0]))
+    if Cb.size != N:
+        raise ValueError(f"C_source must be one capacitance or one per patch ({N}); got {Cb.size} values")
+    for c in Cb:
+        v.positive("C_source", c, "F")
+    sh = [_shunt_data(s, k) for k, s in enumerate(_shunt_list(shunts, N))]
+
+    P = sum(s.n_rhp_poles for s in sh)
+    hidden_rhp = np.concatenate([s.hidden_rhp for s in sh]) if sh else np.zeros(0, complex)
+    Ctot = Cb + np.array([s.c_inf for s in sh])
+    for k in range(N):
+        if abs(Ctot[k]) <= 1e-12 * Cb[k]:
+            raise ValueError(f"C_source + the high-frequency capacitance of shunts[{k}] is zero ({Cb[k]:.6g} F + "
+                             f"{sh[k].c_inf:.6g} F): the loop has no capacitive limit; the check needs one")
+    r = np.array([s.order for s in sh])
+    a = 2.0 * math.pi * math.sqrt(f_min * f_max)
+
+    def F_of(f):
+        s = 2j * np.pi * f
+        F = source(f)
+        for k, s_k in enumerate(sh):
+            F[:, k, k] += s_k.Y(s)
+        return F
+
+    def H_of(f, F):
+        s = 2j * np.pi * f
+        d = (s[:, None] + a) ** (r[None, :] - 1) / (Ctot[None, :] * s[:, None] ** r[None, :])
+        return np.linalg.det(d[:, :, None] * F)
+
+    # grid: log-spaced, dense around the source's resonances and the shunts' lightly damped poles and zeros
+    f = np.geomspace(f_min, f_max, n_points)
+    spacing = math.log(f_max / f_min) / (n_points - 1)
+    extra = [f]
+    res = getattr(source_matrix, "resonances", None)
+    if res is not None:
+        extra.append(_hint_points(res[0], res[1], f_min, f_max, spacing))
+    for s_k in sh:
+        pz = np.concatenate([s_k.poles, s_k.zeros])
+        pz = pz[np.abs(pz) > 0]
+        extra.append(_hint_points(np.abs(pz) / (2 * math.pi), np.abs(pz.real) / np.abs(pz), f_min, f_max,
+                                  spacing))
+    f = np.unique(np.concatenate(extra))
+    F = F_of(f)
+    H = H_of(f, F)
+    notes = []
+    for _ in range(max_refine):
+        step = np.abs(np.angle(H[1:] / H[:-1]))
+        bad = np.flatnonzero(step > MAX_STEP)
+        if bad.size == 0:
+            break
+        fm = np.sqrt(f[bad] * f[bad + 1])
+        Fm = F_of(fm)
+        f = np.insert(f, bad + 1, fm)
+        F = np.insert(F, bad + 1, Fm, axis=0)
+        H = np.insert(H, bad + 1, H_of(fm, Fm))
+    else:
+        if np.any(np.abs(np.angle(H[1:] / H[:-1])) > MAX_STEP):
+            notes.append(f"phase steps above {MAX_STEP} rad remain after {max_refine} refinements")
+    ph = np.unwrap(np.angle(H))
+    start = 0.0 if H[0].real > 0 else math.pi
+    if abs(math.remainder(float(ph[0]) - start, 2 * math.pi)) > END_TOL:
+        notes.append(f"H(f_min) = {H[0]:.4g} is not near the real axis: lower f_min")
+    if abs(float(np.angle(H[-1]))) > END_TOL or abs(H[-1] - 1.0) > 0.5:
+        notes.append(f"H(f_max) = {H[-1]:.4g} is not near 1: raise f_max")
+    total = (ph[-1] - ph[0]) + math.remainder(float(ph[0]) - start, 2 * math.pi) - float(np.angle(H[-1]))
+    W = total / math.pi
+    Z = P - int(round(W))
+    min_abs = float(np.min(np.abs(H)))
+    # distance of the normalised matrix to singularity (|H| itself for N = 1): "marginal" below tol
+    d_all = (2j * np.pi * f[:, None] + a) ** (r[None, :] - 1) / (Ctot[None, :] * (2j * np.pi * f[:, None])
+                                                                  ** r[None, :])
+    min_sigma = float(np.min(np.linalg.svd(d_all[:, :, None] * F, compute_uv=False)[:, -1]))
+    if abs(W - round(W)) > 0.05:
+        notes.append(f"winding {W:.4f} is not close to an integer")
+    if notes:
+        status = "unresolved"
+    elif min_sigma < tol:
+        status = "marginal"
+    elif Z > 0 or hidden_rhp.size:
+        status = "unstable"
+    else:
+        status = "stable"
+    if Z < 0:
+        notes.append(f"negative count Z = {Z}: the source has RHP poles or the assumptions do not hold")
+        status = "unresolved"
+
+    drift_range = drift_freqs = crossings = None
+    if drift and status == "stable":
+        C_static = getattr(source_matrix, "C_static", None)
+        if C_static is None:
+            w0 = 2 * math.pi * f[0]
+            C_static = np.real(source(f[:1])[0] / (1j * w0))
+        C_static = np.asarray(C_static, dtype=float)
+        if C_static.shape != (N, N) or not np.all(np.isfinite(C_static)):
+            raise ValueError(f"source_matrix.C_static must be a finite ({N}, {N}) array (F); got shape "
+                             f"{C_static.shape}")
+        drift_range, drift_freqs, crossings, dnotes = _drift_range(f, F, Cb, Ctot, sh, C_static, F_of)
+        notes.extend(dnotes)
+    return MultiNyquistResult(status=status, n_rhp_zeros=Z, n_rhp_poles=P, winding=float(W),
+                              hidden_rhp=v.readonly(hidden_rhp), order_at_zero=int(r.sum()),
+                              orders=tuple(int(x) for x in r), C_total=v.readonly(Ctot), f=v.readonly(f),
+                              H=v.readonly(H), min_abs_H=min_abs, min_sigma=min_sigma, drift_range=drift_range,
+                              drift_frequencies=drift_freqs,
+                              drift_crossings=None if crossings is None else v.readonly(crossings),
+                              notes=tuple(notes))
+
+
+# ------------------------------------------------------------------------------------------ drift
+
+
+def _eigs(f, F, Cb):
+    s = 2j * np.pi * f
+    return np.linalg.eigvals(F / (s[:, None, None] * Cb[None, :, None]))
+
+
+def _pair(Ea, Eb, with_index=False):
+    """``Eb`` reordered so that ``Eb[:, j]`` is the partner of ``Ea[:, j]`` (minimum total distance; Hungarian
+    assignment where the nearest neighbours do not form a permutation), and optionally the indices."""
+    n, N = Ea.shape
+    if N == 1:
+        return (Eb, np.zeros((n, 1), dtype=int)) if with_index else Eb
+    D = np.abs(Eb[:, None, :] - Ea[:, :, None])  # D[i, j, k] = |Eb_k - Ea_j|
+    idx = np.argmin(D, axis=2)
+    perm_ok = np.all(np.sort(idx, axis=1) == np.arange(N)[None, :], axis=1)
+    for i in np.flatnonzero(~perm_ok):
+        idx[i] = linear_sum_assignment(D[i])[1]
+    out = np.take_along_axis(Eb, idx, axis=1)
+    return (out, idx) if with_index else out
+
+
+def _deviation(f, E, idx):
+    """Distance of each eigenvalue from the chord of its partners at the neighbouring grid points (the second
+    difference in log frequency; the ends take their neighbour's value), shape of ``E``."""
+    n, N = E.shape
+    dev = np.zeros(E.shape)
+    if n < 3:
+        return dev
+    inv = np.argsort(idx, axis=1)  # partner at i of eigenvalue k at i + 1
+    nxt = np.take_along_axis(E[2:], idx[1:], axis=1)  # partners at i + 1 of the eigenvalues at i (i = 1..n-2)
+    prv = np.take_along_axis(E[:-2], inv[:-1], axis=1)  # partners at i - 1
+    t = np.log(f)
+    w = ((t[1:-1] - t[:-2]) / (t[2:] - t[:-2]))[:, None]
+    dev[1:-1] = np.abs(E[1:-1] - (prv + (nxt - prv) * w))
+    dev[0] = np.take_along_axis(dev[1:2], inv[:1], axis=1)[0]
+    dev[-1] = np.take_along_axis(dev[-2:-1], idx[-1:], axis=1)[0]
+    return dev
+
+
+def _separation(E):
+    """Distance of each eigenvalue to the nearest other one (inf for N = 1)."""
+    N = E.shape[1]
+    if N == 1:
+        return np.full(E.shape, np.inf)
+    D = np.abs(E[:, :, None] - E[:, None, :])
+    D[:, np.arange(N), np.arange(N)] = np.inf
+    return D.min(axis=2)
+
+
+def _key(fc, x):
+    return (round(math.log(float(fc)), 8), round(float(x), 8))
+
+
+def _drift_range(f, F, Cb, Ctot, sh, C_static, F_of):
+    """Drift range ``(delta_lo, delta_hi)``, the frequencies of its bounds, the crossings, notes."""
+    notes = []
+    N = Cb.size
+    # limits: omega -> infinity (a zero through infinity) and omega -> 0 (a zero through the origin)
+    cands = [(math.inf, -float(Ctot[k] / Cb[k])) for k in range(N)]
+    A = np.array([s.dc_zero for s in sh])
+    if np.any(A):
+        Mx = C_static[np.ix_(A, A)] + np.diag([s.c0 for s in sh if s.dc_zero])
+        lam0 = np.linalg.eigvals(Mx / Cb[A][:, None])
+        if np.max(np.abs(lam0.imag)) > 1e-9 * max(1.0, float(np.max(np.abs(lam0)))):
+            notes.append("the DC limit of Phi has complex eigenvalues (C_static not symmetric?)")
+        cands += [(0.0, -float(x)) for x in lam0.real]
+
+    def bounds(cs):
+        lo, hi, flo, fhi = -math.inf, math.inf, math.nan, math.nan
+        for fc, d in cs:
+            if 0 < d < hi:
+                hi, fhi = d, fc
+            elif lo < d < 0:
+                lo, flo = d, fc
+        return lo, hi, flo, fhi
+
+    E = _eigs(f, F, Cb)
+    found: dict = {}
+    touched: dict = {}
+    cache: dict = {}
+    resolved = False
+    for _ in range(DRIFT_ROUNDS):
+        used = bounds(cands + list(found.values()) + list(touched.values()))
+        lo, hi = used[0], used[1]
+        touched = {}  # touches are re-evaluated on every grid (refinement can resolve them)
+        x_lo, x_hi = -hi, -lo  # the eigenvalue real parts that would tighten the range
+        Ea, (Eb, idx) = E[:-1], _pair(E[:-1], E[1:], with_index=True)
+        ya, yb = Ea.imag, Eb.imag
+        m = np.abs(Eb - Ea)
+        scale = 1.0 + np.maximum(np.abs(Ea), np.abs(Eb))
+        relevant = ((np.minimum(Ea.real, Eb.real) - m < x_hi) & (np.maximum(Ea.real, Eb.real) + m > x_lo))
+        cross = (ya == 0) | (ya * yb < 0)
+        narrow = (f[1:] / f[:-1] - 1.0 < F_RESOLUTION)[:, None]
+        floor = EIG_FLOOR * scale
+        dev = _deviation(f, E, idx)
+        dev_int = np.maximum(dev[:-1], np.take_along_axis(dev[1:], idx, axis=1))
+        ymin = np.minimum(np.abs(ya), np.abs(yb))
+        sep = _separation(E)[:-1]
+        amb = m > EIG_STEP * sep  # the pairing may be wrong: the true move is at most m + sep
+        # a hidden double crossing needs the locus to leave its chord by more than the distance to the axis
+        curved = ~cross & (ymin <= DEV_FACTOR * dev_int)
+        near_amb = ~cross & amb & (m + sep > EIG_STEP * ymin)
+        jump = m > EIG_JUMP * scale
+        refine = relevant & ~narrow & (
+            (curved & (dev_int > floor)) | (near_amb & (m > floor)) | jump | (cross & amb & (m > floor)))
+        # crossings (ambiguous pairings are refined first): bisected once (cached per grid interval and
+        # eigenvalue), the bracket is not added to the grid
+        cr = relevant & cross & ~(amb & (m > floor) & ~narrow)
+        todo = []
+        for i, j in zip(*np.nonzero(cr), strict=True):
+            key = (float(f[i]), float(f[i + 1]), j)
+            if key in cache:
+                fc, x = cache[key]
+                found[_key(fc, x)] = (fc, -x)
+            elif ya[i, j] == 0:
+                cache[key] = (float(f[i]), float(Ea[i, j].real))
+                found[_key(f[i], Ea[i, j].real)] = (float(f[i]), -float(Ea[i, j].real))
+            else:
+                todo.append((i, j))
+        if todo:
+            ii, jj = (np.array(t) for t in zip(*todo, strict=True))
+            fa, fb = f[ii].copy(), f[ii + 1].copy()
+            Sa, ua, ub = E[ii].copy(), Ea[ii, jj].copy(), Eb[ii, jj].copy()
+            while True:
+                act = np.flatnonzero((fb / fa - 1.0 >= F_RESOLUTION) & (ua.imag != 0) & (ub.imag != 0))
+                if act.size == 0:
+                    break
+                fm = np.sqrt(fa[act] * fb[act])
+                Em = _eigs(fm, F_of(fm), Cb)
+                Em_p = _pair(Sa[act], Em)
+                um = Em_p[np.arange(act.size), jj[act]]
+                same = np.sign(um.imag) == np.sign(ua[act].imag)
+                left, right = act[same], act[~same]
+                fa[left], Sa[left], ua[left] = fm[same], Em_p[same], um[same]
+                fb[right], ub[right] = fm[~same], um[~same]
+            for q, (i, j) in enumerate(todo):
+                y1, y2 = ua[q].imag, ub[q].imag
+                t = 0.0 if y1 == 0 else (1.0 if y2 == 0 else y1 / (y1 - y2))
+                fc = float(fa[q] * (fb[q] / fa[q]) ** t)
+                x = float(ua[q].real + t * (ub[q].real - ua[q].real))
+                if max(abs(y1), abs(y2)) > 1e-6 * (1.0 + abs(ua[q])):
+                    notes.append(f"drift: a locus of Phi jumps across the real axis near {fc:.6g} Hz (pairing "
+                                 "ambiguous); counted as a crossing (conservative)")
+                cache[(float(f[i]), float(f[i + 1]), j)] = (fc, x)
+                found[_key(fc, x)] = (fc, -x)
+        touch = relevant & ((curved & ((dev_int <= floor) | narrow)) | (near_amb & ((m <= floor) | narrow)))
+        for i, j in zip(*np.nonzero(touch), strict=True):
+            e = Ea[i, j] if abs(ya[i, j]) <= abs(yb[i, j]) else Eb[i, j]
+            touched[_key(f[i], e.real)] = (float(f[i]), -float(e.real))
+        new_f, new_F, new_E = [], [], []
+        ir = np.flatnonzero(np.any(refine, axis=1))
+        if ir.size:
+            fm = np.sqrt(f[ir] * f[ir + 1])
+            Fm = F_of(fm)
+            new_f.append(fm)
+            new_F.append(Fm)
+            new_E.append(_eigs(fm, Fm, Cb))
+        now = bounds(cands + list(found.values()) + list(touched.values()))
+        if not new_f and now[:2] == used[:2]:
+            resolved = True  # nothing to refine, and the bounds that decided relevance are the final ones
+            break
+        if not new_f:
+            continue
+        fn = np.concatenate(new_f)
+        Fn = np.concatenate(new_F)
+        En = np.concatenate(new_E)
+        f_all = np.concatenate([f, fn])
+        order = np.argsort(f_all, kind="stable")
+        f_all = f_all[order]
+        keep = np.concatenate([[True], np.diff(f_all) > 0])
+        f = f_all[keep]
+        F = np.concatenate([F, Fn])[order][keep]
+        E = np.concatenate([E, En])[order][keep]
+    if not resolved:
+        notes.append(f"drift: eigenvalue loci of Phi not resolved after {DRIFT_ROUNDS} rounds; the range may be "
+                     "too wide")
+    # the loci must be near their limits at the ends of the grid
+    lim_inf = Ctot / Cb
+    Eend = _pair(lim_inf[None, :].astype(complex), E[-1:])[0]
+    if np.any(np.abs(Eend - lim_inf) > 0.05 * (1.0 + np.abs(lim_inf))):
+        notes.append("drift: eigenvalues of Phi at f_max are not near their limits C_tot/C_b: raise f_max")
+    # a locus that runs into its DC or high-frequency limit along the real axis touches it at every grid point
+    # near the end: candidates within LIMIT_MERGE of a limit value are attributed to that limit
+    lim = np.array([d for _, d in cands])
+    extra = [(fc, d) for fc, d in list(found.values()) + list(touched.values())
+             if not np.any(np.abs(lim - d) <= LIMIT_MERGE * (1.0 + abs(d)))]
+    allc = cands + extra
+    lo, hi, flo, fhi = bounds(allc)
+    if any(d == 0.0 for _, d in allc):
+        notes.append("drift: a critical drift at delta = 0 (the loop is on the margin)")
+    crossings = np.array(sorted(allc, key=lambda t: (t[0], t[1])), dtype=float).reshape(-1, 2)
+    return (lo, hi), (flo, fhi), crossings, notes

@@ -1,0 +1,400 @@
+"""N-patch argument principle (shuntcircuit.nyquist_multi) against the state space, closed forms and polynomials.
+
+Expected values come from independent routes: the eigenvalues of ``coupled.LoopModel`` (same modal basis),
+``nyquist.nyquist_check`` (one patch), ``coupled.source_admittance`` / a dense solve (the source matrix), the
+roots of characteristic polynomials and the Routh-Hurwitz bounds of capacitor-only loops (drift).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from shuntcircuit import coupled
+from shuntcircuit.circuits import realise
+from shuntcircuit.circuits.oneport import C, R
+from shuntcircuit.circuits.topologies import eq38
+from shuntcircuit.nyquist import nyquist_check
+from shuntcircuit.nyquist_multi import (
+    capacitor_source_matrix,
+    diagonal_source_matrix,
+    nyquist_check_multi,
+    plate_source_matrix,
+)
+
+EQ38_856 = dict(Ro=5332.859150079084, Lo1=4.14016767377089, Co=-2.4097488222754274e-08,
+                Lo2=0.30675706732785596, Cn=-1.1828197065582645e-07)
+F_CUT = 400.0  # Hz: 93 plate modes + residual modes on the benchmark, eigenvalues in ~0.03 s for six patches
+CP = 100e-9
+
+
+@pytest.fixture(scope="module")
+def bench():
+    from shuntcircuit.config import benchmark_config
+
+    cfg = benchmark_config()
+    return cfg.plate, cfg.piezo_patches()
+
+
+@pytest.fixture(scope="module")
+def models(bench):
+    """(LoopModel, PlateSourceMatrix) on the same basis, for the first N benchmark patches."""
+    plate, patches = bench
+    cache = {}
+
+    def get(N):
+        if N not in cache:
+            cache[N] = (coupled.LoopModel(plate, patches[:N], f_cut=F_CUT),
+                        plate_source_matrix(plate, patches[:N], f_cut=F_CUT))
+        return cache[N]
+
+    return get
+
+
+@pytest.fixture(scope="module")
+def built():
+    return realise(eq38(**EQ38_856), A0=1e5, GBW=1e6)
+
+
+def _c_lf(bench):
+    plate, patches = bench
+    return patches[0].capacitance_bonded(plate)
+
+
+def _growing(model, shunts, Cp=None):
+    """Eigenvalues with Re > 0 of the state space, the conserved-charge zero poles excluded (one per shunt with
+    Y_sh(0) = 0, the smallest ones, as designs.stability_margin does)."""
+    P = model.poles(shunts, Cp=Cp)
+    n_neutral = sum(int(s.admittance_polynomials()[0][-1] == 0.0) for s in shunts)
+    order = np.argsort(np.abs(P))
+    assert np.all(np.abs(P[order[:n_neutral]]) <= 1e-9 * np.abs(P).max())
+    keep = np.ones(P.size, dtype=bool)
+    keep[order[:n_neutral]] = False
+    return int(np.sum(P[keep].real > 0))
+
+
+def _cases(bench, Cb, N):
+    c_lf = _c_lf(bench)
+    par = lambda a: C(-a * Cb) | R(1e4)  # noqa: E731
+    ser = lambda b: R(100.0) + C(-b * c_lf)  # noqa: E731
+    return {
+        "parallel 0.9": [par(0.9)] * N,
+        "parallel 1.05": [par(1.05)] * N,
+        "series 1.05": [ser(1.05)] * N,
+        "series 0.95": [ser(0.95)] * N,
+        "mixed stable": [par(0.9) if k % 2 == 0 else ser(1.05) for k in range(N)],
+        "mixed, one unstable": [par(0.85 + 0.01 * k) for k in range(N - 1)] + [ser(0.97)],
+        "eq38 ideal": [eq38(**EQ38_856)] * N,
+    }
+
+
+# ----------------------------------------------------------------------------------- source matrix
+
+
+@pytest.mark.parametrize("damping", ["viscous", "none"])
+def test_single_patch_source_matches_source_admittance(bench, damping):
+    # N = 1: coupled.source_admittance (piezo.Electromechanics' spring formula) on the modal Y_L of the same
+    # basis, written out here
+    plate, patches = bench
+    Ys = plate_source_matrix(plate, [patches[0]], f_cut=F_CUT, damping=damping)
+    b = Ys.basis
+    zeta = plate.eta / 2 if damping == "viscous" else 0.0
+    f = np.array([3.3, 47.1, 199.7, 1234.5, 8000.0, 5e4])
+    s = 2j * np.pi * f[:, None]
+    YL = s[:, 0] * np.sum(b.psi[:, 0] ** 2 / (b.mass * (s**2 + 2 * zeta * b.omega * s + b.omega**2)), axis=1)
+    ref = coupled.source_admittance(plate, patches[0], f, float(Ys.Cp[0]), float(Ys.gamma[0]),
+                                    float(Ys.stiffness[0]), Y_L=YL)
+    got = Ys(f)
+    assert got.shape == (f.size, 1, 1)
+    assert np.max(np.abs(got[:, 0, 0] - ref) / np.abs(ref)) < 1e-12
+    # the limits: blocked capacitance at high frequency, the bonded one (independent static formula) at DC
+    assert Ys.Cb[0] == pytest.approx(patches[0].electromechanics(plate).capacitance_blocked, rel=1e-12)
+    assert Ys.C_static[0, 0] == pytest.approx(patches[0].capacitance_bonded(plate), rel=1e-9)
+    assert Ys(1e9)[0, 0, 0].imag / (2 * np.pi * 1e9) == pytest.approx(Ys.Cb[0], rel=1e-6)
+    assert Ys(1e-4)[0, 0, 0].imag / (2 * np.pi * 1e-4) == pytest.approx(Ys.C_static[0, 0], rel=1e-9)
+
+
+def test_source_matrix_matches_dense_modal_solve(bench):
+    # Y_s = s Cp + s Gamma Psi^T (Delta + Psi K Psi^T)^-1 Psi Gamma by a dense solve in modal coordinates (no
+    # Woodbury), at complex s too
+    plate, patches = bench
+    Ys = plate_source_matrix(plate, patches[:3], f_cut=F_CUT)
+    b = Ys.basis
+    G, K = np.diag(Ys.gamma), np.diag(Ys.stiffness)
+    s = np.array([2j * np.pi * 31.0, 2j * np.pi * 777.0, -50.0 + 2j * np.pi * 120.0, 300.0 + 2e4j])
+    got = Ys.at(s)
+    for k, sk in enumerate(s):
+        Dl = np.diag(b.mass * (sk**2 + 2 * Ys.zeta * b.omega * sk + b.omega**2)) + b.psi @ K @ b.psi.T
+        ref = sk * np.diag(Ys.Cp) + sk * G @ (b.psi.T @ np.linalg.solve(Dl, b.psi)) @ G
+        assert np.max(np.abs(got[k] - ref)) < 1e-10 * np.max(np.abs(ref))
+        assert np.max(np.abs(got[k] - got[k].T)) < 1e-12 * np.max(np.abs(ref))  # reciprocity
+
+
+def test_det_vanishes_at_the_state_space_poles(bench):
+    # every closed-loop eigenvalue (but the conserved-charge zero and the modes with psi = 0 on every patch,
+    # which do not reach the ports) makes Y_s + diag(Y_sh) singular
+    plate, patches = bench
+    model = coupled.LoopModel(plate, patches[:3], f_cut=100.0)
+    Ys = plate_source_matrix(plate, patches[:3], basis=model.basis)
+    Cb, c_lf = float(Ys.Cb[0]), _c_lf(bench)
+    shunts = [C(-0.9 * Cb) | R(1e4), R(100.0) + C(-1.05 * c_lf), C(-0.8 * Cb) | R(3e3)]
+    polys = [s.admittance_polynomials() for s in shunts]
+    apsi = np.abs(model.basis.psi)
+    free = model.basis.omega[~np.any(apsi > 1e-12 * apsi.max(), axis=1)]
+    ratios = []
+    for p in model.poles(shunts):
+        if abs(p) < 1e-6 or (free.size and np.min(np.abs(abs(p) - free)) < 1e-9 * abs(p)):
+            continue
+        F = Ys.at(p)[0] + np.diag([np.polyval(n, p) / np.polyval(d, p) for n, d in polys])
+        sv = np.linalg.svd(F, compute_uv=False)
+        ratios.append(sv[-1] / sv[0])
+    assert len(ratios) >= 40
+    assert max(ratios) < 1e-7
+
+
+# ------------------------------------------------------------------------------------------ counts
+
+
+@pytest.mark.parametrize("case", ["parallel 0.9", "parallel 1.05", "series 1.05", "series 0.95", "eq38 ideal",
+                                  "built"])
+def test_single_patch_agrees_with_nyquist_check(bench, models, built, case):
+    _, Ys = models(1)
+    Cb = float(Ys.Cb[0])
+    shunt = built if case == "built" else _cases(bench, Cb, 1)[case][0]
+    r1 = nyquist_check(lambda f: Ys(f)[:, 0, 0], shunt, 1e8, C_source=Cb)
+    rm = nyquist_check_multi(Ys, [shunt], 1e8)
+    assert not r1.notes and not rm.notes
+    assert (rm.n_rhp_zeros, rm.n_rhp_poles, rm.status) == (r1.n_rhp_zeros, r1.n_rhp_poles, r1.status)
+    assert rm.winding == pytest.approx(r1.winding, abs=1e-6)
+    assert rm.order_at_zero == r1.order_at_zero
+
+
+@pytest.mark.parametrize("N", [2, 3, 4, 6])
+def test_counts_match_state_space_eigenvalues(bench, models, N):
+    model, Ys = models(N)
+    seen = set()
+    for name, shunts in _cases(bench, float(Ys.Cb[0]), N).items():
+        r = nyquist_check_multi(Ys, shunts, 1e8, drift=False)
+        expected = _growing(model, shunts)
+        assert not r.notes, (name, r.notes)
+        assert r.n_rhp_zeros == expected, (name, r.winding)
+        assert r.status == ("unstable" if expected else "stable"), name
+        seen.add(expected > 0)
+    assert seen == {True, False}
+
+
+def test_as_built_two_patches_match_state_space(bench, models, built):
+    # as built (NICs with single-pole op-amps): at this cut-off the residual modes give the loop growing pairs
+    # (an artefact of the truncation, docs/stable_designs.md) at Cp x 0.98; the count must still agree
+    model, Ys = models(2)
+    counts = []
+    for scale in (1.0, 0.98):
+        Cp = Ys.Cp * scale
+        src = plate_source_matrix(bench[0], bench[1][:2], basis=model.basis, Cp=Cp)
+        r = nyquist_check_multi(src, [built, built], 1e8, drift=False)
+        expected = _growing(model, [built, built], Cp=Cp)
+        assert not r.notes
+        assert r.n_rhp_zeros == expected
+        counts.append(expected)
+    assert counts[0] == 0 and counts[1] >= 2
+
+
+def _single_mode(Cb, c_mode, f_mode, zeta=0.02):
+    """Y_s = s Cb + s c W^2 / (s^2 + 2 zeta W s + W^2) (one-mode host) and its denominator polynomial."""
+    W = 2 * math.pi * f_mode
+
+    def Y(f):
+        s = 2j * np.pi * np.asarray(f, dtype=float)
+        return s * Cb + s * c_mode * W**2 / (s**2 + 2 * zeta * W * s + W**2)
+
+    return Y, np.array([1.0, 2 * zeta * W, W**2]), W
+
+
+def test_decoupled_patches_add_their_counts(built):
+    # a diagonal source matrix (decoupled patches on one-mode hosts): Z is the sum of the single-patch counts,
+    # each from the roots of its characteristic polynomial (s Cb p + c W^2 s) D + N p
+    num, den = built.admittance_polynomials()
+    Cb = 124.63e-9
+    hosts = [(300.0, 2e-9), (5e4, 11.5e-9), (6000.0, 11.5e-9)]
+    sources, counts = [], []
+    for f_mode, c_mode in hosts:
+        Y, p, W = _single_mode(Cb, c_mode, f_mode)
+        char = np.polyadd(np.polymul(np.polyadd(Cb * np.polymul([1.0, 0.0], p), [c_mode * W**2, 0.0]), den),
+                          np.polymul(num, p))
+        roots = np.roots(char)
+        counts.append(int(np.sum(roots.real > 1e-6 * np.abs(roots).max())))
+        sources.append(Y)
+    assert min(counts) == 0 and max(counts) >= 2
+    r = nyquist_check_multi(diagonal_source_matrix(sources, [Cb] * 3), built, 1e9, drift=False)
+    assert not r.notes
+    assert r.n_rhp_zeros == sum(counts)
+    assert r.n_rhp_poles == 3 * nyquist_check(sources[0], built, 1e9, C_source=Cb).n_rhp_poles
+
+
+def test_hidden_rhp_mode_is_unstable_whatever_z():
+    # Y_sh = s C (s - 100) / (s - 100): a capacitor at the port, a growing mode inside
+    sh = (np.polymul([0.2 * CP, 0.0], [1.0, -100.0]), np.array([1.0, -100.0]))
+    r = nyquist_check_multi(capacitor_source_matrix([CP, CP]), [sh, (np.array([0.1 * CP, 0.0]), [1.0])], 1e9)
+    assert r.n_rhp_zeros == 0
+    assert r.status == "unstable"
+    assert r.hidden_rhp.size == 1 and r.hidden_rhp[0].real == pytest.approx(100.0)
+
+
+# ------------------------------------------------------------------------------------------- drift
+
+
+@pytest.mark.parametrize("a", [0.3, 0.9, 0.99])
+def test_drift_parallel_nc_on_capacitors(a):
+    # s Cb (1 + delta) - a Cb s + G: stable iff 1 + delta > a -> delta_lo = -(1 - a), no upper bound
+    r = nyquist_check_multi(capacitor_source_matrix([CP] * 3), C(-a * CP) | R(1e3), 1e9)
+    assert r.status == "stable"
+    assert r.drift_range[0] == pytest.approx(-(1 - a), rel=1e-9)
+    assert r.drift_range[1] == math.inf
+    assert r.drift_frequencies[0] == math.inf
+
+
+@pytest.mark.parametrize("b", [1.02, 1.3])
+def test_drift_series_nc_on_capacitors(b):
+    # R + C(-b Cb): zero at (Cb (1 + delta) + Cn) / (R Cb (1 + delta) |Cn|), stable iff b > 1 + delta
+    r = nyquist_check_multi(capacitor_source_matrix([CP, CP]), R(100.0) + C(-b * CP), 1e9)
+    assert r.status == "stable" and r.n_rhp_poles == 2
+    assert r.drift_range[1] == pytest.approx(b - 1, rel=1e-9)
+    assert r.drift_range[0] == pytest.approx(-1.0, rel=1e-9)  # Cb (1 + delta) -> 0
+    assert r.drift_frequencies == (math.inf, 0.0)
+
+
+def test_drift_finite_frequency_crossing_closed_form():
+    # Y_sh = -a Cb s + G1 + 1/(s L2 - R2) (a negative resistor in series with an inductor) on s Cb: the loop
+    # (times s L2 - R2) is s^2 Cb' L2 + s (G1 L2 - Cb' R2) + 1 - G1 R2, Cb' = Cb (1 - a + delta): Hurwitz iff
+    # Cb' < L2 / (R1 R2), i.e. delta < L2 / (R1 R2 Cb) - (1 - a), crossing at omega^2 = R2 (R1 - R2) / L2^2;
+    # and delta > -(1 - a) (Cb' > 0)
+    a, R1, R2, L2 = 0.5, 2000.0, 1000.0, 0.12
+    num = np.polyadd(np.polymul([-a * CP, 1.0 / R1], [L2, -R2]), [1.0])
+    den = np.array([L2, -R2])
+    r = nyquist_check_multi(capacitor_source_matrix([CP, 2 * CP]), [(num, den), C(-0.2 * 2 * CP) | R(1e3)], 1e9)
+    assert r.status == "stable" and r.n_rhp_poles == 1
+    d_hi = L2 / (R1 * R2 * CP) - (1 - a)
+    assert r.drift_range[1] == pytest.approx(d_hi, rel=1e-7)
+    assert r.drift_frequencies[1] == pytest.approx(math.sqrt(R2 * (R1 - R2)) / L2 / (2 * math.pi), rel=1e-7)
+    assert r.drift_range[0] == pytest.approx(-(1 - a), rel=1e-9)
+    # just outside the upper bound the loop is unstable (Z from the check itself on the drifted source)
+    for eps, Z in ((-1e-4, 0), (1e-4, 2)):
+        scale = 1 + d_hi + eps
+        r2 = nyquist_check_multi(capacitor_source_matrix([CP * scale, 2 * CP * scale]),
+                                 [(num, den), C(-0.2 * 2 * CP) | R(1e3)], 1e9, drift=False)
+        assert r2.n_rhp_zeros == Z
+
+
+def test_drift_negative_resistance_resonator_closed_form_and_coarse_start():
+    # Y_sh = G + 1/(-R2 + s L + 1/(s C)) (P = 2: a resonator with negative resistance) on s Cb': the loop times
+    # (s^2 L C - s R2 C + 1) is the cubic x L C s^3 + C (G L - x R2) s^2 + (x + C q) s + G, x = Cb', q = 1 - G R2;
+    # Hurwitz (a2 a1 > a3 a0): R2 x^2 + R2 C q x - G L C q < 0, so 0 < x < x+, the crossing at
+    # omega^2 = a1 / a3. The locus of Phi crosses the real axis inside a 1 % band around 1.6 kHz.
+    L, Cr, R2, G = 1.0, 10e-9, 100.0, 1 / 200
+    den = np.array([L * Cr, -R2 * Cr, 1.0])
+    num = np.polyadd(G * den, [Cr, 0.0])
+    q = 1 - G * R2
+    xp = (-R2 * Cr * q + math.sqrt((R2 * Cr * q) ** 2 + 4 * R2 * G * L * Cr * q)) / (2 * R2)
+    f_x = math.sqrt((xp + Cr * q) / (xp * L * Cr)) / (2 * math.pi)
+    src = capacitor_source_matrix([CP])
+    r = nyquist_check_multi(src, (num, den), 1e9)
+    assert r.status == "stable" and r.n_rhp_poles == 2
+    assert r.drift_range == pytest.approx((-1.0, xp / CP - 1), rel=1e-9)
+    assert r.drift_frequencies[1] == pytest.approx(f_x, rel=1e-9)
+    # the tracker alone, started from 30 points over 12 decades (the band is far narrower than a grid step):
+    # its refinement must find the crossing
+    from shuntcircuit import nyquist_multi as nm
+
+    sd = [nm._shunt_data((num, den), 0)]
+
+    def F_of(f):
+        F = src(f)
+        F[:, 0, 0] += sd[0].Y(2j * np.pi * f)
+        return F
+
+    f = np.geomspace(1e-3, 1e9, 30)
+    rng, fr, _, notes = nm._drift_range(f, F_of(f), np.array([CP]), np.array([CP]), sd, np.diag([CP]), F_of)
+    assert not notes
+    assert rng == pytest.approx((-1.0, xp / CP - 1), rel=1e-9)
+    assert fr[1] == pytest.approx(f_x, rel=1e-9)
+
+
+@pytest.mark.parametrize("case", ["mixed stable", "eq38 ideal", "built"])
+def test_drift_range_on_the_benchmark_against_state_space(bench, models, built, case):
+    # the loop at Cp (1 + delta) just inside the reported range has no growing pole, just outside some
+    N = 3
+    model, Ys = models(N)
+    shunts = [built] * N if case == "built" else _cases(bench, float(Ys.Cb[0]), N)[case]
+    r = nyquist_check_multi(Ys, shunts, 1e8)
+    assert r.status == "stable" and not r.notes
+    lo, hi = r.drift_range
+    assert -1 < lo < 0 < hi < 1
+    for d in (lo, hi):
+        assert _growing(model, shunts, Cp=Ys.Cp * (1 + d * (1 - 1e-3))) == 0
+        assert _growing(model, shunts, Cp=Ys.Cp * (1 + d * (1 + 1e-3))) > 0
+    if case == "built":  # the lower bound is a crossing at a finite frequency (the residual-mode artefact)
+        assert 1e3 < r.drift_frequencies[0] < 1e4
+        assert r.drift_frequencies[1] == 0.0
+
+
+# -------------------------------------------------------------------------------------------- inputs
+
+
+def test_bad_inputs_name_the_parameter(bench):
+    plate, patches = bench
+    src = capacitor_source_matrix([CP, CP])
+    sh = C(-0.5 * CP) | R(1e3)
+    with pytest.raises(TypeError, match="source_matrix"):
+        nyquist_check_multi(1.0, sh, 1e6)
+    with pytest.raises(ValueError, match="f_max"):
+        nyquist_check_multi(src, sh, -1.0)
+    with pytest.raises(ValueError, match="f_min"):
+        nyquist_check_multi(src, sh, 10.0, f_min=100.0)
+    with pytest.raises(ValueError, match="n_points"):
+        nyquist_check_multi(src, sh, 1e6, n_points=10)
+    with pytest.raises(ValueError, match="max_refine"):
+        nyquist_check_multi(src, sh, 1e6, max_refine=-1)
+    with pytest.raises(ValueError, match="tol"):
+        nyquist_check_multi(src, sh, 1e6, tol=0.0)
+    with pytest.raises(ValueError, match="C_source"):
+        nyquist_check_multi(src, sh, 1e6, C_source=[CP, -CP])
+    with pytest.raises(ValueError, match="C_source"):
+        nyquist_check_multi(src, sh, 1e6, C_source=[CP, CP, CP])
+    with pytest.raises(ValueError, match="C_source"):
+        nyquist_check_multi(lambda f: src(f), sh, 1e6)  # no Cb attribute to default to
+    with pytest.raises(ValueError, match="shunts"):
+        nyquist_check_multi(src, [sh, sh, sh], 1e6)
+    with pytest.raises(TypeError, match="shunts"):
+        nyquist_check_multi(src, [sh, 3.0], 1e6)
+    with pytest.raises(ValueError, match=r"shunts\[1\]"):
+        nyquist_check_multi(src, [sh, C(-CP)], 1e6)  # Cb + C_inf = 0: no capacitive limit
+    with pytest.raises(ValueError, match="source_matrix"):
+        nyquist_check_multi(lambda f: np.zeros((f.size, 2)), sh, 1e6, C_source=CP)
+    with pytest.raises(ValueError, match="damping"):
+        nyquist_check_multi(plate_source_matrix(plate, patches[:1], f_cut=100.0, damping="none"), sh, 1e6)
+    with pytest.raises(ValueError, match="damping"):
+        plate_source_matrix(plate, patches[:1], f_cut=100.0, damping="hysteretic")
+    with pytest.raises(ValueError, match="f_cut"):
+        plate_source_matrix(plate, patches[:1])
+    with pytest.raises(ValueError, match="f_cut"):
+        plate_source_matrix(plate, patches[:1], f_cut=-5.0)
+    with pytest.raises(TypeError, match="plate"):
+        plate_source_matrix("plate", patches[:1], f_cut=100.0)
+    with pytest.raises(ValueError, match="C"):
+        capacitor_source_matrix([CP, 0.0])
+    # a range that stops before the op-amps' poles is not resolved, never "stable"
+    r = nyquist_check_multi(capacitor_source_matrix([124.63e-9] * 2), realise(eq38(**EQ38_856), A0=1e5, GBW=1e6),
+                            1e4)
+    assert r.status == "unresolved" and not r.stable and r.drift_range is None
+
+
+def test_import_pulls_neither_plotting_nor_lcapy_nor_pyspice():
+    import subprocess
+    import sys
+
+    code = ("import sys, shuntcircuit.nyquist_multi\n"
+            "print(','.join(sorted(m for m in sys.modules if m.split('.')[0] in ('matplotlib', 'lcapy', 'PySpice'))))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == ""
