@@ -85,6 +85,7 @@ class DesignResult:
     timings: dict = field(default_factory=dict)
     netlist_dir: Path | None = None
     rejected: tuple[str, ...] = ()  # stable-with-ideal-op-amps candidates that failed as built, and why
+    modal_recommended: object | None = None  # designs.AsBuiltCheck: all patches on the modal plate, as built
 
     @property
     def fit_mask(self) -> np.ndarray:
@@ -191,18 +192,40 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
     recs: list[ShuntChoice | None] = [None] * N
     reports: list = [None] * N
     coupled_rec: tuple = ()
+    modal_rec = None
     rejected: list[str] = []
     if recommend:
-        from .designs import recommend_design
+        from .designs import MODAL_FCUT, modal_as_built_check, recommend_design
+        from .nyquist_multi import plate_source_matrix
+
+        opamp = {"A0": config.opamp.A0, "GBW": config.opamp.GBW}
+        Ys_modal = plate_source_matrix(plate, patches, f_cut=MODAL_FCUT)
+        keys = [(p.geometry.a, p.geometry.b, p.thickness, p.material) if config.fit.target == "infinite" else i
+                for i, p in enumerate(patches)]
+
+        modal_cache: dict = {}
+
+        def modal_check(shunts):
+            key = repr([repr(sh) for sh in shunts])
+            if key not in modal_cache:
+                modal_cache[key] = modal_as_built_check(plate, patches, list(shunts), source=Ys_modal, **opamp)
+            return modal_cache[key]
+
+        def accept(sh):  # one design for every patch: judge it with all of them on the modal plate
+            chk = modal_check([sh] * len(patches))
+            lo, hi = chk.drift_range
+            say(f"    Eq. (38) designed as built, all patches on the modal plate (modes to {MODAL_FCUT:g} Hz): "
+                f"{'stable' if chk.stable else 'refused'} for Cp drift {lo:+.4f} .. {hi:+.4f}")
+            return chk.stable
 
         shared: dict = {}
         for i, (name, p) in enumerate(zip(names, patches, strict=True)):
-            key = (p.geometry.a, p.geometry.b, p.thickness, p.material) if config.fit.target == "infinite" else i
+            key = keys[i]
             if key not in shared:
                 say(f"  searching stable designs for {name} (series/parallel NC + R, pole-constrained Eq. 38, "
                     "Eq. 38 designed as built) ...")
-                shared[key] = recommend_design(plate, p, band, n_patches=N, eq38_continuation=1,
-                                               A0=config.opamp.A0, GBW=config.opamp.GBW)
+                shared[key] = recommend_design(plate, p, band, n_patches=N, eq38_continuation=1, **opamp,
+                                               accept=accept if len(set(keys)) == 1 else None)
             reports[i] = shared[key]
         # candidates stable with ideal op-amps on the one-patch coupled plate and as built (argument principle,
         # op-amp models, whole drift interval), best first; the first rank whose shunts also pass with all
@@ -237,17 +260,22 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
                 stability.assess([t.oneport for t in trial], Cps[0], plate=plate, patches=patches,
                                  coupled_kwargs={"Cp": [c * (1 + d) for c in Cps]})
                 for d in DRIFTS)
-            ok = (all(v.stable for v in checks) and all(t.stable and t.realised_verdict.stable for t in trial))
+            modal = modal_check([t.oneport for t in trial])
+            ok = (all(v.stable for v in checks) and all(t.stable and t.realised_verdict.stable for t in trial)
+                  and modal.stable)
+            lo, hi = modal.drift_range
             say(f"  all patches on the coupled plate (ideal op-amps), {pick[0].name} ({pick[0].fraction:.0%} of "
                 f"Eq. 6), Cp drift {', '.join(f'{d:+.0%}' for d in DRIFTS)}: " + ", ".join(v.status for v in checks)
-                + "; as built, blocked loop: " + ", ".join(t.realised_verdict.status for t in trial))
+                + "; as built, blocked loop: " + ", ".join(t.realised_verdict.status for t in trial)
+                + f"; as built, all patches on the modal plate: drift range {lo:+.4f} .. {hi:+.4f}")
             if ok:
-                recs, coupled_rec = trial, checks
+                recs, coupled_rec, modal_rec = trial, checks, modal
                 break
             worst = max(checks, key=lambda v: v.margin)
-            rejected.append(f"{pick[0].name} ({pick[0].fraction:.0%} of the Eq. (6) reduction): not stable with all "
-                            f"patches on the coupled plate (max Re(s) {worst.margin:+.4g} 1/s) or as built in the "
-                            f"blocked loop")
+            rejected.append(f"{pick[0].name} ({pick[0].fraction:.0%} of the Eq. (6) reduction): with all patches, "
+                            f"coupled plate (ideal op-amps) max Re(s) {worst.margin:+.4g} 1/s; modal plate as "
+                            f"built drift range {lo:+.4f} .. {hi:+.4f}; blocked loop as built: "
+                            + ", ".join(t.realised_verdict.status for t in trial))
         for name, r in zip(names, recs, strict=True):
             say(f"  recommended {name}: " + (f"{r.label}, {r.fraction:.0%} of the Eq. (6) reduction (dB)"
                                               if r else "NONE (no design passed every stability check)"))
@@ -259,7 +287,8 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
         out_dir = Path(netlist_dir) / config.name
         out_dir.mkdir(parents=True, exist_ok=True)
         for i, name in enumerate(names):
-            netlists[i] = _write_patch_netlists(out_dir, name, fitted[i], recs[i], coupled_fitted, config)
+            netlists[i] = _write_patch_netlists(out_dir, name, fitted[i], recs[i], coupled_fitted, config,
+                                                modal_rec)
     lap("netlists")
 
     agreement: list[dict] = [{} for _ in patches]
@@ -286,7 +315,7 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
     )
     timings["total"] = time.perf_counter() - t_all
     return DesignResult(config, f, f_mof2, band, designs, coupled_fitted, coupled_rec, timings, out_dir,
-                        tuple(rejected))
+                        tuple(rejected), modal_rec)
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -315,7 +344,7 @@ def _drift_text(choice) -> str:
 
 
 def _write_patch_netlists(out_dir: Path, name: str, fitted: ShuntChoice, rec: ShuntChoice | None,
-                          coupled_fitted, config: DesignConfig) -> dict:
+                          coupled_fitted, config: DesignConfig, modal=None) -> dict:
     """Write the fitted design (labelled when unstable) and the recommended one.
 
     Returns key -> (path, subckt name, one-port)."""
@@ -333,8 +362,10 @@ def _write_patch_netlists(out_dir: Path, name: str, fitted: ShuntChoice, rec: Sh
                      f"Recommended stable design: {rec.label}; all patches on the coupled plate, ideal op-amps: "
                      f"stable at Cp -5 %, 0, +5 %; as built with NICs (ideal, and single-pole op-amps A0 "
                      f"{config.opamp.A0:g}, GBW {config.opamp.GBW:g} Hz x/ 2): stable for every Cp drift in "
-                     f"{_drift_text(rec)} (argument principle, infinite plate); blocked-loop max Re(s) "
-                     f"{rec.realised_verdict.margin:.4g} 1/s"))
+                     f"{_drift_text(rec)} (argument principle, infinite plate)"
+                     + ("" if modal is None else
+                        f" and {'({:+.2%}, {:+.2%})'.format(*modal.drift_range)} with all patches on the modal plate")
+                     + f"; blocked-loop max Re(s) {rec.realised_verdict.margin:.4g} 1/s"))
     for key, choice, sub, note in jobs:
         for form in ("nic", "passive"):
             suffix = "" if form == "nic" else "_passive"

@@ -32,6 +32,7 @@ __all__ = [
     "HostModel",
     "AsBuiltCheck",
     "as_built_check",
+    "modal_as_built_check",
     "opamp_models",
     "host_model",
     "efficiency",
@@ -204,9 +205,12 @@ def stability_margin(host: HostModel, shunt: OnePort, *, drift: float = DEFAULT_
 DEFAULT_A0, DEFAULT_GBW = 1e5, 1e6
 #: the gain-bandwidth spread (factor either way) an as-built design must tolerate, besides ideal op-amps
 GBW_SPREAD = 2.0
-#: extra relative drift beyond ``drift`` the as-built drift range must cover (so that a design is not
-#: accepted on the edge); the robust search keeps a wider clearance (0.002) on its coarser grid
-DRIFT_MARGIN = 0.0005
+#: extra relative drift beyond ``drift`` the as-built drift range must cover, so that no design is accepted
+#: on the edge (the finite plate's modal scatter moves the bounds by a few 1e-3; docs/stable_designs.md)
+DRIFT_MARGIN = 0.002
+#: the NC + R designs keep this much more than ``drift`` from their bounds (> DRIFT_MARGIN: the plate's share
+#: moves the high-frequency limit by ~2e-4)
+NC_MARGIN = 0.003
 
 
 def opamp_models(A0: float = DEFAULT_A0, GBW: float = DEFAULT_GBW, spread: float = GBW_SPREAD) -> tuple:
@@ -221,19 +225,25 @@ def opamp_models(A0: float = DEFAULT_A0, GBW: float = DEFAULT_GBW, spread: float
     return ((None, None), *((A0, g) for g in gbws))
 
 
+#: modal cut-off (Hz) of the N-patch as-built check: converged for NICs on 1 MHz op-amps (the residual modes'
+#: artefact sits far above the op-amps' action; docs/stable_designs.md, docs/nyquist_multi.md)
+MODAL_FCUT = 48000.0
+
+
 @dataclass(frozen=True)
 class AsBuiltCheck:
-    """Argument-principle check (:func:`shuntcircuit.nyquist.nyquist_check`, undamped infinite plate, no
-    modal truncation) of a shunt realised with NICs (:func:`shuntcircuit.circuits.realise`) for each op-amp
-    model. ``drift_range``: the relative drifts of ``Cp`` (exact crossing criterion, the whole interval, not
-    sampled) inside which the loop is stable for *every* model; ``stable``: that range covers
-    ``[-(drift + margin), drift + margin]``."""
+    """Argument-principle check of shunts realised with NICs (:func:`shuntcircuit.circuits.realise`) for each
+    op-amp model: on one patch of the undamped infinite plate (:func:`as_built_check`, no modal truncation)
+    or with all patches on the modal plate (:func:`modal_as_built_check`). ``drift_range``: the relative
+    drifts of ``Cp`` (exact crossing criterion over the whole interval, not sampled) inside which the loop is
+    stable for *every* model; ``stable``: that range covers ``[-(drift + margin), drift + margin]``."""
 
     models: tuple
     results: tuple
     drift: float
     margin: float
     fraction: float = math.nan  # band-averaged dB reduction / Eq. (6) with the nominal single-pole op-amps
+    host: str = "infinite plate, one patch"
 
     @property
     def drift_range(self) -> tuple:
@@ -243,17 +253,24 @@ class AsBuiltCheck:
 
     @property
     def stable(self) -> bool:
-        return all(r.stable_for(self.drift, self.margin) for r in self.results)
+        lo, hi = self.drift_range
+        d = self.drift + self.margin
+        return bool(lo < -d and hi > d)
 
     def to_dict(self) -> dict:
         def op(m):
             return "ideal" if m[0] is None else {"A0": m[0], "GBW_Hz": m[1]}
 
+        def limits(r):
+            lim = getattr(r, "drift_limits_f", None)
+            lim = getattr(r, "drift_frequencies", None) if lim is None else lim
+            return None if lim is None else [float(x) for x in lim]
+
         rows = zip(self.models, self.results, strict=True)
-        return {"stable": self.stable, "drift": self.drift, "margin": self.margin,
+        return {"host": self.host, "stable": self.stable, "drift": self.drift, "margin": self.margin,
                 "drift_range": list(self.drift_range), "fraction_of_eq6": self.fraction,
                 "models": [{"opamp": op(m), "status": r.status, "drift_range": list(r.drift_range),
-                            "drift_limits_hz": list(r.drift_limits_f)} for m, r in rows]}
+                            "drift_limits_hz": limits(r)} for m, r in rows]}
 
 
 def as_built_check(host: HostModel, shunt: OnePort, *, drift: float = DEFAULT_DRIFT, margin: float = DRIFT_MARGIN,
@@ -273,6 +290,33 @@ def as_built_check(host: HostModel, shunt: OnePort, *, drift: float = DEFAULT_DR
     nominal = realise(shunt, A0=A0, GBW=GBW)
     frac = _ratio_db(host, efficiency(host, nominal)) / host.eq6_db
     return AsBuiltCheck(models=models, results=tuple(res), drift=float(drift), margin=float(margin), fraction=frac)
+
+
+def modal_as_built_check(plate: Plate, patches, shunts, *, drift: float = DEFAULT_DRIFT,
+                         margin: float = DRIFT_MARGIN, A0: float = DEFAULT_A0, GBW: float = DEFAULT_GBW,
+                         spread: float = GBW_SPREAD, f_cut: float = MODAL_FCUT, ideal: bool = False,
+                         source=None, **source_kwargs) -> AsBuiltCheck:
+    """All ``patches`` on the modal simply supported ``plate`` (modes to ``f_cut`` Hz plus residual modes,
+    viscous damping), each with its shunt (one OnePort for all, or one per patch) realised with NICs on the
+    single-pole op-amps of :func:`opamp_models` (and ideal ones if ``ideal``): the matrix argument principle
+    of :func:`shuntcircuit.nyquist_multi.nyquist_check_multi`, with the exact range of a common drift of the
+    blocked capacitances. ``source`` reuses a :func:`~shuntcircuit.nyquist_multi.plate_source_matrix`; other
+    keywords go to it. SI units."""
+    from .circuits import realise
+    from .nyquist_multi import nyquist_check_multi, plate_source_matrix
+
+    pats = list(patches)
+    shs = list(shunts) if isinstance(shunts, list | tuple) else [shunts] * len(pats)
+    if len(shs) != len(pats):
+        raise ValueError(f"shunts must be one OnePort or one per patch ({len(pats)}); got {len(shs)}")
+    Ys = plate_source_matrix(plate, pats, f_cut=f_cut, **source_kwargs) if source is None else source
+    models = tuple(m for m in opamp_models(A0, GBW, spread) if ideal or m[0] is not None)
+    res = []
+    for a0, gbw in models:
+        built = [realise(sh) if a0 is None else realise(sh, A0=a0, GBW=gbw) for sh in shs]
+        res.append(nyquist_check_multi(Ys, built, 1e9))
+    return AsBuiltCheck(models=models, results=tuple(res), drift=float(drift), margin=float(margin),
+                        host=f"modal plate, {len(pats)} patches, modes to {f_cut:g} Hz")
 
 
 @dataclass(frozen=True)
@@ -405,9 +449,9 @@ def _grid_best(host, make, grid):
 
 def parallel_nc_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, **_) -> OnePort:
     """Parallel ``C(-a Cp) | R``: stable for any ``R > 0`` iff ``a < 1`` (blocked-capacitance bound:
-    ``s (Cp - a Cp) + Y_bar + 1/R`` is positive real), so ``a = (1 - drift)`` less 0.1 % keeps the bound
+    ``s (Cp - a Cp) + Y_bar + 1/R`` is positive real), so ``a = 1 - drift - NC_MARGIN`` keeps the bound
     under the drift; ``R`` is the best of a log grid for the band-averaged dB reduction."""
-    a = (1.0 - drift) * (1.0 - 1e-3)
+    a = 1.0 - drift - NC_MARGIN
     G0 = float(np.mean(host.Ys.real))
     grid = np.geomspace(0.02 / G0, 50.0 / G0, 400)
     return _grid_best(host, lambda r: C(-a * host.Cp, "Cn") | R(float(r), "R"), grid)
@@ -415,8 +459,8 @@ def parallel_nc_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, **_) ->
 
 def series_nc_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, **_) -> OnePort:
     """Series ``R + C(-b C_LF)``: stable iff ``b > 1`` (bonded low-frequency capacitance bound, Routh-
-    Hurwitz), so ``|Cn| = (C_LF + drift Cp)`` plus 0.1 %; ``R`` from a log grid."""
-    Cn = -(host.C_LF + drift * host.Cp) * (1.0 + 1e-3)
+    Hurwitz), so ``|Cn| = C_LF + (drift + NC_MARGIN) Cp``; ``R`` from a log grid."""
+    Cn = -(host.C_LF + (drift + NC_MARGIN) * host.Cp)
     w = 2.0 * math.pi * float(np.mean(host.f))
     R0 = float(np.mean(host.Ys.real)) / (w * host.C_LF) ** 2
     grid = np.geomspace(R0 / 50.0, R0 * 50.0, 400)
@@ -548,7 +592,7 @@ def _slab_violation(Phi: np.ndarray, phi_0: complex, phi_inf: float, D: float, e
 
 
 def robust_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, margin: float = DRIFT_MARGIN,
-                  clearance: float = 0.002, A0: float = DEFAULT_A0, GBW: float = DEFAULT_GBW,
+                  clearance: float = 0.004, A0: float = DEFAULT_A0, GBW: float = DEFAULT_GBW,
                   spread: float = GBW_SPREAD, start: dict | None = None, seed=0, popsize: int = 8,
                   maxiter: int = 60, polish_iter: int = 600) -> OnePort:
     """Eq. (38) designed *as built*: the best band-averaged dB reduction with NICs on single-pole op-amps
@@ -705,7 +749,9 @@ def recommend_design(plate: Plate, patch, f_band=None, *, n_patches: int = 6, dr
                      include: tuple = ("eq38-unconstrained", "parallel-nc", "series-nc", "eq38-constrained",
                                        "eq38-robust"),
                      max_nfev: int | None = None, eq38_continuation: int = 5, A0: float = DEFAULT_A0,
-                     GBW: float = DEFAULT_GBW, spread: float = GBW_SPREAD, seed=0, **host_kwargs) -> DesignReport:
+                     GBW: float = DEFAULT_GBW, spread: float = GBW_SPREAD, seed=0,
+                     robust_clearances: tuple = (0.004, 0.006, 0.008, 0.010, 0.012), accept=None,
+                     **host_kwargs) -> DesignReport:
     """Build, evaluate and rank stable shunt designs for ``patch`` on ``plate`` (issue 5, section 3).
 
     Parameters
@@ -738,6 +784,13 @@ def recommend_design(plate: Plate, patch, f_band=None, *, n_patches: int = 6, dr
         (:func:`robust_design`): flat gain, gain-bandwidth product (Hz) and its spread (factor either way).
     seed : int or numpy.random.Generator
         Seed of the "eq38-robust" search (differential evolution).
+    robust_clearances : tuple of float
+        Clearances (in relative drift) tried in turn by the "eq38-robust" search until ``accept`` takes the
+        design: a wider clearance on the infinite plate leaves room for what it does not model (the finite
+        plate's modal scatter about its mean, the other patches).
+    accept : callable, optional
+        ``accept(shunt) -> bool``, an extra verdict on each "eq38-robust" design (e.g.
+        :func:`modal_as_built_check` with all patches); None accepts the first.
 
     Returns
     -------
@@ -783,12 +836,23 @@ def recommend_design(plate: Plate, patch, f_band=None, *, n_patches: int = 6, dr
         except RuntimeError as exc:
             cands.append(_failed(host, "eq38 constrained", str(exc)))
     if "eq38-robust" in include:
-        try:
-            add("eq38 robust as built", robust_design(host, drift=drift, seed=seed, **opamp),
-                f"designed as built: stable for ideal and single-pole op-amps (A0 {A0:g}, GBW {GBW:g} Hz "
-                f"x/ {spread:g}) over Cp +/-{drift:.0%} (exact drift range, infinite plate)")
-        except RuntimeError as exc:
-            cands.append(_failed(host, "eq38 robust as built", str(exc)))
+        why, done = "no clearance tried", False
+        for clr in robust_clearances:
+            try:
+                sh = robust_design(host, drift=drift, seed=seed, clearance=clr, **opamp)
+            except RuntimeError as exc:  # a wider clearance cannot do better
+                why = str(exc)
+                break
+            if accept is None or accept(sh):
+                done = True
+                add("eq38 robust as built", sh,
+                    f"designed as built: stable for ideal and single-pole op-amps (A0 {A0:g}, GBW {GBW:g} Hz "
+                    f"x/ {spread:g}) over Cp +/-{drift:.0%} (exact drift range, infinite plate, clearance "
+                    f"{clr:g})" + ("" if accept is None else "; accepted by the caller's check"))
+                break
+            why = f"the caller's check refused the designs up to clearance {clr:g}"
+        if not done:
+            cands.append(_failed(host, "eq38 robust as built", why))
     for name, shunt in (extra or {}).items():
         add(name, shunt, "user design")
     ok = [c for c in cands if c.recommendable and c.shunt is not None]

@@ -104,7 +104,7 @@ class PlateSourceMatrix:
     damping : {"viscous", "none"}
     """
 
-    def __init__(self, basis: ModalBasis, Cp, gamma, stiffness, zeta: float, damping: str, chunk: int = 2048):
+    def __init__(self, basis: ModalBasis, Cp, gamma, stiffness, zeta: float, damping: str, chunk: int = 256):
         self.basis = basis
         self.Cp = v.readonly(np.asarray(Cp, dtype=float))
         self.gamma = v.readonly(np.asarray(gamma, dtype=float))
@@ -165,7 +165,17 @@ class PlateSourceMatrix:
 
     def __call__(self, f) -> np.ndarray:
         f = v.frequency(f).ravel()
-        return self.at(2j * np.pi * f)
+        # memoised by frequency: checks of several shunts on one plate share most of their grid
+        memo = self.__dict__.setdefault("_memo", {})
+        new = np.array([x for x in dict.fromkeys(f.tolist()) if x not in memo], dtype=float)
+        if new.size:
+            if len(memo) + new.size > 400_000:
+                memo.clear()
+                new = np.unique(f)
+            for x, Y in zip(new.tolist(), self.at(2j * np.pi * new), strict=True):
+                memo[x] = Y
+        N = self.n_patches
+        return np.array([memo[x] for x in f.tolist()]).reshape(f.size, N, N)
 
     def __repr__(self) -> str:
         return (f"PlateSourceMatrix(N={self.n_patches}, modes={self.basis.n_plate}+{self.basis.n_residual}, "

@@ -29,7 +29,7 @@ def component_table(result) -> str:
     lines.append(f"{'fit RMS err':<14}" + "".join(f"{d.fit.rms_relative_error:>{w}.2%}" for d in result.patches))
     lines.append(f"{'fit verdict':<14}" + "".join(f"{d.fitted.verdict.status:>{w}}" for d in result.patches))
     lines.append(f"{'recommended':<14}" + "".join(
-        f"{(d.recommended.label.split(' +')[0] if d.recommended else 'NONE'):>{w}}" for d in result.patches))
+        f"{(d.recommended.label.split(' +')[0][:w - 1] if d.recommended else 'NONE'):>{w}}" for d in result.patches))
     return "\n".join(lines)
 
 
@@ -72,6 +72,11 @@ def summary_text(result) -> str:
     for d, v in zip(DRIFTS, result.coupled_recommended, strict=False):
         out.append(f"coupled plate, all patches with the recommended shunts (ideal op-amps), Cp {d:+.0%}: "
                    f"{v.status} (max Re(s) {v.margin:+.4g} 1/s)")
+    m = getattr(result, "modal_recommended", None)
+    if m is not None:
+        lo, hi = m.drift_range
+        out.append(f"{m.host}, the recommended shunts as built (single-pole op-amps, GBW x/ 2): "
+                   f"{'stable' if m.stable else 'NOT stable'} for every Cp drift in {lo:+.2%} .. {hi:+.2%}")
     for why in result.rejected:
         out.append(f"rejected: {why}")
     out.append("")
@@ -118,6 +123,8 @@ def summary_dict(result) -> dict:
             for d in result.patches
         ],
         "coupled_fitted": result.coupled_fitted.to_dict(),
+        "modal_recommended": (result.modal_recommended.to_dict()
+                              if getattr(result, "modal_recommended", None) is not None else None),
         "coupled_recommended": [{"cp_drift": d, "verdict": v.to_dict()}
                                 for d, v in zip(DRIFTS, result.coupled_recommended, strict=False)],
         "rejected": list(result.rejected),

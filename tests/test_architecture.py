@@ -8,7 +8,7 @@ COMPUTATION = [
     "shuntcircuit.mobility.ensemble", "shuntcircuit.piezo", "shuntcircuit.target", "shuntcircuit.fitting",
     "shuntcircuit.circuits", "shuntcircuit.circuits.realise", "shuntcircuit.netlist", "shuntcircuit.spice",
     "shuntcircuit.stability", "shuntcircuit.coupled", "shuntcircuit.designs", "shuntcircuit.nyquist",
-    "shuntcircuit.design", "shuntcircuit.config", "shuntcircuit.cli",
+    "shuntcircuit.nyquist_multi", "shuntcircuit.design", "shuntcircuit.config", "shuntcircuit.cli",
 ]
 
 
