@@ -61,6 +61,16 @@ def test_recommended_designs_are_stable_everywhere_they_are_claimed(full):
         eff = 4 * Ys.real * Ysh.real / np.abs(Ys + Ysh) ** 2
         assert r.efficiency == pytest.approx(np.mean(eff), rel=1e-9)
         assert "Recommended stable design" in Path(d.netlists["recommended_nic"]).read_text()
+        # as built, one patch on the infinite plate: the whole drift interval, every op-amp model
+        assert r.as_built is not None and r.as_built.stable
+        lo, hi = r.as_built.drift_range
+        assert lo < -0.05 and hi > 0.05
+    # as built, all six patches on the modal plate (matrix argument principle)
+    m = full.modal_recommended
+    assert m is not None and m.stable and "6 patches" in m.host
+    lo, hi = m.drift_range
+    assert lo < -0.052 and hi > 0.052
+    assert f"{lo:+.2%}" in Path(full.patches[0].netlists["recommended_nic"]).read_text()
 
 
 @pytest.mark.ngspice

@@ -200,3 +200,28 @@ def test_robust_design_beats_the_nc_shunts_and_is_reproducible(host, robust):
     assert again.values() == robust.values()  # same seed, same design
     with pytest.raises(ValueError, match="clearance"):
         designs.robust_design(host, clearance=0.001, margin=0.002)
+
+
+def test_modal_as_built_check_agrees_with_the_state_space_on_two_patches():
+    # same modal basis (modes to 400 Hz + residual) in both: the drift bound of the matrix argument principle
+    # against the eigenvalues of the coupled state space just inside and just outside it
+    from shuntcircuit.circuits import realise
+
+    patches = [PATCH, Patch(PatchGeometry(0.9, 0.67, 0.05), 0.2e-3)]
+    em = PATCH.electromechanics(PLATE)
+    sh = R(100.0) + C(-1.02 * PATCH.capacitance_bonded(PLATE))  # series NC: the DC bound is the upper drift
+    chk = designs.modal_as_built_check(PLATE, patches, sh, f_cut=400.0, spread=1.0)
+    assert len(chk.results) == 1
+    lo, hi = chk.drift_range
+    assert 0.0 < hi < 0.1
+    model = coupled.LoopModel(PLATE, patches, f_cut=400.0)
+    built = realise(sh, A0=designs.DEFAULT_A0, GBW=designs.DEFAULT_GBW)
+    real = model.realise([built, built])
+
+    def growing(delta):
+        lam = model.poles(real, Cp=em.capacitance_blocked * (1 + delta))
+        lam = lam[np.argsort(np.abs(lam))][2:]  # one conserved-charge pole at 0 per series capacitor
+        return int(np.sum(lam.real > 1e-6 * np.abs(lam).max()))
+
+    assert growing(0.0) == 0 and growing(0.99 * hi) == 0 and growing(1.01 * hi) > 0
+    assert not chk.stable  # +/-5 % is outside the range of this shunt
