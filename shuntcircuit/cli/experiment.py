@@ -60,12 +60,18 @@ def run(args: argparse.Namespace) -> int:
         print(rep.summary())
         summary["designs"] = rep.to_dict()
         paper = next((c for c in rep.candidates if c.name.startswith("eq38 fit")), None)
+        from ..circuits import realise
+
         for cand in (rep.recommended, paper):
             if cand is not None and cand.shunt is not None:
-                tag = ("recommended, stable" if cand is rep.recommended
-                       else "stable" if cand.stable else "UNSTABLE: AC only, no steady state")
+                shunt = cand.shunt
+                if cand is rep.recommended:  # what is built: NICs on the config's single-pole op-amps
+                    shunt = realise(cand.shunt, A0=cfg.opamp.A0, GBW=cfg.opamp.GBW)
+                    tag = f"recommended, stable, as built (A0 {cfg.opamp.A0:g}, GBW {cfg.opamp.GBW:g} Hz)"
+                else:
+                    tag = "stable" if cand.stable else "UNSTABLE: AC only, no steady state"
                 results.append(coupled.energy_ratio_experiment(
-                    plate, patches, cand.shunt, f, n_members=args.n_members, seed=args.seed,
+                    plate, patches, shunt, f, n_members=args.n_members, seed=args.seed,
                     label=f"{cand.name} [{tag}]"))
     for r in results:
         row = {"label": r.label, "band_average_db": r.band_average_db(),
