@@ -154,6 +154,15 @@ def test_cli_stable_parallel_nc(form, tmp_path, capsys):
     assert "stable" in capsys.readouterr().out
 
 
+def test_cli_reports_the_blocked_loop_drift_range_in_closed_form(tmp_path, capsys):
+    # parallel NC -0.8 Cp | R on the blocked patch: stable while Cp (1 + delta) > 0.8 Cp, i.e. delta > -0.2
+    path = tmp_path / "nc.cir"
+    path.write_text(_writer()(C(-0.8 * CP) | R(10e3), "NC", form="passive"))
+    assert main(["stability", str(path), "--cp", "90.86n", "--subckt", "NC", "--no-spice", "--json"]) == 0
+    lo, hi = json.loads(capsys.readouterr().out)["cp_drift_range"]
+    assert lo == pytest.approx(-0.2, rel=1e-9) and hi is None  # +inf: no upper bound (JSON null)
+
+
 def test_cli_bad_cp_and_missing_file(tmp_path, capsys):
     path = tmp_path / "r.cir"
     path.write_text(".subckt SHUNT_R a b\nR1 a b 1k\n.ends\n")

@@ -48,15 +48,35 @@ def run(args) -> int:
         verdict = assess_netlist(text, cp, subckt=args.subckt, spice=not args.no_spice, margin=margin)
     except NetlistError as exc:
         raise ValueError(f"{path}: {exc}") from None
+    drift = _drift_range(text, cp, args.subckt) if verdict.status == "stable" else None
     if args.json:
         d = verdict.to_dict()
         d["netlist"] = str(path)
         d["cp"] = cp
+        # JSON has no infinity: an unbounded side is null
+        d["cp_drift_range"] = None if drift is None else [x if abs(x) < float("inf") else None for x in drift]
         print(json.dumps(d, indent=2))
     else:
         print(f"{path}: {verdict.summary}")
         for u in verdict.unstable:
             kind = f"{u.frequency:.6g} Hz" if u.frequency > 0 else "real pole"
             print(f"  unstable: {kind}, growth rate {u.growth_rate:.6g} 1/s (pole {u.pole:.6g})")
+        if drift is not None:
+            print(f"  blocked loop stays stable for every Cp drift in ({drift[0]:+.4%}, {drift[1]:+.4%}) "
+                  "(argument principle)")
     sys.stdout.flush()
     return EXIT[verdict.status]
+
+
+def _drift_range(text: str, cp: float, subckt):
+    """Exact Cp-drift range of the blocked loop (shuntcircuit.nyquist) for netlists that reduce to an R/L/C
+    one-port; None for networks with op-amps or when the check does not resolve."""
+    from ..netlist_reader import NetlistError, read_oneport
+    from ..nyquist import capacitor_source, nyquist_check
+
+    try:
+        port = read_oneport(text, subckt)
+        r = nyquist_check(capacitor_source(cp), port, 1e9, C_source=cp)
+    except (NetlistError, ValueError):
+        return None
+    return r.drift_range if r.stable else None
