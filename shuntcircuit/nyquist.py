@@ -254,6 +254,37 @@ def tabulated_source(f, Y, C_source: float, *, tail_exponent: float | None = Non
     return Ys
 
 
+def _count(H: np.ndarray, P: int, n_hidden_rhp: int, closeness: float, tol: float, notes: list):
+    """Winding ``W`` of ``H`` over ``0 < f < infinity`` (counter-clockwise, in half turns of the full
+    D-contour), ``Z = P - W`` and the status; appends to ``notes`` what the grid did not resolve.
+    ``closeness``: how near the loop comes to singular on the axis (``|H|``, or a singular value)."""
+    ph = np.unwrap(np.angle(H))
+    # DC: H is real there; at infinity H -> 1
+    start = 0.0 if H[0].real > 0 else math.pi
+    if abs(math.remainder(float(ph[0]) - start, 2 * math.pi)) > END_TOL:
+        notes.append(f"H(f_min) = {H[0]:.4g} is not near the real axis: lower f_min")
+    if abs(float(np.angle(H[-1]))) > END_TOL or abs(H[-1] - 1.0) > 0.5:
+        notes.append(f"H(f_max) = {H[-1]:.4g} is not near 1: raise f_max")
+    # endpoint corrections: from the exact real DC direction to H(f_min), from H(f_max) to 1
+    total = (ph[-1] - ph[0]) + math.remainder(float(ph[0]) - start, 2 * math.pi) - float(np.angle(H[-1]))
+    W = total / math.pi
+    Z = P - int(round(W))
+    if abs(W - round(W)) > 0.05:
+        notes.append(f"winding {W:.4f} is not close to an integer")
+    if notes:
+        status = "unresolved"
+    elif closeness < tol:
+        status = "marginal"
+    elif Z > 0 or n_hidden_rhp:
+        status = "unstable"
+    else:
+        status = "stable"
+    if Z < 0:
+        notes.append(f"negative count Z = {Z}: the source has RHP poles or the assumptions do not hold")
+        status = "unresolved"
+    return float(W), Z, status
+
+
 def nyquist_check(source, shunt, f_max: float, *, C_source: float, f_min: float = 1e-3,
                   n_points: int = 4000, max_refine: int = 12, tol: float = 1e-9,
                   C_drift: float | None = None) -> NyquistResult:
@@ -347,31 +378,8 @@ def nyquist_check(source, shunt, f_max: float, *, C_source: float, f_min: float 
         H = np.insert(H, bad + 1, H_of(fm))
     else:
         notes.append(f"phase steps above {MAX_STEP} rad remain after {max_refine} refinements")
-    ph = np.unwrap(np.angle(H))
-    # DC: H is real there; at infinity H -> 1
-    start = 0.0 if H[0].real > 0 else math.pi
-    if abs(math.remainder(float(ph[0]) - start, 2 * math.pi)) > END_TOL:
-        notes.append(f"H(f_min) = {H[0]:.4g} is not near the real axis: lower f_min")
-    if abs(float(np.angle(H[-1]))) > END_TOL or abs(H[-1] - 1.0) > 0.5:
-        notes.append(f"H(f_max) = {H[-1]:.4g} is not near 1: raise f_max")
-    # endpoint corrections: from the exact real DC direction to H(f_min), from H(f_max) to 1
-    total = (ph[-1] - ph[0]) + math.remainder(float(ph[0]) - start, 2 * math.pi) - float(np.angle(H[-1]))
-    W = total / math.pi
-    Z = P - int(round(W))
     min_abs = float(np.min(np.abs(H)))
-    if abs(W - round(W)) > 0.05:
-        notes.append(f"winding {W:.4f} is not close to an integer")
-    if notes:
-        status = "unresolved"
-    elif min_abs < tol:
-        status = "marginal"
-    elif Z > 0 or hidden_rhp.size:
-        status = "unstable"
-    else:
-        status = "stable"
-    if Z < 0:
-        notes.append(f"negative count Z = {Z}: the source has RHP poles or the assumptions do not hold")
-        status = "unresolved"
+    W, Z, status = _count(H, P, hidden_rhp.size, min_abs, tol, notes)
     drift_range, drift_f = (math.nan, math.nan), (math.nan, math.nan)
     if status == "stable":
         F = H * C_tot * (2j * np.pi * f) ** r / (2j * np.pi * f + a) ** (r - 1)

@@ -44,7 +44,7 @@ from scipy.optimize import linear_sum_assignment
 
 from . import _validation as v
 from .coupled import ModalBasis, _geometries, modal_basis, patch_parameters
-from .nyquist import END_TOL, MAX_STEP, _roots, shunt_polynomials
+from .nyquist import MAX_STEP, _count, _roots, shunt_polynomials
 from .plate import Plate
 
 __all__ = [
@@ -648,33 +648,12 @@ def nyquist_check_multi(source_matrix, shunts, f_max: float, *, C_source=None, f
     else:
         if np.any(np.abs(np.angle(H[1:] / H[:-1])) > MAX_STEP):
             notes.append(f"phase steps above {MAX_STEP} rad remain after {max_refine} refinements")
-    ph = np.unwrap(np.angle(H))
-    start = 0.0 if H[0].real > 0 else math.pi
-    if abs(math.remainder(float(ph[0]) - start, 2 * math.pi)) > END_TOL:
-        notes.append(f"H(f_min) = {H[0]:.4g} is not near the real axis: lower f_min")
-    if abs(float(np.angle(H[-1]))) > END_TOL or abs(H[-1] - 1.0) > 0.5:
-        notes.append(f"H(f_max) = {H[-1]:.4g} is not near 1: raise f_max")
-    total = (ph[-1] - ph[0]) + math.remainder(float(ph[0]) - start, 2 * math.pi) - float(np.angle(H[-1]))
-    W = total / math.pi
-    Z = P - int(round(W))
     min_abs = float(np.min(np.abs(H)))
     # distance of the normalised matrix to singularity (|H| itself for N = 1): "marginal" below tol
     d_all = (2j * np.pi * f[:, None] + a) ** (r[None, :] - 1) / (Ctot[None, :] * (2j * np.pi * f[:, None])
                                                                   ** r[None, :])
     min_sigma = float(np.min(np.linalg.svd(d_all[:, :, None] * F, compute_uv=False)[:, -1]))
-    if abs(W - round(W)) > 0.05:
-        notes.append(f"winding {W:.4f} is not close to an integer")
-    if notes:
-        status = "unresolved"
-    elif min_sigma < tol:
-        status = "marginal"
-    elif Z > 0 or hidden_rhp.size:
-        status = "unstable"
-    else:
-        status = "stable"
-    if Z < 0:
-        notes.append(f"negative count Z = {Z}: the source has RHP poles or the assumptions do not hold")
-        status = "unresolved"
+    W, Z, status = _count(H, P, hidden_rhp.size, min_sigma, tol, notes)
 
     drift_range = drift_freqs = crossings = None
     if drift and status == "stable":
