@@ -308,6 +308,24 @@ def test_cli_experiment_writes_figure_and_json(tmp_path):
     assert main(["experiment", "--n-members", "0", "--out", str(tmp_path)]) == 2  # bad input: clear error
 
 
+@pytest.mark.slow
+def test_cli_experiment_with_designs_runs_the_recommended_shunt_as_built(tmp_path):
+    import json
+
+    from shuntcircuit.cli import main
+
+    rc = main(["experiment", "--designs", "--n-members", "2", "--df", "50", "--fmax", "1000",
+               "--out", str(tmp_path)])
+    assert rc == 0
+    data = json.loads((tmp_path / "experiment.json").read_text())
+    labels = [r["label"] for r in data["runs"]]
+    rec = [r for r in data["runs"] if "as built" in r["label"]]
+    assert len(rec) == 1, labels
+    ideal = data["runs"][0]  # the non-causal conjugate bounds what any causal shunt absorbs
+    assert 0 < rec[0]["band_average_db"] < ideal["band_average_db"]
+    assert data["designs"]["recommended"] in rec[0]["label"]
+
+
 def test_plot_experiment_draws_members_mean_eq6_and_mof_line():
     from shuntcircuit.plots.experiment import plot_experiment
 
