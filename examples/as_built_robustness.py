@@ -1,0 +1,101 @@
+"""How robust is the recommended benchmark shunt as built? Plate scatter and component tolerances.
+
+The design job accepts a shunt when, realised with NICs on ideal and single-pole op-amps (GBW 0.5-2 MHz), it
+stays stable for every Cp drift in +/-5.2 % on the infinite plate and with all six patches on the
+benchmark's modal plate. This script asks what that leaves for what the job does not model:
+
+1. plate scatter: the same six shunts on randomised simply supported plates (aspect ratio scattered at
+   constant area, as the virtual experiment; modes to 48 kHz), the exact drift range of each member;
+2. component tolerances: every network element (Ro, Lo1, Lo2, |Co|, |Cn|) and both NIC gain resistors drawn
+   uniformly within +/-tol, one patch on the infinite plate, the fraction of draws that still cover +/-5 %
+   and the spread of the drift bounds.
+
+Reproducible (``--seed``). Prints a table; writes nothing. Usage::
+
+    python examples/as_built_robustness.py [--members 8] [--draws 200] [--tol 0.001 0.003 0.01] [--seed 0]
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from shuntcircuit import coupled, designs
+from shuntcircuit.config import benchmark_config
+from shuntcircuit.nyquist import nyquist_check
+from shuntcircuit.nyquist_multi import plate_source_matrix
+
+
+def recommended(cfg):
+    """The design job's recommendation on patch P1 (with its six-patch modal acceptance)."""
+    plate, patches = cfg.plate, cfg.piezo_patches()
+    Ys = plate_source_matrix(plate, patches, f_cut=designs.MODAL_FCUT)
+
+    def accept(sh):
+        return designs.modal_as_built_check(plate, patches, sh, source=Ys).stable
+
+    rep = designs.recommend_design(plate, patches[0], n_patches=len(patches), eq38_continuation=1,
+                                   include=("eq38-robust",), accept=accept)
+    return rep.host, rep.recommended.shunt
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--members", type=int, default=8, help="randomised plates (default 8)")
+    ap.add_argument("--draws", type=int, default=200, help="component-tolerance draws (default 200)")
+    ap.add_argument("--tol", type=float, nargs="+", default=[0.001, 0.003, 0.01],
+                    help="relative component tolerances (default 0.001 0.003 0.01)")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+    if args.members < 0 or args.draws < 0 or not all(0 <= t < 0.5 for t in args.tol):
+        raise SystemExit("--members and --draws must be >= 0 and 0 <= --tol < 0.5")
+    cfg = benchmark_config()
+    host, sh = recommended(cfg)
+    print("recommended:", {k: float(f"{x:.5g}") for k, x in sh.values().items()})
+
+    print(f"\n1. plate scatter: {args.members} randomised plates, six patches, modes to {designs.MODAL_FCUT:g} Hz, "
+          "single-pole op-amps GBW 0.5, 1, 2 MHz")
+    patches = cfg.piezo_patches()
+    lows, highs = [], []
+    for i, pl in enumerate(coupled.randomised_plates(cfg.plate, args.members, seed=args.seed)):
+        chk = designs.modal_as_built_check(pl, patches, sh)
+        lo, hi = chk.drift_range
+        lows.append(lo)
+        highs.append(hi)
+        print(f"  member {i:2d}: Lx {pl.Lx:.4f} m, Ly {pl.Ly:.4f} m: drift {lo:+.4f} .. {hi:+.4f}"
+              f"{'' if chk.stable else '  (does not cover +/-5.2 %)'}")
+    if lows:
+        lows, highs = np.array(lows), np.array(highs)
+        print(f"  lower bound: mean {np.nanmean(lows):+.4f}, worst {np.nanmax(lows):+.4f}; upper bound: worst "
+              f"{np.nanmin(highs):+.4f}; cover +/-5 %: {int(np.sum((lows < -0.05) & (highs > 0.05)))} of {lows.size}")
+
+    print("\n2. component tolerances (uniform; Ro, Lo1, Lo2, |Co|, |Cn|, NIC R1 and R2), one patch, infinite "
+          "plate, single-pole op-amps GBW 0.5 and 1 MHz")
+    rng = np.random.default_rng(args.seed)
+    src = host.nyquist_source()
+    vals = sh.values()
+    for tol in args.tol:
+        lo_all, hi_all = [], []
+        for _ in range(args.draws):
+            v = {k: x * (1 + rng.uniform(-tol, tol)) for k, x in vals.items()}
+            r1, r2 = 10e3 * (1 + rng.uniform(-tol, tol, 2))
+            lo, hi = -np.inf, np.inf
+            for gbw in (designs.DEFAULT_GBW / designs.GBW_SPREAD, designs.DEFAULT_GBW):
+                t = designs._eq38_as_built(v, A0=designs.DEFAULT_A0, GBW=gbw, R1=r1, R2=r2)
+                res = nyquist_check(src, t, 1e9, C_source=host.Cp)
+                a, b = res.drift_range if res.stable else (0.0, 0.0)
+                lo, hi = max(lo, a), min(hi, b)
+            lo_all.append(lo)
+            hi_all.append(hi)
+        if args.draws:
+            lo_all, hi_all = np.array(lo_all), np.array(hi_all)
+            ok = int(np.sum((lo_all < -0.05) & (hi_all > 0.05)))
+            print(f"  +/-{tol:.2%}: {ok} of {args.draws} draws stable for every Cp drift in +/-5 %; drift bounds "
+                  f"5th-95th percentile: lower {np.percentile(lo_all, 95):+.4f} .. {np.percentile(lo_all, 5):+.4f}, "
+                  f"upper {np.percentile(hi_all, 5):+.4f} .. {np.percentile(hi_all, 95):+.4f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
