@@ -225,3 +225,18 @@ def test_modal_as_built_check_agrees_with_the_state_space_on_two_patches():
 
     assert growing(0.0) == 0 and growing(0.99 * hi) == 0 and growing(1.01 * hi) > 0
     assert not chk.stable  # +/-5 % is outside the range of this shunt
+
+
+@pytest.mark.slow
+def test_as_built_robustness_example_runs(capsys):
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "as_built_robustness.py"
+    spec = importlib.util.spec_from_file_location("as_built_robustness", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.main(["--members", "1", "--draws", "3", "--tol", "0.001"]) == 0
+    out = capsys.readouterr().out
+    # a 0.1 % tolerance is well inside the recommended design's drift margin (>= 0.2 % by construction)
+    assert "cover +/-5 %: 1 of 1" in out and "3 of 3 draws stable" in out
