@@ -197,3 +197,25 @@ def test_tabulated_source_matches_direct_and_refuses_outside(benchmark_plate_pat
         tabulated_source(fg, src(fg), -1.0)
     with pytest.raises(ValueError, match="increasing"):
         tabulated_source(fg[::-1], src(fg)[::-1], Cb)
+
+
+@pytest.mark.ngspice
+def test_drift_bound_of_the_as_built_blocked_loop_is_confirmed_by_ngspice_transients():
+    # the benchmark's recommended Eq. (38) values (inputs), NICs on 1 MHz single-pole op-amps, blocked patch:
+    # just inside the reported lower drift bound ngspice's kicked response decays, just outside it grows at
+    # the rate of the loop's own rightmost pole (stability.loop_poles, a third method)
+    from shuntcircuit import spice_checks, stability
+
+    sh = eq38(Cn=-117.64148e-9, Co=-25.597008e-9, Lo1=3.9339795, Lo2=4.4770616e-3, Ro=6095.839)
+    built = realise(sh, A0=1e5, GBW=1e6)
+    Cp = 124.632e-9
+    r = nyquist_check(capacitor_source(Cp), built, 1e9, C_source=Cp)
+    lo = r.drift_range[0]
+    assert -0.2 < lo < 0 and 1e3 < r.drift_limits_f[0] < 1e5  # a finite-frequency crossing (a pair)
+    inside = spice_checks.transient(built, Cp * (1 + 0.9 * lo))
+    assert inside["verdict"] == "decaying"
+    outside = spice_checks.transient(built, Cp * (1 + 1.1 * lo))
+    poles = stability.loop_poles(built, Cp * (1 + 1.1 * lo))
+    assert outside["verdict"] == "growing"
+    assert outside["growth_rate"] == pytest.approx(poles.real.max(), rel=0.05)
+    assert abs(poles[np.argmax(poles.real)].imag) / (2 * np.pi) == pytest.approx(r.drift_limits_f[0], rel=0.05)
