@@ -48,6 +48,16 @@ class OpampOptions:
 
 
 @dataclass(frozen=True)
+class StabilityOptions:
+    """What a recommended design must survive: relative drift of the blocked capacitance ``drift`` (the
+    temperature drift, e.g. 0.05 = +/-5 %) and the op-amps' gain-bandwidth spread ``gbw_spread`` (a factor
+    either way about ``opamp.GBW``)."""
+
+    drift: float = 0.05
+    gbw_spread: float = 2.0
+
+
+@dataclass(frozen=True)
 class EnsembleOptions:
     n: int = 50
     seed: int = 0
@@ -74,6 +84,7 @@ class DesignConfig:
     opamp: OpampOptions
     ensemble: EnsembleOptions
     source: str = "<built-in benchmark>"
+    stability: StabilityOptions = StabilityOptions()
 
     def piezo_patches(self):
         """The patches as :class:`shuntcircuit.piezo.Patch` objects, in config order."""
@@ -82,7 +93,8 @@ class DesignConfig:
         return [Patch(geometry=p.geometry, material=self.material, thickness=p.thickness) for p in self.patches]
 
 
-_TABLES = {"design", "plate", "material", "patch_defaults", "patches", "band", "fit", "opamp", "ensemble"}
+_TABLES = {"design", "plate", "material", "patch_defaults", "patches", "band", "fit", "opamp", "ensemble",
+           "stability"}
 
 
 def benchmark_path() -> Path:
@@ -213,7 +225,17 @@ def config_from_dict(data: dict, source: str = "<dict>") -> DesignConfig:
     if ens.n < 1:
         raise ConfigError(f"ensemble.n must be >= 1; got {ens.n}")
 
-    return DesignConfig(name, plate, material, tuple(patches), band, fit, opamp, ens, source)
+    st_t = _options_table(data, "stability", StabilityOptions)
+    stab = StabilityOptions(
+        drift=_number(st_t, "drift", "stability.", StabilityOptions.drift),
+        gbw_spread=_number(st_t, "gbw_spread", "stability.", StabilityOptions.gbw_spread),
+    )
+    if not 0 <= stab.drift < 0.5:
+        raise ConfigError(f"stability.drift must lie in [0, 0.5) (relative Cp drift); got {stab.drift}")
+    if not 1 <= stab.gbw_spread <= 100:
+        raise ConfigError(f"stability.gbw_spread must lie in [1, 100] (factor either way); got {stab.gbw_spread}")
+
+    return DesignConfig(name, plate, material, tuple(patches), band, fit, opamp, ens, source, stab)
 
 
 # ---------------------------------------------------------------------------------------------------------

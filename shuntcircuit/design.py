@@ -81,11 +81,12 @@ class DesignResult:
     fit_band: tuple[float, float]
     patches: tuple[PatchDesign, ...]
     coupled_fitted: object | None
-    coupled_recommended: tuple = ()  # verdicts of all patches on the plate at Cp (1 + d), d in DRIFTS
+    coupled_recommended: tuple = ()  # verdicts of all patches on the plate at Cp (1 + d), d in drifts
     timings: dict = field(default_factory=dict)
     netlist_dir: Path | None = None
     rejected: tuple[str, ...] = ()  # stable-with-ideal-op-amps candidates that failed as built, and why
     modal_recommended: object | None = None  # designs.AsBuiltCheck: all patches on the modal plate, as built
+    drifts: tuple = (0.0, -0.05, 0.05)  # the relative Cp drifts of coupled_recommended (config [stability] drift)
 
     @property
     def fit_mask(self) -> np.ndarray:
@@ -193,12 +194,14 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
     reports: list = [None] * N
     coupled_rec: tuple = ()
     modal_rec = None
+    drifts = (0.0, -config.stability.drift, config.stability.drift)
     rejected: list[str] = []
     if recommend:
         from .designs import MODAL_FCUT, modal_as_built_check, recommend_design
         from .nyquist_multi import plate_source_matrix
 
-        opamp = {"A0": config.opamp.A0, "GBW": config.opamp.GBW}
+        opamp = {"A0": config.opamp.A0, "GBW": config.opamp.GBW, "spread": config.stability.gbw_spread,
+                 "drift": config.stability.drift}
         Ys_modal = plate_source_matrix(plate, patches, f_cut=MODAL_FCUT)
         keys = [(p.geometry.a, p.geometry.b, p.thickness, p.material) if config.fit.target == "infinite" else i
                 for i, p in enumerate(patches)]
@@ -240,8 +243,8 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
                 if c.stable and c.shunt is not None and not c.recommendable and c.as_built is not None:
                     lo, hi = c.as_built.drift_range
                     rejected.append(f"{c.name} ({c.fraction:.0%} of the Eq. (6) reduction): stable with ideal op-amps "
-                                    f"but as built (single-pole op-amps, GBW x/ 2) stable only for Cp drift "
-                                    f"{lo:+.4f} .. {hi:+.4f}, not +/-{c.as_built.drift:.0%}")
+                                    f"but as built (single-pole op-amps, GBW x/ {config.stability.gbw_spread:g}) "
+                                    f"stable only for Cp drift {lo:+.4f} .. {hi:+.4f}, not +/-{c.as_built.drift:.0%}")
         for k in range(max((len(r) for r in ranked), default=0)):
             if any(not r for r in ranked):
                 break
@@ -259,13 +262,13 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
             checks = tuple(
                 stability.assess([t.oneport for t in trial], Cps[0], plate=plate, patches=patches,
                                  coupled_kwargs={"Cp": [c * (1 + d) for c in Cps]})
-                for d in DRIFTS)
+                for d in drifts)
             modal = modal_check([t.oneport for t in trial])
             ok = (all(v.stable for v in checks) and all(t.stable and t.realised_verdict.stable for t in trial)
                   and modal.stable)
             lo, hi = modal.drift_range
             say(f"  all patches on the coupled plate (ideal op-amps), {pick[0].name} ({pick[0].fraction:.0%} of "
-                f"Eq. 6), Cp drift {', '.join(f'{d:+.0%}' for d in DRIFTS)}: " + ", ".join(v.status for v in checks)
+                f"Eq. 6), Cp drift {', '.join(f'{d:+.0%}' for d in drifts)}: " + ", ".join(v.status for v in checks)
                 + "; as built, blocked loop: " + ", ".join(t.realised_verdict.status for t in trial)
                 + f"; as built, all patches on the modal plate: drift range {lo:+.4f} .. {hi:+.4f}")
             if ok:
@@ -315,7 +318,7 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
     )
     timings["total"] = time.perf_counter() - t_all
     return DesignResult(config, f, f_mof2, band, designs, coupled_fitted, coupled_rec, timings, out_dir,
-                        tuple(rejected), modal_rec)
+                        tuple(rejected), modal_rec, drifts)
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -357,11 +360,13 @@ def _write_patch_netlists(out_dir: Path, name: str, fitted: ShuntChoice, rec: Sh
     status = ("STABLE" if ok else f"NOT STABLE (blocked loop: {fitted.verdict.status}, coupled plate: "
               f"{coupled_fitted.status}) - FOR STUDY ONLY, DO NOT BUILD")
     jobs = [("fit", fitted, f"{name}_fit", f"Eq. (38) least-squares fit (paper method). Stability: {status}")]
+    d = 100 * config.stability.drift
     if rec is not None:
         jobs.append(("recommended", rec, name,
                      f"Recommended stable design: {rec.label}; all patches on the coupled plate, ideal op-amps: "
-                     f"stable at Cp -5 %, 0, +5 %; as built with NICs (ideal, and single-pole op-amps A0 "
-                     f"{config.opamp.A0:g}, GBW {config.opamp.GBW:g} Hz x/ 2): stable for every Cp drift in "
+                     f"stable at Cp -{d:g} %, 0, +{d:g} %; as built with NICs (ideal, and single-pole op-amps A0 "
+                     f"{config.opamp.A0:g}, GBW {config.opamp.GBW:g} Hz x/ {config.stability.gbw_spread:g}): "
+                     f"stable for every Cp drift in "
                      f"{_drift_text(rec)} (argument principle, infinite plate)"
                      + ("" if modal is None else
                         f" and {'({:+.2%}, {:+.2%})'.format(*modal.drift_range)} with all patches on the modal plate")

@@ -57,7 +57,8 @@ def summary_text(result) -> str:
                            f"(max Re(s) {r.realised_verdict.margin:+.4g} 1/s)")
             if r.as_built is not None:
                 lo, hi = r.as_built.drift_range
-                out.append(f"    as built on the plate (argument principle; ideal and single-pole op-amps, GBW x/ 2): "
+                out.append(f"    as built on the plate (argument principle; ideal and single-pole op-amps, GBW x/ "
+                           f"{cfg.stability.gbw_spread:g}): "
                            f"{'stable' if r.as_built.stable else 'NOT stable'} for Cp drift {lo:+.2%} .. {hi:+.2%}; "
                            f"{r.as_built.fraction:.0%} of the Eq. (6) reduction with the nominal op-amps")
         else:
@@ -69,13 +70,14 @@ def summary_text(result) -> str:
                        + ", ".join(f"{k} {x:.1%}" for k, x in d.spice_vs_target.items()))
     v = result.coupled_fitted
     out.append(f"coupled plate, all patches with the fitted shunts: {v.status} (max Re(s) {v.margin:+.4g} 1/s)")
-    for d, v in zip(DRIFTS, result.coupled_recommended, strict=False):
+    for d, v in zip(getattr(result, "drifts", DRIFTS), result.coupled_recommended, strict=False):
         out.append(f"coupled plate, all patches with the recommended shunts (ideal op-amps), Cp {d:+.0%}: "
                    f"{v.status} (max Re(s) {v.margin:+.4g} 1/s)")
     m = getattr(result, "modal_recommended", None)
     if m is not None:
         lo, hi = m.drift_range
-        out.append(f"{m.host}, the recommended shunts as built (single-pole op-amps, GBW x/ 2): "
+        out.append(f"{m.host}, the recommended shunts as built (single-pole op-amps, GBW x/ "
+                   f"{result.config.stability.gbw_spread:g}): "
                    f"{'stable' if m.stable else 'NOT stable'} for every Cp drift in {lo:+.2%} .. {hi:+.2%}")
     for why in result.rejected:
         out.append(f"rejected: {why}")
@@ -126,7 +128,8 @@ def summary_dict(result) -> dict:
         "modal_recommended": (result.modal_recommended.to_dict()
                               if getattr(result, "modal_recommended", None) is not None else None),
         "coupled_recommended": [{"cp_drift": d, "verdict": v.to_dict()}
-                                for d, v in zip(DRIFTS, result.coupled_recommended, strict=False)],
+                                for d, v in zip(getattr(result, "drifts", DRIFTS), result.coupled_recommended,
+                                                strict=False)],
         "rejected": list(result.rejected),
         "timings_s": result.timings,
     })

@@ -57,6 +57,9 @@ def test_load_config_roundtrip(tmp_path):
         (lambda d: d["fit"].update(target="finite"), "fit.target"),
         (lambda d: d["opamp"].update(model="lm741"), "opamp.model"),
         (lambda d: d["ensemble"].update(n=0), "ensemble.n"),
+        (lambda d: d["stability"].update(drift=0.7), r"stability.drift must lie in \[0, 0.5\).*0.7"),
+        (lambda d: d["stability"].update(gbw_spread=0.5), r"stability.gbw_spread must lie in \[1, 100\]"),
+        (lambda d: d["stability"].update(margin=0.1), "stability.margin"),
         (lambda d: d["material"].update(preset="PZT-XYZ"), "material.preset"),
         (lambda d: d["material"].update(colour=1.0), "material: unknown key"),
         (lambda d: d.update(extra={}), "unknown key"),
@@ -77,3 +80,13 @@ def test_missing_file_and_bad_toml(tmp_path):
     bad.write_text("[plate\nLx = 1")
     with pytest.raises(ConfigError, match="not valid TOML"):
         load_config(bad)
+
+
+def test_stability_table_defaults_and_values():
+    assert benchmark_config().stability.drift == 0.05 and benchmark_config().stability.gbw_spread == 2.0
+    d = _bench_dict()
+    d.pop("stability")
+    assert config_from_dict(d).stability.drift == 0.05  # optional table, documented defaults
+    d["stability"] = {"drift": 0.03}
+    cfg = config_from_dict(d)
+    assert cfg.stability.drift == 0.03 and cfg.stability.gbw_spread == 2.0

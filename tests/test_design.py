@@ -157,3 +157,21 @@ def test_cli_design_rejects_a_bad_config(tmp_path, capsys):
     bad.write_text("[plate]\nLx = 1.0\n")
     assert main(["design", str(bad), "--out", str(tmp_path)]) == 2
     assert "plate.Ly" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_stability_requirements_come_from_the_config():
+    import dataclasses
+
+    from shuntcircuit.config import StabilityOptions
+
+    cfg = dataclasses.replace(benchmark_config(), stability=StabilityOptions(drift=0.03, gbw_spread=1.5))
+    res = run_design(cfg, netlist_dir=None, spice=False, progress=None)
+    assert res.drifts == (0.0, -0.03, 0.03)
+    m = res.modal_recommended
+    assert m is not None and m.drift == 0.03 and m.stable
+    assert [g for _, g in m.models] == pytest.approx([1e6 / 1.5, 1e6, 1.5e6])
+    r = res.patches[0].recommended
+    assert r.as_built.drift == 0.03
+    lo, hi = m.drift_range
+    assert lo < -0.03 and hi > 0.03
