@@ -87,6 +87,7 @@ class DesignResult:
     rejected: tuple[str, ...] = ()  # stable-with-ideal-op-amps candidates that failed as built, and why
     modal_recommended: object | None = None  # designs.AsBuiltCheck: all patches on the modal plate, as built
     drifts: tuple = (0.0, -0.05, 0.05)  # the relative Cp drifts of coupled_recommended (config [stability] drift)
+    decay_recommended: object | None = None  # nyquist_multi.DecayMarginResult: as built, modal plate, nominal
 
     @property
     def fit_mask(self) -> np.ndarray:
@@ -193,12 +194,12 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
     recs: list[ShuntChoice | None] = [None] * N
     reports: list = [None] * N
     coupled_rec: tuple = ()
-    modal_rec = None
+    modal_rec = decay_rec = None
     drifts = (0.0, -config.stability.drift, config.stability.drift)
     rejected: list[str] = []
     if recommend:
-        from .designs import MODAL_FCUT, modal_as_built_check, recommend_design
-        from .nyquist_multi import plate_source_matrix
+        from .designs import DEFAULT_MARGIN, MODAL_FCUT, modal_as_built_check, recommend_design
+        from .nyquist_multi import decay_margin_check, plate_source_matrix
 
         opamp = {"A0": config.opamp.A0, "GBW": config.opamp.GBW, "spread": config.stability.gbw_spread,
                  "drift": config.stability.drift}
@@ -264,15 +265,20 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
                                  coupled_kwargs={"Cp": [c * (1 + d) for c in Cps]})
                 for d in drifts)
             modal = modal_check([t.oneport for t in trial])
+            # decay-rate margin of the loop as built (nominal op-amps and Cp), all patches on the modal plate
+            decay = decay_margin_check(Ys_modal, [t.realised for t in trial], DEFAULT_MARGIN, 1e9, n_points=2000) \
+                if modal.stable else None
             ok = (all(v.stable for v in checks) and all(t.stable and t.realised_verdict.stable for t in trial)
-                  and modal.stable)
+                  and modal.stable and decay is not None and decay.stable)
             lo, hi = modal.drift_range
             say(f"  all patches on the coupled plate (ideal op-amps), {pick[0].name} ({pick[0].fraction:.0%} of "
                 f"Eq. 6), Cp drift {', '.join(f'{d:+.0%}' for d in drifts)}: " + ", ".join(v.status for v in checks)
                 + "; as built, blocked loop: " + ", ".join(t.realised_verdict.status for t in trial)
-                + f"; as built, all patches on the modal plate: drift range {lo:+.4f} .. {hi:+.4f}")
+                + f"; as built, all patches on the modal plate: drift range {lo:+.4f} .. {hi:+.4f}"
+                + ("" if decay is None else f", every mode decays faster than {DEFAULT_MARGIN:g} 1/s: "
+                   f"{'yes' if decay.stable else 'NO'}"))
             if ok:
-                recs, coupled_rec, modal_rec = trial, checks, modal
+                recs, coupled_rec, modal_rec, decay_rec = trial, checks, modal, decay
                 break
             worst = max(checks, key=lambda v: v.margin)
             rejected.append(f"{pick[0].name} ({pick[0].fraction:.0%} of the Eq. (6) reduction): with all patches, "
@@ -318,7 +324,7 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
     )
     timings["total"] = time.perf_counter() - t_all
     return DesignResult(config, f, f_mof2, band, designs, coupled_fitted, coupled_rec, timings, out_dir,
-                        tuple(rejected), modal_rec, drifts)
+                        tuple(rejected), modal_rec, drifts, decay_rec)
 
 
 # ---------------------------------------------------------------------------------------------------------

@@ -594,7 +594,7 @@ def _slab_violation(Phi: np.ndarray, phi_0: complex, phi_inf: float, D: float, e
 def robust_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, margin: float = DRIFT_MARGIN,
                   clearance: float = 0.004, A0: float = DEFAULT_A0, GBW: float = DEFAULT_GBW,
                   spread: float = GBW_SPREAD, start: dict | None = None, seed=0, popsize: int = 8,
-                  maxiter: int = 60, polish_iter: int = 600) -> OnePort:
+                  maxiter: int = 40, polish_iter: int = 600) -> OnePort:
     """Eq. (38) designed *as built*: the best band-averaged dB reduction with NICs on single-pole op-amps
     ``(A0, GBW)`` subject to stability for every op-amp model of :func:`opamp_models` ``(A0, GBW, spread)``
     (ideal, GBW / spread, GBW, GBW * spread) and every drift of ``Cp`` in ``[-drift, drift]``.

@@ -54,6 +54,8 @@ __all__ = [
     "diagonal_source_matrix",
     "MultiNyquistResult",
     "nyquist_check_multi",
+    "DecayMarginResult",
+    "decay_margin_check",
 ]
 
 #: drift tracking: an interval is refined while the eigenvalue loci of Phi leave their chords (second difference
@@ -870,3 +872,110 @@ def _drift_range(f, F, Cb, Ctot, sh, C_static, F_of):
         notes.append("drift: a critical drift at delta = 0 (the loop is on the margin)")
     crossings = np.array(sorted(allc, key=lambda t: (t[0], t[1])), dtype=float).reshape(-1, 2)
     return (lo, hi), (flo, fhi), crossings, notes
+
+
+# ------------------------------------------------------------------------------------- decay-rate margin
+
+
+@dataclass(frozen=True)
+class DecayMarginResult:
+    """Outcome of :func:`decay_margin_check`: does every loop mode decay at least as fast as ``exp(-sigma t)``?
+
+    Attributes
+    ----------
+    status : {"stable", "unstable", "unresolved"}
+        "stable": no loop zero with ``Re s > -sigma`` (conserved-charge zeros at ``s = 0`` excepted).
+    sigma : float
+        The required decay rate, 1/s.
+    n_zeros : int
+        Loop modes with ``Re s > -sigma`` (a complex pair counts 2).
+    n_poles : int
+        Poles of the shunts with ``Re s > -sigma`` (the source has none there: checked).
+    winding : float
+    notes : tuple of str
+    """
+
+    status: str
+    sigma: float
+    n_zeros: int
+    n_poles: int
+    winding: float
+    notes: tuple = ()
+
+    @property
+    def stable(self) -> bool:
+        return self.status == "stable"
+
+
+def decay_margin_check(source_matrix, shunts, sigma: float, f_max: float, *, f_min: float = 1e-3,
+                       n_points: int = 4000, max_refine: int = 12) -> DecayMarginResult:
+    """Count the loop modes of N shunted patches with ``Re s > -sigma`` (decay slower than ``sigma``, 1/s).
+
+    The argument principle of :func:`nyquist_check_multi` on the shifted line ``s = -sigma + j omega``
+    instead of the ``j omega`` axis: ``Z = P - W`` with ``P`` the shunts' poles right of the line (the shunts'
+    hidden modes there make the status "unstable") and ``W`` the counter-clockwise winding of the normalised
+    ``det(Y_s + diag(Y_sh))``. ``source_matrix`` must evaluate at complex ``s``: a
+    :class:`PlateSourceMatrix` (method ``at``). Its own poles (the short-circuited plate's modes) decay at
+    least at ``zeta * Omega_min`` (viscous modal damping ``C >= 2 zeta Omega_min M`` bounds the real part of
+    every eigenvalue of the damped plate with the patch stiffness), so ``sigma`` must be below that: then
+    ``P`` counts the shunts only. The conserved-charge zero at ``s = 0`` of a shunt with ``Y_sh(0) = 0`` is
+    divided out (neutral, as in :func:`shuntcircuit.stability.classify`). SI units: 1/s, Hz.
+    """
+    at = getattr(source_matrix, "at", None)
+    if not callable(at):
+        raise TypeError("source_matrix must evaluate at complex s (a PlateSourceMatrix with method at(s)); got "
+                        f"{type(source_matrix).__name__}")
+    sigma = v.positive("sigma", sigma, "1/s")
+    om = getattr(source_matrix, "_omega", None)
+    zeta = float(getattr(source_matrix, "zeta", 0.0))
+    bound = zeta * float(np.min(om)) if om is not None and np.size(om) else math.inf
+    if not sigma < bound:
+        raise ValueError(f"sigma must be below the plate's own slowest modal decay rate zeta * Omega_min = "
+                         f"{bound:.6g} 1/s (the check assumes no source pole right of -sigma); got {sigma!r} 1/s")
+    f_max = v.positive("f_max", f_max, "Hz")
+    f_min = v.positive("f_min", f_min, "Hz")
+    if not f_min < f_max:
+        raise ValueError(f"f_min must be < f_max; got f_min={f_min!r} Hz, f_max={f_max!r} Hz")
+    n_points = _int_param("n_points", n_points, 100)
+    max_refine = _int_param("max_refine", max_refine, 0)
+    Cb = np.asarray(source_matrix.Cb, dtype=float)
+    N = Cb.size
+    sh = [_shunt_data(s, k) for k, s in enumerate(_shunt_list(shunts, N))]
+    Ctot = Cb + np.array([s.c_inf for s in sh])
+    r = np.array([s.order for s in sh])
+    a = 2.0 * math.pi * math.sqrt(f_min * f_max)
+    if not a > sigma:
+        raise ValueError(f"the normalisation needs 2 pi sqrt(f_min f_max) > sigma; got {a:.6g} rad/s")
+    P, hidden = 0, 0
+    for s_k in sh:
+        P += int(np.sum(s_k.poles.real > -sigma))
+        rest = list(_roots(s_k.den)[0])  # the non-zero roots; what the port does not see is hidden
+        for p in s_k.poles:
+            if rest:
+                rest.pop(int(np.argmin(np.abs(np.array(rest) - p))))
+        hidden += int(np.sum(np.array(rest, complex).real > -sigma))
+
+    def H_of(f):
+        s = -sigma + 2j * np.pi * f
+        F = np.array(at(s), dtype=complex)
+        for k, s_k in enumerate(sh):
+            F[:, k, k] += s_k.Y(s)
+        d = (s[:, None] + a) ** (r[None, :] - 1) / (Ctot[None, :] * s[:, None] ** r[None, :])
+        return np.linalg.det(d[:, :, None] * F)
+
+    f = np.geomspace(f_min, f_max, n_points)
+    H = H_of(f)
+    notes: list = []
+    for _ in range(max_refine):
+        bad = np.flatnonzero(np.abs(np.angle(H[1:] / H[:-1])) > MAX_STEP)
+        if bad.size == 0:
+            break
+        fm = np.sqrt(f[bad] * f[bad + 1])
+        f = np.insert(f, bad + 1, fm)
+        H = np.insert(H, bad + 1, H_of(fm))
+    else:
+        notes.append(f"phase steps above {MAX_STEP} rad remain after {max_refine} refinements")
+    W, Z, status = _count(H, P, hidden, float(np.min(np.abs(H))), 0.0, notes)
+    if status == "marginal":  # tol 0: not reachable; kept for symmetry with the axis check
+        status = "unresolved"
+    return DecayMarginResult(status=status, sigma=sigma, n_zeros=Z, n_poles=P, winding=W, notes=tuple(notes))

@@ -79,6 +79,10 @@ def summary_text(result) -> str:
         out.append(f"{m.host}, the recommended shunts as built (single-pole op-amps, GBW x/ "
                    f"{result.config.stability.gbw_spread:g}): "
                    f"{'stable' if m.stable else 'NOT stable'} for every Cp drift in {lo:+.2%} .. {hi:+.2%}")
+    dm = getattr(result, "decay_recommended", None)
+    if dm is not None:
+        out.append(f"the same as built (nominal op-amps and Cp): every loop mode decays faster than {dm.sigma:g} 1/s: "
+                   f"{'yes' if dm.stable else 'NO'} (shifted argument principle)")
     for why in result.rejected:
         out.append(f"rejected: {why}")
     out.append("")
@@ -125,6 +129,10 @@ def summary_dict(result) -> dict:
             for d in result.patches
         ],
         "coupled_fitted": result.coupled_fitted.to_dict(),
+        "decay_margin_recommended": (
+            {"sigma_per_s": result.decay_recommended.sigma, "met": result.decay_recommended.stable,
+             "modes_slower": result.decay_recommended.n_zeros}
+            if getattr(result, "decay_recommended", None) is not None else None),
         "modal_recommended": (result.modal_recommended.to_dict()
                               if getattr(result, "modal_recommended", None) is not None else None),
         "coupled_recommended": [{"cp_drift": d, "verdict": v.to_dict()}

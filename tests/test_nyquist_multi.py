@@ -398,3 +398,40 @@ def test_import_pulls_neither_plotting_nor_lcapy_nor_pyspice():
             "print(','.join(sorted(m for m in sys.modules if m.split('.')[0] in ('matplotlib', 'lcapy', 'PySpice'))))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == ""
+
+
+# ------------------------------------------------------------------------------------- decay-rate margin
+
+
+def test_decay_margin_counts_match_state_space_eigenvalues():
+    # same modal basis for both: the loop modes with Re s > -sigma by the shifted argument principle against
+    # the eigenvalues of coupled.LoopModel; a parallel NC with a large R has one slow real mode ~ -1/(R C)
+    from shuntcircuit.nyquist_multi import decay_margin_check
+    from shuntcircuit.piezo import Patch
+    from shuntcircuit.plate import PatchGeometry, Plate
+
+    plate = Plate(1.2, 1.0, 1.5e-3, 70e9, 0.33, 2700.0, 0.04)
+    pats = [Patch(PatchGeometry(0.3, 0.33, 0.05), 0.2e-3), Patch(PatchGeometry(0.9, 0.67, 0.05), 0.2e-3)]
+    model = coupled.LoopModel(plate, pats, f_cut=400.0)
+    Ys = plate_source_matrix(plate, pats, basis=model.basis)
+    Cb = float(model.Cp[0])
+    built = realise(eq38(Cn=-117.64e-9, Co=-25.60e-9, Lo1=3.934, Lo2=4.477e-3, Ro=6096.0), A0=1e5, GBW=1e6)
+    series = R(100.0) + C(-1.01 * pats[1].capacitance_bonded(plate))  # inside its bound, one neutral pole
+    cases = [[C(-0.9 * Cb) | R(1e8)] * 2, [C(-0.9 * Cb) | R(3e8), series], [built, built]]
+    seen = set()
+    for shunts in cases:
+        lam = model.poles(model.realise(shunts))
+        n_zero = sum(int(np.polyval(np.trim_zeros(s.admittance_polynomials()[0], "f"), 0.0) == 0.0)
+                     for s in shunts)
+        lam = lam[np.argsort(np.abs(lam))][n_zero:]  # conserved-charge poles at s = 0
+        for sigma in (0.05, 0.2, 0.5, 0.7):
+            r = decay_margin_check(Ys, shunts, sigma, 1e9)
+            expected = int(np.sum(lam.real > -sigma))
+            assert r.n_zeros == expected, (sigma, r, lam[np.argsort(-lam.real)][:4])
+            assert r.stable == (expected == 0)
+            seen.add(r.stable)
+    assert seen == {True, False}
+    with pytest.raises(ValueError, match="sigma must be below"):
+        decay_margin_check(Ys, cases[0], 1.0, 1e9)
+    with pytest.raises(TypeError, match="complex s"):
+        decay_margin_check(capacitor_source_matrix([Cb, Cb]), cases[0], 0.1, 1e9)
