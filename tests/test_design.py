@@ -71,6 +71,9 @@ def test_recommended_designs_are_stable_everywhere_they_are_claimed(full):
     lo, hi = m.drift_range
     assert lo < -0.052 and hi > 0.052
     assert f"{lo:+.2%}" in Path(full.patches[0].netlists["recommended_nic"]).read_text()
+    # and with a decay-rate margin (every loop mode faster than 0.1 1/s) as built on the modal plate
+    assert full.decay_recommended is not None and full.decay_recommended.stable
+    assert full.decay_recommended.sigma == pytest.approx(0.1)
 
 
 @pytest.mark.ngspice
