@@ -266,7 +266,9 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
                 for d in drifts)
             modal = modal_check([t.oneport for t in trial])
             # decay-rate margin of the loop as built (nominal op-amps and Cp), all patches on the modal plate
-            decay = decay_margin_check(Ys_modal, [t.realised for t in trial], DEFAULT_MARGIN, 1e9, n_points=2000) \
+            # (below the plate's own slowest modal decay, which bounds what any shunt can reach)
+            sigma = min(DEFAULT_MARGIN, 0.9 * Ys_modal.slowest_decay)
+            decay = decay_margin_check(Ys_modal, [t.realised for t in trial], sigma, 1e9, n_points=2000) \
                 if modal.stable else None
             ok = (all(v.stable for v in checks) and all(t.stable and t.realised_verdict.stable for t in trial)
                   and modal.stable and decay is not None and decay.stable)
@@ -275,7 +277,7 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
                 f"Eq. 6), Cp drift {', '.join(f'{d:+.0%}' for d in drifts)}: " + ", ".join(v.status for v in checks)
                 + "; as built, blocked loop: " + ", ".join(t.realised_verdict.status for t in trial)
                 + f"; as built, all patches on the modal plate: drift range {lo:+.4f} .. {hi:+.4f}"
-                + ("" if decay is None else f", every mode decays faster than {DEFAULT_MARGIN:g} 1/s: "
+                + ("" if decay is None else f", every mode decays faster than {decay.sigma:.3g} 1/s: "
                    f"{'yes' if decay.stable else 'NO'}"))
             if ok:
                 recs, coupled_rec, modal_rec, decay_rec = trial, checks, modal, decay

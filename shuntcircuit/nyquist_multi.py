@@ -140,6 +140,12 @@ class PlateSourceMatrix:
         return np.diag(self.Cp) + self.gamma[:, None] * X * self.gamma[None, :]
 
     @property
+    def slowest_decay(self) -> float:
+        """``zeta * Omega_min`` (1/s): no mode of the damped plate (patch stiffness included) decays slower
+        (:func:`decay_margin_check`); infinite when no mode reaches the ports."""
+        return self.zeta * float(np.min(self._omega)) if self._omega.size else math.inf
+
+    @property
     def resonances(self) -> tuple[np.ndarray, np.ndarray]:
         """Natural frequencies (Hz) of the coupled modes and their relative half-widths (the damping ratio):
         the grid of :func:`nyquist_check_multi` is made dense around them."""
@@ -926,9 +932,7 @@ def decay_margin_check(source_matrix, shunts, sigma: float, f_max: float, *, f_m
         raise TypeError("source_matrix must evaluate at complex s (a PlateSourceMatrix with method at(s)); got "
                         f"{type(source_matrix).__name__}")
     sigma = v.positive("sigma", sigma, "1/s")
-    om = getattr(source_matrix, "_omega", None)
-    zeta = float(getattr(source_matrix, "zeta", 0.0))
-    bound = zeta * float(np.min(om)) if om is not None and np.size(om) else math.inf
+    bound = float(getattr(source_matrix, "slowest_decay", 0.0))
     if not sigma < bound:
         raise ValueError(f"sigma must be below the plate's own slowest modal decay rate zeta * Omega_min = "
                          f"{bound:.6g} 1/s (the check assumes no source pole right of -sigma); got {sigma!r} 1/s")

@@ -435,3 +435,15 @@ def test_decay_margin_counts_match_state_space_eigenvalues():
         decay_margin_check(Ys, cases[0], 1.0, 1e9)
     with pytest.raises(TypeError, match="complex s"):
         decay_margin_check(capacitor_source_matrix([Cb, Cb]), cases[0], 0.1, 1e9)
+
+
+def test_slowest_decay_is_that_of_the_fundamental_mode():
+    # closed form: zeta Omega_11 with zeta = eta / 2 and Omega_11 = pi^2 sqrt(D / (rho h)) (1/Lx^2 + 1/Ly^2)
+    from shuntcircuit.piezo import Patch
+    from shuntcircuit.plate import PatchGeometry, Plate
+
+    plate = Plate(1.2, 1.0, 1.5e-3, 70e9, 0.33, 2700.0, 0.04)
+    Ys = plate_source_matrix(plate, [Patch(PatchGeometry(0.3, 0.33, 0.05), 0.2e-3)], f_cut=300.0)
+    D = 70e9 * 1.5e-3**3 / (12 * (1 - 0.33**2))
+    w11 = math.pi**2 * math.sqrt(D / (2700.0 * 1.5e-3)) * (1 / 1.2**2 + 1 / 1.0**2)
+    assert Ys.slowest_decay == pytest.approx(0.02 * w11, rel=1e-9)
