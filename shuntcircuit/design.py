@@ -198,7 +198,7 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
     drifts = (0.0, -config.stability.drift, config.stability.drift)
     rejected: list[str] = []
     if recommend:
-        from .designs import DEFAULT_MARGIN, MODAL_FCUT, modal_as_built_check, recommend_design
+        from .designs import DEFAULT_MARGIN, MODAL_FCUT, PLATE_SHARE, modal_as_built_check, recommend_design
         from .nyquist_multi import decay_margin_check, plate_source_matrix
 
         opamp = {"A0": config.opamp.A0, "GBW": config.opamp.GBW, "spread": config.stability.gbw_spread,
@@ -267,7 +267,7 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
             modal = modal_check([t.oneport for t in trial])
             # decay-rate margin of the loop as built (nominal op-amps and Cp), all patches on the modal plate
             # (below the plate's own slowest modal decay, which bounds what any shunt can reach)
-            sigma = min(DEFAULT_MARGIN, 0.9 * Ys_modal.slowest_decay)
+            sigma = min(DEFAULT_MARGIN, PLATE_SHARE * Ys_modal.slowest_decay)
             decay = decay_margin_check(Ys_modal, [t.realised for t in trial], sigma, 1e9, n_points=2000) \
                 if modal.stable else None
             ok = (all(v.stable for v in checks) and all(t.stable and t.realised_verdict.stable for t in trial)

@@ -37,6 +37,7 @@ __all__ = [
     "host_model",
     "efficiency",
     "stability_margin",
+    "required_damping",
     "Candidate",
     "DesignReport",
     "evaluate",
@@ -145,6 +146,20 @@ def host_model(plate: Plate, patch, f_band=None, *, n_patches: int = 6, n_points
 def efficiency(host: HostModel, shunt: OnePort) -> np.ndarray:
     """Absorbed-power efficiency ``4 Re(Y_s) Re(Y_sh) / |Y_s + Y_sh|^2`` on the host's band grid."""
     return absorbed_power_efficiency(host.Ys, shunt.admittance(host.f))
+
+
+#: the damping requirements never exceed this share of what the bare plate has (its modes that no shunt
+#: reaches keep zeta = eta/2 and decay at zeta Omega): a lightly damped plate must not make every design fail
+PLATE_SHARE = 0.4
+
+
+def required_damping(host: HostModel, zeta_min: float = DEFAULT_ZETA_MIN) -> tuple[float, float]:
+    """``(zeta, rate)``: the minimum damping ratio and decay rate (1/s) a stable design must give every
+    closed-loop pole: ``zeta_min`` and ``DEFAULT_MARGIN``, capped at ``PLATE_SHARE`` of the plate's own
+    ``eta / 2`` and ``(eta / 2) Omega_11``."""
+    z_plate = 0.5 * host.plate.eta
+    w11 = 2.0 * math.pi * float(host.plate.natural_frequencies(1, 1))
+    return min(float(zeta_min), PLATE_SHARE * z_plate), min(DEFAULT_MARGIN, PLATE_SHARE * z_plate * w11)
 
 
 def _ratio_db(host: HostModel, eff: np.ndarray) -> float:
@@ -379,8 +394,9 @@ def evaluate(host: HostModel, shunt: OnePort, name: str, *, drift: float = DEFAU
             ab = as_built_check(host, shunt, drift=drift, **({} if as_built is True else dict(as_built)))
         except ValueError as exc:  # e.g. no capacitive high-frequency limit: no as-built verdict
             notes = f"{notes}; as-built check not possible: {exc}" if notes else f"as-built check not possible: {exc}"
+    z_req, m_req = required_damping(host, zeta_min)
     return Candidate(name=name, shunt=shunt,
-                     stable=bool(st["min_damping_ratio"] >= zeta_min and st["max_re"] <= -DEFAULT_MARGIN),
+                     stable=bool(st["min_damping_ratio"] >= z_req and st["max_re"] <= -m_req),
                      min_damping_ratio=st["min_damping_ratio"], max_re=st["max_re"],
                      fit_error=float(np.sqrt(np.mean(rel**2))), efficiency=float(np.mean(eff)),
                      ratio_db=_ratio_db(host, eff), eq6_db=host.eq6_db, notes=notes, stability=st, as_built=ab)
@@ -409,7 +425,8 @@ def _optimise(host, build, starts, *, drift, zeta_min, f_cut=PROXY_FCUT, max_nfe
     from scipy.optimize import least_squares
 
     n_res = 2 * host.f.size
-    z_req, m_req = 1.5 * zeta_min, 2.0 * DEFAULT_MARGIN
+    z_fin, m_fin = required_damping(host, zeta_min)
+    z_req, m_req = 1.5 * z_fin, 2.0 * m_fin
     re_scale = 2.0 * math.pi * float(host.f[0])
 
     def violation(sh):
@@ -430,7 +447,7 @@ def _optimise(host, build, starts, *, drift, zeta_min, f_cut=PROXY_FCUT, max_nfe
         if not np.all(np.isfinite(r)):
             return np.full(n_res + 1, 1e3)
         viol, st = violation(sh)
-        if st["min_damping_ratio"] >= zeta_min and st["max_re"] <= -DEFAULT_MARGIN:
+        if st["min_damping_ratio"] >= z_fin and st["max_re"] <= -m_fin:
             cost = -_ratio_db(host, efficiency(host, sh))  # keep the feasible point with the most dB
             if not seen or cost < seen[0][0]:
                 seen[:] = [(cost, sh, np.array(x, float))]

@@ -240,3 +240,16 @@ def test_as_built_robustness_example_runs(capsys):
     out = capsys.readouterr().out
     # a 0.1 % tolerance is well inside the recommended design's drift margin (>= 0.2 % by construction)
     assert "cover +/-5 %: 1 of 1" in out and "3 of 3 draws stable" in out
+
+
+def test_required_damping_never_exceeds_the_plates_own():
+    # closed form: the bare plate's fundamental decays at (eta/2) Omega_11; requirements are capped at 40 %
+    import math
+
+    assert designs.required_damping(designs.host_model(PLATE, PATCH, n_points=50)) == (0.005, 0.1)
+    light = Plate(1.2, 1.0, 1.5e-3, 70e9, 0.33, 2700.0, 0.004)
+    h = designs.host_model(light, PATCH, (light.frequency_at_mof(2.0), 3000.0), n_points=50)
+    D = 70e9 * 1.5e-3**3 / (12 * (1 - 0.33**2))
+    w11 = math.pi**2 * math.sqrt(D / (2700.0 * 1.5e-3)) * (1 / 1.2**2 + 1)
+    z, m = designs.required_damping(h)
+    assert z == pytest.approx(0.4 * 0.002) and m == pytest.approx(0.4 * 0.002 * w11)
