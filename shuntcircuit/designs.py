@@ -639,6 +639,10 @@ def robust_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, margin: floa
     clearance = v.positive("clearance", clearance)
     if not clearance >= margin:
         raise ValueError(f"clearance must be >= margin; got clearance={clearance!r}, margin={margin!r}")
+    popsize, maxiter, polish_iter = (int(x) for x in (popsize, maxiter, polish_iter))
+    for name, val in (("popsize", popsize), ("maxiter", maxiter), ("polish_iter", polish_iter)):
+        if val < 1:
+            raise ValueError(f"{name} must be an integer >= 1; got {val}")
     models = opamp_models(A0, GBW, spread)
     nominal = (float(A0), float(GBW))
     keys = tuple(EQ38_BOX)
@@ -697,19 +701,21 @@ def robust_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, margin: floa
     feasible: list = []  # slab-feasible points (cost, x); the answer is the best one that passes verified()
 
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    init = rng.uniform([b[0] for b in bounds], [b[1] for b in bounds], size=(int(popsize) * len(keys), len(keys)))
+    init = rng.uniform([b[0] for b in bounds], [b[1] for b in bounds], size=(popsize * len(keys), len(keys)))
     if start is not None:
         x_start = [math.log(min(max(abs(start[k]) / unit[k], EQ38_BOX[k][0]), EQ38_BOX[k][1])) for k in keys]
         init[0] = x_start
     with np.errstate(all="ignore"):
-        differential_evolution(cost, bounds, init=init, maxiter=int(maxiter), tol=1e-8, polish=False, rng=rng)
+        differential_evolution(cost, bounds, init=init, maxiter=maxiter, tol=1e-8, polish=False, rng=rng)
         x = best_verified()
         if x is not None:
+            x_de = x
             feasible.clear()
-            feasible.append((cost(x), x))
-            minimize(cost, x, method="Nelder-Mead",
-                     options={"maxiter": int(polish_iter), "xatol": 1e-7, "fatol": 1e-8})
+            cost(x)  # the verified point is a candidate of the polish too
+            minimize(cost, x, method="Nelder-Mead", options={"maxiter": polish_iter, "xatol": 1e-7, "fatol": 1e-8})
             x = best_verified()
+            if x is None:  # more than 50 better points, none verified: keep the verified one
+                x = x_de
     if x is None:
         raise RuntimeError("no Eq. (38) design is stable as built for every op-amp model and drift in the box")
     return build(x)

@@ -200,6 +200,8 @@ def test_robust_design_beats_the_nc_shunts_and_is_reproducible(host, robust):
     assert again.values() == robust.values()  # same seed, same design
     with pytest.raises(ValueError, match="clearance"):
         designs.robust_design(host, clearance=0.001, margin=0.002)
+    with pytest.raises(ValueError, match="popsize must be an integer >= 1; got 0"):
+        designs.robust_design(host, popsize=0)
 
 
 def test_modal_as_built_check_agrees_with_the_state_space_on_two_patches():
