@@ -36,7 +36,7 @@ def recommended(cfg):
         return designs.modal_as_built_check(plate, patches, sh, source=Ys).stable
 
     rep = designs.recommend_design(plate, patches[0], n_patches=len(patches), eq38_continuation=1,
-                                   include=("eq38-robust",), accept=accept)
+                                   include=("eq38-robust",), accept=accept, modal_source=Ys)
     return rep.host, rep.recommended.shunt
 
 

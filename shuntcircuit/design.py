@@ -228,8 +228,10 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
             if key not in shared:
                 say(f"  searching stable designs for {name} (series/parallel NC + R, pole-constrained Eq. 38, "
                     "Eq. 38 designed as built) ...")
+                one = len(set(keys)) == 1  # one design for every patch: search and judge it with all of them
                 shared[key] = recommend_design(plate, p, band, n_patches=N, eq38_continuation=1, **opamp,
-                                               accept=accept if len(set(keys)) == 1 else None)
+                                               accept=accept if one else None,
+                                               modal_source=Ys_modal if one else None)
             reports[i] = shared[key]
         # candidates stable with ideal op-amps on the one-patch coupled plate and as built (argument principle,
         # op-amp models, whole drift interval), best first; the first rank whose shunts also pass with all

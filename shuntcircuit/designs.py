@@ -311,27 +311,31 @@ def modal_as_built_check(plate: Plate, patches, shunts, *, drift: float = DEFAUL
                          margin: float = DRIFT_MARGIN, A0: float = DEFAULT_A0, GBW: float = DEFAULT_GBW,
                          spread: float = GBW_SPREAD, f_cut: float = MODAL_FCUT, ideal: bool = False,
                          source=None, **source_kwargs) -> AsBuiltCheck:
-    """All ``patches`` on the modal simply supported ``plate`` (modes to ``f_cut`` Hz plus residual modes,
-    viscous damping), each with its shunt (one OnePort for all, or one per patch) realised with NICs on the
-    single-pole op-amps of :func:`opamp_models` (and ideal ones if ``ideal``): the matrix argument principle
+    """All ``patches`` (None when ``source`` is given) on the modal simply supported ``plate`` (modes to
+    ``f_cut`` Hz plus residual modes, viscous damping), each with its shunt (one OnePort for all, or one per
+    patch) realised with NICs on the single-pole op-amps of :func:`opamp_models` (and ideal ones if
+    ``ideal``): the matrix argument principle
     of :func:`shuntcircuit.nyquist_multi.nyquist_check_multi`, with the exact range of a common drift of the
     blocked capacitances. ``source`` reuses a :func:`~shuntcircuit.nyquist_multi.plate_source_matrix`; other
     keywords go to it. SI units."""
     from .circuits import realise
     from .nyquist_multi import nyquist_check_multi, plate_source_matrix
 
-    pats = list(patches)
-    shs = list(shunts) if isinstance(shunts, list | tuple) else [shunts] * len(pats)
-    if len(shs) != len(pats):
-        raise ValueError(f"shunts must be one OnePort or one per patch ({len(pats)}); got {len(shs)}")
-    Ys = plate_source_matrix(plate, pats, f_cut=f_cut, **source_kwargs) if source is None else source
+    if patches is None and source is None:
+        raise ValueError("modal_as_built_check needs patches (or a source matrix); got patches=None")
+    Ys = plate_source_matrix(plate, list(patches), f_cut=f_cut, **source_kwargs) if source is None else source
+    n = len(Ys.Cb)
+    shs = list(shunts) if isinstance(shunts, list | tuple) else [shunts] * n
+    if len(shs) != n:
+        raise ValueError(f"shunts must be one OnePort or one per patch ({n}); got {len(shs)}")
     models = tuple(m for m in opamp_models(A0, GBW, spread) if ideal or m[0] is not None)
     res = []
     for a0, gbw in models:
         built = [realise(sh) if a0 is None else realise(sh, A0=a0, GBW=gbw) for sh in shs]
         res.append(nyquist_check_multi(Ys, built, 1e9))
     return AsBuiltCheck(models=models, results=tuple(res), drift=float(drift), margin=float(margin),
-                        host=f"modal plate, {len(pats)} patches, modes to {f_cut:g} Hz")
+                        host=f"modal plate, {n} patches, modes to "
+                             f"{getattr(getattr(Ys, 'basis', None), 'f_cut', f_cut):g} Hz")
 
 
 @dataclass(frozen=True)
@@ -581,6 +585,8 @@ EQ38_BOX = {"Cn": (0.80, 0.995), "Ro": (0.01, 10.0), "Lo1": (1e-3, 10.0), "Co": 
 EQ38_SIGNS = {"Cn": -1.0, "Ro": 1.0, "Lo1": 1.0, "Co": -1.0, "Lo2": 1.0}
 #: grid (Hz) of the slab clearance inside the search (the verdict uses the adaptive Nyquist grid)
 ROBUST_GRID = (1e-2, 1e9, 1500)
+#: candidates of the search verified on the modal plate before giving up (each ~2 s with 12 000 modes)
+MODAL_TRIES = 4
 
 
 def _eq38_as_built(vals: dict, A0: float, GBW: float, R1: float = 10e3, R2: float = 10e3) -> OnePort:
@@ -611,7 +617,7 @@ def _slab_violation(Phi: np.ndarray, phi_0: complex, phi_inf: float, D: float, e
 def robust_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, margin: float = DRIFT_MARGIN,
                   clearance: float = 0.004, A0: float = DEFAULT_A0, GBW: float = DEFAULT_GBW,
                   spread: float = GBW_SPREAD, start: dict | None = None, seed=0, popsize: int = 8,
-                  maxiter: int = 40, polish_iter: int = 600) -> OnePort:
+                  maxiter: int = 40, polish_iter: int = 600, modal_source=None) -> OnePort:
     """Eq. (38) designed *as built*: the best band-averaged dB reduction with NICs on single-pole op-amps
     ``(A0, GBW)`` subject to stability for every op-amp model of :func:`opamp_models` ``(A0, GBW, spread)``
     (ideal, GBW / spread, GBW, GBW * spread) and every drift of ``Cp`` in ``[-drift, drift]``.
@@ -625,6 +631,13 @@ def robust_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, margin: floa
     differential evolution (``scipy``; reproducible: ``seed`` is an int or a ``numpy.random.Generator``) over
     log-values in :data:`EQ38_BOX`, then Nelder-Mead from the best point; ``start`` (Eq. 38 values, e.g.
     the pole-constrained design) joins the initial population.
+
+    ``modal_source`` (a :func:`shuntcircuit.nyquist_multi.plate_source_matrix` of patches with the host's
+    blocked capacitance, all to carry this shunt) adds the same clearance on the modal plate: with one shunt
+    ``Y_sh`` on every patch, the drift crossings are where an eigenvalue of ``Y_s / (j omega Cp)`` plus
+    ``Y_sh / (j omega Cp)`` is real, so the eigenvalues of the source matrix are computed once on a grid that
+    resolves the plate's resonances (ratio ``1 + zeta/3`` between 100 Hz and 50 kHz) and each eigenvalue
+    branch is held off the segment. :func:`modal_as_built_check` verifies the answer exactly.
 
     Returns the ideal-valued Eq. (38) one-port; :func:`as_built_check` verifies it. Raises RuntimeError
     when no feasible point is found. SI units (F, ohm, H, Hz).
@@ -654,6 +667,16 @@ def robust_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, margin: floa
     fg = np.geomspace(*ROBUST_GRID[:2], int(ROBUST_GRID[2]))
     sg = 2j * np.pi * fg
     Ysg = src(fg)
+    lam = fm = sm = None
+    if modal_source is not None:
+        Cb = np.asarray(modal_source.Cb, dtype=float)
+        if not np.allclose(Cb, host.Cp, rtol=1e-9):
+            raise ValueError(f"modal_source must hold patches with the host's blocked capacitance {host.Cp:.6g} F; "
+                             f"got {Cb}")
+        zeta = max(float(getattr(modal_source, "zeta", 0.0)), 1e-4)
+        fm = np.geomspace(100.0, 5e4, int(math.log(500.0) / math.log1p(zeta / 3.0)) + 1)
+        sm = 2j * np.pi * fm
+        lam = np.linalg.eigvals(np.asarray(modal_source(fm))) / (sm[:, None] * host.Cp)
 
     def build(x):
         return eq38(**{k: EQ38_SIGNS[k] * unit[k] * math.exp(xi) for k, xi in zip(keys, x, strict=True)})
@@ -677,6 +700,9 @@ def robust_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, margin: floa
                     return 10.0
                 # 1 GHz stands for infinity here (three decades above the op-amps); the verdict is exact
                 pen += _slab_violation(Phi, Phi[0], float(Phi[-1].real), drift, clearance)
+                if lam is not None:  # every eigenvalue branch of the modal plate
+                    Pm = lam + (t.admittance(fm) / (sm * host.Cp))[:, None]
+                    pen += float(np.sum(np.maximum(clearance - np.abs(Pm - np.clip(Pm.real, -drift, drift)), 0.0)))
         except (ValueError, ZeroDivisionError, OverflowError, FloatingPointError):
             return 10.0
         if pen > 0.0:
@@ -690,10 +716,21 @@ def robust_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, margin: floa
         return all(nyquist_check(src, built(sh, m), 1e9, C_source=host.Cp, n_points=1500).stable_for(drift, margin)
                    for m in models)
 
+    def verified_modal(x):  # the same with every patch on the modal plate (its winding is not in the penalty)
+        return modal_as_built_check(host.plate, None, build(x), drift=drift, margin=margin, A0=A0, GBW=GBW,
+                                    spread=spread, source=modal_source).stable
+
     def best_verified():
         feasible.sort(key=lambda e: e[0])
+        tries = 0
         for k, (_, x) in enumerate(feasible[:50]):
             if verified(x):
+                if modal_source is not None:
+                    if tries == MODAL_TRIES:
+                        return None
+                    tries += 1
+                    if not verified_modal(x):
+                        continue
                 del feasible[:k]
                 return x
         return None
@@ -774,7 +811,7 @@ def recommend_design(plate: Plate, patch, f_band=None, *, n_patches: int = 6, dr
                      max_nfev: int | None = None, eq38_continuation: int = 5, A0: float = DEFAULT_A0,
                      GBW: float = DEFAULT_GBW, spread: float = GBW_SPREAD, seed=0,
                      robust_clearances: tuple = (0.004, 0.006, 0.008, 0.010, 0.012), accept=None,
-                     **host_kwargs) -> DesignReport:
+                     modal_source=None, **host_kwargs) -> DesignReport:
     """Build, evaluate and rank stable shunt designs for ``patch`` on ``plate`` (issue 5, section 3).
 
     Parameters
@@ -814,6 +851,9 @@ def recommend_design(plate: Plate, patch, f_band=None, *, n_patches: int = 6, dr
     accept : callable, optional
         ``accept(shunt) -> bool``, an extra verdict on each "eq38-robust" design (e.g.
         :func:`modal_as_built_check` with all patches); None accepts the first.
+    modal_source : PlateSourceMatrix, optional
+        All patches on the modal plate, each to carry the design: the "eq38-robust" search keeps its clearance
+        there too (:func:`robust_design`).
 
     Returns
     -------
@@ -862,7 +902,7 @@ def recommend_design(plate: Plate, patch, f_band=None, *, n_patches: int = 6, dr
         why, done = "no clearance tried", False
         for clr in robust_clearances:
             try:
-                sh = robust_design(host, drift=drift, seed=seed, clearance=clr, **opamp)
+                sh = robust_design(host, drift=drift, seed=seed, clearance=clr, modal_source=modal_source, **opamp)
             except RuntimeError as exc:  # a wider clearance cannot do better
                 why = str(exc)
                 break

@@ -255,3 +255,17 @@ def test_required_damping_never_exceeds_the_plates_own():
     w11 = math.pi**2 * math.sqrt(D / (2700.0 * 1.5e-3)) * (1 / 1.2**2 + 1)
     z, m = designs.required_damping(h)
     assert z == pytest.approx(0.4 * 0.002) and m == pytest.approx(0.4 * 0.002 * w11)
+
+
+def test_robust_design_with_the_modal_plate_in_its_constraint_passes_the_modal_check(host):
+    # two patches on a modal plate (modes to 3 kHz): the design searched with it passes the exact check there
+    from shuntcircuit.nyquist_multi import plate_source_matrix
+
+    pats = [PATCH, Patch(PatchGeometry(0.9, 0.67, 0.05), 0.2e-3)]
+    Ys = plate_source_matrix(PLATE, pats, f_cut=3000.0)
+    sh = designs.robust_design(host, popsize=6, maxiter=15, modal_source=Ys)
+    chk = designs.modal_as_built_check(PLATE, None, sh, source=Ys)
+    assert chk.stable and "2 patches" in chk.host
+    assert designs.as_built_check(host, sh).stable
+    with pytest.raises(ValueError, match="blocked capacitance"):
+        designs.robust_design(host, modal_source=plate_source_matrix(PLATE, pats, f_cut=500.0, Cp=1e-7))
