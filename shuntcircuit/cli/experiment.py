@@ -54,9 +54,16 @@ def run(args: argparse.Namespace) -> int:
                "eq6_simply_supported_db": results[0].band_average_db("eq6_ss"), "runs": []}
     if args.designs:
         from .. import designs
+        from ..nyquist_multi import plate_source_matrix
 
-        rep = designs.recommend_design(plate, patches[0], (plate.frequency_at_mof(2.0), fmax),
-                                       n_patches=len(patches))
+        # as the design job: one design for every patch, searched and accepted with all of them on the plate
+        Ys = plate_source_matrix(plate, patches, f_cut=designs.MODAL_FCUT)
+        opamp = {"A0": cfg.opamp.A0, "GBW": cfg.opamp.GBW, "spread": cfg.stability.gbw_spread,
+                 "drift": cfg.stability.drift}
+        rep = designs.recommend_design(
+            plate, patches[0], (plate.frequency_at_mof(2.0), fmax), n_patches=len(patches), eq38_continuation=1,
+            modal_source=Ys, accept=lambda sh: designs.modal_as_built_check(plate, None, sh, source=Ys,
+                                                                            **opamp).stable, **opamp)
         print(rep.summary())
         summary["designs"] = rep.to_dict()
         paper = next((c for c in rep.candidates if c.name.startswith("eq38 fit")), None)
