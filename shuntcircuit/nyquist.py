@@ -36,7 +36,7 @@ import numpy as np
 from . import _validation as v
 
 __all__ = ["NyquistResult", "nyquist_check", "capacitor_source", "patch_source", "tabulated_source",
-           "shunt_polynomials", "drift_crossings"]
+           "shunt_polynomials", "drift_crossings", "drift_curve"]
 
 #: largest phase step (rad) between neighbouring frequencies after refinement
 MAX_STEP = 0.25
@@ -165,6 +165,19 @@ def patch_source(plate, patch, *, mobility="infinite", damped: bool = False, cp_
         return out + 2j * np.pi * f * (cp_scale - 1.0) * Cb
 
     return Y
+
+
+def drift_curve(source, shunt, f, C_drift: float) -> np.ndarray:
+    """``Phi(f) = (Y_s + Y_sh) / (j 2 pi f C_drift)`` on the frequencies ``f`` (Hz): the curve whose real-axis
+    crossings bound the stable drift of ``C_drift`` (F): a crossing at ``x`` is a loop zero on the axis at
+    drift ``-x`` (:func:`drift_crossings`). ``source``: ``f -> Y_s`` (S); ``shunt``: a OnePort or ``(num,
+    den)``. For plots (``shuntcircuit.plots.stability``) and inspection."""
+    f = v.frequency(f)
+    C_drift = v.positive("C_drift", C_drift, "F")
+    num, den = shunt_polynomials(shunt)
+    s = 2j * np.pi * f
+    F = np.asarray(source(f), dtype=complex).reshape(f.shape) + np.polyval(num, s) / np.polyval(den, s)
+    return F / (s * C_drift)
 
 
 def drift_crossings(F_of: Callable, f: np.ndarray, F: np.ndarray, C_drift: float,

@@ -175,7 +175,8 @@ def write_summary(result, out_dir) -> dict[str, Path]:
 
 
 def write_figures(result, out_dir, ensemble: bool = True) -> dict[str, Path]:
-    """Figures 3, 8 and 11 analogues as PNG in ``out_dir``."""
+    """Figures 3, 8 and 11 analogues as PNG in ``out_dir``, and the recommended shunt against the drift
+    criterion (``drift_<patch>.png``)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -205,6 +206,24 @@ def write_figures(result, out_dir, ensemble: bool = True) -> dict[str, Path]:
         fig = pfit.plot_fit(result.f, d.Z_target, d.fit.oneport.impedance(result.f), band=result.fit_band,
                             title=f"{d.name}: Eq. (22) target vs Eq. (38) fit")
         paths[f"fig11_fit_{d.name}.png"] = _save(fig, out_dir / f"fig11_fit_{d.name}.png", plt)
+
+    d = next((d for d in result.patches if d.recommended is not None and d.report is not None), None)
+    if d is not None:  # the recommended shunt as built against the drift criterion (first such patch)
+        from .circuits import realise
+        from .designs import opamp_models
+        from .nyquist import drift_curve
+        from .plots import stability as pstab
+
+        host = d.report.host
+        f = np.geomspace(1.0, 1e8, 6000)
+        curves = []
+        for A0, GBW in opamp_models(cfg.opamp.A0, cfg.opamp.GBW, cfg.stability.gbw_spread):
+            built = realise(d.recommended.oneport) if A0 is None else realise(d.recommended.oneport, A0=A0, GBW=GBW)
+            curves.append(("ideal op-amps" if A0 is None else f"GBW {GBW:.3g} Hz",
+                           drift_curve(host.nyquist_source(), built, f, host.Cp)))
+        fig = pstab.plot_drift_criterion(curves, cfg.stability.drift,
+                                         title=f"{d.name}: {d.recommended.label} (NICs), one patch, infinite plate")
+        paths[f"drift_{d.name}.png"] = _save(fig, out_dir / f"drift_{d.name}.png", plt)
     return paths
 
 

@@ -92,6 +92,15 @@ def test_every_written_netlist_agrees_with_its_symbolic_model_in_ngspice(full):
 
 
 @pytest.mark.slow
+def test_figures_include_the_drift_criterion_of_the_recommended_shunt(full, tmp_path):
+    from shuntcircuit.report import write_figures
+
+    paths = write_figures(full, tmp_path, ensemble=False)
+    assert set(paths) >= {"fig3_energy_ratio.png", "fig11_fit_P1.png", "drift_P1.png"}
+    assert paths["drift_P1.png"].stat().st_size > 10_000
+
+
+@pytest.mark.slow
 def test_report_table_json_and_text(full, tmp_path):
     paths = write_summary(full, tmp_path)
     data = json.loads(paths["summary.json"].read_text())

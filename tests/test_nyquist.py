@@ -219,3 +219,25 @@ def test_drift_bound_of_the_as_built_blocked_loop_is_confirmed_by_ngspice_transi
     assert outside["verdict"] == "growing"
     assert outside["growth_rate"] == pytest.approx(poles.real.max(), rel=0.05)
     assert abs(poles[np.argmax(poles.real)].imag) / (2 * np.pi) == pytest.approx(r.drift_limits_f[0], rel=0.05)
+
+
+def test_drift_curve_closed_form_and_its_plot():
+    # parallel NC -a Cp | R on a capacitor: Phi = 1 - a + 1 / (j omega R Cp), a vertical line at Re = 1 - a
+    from shuntcircuit.nyquist import drift_curve
+    from shuntcircuit.plots.stability import plot_drift_criterion
+
+    f = np.geomspace(1.0, 1e6, 50)
+    phi = drift_curve(capacitor_source(CP), C(-0.9 * CP) | R(1e3), f, CP)
+    np.testing.assert_allclose(phi, 0.1 + 1.0 / (2j * np.pi * f * 1e3 * CP), rtol=1e-12)
+    fig = plot_drift_criterion([("NC", phi), ("again", phi)], 0.05)
+    ax = fig.axes[0]
+    segment = [ln for ln in ax.lines if list(ln.get_xdata()) == [-0.05, 0.05]]
+    assert len(segment) == 1 and list(segment[0].get_ydata()) == [0.0, 0.0]
+    assert len([ln for ln in ax.lines if len(ln.get_xdata()) == 50]) == 2
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    with pytest.raises(ValueError, match="drift must lie in"):
+        plot_drift_criterion([("NC", phi)], 0.3)
+    with pytest.raises(ValueError, match="curves"):
+        plot_drift_criterion([], 0.05)
