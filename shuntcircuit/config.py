@@ -50,11 +50,14 @@ class OpampOptions:
 @dataclass(frozen=True)
 class StabilityOptions:
     """What a recommended design must survive: relative drift of the blocked capacitance ``drift`` (the
-    temperature drift, e.g. 0.05 = +/-5 %) and the op-amps' gain-bandwidth spread ``gbw_spread`` (a factor
-    either way about ``opamp.GBW``)."""
+    temperature drift, e.g. 0.05 = +/-5 %), the op-amps' gain-bandwidth spread ``gbw_spread`` (a factor
+    either way about ``opamp.GBW``) and ``margin``, the extra drift every as-built check must cover (room
+    for what is not modelled, e.g. component tolerances: about 1.2 times the tolerance of the negative
+    capacitors and NIC resistors)."""
 
     drift: float = 0.05
     gbw_spread: float = 2.0
+    margin: float = 0.002
 
 
 @dataclass(frozen=True)
@@ -229,9 +232,12 @@ def config_from_dict(data: dict, source: str = "<dict>") -> DesignConfig:
     stab = StabilityOptions(
         drift=_number(st_t, "drift", "stability.", StabilityOptions.drift),
         gbw_spread=_number(st_t, "gbw_spread", "stability.", StabilityOptions.gbw_spread),
+        margin=_number(st_t, "margin", "stability.", StabilityOptions.margin),
     )
     if not 0 <= stab.drift < 0.5:
         raise ConfigError(f"stability.drift must lie in [0, 0.5) (relative Cp drift); got {stab.drift}")
+    if not 0 <= stab.margin < 0.1:
+        raise ConfigError(f"stability.margin must lie in [0, 0.1) (relative Cp drift); got {stab.margin}")
     if not 1 <= stab.gbw_spread <= 100:
         raise ConfigError(f"stability.gbw_spread must lie in [1, 100] (factor either way); got {stab.gbw_spread}")
 

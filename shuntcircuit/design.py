@@ -202,7 +202,7 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
         from .nyquist_multi import decay_margin_check, plate_source_matrix
 
         opamp = {"A0": config.opamp.A0, "GBW": config.opamp.GBW, "spread": config.stability.gbw_spread,
-                 "drift": config.stability.drift}
+                 "drift": config.stability.drift, "margin": config.stability.margin}
         Ys_modal = plate_source_matrix(plate, patches, f_cut=MODAL_FCUT)
         keys = [(p.geometry.a, p.geometry.b, p.thickness, p.material) if config.fit.target == "infinite" else i
                 for i, p in enumerate(patches)]

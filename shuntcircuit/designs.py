@@ -468,20 +468,22 @@ def _grid_best(host, make, grid):
     return make(grid[int(np.argmax(scores))])
 
 
-def parallel_nc_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, **_) -> OnePort:
+def parallel_nc_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, nc_margin: float = NC_MARGIN,
+                       **_) -> OnePort:
     """Parallel ``C(-a Cp) | R``: stable for any ``R > 0`` iff ``a < 1`` (blocked-capacitance bound:
-    ``s (Cp - a Cp) + Y_bar + 1/R`` is positive real), so ``a = 1 - drift - NC_MARGIN`` keeps the bound
+    ``s (Cp - a Cp) + Y_bar + 1/R`` is positive real), so ``a = 1 - drift - nc_margin`` keeps the bound
     under the drift; ``R`` is the best of a log grid for the band-averaged dB reduction."""
-    a = 1.0 - drift - NC_MARGIN
+    a = 1.0 - drift - nc_margin
     G0 = float(np.mean(host.Ys.real))
     grid = np.geomspace(0.02 / G0, 50.0 / G0, 400)
     return _grid_best(host, lambda r: C(-a * host.Cp, "Cn") | R(float(r), "R"), grid)
 
 
-def series_nc_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, **_) -> OnePort:
+def series_nc_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, nc_margin: float = NC_MARGIN,
+                     **_) -> OnePort:
     """Series ``R + C(-b C_LF)``: stable iff ``b > 1`` (bonded low-frequency capacitance bound, Routh-
-    Hurwitz), so ``|Cn| = C_LF + (drift + NC_MARGIN) Cp``; ``R`` from a log grid."""
-    Cn = -(host.C_LF + (drift + NC_MARGIN) * host.Cp)
+    Hurwitz), so ``|Cn| = C_LF + (drift + nc_margin) Cp``; ``R`` from a log grid."""
+    Cn = -(host.C_LF + (drift + nc_margin) * host.Cp)
     w = 2.0 * math.pi * float(np.mean(host.f))
     R0 = float(np.mean(host.Ys.real)) / (w * host.C_LF) ** 2
     grid = np.geomspace(R0 / 50.0, R0 * 50.0, 400)
@@ -810,7 +812,8 @@ def recommend_design(plate: Plate, patch, f_band=None, *, n_patches: int = 6, dr
                                        "eq38-robust"),
                      max_nfev: int | None = None, eq38_continuation: int = 5, A0: float = DEFAULT_A0,
                      GBW: float = DEFAULT_GBW, spread: float = GBW_SPREAD, seed=0,
-                     robust_clearances: tuple = (0.004, 0.006, 0.008, 0.010, 0.012), accept=None,
+                     margin: float = DRIFT_MARGIN, clearance_steps: tuple = (0.002, 0.004, 0.006, 0.008, 0.010),
+                     accept=None,
                      modal_source=None, **host_kwargs) -> DesignReport:
     """Build, evaluate and rank stable shunt designs for ``patch`` on ``plate`` (issue 5, section 3).
 
@@ -844,10 +847,13 @@ def recommend_design(plate: Plate, patch, f_band=None, *, n_patches: int = 6, dr
         (:func:`robust_design`): flat gain, gain-bandwidth product (Hz) and its spread (factor either way).
     seed : int or numpy.random.Generator
         Seed of the "eq38-robust" search (differential evolution).
-    robust_clearances : tuple of float
-        Clearances (in relative drift) tried in turn by the "eq38-robust" search until ``accept`` takes the
-        design: a wider clearance on the infinite plate leaves room for what it does not model (the finite
-        plate's modal scatter about its mean, the other patches).
+    margin : float
+        Relative drift beyond ``drift`` every as-built check must cover (default :data:`DRIFT_MARGIN`; e.g.
+        room for component tolerances); the NC + R designs keep ``max(NC_MARGIN, margin + 0.001)`` from their
+        bounds.
+    clearance_steps : tuple of float
+        The "eq38-robust" search keeps a clearance of ``margin`` plus each step in turn (relative drift)
+        until ``accept`` takes the design: a wider clearance leaves room for what the search does not model.
     accept : callable, optional
         ``accept(shunt) -> bool``, an extra verdict on each "eq38-robust" design (e.g.
         :func:`modal_as_built_check` with all patches); None accepts the first.
@@ -865,11 +871,13 @@ def recommend_design(plate: Plate, patch, f_band=None, *, n_patches: int = 6, dr
     host = host_model(plate, patch, f_band, n_patches=n_patches, **host_kwargs)
     kw = {"drift": drift, "zeta_min": zeta_min}
     opamp = {"A0": A0, "GBW": GBW, "spread": spread}
+    margin = v.nonnegative("margin", margin)
     it = {} if max_nfev is None else {"max_nfev": int(max_nfev)}
     cands = []
 
     def add(name, shunt, notes=""):
-        cands.append(evaluate(host, shunt, name, f_cut=verify_f_cut, notes=notes, as_built=opamp, **kw))
+        cands.append(evaluate(host, shunt, name, f_cut=verify_f_cut, notes=notes, as_built={**opamp, "margin": margin},
+                              **kw))
 
     start = eq38_start
     if "eq38-unconstrained" in include:
@@ -889,7 +897,8 @@ def recommend_design(plate: Plate, patch, f_band=None, *, n_patches: int = 6, dr
     for key, (name, fn, notes) in builders.items():
         if key in include:
             try:
-                add(name, fn(host, **kw, **(it if key == "dual-nc" else {})), notes)
+                nc = {} if key == "dual-nc" else {"nc_margin": max(NC_MARGIN, margin + 0.001)}
+                add(name, fn(host, **kw, **nc, **(it if key == "dual-nc" else {})), notes)
             except RuntimeError as exc:
                 cands.append(_failed(host, name, str(exc)))
     if "eq38-constrained" in include:
@@ -900,9 +909,11 @@ def recommend_design(plate: Plate, patch, f_band=None, *, n_patches: int = 6, dr
             cands.append(_failed(host, "eq38 constrained", str(exc)))
     if "eq38-robust" in include:
         why, done = "no clearance tried", False
-        for clr in robust_clearances:
+        for step in clearance_steps:
+            clr = margin + float(step)
             try:
-                sh = robust_design(host, drift=drift, seed=seed, clearance=clr, modal_source=modal_source, **opamp)
+                sh = robust_design(host, drift=drift, margin=margin, seed=seed, clearance=clr,
+                                   modal_source=modal_source, **opamp)
             except RuntimeError as exc:  # a wider clearance cannot do better
                 why = str(exc)
                 break

@@ -177,7 +177,8 @@ def test_stability_requirements_come_from_the_config():
 
     from shuntcircuit.config import StabilityOptions
 
-    cfg = dataclasses.replace(benchmark_config(), stability=StabilityOptions(drift=0.03, gbw_spread=1.5))
+    cfg = dataclasses.replace(benchmark_config(), stability=StabilityOptions(drift=0.03, gbw_spread=1.5,
+                                                                              margin=0.004))
     res = run_design(cfg, netlist_dir=None, spice=False, progress=None)
     assert res.drifts == (0.0, -0.03, 0.03)
     m = res.modal_recommended
@@ -186,4 +187,4 @@ def test_stability_requirements_come_from_the_config():
     r = res.patches[0].recommended
     assert r.as_built.drift == 0.03
     lo, hi = m.drift_range
-    assert lo < -0.03 and hi > 0.03
+    assert lo < -0.034 and hi > 0.034 and m.margin == 0.004

@@ -59,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
         # as the design job: one design for every patch, searched and accepted with all of them on the plate
         Ys = plate_source_matrix(plate, patches, f_cut=designs.MODAL_FCUT)
         opamp = {"A0": cfg.opamp.A0, "GBW": cfg.opamp.GBW, "spread": cfg.stability.gbw_spread,
-                 "drift": cfg.stability.drift}
+                 "drift": cfg.stability.drift, "margin": cfg.stability.margin}
         rep = designs.recommend_design(
             plate, patches[0], (plate.frequency_at_mof(2.0), fmax), n_patches=len(patches), eq38_continuation=1,
             modal_source=Ys, accept=lambda sh: designs.modal_as_built_check(plate, None, sh, source=Ys,
