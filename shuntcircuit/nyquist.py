@@ -267,6 +267,22 @@ def tabulated_source(f, Y, C_source: float, *, tail_exponent: float | None = Non
     return Ys
 
 
+def _refine(f: np.ndarray, H_of: Callable, max_refine: int, notes: list) -> tuple[np.ndarray, np.ndarray]:
+    """``H_of`` on the grid ``f`` (Hz), bisecting (in log f) every interval whose phase step exceeds
+    ``MAX_STEP``, up to ``max_refine`` times; a note when steps remain."""
+    H = H_of(f)
+    for _ in range(max_refine):
+        bad = np.flatnonzero(np.abs(np.angle(H[1:] / H[:-1])) > MAX_STEP)
+        if bad.size == 0:
+            break
+        fm = np.sqrt(f[bad] * f[bad + 1])
+        f = np.insert(f, bad + 1, fm)
+        H = np.insert(H, bad + 1, H_of(fm))
+    else:
+        notes.append(f"phase steps above {MAX_STEP} rad remain after {max_refine} refinements")
+    return f, H
+
+
 def _count(H: np.ndarray, P: int, n_hidden_rhp: int, closeness: float, tol: float, notes: list):
     """Winding ``W`` of ``H`` over ``0 < f < infinity`` (counter-clockwise, in half turns of the full
     D-contour), ``Z = P - W`` and the status; appends to ``notes`` what the grid did not resolve.
@@ -378,19 +394,8 @@ def nyquist_check(source, shunt, f_max: float, *, C_source: float, f_min: float 
         s = 2j * np.pi * f
         return F_of(f) * (s + a) ** (r - 1) / (C_tot * s**r)
 
-    f = np.geomspace(f_min, f_max, int(n_points))
-    H = H_of(f)
-    notes = []
-    for _ in range(max_refine):
-        step = np.abs(np.angle(H[1:] / H[:-1]))
-        bad = np.flatnonzero(step > MAX_STEP)
-        if bad.size == 0:
-            break
-        fm = np.sqrt(f[bad] * f[bad + 1])
-        f = np.insert(f, bad + 1, fm)
-        H = np.insert(H, bad + 1, H_of(fm))
-    else:
-        notes.append(f"phase steps above {MAX_STEP} rad remain after {max_refine} refinements")
+    notes: list = []
+    f, H = _refine(np.geomspace(f_min, f_max, int(n_points)), H_of, max_refine, notes)
     min_abs = float(np.min(np.abs(H)))
     W, Z, status = _count(H, P, hidden_rhp.size, min_abs, tol, notes)
     drift_range, drift_f = (math.nan, math.nan), (math.nan, math.nan)

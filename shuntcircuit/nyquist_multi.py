@@ -44,7 +44,7 @@ from scipy.optimize import linear_sum_assignment
 
 from . import _validation as v
 from .coupled import ModalBasis, _geometries, modal_basis, patch_parameters
-from .nyquist import MAX_STEP, _count, _roots, shunt_polynomials
+from .nyquist import MAX_STEP, _count, _refine, _roots, shunt_polynomials
 from .plate import Plate
 
 __all__ = [
@@ -488,6 +488,15 @@ def _int_param(name, value, lo):
     return int(value)
 
 
+def _grid_params(f_min, f_max, n_points, max_refine) -> tuple[float, float, int, int]:
+    """Validated Nyquist grid parameters: ``0 < f_min < f_max`` (Hz), ``n_points >= 100``, ``max_refine >= 0``."""
+    f_max = v.positive("f_max", f_max, "Hz")
+    f_min = v.positive("f_min", f_min, "Hz")
+    if not f_min < f_max:
+        raise ValueError(f"f_min must be < f_max; got f_min={f_min!r} Hz, f_max={f_max!r} Hz")
+    return f_min, f_max, _int_param("n_points", n_points, 100), _int_param("max_refine", max_refine, 0)
+
+
 def _hint_points(f0, width, f_min, f_max, spacing) -> np.ndarray:
     """Extra grid points around the resonances ``f0`` (Hz) whose relative half-width is below twice the
     relative grid ``spacing`` (the others are resolved by the log grid)."""
@@ -570,12 +579,7 @@ def nyquist_check_multi(source_matrix, shunts, f_max: float, *, C_source=None, f
     if not callable(source_matrix):
         raise TypeError(f"source_matrix must be a callable f -> Y_s (S, shape (nf, N, N)); got "
                         f"{type(source_matrix).__name__}")
-    f_max = v.positive("f_max", f_max, "Hz")
-    f_min = v.positive("f_min", f_min, "Hz")
-    if not f_min < f_max:
-        raise ValueError(f"f_min must be < f_max; got f_min={f_min!r} Hz, f_max={f_max!r} Hz")
-    n_points = _int_param("n_points", n_points, 100)
-    max_refine = _int_param("max_refine", max_refine, 0)
+    f_min, f_max, n_points, max_refine = _grid_params(f_min, f_max, n_points, max_refine)
     tol = v.positive("tol", tol)
     if not isinstance(drift, bool | np.bool_):
         raise TypeError(f"drift must be True or False; got {drift!r}")
@@ -936,12 +940,7 @@ def decay_margin_check(source_matrix, shunts, sigma: float, f_max: float, *, f_m
     if not sigma < bound:
         raise ValueError(f"sigma must be below the plate's own slowest modal decay rate zeta * Omega_min = "
                          f"{bound:.6g} 1/s (the check assumes no source pole right of -sigma); got {sigma!r} 1/s")
-    f_max = v.positive("f_max", f_max, "Hz")
-    f_min = v.positive("f_min", f_min, "Hz")
-    if not f_min < f_max:
-        raise ValueError(f"f_min must be < f_max; got f_min={f_min!r} Hz, f_max={f_max!r} Hz")
-    n_points = _int_param("n_points", n_points, 100)
-    max_refine = _int_param("max_refine", max_refine, 0)
+    f_min, f_max, n_points, max_refine = _grid_params(f_min, f_max, n_points, max_refine)
     Cb = np.asarray(source_matrix.Cb, dtype=float)
     N = Cb.size
     sh = [_shunt_data(s, k) for k, s in enumerate(_shunt_list(shunts, N))]
@@ -967,18 +966,8 @@ def decay_margin_check(source_matrix, shunts, sigma: float, f_max: float, *, f_m
         d = (s[:, None] + a) ** (r[None, :] - 1) / (Ctot[None, :] * s[:, None] ** r[None, :])
         return np.linalg.det(d[:, :, None] * F)
 
-    f = np.geomspace(f_min, f_max, n_points)
-    H = H_of(f)
     notes: list = []
-    for _ in range(max_refine):
-        bad = np.flatnonzero(np.abs(np.angle(H[1:] / H[:-1])) > MAX_STEP)
-        if bad.size == 0:
-            break
-        fm = np.sqrt(f[bad] * f[bad + 1])
-        f = np.insert(f, bad + 1, fm)
-        H = np.insert(H, bad + 1, H_of(fm))
-    else:
-        notes.append(f"phase steps above {MAX_STEP} rad remain after {max_refine} refinements")
+    f, H = _refine(np.geomspace(f_min, f_max, n_points), H_of, max_refine, notes)
     W, Z, status = _count(H, P, hidden, float(np.min(np.abs(H))), 0.0, notes)
     if status == "marginal":  # tol 0: not reachable; kept for symmetry with the axis check
         status = "unresolved"
