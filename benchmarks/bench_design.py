@@ -18,8 +18,8 @@ import time
 import numpy as np
 
 from shuntcircuit.config import benchmark_config
-from shuntcircuit.design import run_design
-from shuntcircuit.mobility import line_moment_mobility_ensemble, line_moment_mobility_infinite
+from shuntcircuit.design.pipeline import run_design
+from shuntcircuit.mechanics.mobility import line_moment_mobility_ensemble, line_moment_mobility_infinite
 
 GOAL_S = 20.0
 

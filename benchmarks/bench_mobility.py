@@ -21,8 +21,8 @@ import time
 
 import numpy as np
 
-from shuntcircuit.mobility import line_moment_mobility_ensemble, line_moment_mobility_infinite
-from shuntcircuit.plate import PatchGeometry, Plate
+from shuntcircuit.mechanics.mobility import line_moment_mobility_ensemble, line_moment_mobility_infinite
+from shuntcircuit.mechanics.plate import PatchGeometry, Plate
 
 PLATE = Plate(Lx=1.2, Ly=1.0, h=1.5e-3, E=70e9, nu=0.33, rho=2700.0, eta=0.04)
 PATCH = PatchGeometry(x=0.3, y=0.33, a=0.05)
@@ -66,7 +66,7 @@ def main(argv=None) -> int:
 
     t_mc, ens = best(lambda: mc("perturbation"), args.repeat)
     y_inf = line_moment_mobility_infinite(PLATE, PATCH, F)
-    from shuntcircuit.mobility.ensemble import agreement
+    from shuntcircuit.mechanics.mobility.ensemble import agreement
 
     agr = agreement(F, ens.mean, y_inf, PLATE.frequency_at_mof(2.0))
     print(f"benchmark plate, patch 50 mm at (0.3, 0.33) m, {F.size} frequencies 50 Hz - 3 kHz "

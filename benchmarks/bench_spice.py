@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from shuntcircuit.circuits import eq38
-from shuntcircuit.netlist import PAPER_TABLE1, ac_testbench, write_netlist
-from shuntcircuit.spice import ac_impedance, log_grid, shared_ngspice, sweep_plan
+from shuntcircuit.spice.writer import PAPER_TABLE1, ac_testbench, write_netlist
+from shuntcircuit.spice.runner import ac_impedance, log_grid, shared_ngspice, sweep_plan
 
 
 def bare_pyspice(ns, deck: str, command: str) -> np.ndarray:

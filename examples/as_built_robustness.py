@@ -21,10 +21,11 @@ import argparse
 
 import numpy as np
 
-from shuntcircuit import coupled, designs
+from shuntcircuit.stability import coupled
+from shuntcircuit.design import search as designs
 from shuntcircuit.config import benchmark_config
-from shuntcircuit.nyquist import nyquist_check
-from shuntcircuit.nyquist_multi import plate_source_matrix
+from shuntcircuit.stability.nyquist import nyquist_check
+from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
 
 
 def recommended(cfg):

@@ -21,13 +21,13 @@ from pathlib import Path
 import numpy as np
 
 from shuntcircuit.circuits import eq38
-from shuntcircuit.fitting import PAPER_TABLE1_P1, default_cn, fit_eq38
+from shuntcircuit.circuits.fitting import PAPER_TABLE1_P1, default_cn, fit_eq38
 
 
 def benchmark_p1_target(points: int):
     """Frequencies (Hz), Eq. (22) target (ohm) and Cn (F) of the benchmark's patch P1."""
-    from shuntcircuit import piezo, target
-    from shuntcircuit.plate import PatchGeometry, Plate
+    from shuntcircuit.transducer import piezo, target
+    from shuntcircuit.mechanics.plate import PatchGeometry, Plate
 
     plate = Plate(Lx=1.2, Ly=1.0, h=1.5e-3, E=70e9, nu=0.33, rho=2700.0, eta=0.04)
     patch = piezo.Patch(geometry=PatchGeometry(0.3, 0.33, 0.05), material=piezo.PZT5A, thickness=0.2e-3)

@@ -19,8 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from shuntcircuit import coupled, piezo
-from shuntcircuit.plate import PatchGeometry, Plate
+from shuntcircuit.stability import coupled
+from shuntcircuit.transducer import piezo
+from shuntcircuit.mechanics.plate import PatchGeometry, Plate
 
 
 def main(argv=None) -> int:

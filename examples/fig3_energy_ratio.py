@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from shuntcircuit import piezo, target
-from shuntcircuit.plate import PatchGeometry, Plate
+from shuntcircuit.transducer import piezo, target
+from shuntcircuit.mechanics.plate import PatchGeometry, Plate
 
 
 def main(argv=None) -> int:

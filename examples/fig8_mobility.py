@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from shuntcircuit.config import benchmark_config
-from shuntcircuit.mobility import line_moment_mobility_ensemble
+from shuntcircuit.mechanics.mobility import line_moment_mobility_ensemble
 
 
 def main(argv=None) -> int:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from shuntcircuit.circuits import eq38
 from shuntcircuit.circuits.realise import realise
-from shuntcircuit.netlist import PAPER_TABLE1, format_value, structure, write_table1
+from shuntcircuit.spice.writer import PAPER_TABLE1, format_value, structure, write_table1
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_DIR = ROOT / "netlists" / "paper_table1"

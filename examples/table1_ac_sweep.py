@@ -25,9 +25,9 @@ def main(argv=None) -> int:
     import sympy
 
     from shuntcircuit.circuits import eq38
-    from shuntcircuit.netlist import PAPER_TABLE1, write_netlist
+    from shuntcircuit.spice.writer import PAPER_TABLE1, write_netlist
     from shuntcircuit.plots.circuits import plot_impedance, save_figure
-    from shuntcircuit.spice import ac_impedance, log_grid
+    from shuntcircuit.spice.runner import ac_impedance, log_grid
 
     if args.patch not in PAPER_TABLE1:
         raise SystemExit(f"--patch must be one of {', '.join(PAPER_TABLE1)}; got {args.patch!r}")

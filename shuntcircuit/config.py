@@ -15,7 +15,7 @@ from importlib import resources
 from pathlib import Path
 
 from .circuits.oneport import check_name
-from .plate import PatchGeometry, Plate
+from shuntcircuit.mechanics.plate import PatchGeometry, Plate
 
 
 class ConfigError(ValueError):
@@ -91,7 +91,7 @@ class DesignConfig:
 
     def piezo_patches(self):
         """The patches as :class:`shuntcircuit.piezo.Patch` objects, in config order."""
-        from .piezo import Patch
+        from shuntcircuit.transducer.piezo import Patch
 
         return [Patch(geometry=p.geometry, material=self.material, thickness=p.thickness) for p in self.patches]
 
@@ -246,7 +246,7 @@ def config_from_dict(data: dict, source: str = "<dict>") -> DesignConfig:
 
 # ---------------------------------------------------------------------------------------------------------
 def _material(t: dict):
-    from . import piezo
+    from shuntcircuit.transducer import piezo
 
     presets = {"PZT5A": piezo.PZT5A}
     preset = t.get("preset", "PZT5A")

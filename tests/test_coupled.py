@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from shuntcircuit import coupled
+from shuntcircuit.stability import coupled
 from shuntcircuit.circuits import C, R
-from shuntcircuit.piezo import Patch
-from shuntcircuit.plate import PatchGeometry, Plate
+from shuntcircuit.transducer.piezo import Patch
+from shuntcircuit.mechanics.plate import PatchGeometry, Plate
 
 PLATE = Plate(1.2, 1.0, 1.5e-3, 70e9, 0.33, 2700.0, 0.04)
 GEOMS = [PatchGeometry(x, y, 0.05) for y in (0.33, 0.67) for x in (0.3, 0.6, 0.9)]
@@ -211,7 +211,7 @@ def test_source_admittance_uses_the_mobility_package_checked_by_a_wavenumber_int
     expected = 2j * np.pi * f * CP + GAMMA**2 / (1.0 / Y_L + K / (2j * np.pi * f))
     np.testing.assert_allclose(coupled.source_admittance(PLATE, GEOMS[0], f, CP, GAMMA, K), expected, rtol=1e-6)
     # a patch with its own piezo data: the same quantity as the target module's
-    from shuntcircuit import target
+    from shuntcircuit.transducer import target
 
     em = PATCHES[0].electromechanics(PLATE)
     np.testing.assert_allclose(

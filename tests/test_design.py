@@ -11,13 +11,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from shuntcircuit import target
+from shuntcircuit.transducer import target
 from shuntcircuit.cli import main
 from shuntcircuit.config import benchmark_config, config_from_dict
-from shuntcircuit.design import BandBelowMOFWarning, run_design
-from shuntcircuit.netlist import parse_value
-from shuntcircuit.report import summary_dict, summary_text, write_summary
-from shuntcircuit.spice import ac_impedance
+from shuntcircuit.design.pipeline import BandBelowMOFWarning, run_design
+from shuntcircuit.spice.writer import parse_value
+from shuntcircuit.design.report import summary_dict, summary_text, write_summary
+from shuntcircuit.spice.runner import ac_impedance
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -93,7 +93,7 @@ def test_every_written_netlist_agrees_with_its_symbolic_model_in_ngspice(full):
 
 @pytest.mark.slow
 def test_figures_include_the_drift_criterion_of_the_recommended_shunt(full, tmp_path):
-    from shuntcircuit.report import write_figures
+    from shuntcircuit.design.report import write_figures
 
     paths = write_figures(full, tmp_path, ensemble=False)
     assert set(paths) >= {"fig3_energy_ratio.png", "fig11_fit_P1.png", "drift_P1.png"}

@@ -7,10 +7,11 @@ roots and an MNA pencil), closed-form stability bounds, and the conjugate match 
 import numpy as np
 import pytest
 
-from shuntcircuit import coupled, designs, stability
+from shuntcircuit.stability import coupled, loop as stability
+from shuntcircuit.design import search as designs
 from shuntcircuit.circuits import C, R
-from shuntcircuit.piezo import Patch
-from shuntcircuit.plate import PatchGeometry, Plate
+from shuntcircuit.transducer.piezo import Patch
+from shuntcircuit.mechanics.plate import PatchGeometry, Plate
 
 PLATE = Plate(1.2, 1.0, 1.5e-3, 70e9, 0.33, 2700.0, 0.04)
 PATCH = Patch(PatchGeometry(0.3, 0.33, 0.05), 0.2e-3)
@@ -22,7 +23,7 @@ def host():
 
 
 def test_host_model_matches_the_target_module(host):
-    from shuntcircuit import target
+    from shuntcircuit.transducer import target
 
     np.testing.assert_allclose(host.Ys, target.source_admittance(PLATE, PATCH, host.f), rtol=1e-9)
     assert host.C_LF == pytest.approx(PATCH.capacitance_bonded(PLATE), rel=1e-12)
@@ -165,7 +166,7 @@ def robust(host):
 
 def test_robust_design_is_stable_as_built_for_every_drift_and_op_amp(host, robust):
     from shuntcircuit.circuits import realise
-    from shuntcircuit.nyquist import nyquist_check
+    from shuntcircuit.stability.nyquist import nyquist_check
 
     chk = designs.as_built_check(host, robust)
     assert chk.stable
@@ -259,7 +260,7 @@ def test_required_damping_never_exceeds_the_plates_own():
 
 def test_robust_design_with_the_modal_plate_in_its_constraint_passes_the_modal_check(host):
     # two patches on a modal plate (modes to 3 kHz): the design searched with it passes the exact check there
-    from shuntcircuit.nyquist_multi import plate_source_matrix
+    from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
 
     pats = [PATCH, Patch(PatchGeometry(0.9, 0.67, 0.05), 0.2e-3)]
     Ys = plate_source_matrix(PLATE, pats, f_cut=3000.0)

@@ -15,18 +15,7 @@ import pytest
 from _helpers import CN, TABLE1
 
 from shuntcircuit.circuits import C, L, R, eq38
-from shuntcircuit.fitting import (
-    EQ38,
-    EQ38_NAMES,
-    PAPER_TABLE1,
-    PAPER_TABLE1_P1,
-    FitProblem,
-    OnePortModel,
-    default_cn,
-    eq38_initial_guesses,
-    fit_eq38,
-    fit_oneport,
-)
+from shuntcircuit.circuits.fitting import EQ38, EQ38_NAMES, PAPER_TABLE1, PAPER_TABLE1_P1, FitProblem, OnePortModel, default_cn, eq38_initial_guesses, fit_eq38, fit_oneport
 
 P1 = dict(PAPER_TABLE1_P1)
 F_PAPER = np.geomspace(190.0, 3000.0, 300)  # the paper fits from 190 Hz (MOF = 2) up
@@ -324,8 +313,8 @@ def test_positive_cn_allowed_when_asked():
 def _benchmark_p1(points=200):
     """Benchmark plate and patch P1 (issue 4), the Eq. (22) target over f(MOF=2)..3 kHz, Cn = -1.02 Cb (the
     blocked capacitance that goes with the target)."""
-    from shuntcircuit import piezo, target
-    from shuntcircuit.plate import PatchGeometry, Plate
+    from shuntcircuit.transducer import piezo, target
+    from shuntcircuit.mechanics.plate import PatchGeometry, Plate
 
     plate = Plate(Lx=1.2, Ly=1.0, h=1.5e-3, E=70e9, nu=0.33, rho=2700.0, eta=0.04)
     patch = piezo.Patch(geometry=PatchGeometry(0.3, 0.33, 0.05), material=piezo.PZT5A, thickness=0.2e-3)

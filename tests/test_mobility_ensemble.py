@@ -11,10 +11,10 @@ import math
 import numpy as np
 import pytest
 
-from shuntcircuit.mobility import ensemble as E
-from shuntcircuit.mobility import line_moment_mobility_ensemble, line_moment_mobility_finite
-from shuntcircuit.mobility.infinite import line_moment_mobility_infinite
-from shuntcircuit.plate import PatchGeometry, Plate
+from shuntcircuit.mechanics.mobility import ensemble as E
+from shuntcircuit.mechanics.mobility import line_moment_mobility_ensemble, line_moment_mobility_finite
+from shuntcircuit.mechanics.mobility.infinite import line_moment_mobility_infinite
+from shuntcircuit.mechanics.plate import PatchGeometry, Plate
 
 PLATE = Plate(Lx=1.2, Ly=1.0, h=1.5e-3, E=70e9, nu=0.33, rho=2700.0, eta=0.04)
 P1 = PatchGeometry(x=0.3, y=0.33, a=0.05)
@@ -190,7 +190,7 @@ def test_relative_anchor_scales_the_patch_position_with_the_plate():
 
 
 def test_accepts_a_piezo_patch_and_a_scalar_frequency():
-    from shuntcircuit.piezo import PZT5A, Patch
+    from shuntcircuit.transducer.piezo import PZT5A, Patch
 
     patch = Patch(geometry=P1, material=PZT5A, thickness=0.2e-3)
     ens = line_moment_mobility_ensemble(PLATE, patch, 1000.0, n=2, seed=0)

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 from scipy import special as sp
 
-from shuntcircuit.mobility import infinite as inf
-from shuntcircuit.mobility import line_moment_mobility_infinite, point_force_mobility_infinite
-from shuntcircuit.plate import PatchGeometry, Plate
+from shuntcircuit.mechanics.mobility import infinite as inf
+from shuntcircuit.mechanics.mobility import line_moment_mobility_infinite, point_force_mobility_infinite
+from shuntcircuit.mechanics.plate import PatchGeometry, Plate
 
 E, NU, RHO, H = 70e9, 0.33, 2700.0, 1.5e-3
 

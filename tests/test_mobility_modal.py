@@ -13,9 +13,9 @@ import pytest
 import scipy.integrate as si
 import scipy.linalg as sl
 
-from shuntcircuit.mobility import modal as M
-from shuntcircuit.mobility.infinite import line_moment_mobility_infinite, point_force_mobility_infinite
-from shuntcircuit.plate import PatchGeometry, Plate
+from shuntcircuit.mechanics.mobility import modal as M
+from shuntcircuit.mechanics.mobility.infinite import line_moment_mobility_infinite, point_force_mobility_infinite
+from shuntcircuit.mechanics.plate import PatchGeometry, Plate
 
 PLATE = Plate(Lx=1.2, Ly=1.0, h=1.5e-3, E=70e9, nu=0.33, rho=2700.0, eta=0.04)
 P1 = PatchGeometry(x=0.3, y=0.33, a=0.05)

@@ -12,18 +12,7 @@ from hypothesis import strategies as st
 from shuntcircuit.circuits import C, L, R, eq38
 from shuntcircuit.circuits.nic import NIC
 from shuntcircuit.cli import main
-from shuntcircuit.netlist import (
-    IDEAL_GAIN,
-    PAPER_TABLE1,
-    ac_testbench,
-    check_netlist_text,
-    format_value,
-    netlist_text,
-    parse_value,
-    passive_equivalent,
-    read_netlist_checked,
-    write_netlist,
-)
+from shuntcircuit.spice.writer import IDEAL_GAIN, PAPER_TABLE1, ac_testbench, check_netlist_text, format_value, netlist_text, parse_value, passive_equivalent, read_netlist_checked, write_netlist
 
 P1 = PAPER_TABLE1["P1"]
 

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from _helpers import CN, CP, TABLE1
 
-from shuntcircuit import netlist_reader as nr
-from shuntcircuit import stability as st
+from shuntcircuit.spice import reader as nr
+from shuntcircuit.stability import loop as st
 from shuntcircuit.circuits import C, R, eq38
 from shuntcircuit.circuits.nic import NIC
 from shuntcircuit.cli import main
@@ -18,7 +18,7 @@ F = np.geomspace(10, 1e5, 50)
 
 
 def _writer():
-    from shuntcircuit.netlist import netlist_text
+    from shuntcircuit.spice.writer import netlist_text
 
     return netlist_text
 

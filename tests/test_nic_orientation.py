@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 import sympy
 
-from shuntcircuit import stability as st
+from shuntcircuit.stability import loop as st
 from shuntcircuit.circuits import NIC, C, L, R, eq38, nic_impedance, nic_impedance_symbolic, realise
 from shuntcircuit.circuits.nic import nic_generic
 from shuntcircuit.circuits.realise import asymptotic_ratio, linvill_orientation
-from shuntcircuit.netlist import PAPER_TABLE1, netlist_text, structure, write_netlist
+from shuntcircuit.spice.writer import PAPER_TABLE1, netlist_text, structure, write_netlist
 
 F = np.geomspace(10.0, 1e6, 61)
 A0, GBW = 1e5, 1e6
@@ -236,7 +236,7 @@ def test_netlist_ocs_pins_and_header():
 
 @pytest.mark.ngspice
 def test_ngspice_ac_of_ocs_matches_model(tmp_path):
-    from shuntcircuit.spice import ac_impedance
+    from shuntcircuit.spice.runner import ac_impedance
 
     for tree in (_series_tree("ocs"), NIC(R(2.2e3, "Rz") + C(47e-9, "Cz"), 4.7e3, 10e3, "U1", A0, GBW, "ocs")):
         path = write_netlist(tree, tmp_path / "ocs.cir", "OCS", form="nic", opamp="single-pole")
@@ -250,7 +250,7 @@ def test_ngspice_ac_of_ocs_matches_model(tmp_path):
 
 @pytest.mark.ngspice
 def test_ngspice_transient_series_nc_ocs_decays_scs_grows():
-    from shuntcircuit import spice_checks
+    from shuntcircuit.spice import checks as spice_checks
 
     assert spice_checks.ngspice_path() is not None  # a hard requirement (conftest), never a silent skip
     for orient, expect in (("scs", "unstable"), ("ocs", "stable")):

@@ -12,17 +12,12 @@ import math
 import numpy as np
 import pytest
 
-from shuntcircuit import coupled
+from shuntcircuit.stability import coupled
 from shuntcircuit.circuits import realise
 from shuntcircuit.circuits.oneport import C, R
 from shuntcircuit.circuits.topologies import eq38
-from shuntcircuit.nyquist import nyquist_check
-from shuntcircuit.nyquist_multi import (
-    capacitor_source_matrix,
-    diagonal_source_matrix,
-    nyquist_check_multi,
-    plate_source_matrix,
-)
+from shuntcircuit.stability.nyquist import nyquist_check
+from shuntcircuit.stability.nyquist_matrix import capacitor_source_matrix, diagonal_source_matrix, nyquist_check_multi, plate_source_matrix
 
 EQ38_856 = dict(Ro=5332.859150079084, Lo1=4.14016767377089, Co=-2.4097488222754274e-08,
                 Lo2=0.30675706732785596, Cn=-1.1828197065582645e-07)
@@ -305,7 +300,7 @@ def test_drift_negative_resistance_resonator_closed_form_and_coarse_start():
     assert r.drift_frequencies[1] == pytest.approx(f_x, rel=1e-9)
     # the tracker alone, started from 30 points over 12 decades (the band is far narrower than a grid step):
     # its refinement must find the crossing
-    from shuntcircuit import nyquist_multi as nm
+    from shuntcircuit.stability import nyquist_matrix as nm
 
     sd = [nm._shunt_data((num, den), 0)]
 
@@ -406,9 +401,9 @@ def test_import_pulls_neither_plotting_nor_lcapy_nor_pyspice():
 def test_decay_margin_counts_match_state_space_eigenvalues():
     # same modal basis for both: the loop modes with Re s > -sigma by the shifted argument principle against
     # the eigenvalues of coupled.LoopModel; a parallel NC with a large R has one slow real mode ~ -1/(R C)
-    from shuntcircuit.nyquist_multi import decay_margin_check
-    from shuntcircuit.piezo import Patch
-    from shuntcircuit.plate import PatchGeometry, Plate
+    from shuntcircuit.stability.nyquist_matrix import decay_margin_check
+    from shuntcircuit.transducer.piezo import Patch
+    from shuntcircuit.mechanics.plate import PatchGeometry, Plate
 
     plate = Plate(1.2, 1.0, 1.5e-3, 70e9, 0.33, 2700.0, 0.04)
     pats = [Patch(PatchGeometry(0.3, 0.33, 0.05), 0.2e-3), Patch(PatchGeometry(0.9, 0.67, 0.05), 0.2e-3)]
@@ -439,8 +434,8 @@ def test_decay_margin_counts_match_state_space_eigenvalues():
 
 def test_slowest_decay_is_that_of_the_fundamental_mode():
     # closed form: zeta Omega_11 with zeta = eta / 2 and Omega_11 = pi^2 sqrt(D / (rho h)) (1/Lx^2 + 1/Ly^2)
-    from shuntcircuit.piezo import Patch
-    from shuntcircuit.plate import PatchGeometry, Plate
+    from shuntcircuit.transducer.piezo import Patch
+    from shuntcircuit.mechanics.plate import PatchGeometry, Plate
 
     plate = Plate(1.2, 1.0, 1.5e-3, 70e9, 0.33, 2700.0, 0.04)
     Ys = plate_source_matrix(plate, [Patch(PatchGeometry(0.3, 0.33, 0.05), 0.2e-3)], f_cut=300.0)

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from shuntcircuit.plate import PatchGeometry, Plate, footprint
+from shuntcircuit.mechanics.plate import PatchGeometry, Plate, footprint
 
 BENCH = dict(Lx=1.2, Ly=1.0, h=1.5e-3, E=70e9, nu=0.33, rho=2700.0, eta=0.04)
 

@@ -9,8 +9,8 @@ import pytest
 from shuntcircuit.circuits import GIC, C, L, R
 from shuntcircuit.circuits.nic import NIC
 from shuntcircuit.cli import main
-from shuntcircuit.netlist import IDEAL_GAIN, opamp_subckt, write_netlist
-from shuntcircuit.spice import SpiceError, ac_impedance, log_grid, read_raw, run_batch, sweep_plan
+from shuntcircuit.spice.writer import IDEAL_GAIN, opamp_subckt, write_netlist
+from shuntcircuit.spice.runner import SpiceError, ac_impedance, log_grid, read_raw, run_batch, sweep_plan
 
 pytestmark = pytest.mark.ngspice
 RUNNERS = ("pyspice", "batch")
@@ -304,7 +304,7 @@ def test_table1_p1_transient_rails_instead_of_runaway(tmp_path):
     """The paper's P1 shunt on its patch (Cp = |Cn|/1.02) is unstable (docs/stability.md): with single-pole op-amps
     an impulse grows without bound in ngspice; with +/-15 V rails the op-amps saturate and stay there."""
     from shuntcircuit.circuits import eq38
-    from shuntcircuit.netlist import PAPER_TABLE1
+    from shuntcircuit.spice.writer import PAPER_TABLE1
 
     peaks = {}
     for rails in (None, (-15.0, 15.0)):

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from _helpers import CN, CP, TABLE1
 
-from shuntcircuit import spice_checks as sc
-from shuntcircuit import stability as st
+from shuntcircuit.spice import checks as sc
+from shuntcircuit.stability import loop as st
 from shuntcircuit.circuits import C, L, R, eq38
 from shuntcircuit.circuits.nic import NIC
 

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 from _helpers import CN, CP, TABLE1  # Table 1, Cn = -92.68 nF = -1.02 Cp
 
-from shuntcircuit import stability as st
+from shuntcircuit.stability import loop as st
 from shuntcircuit.circuits import C, L, R, eq38
 from shuntcircuit.circuits.nic import NIC
-from shuntcircuit.stability import Branch, SingleModePatch
+from shuntcircuit.stability.loop import Branch, SingleModePatch
 
 
 def _assert_same_poles(a, b, rtol):
@@ -280,7 +280,7 @@ def test_gic_loop_matches_ideal_inductor_and_mna():
 # --- rule check against the coupled plate model (H8's shuntcircuit.coupled) ---------------------------
 @pytest.fixture(scope="module")
 def bench():
-    from shuntcircuit import coupled
+    from shuntcircuit.stability import coupled
     from shuntcircuit.config import benchmark_config
 
     cfg = benchmark_config()

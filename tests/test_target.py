@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from shuntcircuit import target as tg
-from shuntcircuit.piezo import PZT5A, Patch, PatchStiffnessWarning
-from shuntcircuit.plate import PatchGeometry, Plate
+from shuntcircuit.transducer import target as tg
+from shuntcircuit.transducer.piezo import PZT5A, Patch, PatchStiffnessWarning
+from shuntcircuit.mechanics.plate import PatchGeometry, Plate
 
 BENCH = Plate(Lx=1.2, Ly=1.0, h=1.5e-3, E=70e9, nu=0.33, rho=2700.0, eta=0.04)
 PATCH = Patch(geometry=PatchGeometry(0.3, 0.33, 0.05), material=PZT5A, thickness=0.2e-3)

@@ -25,8 +25,8 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     from ..config import benchmark_config, load_config
-    from ..design import run_design
-    from ..report import summary_text, write_figures, write_summary
+    from shuntcircuit.design.pipeline import run_design
+    from shuntcircuit.design.report import summary_text, write_figures, write_summary
 
     cfg = load_config(args.config) if args.config else benchmark_config()
     progress = None if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))

@@ -33,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from .. import coupled
+    from shuntcircuit.stability import coupled
     from ..config import benchmark_config, load_config
 
     if args.n_members < 1:
@@ -53,8 +53,8 @@ def run(args: argparse.Namespace) -> int:
                "f_mof2_hz": plate.frequency_at_mof(2.0), "eq6_db": results[0].band_average_db("eq6"),
                "eq6_simply_supported_db": results[0].band_average_db("eq6_ss"), "runs": []}
     if args.designs:
-        from .. import designs
-        from ..nyquist_multi import plate_source_matrix
+        from shuntcircuit.design import search as designs
+        from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
 
         # as the design job: one design for every patch, searched and accepted with all of them on the plate
         Ys = plate_source_matrix(plate, patches, f_cut=designs.MODAL_FCUT)

@@ -35,7 +35,7 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from ..circuits import eq38
-    from ..netlist import parse_value, write_netlist, write_table1
+    from shuntcircuit.spice.writer import parse_value, write_netlist, write_table1
 
     keys = ("Ro", "Lo1", "Co", "Lo2", "Cn")
     given = {k: getattr(args, k) for k in keys if getattr(args, k) is not None}

@@ -29,7 +29,7 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ..netlist_reader import NetlistError, assess_netlist, parse_value
+    from shuntcircuit.spice.reader import NetlistError, assess_netlist, parse_value
 
     path = Path(args.netlist)
     if not path.is_file():
@@ -71,8 +71,8 @@ def run(args) -> int:
 def _drift_range(text: str, cp: float, subckt):
     """Exact Cp-drift range of the blocked loop (shuntcircuit.nyquist) for netlists that reduce to an R/L/C
     one-port; None for networks with op-amps or when the check does not resolve."""
-    from ..netlist_reader import NetlistError, read_oneport
-    from ..nyquist import capacitor_source, nyquist_check
+    from shuntcircuit.spice.reader import NetlistError, read_oneport
+    from shuntcircuit.stability.nyquist import capacitor_source, nyquist_check
 
     try:
         port = read_oneport(text, subckt)

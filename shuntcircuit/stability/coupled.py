@@ -30,11 +30,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import _validation as v
-from .mobility.infinite import line_moment_mobility_infinite
-from .piezo import Electromechanics
-from .plate import PatchGeometry, Plate, footprint
-from .target import energy_ratio
+from shuntcircuit import _validation as v
+from shuntcircuit.mechanics.mobility.infinite import line_moment_mobility_infinite
+from shuntcircuit.transducer.piezo import Electromechanics
+from shuntcircuit.mechanics.plate import PatchGeometry, Plate, footprint
+from shuntcircuit.transducer.target import energy_ratio
 
 __all__ = [
     "ModalBasis",

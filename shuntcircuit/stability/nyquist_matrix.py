@@ -42,10 +42,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from . import _validation as v
-from .coupled import ModalBasis, _geometries, modal_basis, patch_parameters
-from .nyquist import MAX_STEP, _count, _refine, _roots, shunt_polynomials
-from .plate import Plate
+from shuntcircuit import _validation as v
+from shuntcircuit.stability.coupled import ModalBasis, _geometries, modal_basis, patch_parameters
+from shuntcircuit.stability.nyquist import MAX_STEP, _count, _refine, _roots, shunt_polynomials
+from shuntcircuit.mechanics.plate import Plate
 
 __all__ = [
     "PlateSourceMatrix",

@@ -34,9 +34,9 @@ from types import MappingProxyType
 import numpy as np
 from scipy.optimize import least_squares
 
-from . import _validation as v
-from .circuits.oneport import OnePort
-from .circuits.topologies import PAPER_TABLE1, eq38
+from shuntcircuit import _validation as v
+from shuntcircuit.circuits.oneport import OnePort
+from shuntcircuit.circuits.topologies import PAPER_TABLE1, eq38
 
 __all__ = [
     "OnePortModel",

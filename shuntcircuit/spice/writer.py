@@ -52,12 +52,12 @@ import tempfile
 from decimal import Decimal
 from pathlib import Path
 
-from . import __version__
-from . import _validation as v
-from .circuits.gic import GIC
-from .circuits.nic import NIC
-from .circuits.oneport import Element, OnePort, Parallel, Series, check_name
-from .circuits.topologies import PAPER_TABLE1
+from shuntcircuit import __version__
+from shuntcircuit import _validation as v
+from shuntcircuit.circuits.gic import GIC
+from shuntcircuit.circuits.nic import NIC
+from shuntcircuit.circuits.oneport import Element, OnePort, Parallel, Series, check_name
+from shuntcircuit.circuits.topologies import PAPER_TABLE1
 
 IDEAL_GAIN = 1e9
 """Open-loop gain of the ``ideal`` op-amp VCVS (dimensionless)."""
@@ -221,7 +221,7 @@ def realised(op: OnePort, R1=10e3, R2=10e3, A0=None, GBW=None) -> OnePort:
     tree = op
     if _negative_outside_nic(op):
         try:
-            from .circuits.realise import realise
+            from shuntcircuit.circuits.realise import realise
         except ImportError as exc:  # pragma: no cover - realise.py is part of the package
             raise NotImplementedError("form='nic' needs shuntcircuit.circuits.realise to replace negative "
                                       "elements by NICs; pass a tree built with NIC(...) nodes") from exc
@@ -642,7 +642,7 @@ TABLE1_COMMAND = "python examples/paper_table1.py --write-netlists  (or: shuntci
 
 def write_table1(outdir, generator: str = TABLE1_COMMAND) -> list[Path]:
     """Write ``P1.cir`` ... ``P6.cir`` (nic form, ideal op-amps) and ``P<k>_passive.cir`` into ``outdir``."""
-    from .circuits import eq38
+    from shuntcircuit.circuits import eq38
 
     out = []
     for pname, vals in PAPER_TABLE1.items():

@@ -20,13 +20,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import _validation as v
-from . import coupled
-from .circuits.oneport import C, OnePort, R
-from .circuits.topologies import eq38
-from .piezo import Electromechanics
-from .plate import Plate, footprint
-from .target import absorbed_power_efficiency
+from shuntcircuit import _validation as v
+from shuntcircuit.stability import coupled
+from shuntcircuit.circuits.oneport import C, OnePort, R
+from shuntcircuit.circuits.topologies import eq38
+from shuntcircuit.transducer.piezo import Electromechanics
+from shuntcircuit.mechanics.plate import Plate, footprint
+from shuntcircuit.transducer.target import absorbed_power_efficiency
 
 __all__ = [
     "HostModel",
@@ -90,8 +90,8 @@ class HostModel:
         points, interpolation error < 3e-5 of the plate's share below 100 kHz) and continued as ``f^(-1/2)``
         above 1 MHz, where the plate's share is below 0.2 % of ``j omega C_b``."""
         if "nyquist" not in self._models:
-            from .mobility.infinite import line_moment_mobility_infinite
-            from .nyquist import tabulated_source
+            from shuntcircuit.mechanics.mobility.infinite import line_moment_mobility_infinite
+            from shuntcircuit.stability.nyquist import tabulated_source
 
             f = np.geomspace(1e-4, 1e6, 800)
             Y_L = line_moment_mobility_infinite(self.plate, footprint(self.patch), f, damped=False)
@@ -293,8 +293,8 @@ def as_built_check(host: HostModel, shunt: OnePort, *, drift: float = DEFAULT_DR
     """Check ``shunt`` (ideal values) as built with each op-amp model of :func:`opamp_models` ``(A0, GBW,
     spread)`` on the host's undamped infinite plate; see :class:`AsBuiltCheck`. ``fraction`` is computed
     with the nominal ``(A0, GBW)`` realisation."""
-    from .circuits import realise
-    from .nyquist import nyquist_check
+    from shuntcircuit.circuits import realise
+    from shuntcircuit.stability.nyquist import nyquist_check
 
     models = opamp_models(A0, GBW, spread)
     src = host.nyquist_source()
@@ -318,8 +318,8 @@ def modal_as_built_check(plate: Plate, patches, shunts, *, drift: float = DEFAUL
     of :func:`shuntcircuit.nyquist_multi.nyquist_check_multi`, with the exact range of a common drift of the
     blocked capacitances. ``source`` reuses a :func:`~shuntcircuit.nyquist_multi.plate_source_matrix`; other
     keywords go to it. SI units."""
-    from .circuits import realise
-    from .nyquist_multi import nyquist_check_multi, plate_source_matrix
+    from shuntcircuit.circuits import realise
+    from shuntcircuit.stability.nyquist_matrix import nyquist_check_multi, plate_source_matrix
 
     if patches is None and source is None:
         raise ValueError("modal_as_built_check needs patches (or a source matrix); got patches=None")
@@ -595,8 +595,8 @@ def _eq38_as_built(vals: dict, A0: float, GBW: float, R1: float = 10e3, R2: floa
     """Eq. (38) with ``Cn < 0``, ``Co < 0`` realised as :func:`shuntcircuit.circuits.realise` does it (Fig. 13:
     NIC U1 on ``|Co|`` last in the series branch, open-circuit stable; NIC U2 on ``|Cn|``, short-circuit
     stable), single-pole op-amps ``(A0, GBW)``, without realise's tree search (for inner loops)."""
-    from .circuits.nic import NIC
-    from .circuits.oneport import L
+    from shuntcircuit.circuits.nic import NIC
+    from shuntcircuit.circuits.oneport import L
 
     branch = ((R(vals["Ro"], "Ro") | L(vals["Lo1"], "Lo1")) + L(vals["Lo2"], "Lo2")
               + NIC(C(-vals["Co"], "Co"), R1=R1, R2=R2, name="U1", A0=A0, GBW=GBW, orientation="ocs"))
@@ -646,8 +646,8 @@ def robust_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, margin: floa
     """
     from scipy.optimize import differential_evolution, minimize
 
-    from .circuits import realise
-    from .nyquist import nyquist_check
+    from shuntcircuit.circuits import realise
+    from shuntcircuit.stability.nyquist import nyquist_check
 
     drift = v.nonnegative("drift", drift)
     margin = v.nonnegative("margin", margin)
@@ -881,7 +881,7 @@ def recommend_design(plate: Plate, patch, f_band=None, *, n_patches: int = 6, dr
 
     start = eq38_start
     if "eq38-unconstrained" in include:
-        from .fitting import default_cn, fit_eq38
+        from shuntcircuit.circuits.fitting import default_cn, fit_eq38
 
         fit = fit_eq38(host.f[:: max(1, host.f.size // 200)], host.Z_target[:: max(1, host.f.size // 200)],
                        default_cn(host.Cp))

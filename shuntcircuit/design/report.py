@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .design import DRIFTS
-from .netlist import write_text_atomic
+from shuntcircuit.design.pipeline import DRIFTS
+from shuntcircuit.spice.writer import write_text_atomic
 
 _UNITS = {"Ro": ("kohm", 1e-3), "Lo1": ("H", 1.0), "Co": ("nF", 1e9), "Lo2": ("H", 1.0), "Cn": ("nF", 1e9)}
 
@@ -182,10 +182,10 @@ def write_figures(result, out_dir, ensemble: bool = True) -> dict[str, Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .mobility import line_moment_mobility_ensemble
-    from .plots import fitting as pfit
-    from .plots import mobility as pmob
-    from .plots import target as ptar
+    from shuntcircuit.mechanics.mobility import line_moment_mobility_ensemble
+    from shuntcircuit.plots import fitting as pfit
+    from shuntcircuit.plots import mobility as pmob
+    from shuntcircuit.plots import target as ptar
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -209,10 +209,10 @@ def write_figures(result, out_dir, ensemble: bool = True) -> dict[str, Path]:
 
     d = next((d for d in result.patches if d.recommended is not None and d.report is not None), None)
     if d is not None:  # the recommended shunt as built against the drift criterion (first such patch)
-        from .circuits import realise
-        from .designs import opamp_models
-        from .nyquist import drift_curve
-        from .plots import stability as pstab
+        from shuntcircuit.circuits import realise
+        from shuntcircuit.design.search import opamp_models
+        from shuntcircuit.stability.nyquist import drift_curve
+        from shuntcircuit.plots import stability as pstab
 
         host = d.report.host
         f = np.geomspace(1.0, 1e8, 6000)
@@ -228,7 +228,7 @@ def write_figures(result, out_dir, ensemble: bool = True) -> dict[str, Path]:
 
 
 def _save(fig, path: Path, plt) -> Path:
-    from .plots._common import save_figure
+    from shuntcircuit.plots._common import save_figure
 
     try:
         return save_figure(fig, path, dpi=110)

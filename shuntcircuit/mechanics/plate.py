@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _validation as v
+from shuntcircuit import _validation as v
 
 
 @dataclass(frozen=True)

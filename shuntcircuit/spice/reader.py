@@ -30,7 +30,7 @@ import math
 import re
 from dataclasses import dataclass, field
 
-from .circuits.oneport import Element, OnePort, Parallel, Series
+from shuntcircuit.circuits.oneport import Element, OnePort, Parallel, Series
 
 _SUFFIX = {"f": 1e-15, "p": 1e-12, "n": 1e-9, "u": 1e-6, "m": 1e-3, "k": 1e3, "meg": 1e6, "g": 1e9,
            "t": 1e12, "mil": 25.4e-6}
@@ -391,7 +391,7 @@ def read_oneport(text: str, subckt: str | None = None) -> OnePort:
 
 def branches(cards: list[Card], Cp: float | None = None):
     """MNA branches (:class:`shuntcircuit.stability.Branch`) of the flat network, a = 1, b = ground."""
-    from .stability import Branch
+    from shuntcircuit.stability.loop import Branch
 
     names = {"b": 0, "a": 1}
 
@@ -446,8 +446,8 @@ def assess_netlist(text: str, Cp: float, subckt: str | None = None, spice: bool 
     """
     import types
 
-    from . import _validation as v
-    from . import stability as st
+    from shuntcircuit import _validation as v
+    from shuntcircuit.stability import loop as st
 
     Cp = v.positive("Cp", Cp, "F")
     subs = parse_netlist(text)
@@ -472,7 +472,7 @@ def assess_netlist(text: str, Cp: float, subckt: str | None = None, spice: bool 
     statuses = [cls["status"]]
     notes = []
     if spice:
-        from . import spice_checks
+        from shuntcircuit.spice import checks as spice_checks
 
         res = spice_checks.confirm_subckt(regenerated_subckt(cards), "DUT", Cp, python_poles=poles,
                                           python_status=cls["status"])

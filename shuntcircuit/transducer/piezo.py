@@ -34,8 +34,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import _validation as v
-from .plate import PatchGeometry, Plate
+from shuntcircuit import _validation as v
+from shuntcircuit.mechanics.plate import PatchGeometry, Plate
 
 #: Vacuum permittivity, F/m (CODATA 2018).
 EPS0 = 8.8541878128e-12

@@ -24,8 +24,8 @@ import tempfile
 
 import numpy as np
 
-from . import _validation as v
-from .circuits.oneport import Element, OnePort, Parallel, Series, check_name
+from shuntcircuit import _validation as v
+from shuntcircuit.circuits.oneport import Element, OnePort, Parallel, Series, check_name
 
 RUNAWAY_V = 1e6
 _POLE_RE = re.compile(r"^\s*pole\(\s*\d+\s*\)\s*=\s*([-+0-9.eE]+)\s*,\s*([-+0-9.eE]+)", re.M)
@@ -50,7 +50,7 @@ def subckt_text(shunt: OnePort, name: str = "DUT") -> str:
     A :class:`~shuntcircuit.circuits.nic.NIC` is written with its op-amp as a VCVS: gain A0 (1e9 when
     ideal), and with GBW a single pole (VCCS into R || C, then a unity buffer).
     """
-    from .circuits.nic import NIC
+    from shuntcircuit.circuits.nic import NIC
 
     check_name(name, "subcircuit name")
     lines = [f".subckt SHUNT_{name} a b"]
@@ -126,7 +126,7 @@ def shunt_subckt(shunt: OnePort, name: str = "DUT", writer: str = "auto") -> tup
     finite = any(getattr(x, "A0", None) is not None for x in shunt.actives())
     if writer == "auto" and not finite:
         try:
-            from .netlist import netlist_text
+            from shuntcircuit.spice.writer import netlist_text
         except ImportError:
             pass
         else:
@@ -290,7 +290,7 @@ def transient(shunt: OnePort, Cp: float, tstop: float | None = None, tstep: floa
     """Transient kick of ``shunt`` on ``Cp``; the window comes from ``poles`` (1/s) unless given."""
     if tstop is None or tstep is None:
         if poles is None:
-            from .stability import loop_poles
+            from shuntcircuit.stability.loop import loop_poles
 
             poles = loop_poles(shunt, Cp)
         ts, dt = time_window(poles)
@@ -307,7 +307,7 @@ def transient(shunt: OnePort, Cp: float, tstop: float | None = None, tstep: floa
 # ---------------------------------------------------------------------------------------------------------
 def compare_poles(python_poles, spice_poles, rtol: float = 1e-4) -> dict:
     """Match two pole sets one-to-one (neutral s = 0 poles ignored); agree iff all match within rtol."""
-    from .stability import _match
+    from shuntcircuit.stability.loop import _match
 
     a = np.asarray(python_poles, dtype=complex)
     b = np.asarray(spice_poles, dtype=complex)
@@ -330,7 +330,7 @@ def confirm_subckt(sub: str, name: str, Cp: float, python_poles=None, pz: bool =
     Python poles or could not decide). ``python_status`` overrides the status derived from
     ``python_poles`` (pass the structural verdict when known).
     """
-    from .stability import classify
+    from shuntcircuit.stability.loop import classify
 
     out: dict = {}
     if ngspice_path() is None:

@@ -22,8 +22,8 @@ from functools import lru_cache
 import numpy as np
 from scipy import special
 
-from .. import _validation as v
-from ..plate import Plate, footprint
+from shuntcircuit import _validation as v
+from shuntcircuit.mechanics.plate import Plate, footprint
 
 __all__ = [
     "point_force_mobility_infinite",

@@ -19,9 +19,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import _validation as v
-from .piezo import Patch
-from .plate import Plate
+from shuntcircuit import _validation as v
+from shuntcircuit.transducer.piezo import Patch
+from shuntcircuit.mechanics.plate import Plate
 
 MOBILITIES = ("infinite", "ensemble", "finite")
 
@@ -59,7 +59,7 @@ def line_moment_mobility(plate: Plate, patch: Patch, f, mobility="infinite", *, 
     opts = dict(mobility_options or {})
     geom = patch.geometry
     if isinstance(mobility, str):
-        from . import mobility as mob
+        from shuntcircuit.mechanics import mobility as mob
 
         if mobility == "infinite":
             Y = mob.line_moment_mobility_infinite(plate, geom, f, damped=damped, **opts)

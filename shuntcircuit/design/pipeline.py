@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import DesignConfig
+from shuntcircuit.config import DesignConfig
 
 
 class BandBelowMOFWarning(UserWarning):
@@ -137,9 +137,10 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
     progress : callable or None
         Called with one line per stage (default: print to stderr).
     """
-    from . import stability, target
-    from .circuits import realise
-    from .fitting import default_cn, fit_eq38
+    from shuntcircuit.stability import loop as stability
+    from shuntcircuit.transducer import target
+    from shuntcircuit.circuits import realise
+    from shuntcircuit.circuits.fitting import default_cn, fit_eq38
 
     say = progress or (lambda _m: None)
     timings: dict[str, float] = {}
@@ -198,8 +199,8 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
     drifts = (0.0, -config.stability.drift, config.stability.drift)
     rejected: list[str] = []
     if recommend:
-        from .designs import DEFAULT_MARGIN, MODAL_FCUT, PLATE_SHARE, modal_as_built_check, recommend_design
-        from .nyquist_multi import decay_margin_check, plate_source_matrix
+        from shuntcircuit.design.search import DEFAULT_MARGIN, MODAL_FCUT, PLATE_SHARE, modal_as_built_check, recommend_design
+        from shuntcircuit.stability.nyquist_matrix import decay_margin_check, plate_source_matrix
 
         opamp = {"A0": config.opamp.A0, "GBW": config.opamp.GBW, "spread": config.stability.gbw_spread,
                  "drift": config.stability.drift, "margin": config.stability.margin}
@@ -307,7 +308,7 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
     agreement: list[dict] = [{} for _ in patches]
     vs_target: list[dict] = [{} for _ in patches]
     if netlist_dir is not None and spice:
-        from .spice import ac_impedance
+        from shuntcircuit.spice.runner import ac_impedance
 
         for i, name in enumerate(names):
             for key, (path, subckt, oneport) in netlists[i].items():
@@ -336,8 +337,8 @@ BAND_POINTS = 600  # linear grid for band averages (as shuntcircuit.designs), so
 
 
 def _choice(label, oneport, verdict, plate, patch, f, Zt, n_patches, band) -> ShuntChoice:
-    from . import target
-    from .fitting import relative_error
+    from shuntcircuit.transducer import target
+    from shuntcircuit.circuits.fitting import relative_error
 
     rms = float(np.sqrt(np.mean(relative_error(oneport.impedance(f), Zt) ** 2)))
     # band averages of power and dB on a linear grid: every hertz of the band counts the same
@@ -361,7 +362,7 @@ def _write_patch_netlists(out_dir: Path, name: str, fitted: ShuntChoice, rec: Sh
     """Write the fitted design (labelled when unstable) and the recommended one.
 
     Returns key -> (path, subckt name, one-port)."""
-    from .netlist import write_netlist
+    from shuntcircuit.spice.writer import write_netlist
 
     out = {}
     opamp = config.opamp.model

@@ -25,8 +25,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import _validation as v
-from .circuits.oneport import Element, OnePort, Parallel, Series
+from shuntcircuit import _validation as v
+from shuntcircuit.circuits.oneport import Element, OnePort, Parallel, Series
 
 #: relative tolerance (of the pole's magnitude, or of the loop's frequency scale) below which a real part
 #: counts as zero (on the imaginary axis) rather than as growth or decay
@@ -149,7 +149,7 @@ class Branch:
 
 
 def _flatten(port: OnePort, a: int, b: int, nodes: list[int], out: list[Branch]) -> None:
-    from .circuits.nic import NIC
+    from shuntcircuit.circuits.nic import NIC
 
     def new():
         nodes[0] += 1
@@ -542,7 +542,7 @@ def assess(shunt: OnePort, Cp: float, plate=None, patches=None, margin: float = 
             poles_used = roots
 
     if spice:
-        from . import spice_checks
+        from shuntcircuit.spice import checks as spice_checks
 
         for i, sh in enumerate(shunts):
             tag = "" if len(shunts) == 1 else f"[{i}]"
@@ -567,7 +567,7 @@ def assess(shunt: OnePort, Cp: float, plate=None, patches=None, margin: float = 
 
     if plate is not None:
         try:
-            from . import coupled  # noqa: F401
+            from shuntcircuit.stability import coupled  # noqa: F401
             have = hasattr(coupled, "coupled_poles")
         except ImportError as exc:
             have, why = False, f"shuntcircuit.coupled is not available ({exc})"
@@ -765,8 +765,8 @@ def choose_nic_orientation(shunt: OnePort, Cp: float, A0: float = 1e5, GBW: floa
     import dataclasses
     import itertools
 
-    from .circuits.nic import NIC
-    from .circuits.realise import realise
+    from shuntcircuit.circuits.nic import NIC
+    from shuntcircuit.circuits.realise import realise
 
     Cp = v.positive("Cp", Cp, "F")
     if not isinstance(shunt, OnePort):

@@ -22,9 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import _validation as v
-from ..plate import PatchGeometry, Plate, footprint
-from .modal import PointMasses, line_moment_mobility_finite, point_force_mobility_finite
+from shuntcircuit import _validation as v
+from shuntcircuit.mechanics.plate import PatchGeometry, Plate, footprint
+from shuntcircuit.mechanics.mobility.modal import PointMasses, line_moment_mobility_finite, point_force_mobility_finite
 
 __all__ = [
     "RANDOMISATIONS",
@@ -274,7 +274,7 @@ def draw_masses(plate: Plate, patch, n: int, seed=0, model: MassModel | None = N
 
 
 def _infinite(plate, patch, f):
-    from .infinite import line_moment_mobility_infinite
+    from shuntcircuit.mechanics.mobility.infinite import line_moment_mobility_infinite
 
     return np.asarray(line_moment_mobility_infinite(plate, patch, f))
 

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _validation as v
+from shuntcircuit import _validation as v
 
 __all__ = ["NyquistResult", "nyquist_check", "capacitor_source", "patch_source", "tabulated_source",
            "shunt_polynomials", "drift_crossings", "drift_curve"]
@@ -151,7 +151,7 @@ def patch_source(plate, patch, *, mobility="infinite", damped: bool = False, cp_
     fixed coupling). Evaluated in chunks of ``chunk`` frequencies (the infinite-plate quadrature at high
     frequency is memory-hungry). Other keywords go to ``source_admittance``.
     """
-    from . import target
+    from shuntcircuit.transducer import target
 
     cp_scale = v.positive("cp_scale", cp_scale)
     Cb = target.blocked_capacitance(plate, patch, **target._model_kwargs(kwargs))

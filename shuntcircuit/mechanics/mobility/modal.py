@@ -32,8 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import _validation as v
-from ..plate import Plate, footprint
+from shuntcircuit import _validation as v
+from shuntcircuit.mechanics.plate import Plate, footprint
 
 __all__ = [
     "PointMasses",

@@ -35,8 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import _validation as v
-from .netlist import R_LEAK, ac_testbench, read_netlist_checked
+from shuntcircuit import _validation as v
+from shuntcircuit.spice.writer import R_LEAK, ac_testbench, read_netlist_checked
 
 RUNNERS = ("pyspice", "batch")
 FREQ_RTOL = 1e-11
