@@ -19,7 +19,7 @@ RANKS = {
     "shuntcircuit": 0,  # the package root (version) and the private helpers
     "shuntcircuit._validation": 0,
     "shuntcircuit._poly": 0,
-    "shuntcircuit._jsonio": 0,
+    "shuntcircuit._io": 0,
     "shuntcircuit.mechanics": 1,
     "shuntcircuit.transducer": 2,
     "shuntcircuit.circuits": 3,
@@ -157,7 +157,7 @@ def test_the_folder_list_is_the_stage_list():
     subpackages = sorted(p.name for p in PKG.iterdir() if (p / "__init__.py").exists())
     assert subpackages == ["circuits", "cli", "design", "mechanics", "plots", "spice", "stability", "transducer"]
     flat = sorted(p.stem for p in PKG.glob("*.py"))
-    assert flat == ["__init__", "__main__", "_jsonio", "_poly", "_validation", "config", "experiment"]
+    assert flat == ["__init__", "__main__", "_io", "_poly", "_validation", "config", "experiment"]
 
 
 @pytest.mark.parametrize("heavy", ["matplotlib", "lcapy", "PySpice"])
