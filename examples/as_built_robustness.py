@@ -21,9 +21,9 @@ import argparse
 
 import numpy as np
 
-from shuntcircuit.stability import coupled
-from shuntcircuit.design import search as designs
 from shuntcircuit.config import benchmark_config
+from shuntcircuit.design import search as designs
+from shuntcircuit.mechanics.plate import randomised_plates
 from shuntcircuit.stability.nyquist import nyquist_check
 from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
 
@@ -59,7 +59,7 @@ def main(argv=None) -> int:
           "single-pole op-amps GBW 0.5, 1, 2 MHz")
     patches = cfg.piezo_patches()
     lows, highs = [], []
-    for i, pl in enumerate(coupled.randomised_plates(cfg.plate, args.members, seed=args.seed)):
+    for i, pl in enumerate(randomised_plates(cfg.plate, args.members, seed=args.seed)):
         chk = designs.modal_as_built_check(pl, patches, sh)
         lo, hi = chk.drift_range
         lows.append(lo)

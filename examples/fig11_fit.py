@@ -2,7 +2,7 @@
 
 Default: the embedded benchmark (aluminium plate 1.2 x 1.0 x 0.0015 m, PZT-5A patch 50 x 50 x 0.2 mm at
 (0.3, 0.33) m), target Eq. (22) over f(MOF = 2) .. 3 kHz, Cn = -1.02 Cb (``target.blocked_capacitance``).
-With ``--paper`` (or when ``shuntcircuit.target`` is not available) the target is instead the paper's own
+With ``--paper`` (or when ``shuntcircuit.transducer.target`` is not available) the target is instead the paper's own
 Table 1 P1 circuit over 190 Hz .. 3 kHz, which the fit must reproduce exactly.
 
 Usage::
@@ -15,7 +15,6 @@ Writes ``fig11_fit.png`` (atomically) to ``--out`` and prints the fitted values 
 from __future__ import annotations
 
 import argparse
-import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -49,10 +48,7 @@ def main(argv=None) -> int:
     ap.add_argument("--points", type=int, default=400, help="number of log-spaced frequencies")
     args = ap.parse_args(argv)
 
-    have_target = importlib.util.find_spec("shuntcircuit.target") is not None
-    use_paper = args.paper or not have_target
-    if use_paper and not args.paper:
-        print("shuntcircuit.target is not available: fitting the paper's Table 1 P1 curve instead")
+    use_paper = args.paper
     f, Z, Cn = paper_p1_target(args.points) if use_paper else benchmark_p1_target(args.points)
     what = "paper Table 1 P1 curve" if use_paper else "benchmark patch P1, Eq. (22) target"
 

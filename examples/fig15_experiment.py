@@ -19,9 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from shuntcircuit.stability import coupled
-from shuntcircuit.transducer import piezo
+from shuntcircuit.experiment import energy_ratio_experiment
 from shuntcircuit.mechanics.plate import PatchGeometry, Plate
+from shuntcircuit.transducer import piezo
 
 
 def main(argv=None) -> int:
@@ -35,8 +35,7 @@ def main(argv=None) -> int:
     patches = [piezo.Patch(geometry=PatchGeometry(x, y, 0.05), material=piezo.PZT5A, thickness=0.2e-3)
                for y in (0.33, 0.67) for x in (0.3, 0.6, 0.9)]
     f = np.arange(10.0, 3000.0 + 1.0, 2.0)
-    res = coupled.energy_ratio_experiment(plate, patches, "optimal", f, n_members=args.n_members,
-                                          seed=args.seed)
+    res = energy_ratio_experiment(plate, patches, "optimal", f, n_members=args.n_members, seed=args.seed)
     print(f"MOF = 2 at {plate.frequency_at_mof(2.0):.1f} Hz; band averages over MOF > 2:")
     print(f"  ensemble mean E0/Ec      {res.band_average_db():.3f} dB")
     print(f"  Eq. (6), as printed      {res.band_average_db('eq6'):.3f} dB "

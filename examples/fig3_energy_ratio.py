@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from shuntcircuit.transducer import piezo, target
 from shuntcircuit.mechanics.plate import PatchGeometry, Plate
+from shuntcircuit.transducer import piezo, sea, target
 
 
 def main(argv=None) -> int:
@@ -33,7 +33,7 @@ def main(argv=None) -> int:
     fp = np.array([f_mof2, 500.0, 1000.0, 3000.0])
     print("   f (Hz)    MOF   " + "  ".join(f"N={n}: dB" for n in (1, 2, 4, 6)))
     for fi in fp:
-        row = [10 * np.log10(target.energy_ratio_bound(plate, fi, n)) for n in (1, 2, 4, 6)]
+        row = [10 * np.log10(sea.energy_ratio_bound(plate, fi, n)) for n in (1, 2, 4, 6)]
         print(f"{fi:9.1f} {float(plate.modal_overlap(fi)):6.2f}   " + "  ".join(f"{x:8.3f}" for x in row))
 
     patch = piezo.Patch(geometry=PatchGeometry(0.3, 0.33, 0.05), material=piezo.PZT5A, thickness=0.2e-3)

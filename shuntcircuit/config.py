@@ -22,49 +22,118 @@ class ConfigError(ValueError):
     """A configuration file is malformed; the message names the key."""
 
 
+def _check(ok: bool, message: str) -> None:
+    if not ok:
+        raise ConfigError(message)
+
+
+def _is_number(x) -> bool:
+    return not isinstance(x, bool) and isinstance(x, int | float) and math.isfinite(x)
+
+
 @dataclass(frozen=True)
 class Band:
     """Frequency band (Hz): analysis grid ``f_min..f_max`` with ``points`` log-spaced points; fits start at
-    ``fit_from`` ("mof2" = the frequency where MOF = 2, or a number in Hz)."""
+    ``fit_from`` ("mof2" = the frequency where MOF = 2, or a number in Hz).
+
+    Raises
+    ------
+    ConfigError
+        Naming the field (``band.f_max`` ...), its value and the valid range.
+    """
 
     f_min: float = 50.0
     f_max: float = 3000.0
     points: int = 400
     fit_from: str | float = "mof2"
 
+    def __post_init__(self):
+        _check(_is_number(self.f_min) and _is_number(self.f_max) and 0 < self.f_min < self.f_max,
+               f"band: need 0 < f_min < f_max (Hz); got f_min={self.f_min}, f_max={self.f_max}")
+        _check(isinstance(self.points, int) and not isinstance(self.points, bool) and self.points >= 10,
+               f"band.points must be an integer >= 10; got {self.points!r}")
+        if isinstance(self.fit_from, str):
+            _check(self.fit_from == "mof2",
+                   f"band.fit_from must be \"mof2\" or a frequency in Hz; got {self.fit_from!r}")
+        else:
+            _check(_is_number(self.fit_from),
+                   f"band.fit_from must be \"mof2\" or a frequency in Hz; got {self.fit_from!r}")
+            _check(self.f_min <= self.fit_from < self.f_max,
+                   f"band.fit_from must lie in [f_min, f_max) = [{self.f_min}, {self.f_max}) Hz; "
+                   f"got {self.fit_from}")
+
 
 @dataclass(frozen=True)
 class FitOptions:
+    """Eq. (38) fit: ``target`` mobility model ("infinite" plate or Monte Carlo "ensemble"), ``cn_margin``
+    (relative distance of Cn from -Cp, in [0, 1)) and the element ``signs`` ("free" or "paper")."""
+
     target: str = "infinite"
     cn_margin: float = 0.02
     signs: str = "free"
 
+    def __post_init__(self):
+        _check(self.target in ("infinite", "ensemble"),
+               f"fit.target must be one of ['infinite', 'ensemble']; got {self.target!r}")
+        _check(_is_number(self.cn_margin) and 0 <= self.cn_margin < 1,
+               f"fit.cn_margin must lie in [0, 1); got {self.cn_margin!r}")
+        _check(self.signs in ("free", "paper"), f"fit.signs must be one of ['free', 'paper']; got {self.signs!r}")
+
 
 @dataclass(frozen=True)
 class OpampOptions:
+    """Op-amp model of the written netlists: "ideal" or "single-pole" with open-loop gain ``A0`` (> 1) and
+    gain-bandwidth ``GBW`` (Hz, > 0)."""
+
     model: str = "ideal"
     A0: float = 1e5
     GBW: float = 1e6
+
+    def __post_init__(self):
+        _check(self.model in ("ideal", "single-pole"),
+               f"opamp.model must be one of ['ideal', 'single-pole']; got {self.model!r}")
+        _check(_is_number(self.A0) and _is_number(self.GBW) and self.A0 > 1 and self.GBW > 0,
+               f"opamp: need A0 > 1 and GBW > 0 Hz; got A0={self.A0}, GBW={self.GBW}")
 
 
 @dataclass(frozen=True)
 class StabilityOptions:
     """What a recommended design must survive: relative drift of the blocked capacitance ``drift`` (the
-    temperature drift, e.g. 0.05 = +/-5 %), the op-amps' gain-bandwidth spread ``gbw_spread`` (a factor
-    either way about ``opamp.GBW``) and ``margin``, the extra drift every as-built check must cover (room
-    for what is not modelled, e.g. component tolerances: about 1.2 times the tolerance of the negative
-    capacitors and NIC resistors)."""
+    temperature drift, e.g. 0.05 = +/-5 %, in [0, 0.5)), the op-amps' gain-bandwidth spread ``gbw_spread``
+    (a factor either way about ``opamp.GBW``, in [1, 100]) and ``drift_margin``, the extra relative drift
+    every as-built check must cover (room for what is not modelled, e.g. component tolerances: about 1.2
+    times the tolerance of the negative capacitors and NIC resistors; in [0, 0.1)). The TOML key of
+    ``drift_margin`` is ``margin``."""
 
     drift: float = 0.05
     gbw_spread: float = 2.0
-    margin: float = 0.002
+    drift_margin: float = 0.002
+
+    def __post_init__(self):
+        _check(_is_number(self.drift) and 0 <= self.drift < 0.5,
+               f"stability.drift must lie in [0, 0.5) (relative Cp drift); got {self.drift}")
+        _check(_is_number(self.drift_margin) and 0 <= self.drift_margin < 0.1,
+               f"stability.margin must lie in [0, 0.1) (relative Cp drift); got {self.drift_margin}")
+        _check(_is_number(self.gbw_spread) and 1 <= self.gbw_spread <= 100,
+               f"stability.gbw_spread must lie in [1, 100] (factor either way); got {self.gbw_spread}")
 
 
 @dataclass(frozen=True)
 class EnsembleOptions:
+    """Monte Carlo ensemble of finite plates: ``n`` members (>= 1), integer ``seed``, ``randomisation``
+    ("perturbation" of the plate or added point "masses")."""
+
     n: int = 50
     seed: int = 0
     randomisation: str = "perturbation"
+
+    def __post_init__(self):
+        _check(isinstance(self.n, int) and not isinstance(self.n, bool) and self.n >= 1,
+               f"ensemble.n must be an integer >= 1; got {self.n!r}")
+        _check(isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0,
+               f"ensemble.seed must be an integer >= 0; got {self.seed!r}")
+        _check(self.randomisation in ("perturbation", "masses"),
+               f"ensemble.randomisation must be one of ['perturbation', 'masses']; got {self.randomisation!r}")
 
 
 @dataclass(frozen=True)
@@ -80,7 +149,7 @@ class DesignConfig:
 
     name: str
     plate: Plate
-    material: object  # shuntcircuit.piezo.PiezoMaterial
+    material: object  # shuntcircuit.transducer.piezo.PiezoMaterial
     patches: tuple[PatchSpec, ...]
     band: Band
     fit: FitOptions
@@ -90,7 +159,7 @@ class DesignConfig:
     stability: StabilityOptions = StabilityOptions()
 
     def piezo_patches(self):
-        """The patches as :class:`shuntcircuit.piezo.Patch` objects, in config order."""
+        """The patches as :class:`shuntcircuit.transducer.piezo.Patch` objects, in config order."""
         from shuntcircuit.transducer.piezo import Patch
 
         return [Patch(geometry=p.geometry, material=self.material, thickness=p.thickness) for p in self.patches]
@@ -181,65 +250,32 @@ def config_from_dict(data: dict, source: str = "<dict>") -> DesignConfig:
                 raise ConfigError(f"patches[{i}] ({patches[i].name}) and patches[{j}] ({patches[j].name}) overlap")
 
     band_t = _options_table(data, "band", Band)
-    band = Band(
-        f_min=_number(band_t, "f_min", "band.", Band.f_min),
-        f_max=_number(band_t, "f_max", "band.", Band.f_max),
-        points=_integer(band_t, "points", "band.", Band.points),
-        fit_from=band_t.get("fit_from", Band.fit_from),
-    )
-    if not 0 < band.f_min < band.f_max:
-        raise ConfigError(f"band: need 0 < f_min < f_max (Hz); got f_min={band.f_min}, f_max={band.f_max}")
-    if band.points < 10:
-        raise ConfigError(f"band.points must be >= 10; got {band.points}")
-    if isinstance(band.fit_from, str):
-        if band.fit_from != "mof2":
-            raise ConfigError(f"band.fit_from must be \"mof2\" or a frequency in Hz; got {band.fit_from!r}")
-    elif isinstance(band.fit_from, bool) or not isinstance(band.fit_from, int | float):
-        raise ConfigError(f"band.fit_from must be \"mof2\" or a frequency in Hz; got {band.fit_from!r}")
-    elif not band.f_min <= band.fit_from < band.f_max:
-        raise ConfigError(f"band.fit_from must lie in [f_min, f_max) = [{band.f_min}, {band.f_max}) Hz; "
-                          f"got {band.fit_from}")
-
+    band = _build("band", Band, {
+        "f_min": _number(band_t, "f_min", "band.", Band.f_min),
+        "f_max": _number(band_t, "f_max", "band.", Band.f_max),
+        "points": _integer(band_t, "points", "band.", Band.points),
+        "fit_from": band_t.get("fit_from", Band.fit_from),
+    })
     fit_t = _options_table(data, "fit", FitOptions)
-    fit = FitOptions(
-        target=_choice(fit_t, "target", "fit.", ("infinite", "ensemble"), FitOptions.target),
-        cn_margin=_number(fit_t, "cn_margin", "fit.", FitOptions.cn_margin),
-        signs=_choice(fit_t, "signs", "fit.", ("free", "paper"), FitOptions.signs),
-    )
-    if not 0 <= fit.cn_margin < 1:
-        raise ConfigError(f"fit.cn_margin must lie in [0, 1); got {fit.cn_margin}")
-
+    fit = _build("fit", FitOptions, {k: fit_t.get(k, getattr(FitOptions, k)) for k in ("target", "signs")}
+                 | {"cn_margin": _number(fit_t, "cn_margin", "fit.", FitOptions.cn_margin)})
     op_t = _options_table(data, "opamp", OpampOptions)
-    opamp = OpampOptions(
-        model=_choice(op_t, "model", "opamp.", ("ideal", "single-pole"), OpampOptions.model),
-        A0=_number(op_t, "A0", "opamp.", OpampOptions.A0),
-        GBW=_number(op_t, "GBW", "opamp.", OpampOptions.GBW),
-    )
-    if not (opamp.A0 > 1 and opamp.GBW > 0):
-        raise ConfigError(f"opamp: need A0 > 1 and GBW > 0 Hz; got A0={opamp.A0}, GBW={opamp.GBW}")
-
+    opamp = _build("opamp", OpampOptions, {"model": op_t.get("model", OpampOptions.model),
+                                           "A0": _number(op_t, "A0", "opamp.", OpampOptions.A0),
+                                           "GBW": _number(op_t, "GBW", "opamp.", OpampOptions.GBW)})
     ens_t = _options_table(data, "ensemble", EnsembleOptions)
-    ens = EnsembleOptions(
-        n=_integer(ens_t, "n", "ensemble.", EnsembleOptions.n),
-        seed=_integer(ens_t, "seed", "ensemble.", EnsembleOptions.seed),
-        randomisation=_choice(ens_t, "randomisation", "ensemble.", ("perturbation", "masses"),
-                              EnsembleOptions.randomisation),
-    )
-    if ens.n < 1:
-        raise ConfigError(f"ensemble.n must be >= 1; got {ens.n}")
-
-    st_t = _options_table(data, "stability", StabilityOptions)
-    stab = StabilityOptions(
-        drift=_number(st_t, "drift", "stability.", StabilityOptions.drift),
-        gbw_spread=_number(st_t, "gbw_spread", "stability.", StabilityOptions.gbw_spread),
-        margin=_number(st_t, "margin", "stability.", StabilityOptions.margin),
-    )
-    if not 0 <= stab.drift < 0.5:
-        raise ConfigError(f"stability.drift must lie in [0, 0.5) (relative Cp drift); got {stab.drift}")
-    if not 0 <= stab.margin < 0.1:
-        raise ConfigError(f"stability.margin must lie in [0, 0.1) (relative Cp drift); got {stab.margin}")
-    if not 1 <= stab.gbw_spread <= 100:
-        raise ConfigError(f"stability.gbw_spread must lie in [1, 100] (factor either way); got {stab.gbw_spread}")
+    ens = _build("ensemble", EnsembleOptions, {
+        "n": _integer(ens_t, "n", "ensemble.", EnsembleOptions.n),
+        "seed": _integer(ens_t, "seed", "ensemble.", EnsembleOptions.seed),
+        "randomisation": ens_t.get("randomisation", EnsembleOptions.randomisation),
+    })
+    st_t = _table(data, "stability", required=False)
+    _no_unknown(st_t, {"drift", "gbw_spread", "margin"}, "stability.")
+    stab = _build("stability", StabilityOptions, {
+        "drift": _number(st_t, "drift", "stability.", StabilityOptions.drift),
+        "gbw_spread": _number(st_t, "gbw_spread", "stability.", StabilityOptions.gbw_spread),
+        "drift_margin": _number(st_t, "margin", "stability.", StabilityOptions.drift_margin),
+    })
 
     return DesignConfig(name, plate, material, tuple(patches), band, fit, opamp, ens, source, stab)
 
@@ -313,15 +349,10 @@ def _integer(t: dict, key: str, prefix: str, default: int) -> int:
     return v
 
 
-def _choice(t: dict, key: str, prefix: str, choices, default: str) -> str:
-    v = t.get(key, default)
-    if v not in choices:
-        raise ConfigError(f"{prefix}{key} must be one of {list(choices)}; got {v!r}")
-    return v
-
-
 def _build(where: str, cls, kwargs):
     try:
         return cls(**kwargs)
+    except ConfigError:
+        raise  # the options dataclasses name their field themselves
     except (ValueError, TypeError) as exc:
         raise ConfigError(f"{where}: {exc}") from None

@@ -1,0 +1,198 @@
+"""The virtual experiment of the paper's Fig. 15: E0/Ec of randomised plates with N shunted patches.
+
+It replaces the paper's COMSOL model. Each member of a constant-area plate ensemble
+(:func:`shuntcircuit.mechanics.plate.randomised_plates`) is solved under rain-on-the-roof excitation on its
+modal basis (:mod:`shuntcircuit.mechanics.modal_basis`, plate and residual modes) by the Woodbury frequency
+response of :mod:`shuntcircuit.stability.coupled`, open circuit (``E0``) and shunted (``Ec``); the result is
+compared with Eq. (6) (:func:`shuntcircuit.transducer.sea.energy_ratio_eq6`), as printed (asymptotic modal
+density) and with the simply supported plate's modal density. Method and results in ``docs/coupled.md``.
+SI units (Hz, J, S, F, N/V, N/m).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from shuntcircuit import _validation as v
+from shuntcircuit.mechanics.mobility.infinite import line_moment_mobility_infinite
+from shuntcircuit.mechanics.modal_basis import modal_basis, patch_geometries
+from shuntcircuit.mechanics.plate import Plate, randomised_plates
+from shuntcircuit.stability.coupled import CUTOFF_FACTOR, responses_on_basis, shunt_admittances
+from shuntcircuit.transducer.piezo import Electromechanics, patch_parameters
+from shuntcircuit.transducer.sea import energy_ratio_eq6
+
+__all__ = ["ExperimentResult", "energy_ratio_experiment", "conjugate_admittances"]
+
+
+@dataclass(frozen=True)
+class ExperimentResult:
+    """Ensemble virtual experiment (Fig. 15). Ratios are E0/Ec of the plate's kinetic (or total) energy.
+
+    Attributes
+    ----------
+    f : ndarray
+        Frequencies, Hz.
+    members : ndarray, shape (n_members, F)
+        ``E0 / Ec`` of each member.
+    E0, Ec : ndarray, shape (n_members, F)
+        Open-circuit and shunted energies (J per unit rain intensity).
+    eq6 : ndarray
+        Eq. (6) on the nominal plate (asymptotic modal density).
+    eq6_ss : ndarray
+        The same with the simply supported modal density.
+    mof : ndarray
+        Nominal modal overlap factor.
+    plates : tuple of Plate
+        The members.
+    label : str
+    responses : tuple
+        ``(open, shunted)`` :class:`~shuntcircuit.stability.coupled.FrequencyResponse` pairs per member when
+        asked for (``keep_responses``), else empty.
+    """
+
+    f: np.ndarray
+    members: np.ndarray
+    E0: np.ndarray
+    Ec: np.ndarray
+    eq6: np.ndarray
+    eq6_ss: np.ndarray
+    mof: np.ndarray
+    plates: tuple
+    label: str = ""
+    responses: tuple = ()
+
+    @property
+    def mean(self) -> np.ndarray:
+        """Ensemble mean of the member ratios."""
+        return self.members.mean(axis=0)
+
+    @property
+    def ratio_of_means(self) -> np.ndarray:
+        """Mean ``E0`` over mean ``Ec``."""
+        return self.E0.mean(axis=0) / self.Ec.mean(axis=0)
+
+    @property
+    def band(self) -> np.ndarray:
+        """Boolean mask of MOF > 2."""
+        return self.mof > 2.0
+
+    def band_average_db(self, which: str = "mean") -> float:
+        """Band average over MOF > 2 of ``10 log10`` of the mean ratio ("mean"), the ratio of means
+        ("ratio_of_means"), Eq. 6 ("eq6") or Eq. 6 with the simply supported modal density ("eq6_ss"), dB."""
+        x = {"mean": self.mean, "ratio_of_means": self.ratio_of_means, "eq6": self.eq6,
+             "eq6_ss": self.eq6_ss}[which]
+        return float(np.mean(10.0 * np.log10(x[self.band])))
+
+    def fraction_of_eq6(self, which: str = "mean", reference: str = "eq6") -> float:
+        """Band-averaged dB reduction relative to Eq. 6's (``reference`` "eq6" or "eq6_ss"; 1.0 = reached)."""
+        return self.band_average_db(which) / self.band_average_db(reference)
+
+
+def conjugate_admittances(plate: Plate, geoms, f, Cp, gamma, stiffness) -> np.ndarray:
+    """The ideal conjugate shunts ``conj(Y_s)`` of patches on the infinite ``plate`` (Eq. 22 as an admittance).
+
+    ``Y_s`` is :meth:`shuntcircuit.transducer.piezo.Electromechanics.source_admittance` on the infinite-plate
+    line-moment mobility. Non-causal: it is the patch admittance reflected to ``-s``; no circuit realises it
+    over all frequencies, so a result with it is a bound, not a design.
+
+    Parameters
+    ----------
+    plate : Plate
+    geoms : sequence of PatchGeometry
+    f : ndarray
+        Frequencies, Hz (1-D).
+    Cp, gamma, stiffness : sequence of float
+        Per patch: blocked capacitance (F), coupling (N/V), edge-rotation stiffness (N/m).
+
+    Returns
+    -------
+    ndarray of complex, shape (f.size, N)
+        Shunt admittances, S.
+    """
+    f = v.frequency(f)
+    cache: dict = {}
+    cols = []
+    for k, g in enumerate(geoms):
+        key = (g.a, g.b)  # the infinite-plate mobility depends on the footprint's size only
+        if key not in cache:
+            cache[key] = line_moment_mobility_infinite(plate, g, f)
+        em = Electromechanics(Cp[k], gamma[k], stiffness[k])
+        cols.append(np.conj(em.source_admittance(f, cache[key])))
+    return np.stack(cols, axis=1)
+
+
+def energy_ratio_experiment(plate: Plate, patches, shunts="optimal", f=None, *, n_members: int = 20, seed=0,
+                            Cp=None, gamma=None, stiffness=None, model: str = "spring",
+                            spread: float = 0.1, members: Sequence[Plate] | None = None,
+                            f_cut: float | None = None, cutoff_factor: float = CUTOFF_FACTOR,
+                            energy: str = "total", keep_responses: bool = False,
+                            label: str = "") -> ExperimentResult:
+    """Monte Carlo virtual experiment: E0/Ec of randomised plates with N shunted patches (Fig. 15).
+
+    Parameters
+    ----------
+    plate : Plate
+        Nominal plate (target design, MOF axis and Eq. 6 use it).
+    patches : sequence of PatchGeometry or piezo.Patch
+        Patch positions are absolute (m) and the same on every member.
+    shunts : "optimal", one shunt, or one per patch
+        ``"optimal"``: the ideal conjugate admittance of :func:`conjugate_admittances` on the nominal plate
+        (exact per frequency, non-causal: a bound, not a circuit). Otherwise as
+        :func:`shuntcircuit.stability.coupled.shunt_admittance`.
+    f : array_like, optional
+        Frequencies, Hz (default 1 Hz steps from 10 Hz to 3 kHz).
+    n_members, seed, spread
+        See :func:`shuntcircuit.mechanics.plate.randomised_plates`; or pass ``members`` (plates) directly.
+    Cp, gamma, stiffness, model
+        Patch parameters (F, N/V, N/m), see :func:`shuntcircuit.transducer.piezo.patch_parameters`.
+    f_cut : float, optional
+        Modal cut-off, Hz (default ``cutoff_factor * max(f)``), plus the residual modes.
+    cutoff_factor : float
+    energy : {"total", "kinetic"}
+        "total" (default: kinetic + potential of the plate modes, the E of Eq. 6) or "kinetic".
+    keep_responses : bool
+        Keep every member's open and shunted responses in the result.
+    label : str
+        Label of the result (default for "optimal": "ideal conjugate (non-causal)").
+
+    Returns
+    -------
+    ExperimentResult
+
+    Raises
+    ------
+    ValueError
+        Unknown ``energy``, bad patches, shunts or patch parameters.
+    """
+    f = np.arange(10.0, 3000.0 + 0.5, 1.0) if f is None else v.frequency(f).ravel()
+    geoms = patch_geometries(plate, patches)
+    Cp_a, gamma_a, K_a = patch_parameters(plate, patches, Cp, gamma, stiffness, model)
+    if energy not in ("kinetic", "total"):
+        raise ValueError(f"energy must be 'kinetic' or 'total'; got {energy!r}")
+    if isinstance(shunts, str) and shunts == "optimal":
+        Ysh = conjugate_admittances(plate, geoms, f, Cp_a, gamma_a, K_a)
+        label = label or "ideal conjugate (non-causal)"
+    else:
+        Ysh = shunt_admittances(shunts, f, len(geoms))
+    plates = list(members) if members is not None else randomised_plates(plate, n_members, seed, spread)
+    fc = cutoff_factor * float(f.max()) if f_cut is None else f_cut
+    E0, Ec, resp = [], [], []
+    Y0 = np.zeros_like(Ysh)
+    for p in plates:
+        basis = modal_basis(p, geoms, fc, True)
+        r_open, r_sh = responses_on_basis(basis, f, Cp_a, gamma_a, K_a, [Y0, Ysh])
+        pick = (lambda r: r.kinetic) if energy == "kinetic" else (lambda r: r.total)
+        E0.append(pick(r_open))
+        Ec.append(pick(r_sh))
+        if keep_responses:
+            resp.append((r_open, r_sh))
+    E0 = np.array(E0)
+    Ec = np.array(Ec)
+    return ExperimentResult(f=f, members=E0 / Ec, E0=E0, Ec=Ec,
+                            eq6=energy_ratio_eq6(plate, f, len(geoms)),
+                            eq6_ss=energy_ratio_eq6(plate, f, len(geoms), modal_density="simply_supported"),
+                            mof=plate.modal_overlap(f),
+                            plates=tuple(plates), label=label, responses=tuple(resp))

@@ -28,3 +28,19 @@ from hypothesis import settings  # noqa: E402
 settings.register_profile("seeded", derandomize=True, deadline=None)
 settings.register_profile("explore", deadline=None)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "seeded"))
+
+
+# ---------------------------------------------------------------------------------------------------------
+# the expensive work, once per test session: the benchmark design job (search, netlists, ngspice)
+import pytest  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def benchmark_design(tmp_path_factory):
+    """The whole chain on the built-in benchmark with the stable-design search, netlists and ngspice
+    (what ``make demo`` runs), computed once and shared by every test that needs it. Treat as read-only."""
+    from shuntcircuit.config import benchmark_config
+    from shuntcircuit.design.pipeline import run_design
+
+    out = tmp_path_factory.mktemp("benchmark-design")
+    return run_design(benchmark_config(), netlist_dir=out, progress=None)

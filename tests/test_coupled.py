@@ -1,4 +1,6 @@
-"""Coupled modal plate + shunted patches (shuntcircuit.coupled): closed forms, energy balance, Eq. (6).
+"""Modal basis (mechanics.modal_basis) and the coupled modal plate + shunted patches (stability.coupled):
+closed forms, energy balance, state space against frequency domain. The virtual experiment is tested in
+tests/test_experiment.py.
 
 Every expected value comes from an independent route: Parseval / the paper's Eq. (35), a generalised
 symmetric eigenproblem, characteristic polynomials derived by hand below, a dense direct solve, the
@@ -11,10 +13,12 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from shuntcircuit.stability import coupled
 from shuntcircuit.circuits import C, R
-from shuntcircuit.transducer.piezo import Patch
+from shuntcircuit.mechanics.mobility.infinite import line_moment_mobility_infinite
+from shuntcircuit.mechanics.modal_basis import modal_basis
 from shuntcircuit.mechanics.plate import PatchGeometry, Plate
+from shuntcircuit.stability import coupled
+from shuntcircuit.transducer.piezo import Electromechanics, Patch
 
 PLATE = Plate(1.2, 1.0, 1.5e-3, 70e9, 0.33, 2700.0, 0.04)
 GEOMS = [PatchGeometry(x, y, 0.05) for y in (0.33, 0.67) for x in (0.3, 0.6, 0.9)]
@@ -23,7 +27,7 @@ CP, GAMMA = 1.2e-7, 0.012  # plain numbers for the closed-form checks (F, N/V)
 
 
 def test_psi_is_the_papers_eq35_up_to_sign_and_parseval_static_compliance():
-    b = coupled.modal_basis(PLATE, GEOMS[:2], 800.0, residual=False)
+    b = modal_basis(PLATE, GEOMS[:2], 800.0, residual=False)
     g = GEOMS[0]
     m, n = b.m.astype(float), b.n.astype(float)
     Lx, Ly = PLATE.Lx, PLATE.Ly
@@ -32,7 +36,7 @@ def test_psi_is_the_papers_eq35_up_to_sign_and_parseval_static_compliance():
         np.cos(n * np.pi * g.y1 / Ly) - np.cos(n * np.pi * g.y2 / Ly))
     np.testing.assert_allclose(b.psi[:, 0], -eq35, rtol=1e-12, atol=1e-12)
     # with the residual modes the static compliance is Parseval's exact diag(A_p)/D, zero across patches
-    br = coupled.modal_basis(PLATE, GEOMS, 800.0)
+    br = modal_basis(PLATE, GEOMS, 800.0)
     S = br.static_compliance()
     np.testing.assert_allclose(np.diag(S), [g.area / PLATE.D for g in GEOMS], rtol=1e-10)
     assert np.max(np.abs(S - np.diag(np.diag(S)))) < 1e-10 * S[0, 0]
@@ -152,7 +156,7 @@ def test_woodbury_energies_match_a_dense_direct_solve_and_energy_balance():
     shunts = [R(1500.0) + C(-1.6e-7), C(-1.0e-7) | R(3e3)]
     geoms = GEOMS[:2]
     r = coupled.frequency_response(PLATE, geoms, shunts, f, Cp=Cp, gamma=gamma, stiffness=K, f_cut=500.0)
-    basis = coupled.modal_basis(PLATE, geoms, 500.0)
+    basis = modal_basis(PLATE, geoms, 500.0)
     Ysh = np.stack([s.admittance(f) for s in shunts], axis=1)
     kin, sh = _dense_energies(basis, f, Cp, gamma, K, Ysh)
     np.testing.assert_allclose(r.kinetic, kin, rtol=1e-8)
@@ -205,78 +209,24 @@ def _wavenumber_integral_mobility(plate, g, f, n_theta=384):
 
 
 def test_source_admittance_uses_the_mobility_package_checked_by_a_wavenumber_integral():
+    # the source of the experiment's ideal shunts: Electromechanics on the mobility package's infinite plate
     f = np.array([30.0, 195.0, 700.0, 2000.0, 3000.0])
     Y_L = _wavenumber_integral_mobility(PLATE, GEOMS[0], f)
     K = 100.0
     expected = 2j * np.pi * f * CP + GAMMA**2 / (1.0 / Y_L + K / (2j * np.pi * f))
-    np.testing.assert_allclose(coupled.source_admittance(PLATE, GEOMS[0], f, CP, GAMMA, K), expected, rtol=1e-6)
+    Y_inf = line_moment_mobility_infinite(PLATE, GEOMS[0], f)
+    np.testing.assert_allclose(Electromechanics(CP, GAMMA, K).source_admittance(f, Y_inf), expected, rtol=1e-6)
     # a patch with its own piezo data: the same quantity as the target module's
     from shuntcircuit.transducer import target
 
     em = PATCHES[0].electromechanics(PLATE)
-    np.testing.assert_allclose(
-        coupled.source_admittance(PLATE, GEOMS[0], f, em.capacitance_blocked, em.gamma, em.stiffness),
-        target.source_admittance(PLATE, PATCHES[0], f), rtol=1e-12)
-
-
-def test_conjugate_shunt_absorbs_available_power_on_the_infinite_plate_source():
-    f = np.linspace(200.0, 3000.0, 7)
-    Ys = coupled.source_admittance(PLATE, GEOMS[0], f, CP, GAMMA, 100.0)
-    Ysh = coupled.optimal_admittance(PLATE, GEOMS[0], f, CP, GAMMA, 100.0)
-    eff = 4 * Ys.real * Ysh.real / np.abs(Ys + Ysh) ** 2
-    np.testing.assert_allclose(eff, 1.0, rtol=1e-12)
-
-
-def test_ideal_conjugate_ensemble_mean_agrees_with_eq6_above_mof2():
-    """Fig. 15 check. Tolerance: the band-averaged dB reduction of the total-energy ensemble mean within 8 %
-    of Eq. (6) evaluated with the simply supported plate's modal density, and within 15 % of the printed
-    (asymptotic) Eq. (6), over MOF > 2 (6 members, 4 Hz steps: sampling scatter ~2 %)."""
-    f = np.arange(200.0, 3000.0, 4.0)
-    res = coupled.energy_ratio_experiment(PLATE, PATCHES, "optimal", f, n_members=6, seed=3)
-    assert res.fraction_of_eq6(reference="eq6_ss") == pytest.approx(1.0, abs=0.08)
-    assert res.fraction_of_eq6() == pytest.approx(1.0, abs=0.15)
-    # every member gains on average over the band (at single frequencies the reactive part of the shunt can
-    # move a resonance onto the frequency and Ec > E0 there)
-    assert np.all(np.mean(10 * np.log10(res.members[:, res.band]), axis=1) > 0.5 * res.band_average_db("eq6"))
-
-
-def test_experiment_is_reproducible_with_seeds_and_realisable_shunts_do_less():
-    f = np.arange(200.0, 600.0, 8.0)
-    kw = dict(n_members=2, cutoff_factor=1.5)
-    a = coupled.energy_ratio_experiment(PLATE, PATCHES[:2], "optimal", f, seed=7, **kw)
-    b = coupled.energy_ratio_experiment(PLATE, PATCHES[:2], "optimal", f, seed=7, **kw)
-    c = coupled.energy_ratio_experiment(PLATE, PATCHES[:2], "optimal", f, seed=8, **kw)
-    np.testing.assert_array_equal(a.members, b.members)
-    assert not np.allclose(a.members, c.members)
-    gen = coupled.energy_ratio_experiment(PLATE, PATCHES[:2], "optimal", f, seed=np.random.default_rng(7), **kw)
-    np.testing.assert_array_equal(a.members, gen.members)
-    # a plain resistor (passive, far from conjugate) removes less energy than the ideal shunt
-    r = coupled.energy_ratio_experiment(PLATE, PATCHES[:2], R(1e4), f, seed=7, **kw)
-    assert r.band_average_db() < a.band_average_db()
-    assert np.all(r.members > 1.0 - 1e-12)  # a passive shunt never adds energy
-
-
-def test_randomised_plates_keep_area_and_thus_the_mof():
-    plates = coupled.randomised_plates(PLATE, 5, seed=1, spread=0.1)
-    for p in plates:
-        assert p.area == pytest.approx(PLATE.area, rel=1e-12)
-        assert 0.9 <= p.Lx / PLATE.Lx <= 1.1
-    assert len({p.Lx for p in plates}) == 5
-
-
-def test_simply_supported_modal_density_matches_the_mode_count():
-    b1 = coupled.modal_basis(PLATE, GEOMS[:1], 1000.0, residual=False)
-    b2 = coupled.modal_basis(PLATE, GEOMS[:1], 2000.0, residual=False)
-    count = b2.n_plate - b1.n_plate
-    f = np.linspace(1000.0, 2000.0, 201)
-    predicted = np.trapezoid(coupled.modal_density_simply_supported(PLATE, f) * 2 * np.pi, f)
-    assert count == pytest.approx(predicted, rel=0.03)
-    assert predicted < PLATE.modal_density() * 2 * np.pi * 1000.0
+    np.testing.assert_allclose(em.source_admittance(f, Y_inf), target.source_admittance(PLATE, PATCHES[0], f),
+                               rtol=1e-12)
 
 
 def test_bad_inputs_name_the_parameter():
     with pytest.raises(ValueError, match="overlap"):
-        coupled.modal_basis(PLATE, [GEOMS[0], PatchGeometry(0.31, 0.33, 0.05)], 500.0)
+        modal_basis(PLATE, [GEOMS[0], PatchGeometry(0.31, 0.33, 0.05)], 500.0)
     with pytest.raises(ValueError, match="Cp"):
         coupled.coupled_state_space(PLATE, GEOMS[:1], None, Cp=-1e-7, gamma=GAMMA)
     with pytest.raises(ValueError, match="Cp must be given"):
@@ -289,56 +239,7 @@ def test_bad_inputs_name_the_parameter():
     with pytest.raises(ValueError, match="zero"):
         coupled.coupled_state_space(PLATE, GEOMS[:1], C(-CP), Cp=CP, gamma=GAMMA, f_cut=100.0)
     with pytest.raises(ValueError, match="f_cut"):
-        coupled.modal_basis(PLATE, GEOMS[:1], 1.0)
-    with pytest.raises(ValueError, match="energy"):
-        coupled.energy_ratio_experiment(PLATE, GEOMS[:1], None, [100.0], Cp=CP, gamma=GAMMA, energy="x")
-    assert math.isfinite(float(coupled.energy_ratio_eq6(PLATE, 300.0, 6)))
-
-
-def test_cli_experiment_writes_figure_and_json(tmp_path):
-    import json
-
-    from shuntcircuit.cli import main
-
-    rc = main(["experiment", "--n-members", "2", "--df", "50", "--fmax", "1000", "--out", str(tmp_path)])
-    assert rc == 0
-    data = json.loads((tmp_path / "experiment.json").read_text())
-    assert data["n_members"] == 2 and data["runs"][0]["band_average_db"] > 0
-    assert (tmp_path / "fig15_experiment.png").stat().st_size > 10_000
-    assert main(["experiment", "--n-members", "0", "--out", str(tmp_path)]) == 2  # bad input: clear error
-
-
-@pytest.mark.slow
-def test_cli_experiment_with_designs_runs_the_recommended_shunt_as_built(tmp_path):
-    import json
-
-    from shuntcircuit.cli import main
-
-    rc = main(["experiment", "--designs", "--n-members", "2", "--df", "50", "--fmax", "1000",
-               "--out", str(tmp_path)])
-    assert rc == 0
-    data = json.loads((tmp_path / "experiment.json").read_text())
-    labels = [r["label"] for r in data["runs"]]
-    rec = [r for r in data["runs"] if "as built" in r["label"]]
-    assert len(rec) == 1, labels
-    ideal = data["runs"][0]  # the non-causal conjugate bounds what any causal shunt absorbs
-    assert 0 < rec[0]["band_average_db"] < ideal["band_average_db"]
-    assert data["designs"]["recommended"] in rec[0]["label"]
-
-
-def test_plot_experiment_draws_members_mean_eq6_and_mof_line():
-    from shuntcircuit.plots.experiment import plot_experiment
-
-    f = np.arange(150.0, 600.0, 10.0)
-    res = coupled.energy_ratio_experiment(PLATE, PATCHES[:2], "optimal", f, n_members=3, seed=0,
-                                          cutoff_factor=1.5)
-    fig = plot_experiment(res)
-    ax = fig.axes[0]
-    assert len(ax.lines) == 3 + 1 + 1 + 1  # members, mean, Eq. (6), MOF = 2
-    assert ax.lines[4].get_linestyle() == "--"
-    import matplotlib.pyplot as plt
-
-    plt.close(fig)
+        modal_basis(PLATE, GEOMS[:1], 1.0)
 
 
 def test_loop_model_poles_with_decoupled_modes_match_the_dense_eigenvalues():

@@ -1,4 +1,4 @@
-"""Stable shunt designs (shuntcircuit.designs): bounds, robustness to Cp drift, honest ranking.
+"""Stable shunt designs (shuntcircuit.design.search): bounds, robustness to Cp drift, honest ranking.
 
 Independent evidence: the blocked-loop verdict of shuntcircuit.stability (a different computation: rational
 roots and an MNA pencil), closed-form stability bounds, and the conjugate match (eff = 1 by definition).

@@ -1,4 +1,4 @@
-"""Tests of shuntcircuit.fitting: recovery of known Eq. (38) circuits, noise, signs, generality, bad input.
+"""Tests of shuntcircuit.circuits.fitting: recovery of known Eq. (38) circuits, noise, signs, generality, bad input.
 
 Expected numbers come from the generating circuits (their component values), from the noise level drawn,
 from closed forms (series RLC) or from the OnePort tree evaluation (independent of the fitter's fast model).

@@ -15,6 +15,7 @@ import scipy.linalg as sl
 
 from shuntcircuit.mechanics.mobility import modal as M
 from shuntcircuit.mechanics.mobility.infinite import line_moment_mobility_infinite, point_force_mobility_infinite
+from shuntcircuit.mechanics.modal_basis import mode_indices
 from shuntcircuit.mechanics.plate import PatchGeometry, Plate
 
 PLATE = Plate(Lx=1.2, Ly=1.0, h=1.5e-3, E=70e9, nu=0.33, rho=2700.0, eta=0.04)
@@ -77,7 +78,7 @@ def test_patch_integral_against_2d_quadrature():
 
 def test_mode_indices_are_exactly_the_modes_below_the_cutoff():
     f_cut = 800.0
-    m, n = M.mode_indices(PLATE, f_cut)
+    m, n = mode_indices(PLATE, f_cut)
     mm, nn = np.meshgrid(np.arange(1, 80), np.arange(1, 80), indexing="ij")
     fn = PLATE.natural_frequencies(mm, nn)
     assert m.size == int(np.sum(fn <= f_cut))
@@ -110,7 +111,7 @@ def test_static_identity_by_one_dimensional_parseval(patch):
 def test_static_identity_by_extrapolated_modal_sum():
     # the code's own psi and K_mn summed over ~256 000 modes; the partial sums converge like 1/k_cut
     def partial(f_cut):
-        m, n = M.mode_indices(PLATE, f_cut)
+        m, n = mode_indices(PLATE, f_cut)
         psi = M.line_moment_shape_functions(PLATE, P1, m, n)
         return np.sum(psi**2 / (PLATE.D * PLATE.Lx * PLATE.Ly * (
             (m * math.pi / PLATE.Lx) ** 2 + (n * math.pi / PLATE.Ly) ** 2) ** 2 / 4))
@@ -130,7 +131,7 @@ def test_static_limit_is_patch_area_over_complex_rigidity():
 
 
 def test_static_ring_point_compliance_against_double_modal_sum():
-    m, n = M.mode_indices(PLATE, 3e6)
+    m, n = mode_indices(PLATE, 3e6)
     k2 = (m * math.pi / PLATE.Lx) ** 2 + (n * math.pi / PLATE.Ly) ** 2
     K = PLATE.D * PLATE.Lx * PLATE.Ly * k2**2 / 4
     psi = M.line_moment_shape_functions(PLATE, RECT, m, n)
@@ -143,7 +144,7 @@ def test_static_ring_point_compliance_against_double_modal_sum():
 
 
 def test_static_point_compliance_against_double_modal_sum():
-    m, n = M.mode_indices(PLATE, 4e6)
+    m, n = mode_indices(PLATE, 4e6)
     k2 = (m * math.pi / PLATE.Lx) ** 2 + (n * math.pi / PLATE.Ly) ** 2
     K = PLATE.D * PLATE.Lx * PLATE.Ly * k2**2 / 4
     pairs = [(0.3, 0.33, 0.71, 0.2), (0.05, 0.95, 0.08, 0.9), (0.6, 0.5, 0.62, 0.51)]
@@ -216,7 +217,7 @@ def test_woodbury_equals_generalised_eigenproblem():
     f = np.geomspace(20, 900, 60)
     y_w = M.line_moment_mobility_finite(PLATE, RECT, f, masses=masses, f_cut=f_cut, residual=False)
     yp_w = M.point_force_mobility_finite(PLATE, 0.4, 0.6, f, masses=masses, f_cut=f_cut, residual=False)
-    m, n = M.mode_indices(PLATE, f_cut)
+    m, n = mode_indices(PLATE, f_cut)
     mmod = PLATE.mass_per_area * PLATE.Lx * PLATE.Ly / 4
     K = np.diag(mmod * (2 * np.pi * PLATE.natural_frequencies(m, n)) ** 2)
     Phi = np.sin(np.outer(masses.x, m) * np.pi / PLATE.Lx) * np.sin(np.outer(masses.y, n) * np.pi / PLATE.Ly)

@@ -12,7 +12,16 @@ from hypothesis import strategies as st
 from shuntcircuit.circuits import C, L, R, eq38
 from shuntcircuit.circuits.nic import NIC
 from shuntcircuit.cli import main
-from shuntcircuit.spice.writer import IDEAL_GAIN, PAPER_TABLE1, ac_testbench, check_netlist_text, format_value, netlist_text, parse_value, passive_equivalent, read_netlist_checked, write_netlist
+from shuntcircuit.spice.reader import check_netlist_text, parse_value, read_netlist_checked
+from shuntcircuit.spice.writer import (
+    IDEAL_GAIN,
+    PAPER_TABLE1,
+    ac_testbench,
+    format_value,
+    netlist_text,
+    passive_equivalent,
+    write_netlist,
+)
 
 P1 = PAPER_TABLE1["P1"]
 
@@ -56,7 +65,7 @@ def test_parse_value(text, x):
     assert parse_value(text) == x
 
 
-@pytest.mark.parametrize("bad", ["10kohm", "", "nan", "inf", "1e999", "1,5", "5 k", "k", True, None])
+@pytest.mark.parametrize("bad", ["10kx", "", "nan", "inf", "1e999", "1,5", "5 k", "k", True, None])
 def test_parse_value_rejects(bad):
     with pytest.raises((ValueError, TypeError), match="cp"):
         parse_value(bad, "cp")
@@ -260,6 +269,31 @@ def test_testbench_text(tmp_path):
         ac_testbench(path, "SHUNT_P1", r_leak=0.0)
 
 
+def test_tree_form_writes_the_circuit_as_given():
+    # negative elements kept, every NIC/GIC with its own op-amp model (single pole, flat gain, ideal); read back,
+    # its MNA pencil has the poles of the rational model of the tree (independent arithmetic)
+    from shuntcircuit.circuits.gic import GIC
+    from shuntcircuit.spice import reader
+    from shuntcircuit.stability.loop import loop_poles, mna_poles, netlist_branches
+
+    cp = 1e-7
+    sh = ((NIC(C(50e-9), 2e3, 1e3, "U1", A0=1e5, GBW=1e6) + R(1e3)) | (L(0.2) + C(-40e-9))
+          | (R(2.7e3) + GIC(3.0, 10e3, "G1", A0=1e5)) | NIC(R(5e3), 1e3, 1e3, "U2"))
+    text = netlist_text(sh, "T", form="tree", opamp="own")
+    body = subckt_body(text, "SHUNT_T")
+    assert "C2 n2 b -40n" in body and "* form: tree" in text
+    assert "* flat-gain op-amp: VCVS, gain A0 = 100k" in text and "* single-pole op-amp: A0 = 100k" in text
+    assert f"E1 out ref inp inn {format_value(IDEAL_GAIN)}" in text
+    subs = reader.parse_netlist(text)
+    br, n = netlist_branches(reader.flatten(subs, reader.pick_subckt(subs, "T")), cp)
+    got, want = mna_poles(br, n), loop_poles(sh, cp)
+    assert got.size == want.size
+    for x in want:
+        assert np.min(np.abs(got - x)) <= 1e-6 * abs(x)
+    with pytest.raises(ValueError, match="passive"):
+        netlist_text(sh, "T", form="passive", opamp="own")
+
+
 def test_check_netlist_accepts_ours():
     for form in ("nic", "passive"):
         subs = check_netlist_text(netlist_text(eq38(**P1), "P1", form=form))
@@ -275,7 +309,9 @@ def test_check_netlist_accepts_ours():
     ".endc",
     ".include /etc/passwd",
     ".lib x.lib tt",
-    ".end",
+    ".model D1 D",  # the one whitelist (spice.reader): .model/.func/.ic are refused too
+    ".func f(x) = {x}",
+    "R2 a b 1k\n+ .control",
     ".tran 1u 1m",
     ".exec shell ls",
     "R1 a b 1k\n.if (1)\n.endif",
@@ -321,7 +357,7 @@ def test_cli_netlist_values(tmp_path, capsys):
 def test_cli_netlist_errors(tmp_path, capsys):
     assert main(["netlist", "--Ro", "1k", "--out", str(tmp_path / "x.cir")]) == 2
     assert "--Lo1" in capsys.readouterr().err
-    assert main(["netlist", "--Ro", "1kohm", "--Lo1", "1", "--Co", "1n", "--Lo2", "1", "--Cn", "1n",
+    assert main(["netlist", "--Ro", "1kx", "--Lo1", "1", "--Co", "1n", "--Lo2", "1", "--Cn", "1n",
                  "--out", str(tmp_path / "x.cir")]) == 2
     assert "Ro" in capsys.readouterr().err
     assert main(["netlist", "--table1", str(tmp_path), "--Ro", "1k"]) == 2

@@ -1,17 +1,19 @@
 """Netlist reader: round trips through the project's writer, SPICE values, and refusal of unsafe input."""
 
 import json
+import re
 import subprocess
 
 import numpy as np
 import pytest
 from _helpers import CN, CP, TABLE1
 
-from shuntcircuit.spice import reader as nr
-from shuntcircuit.stability import loop as st
 from shuntcircuit.circuits import C, R, eq38
 from shuntcircuit.circuits.nic import NIC
 from shuntcircuit.cli import main
+from shuntcircuit.spice import reader as nr
+from shuntcircuit.stability import assess as sa
+from shuntcircuit.stability import loop as st
 
 P1 = (*TABLE1["P1"], CN)
 F = np.geomspace(10, 1e5, 50)
@@ -34,6 +36,60 @@ def test_parse_value(text, value):
 def test_parse_value_rejects(bad):
     with pytest.raises(nr.NetlistError):
         nr.parse_value(bad)
+
+
+# --- the one value grammar (SPICE: suffix case-insensitive, M = milli; only unit names may follow) ------------
+@pytest.mark.parametrize("text, value", [
+    ("2.755M", 2.755e-3), ("2.755m", 2.755e-3), ("2.755meg", 2.755e6), ("2.755MEG", 2.755e6), ("10uF", 1e-5),
+    ("1mil", 25.4e-6), ("1kohm", 1e3), ("3.215H", 3.215), ("1e-9f", 1e-24), ("100Hz", 100.0), ("1megHz", 1e6),
+    ("5V", 5.0), ("2mA", 2e-3), ("1us", 1e-6), ("1F", 1e-15),
+])
+def test_parse_value_spice_grammar(text, value):
+    assert nr.parse_value(text) == pytest.approx(value, rel=1e-15)
+
+
+@pytest.mark.parametrize("bad", ["1zz", "10kx", "1kohms", "1meg2", "2.7k5", "1 k", "1e", "--1"])
+def test_parse_value_refuses_letters_that_are_no_unit(bad):
+    # ngspice would read "1zz" as 1 (it ignores any trailing letters); we refuse and name the text
+    with pytest.raises(nr.NetlistError, match=re.escape(repr(bad))) as err:
+        nr.parse_value(bad, "--cp")
+    assert str(err.value).startswith("--cp")
+
+
+def test_parse_value_is_exact_for_written_values():
+    from shuntcircuit.spice.writer import format_value
+
+    for x in (2755.0, -98.02e-9, -0.1645, 1e6, 0.1 + 0.2, 123456789.123456789e-12, 5e-324 * 1e300):
+        assert nr.parse_value(format_value(x)) == x
+
+
+def test_one_whitelist_for_both_readers(tmp_path):
+    # the reader and the AC runner's screen (read_netlist_checked) are the same function and the same set
+    import inspect
+
+    from shuntcircuit.spice import runner, writer
+
+    text = ".subckt SHUNT_A a b\nR1 a b 1k\n.ends\n.control\nshell touch x\n.endc\n"
+    path = tmp_path / "evil.cir"
+    path.write_text(text)
+    with pytest.raises(nr.NetlistError, match="refused") as e1:
+        nr.parse_netlist(text)
+    with pytest.raises(nr.NetlistError, match="refused") as e2:
+        runner.read_netlist_checked(path, "SHUNT_A")
+    assert "'.control'" in str(e1.value) and "'.control'" in str(e2.value)
+    assert runner.read_netlist_checked is nr.read_netlist_checked
+    assert not hasattr(writer, "check_netlist_text") and not hasattr(writer, "parse_value")
+    assert "_screen(" in inspect.getsource(nr.parse_netlist)
+    assert "_screen(" in inspect.getsource(nr.check_netlist_text)
+    # what one accepts, the other accepts: a deck of the writer, with .end and .title
+    ok = "* c\n.title t\n.param r = 1k\n.subckt SHUNT_A a b\nR1 a b {r}\n.ends\n.end\n"
+    assert nr.check_netlist_text(ok) == {"shunt_a": ["a", "b"]}
+    assert nr.read_oneport(ok).impedance(1.0) == pytest.approx(1e3)
+    for card in (".model D1 D", ".func f(x) = {x}", ".ic v(a)=0", ".global g", ".include x.cir"):
+        bad = ".subckt SHUNT_A a b\nR1 a b 1k\n.ends\n" + card + "\n"
+        for reader in (nr.check_netlist_text, nr.parse_netlist):
+            with pytest.raises(nr.NetlistError, match="refused"):
+                reader(bad)
 
 
 def test_round_trip_passive_eq38():
@@ -72,7 +128,7 @@ C5 x y 10n
 """
     with pytest.raises(nr.NotReducible):
         nr.read_oneport(text)
-    v = nr.assess_netlist(text, CP, spice=False)
+    v = sa.assess_netlist(text, CP, spice=False)
     assert v.stable  # passive network: must be stable
     assert v.evidence["netlist"]["reduced_to"] is None
 
@@ -80,7 +136,7 @@ C5 x y 10n
 def test_nic_form_assessed_through_mna_matches_python():
     sh = NIC(C(0.8 * CP), 1e3, 1e3, A0=1e5, GBW=1e6) | R(1e4)
     text = _writer()(sh, "S", form="nic", opamp="single-pole")
-    v = nr.assess_netlist(text, CP, spice=False)
+    v = sa.assess_netlist(text, CP, spice=False)
     np.testing.assert_allclose(np.sort_complex(v.poles), np.sort_complex(st.loop_poles(sh, CP)), rtol=1e-7)
     assert v.stable
 
@@ -121,7 +177,7 @@ def test_malicious_netlists_refused_before_running(key, monkeypatch, tmp_path):
     marker = tmp_path / "pwned"  # the payload's target, moved here so that the check below can see it
     text = MALICIOUS[key].replace("/tmp/pwned", str(marker))
     with pytest.raises(nr.NetlistError):
-        nr.assess_netlist(text, CP)
+        sa.assess_netlist(text, CP)
     path = tmp_path / "evil.cir"
     path.write_text(text)
     assert main(["stability", str(path), "--cp", "90.86n"]) == 2

@@ -12,16 +12,17 @@ import numpy as np
 import pytest
 import sympy
 
-from shuntcircuit.stability import loop as st
 from shuntcircuit.circuits import NIC, C, L, R, eq38, nic_impedance, nic_impedance_symbolic, realise
 from shuntcircuit.circuits.nic import nic_generic
 from shuntcircuit.circuits.realise import asymptotic_ratio, linvill_orientation
 from shuntcircuit.spice.writer import PAPER_TABLE1, netlist_text, structure, write_netlist
+from shuntcircuit.stability import assess as sa
+from shuntcircuit.stability import loop as st
 
 F = np.geomspace(10.0, 1e6, 61)
 A0, GBW = 1e5, 1e6
 WT = 2 * math.pi * GBW  # unity-gain angular frequency, 1/s
-# the toolkit's recommended series NC + R design on the benchmark (issue brief): R, Cn on Cp; used only as
+# the toolkit's recommended series NC + R design on the benchmark: R, Cn on Cp; used only as
 # a concrete circuit (docs/stability.md table), every expected number below comes from a closed form
 R_SER, CN_SER, CP = 105.69, -142.5e-9, 124.6e-9
 
@@ -108,7 +109,7 @@ def _both(sh, cp):
 def test_series_nc_needs_ocs_parallel_nc_needs_scs():
     r1 = r2 = 10e3
     ideal_slow = -(1 / CP + 1 / CN_SER) / R_SER  # series R, Cp, Cn loop
-    assert ideal_slow < 0 and st.assess(R(R_SER) + C(CN_SER), CP).stable
+    assert ideal_slow < 0 and sa.assess(R(R_SER) + C(CN_SER), CP).stable
     for orient in ("scs", "ocs"):
         sh = R(R_SER) + NIC(C(-CN_SER), r1, r2, A0=A0, GBW=GBW, orientation=orient)
         p = _both(sh, CP)
@@ -116,7 +117,7 @@ def test_series_nc_needs_ocs_parallel_nc_needs_scs():
         # fast-pole asymptote (docs/stability.md 4): rho = oo -> s ~ +/- wT R2/(R1+R2)
         sign = 1 if orient == "scs" else -1
         assert fast.real == pytest.approx(sign * WT * r2 / (r1 + r2), rel=0.05)
-        assert st.assess(sh, CP).stable is (orient == "ocs")
+        assert sa.assess(sh, CP).stable is (orient == "ocs")
     # ocs keeps the ideal slow pole as GBW grows
     p = _both(R(R_SER) + NIC(C(-CN_SER), r1, r2, A0=1e7, GBW=1e9, orientation="ocs"), CP)
     assert p[np.argmin(np.abs(p))].real == pytest.approx(ideal_slow, rel=1e-3)
@@ -125,7 +126,7 @@ def test_series_nc_needs_ocs_parallel_nc_needs_scs():
     for orient in ("scs", "ocs"):
         sh = NIC(C(-cn), r1, r2, A0=A0, GBW=GBW, orientation=orient) | R(1e3)
         p = _both(sh, CP)
-        assert st.assess(sh, CP).stable is (orient == "scs")
+        assert sa.assess(sh, CP).stable is (orient == "scs")
     # rho = |Cn|/Cp = 0.9 < 1: the ocs fast pole is ~ +wT R1 (1 - rho)/((R1+R2)(1 + rho R1/R2)) - wp (the
     # leading-order asymptote; R large so that Cp alone is Z_ext at that speed: 1 - rho = 0.1 is sensitive)
     p = _both(NIC(C(-cn), r1, r2, A0=A0, GBW=GBW, orientation="ocs") | R(1e6), CP)
@@ -138,18 +139,18 @@ def test_series_nc_needs_ocs_parallel_nc_needs_scs():
 def test_realise_auto_fixes_the_recommended_series_design():
     sh = R(R_SER, "R") + C(CN_SER, "Cn")
     old = realise(sh, A0=A0, GBW=GBW, orientation="scs")
-    assert st.assess(old, CP).status == "unstable"
+    assert sa.assess(old, CP).status == "unstable"
     new = realise(sh, A0=A0, GBW=GBW)  # auto is the default
     assert [n.orientation for n in new.nics()] == ["ocs"]
-    v = st.assess(new, CP)
+    v = sa.assess(new, CP)
     assert v.stable, v.summary
     # with ideal op-amps the orientation changes nothing: same impedance as the design
     np.testing.assert_allclose(realise(sh).impedance(F), sh.impedance(F), rtol=1e-12)
-    ch = st.choose_nic_orientation(sh, CP, A0=A0, GBW=GBW)
+    ch = sa.choose_nic_orientation(sh, CP, A0=A0, GBW=GBW)
     assert dict(ch.best) == {"U1": "ocs"} and ch.rule_is_best and ch.verdict.stable
     # +/- 5 % Cp drift stays stable with the auto orientation
     for cp in (0.95 * CP, 1.05 * CP):
-        assert st.assess(new, cp).stable
+        assert sa.assess(new, cp).stable
 
 
 @pytest.mark.parametrize("sh, cp", [
@@ -159,7 +160,7 @@ def test_realise_auto_fixes_the_recommended_series_design():
     (R(1e3) + C(-2 * CP), CP),
 ])
 def test_rule_matches_pole_search(sh, cp):
-    ch = st.choose_nic_orientation(sh, cp, A0=A0, GBW=GBW)
+    ch = sa.choose_nic_orientation(sh, cp, A0=A0, GBW=GBW)
     assert ch.verdict.stable, ch.table
     assert ch.rule_is_best, (dict(ch.rule), ch.table)
     # exactly one orientation works in each of these cases (a test that could fail either way)
@@ -169,7 +170,7 @@ def test_rule_matches_pole_search(sh, cp):
 @pytest.mark.parametrize("r1, r2", [(4.7e3, 10e3), (10e3, 2.2e3)])
 def test_rule_with_unequal_gain_resistors(r1, r2):
     for sh in (R(R_SER) + C(CN_SER), C(-0.9 * CP) | R(1e3)):
-        ch = st.choose_nic_orientation(sh, CP, A0=A0, GBW=GBW, R1=r1, R2=r2)
+        ch = sa.choose_nic_orientation(sh, CP, A0=A0, GBW=GBW, R1=r1, R2=r2)
         assert ch.rule_is_best and ch.verdict.stable, ch.table
 
 
@@ -198,7 +199,7 @@ def test_table1_u1_must_stay_scs():
     # U1 (Co + Lo2, inductive at high frequency) faces ~Ro: rho = 0 -> scs. Flipping it adds a fast
     # runaway at ~wT R2/(R1+R2) on top of the (ideal-loop) instability of the paper's design
     op = eq38(**PAPER_TABLE1["P1"])
-    ch = st.choose_nic_orientation(op, 90.86e-9, A0=A0, GBW=GBW)
+    ch = sa.choose_nic_orientation(op, 90.86e-9, A0=A0, GBW=GBW)
     rows = {(a["U1"], a["U2"]): m for a, _, m in ch.table}
     assert rows[("ocs", "scs")] == pytest.approx(WT / 2, rel=0.05)
     assert all(m < 1e5 for key, m in rows.items() if key != ("ocs", "scs"))
@@ -251,24 +252,33 @@ def test_ngspice_ac_of_ocs_matches_model(tmp_path):
 @pytest.mark.ngspice
 def test_ngspice_transient_series_nc_ocs_decays_scs_grows():
     from shuntcircuit.spice import checks as spice_checks
+    from shuntcircuit.spice.runner import ngspice_executable
 
-    assert spice_checks.ngspice_path() is not None  # a hard requirement (conftest), never a silent skip
+    assert ngspice_executable()  # a hard requirement (conftest), never a silent skip
     for orient, expect in (("scs", "unstable"), ("ocs", "stable")):
         tree = _series_tree(orient)
         sub = netlist_text(tree, "DUT", opamp="single-pole")
         poles = st.loop_poles(tree, CP)
         tstop, tstep = (1e-5, 2e-9) if orient == "scs" else (1.5e-3, 2e-7)
-        res = spice_checks.confirm_subckt(sub, "DUT", CP, python_poles=poles, pz=False, tstop=tstop, tstep=tstep)
+        res = sa.confirm_subckt(sub, "DUT", CP, python_poles=poles, pz=False, tstop=tstop, tstep=tstep)
         tr = res["ngspice_transient"]
         assert tr["ran"] and tr["transient_status"] == expect, tr
         # the fitted growth (decay) rate is the dominant Python pole: +3.0e6 (scs), -9.15e3 (ocs)
         assert tr["growth_rate"] == pytest.approx(poles.real.max() if orient == "scs" else
                                                   poles[np.argsort(np.abs(poles))[1]].real, rel=0.02)
-    # the spice_checks own writer (used by assess(spice=True) for finite-gain trees) agrees
-    res = spice_checks.confirm(_series_tree("ocs"), CP, python_poles=st.loop_poles(_series_tree("ocs"), CP),
-                               pz=False, tstop=1.5e-3, tstep=2e-7)
+    # the deck of assess(spice=True) for finite-gain trees (the writer's tree form, each op-amp's own model)
+    # is the circuit of the nic form written above (same cards up to the instance names), and agrees
+    tree = _series_tree("ocs")
+    sub, used = spice_checks.shunt_subckt(tree)
+    assert used == "shuntcircuit.spice.writer.netlist_text(form='tree', opamp='own')"
+
+    def cards(text):
+        return [ln.split()[1:] for ln in text.splitlines() if ln.strip() and not ln.startswith("*")]
+
+    assert cards(sub) == cards(netlist_text(tree, "DUT", form="nic", opamp="single-pole"))
+    res = sa.confirm(tree, CP, python_poles=st.loop_poles(tree, CP), pz=False, tstop=1.5e-3, tstep=2e-7)
     assert res["ngspice_transient"]["transient_status"] == "stable"
-    assert res["ngspice_transient"]["writer"] == "shuntcircuit.spice_checks.subckt_text"
+    assert res["ngspice_transient"]["writer"] == used
 
 
 def test_rule_matches_pole_search_random():
@@ -283,9 +293,9 @@ def test_rule_matches_pole_search_random():
             sh = C(-rng.uniform(0.3, 0.98) * CP) | R(rr)
         else:
             sh = R(rr) + L(1e-3 * rng.uniform(1, 10)) + C(-rng.uniform(1.02, 3) * CP)
-        if not st.assess(sh, CP).stable:
+        if not sa.assess(sh, CP).stable:
             continue
-        ch = st.choose_nic_orientation(sh, CP, A0=A0, GBW=GBW, R1=r1, R2=r2)
+        ch = sa.choose_nic_orientation(sh, CP, A0=A0, GBW=GBW, R1=r1, R2=r2)
         assert ch.rule_is_best, (sh, r1, r2, ch.table)
         assert dict(ch.rule) == {"U1": "scs" if i % 3 == 1 else "ocs"}
         checked += 1

@@ -1,4 +1,4 @@
-"""Argument-principle stability check (shuntcircuit.nyquist) against closed forms and polynomial roots."""
+"""Argument-principle stability check (shuntcircuit.stability.nyquist) against closed forms and polynomial roots."""
 
 from __future__ import annotations
 
@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from shuntcircuit.stability import coupled
 from shuntcircuit.circuits import realise
 from shuntcircuit.circuits.oneport import C, R
 from shuntcircuit.circuits.topologies import eq38
+from shuntcircuit.stability import coupled
 from shuntcircuit.stability.nyquist import capacitor_source, nyquist_check
 
 CP = 100e-9
@@ -175,8 +175,8 @@ def test_drift_range_single_mode_host_matches_polynomial_roots():
 
 
 def test_tabulated_source_matches_direct_and_refuses_outside(benchmark_plate_patch):
-    from shuntcircuit.transducer import target
     from shuntcircuit.stability.nyquist import patch_source, tabulated_source
+    from shuntcircuit.transducer import target
 
     plate, patch = benchmark_plate_patch
     Cb = target.blocked_capacitance(plate, patch)
@@ -204,7 +204,7 @@ def test_drift_bound_of_the_as_built_blocked_loop_is_confirmed_by_ngspice_transi
     # the benchmark's recommended Eq. (38) values (inputs), NICs on 1 MHz single-pole op-amps, blocked patch:
     # just inside the reported lower drift bound ngspice's kicked response decays, just outside it grows at
     # the rate of the loop's own rightmost pole (stability.loop_poles, a third method)
-    from shuntcircuit.spice import checks as spice_checks
+    from shuntcircuit.stability import assess as spice_checks  # transient() with the loop-pole window
     from shuntcircuit.stability import loop as stability
 
     sh = eq38(Cn=-117.64148e-9, Co=-25.597008e-9, Lo1=3.9339795, Lo2=4.4770616e-3, Ro=6095.839)
@@ -224,8 +224,8 @@ def test_drift_bound_of_the_as_built_blocked_loop_is_confirmed_by_ngspice_transi
 
 def test_drift_curve_closed_form_and_its_plot():
     # parallel NC -a Cp | R on a capacitor: Phi = 1 - a + 1 / (j omega R Cp), a vertical line at Re = 1 - a
-    from shuntcircuit.stability.nyquist import drift_curve
     from shuntcircuit.plots.stability import plot_drift_criterion
+    from shuntcircuit.stability.nyquist import drift_curve
 
     f = np.geomspace(1.0, 1e6, 50)
     phi = drift_curve(capacitor_source(CP), C(-0.9 * CP) | R(1e3), f, CP)

@@ -1,8 +1,9 @@
-"""N-patch argument principle (shuntcircuit.nyquist_multi) against the state space, closed forms and polynomials.
+"""N-patch argument principle (shuntcircuit.stability.nyquist_matrix) against the state space, closed forms and
+polynomials.
 
 Expected values come from independent routes: the eigenvalues of ``coupled.LoopModel`` (same modal basis),
-``nyquist.nyquist_check`` (one patch), ``coupled.source_admittance`` / a dense solve (the source matrix), the
-roots of characteristic polynomials and the Routh-Hurwitz bounds of capacitor-only loops (drift).
+``nyquist.nyquist_check`` (one patch), ``piezo.Electromechanics.source_admittance`` / a dense solve (the source
+matrix), the roots of characteristic polynomials and the Routh-Hurwitz bounds of capacitor-only loops (drift).
 """
 
 from __future__ import annotations
@@ -12,12 +13,18 @@ import math
 import numpy as np
 import pytest
 
-from shuntcircuit.stability import coupled
 from shuntcircuit.circuits import realise
 from shuntcircuit.circuits.oneport import C, R
 from shuntcircuit.circuits.topologies import eq38
+from shuntcircuit.stability import coupled
 from shuntcircuit.stability.nyquist import nyquist_check
-from shuntcircuit.stability.nyquist_matrix import capacitor_source_matrix, diagonal_source_matrix, nyquist_check_multi, plate_source_matrix
+from shuntcircuit.stability.nyquist_matrix import (
+    capacitor_source_matrix,
+    diagonal_source_matrix,
+    nyquist_check_multi,
+    plate_source_matrix,
+)
+from shuntcircuit.transducer.piezo import Electromechanics
 
 EQ38_856 = dict(Ro=5332.859150079084, Lo1=4.14016767377089, Co=-2.4097488222754274e-08,
                 Lo2=0.30675706732785596, Cn=-1.1828197065582645e-07)
@@ -90,8 +97,8 @@ def _cases(bench, Cb, N):
 
 @pytest.mark.parametrize("damping", ["viscous", "none"])
 def test_single_patch_source_matches_source_admittance(bench, damping):
-    # N = 1: coupled.source_admittance (piezo.Electromechanics' spring formula) on the modal Y_L of the same
-    # basis, written out here
+    # N = 1: piezo.Electromechanics.source_admittance (the spring formula) on the modal Y_L of the same basis,
+    # written out here
     plate, patches = bench
     Ys = plate_source_matrix(plate, [patches[0]], f_cut=F_CUT, damping=damping)
     b = Ys.basis
@@ -99,8 +106,7 @@ def test_single_patch_source_matches_source_admittance(bench, damping):
     f = np.array([3.3, 47.1, 199.7, 1234.5, 8000.0, 5e4])
     s = 2j * np.pi * f[:, None]
     YL = s[:, 0] * np.sum(b.psi[:, 0] ** 2 / (b.mass * (s**2 + 2 * zeta * b.omega * s + b.omega**2)), axis=1)
-    ref = coupled.source_admittance(plate, patches[0], f, float(Ys.Cp[0]), float(Ys.gamma[0]),
-                                    float(Ys.stiffness[0]), Y_L=YL)
+    ref = Electromechanics(float(Ys.Cp[0]), float(Ys.gamma[0]), float(Ys.stiffness[0])).source_admittance(f, YL)
     got = Ys(f)
     assert got.shape == (f.size, 1, 1)
     assert np.max(np.abs(got[:, 0, 0] - ref) / np.abs(ref)) < 1e-12
@@ -389,7 +395,7 @@ def test_import_pulls_neither_plotting_nor_lcapy_nor_pyspice():
     import subprocess
     import sys
 
-    code = ("import sys, shuntcircuit.nyquist_multi\n"
+    code = ("import sys, shuntcircuit.stability.nyquist_matrix\n"
             "print(','.join(sorted(m for m in sys.modules if m.split('.')[0] in ('matplotlib', 'lcapy', 'PySpice'))))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == ""
@@ -401,9 +407,9 @@ def test_import_pulls_neither_plotting_nor_lcapy_nor_pyspice():
 def test_decay_margin_counts_match_state_space_eigenvalues():
     # same modal basis for both: the loop modes with Re s > -sigma by the shifted argument principle against
     # the eigenvalues of coupled.LoopModel; a parallel NC with a large R has one slow real mode ~ -1/(R C)
+    from shuntcircuit.mechanics.plate import PatchGeometry, Plate
     from shuntcircuit.stability.nyquist_matrix import decay_margin_check
     from shuntcircuit.transducer.piezo import Patch
-    from shuntcircuit.mechanics.plate import PatchGeometry, Plate
 
     plate = Plate(1.2, 1.0, 1.5e-3, 70e9, 0.33, 2700.0, 0.04)
     pats = [Patch(PatchGeometry(0.3, 0.33, 0.05), 0.2e-3), Patch(PatchGeometry(0.9, 0.67, 0.05), 0.2e-3)]
@@ -434,8 +440,8 @@ def test_decay_margin_counts_match_state_space_eigenvalues():
 
 def test_slowest_decay_is_that_of_the_fundamental_mode():
     # closed form: zeta Omega_11 with zeta = eta / 2 and Omega_11 = pi^2 sqrt(D / (rho h)) (1/Lx^2 + 1/Ly^2)
-    from shuntcircuit.transducer.piezo import Patch
     from shuntcircuit.mechanics.plate import PatchGeometry, Plate
+    from shuntcircuit.transducer.piezo import Patch
 
     plate = Plate(1.2, 1.0, 1.5e-3, 70e9, 0.33, 2700.0, 0.04)
     Ys = plate_source_matrix(plate, [Patch(PatchGeometry(0.3, 0.33, 0.05), 0.2e-3)], f_cut=300.0)

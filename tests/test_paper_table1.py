@@ -10,8 +10,8 @@ from _helpers import eq38_closed_form
 from shuntcircuit.circuits import eq38
 from shuntcircuit.circuits.realise import realise
 from shuntcircuit.cli import main
-from shuntcircuit.spice.writer import IDEAL_GAIN, PAPER_TABLE1, write_table1
 from shuntcircuit.spice.runner import ac_impedance, log_grid
+from shuntcircuit.spice.writer import IDEAL_GAIN, PAPER_TABLE1, write_table1
 
 ROOT = Path(__file__).resolve().parent.parent
 COMMITTED = ROOT / "netlists" / "paper_table1"

@@ -13,8 +13,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from shuntcircuit.transducer.piezo import EPS0, PZT5A, Patch, PatchStiffnessWarning, PiezoMaterial
 from shuntcircuit.mechanics.plate import PatchGeometry, Plate
+from shuntcircuit.transducer.piezo import EPS0, PZT5A, Patch, PatchStiffnessWarning, PiezoMaterial
 
 BENCH = Plate(Lx=1.2, Ly=1.0, h=1.5e-3, E=70e9, nu=0.33, rho=2700.0, eta=0.04)
 

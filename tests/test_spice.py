@@ -9,8 +9,8 @@ import pytest
 from shuntcircuit.circuits import GIC, C, L, R
 from shuntcircuit.circuits.nic import NIC
 from shuntcircuit.cli import main
-from shuntcircuit.spice.writer import IDEAL_GAIN, opamp_subckt, write_netlist
 from shuntcircuit.spice.runner import SpiceError, ac_impedance, log_grid, read_raw, run_batch, sweep_plan
+from shuntcircuit.spice.writer import IDEAL_GAIN, opamp_subckt, write_netlist
 
 pytestmark = pytest.mark.ngspice
 RUNNERS = ("pyspice", "batch")

@@ -11,9 +11,10 @@ import numpy as np
 import pytest
 from _helpers import CN, CP, TABLE1  # Table 1, Cn = -92.68 nF = -1.02 Cp
 
-from shuntcircuit.stability import loop as st
 from shuntcircuit.circuits import C, L, R, eq38
 from shuntcircuit.circuits.nic import NIC
+from shuntcircuit.stability import assess as sa
+from shuntcircuit.stability import loop as st
 from shuntcircuit.stability.loop import Branch, SingleModePatch
 
 
@@ -44,7 +45,7 @@ def test_series_rlc_on_cp_matches_quadratic(method):
     assert p.size == 3
     assert np.sum(np.abs(p) < 1e-6) == 1
     np.testing.assert_allclose(_nonzero(p), expected, rtol=1e-10)
-    v = st.assess(R(r) + L(l) + C(c), CP)
+    v = sa.assess(R(r) + L(l) + C(c), CP)
     assert v.stable and v.status == "stable"
     assert v.margin == pytest.approx(-r / (2 * l), rel=1e-9)
 
@@ -57,7 +58,7 @@ def test_parallel_nc_with_r_boundary(ratio, stable):
     p = st.loop_poles(C(cn) | R(rr), CP)
     np.testing.assert_allclose(p, [expected], rtol=1e-9)
     np.testing.assert_allclose(st.loop_poles(C(cn) | R(rr), CP, method="mna"), [expected], rtol=1e-9)
-    v = st.assess(C(cn) | R(rr), CP)
+    v = sa.assess(C(cn) | R(rr), CP)
     assert v.stable is stable
     if not stable:
         assert v.status == "unstable"
@@ -75,11 +76,11 @@ def test_series_nc_with_r_boundary(ratio, stable):
     cs = 1.0 / (1.0 / CP + 1.0 / cn)
     p = st.loop_poles(C(cn) + R(rr), CP)
     np.testing.assert_allclose(_nonzero(p), [-1.0 / (rr * cs)], rtol=1e-9)
-    assert st.assess(C(cn) + R(rr), CP).stable is stable
+    assert sa.assess(C(cn) + R(rr), CP).stable is stable
 
 
 def test_lossless_lc_is_marginal_not_stable():
-    v = st.assess(L(0.1), CP)
+    v = sa.assess(L(0.1), CP)
     assert v.status == "marginal" and not v.stable
     np.testing.assert_allclose(np.abs(v.poles), 1 / math.sqrt(0.1 * CP), rtol=1e-10)
 
@@ -87,8 +88,8 @@ def test_lossless_lc_is_marginal_not_stable():
 def test_margin_requirement():
     sh = C(-0.5 * CP) | R(10e3)
     pole = -1 / (10e3 * 0.5 * CP)
-    assert st.assess(sh, CP, margin=0.5 * abs(pole)).stable
-    v = st.assess(sh, CP, margin=2 * abs(pole))
+    assert sa.assess(sh, CP, margin=0.5 * abs(pole)).stable
+    v = sa.assess(sh, CP, margin=2 * abs(pole))
     assert not v.stable and v.status == "marginal"
 
 
@@ -107,7 +108,7 @@ def test_table1_designs_are_unstable(name):
     ro, lo1, co, lo2 = TABLE1[name]
     sh = eq38(ro, lo1, co, lo2, CN)
     assert CN == pytest.approx(-1.02 * CP, rel=1e-3)
-    v = st.assess(sh, CP)
+    v = sa.assess(sh, CP)
     assert v.status == "unstable" and not v.stable
     assert len(v.unstable) == 1
     u = v.unstable[0]
@@ -126,7 +127,7 @@ def test_table1_unstable_even_with_cn_smaller_than_cp():
     # (Cp + Cn) Lo2 s^2 + (Cp + Cn) Ro s + 1 has coefficients of both signs -> a real RHP root
     ro, lo1, co, lo2 = TABLE1["P1"]
     cn = -0.98 * CP
-    v = st.assess(eq38(ro, lo1, co, lo2, cn), CP)
+    v = sa.assess(eq38(ro, lo1, co, lo2, cn), CP)
     assert v.status == "unstable"
     a, b = (CP + cn) * lo2, (CP + cn) * ro
     approx = max(np.roots([a, b, 1.0]).real)
@@ -135,24 +136,19 @@ def test_table1_unstable_even_with_cn_smaller_than_cp():
     assert v.unstable[0].growth_rate == pytest.approx(approx, rel=0.03)
 
 
-# --- coupled check not available -> never "stable" --------------------------------------------------
-def test_coupled_check_requested_but_missing_is_not_stable(monkeypatch):
-    import sys
-
-    import shuntcircuit
-
-    monkeypatch.setitem(sys.modules, "shuntcircuit.coupled", None)  # import fails
-    # an earlier test may have imported it: `from . import coupled` would then find the package attribute
-    monkeypatch.delattr(shuntcircuit, "coupled", raising=False)
-    v = st.assess(C(-0.5 * CP) | R(10e3), CP, plate=object(), patches=[object()])
+# --- coupled check asked for but failed -> never "stable" ----------------------------------------------
+def test_coupled_check_requested_but_failed_is_not_stable():
+    # the blocked loop alone is stable; the coupled model refuses the (bogus) plate and patch
+    v = sa.assess(C(-0.5 * CP) | R(10e3), CP, plate=object(), patches=[object()])
+    assert v.evidence["blocked_loop"]["status"] == "stable"
     assert not v.stable and v.status == "unconfirmed"
-    assert v.evidence["coupled"]["ran"] is False
-    assert "not run" in v.summary
+    assert v.evidence["coupled"]["ran"] is False and "PatchGeometry" in v.evidence["coupled"]["reason"]
+    assert "failed" in v.summary
 
 
 def test_plate_without_patches_is_an_error():
     with pytest.raises(ValueError, match="plate and patches"):
-        st.assess(R(1.0), CP, plate=object())
+        sa.assess(R(1.0), CP, plate=object())
 
 
 @pytest.mark.parametrize("bad", [0.0, -1e-9, math.inf, math.nan])
@@ -164,13 +160,17 @@ def test_bad_cp(bad):
 def test_verdict_is_frozen_and_jsonable():
     import json
 
-    v = st.assess(eq38(*TABLE1["P1"], CN), CP)
+    v = sa.assess(eq38(*TABLE1["P1"], CN), CP)
     with pytest.raises(AttributeError):
         v.stable = True  # type: ignore[misc]
     with pytest.raises(ValueError):
         v.poles[0] = 0
-    d = json.loads(json.dumps(v.to_dict()))
+    d = json.loads(json.dumps(v.to_dict(), allow_nan=False))
     assert d["status"] == "unstable" and d["unstable"][0]["frequency_hz"] > 0
+    # shuntcircuit._io.jsonable: complex as [re, im], +/-inf as strings, NaN as null
+    ev = sa.Verdict(False, "unconfirmed", -math.inf, 0.0, np.array([1 + 2j]), (),
+                    {"x": {"ran": True, "ratio": math.nan}}).to_dict()
+    assert ev["margin"] == "-inf" and ev["poles"] == [[1.0, 2.0]] and ev["evidence"]["x"]["ratio"] is None
 
 
 # --- NIC orientation with a finite-GBW op-amp ----------------------------------------------------------
@@ -226,7 +226,7 @@ def test_single_mode_series_nc_bounded_by_lowfreq(ratio, stable):
     neutral = np.abs(eig) < 1e-6 * np.abs(eig).max()
     assert neutral.sum() == 1  # conserved charge Q + Cn V_n
     assert bool(eig[~neutral].real.max() < 0) == stable
-    blocked_stable = st.assess(C(cn) + R(200.0), patch.capacitance_blocked).stable
+    blocked_stable = sa.assess(C(cn) + R(200.0), patch.capacitance_blocked).stable
     assert blocked_stable  # |Cn| > C_S always here
     poly = st.single_mode_poles(patch, C(cn) + R(200.0))
     np.testing.assert_allclose(_nonzero(poly), _nonzero(eig), rtol=1e-7)
@@ -252,7 +252,7 @@ def test_hidden_unstable_mode_between_parallel_branches():
     # impedance 2 (-R + 1/(sC)) = 0 -> s = +1/(R C), invisible at the port; the verdict must be unstable
     rr, cc = 1e3, 10e-9
     sh = (R(-rr) + C(cc)) | (R(-rr) + C(cc))
-    v = st.assess(sh, CP)
+    v = sa.assess(sh, CP)
     assert v.status == "unstable"
     mna = v.evidence["blocked_loop_mna"]["poles"]
     assert np.any(np.isclose(mna, 1 / (rr * cc), rtol=1e-8))
@@ -267,21 +267,21 @@ def test_gic_loop_matches_ideal_inductor_and_mna():
     disc = np.roots([ll * CP, rr * CP, 1.0])
     np.testing.assert_allclose(np.sort_complex(st.loop_poles(R(rr) + GIC(ll, 10e3), CP)),
                                np.sort_complex(disc), rtol=1e-9)
-    # single-pole op-amps: two methods (H1's polynomials vs our MNA of the Antoniou topology) agree,
+    # single-pole op-amps: two methods (the GIC's polynomials vs the MNA of the Antoniou topology) agree,
     # the slow pair stays close to the ideal one, and the loop is stable
     sh = R(rr) + GIC(ll, 10e3, A0=1e5, GBW=1e6)
     p_rat = st.loop_poles(sh, CP)
     _assert_same_poles(p_rat, st.loop_poles(sh, CP, method="mna"), 1e-7)
     slow = p_rat[np.argsort(np.abs(p_rat))[:2]]
     _assert_same_poles(slow, disc, 1e-2)
-    assert st.assess(sh, CP).stable
+    assert sa.assess(sh, CP).stable
 
 
-# --- rule check against the coupled plate model (H8's shuntcircuit.coupled) ---------------------------
+# --- rule check against the coupled plate model (shuntcircuit.stability.coupled) ---------------------------
 @pytest.fixture(scope="module")
 def bench():
-    from shuntcircuit.stability import coupled
     from shuntcircuit.config import benchmark_config
+    from shuntcircuit.stability import coupled
 
     cfg = benchmark_config()
     pats = cfg.piezo_patches()
@@ -296,7 +296,7 @@ def test_coupled_plate_obeys_nc_rules(bench, kind, ratio, stable):
     plate, pats, cb, clf = bench
     assert cb < clf
     sh = C(-ratio * cb) | R(1e3) if kind == "parallel" else C(-ratio * clf) + R(1e3)
-    v = st.assess(sh, cb, plate=plate, patches=pats, coupled_kwargs={"n_modes": 20})
+    v = sa.assess(sh, cb, plate=plate, patches=pats, coupled_kwargs={"n_modes": 20})
     assert v.evidence["coupled"]["ran"]
     assert v.stable is stable, v.summary
     if kind == "series":
@@ -311,7 +311,7 @@ def test_nic_orientation_series_nc_needs_the_other_port():
     # the ideal loop (|Cn| = 1.5 Cp > Cp) is stable; the open-circuit-stable (swapped) one is stable
     a0, gbw, rr, cn = 1e5, 1e6, 1e3, 1.5 * CP
     tau = a0 / (2 * math.pi * gbw)
-    assert st.assess(R(rr) + C(-cn), CP).stable
+    assert sa.assess(R(rr) + C(-cn), CP).stable
     p = st.loop_poles(R(rr) + NIC(C(cn), 1e3, 1e3, A0=a0, GBW=gbw), CP)
     # at high frequency Zn -> 0 ties the + input to the output (positive feedback 1) against the negative
     # feedback R1 / (R1 + R2) = 1/2: the loop runs away at about (1 - 1/2) 2 pi GBW
@@ -319,7 +319,7 @@ def test_nic_orientation_series_nc_needs_the_other_port():
     br = [Branch("C", 1, 0, CP), Branch("R", 1, 2, rr), Branch("C", 3, 2, cn), Branch("R", 3, 4, 1e3),
           Branch("R", 4, 0, 1e3), Branch("OPAMP", 4, 2, a0, (3, 0), tau)]
     ps, nul = st.mna_poles(br, 4, return_nullity=True)
-    assert st.classify(ps, semisimple_zeros=nul)["status"] == "stable"
+    assert sa.classify(ps, semisimple_zeros=nul)["status"] == "stable"
     # its slow pole is the ideal one, -(1/Cp - 1/cn) / R
     slow = ps[np.argsort(np.abs(ps))[1]]
     assert slow.real == pytest.approx(-(1 / CP - 1 / cn) / rr, rel=1e-2)
@@ -327,10 +327,10 @@ def test_nic_orientation_series_nc_needs_the_other_port():
 
 def test_classify_structural_zero_count_cannot_hide_a_slow_unstable_pole():
     # a miscounted zero (n_neutral=1) must not swallow a genuine slow growing pole
-    c = st.classify(np.array([1e-3, -1e4, -2e4]), n_neutral=1)
+    c = sa.classify(np.array([1e-3, -1e4, -2e4]), n_neutral=1)
     assert c["status"] == "unstable" and c["n_zero"] == 0
-    c = st.classify(np.array([1e-13, -1e4, -2e4]), n_neutral=1)
+    c = sa.classify(np.array([1e-13, -1e4, -2e4]), n_neutral=1)
     assert c["status"] == "stable" and c["n_zero"] == 1
     # two zeros where only one is semisimple: a ramp -> marginal
-    c = st.classify(np.array([0.0, 0.0, -1e4]), n_neutral=2, semisimple_zeros=1)
+    c = sa.classify(np.array([0.0, 0.0, -1e4]), n_neutral=2, semisimple_zeros=1)
     assert c["status"] == "marginal"

@@ -1,4 +1,4 @@
-"""Electrical-equivalent plate admittance, Eq. (22) target, hybrid FE/SEA Eqs. (2)-(6), efficiency.
+"""Electrical-equivalent plate admittance, Eq. (22) target (target), hybrid FE/SEA Eqs. (2)-(6) (sea), efficiency.
 
 Independent checks: the printed closed forms (Eqs. 20, 22) against the definition, a numerical optimiser on
 Eq. (3), Eq. (6) by hand and from Eq. (2) with the Eq. (3) optimum, and a Norton-circuit power computation.
@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
+from shuntcircuit.mechanics.plate import PatchGeometry, Plate
+from shuntcircuit.transducer import sea
 from shuntcircuit.transducer import target as tg
 from shuntcircuit.transducer.piezo import PZT5A, Patch, PatchStiffnessWarning
-from shuntcircuit.mechanics.plate import PatchGeometry, Plate
 
 BENCH = Plate(Lx=1.2, Ly=1.0, h=1.5e-3, E=70e9, nu=0.33, rho=2700.0, eta=0.04)
 PATCH = Patch(geometry=PatchGeometry(0.3, 0.33, 0.05), material=PZT5A, thickness=0.2e-3)
@@ -141,7 +142,7 @@ def test_eq3_scalar_maximum_by_optimiser(D_dir):
     scale = abs(D_dir)
 
     def neg(p):
-        return -tg.controller_loss((p[0] + 1j * p[1]) * scale, D_dir)
+        return -sea.controller_loss((p[0] + 1j * p[1]) * scale, D_dir)
 
     best = None
     for x0 in ([1.0, 1.0], [-1.0, 3.0], [2.0, 0.1], [0.0, 0.5]):
@@ -152,7 +153,7 @@ def test_eq3_scalar_maximum_by_optimiser(D_dir):
     assert D_opt == pytest.approx(-np.conj(D_dir), rel=1e-5)  # Eqs. (4)-(5) as printed
     assert -best.fun == pytest.approx(1 / (2 * np.pi), rel=1e-9)
     # D_d = conj(D_dir) (the reading "conjugate of the stiffness") is an active controller: negative loss
-    assert tg.controller_loss(np.conj(D_dir), D_dir) < 0
+    assert sea.controller_loss(np.conj(D_dir), D_dir) < 0
 
 
 def test_eq3_matrix_maximum_by_optimiser():
@@ -165,7 +166,7 @@ def test_eq3_matrix_maximum_by_optimiser():
         return re + 1j * im
 
     def neg(p):
-        return -tg.controller_loss(build(p), D_dir, matrix=True)
+        return -sea.controller_loss(build(p), D_dir, matrix=True)
 
     best = None
     for seed in range(4):
@@ -176,18 +177,18 @@ def test_eq3_matrix_maximum_by_optimiser():
             best = r
     assert -best.fun == pytest.approx(2 / (2 * np.pi), rel=1e-6)
     np.testing.assert_allclose(build(best.x), -np.conj(D_dir), atol=2e-3)
-    assert tg.controller_loss(-np.conj(D_dir), D_dir, matrix=True) == pytest.approx(1 / np.pi, rel=1e-12)
+    assert sea.controller_loss(-np.conj(D_dir), D_dir, matrix=True) == pytest.approx(1 / np.pi, rel=1e-12)
 
 
 def test_eq3_matrix_diagonal_is_sum_of_scalars_and_broadcasts():
     a, b = 2 + 1j, 1 + 3j
     c, d = 0.5 + 0.2j, -1 + 2j
-    M = tg.controller_loss(np.diag([a, b]), np.diag([c, d]), matrix=True)
-    assert M == pytest.approx(tg.controller_loss(a, c) + tg.controller_loss(b, d), rel=1e-12)
+    M = sea.controller_loss(np.diag([a, b]), np.diag([c, d]), matrix=True)
+    assert M == pytest.approx(sea.controller_loss(a, c) + sea.controller_loss(b, d), rel=1e-12)
     stack = np.broadcast_to(np.diag([a, b]), (5, 2, 2))
-    assert tg.controller_loss(stack, np.diag([c, d]), matrix=True).shape == (5,)
+    assert sea.controller_loss(stack, np.diag([c, d]), matrix=True).shape == (5,)
     with pytest.raises(ValueError, match="square"):
-        tg.controller_loss(np.ones((2, 3)), np.ones((2, 3)), matrix=True)
+        sea.controller_loss(np.ones((2, 3)), np.ones((2, 3)), matrix=True)
 
 
 # --- Eq. (6) --------------------------------------------------------------------------------------------
@@ -198,9 +199,9 @@ def test_energy_ratio_bound_by_hand():
     mof = n * 2 * math.pi * f * 0.04
     for N in (1, 2, 4, 6):
         expected = 1 + N / (2 * math.pi * mof)
-        np.testing.assert_allclose(tg.energy_ratio_bound(BENCH, f, N), expected, rtol=1e-12)
+        np.testing.assert_allclose(sea.energy_ratio_bound(BENCH, f, N), expected, rtol=1e-12)
     f2 = 2 / (n * 2 * math.pi * 0.04)  # MOF = 2
-    assert tg.energy_ratio_bound(BENCH, f2, 1) == pytest.approx(1 + 1 / (4 * math.pi), rel=1e-12)
+    assert sea.energy_ratio_bound(BENCH, f2, 1) == pytest.approx(1 + 1 / (4 * math.pi), rel=1e-12)
 
 
 def test_energy_ratio_from_eq2_with_the_eq3_optimum():
@@ -209,28 +210,28 @@ def test_energy_ratio_from_eq2_with_the_eq3_optimum():
     w = 2 * np.pi * f
     n = BENCH.modal_density()
     D_dir = 5.0 + 2.0j
-    loss = tg.controller_loss(-np.conj(D_dir), D_dir)
+    loss = sea.controller_loss(-np.conj(D_dir), D_dir)
     P_in = 1.0
     for N in (1, 2, 4, 6):
         E0 = P_in * n / (w * BENCH.eta * n)
         Ec = P_in * n / (N * loss + w * BENCH.eta * n)
-        np.testing.assert_allclose(tg.energy_ratio_bound(BENCH, f, N), E0 / Ec, rtol=1e-12)
+        np.testing.assert_allclose(sea.energy_ratio_bound(BENCH, f, N), E0 / Ec, rtol=1e-12)
 
 
 def test_energy_ratio_with_efficiency_and_bad_input():
     f = np.array([200.0, 2000.0])
     eff = np.array([0.5, 0.9])
-    bound = tg.energy_ratio_bound(BENCH, f, 4)
-    np.testing.assert_allclose(tg.energy_ratio(BENCH, f, 4, eff) - 1, eff * (bound - 1), rtol=1e-12)
-    assert np.all(tg.energy_ratio(BENCH, f, 0) == 1.0)
-    np.testing.assert_allclose(tg.energy_ratio_db(10.0), 10.0)
+    bound = sea.energy_ratio_bound(BENCH, f, 4)
+    np.testing.assert_allclose(sea.energy_ratio(BENCH, f, 4, eff) - 1, eff * (bound - 1), rtol=1e-12)
+    assert np.all(sea.energy_ratio(BENCH, f, 0) == 1.0)
+    np.testing.assert_allclose(sea.energy_ratio_db(10.0), 10.0)
     with pytest.raises(ValueError, match="N"):
-        tg.energy_ratio_bound(BENCH, f, -1)
+        sea.energy_ratio_bound(BENCH, f, -1)
     with pytest.raises(ValueError, match="eff"):
-        tg.energy_ratio(BENCH, f, 1, 1.5)
+        sea.energy_ratio(BENCH, f, 1, 1.5)
     undamped = Plate(Lx=1.2, Ly=1.0, h=1.5e-3, E=70e9, nu=0.33, rho=2700.0, eta=0.0)
     with pytest.raises(ValueError, match="eta"):
-        tg.energy_ratio_bound(undamped, f, 1)
+        sea.energy_ratio_bound(undamped, f, 1)
 
 
 # --- absorbed-power efficiency ----------------------------------------------------------------------------
@@ -254,7 +255,7 @@ def test_efficiency_is_eq3_loss_over_its_maximum():
     # D = j omega Z for both sides of the junction (source 1/Ys, load 1/Ysh): Eq. (3) loss * 2 pi = eff
     w = 2 * np.pi * 700.0
     Ys, Ysh = 2e-4 + 5e-4j, 1e-4 - 2e-4j
-    loss = tg.controller_loss(1j * w / Ysh, 1j * w / Ys)
+    loss = sea.controller_loss(1j * w / Ysh, 1j * w / Ys)
     assert 2 * np.pi * loss == pytest.approx(tg.absorbed_power_efficiency(Ys, Ysh), rel=1e-12)
 
 
@@ -268,9 +269,9 @@ def test_shunt_efficiency_accepts_oneport():
     assert np.all(eff <= 1)
 
 
-# --- integration with the real mobility models (helpers H3, H4) --------------------------------------------
+# --- integration with the real mobility models (infinite and finite plate) ----------------------------------
 def test_infinite_plate_static_limit_matches_bonded_capacitance():
-    """H3's infinite-plate Y_L against our closed-form static compliance A_p/D (independent codes)."""
+    """The infinite-plate Y_L against our closed-form static compliance A_p/D (independent codes)."""
     f = np.array([1e-3, 1e-2])
     w = 2 * np.pi * f
     Y_L = tg.line_moment_mobility(BENCH, PATCH, f, damped=False)

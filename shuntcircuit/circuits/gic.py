@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import _validation as v
+from .._poly import padd, pmul_all
 from .nic import _gain_params, opamp_gain_s, opamp_symbol_values
 from .oneport import OnePort, check_name
 
@@ -60,13 +61,6 @@ E2 4 0 opamp 1 3 A2
 """)
     z = sympy.cancel(cct.impedance(1, 0).sympy)
     return z, {sym.name: sym for sym in z.free_symbols}
-
-
-def _mul(*ps):
-    out = np.ones(1)
-    for p in ps:
-        out = np.convolve(out, p)
-    return out
 
 
 @dataclass(frozen=True, repr=False)
@@ -126,12 +120,12 @@ class GIC(OnePort):
         q = np.array([r * c, 1.0])  # 1 + s R C
         if self.GBW is None:
             k = 2.0 * (a0 + 1.0) * q
-            return r * _padd(np.array([a0 * a0 * r * c, 0.0]), k), _padd(np.array([a0 * a0]), k)
+            return r * padd(np.array([a0 * a0 * r * c, 0.0]), k), padd(np.array([a0 * a0]), k)
         # A = a0 wp / (s + wp): multiply num and den by (s + wp)**2
         wp = 2.0 * np.pi * self.GBW / a0
         g = a0 * wp
-        k = 2.0 * _mul(np.array([1.0, g + wp]), np.array([1.0, wp]), q)  # 2 (A + 1)(s + wp)^2 (1 + sRC)
-        return r * _padd(np.array([g * g * r * c, 0.0]), k), _padd(np.array([g * g]), k)
+        k = 2.0 * pmul_all(np.array([1.0, g + wp]), np.array([1.0, wp]), q)  # 2 (A + 1)(s + wp)^2 (1 + sRC)
+        return r * padd(np.array([g * g * r * c, 0.0]), k), padd(np.array([g * g]), k)
 
     def elements(self):
         return []
@@ -158,11 +152,6 @@ class GIC(OnePort):
         extra = "" if self.A0 is None else f", A0={self.A0!r}"
         extra += "" if self.GBW is None else f", GBW={self.GBW!r}"
         return f"GIC(L={self.L!r}, R={self.R!r}, name={self.name!r}{extra})"
-
-
-def _padd(a, b):
-    n = max(a.size, b.size)
-    return np.pad(a, (n - a.size, 0)) + np.pad(b, (n - b.size, 0))
 
 
 def gic_impedance_symbolic(L="L", R="R", A0=None, GBW=None):

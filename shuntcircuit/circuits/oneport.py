@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import _validation as v
+from .._poly import padd, pmul, trim
 
 NAME_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,31}$")
 
@@ -42,21 +43,6 @@ def _operand(op: str, other, side: str = "right"):
     return other
 
 
-# --- polynomial helpers (coefficients highest power first, as numpy.polyval) -----------------------
-def _padd(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    n = max(a.size, b.size)
-    return np.pad(a, (n - a.size, 0)) + np.pad(b, (n - b.size, 0))
-
-
-def _pmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.convolve(a, b)
-
-
-def _strip_leading(p: np.ndarray) -> np.ndarray:
-    nz = np.flatnonzero(p)
-    return p[nz[0]:] if nz.size else np.zeros(1)
-
-
 def normalise_rational(num, den, reduce: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Tidy a rational function ``num(s) / den(s)`` (coefficients highest power first).
 
@@ -67,8 +53,8 @@ def normalise_rational(num, den, reduce: bool = True) -> tuple[np.ndarray, np.nd
 
     Raises ValueError if ``den`` is identically zero (an identically infinite impedance).
     """
-    num = _strip_leading(np.asarray(num, dtype=float))
-    den = _strip_leading(np.asarray(den, dtype=float))
+    num = trim(num)
+    den = trim(den)
     if not np.any(den):
         raise ValueError("the denominator is identically zero: the one-port is an open circuit at every "
                          "frequency (e.g. C | C' with C' = -C)")
@@ -380,7 +366,7 @@ class Series(_Composite):
         polys = [p._poly() for p in self.parts]
         num, den = polys[0]
         for n2, d2 in polys[1:]:
-            num, den = _padd(_pmul(num, d2), _pmul(n2, den)), _pmul(den, d2)
+            num, den = padd(pmul(num, d2), pmul(n2, den)), pmul(den, d2)
         return num, den
 
     def _lcapy(self):
@@ -410,7 +396,7 @@ class Parallel(_Composite):
         num, den = polys[0]
         for n2, d2 in polys[1:]:
             # 1/Z = D1/N1 + D2/N2
-            num, den = _pmul(num, n2), _padd(_pmul(den, n2), _pmul(d2, num))
+            num, den = pmul(num, n2), padd(pmul(den, n2), pmul(d2, num))
         return num, den
 
     def _lcapy(self):

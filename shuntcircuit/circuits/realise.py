@@ -26,7 +26,7 @@ Rules (see docs/circuits.md):
    there; for a NC right across the patch the exact comparison ``|Cn| < Cp`` is the ideal stability
    condition anyway. Undecidable cases (``rho`` = 1 or ``-R2/R1``, or no polynomial form) keep "scs".
    The rule is checked against the loop poles by
-   :func:`shuntcircuit.stability.choose_nic_orientation` (tests/test_nic_orientation.py).
+   :func:`shuntcircuit.stability.assess.choose_nic_orientation` (tests/test_nic_orientation.py).
 
 With an ideal op-amp ``Z_in = -Zn R1 / R2``; ``Zn`` is scaled by ``k = R2 / R1`` (R, L times k, C divided
 by k) so that the impedance is preserved exactly for any R1, R2 (for R1 = R2 the magnitudes are used
@@ -40,6 +40,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from .. import _validation as v
+from .._poly import trim
 from .nic import NIC, ORIENTATIONS, _gain_params, check_orientation
 from .oneport import Element, OnePort, Parallel, Series
 
@@ -48,23 +49,17 @@ ORIENTATION_MODES = ("auto", *ORIENTATIONS)
 _SHORT = (np.zeros(1), np.ones(1))
 
 
-def _ptrim(p):
-    p = np.atleast_1d(np.asarray(p, dtype=float))
-    nz = np.flatnonzero(p)
-    return p[nz[0]:] if nz.size else np.zeros(1)
-
-
 def _zseries(x, y):
-    return _ptrim(np.polyadd(np.polymul(x[0], y[1]), np.polymul(y[0], x[1]))), _ptrim(np.polymul(x[1], y[1]))
+    return trim(np.polyadd(np.polymul(x[0], y[1]), np.polymul(y[0], x[1]))), trim(np.polymul(x[1], y[1]))
 
 
 def _zparallel(x, y):
-    return _ptrim(np.polymul(x[0], y[0])), _ptrim(np.polyadd(np.polymul(x[0], y[1]), np.polymul(y[0], x[1])))
+    return trim(np.polymul(x[0], y[0])), trim(np.polyadd(np.polymul(x[0], y[1]), np.polymul(y[0], x[1])))
 
 
 def _zpolys(node: OnePort):
     num, den = node.polynomials(reduce=False)
-    return _ptrim(num), _ptrim(den)
+    return trim(num), trim(den)
 
 
 def _combine(polys, series: bool):
@@ -77,8 +72,8 @@ def _combine(polys, series: bool):
 def asymptotic_ratio(za, zb) -> float:
     """``lim_{s -> oo} Za(s) / Zb(s)`` for impedances given as ``(num, den)`` polynomial pairs (highest power
     first): 0, inf, or the ratio of leading coefficients when the degrees match. NaN if ``Zb`` is zero."""
-    top = _ptrim(np.polymul(za[0], zb[1]))
-    bot = _ptrim(np.polymul(za[1], zb[0]))
+    top = trim(np.polymul(za[0], zb[1]))
+    bot = trim(np.polymul(za[1], zb[0]))
     if not np.any(bot):
         return float("nan")
     if not np.any(top):

@@ -28,8 +28,9 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from shuntcircuit.spice.writer import parse_value, read_netlist_checked, write_text_atomic
+    from shuntcircuit.spice.reader import parse_value, read_netlist_checked
     from shuntcircuit.spice.runner import ac_impedance
+    from shuntcircuit.spice.writer import write_text_atomic
 
     fmin, fmax = parse_value(args.fmin, "fmin"), parse_value(args.fmax, "fmax")
     if not 0 < fmin < fmax:

@@ -33,8 +33,8 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from shuntcircuit.stability import coupled
     from ..config import benchmark_config, load_config
+    from ..experiment import energy_ratio_experiment
 
     if args.n_members < 1:
         raise ValueError(f"--n-members must be >= 1; got {args.n_members}")
@@ -47,8 +47,8 @@ def run(args: argparse.Namespace) -> int:
     f = np.arange(max(10.0, args.df), fmax + 0.5 * args.df, args.df)
     print(f"{cfg.name}: {len(patches)} patches, MOF = 2 at {plate.frequency_at_mof(2.0):.1f} Hz, "
           f"{args.n_members} members, {f.size} frequencies up to {fmax:g} Hz")
-    results = [coupled.energy_ratio_experiment(plate, patches, "optimal", f, n_members=args.n_members,
-                                               seed=args.seed, label="ideal conjugate (non-causal)")]
+    results = [energy_ratio_experiment(plate, patches, "optimal", f, n_members=args.n_members,
+                                       seed=args.seed, label="ideal conjugate (non-causal)")]
     summary = {"config": cfg.source, "n_members": args.n_members, "seed": args.seed,
                "f_mof2_hz": plate.frequency_at_mof(2.0), "eq6_db": results[0].band_average_db("eq6"),
                "eq6_simply_supported_db": results[0].band_average_db("eq6_ss"), "runs": []}
@@ -59,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
         # as the design job: one design for every patch, searched and accepted with all of them on the plate
         Ys = plate_source_matrix(plate, patches, f_cut=designs.MODAL_FCUT)
         opamp = {"A0": cfg.opamp.A0, "GBW": cfg.opamp.GBW, "spread": cfg.stability.gbw_spread,
-                 "drift": cfg.stability.drift, "margin": cfg.stability.margin}
+                 "drift": cfg.stability.drift, "margin": cfg.stability.drift_margin}
         rep = designs.recommend_design(
             plate, patches[0], (plate.frequency_at_mof(2.0), fmax), n_patches=len(patches), eq38_continuation=1,
             modal_source=Ys, accept=lambda sh: designs.modal_as_built_check(plate, None, sh, source=Ys,
@@ -77,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
                     tag = f"recommended, stable, as built (A0 {cfg.opamp.A0:g}, GBW {cfg.opamp.GBW:g} Hz)"
                 else:
                     tag = "stable" if cand.stable else "UNSTABLE: AC only, no steady state"
-                results.append(coupled.energy_ratio_experiment(
+                results.append(energy_ratio_experiment(
                     plate, patches, shunt, f, n_members=args.n_members, seed=args.seed,
                     label=f"{cand.name} [{tag}]"))
     for r in results:

@@ -34,8 +34,10 @@ def add_parser(subparsers) -> None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from shuntcircuit.spice.reader import parse_value
+    from shuntcircuit.spice.writer import write_netlist, write_table1
+
     from ..circuits import eq38
-    from shuntcircuit.spice.writer import parse_value, write_netlist, write_table1
 
     keys = ("Ro", "Lo1", "Co", "Lo2", "Cn")
     given = {k: getattr(args, k) for k in keys if getattr(args, k) is not None}

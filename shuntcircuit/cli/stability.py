@@ -1,7 +1,7 @@
 """``shuntcircuit stability NETLIST --cp VALUE [--subckt NAME] [--json] [--no-spice] [--margin RATE]``.
 
 Reads the shunt subcircuit of a SPICE netlist (untrusted: whitelist-parsed, see
-:mod:`shuntcircuit.netlist_reader`), puts it on a blocked patch of capacitance ``--cp`` (F, SI or SPICE
+:mod:`shuntcircuit.spice.reader`), puts it on a blocked patch of capacitance ``--cp`` (F, SI or SPICE
 notation such as ``90.86n``) and prints the stability verdict. Exit status: 0 stable, 1 unstable,
 3 marginal or unconfirmed (never reported as stable), 2 bad input (refused netlist, bad value).
 """
@@ -29,7 +29,8 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
-    from shuntcircuit.spice.reader import NetlistError, assess_netlist, parse_value
+    from shuntcircuit.spice.reader import NetlistError, parse_value
+    from shuntcircuit.stability.assess import assess_netlist
 
     path = Path(args.netlist)
     if not path.is_file():
@@ -69,7 +70,7 @@ def run(args) -> int:
 
 
 def _drift_range(text: str, cp: float, subckt):
-    """Exact Cp-drift range of the blocked loop (shuntcircuit.nyquist) for netlists that reduce to an R/L/C
+    """Exact Cp-drift range of the blocked loop (shuntcircuit.stability.nyquist) for netlists that reduce to an R/L/C
     one-port; None for networks with op-amps or when the check does not resolve."""
     from shuntcircuit.spice.reader import NetlistError, read_oneport
     from shuntcircuit.stability.nyquist import capacitor_source, nyquist_check

@@ -7,7 +7,7 @@
       -> a stable recommended design when the fit is unstable (designs)
       -> netlists, nic and passive forms (netlist) -> ngspice AC sweep vs the symbolic model (spice)
 
-It returns a :class:`DesignResult` (numbers, verdicts, paths); :mod:`shuntcircuit.report` turns that into
+It returns a :class:`DesignResult` (numbers, verdicts, paths); :mod:`shuntcircuit.design.report` turns that into
 tables, JSON and figures. Computation here never imports plotting. SI units throughout.
 """
 
@@ -32,7 +32,7 @@ class BandBelowMOFWarning(UserWarning):
 class ShuntChoice:
     """One shunt for one patch with its evidence and figures of merit over the fit band.
 
-    ``verdict``: :class:`shuntcircuit.stability.Verdict` of the blocked electrical loop (the plate-coupled
+    ``verdict``: :class:`shuntcircuit.stability.assess.Verdict` of the blocked electrical loop (the plate-coupled
     verdict of the whole plate is :attr:`DesignResult.coupled_fitted` / ``coupled_recommended``);
     ``rms_relative_error``: against the Eq. (22) target; ``efficiency``: band mean of the absorbed-power
     efficiency (1 at the Eq. 22 optimum); ``fraction``: band-averaged E0/Ec in dB with all patches so shunted
@@ -65,7 +65,7 @@ class PatchDesign:
     fit: object
     fitted: ShuntChoice
     recommended: ShuntChoice | None
-    report: object | None = None  # shuntcircuit.designs.DesignReport (all candidates), if searched
+    report: object | None = None  # shuntcircuit.design.search.DesignReport (all candidates), if searched
     netlists: dict = field(default_factory=dict)
     spice_vs_model: dict = field(default_factory=dict)  # key -> max |Z_spice - Z_model| / |Z_model|
     spice_vs_target: dict = field(default_factory=dict)  # key -> RMS |Z_spice - Z_target| / |Z_target|, fit band
@@ -73,7 +73,7 @@ class PatchDesign:
 
 @dataclass(frozen=True)
 class DesignResult:
-    """Everything :func:`run_design` found; see :mod:`shuntcircuit.report` for tables, JSON and figures."""
+    """Everything :func:`run_design` found; see :mod:`shuntcircuit.design.report` for tables, JSON and figures."""
 
     config: DesignConfig
     f: np.ndarray
@@ -131,13 +131,13 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
     spice : bool
         Run the ngspice AC sweep of every written netlist against its symbolic model.
     recommend : bool
-        Search stable alternatives (:func:`shuntcircuit.designs.recommend_design`). Patches with the same
+        Search stable alternatives (:func:`shuntcircuit.design.search.recommend_design`). Patches with the same
         size, thickness and material share one search when the target is the (position-independent)
         infinite-plate one; every recommendation is then verified with all patches on the coupled plate.
     progress : callable or None
         Called with one line per stage (default: print to stderr).
     """
-    from shuntcircuit.stability import loop as stability
+    from shuntcircuit.stability import assess as stability
     from shuntcircuit.transducer import target
     from shuntcircuit.circuits import realise
     from shuntcircuit.circuits.fitting import default_cn, fit_eq38
@@ -203,7 +203,7 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
         from shuntcircuit.stability.nyquist_matrix import decay_margin_check, plate_source_matrix
 
         opamp = {"A0": config.opamp.A0, "GBW": config.opamp.GBW, "spread": config.stability.gbw_spread,
-                 "drift": config.stability.drift, "margin": config.stability.margin}
+                 "drift": config.stability.drift, "margin": config.stability.drift_margin}
         Ys_modal = plate_source_matrix(plate, patches, f_cut=MODAL_FCUT)
         keys = [(p.geometry.a, p.geometry.b, p.thickness, p.material) if config.fit.target == "infinite" else i
                 for i, p in enumerate(patches)]
@@ -333,7 +333,7 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
 
 
 # ---------------------------------------------------------------------------------------------------------
-BAND_POINTS = 600  # linear grid for band averages (as shuntcircuit.designs), so both report the same numbers
+BAND_POINTS = 600  # linear grid for band averages (as shuntcircuit.design.search), so both report the same numbers
 
 
 def _choice(label, oneport, verdict, plate, patch, f, Zt, n_patches, band) -> ShuntChoice:

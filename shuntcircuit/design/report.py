@@ -1,4 +1,4 @@
-"""Turn a :class:`shuntcircuit.design.DesignResult` into a Table-1-like text table, a JSON summary and figures.
+"""Turn a :class:`shuntcircuit.design.pipeline.DesignResult` into a Table-1-like text table, a JSON summary and figures.
 
 This is the one place (with the examples) where computation meets plotting: the figures come from
 :mod:`shuntcircuit.plots`, imported only inside :func:`write_figures`.

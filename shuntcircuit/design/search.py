@@ -4,8 +4,8 @@ The paper's Eq. (38) fit to the conjugate target is, on the benchmark, unstable 
 module builds stable alternatives and ranks them by what they buy: the band-averaged energy reduction
 ``E0/Ec = 1 + eff N / (2 pi MOF)`` (dB) relative to Eq. (6), with ``eff`` the absorbed-power efficiency of
 the shunt on the patch's Norton source ``Y_s = j omega C_b + Y_bar`` (infinite-plate ``Y_bar``). Stability is
-judged on the coupled modal plate of :mod:`shuntcircuit.coupled` (plate modes + residual modes + shunt),
-for the nominal blocked capacitance and for ``Cp (1 +/- drift)``. See ``docs/stable_designs.md``.
+judged on the coupled modal plate of :mod:`shuntcircuit.stability.coupled` (plate modes + residual modes +
+shunt), for the nominal blocked capacitance and for ``Cp (1 +/- drift)``. See ``docs/stable_designs.md``.
 
 Candidates: (a) Eq. (38) with every value free (Cn included) and the closed-loop poles constrained to a
 minimum damping ratio; (b) the broadband negative-capacitance shunts of Behrens, Fleming & Moheimani (2003):
@@ -21,11 +21,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from shuntcircuit import _validation as v
-from shuntcircuit.stability import coupled
 from shuntcircuit.circuits.oneport import C, OnePort, R
 from shuntcircuit.circuits.topologies import eq38
-from shuntcircuit.transducer.piezo import Electromechanics
+from shuntcircuit.mechanics.mobility.infinite import line_moment_mobility_infinite
 from shuntcircuit.mechanics.plate import Plate, footprint
+from shuntcircuit.stability import coupled
+from shuntcircuit.transducer.piezo import Electromechanics, patch_parameters
 from shuntcircuit.transducer.target import absorbed_power_efficiency
 
 __all__ = [
@@ -86,11 +87,10 @@ class HostModel:
 
     def nyquist_source(self):
         """``f -> Y_s`` (S) of the *undamped* (causal, radiation-only) infinite plate for the argument
-        principle (:mod:`shuntcircuit.nyquist`), tabulated once per host from 1e-4 Hz to 1 MHz (800 log
+        principle (:mod:`shuntcircuit.stability.nyquist`), tabulated once per host from 1e-4 Hz to 1 MHz (800 log
         points, interpolation error < 3e-5 of the plate's share below 100 kHz) and continued as ``f^(-1/2)``
         above 1 MHz, where the plate's share is below 0.2 % of ``j omega C_b``."""
         if "nyquist" not in self._models:
-            from shuntcircuit.mechanics.mobility.infinite import line_moment_mobility_infinite
             from shuntcircuit.stability.nyquist import tabulated_source
 
             f = np.geomspace(1e-4, 1e6, 800)
@@ -133,9 +133,10 @@ def host_model(plate: Plate, patch, f_band=None, *, n_patches: int = 6, n_points
     n_patches = int(n_patches)
     if n_patches < 1:
         raise ValueError(f"n_patches must be >= 1; got {n_patches}")
-    Cp_a, g_a, K_a = coupled.patch_parameters(plate, [patch], Cp, gamma, stiffness, model)
+    Cp_a, g_a, K_a = patch_parameters(plate, [patch], Cp, gamma, stiffness, model)
     f = np.linspace(lo, hi, n_points)
-    Ys = coupled.source_admittance(plate, footprint(patch), f, Cp_a[0], g_a[0], K_a[0])
+    Y_L = line_moment_mobility_infinite(plate, footprint(patch), f)
+    Ys = Electromechanics(Cp_a[0], g_a[0], K_a[0]).source_admittance(f, Y_L)
     # bonded low-frequency capacitance on the static host compliance G = A_p / D
     C_LF = Electromechanics(Cp_a[0], g_a[0], K_a[0]).static_capacitance(footprint(patch).area / plate.D)
     x = n_patches / (2.0 * math.pi * plate.modal_overlap(f))
@@ -315,8 +316,8 @@ def modal_as_built_check(plate: Plate, patches, shunts, *, drift: float = DEFAUL
     ``f_cut`` Hz plus residual modes, viscous damping), each with its shunt (one OnePort for all, or one per
     patch) realised with NICs on the single-pole op-amps of :func:`opamp_models` (and ideal ones if
     ``ideal``): the matrix argument principle
-    of :func:`shuntcircuit.nyquist_multi.nyquist_check_multi`, with the exact range of a common drift of the
-    blocked capacitances. ``source`` reuses a :func:`~shuntcircuit.nyquist_multi.plate_source_matrix`; other
+    of :func:`shuntcircuit.stability.nyquist_matrix.nyquist_check_multi`, with the exact range of a common drift of the
+    blocked capacitances. ``source`` reuses a :func:`~shuntcircuit.stability.nyquist_matrix.plate_source_matrix`; other
     keywords go to it. SI units."""
     from shuntcircuit.circuits import realise
     from shuntcircuit.stability.nyquist_matrix import nyquist_check_multi, plate_source_matrix
@@ -624,17 +625,17 @@ def robust_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, margin: floa
     ``(A0, GBW)`` subject to stability for every op-amp model of :func:`opamp_models` ``(A0, GBW, spread)``
     (ideal, GBW / spread, GBW, GBW * spread) and every drift of ``Cp`` in ``[-drift, drift]``.
 
-    The constraint is the exact crossing criterion of :func:`shuntcircuit.nyquist.drift_crossings` on the
+    The constraint is the exact crossing criterion of :func:`shuntcircuit.stability.nyquist.drift_crossings` on the
     host's undamped infinite plate: the curve ``Phi = (Y_s + Y_sh) / (j omega Cp)`` keeps a distance
     ``clearance`` from the real segment ``[-drift, drift]`` (and the DC and high-frequency limits lie
     outside it by ``clearance``), so that no loop zero reaches the ``j omega`` axis for any drift in the
-    interval; nominal stability (winding number) is checked by :func:`~shuntcircuit.nyquist.nyquist_check`
+    interval; nominal stability (winding number) is checked by :func:`~shuntcircuit.stability.nyquist.nyquist_check`
     for every model at every feasible point, with the drift range covering ``drift + margin``. Search:
     differential evolution (``scipy``; reproducible: ``seed`` is an int or a ``numpy.random.Generator``) over
     log-values in :data:`EQ38_BOX`, then Nelder-Mead from the best point; ``start`` (Eq. 38 values, e.g.
     the pole-constrained design) joins the initial population.
 
-    ``modal_source`` (a :func:`shuntcircuit.nyquist_multi.plate_source_matrix` of patches with the host's
+    ``modal_source`` (a :func:`shuntcircuit.stability.nyquist_matrix.plate_source_matrix` of patches with the host's
     blocked capacitance, all to carry this shunt) adds the same clearance on the modal plate: with one shunt
     ``Y_sh`` on every patch, the drift crossings are where an eigenvalue of ``Y_s / (j omega Cp)`` plus
     ``Y_sh / (j omega Cp)`` is real, so the eigenvalues of the source matrix are computed once on a grid that

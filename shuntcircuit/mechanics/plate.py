@@ -7,10 +7,15 @@ Modal density and modal overlap factor follow the paper's Eq. (1)::
 
     n(omega)   = A / (4 pi) * sqrt(rho h / D)          [modes per rad/s]
     MOF(omega) = n(omega) * omega * eta
+
+Also the simply supported plate's modal density with its edge correction
+(:func:`modal_density_simply_supported`) and the constant-area ensemble of the virtual experiment
+(:func:`randomised_plates`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -191,3 +196,62 @@ def footprint(patch) -> PatchGeometry:
     if isinstance(geom, PatchGeometry):
         return geom
     raise TypeError(f"patch must be a PatchGeometry or have a .geometry; got {type(patch).__name__}")
+
+
+def modal_density_simply_supported(plate: Plate, f) -> np.ndarray:
+    """Modal density of the simply supported plate with its edge correction, per rad/s (s/rad).
+
+    ``n = A/(4 pi) sqrt(rho h / D) (1 - (Lx + Ly) / (A k))``: the derivative of the lattice count
+    ``A k^2/(4 pi) - (Lx+Ly) k/(2 pi)`` of the modes (m, n >= 1) below the undamped wavenumber ``k``. Below the
+    asymptotic :meth:`Plate.modal_density` of Eq. (1) (the finite plate has fewer modes).
+
+    Parameters
+    ----------
+    plate : Plate
+    f : float or array_like
+        Frequency, Hz (> 0).
+
+    Returns
+    -------
+    ndarray
+        Modal density, s/rad, shape of ``f``.
+    """
+    k = plate.wavenumber(f, damped=False)
+    return plate.modal_density() * (1.0 - (plate.Lx + plate.Ly) / (plate.area * k))
+
+
+def randomised_plates(plate: Plate, n_members: int = 20, seed=0, spread: float = 0.1) -> list[Plate]:
+    """Ensemble of plates with the aspect ratio randomised at constant area (the virtual experiment's).
+
+    Member ``i`` has ``Lx (1 + e_i)`` and ``Ly / (1 + e_i)``, ``e_i ~ U(-spread, spread)``, so it keeps the
+    nominal asymptotic modal density and MOF (the x-axis of Eq. 6) while its natural frequencies move by
+    many modal spacings. (:func:`shuntcircuit.mechanics.mobility.ensemble.draw_plates` is a different
+    ensemble: independent log-normal scatter of ``Lx``, ``Ly`` and ``h``, the area not kept.)
+
+    Parameters
+    ----------
+    plate : Plate
+        Nominal plate.
+    n_members : int
+        Ensemble size (>= 1).
+    seed : int or numpy.random.Generator
+        Seed of ``numpy.random.default_rng``, or a Generator to draw from.
+    spread : float
+        Half-width of the uniform relative scatter, in (0, 0.5).
+
+    Returns
+    -------
+    list of Plate
+
+    Raises
+    ------
+    ValueError
+        ``n_members < 1`` or ``spread`` outside (0, 0.5).
+    """
+    n_members = int(n_members)
+    if n_members < 1:
+        raise ValueError(f"n_members must be >= 1; got {n_members}")
+    spread = v.in_open_interval("spread", spread, 0.0, 0.5)
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    e = rng.uniform(-spread, spread, n_members)
+    return [dataclasses.replace(plate, Lx=plate.Lx * (1 + x), Ly=plate.Ly / (1 + x)) for x in e]

@@ -9,7 +9,7 @@ from ._common import frequency_axis, save_figure
 
 def plot_experiment(results, *, ax=None, db: bool = True, mof_line: float = 2.0, xscale: str = "log",
                     title: str | None = None, show_members: bool = True):
-    """Plot one or more :class:`shuntcircuit.coupled.ExperimentResult` against frequency (Hz).
+    """Plot one or more :class:`shuntcircuit.experiment.ExperimentResult` against frequency (Hz).
 
     The first result's members are drawn grey (thin), every result's ensemble mean solid (black for the
     first), Eq. (6) dashed, and a vertical dotted line where MOF = ``mof_line`` (default 2), as in Fig. 15.

@@ -13,7 +13,7 @@ def plot_fit(result, Z_target=None, Z_fit=None, *, band=None, f=None, ax=None, x
 
     Two call forms:
 
-    * ``plot_fit(result)`` with a :class:`~shuntcircuit.fitting.FitResult` (or a list of them, e.g. one per
+    * ``plot_fit(result)`` with a :class:`~shuntcircuit.circuits.fitting.FitResult` (or a list of them, e.g. one per
       patch, sharing the panels); keywords ``f`` (and ``Z_target`` on that grid) re-evaluate the fitted
       circuit on another grid, e.g. to show it outside its band;
     * ``plot_fit(f, Z_target, Z_fit, band=(fmin, fmax))`` with plain arrays (Hz, ohm, ohm).

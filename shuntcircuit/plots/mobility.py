@@ -1,6 +1,6 @@
 """Fig. 8 analogue: finite-plate ensemble members, their mean and the infinite-plate estimate of ``Y_L``.
 
-Only this plotting package imports matplotlib; the computation (:mod:`shuntcircuit.mobility`) never imports it.
+Only this plotting package imports matplotlib; the computation (:mod:`shuntcircuit.mechanics.mobility`) never imports it.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ def plot_fig8(ensemble, *, title: str | None = None, fig=None, re_scale: str = "
 
     Parameters
     ----------
-    ensemble : shuntcircuit.mobility.ensemble.MobilityEnsemble
+    ensemble : shuntcircuit.mechanics.mobility.ensemble.MobilityEnsemble
     title : str, optional
         Figure title.
     fig : matplotlib.figure.Figure, optional

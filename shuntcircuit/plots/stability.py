@@ -15,7 +15,7 @@ def plot_drift_criterion(curves, drift: float, *, ax=None, title: str | None = N
     Parameters
     ----------
     curves : sequence of (label, ndarray)
-        Complex ``Phi`` samples along increasing frequency (:func:`shuntcircuit.nyquist.drift_curve`).
+        Complex ``Phi`` samples along increasing frequency (:func:`shuntcircuit.stability.nyquist.drift_curve`).
     drift : float
         Relative Cp drift the design must survive (the segment's half length).
     window : float

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from shuntcircuit.transducer.target import energy_ratio_bound, energy_ratio_db
+from shuntcircuit.transducer.sea import energy_ratio_bound, energy_ratio_db
+
 from ._common import frequency_axis
 
 

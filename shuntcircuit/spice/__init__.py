@@ -10,8 +10,9 @@ The daily-use names are re-exported here::
     from shuntcircuit.spice import write_netlist, ac_impedance
 """
 
+from shuntcircuit.spice.reader import parse_value
 from shuntcircuit.spice.runner import SpiceError, ac_impedance, run_batch
-from shuntcircuit.spice.writer import netlist_text, parse_value, write_netlist, write_table1
+from shuntcircuit.spice.writer import netlist_text, write_netlist, write_table1
 
 __all__ = ["SpiceError", "ac_impedance", "netlist_text", "parse_value", "run_batch", "write_netlist",
            "write_table1"]

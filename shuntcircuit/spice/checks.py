@@ -1,40 +1,38 @@
-"""Independent stability checks in ngspice: ``.pz`` of the shunt + Cp testbench and a transient kick.
+"""ngspice evidence for the stability checks: ``.pz`` of the shunt + Cp testbench and a transient kick.
 
-ngspice never flags instability (an unstable run grows to 1e17 V and exits 0) and its ``pz`` is fragile
-(see /work/shared/notes/dependencies.md), so:
+Raw evidence only, no verdicts: the ``.pz`` poles with ngspice's warnings, and the kicked waveform with its
+growth fit (:func:`growth_from_waveform`: the peak-to-peak range of ``v(a)`` in successive time windows, a
+log-linear fit of it as a growth rate in 1/s, and a runaway test: |v| > :data:`RUNAWAY_V`, non-finite values
+or an aborted run). ngspice never flags instability itself and its ``pz`` is fragile (docs/stability.md);
+comparing this evidence with the Python poles and turning it into statuses is the job of
+:mod:`shuntcircuit.stability.assess`.
 
-* ``.pz`` poles are compared with an independent root computation; disagreement -> "unconfirmed";
-* the transient is judged from the waveform: the peak-to-peak range of ``v(a)`` in successive time
-  windows, a log-linear fit of it (growth rate, 1/s), and a runaway test (|v| > 1e6 V, non-finite values
-  or an aborted run).
-
-Decks are generated here (batch mode, ``ngspice -b``) with our own ``.control`` block; the subcircuit text
-comes from :func:`shuntcircuit.netlist.netlist_text` when available, else from :func:`subckt_text` below.
-Testbench: ``Cp`` from node ``a`` to ground, the shunt ``X1 a 0 SHUNT_<name>``. SI units throughout.
+Decks: the subcircuit text comes from :mod:`shuntcircuit.spice.writer` (:func:`shunt_subckt`), the
+testbench puts ``Cp`` from node ``a`` to ground and the shunt ``X1 a 0 SHUNT_<name>``, with our own
+``.control`` block; :func:`shuntcircuit.spice.runner.run_deck` runs it. SI units throughout.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
-import os
 import re
-import shutil
-import subprocess
-import tempfile
 
 import numpy as np
 
 from shuntcircuit import _validation as v
-from shuntcircuit.circuits.oneport import Element, OnePort, Parallel, Series, check_name
+from shuntcircuit.circuits.gic import GIC
+from shuntcircuit.circuits.nic import NIC
+from shuntcircuit.circuits.oneport import Element, OnePort, Parallel, Series
+from shuntcircuit.spice.runner import run_deck
+from shuntcircuit.spice.writer import netlist_text
 
 RUNAWAY_V = 1e6
+"""A kicked response above this many volts is a runaway (the kick puts about 1 V on Cp)."""
+
 _POLE_RE = re.compile(r"^\s*pole\(\s*\d+\s*\)\s*=\s*([-+0-9.eE]+)\s*,\s*([-+0-9.eE]+)", re.M)
 _ALL_RE = re.compile(r"^\s*all\s*=\s*([-+0-9.eE]+)\s*,\s*([-+0-9.eE]+)", re.M)
-
-
-def ngspice_path() -> str | None:
-    """Path of the ``ngspice`` binary, or None."""
-    return shutil.which("ngspice")
+_DECK_TIMEOUT = 60.0  # s per ngspice run
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -44,132 +42,87 @@ def _num(x: float) -> str:
     return repr(float(x))
 
 
-def subckt_text(shunt: OnePort, name: str = "DUT") -> str:
-    """Flat SPICE subcircuit ``.subckt SHUNT_<name> a b`` of a one-port tree (negative values written as is).
+def _deck_copy(node: OnePort, count: dict) -> OnePort:
+    """The same circuit with the writer's own names: unnamed elements, NICs U1.., GICs G1.. (the user's
+    names may clash as SPICE instances, e.g. ``Z | Z``; the deck is internal)."""
+    if isinstance(node, Element):
+        return Element(node.kind, node.value)
+    if isinstance(node, Series | Parallel):
+        return type(node)(tuple(_deck_copy(p, count) for p in node.parts))
+    if isinstance(node, NIC):
+        count["U"] += 1
+        name = f"U{count['U']}"
+        return dataclasses.replace(node, Zn=_deck_copy(node.Zn, count), name=name)
+    if isinstance(node, GIC):
+        count["G"] += 1
+        return dataclasses.replace(node, name=f"G{count['G']}")
+    return node  # the writer names what it cannot write
 
-    A :class:`~shuntcircuit.circuits.nic.NIC` is written with its op-amp as a VCVS: gain A0 (1e9 when
-    ideal), and with GBW a single pole (VCCS into R || C, then a unity buffer).
+
+def shunt_subckt(shunt: OnePort, name: str = "DUT") -> tuple[str, str]:
+    """The subcircuit ``SHUNT_<name> a b`` of a one-port, written by :func:`shuntcircuit.spice.writer.netlist_text`.
+
+    A tree without finite-gain op-amps is written in the ``passive`` form (every NIC/GIC by its ideal
+    equivalent, negative elements directly: the most accurate deck for an ideal model); a tree with a
+    finite-gain NIC or GIC in the ``tree`` form with each op-amp's own model (``opamp="own"``: flat gain
+    or single pole as the numeric model has it), negative elements written directly.
+
+    Parameters
+    ----------
+    shunt : OnePort
+        The shunt (R, L, C, Series, Parallel, NIC, GIC); SI values.
+    name : str
+        Safe identifier of the subcircuit.
+
+    Returns
+    -------
+    text : str
+        The subcircuit text.
+    writer : str
+        The writer call that produced it, for the evidence.
+
+    Raises
+    ------
+    TypeError, ValueError
+        If the writer cannot write the tree (unknown node type, bad name).
     """
-    from shuntcircuit.circuits.nic import NIC
-
-    check_name(name, "subcircuit name")
-    lines = [f".subckt SHUNT_{name} a b"]
-    count = {"n": 0, "R": 0, "L": 0, "C": 0, "X": 0}
-
-    def node():
-        count["n"] += 1
-        return f"n{count['n']}"
-
-    def emit(port, a, b):
-        if isinstance(port, Element):
-            count[port.kind] += 1
-            lines.append(f"{port.kind}{count[port.kind]} {a} {b} {_num(port.value)}")
-        elif isinstance(port, Series):
-            prev = a
-            for i, p in enumerate(port.parts):
-                nxt = b if i == len(port.parts) - 1 else node()
-                emit(p, prev, nxt)
-                prev = nxt
-        elif isinstance(port, Parallel):
-            for p in port.parts:
-                emit(p, a, b)
-        elif isinstance(port, NIC):
-            count["X"] += 1
-            k = count["X"]
-            o, m = node(), node()
-            emit(port.Zn, o, a)
-            lines.append(f"Rnic{k}b {o} {m} {_num(port.R2)}")
-            lines.append(f"Rnic{k}a {m} {b} {_num(port.R1)}")
-            a0 = 1e9 if port.A0 is None else port.A0
-            ins = f"{a} {m}" if getattr(port, "orientation", "scs") == "scs" else f"{m} {a}"  # v+ v-
-            if port.GBW is None:
-                lines.append(f"Eop{k} {o} {b} {ins} {_num(a0)}")
-            else:
-                tau = port.A0 / (2 * math.pi * port.GBW)
-                p = node()
-                lines.append(f"Gop{k} {b} {p} {ins} {_num(a0)}")  # A0 (v+ - v-) into 1 ohm || tau F
-                lines.append(f"Rop{k} {p} {b} 1")
-                lines.append(f"Cop{k} {p} {b} {_num(tau)}")
-                lines.append(f"Eop{k} {o} {b} {p} {b} 1")
-        elif getattr(port, "active_kind", None) == "GIC":
-            count["X"] += 1
-            k = count["X"]
-            n2, n3, n4, n5 = node(), node(), node(), node()
-            for j, (p_, q_, val) in enumerate(((a, n2, port.R), (n2, n3, port.R), (n3, n4, port.R),
-                                               (n5, b, port.R)), start=1):
-                lines.append(f"Rgic{k}_{j} {p_} {q_} {_num(val)}")
-            lines.append(f"Cgic{k} {n4} {n5} {_num(port.C)}")
-            for tag, (inp, inn, out) in (("A", (n5, n3, n2)), ("B", (a, n3, n4))):
-                a0 = 1e9 if port.A0 is None else port.A0
-                if port.GBW is None:
-                    lines.append(f"Egic{k}{tag} {out} {b} {inp} {inn} {_num(a0)}")
-                else:
-                    tau = port.A0 / (2 * math.pi * port.GBW)
-                    p = node()
-                    lines.append(f"Ggic{k}{tag} {b} {p} {inp} {inn} {_num(a0)}")
-                    lines.append(f"Rgicp{k}{tag} {p} {b} 1")
-                    lines.append(f"Cgicp{k}{tag} {p} {b} {_num(tau)}")
-                    lines.append(f"Egic{k}{tag} {out} {b} {p} {b} 1")
-        else:
-            raise TypeError(f"shunt: cannot write {type(port).__name__} as SPICE")
-
-    emit(shunt, "a", "b")
-    lines.append(f".ends SHUNT_{name}")
-    return "\n".join(lines) + "\n"
-
-
-def shunt_subckt(shunt: OnePort, name: str = "DUT", writer: str = "auto") -> tuple[str, str]:
-    """(subcircuit text, writer used). ``writer``: "auto" (H2's netlist writer if importable), "own"."""
-    if writer not in ("auto", "own"):
-        raise ValueError(f"writer must be 'auto' or 'own'; got {writer!r}")
-    # the passive form replaces op-amps by their ideal equivalents: never use it for finite-gain models
+    if not isinstance(shunt, OnePort):
+        raise TypeError(f"shunt must be a OnePort; got {type(shunt).__name__}")
     finite = any(getattr(x, "A0", None) is not None for x in shunt.actives())
-    if writer == "auto" and not finite:
-        try:
-            from shuntcircuit.spice.writer import netlist_text
-        except ImportError:
-            pass
-        else:
-            try:
-                return netlist_text(shunt, name, form="passive"), "shuntcircuit.netlist.netlist_text(passive)"
-            except Exception:  # noqa: BLE001 - any failure of the other writer: fall back to ours
-                pass
-    return subckt_text(shunt, name), "shuntcircuit.spice_checks.subckt_text"
+    form, opamp = ("tree", "own") if finite else ("passive", "ideal")
+    text = netlist_text(_deck_copy(shunt, {"U": 0, "G": 0}), name, form=form, opamp=opamp)
+    return text, f"shuntcircuit.spice.writer.netlist_text(form={form!r}, opamp={opamp!r})"
 
 
 def testbench(sub: str, name: str, Cp: float, analysis: str) -> str:
-    """Deck: the subcircuit ``sub`` (defining ``SHUNT_<name> a b``), Cp on node a, and an analysis block."""
+    """Deck: the subcircuit ``sub`` (defining ``SHUNT_<name> a b``), ``Cp`` (F) on node a, an analysis block."""
     return (f"* shuntcircuit stability testbench\n{sub}\nCp a 0 {_num(Cp)}\nX1 a 0 SHUNT_{name}\n"
             f"{analysis}\n.end\n")
-
-
-def run_deck(deck: str, timeout: float = 60.0) -> tuple[str, dict[str, str]]:
-    """Run ``ngspice -b`` on ``deck`` in a fresh temporary directory; return (stdout+stderr, output files)."""
-    exe = ngspice_path()
-    if exe is None:
-        raise RuntimeError("ngspice binary not found on PATH")
-    with tempfile.TemporaryDirectory(prefix="sc_stab_") as tmp:
-        path = os.path.join(tmp, "deck.cir")
-        with open(path, "w") as fh:
-            fh.write(deck)
-        proc = subprocess.run([exe, "-b", path], cwd=tmp, capture_output=True, text=True, timeout=timeout,
-                              check=False)
-        files = {}
-        for fn in os.listdir(tmp):
-            if fn != "deck.cir":
-                with open(os.path.join(tmp, fn)) as fh:
-                    files[fn] = fh.read()
-    return proc.stdout + proc.stderr, files
 
 
 # ---------------------------------------------------------------------------------------------------------
 # .pz
 # ---------------------------------------------------------------------------------------------------------
 def pz_poles_subckt(sub: str, name: str, Cp: float) -> dict:
-    """ngspice ``pz a 0 a 0 cur pol`` on the testbench: poles of the input impedance at node a (1/s)."""
+    """ngspice ``pz a 0 a 0 cur pol`` on the testbench: poles of the input impedance at node a.
+
+    Parameters
+    ----------
+    sub : str
+        Subcircuit text defining ``SHUNT_<name> a b``.
+    name : str
+        Its name suffix.
+    Cp : float
+        Capacitance from a to ground, F.
+
+    Returns
+    -------
+    dict
+        ``poles`` (sorted, 1/s), ``warnings`` (ngspice's warning/error lines, at most 8), ``found`` (bool).
+    """
     Cp = v.positive("Cp", Cp, "F")
     deck = testbench(sub, name, Cp, ".control\nset numdgt=15\npz a 0 a 0 cur pol\nprint all\n.endc")
-    out, _ = run_deck(deck)
+    out, _ = run_deck(deck, timeout=_DECK_TIMEOUT)
     found = _POLE_RE.findall(out) or _ALL_RE.findall(out)  # a single vector prints as "all = re,im"
     poles = np.array([complex(float(a), float(b)) for a, b in found], dtype=complex)
     warnings = list(dict.fromkeys(ln.strip() for ln in out.splitlines()
@@ -177,9 +130,9 @@ def pz_poles_subckt(sub: str, name: str, Cp: float) -> dict:
     return {"poles": np.sort_complex(poles), "warnings": warnings, "found": bool(poles.size)}
 
 
-def pz_poles(shunt: OnePort, Cp: float, writer: str = "auto") -> dict:
-    """ngspice ``.pz`` poles (1/s) of ``shunt`` on ``Cp``; dict with poles, warnings, writer."""
-    sub, used = shunt_subckt(shunt, "DUT", writer)
+def pz_poles(shunt: OnePort, Cp: float) -> dict:
+    """ngspice ``.pz`` poles (1/s) of ``shunt`` on ``Cp`` (F): :func:`pz_poles_subckt` plus ``writer``."""
+    sub, used = shunt_subckt(shunt, "DUT")
     res = pz_poles_subckt(sub, "DUT", Cp)
     res["writer"] = used
     return res
@@ -214,10 +167,11 @@ def time_window(poles, n_decay: float = 12.0, per_period: int = 40, max_steps: i
 
 
 def growth_from_waveform(t, y, n_windows: int = 10) -> dict:
-    """Judge growth of a kicked response: window ranges, log-linear growth fit, runaway.
+    """Growth evidence of a kicked response: window ranges, log-linear growth fit, runaway.
 
-    Returns dict with ``verdict`` ("growing", "decaying", "flat"), ``growth_rate`` (1/s, fitted slope of
-    log range), ``ratio`` (last / first window range), ``max_abs`` (V), ``runaway`` (bool).
+    Returns dict with ``verdict`` ("growing", "decaying", "flat": what the waveform does, not a stability
+    status), ``growth_rate`` (1/s, fitted slope of log range), ``ratio`` (last / first window range),
+    ``max_abs`` (V), ``runaway`` (bool), ``window_ranges`` (V).
     """
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
@@ -250,7 +204,26 @@ def growth_from_waveform(t, y, n_windows: int = 10) -> dict:
 
 
 def transient_subckt(sub: str, name: str, Cp: float, tstop: float, tstep: float) -> dict:
-    """Kick the testbench with a short current pulse into node a (about 1 V on Cp) and judge growth."""
+    """Kick the testbench with a short current pulse into node a (about 1 V on Cp); growth evidence.
+
+    Parameters
+    ----------
+    sub : str
+        Subcircuit text defining ``SHUNT_<name> a b``.
+    name : str
+        Its name suffix.
+    Cp : float
+        Capacitance from a to ground, F.
+    tstop, tstep : float
+        Simulated time and output step, s.
+
+    Returns
+    -------
+    dict
+        ``ran``; when it ran, :func:`growth_from_waveform` of ``v(a)`` after the kick plus ``tstop``,
+        ``tstep``, ``t_end`` (s), ``aborted`` (the run stopped early: counted as growing), ``n_points``;
+        otherwise ``reason`` and the tail of ngspice's output.
+    """
     Cp = v.positive("Cp", Cp, "F")
     tstop = v.positive("tstop", tstop, "s")
     tstep = v.positive("tstep", tstep, "s")
@@ -259,7 +232,7 @@ def transient_subckt(sub: str, name: str, Cp: float, tstop: float, tstep: float)
     analysis = (f"Ik 0 a pwl(0 0 {_num(tw / 2)} {_num(i0)} {_num(tw)} {_num(i0)} {_num(1.5 * tw)} 0)\n"
                 f".options method=trap\n.control\ntran {_num(tstep)} {_num(tstop)} uic\n"
                 f"wrdata tran.txt v(a)\n.endc")
-    out, files = run_deck(testbench(sub, name, Cp, analysis))
+    out, files = run_deck(testbench(sub, name, Cp, analysis), timeout=_DECK_TIMEOUT)
     txt = files.get("tran.txt", "")
     data = []
     for ln in txt.splitlines():
@@ -286,109 +259,29 @@ def transient_subckt(sub: str, name: str, Cp: float, tstop: float, tstep: float)
 
 
 def transient(shunt: OnePort, Cp: float, tstop: float | None = None, tstep: float | None = None,
-              poles=None, writer: str = "auto") -> dict:
-    """Transient kick of ``shunt`` on ``Cp``; the window comes from ``poles`` (1/s) unless given."""
+              poles=None) -> dict:
+    """Transient kick of ``shunt`` on ``Cp`` (F): :func:`transient_subckt` plus ``writer``.
+
+    The window is ``tstop``, ``tstep`` (s) when both are given, else :func:`time_window` of ``poles``
+    (1/s; e.g. :func:`shuntcircuit.stability.loop.loop_poles`, or use
+    :func:`shuntcircuit.stability.assess.transient`, which computes them).
+
+    Raises
+    ------
+    ValueError
+        If neither the window nor ``poles`` are given.
+    """
     if tstop is None or tstep is None:
         if poles is None:
-            from shuntcircuit.stability.loop import loop_poles
-
-            poles = loop_poles(shunt, Cp)
+            raise ValueError("give tstop and tstep (s), or the poles (1/s) that set the time window")
         ts, dt = time_window(poles)
         tstop = tstop or ts
         tstep = tstep or dt
-    sub, used = shunt_subckt(shunt, "DUT", writer)
+    sub, used = shunt_subckt(shunt, "DUT")
     res = transient_subckt(sub, "DUT", Cp, tstop, tstep)
     res["writer"] = used
     return res
 
 
-# ---------------------------------------------------------------------------------------------------------
-# comparison with Python poles
-# ---------------------------------------------------------------------------------------------------------
-def compare_poles(python_poles, spice_poles, rtol: float = 1e-4) -> dict:
-    """Match two pole sets one-to-one (neutral s = 0 poles ignored); agree iff all match within rtol."""
-    from shuntcircuit.stability.loop import _match
-
-    a = np.asarray(python_poles, dtype=complex)
-    b = np.asarray(spice_poles, dtype=complex)
-    scale = max(float(np.max(np.abs(a))) if a.size else 0.0, float(np.max(np.abs(b))) if b.size else 0.0, 1.0)
-    a = a[np.abs(a) > 1e-6 * scale]
-    b = b[np.abs(b) > 1e-6 * scale]
-    pairs, ua, ub = _match(a, b, rtol, 1e-6 * scale)
-    worst = max((abs(x - y) / max(abs(x), 1e-300) for x, y in pairs), default=0.0)
-    return {"agree": bool(ua.size == 0 and ub.size == 0 and a.size == b.size), "matched": len(pairs),
-            "unmatched_python": ua, "unmatched_spice": ub, "max_rel_diff": worst}
-
-
-def confirm_subckt(sub: str, name: str, Cp: float, python_poles=None, pz: bool = True, tran: bool = True,
-                   tstop: float | None = None, tstep: float | None = None, python_status: str | None = None
-                   ) -> dict:
-    """Run the ngspice checks on a subcircuit text and compare with ``python_poles`` (if given).
-
-    Returns ``{"ngspice_pz": {...}, "ngspice_transient": {...}}``; each has ``ran`` and ``status``
-    ("stable", "marginal", "unstable" or "unconfirmed"; "unconfirmed" when it disagrees with the
-    Python poles or could not decide). ``python_status`` overrides the status derived from
-    ``python_poles`` (pass the structural verdict when known).
-    """
-    from shuntcircuit.stability.loop import classify
-
-    out: dict = {}
-    if ngspice_path() is None:
-        for key, flag in (("ngspice_pz", pz), ("ngspice_transient", tran)):
-            if flag:
-                out[key] = {"ran": False, "reason": "ngspice binary not found on PATH"}
-        return out
-    ref_status = python_status
-    if ref_status is None and python_poles is not None:
-        ref_status = classify(python_poles)["status"]
-    pz_res = None
-    if pz:
-        pz_res = pz_poles_subckt(sub, name, Cp)
-        if not pz_res["found"]:
-            out["ngspice_pz"] = {"ran": False, "reason": "ngspice pz returned no poles",
-                                 "warnings": pz_res["warnings"]}
-        else:
-            st = classify(pz_res["poles"])["status"]
-            entry = {"ran": True, "poles": pz_res["poles"], "warnings": pz_res["warnings"], "pz_status": st,
-                     "status": st}
-            if python_poles is not None:
-                cmp_ = compare_poles(python_poles, pz_res["poles"])
-                entry["comparison"] = cmp_
-                if not cmp_["agree"] or st != ref_status:
-                    entry["status"] = "unconfirmed"
-            out["ngspice_pz"] = entry
-    if tran:
-        poles_for_window = python_poles
-        if poles_for_window is None and pz_res is not None and pz_res["found"]:
-            poles_for_window = pz_res["poles"]
-        if tstop is None or tstep is None:
-            if poles_for_window is None:
-                out["ngspice_transient"] = {"ran": False, "reason": "no poles to choose a time window; "
-                                            "give tstop and tstep"}
-                return out
-            ts, dt = time_window(poles_for_window)
-            tstop, tstep = tstop or ts, tstep or dt
-        res = transient_subckt(sub, name, Cp, tstop, tstep)
-        if res.get("ran"):
-            tv = {"growing": "unstable", "decaying": "stable", "flat": "marginal"}[res["verdict"]]
-            res["transient_status"] = tv
-            ref = ref_status if ref_status is not None else (
-                out.get("ngspice_pz", {}).get("pz_status"))
-            # a decaying response slower than the window cannot be told from "flat": treat as unconfirmed
-            res["status"] = tv if ref in (None, tv) else "unconfirmed"
-        out["ngspice_transient"] = res
-    return out
-
-
-def confirm(shunt: OnePort, Cp: float, python_poles=None, writer: str = "auto", **kw) -> dict:
-    """:func:`confirm_subckt` on the subcircuit of a one-port (writer recorded in the evidence)."""
-    sub, used = shunt_subckt(shunt, "DUT", writer)
-    out = confirm_subckt(sub, "DUT", Cp, python_poles=python_poles, **kw)
-    for val in out.values():
-        val["writer"] = used
-    return out
-
-
-__all__ = ["subckt_text", "shunt_subckt", "testbench", "run_deck", "pz_poles", "pz_poles_subckt",
-           "transient", "transient_subckt", "growth_from_waveform", "time_window", "compare_poles",
-           "confirm", "confirm_subckt", "ngspice_path", "RUNAWAY_V"]
+__all__ = ["shunt_subckt", "testbench", "pz_poles", "pz_poles_subckt", "transient", "transient_subckt",
+           "growth_from_waveform", "time_window", "RUNAWAY_V"]

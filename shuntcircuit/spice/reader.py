@@ -1,27 +1,38 @@
-"""Read a user's SPICE shunt netlist back into a one-port (or a linear network) for stability checks.
+"""Read SPICE text: the one value grammar, the one whitelist, and a shunt netlist back as a one-port.
 
 A netlist from disk is untrusted: ngspice can run shell commands from ``.control`` blocks and reads other
-files through ``.include``/``.lib``. This reader is a whitelist parser; anything it does not understand is
-refused with a clear :class:`NetlistError` before anything runs, and the user's text itself is never given
-to ngspice: checks run on a deck regenerated from the parsed elements.
+files through ``.include``/``.lib``. Everything read here goes through one whitelist
+(:func:`check_netlist_text`, used by :func:`parse_netlist` and by :func:`read_netlist_checked`, the screen
+of files that :mod:`shuntcircuit.spice.runner` includes into an ngspice deck); anything outside it is
+refused with a clear :class:`NetlistError` before anything runs. The stability checks never give the
+user's text to ngspice: they run on a deck regenerated from the parsed elements.
 
-Accepted (case-insensitive):
+The whitelist (case-insensitive, after comments are stripped and continuation lines joined):
+
+* printable ASCII only (tabs and line ends allowed), and no ``*ng_script`` first line;
+* the dot cards of :data:`ALLOWED_DIRECTIVES` (``.subckt .ends .param .title .end``), and no other word
+  starting with a dot anywhere in a card (``.control``, ``.endc``, ``.include``, ``.lib``, ``.exec``,
+  ``.model``, ``.func``, ``.ic``, ``.option``, analyses ... are refused);
+* no ``shell`` word and no ``system(`` call anywhere.
+
+On top of that :func:`parse_netlist` accepts only these cards:
 
 * comment lines ``*``, inline comments after ``;`` or `` $ ``, continuation lines ``+``, blank lines;
 * ``.subckt NAME n1 n2 ...`` / ``.ends [NAME]``, ``.end``, ``.title ...``;
-* ``.param name=value ...`` with plain numeric values only (SPICE suffixes allowed);
+* ``.param name=value ...`` with plain numeric values only;
 * ``R``, ``L``, ``C`` (value, optional ``ic=<number>``, ignored), ``E`` / ``G`` linear controlled sources
   (``Ename n+ n- nc+ nc- gain``), ``V`` / ``I`` independent sources with a plain DC value (a V source is a
   short and an I source an open for small signals), ``X`` subcircuit instances of subcircuits defined in
   the same text (nesting <= 8);
-* ``B`` sources only in the two forms :mod:`shuntcircuit.netlist` writes for op-amp limits, linearised
-  inside the limits: ``V = max(min(V(x,r), hi), lo)`` (unity buffer) and ``I = i0*tanh(V(p,q)/v0)``
-  (conductance i0/v0).
+* ``B`` sources only in the two forms :mod:`shuntcircuit.spice.writer` writes for op-amp limits,
+  linearised inside the limits: ``V = max(min(V(x,r), hi), lo)`` (unity buffer) and
+  ``I = i0*tanh(V(p,q)/v0)`` (conductance i0/v0).
 
-Values: a number with an optional SPICE suffix (f p n u m k meg g t mil; ``m`` and ``M`` are both milli,
-as in SPICE) and optional trailing unit letters, or ``{name}`` / ``name`` of a numeric ``.param``.
-A purely R/L/C subcircuit is reduced by series/parallel steps to a :class:`~shuntcircuit.circuits.OnePort`;
-otherwise :func:`assess_netlist` uses the MNA pencil of the network plus the ngspice checks. SI units.
+Values: :func:`parse_value` (a number, an optional SPICE scale suffix, optional unit letters), or
+``{name}`` / ``name`` of a numeric ``.param``. A purely R/L/C subcircuit is reduced by series/parallel
+steps to a :class:`~shuntcircuit.circuits.OnePort` (:func:`read_oneport`); any other network is given as
+flat :class:`Card` records (:func:`flatten`) for the MNA pencil of :mod:`shuntcircuit.stability.loop`.
+SI units.
 """
 
 from __future__ import annotations
@@ -29,18 +40,34 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass, field
+from decimal import Decimal, InvalidOperation
+from pathlib import Path
 
-from shuntcircuit.circuits.oneport import Element, OnePort, Parallel, Series
+from shuntcircuit._validation import finite
+from shuntcircuit.circuits.oneport import Element, OnePort, Parallel, Series, check_name
 
-_SUFFIX = {"f": 1e-15, "p": 1e-12, "n": 1e-9, "u": 1e-6, "m": 1e-3, "k": 1e3, "meg": 1e6, "g": 1e9,
-           "t": 1e12, "mil": 25.4e-6}
-_VALUE_RE = re.compile(r"^([+-]?(?:\d+\.?\d*|\.\d+)(?:e[+-]?\d+)?)(meg|mil|[fpnumkgt])?([a-z]{0,5})$", re.I)
+#: SPICE scale suffixes (case-insensitive: ``M`` is milli, as in SPICE; ``meg`` is 1e6, ``mil`` 25.4e-6)
+SCALE_SUFFIXES = {"f": Decimal("1e-15"), "p": Decimal("1e-12"), "n": Decimal("1e-9"), "u": Decimal("1e-6"),
+                  "m": Decimal("1e-3"), "k": Decimal("1e3"), "meg": Decimal("1e6"), "g": Decimal("1e9"),
+                  "t": Decimal("1e12"), "mil": Decimal("25.4e-6")}
+#: unit names that may follow the number and its suffix (ignored, as SPICE ignores them)
+UNIT_NAMES = ("f", "h", "ohm", "v", "a", "s", "hz")
+_VALUE_RE = re.compile(r"([+-]?(?:\d+\.?\d*|\.\d+)(?:e[+-]?\d+)?)(meg|mil|[fpnumkgt])?(ohm|hz|[fhvas])?", re.I)
 _NAME_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,63}$")
 _NODE_RE = re.compile(r"^[A-Za-z0-9_]{1,64}$")
-_FORBIDDEN = re.compile(r"(^|\s)\.(control|endc|include|inc|lib|exec|shell|func|measure|meas|option|options|"
-                        r"model|global|save|print|plot|tran|ac|dc|op|pz|noise|four|probe|csparam|if|else|"
-                        r"endif|temp|nodeset|ic|width|csparam|alter|data|endl)\b|\bshell\b|\bsystem\s*\(",
-                        re.I)
+
+#: the dot cards a netlist may hold; every other word starting with a dot is refused (see the module docstring)
+ALLOWED_DIRECTIVES = frozenset({".subckt", ".ends", ".param", ".title", ".end"})
+_DOT_WORD = re.compile(r"(?:^|\s)(\.[a-z_]\w*)", re.I)
+_FORBIDDEN_WORD = re.compile(r"\bshell\b|\bsystem\s*\(", re.I)
+_BAD_CHAR = re.compile(r"[^\t\n\r\x20-\x7e]")
+
+# Names that ngspice gives a meaning of its own: refused even though they are safe identifiers.
+RESERVED_NAMES = frozenset(
+    "control endc shell exec system source include inc lib end ends subckt param func option options save "
+    "write run quit exit set unset alter alterparam let define echo print plot wrdata load cd eval".split()
+)
+
 _B_CLIP = re.compile(r"^v\s*=\s*max\s*\(\s*min\s*\(\s*v\s*\(\s*(\w+)\s*,\s*(\w+)\s*\)\s*,\s*([-+0-9.e]+)\s*\)"
                      r"\s*,\s*([-+0-9.e]+)\s*\)$", re.I)
 _B_TANH = re.compile(r"^i\s*=\s*([-+0-9.e]+)\s*\*\s*tanh\s*\(\s*v\s*\(\s*(\w+)\s*,\s*(\w+)\s*\)\s*/\s*"
@@ -57,23 +84,86 @@ class NotReducible(ValueError):
     """The subcircuit is not a series/parallel R/L/C network (it holds sources, op-amps or bridges)."""
 
 
-def parse_value(text: str, params: dict | None = None, what: str = "value") -> float:
-    """Parse ``'90.86n'``, ``'2.755k'``, ``'1e-9'``, ``'10uF'`` or a numeric ``.param`` name to a float
-    (SI)."""
-    t = str(text).strip()
-    params = params or {}
+def parse_value(text, what: str = "value", params: dict | None = None) -> float:
+    """A number in SI or SPICE notation (or a numeric ``.param`` name) as a float, exactly rounded.
+
+    The grammar: a decimal number with an optional exponent (``90.86``, ``.5``, ``1e-9``), then an optional
+    scale suffix, case-insensitive: ``f`` 1e-15, ``p`` 1e-12, ``n`` 1e-9, ``u`` 1e-6, ``m`` 1e-3 (so ``M``
+    is milli too, as in SPICE), ``k`` 1e3, ``meg`` 1e6, ``g`` 1e9, ``t`` 1e12, ``mil`` 25.4e-6; then
+    optionally the letters of one unit name: ``f``, ``h``, ``ohm``, ``v``, ``a``, ``s``, ``hz`` (ignored:
+    ``10uF`` is 1e-5, ``1kohm`` 1e3, ``3.215H`` 3.215). Nothing else may follow. ngspice itself ignores
+    any trailing letters (it reads ``1zz`` as 1); they are refused here, since they usually are a typo.
+    A suffix applies after the exponent, as in SPICE (``1e-9f`` is 1e-24). ``{name}`` or ``name`` is looked
+    up in ``params``. The decimal digits are scaled without floating-point arithmetic, so the value that
+    :func:`shuntcircuit.spice.writer.format_value` wrote is read back bit for bit.
+
+    Parameters
+    ----------
+    text : str or float
+        The value; a Python int or float is checked to be finite and returned.
+    what : str
+        What the value is, for the error message (e.g. ``"--cp"`` or ``"line 3 (R1)"``).
+    params : dict, optional
+        Numeric ``.param`` values by lower-case name.
+
+    Returns
+    -------
+    float
+        The value in SI units (whatever unit the caller expects).
+
+    Raises
+    ------
+    NetlistError
+        If ``text`` is not a finite number in this grammar (the message names ``what`` and the text).
+    TypeError
+        If ``text`` is neither a string nor a number.
+    """
+    if isinstance(text, int | float) and not isinstance(text, bool):
+        try:
+            return finite(what, text)
+        except ValueError as exc:
+            raise NetlistError(str(exc)) from None
+    if not isinstance(text, str):
+        raise TypeError(f"{what} must be a number or a string in SPICE notation; got {text!r}")
+    t = text.strip()
     if t.startswith("{") and t.endswith("}"):
         t = t[1:-1].strip()
-    if t.lower() in params:
+    if params and t.lower() in params:
         return params[t.lower()]
-    m = _VALUE_RE.match(t)
+    m = _VALUE_RE.fullmatch(t)
     if not m:
         raise NetlistError(f"{what}: {text!r} is not a number in SI or SPICE notation (e.g. 90.86n, 2.755k, "
-                           f"1meg, 1e-9) nor a numeric .param; expressions are not accepted")
-    x = float(m.group(1)) * _SUFFIX.get((m.group(2) or "").lower(), 1.0)
+                           f"1meg, 1e-9, 10uF): after the number and an optional scale suffix (f p n u m k meg "
+                           f"g t mil) only a unit name ({', '.join(UNIT_NAMES)}) may follow; nor is it a "
+                           f"numeric .param; expressions are not accepted")
+    try:
+        d = Decimal(m.group(1))
+        suffix = (m.group(2) or "").lower()
+        if suffix == "mil":
+            d = d * SCALE_SUFFIXES["mil"]
+        elif suffix:
+            d = d.scaleb(SCALE_SUFFIXES[suffix].adjusted())
+        x = float(d)
+    except (InvalidOperation, OverflowError):
+        x = math.inf
     if not math.isfinite(x):
         raise NetlistError(f"{what}: {text!r} is not finite")
-    return x
+    return x + 0.0  # -0.0 -> 0.0
+
+
+def check_identifier(name, what: str = "name") -> str:
+    """A safe identifier (see :func:`~shuntcircuit.circuits.oneport.check_name`) that is no ngspice keyword.
+
+    Raises
+    ------
+    ValueError
+        If ``name`` is not a safe identifier or is one of :data:`RESERVED_NAMES` (case-insensitive).
+    """
+    check_name(name, what)
+    if name.lower() in RESERVED_NAMES:
+        raise ValueError(f"{what} {name!r} is an ngspice keyword; choose another name "
+                         f"(reserved: {', '.join(sorted(RESERVED_NAMES))})")
+    return name
 
 
 @dataclass(frozen=True)
@@ -111,14 +201,111 @@ def _logical_lines(text: str):
     return out
 
 
-def _check_safe(lines) -> None:
-    # comments never reach ngspice (decks are regenerated), so only logical lines are screened
-    for i, raw in lines:
-        if _FORBIDDEN.search(raw):
-            raise NetlistError(f"line {i}: refused: {raw.strip()[:80]!r} holds a command or directive that "
-                               f"is not accepted (.control/.endc, shell, .exec, .include/.lib, analyses, "
-                               f".option, .model, ...); only R, L, C, E, G, V, I, X, B cards, .subckt/.ends "
-                               f"and numeric .param")
+def _screen(text: str, source: str | None = None) -> list[tuple[int, str]]:
+    """The one whitelist (module docstring); returns the logical lines ``(line number, text)``."""
+    where = f"{source}: " if source else ""
+    if not isinstance(text, str):
+        raise TypeError(f"{where}netlist text must be a str; got {type(text).__name__}")
+    raw_lines = text.splitlines()
+    if raw_lines and raw_lines[0].strip().lower().startswith("*ng_script"):
+        raise NetlistError(f"{where}line 1 '*ng_script' makes ngspice run the file as a control script; refused")
+    bad = _BAD_CHAR.search(text)
+    if bad:
+        i = text.count("\n", 0, bad.start()) + 1
+        shown = raw_lines[i - 1] if i <= len(raw_lines) else text[bad.start():][:40]
+        raise NetlistError(f"{where}line {i} has a non-printable or non-ASCII character; refused: {shown[:80]!r}")
+    lines = _logical_lines(text)
+    allowed = ", ".join(sorted(ALLOWED_DIRECTIVES))
+    # comments never reach ngspice as cards, so only logical lines (continuations joined) are screened
+    for i, line in lines:
+        words = [w.lower() for w in _DOT_WORD.findall(line)]
+        refused = [w for w in words if w not in ALLOWED_DIRECTIVES]
+        if refused or _FORBIDDEN_WORD.search(line):
+            what = f"the card {refused[0]!r}" if refused else "a shell command"
+            raise NetlistError(f"{where}line {i}: {what} is not allowed in a shunt netlist (dot cards: only "
+                               f"{allowed}; .control blocks, includes, .model/.func and analyses would be "
+                               f"executed or interpreted by ngspice); refused: {line.strip()[:80]!r}")
+    return lines
+
+
+def check_netlist_text(text: str, source: str = "netlist") -> dict[str, list[str]]:
+    """Screen ``text`` with the one whitelist (module docstring); return its subcircuits ``{name: pins}``.
+
+    Used for files that are included into an ngspice deck as they are (the AC runner) and, through
+    :func:`parse_netlist`, for netlists read back. Names are lower-cased (ngspice is case-insensitive).
+
+    Parameters
+    ----------
+    text : str
+        Netlist text.
+    source : str
+        Where the text comes from (e.g. the file name), for the messages.
+
+    Returns
+    -------
+    dict
+        Lower-case subcircuit name -> list of its lower-case pin names.
+
+    Raises
+    ------
+    NetlistError
+        On anything outside the whitelist, with the line number and the word "refused".
+    """
+    subs: dict[str, list[str]] = {}
+    for i, line in _screen(text, source):
+        toks = line.lower().split()
+        if toks[0] == ".subckt":
+            if len(toks) < 2:
+                raise NetlistError(f"{source}: line {i}: .subckt without a name: {line[:80]!r}")
+            pins = []
+            for t in toks[2:]:
+                if t.startswith("params:") or "=" in t:
+                    break
+                pins.append(t)
+            subs[toks[1]] = pins
+    return subs
+
+
+def read_netlist_checked(path, subckt: str | None = None, npins: int | None = 2) -> dict[str, list[str]]:
+    """Read the netlist file ``path``, screen it with :func:`check_netlist_text`, check ``subckt``.
+
+    Parameters
+    ----------
+    path : path-like
+        An ASCII netlist file.
+    subckt : str, optional
+        A subcircuit that must be defined (case-insensitive) ...
+    npins : int or None
+        ... with this many pins (None: any).
+
+    Returns
+    -------
+    dict
+        Lower-case subcircuit name -> pins, as :func:`check_netlist_text`.
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``path`` is not a file.
+    ValueError
+        If the file is not ASCII, is refused by the whitelist (:class:`NetlistError`), or lacks ``subckt``
+        with ``npins`` pins.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"netlist file not found: {str(p)!r}")
+    try:
+        text = p.read_text(encoding="ascii")
+    except UnicodeDecodeError as exc:
+        raise NetlistError(f"{p}: netlist must be ASCII text ({exc})") from None
+    subs = check_netlist_text(text, source=str(p))
+    if subckt is not None:
+        check_identifier(subckt, "subckt")
+        if subckt.lower() not in subs:
+            raise ValueError(f"{p}: no subcircuit {subckt!r}; it defines: {', '.join(subs) or 'none'}")
+        if npins is not None and len(subs[subckt.lower()]) != npins:
+            raise ValueError(f"{p}: subcircuit {subckt!r} has pins {subs[subckt.lower()]}, expected {npins}")
+    return subs
 
 
 def parse_netlist(text: str) -> dict[str, Subckt]:
@@ -129,12 +316,7 @@ def parse_netlist(text: str) -> dict[str, Subckt]:
     NetlistError
         On any card, directive, name or value outside the accepted set (nothing is run).
     """
-    if not isinstance(text, str):
-        raise TypeError(f"netlist text must be a str; got {type(text).__name__}")
-    if "\x00" in text:
-        raise NetlistError("netlist contains NUL bytes")
-    lines = _logical_lines(text)
-    _check_safe(lines)
+    lines = _screen(text)
     params: dict[str, float] = {}
     subs: dict[str, Subckt] = {"": Subckt("", ())}
     cur = subs[""]
@@ -167,7 +349,7 @@ def parse_netlist(text: str) -> dict[str, Subckt]:
                     if not _NAME_RE.match(m.group(1)):
                         raise NetlistError(f"line {ln}: bad .param name {m.group(1)!r}")
                     what = f"line {ln}: .param {m.group(1)}"
-                    params[m.group(1).lower()] = parse_value(m.group(2), None, what)
+                    params[m.group(1).lower()] = parse_value(m.group(2), what)
                 if not re.fullmatch(r"(\s*\S+?\s*=\s*\S+)+\s*", body):
                     raise NetlistError(f"line {ln}: .param accepts only name=number pairs: {line[:80]!r}")
             else:
@@ -204,22 +386,22 @@ def _parse_card(ln: int, tok: list[str], line: str, params) -> Card:
         for r in rest:
             if not (kind in "LC" and re.fullmatch(r"ic=\S+", r, re.I)):
                 raise NetlistError(f"{where}: parameter {r!r} not accepted (only ic=<number> on L and C)")
-            parse_value(r.split("=", 1)[1], params, where)
-        val = parse_value(tok[3], params, where)
+            parse_value(r.split("=", 1)[1], where, params)
+        val = parse_value(tok[3], where, params)
         if val == 0:
             raise NetlistError(f"{where}: a zero {kind} value is not accepted")
         return Card(kind, name, nodes(tok[1:3]), val, line=ln)
     if kind in "EG":
         if len(tok) != 6:
             raise NetlistError(f"{where}: only the linear form '{kind}name n+ n- nc+ nc- value' is accepted")
-        return Card(kind, name, nodes(tok[1:3]), parse_value(tok[5], params, where), nodes(tok[3:5]), ln)
+        return Card(kind, name, nodes(tok[1:3]), parse_value(tok[5], where, params), nodes(tok[3:5]), ln)
     if kind in "VI":
         rest = tok[3:]
         if rest and rest[0].lower() == "dc":
             rest = rest[1:]
         if len(rest) > 1:
             raise NetlistError(f"{where}: only a plain DC source is accepted (no AC/transient functions)")
-        val = parse_value(rest[0], params, where) if rest else 0.0
+        val = parse_value(rest[0], where, params) if rest else 0.0
         return Card(kind, name, nodes(tok[1:3]), val, line=ln)
     if kind == "X":
         if len(tok) < 3 or "=" in line:
@@ -389,104 +571,6 @@ def read_oneport(text: str, subckt: str | None = None) -> OnePort:
     return to_oneport(flatten(subs, pick_subckt(subs, subckt)))
 
 
-def branches(cards: list[Card], Cp: float | None = None):
-    """MNA branches (:class:`shuntcircuit.stability.Branch`) of the flat network, a = 1, b = ground."""
-    from shuntcircuit.stability.loop import Branch
-
-    names = {"b": 0, "a": 1}
-
-    def idx(n):
-        if n not in names:
-            names[n] = len(names)
-        return names[n]
-
-    out = []
-    for c in cards:
-        p, q = idx(c.nodes[0]), idx(c.nodes[1])
-        if c.kind in "RLC":
-            out.append(Branch(c.kind, p, q, c.value))
-        elif c.kind == "V":
-            out.append(Branch("V", p, q))
-        elif c.kind in "EG":
-            out.append(Branch(c.kind, p, q, c.value, (idx(c.extra[0]), idx(c.extra[1]))))
-        # I sources: open for small signals
-    if Cp is not None:
-        out.append(Branch("C", 1, 0, Cp))
-    return out, len(names) - 1
-
-
-def regenerated_subckt(cards: list[Card], name: str = "DUT") -> str:
-    """Sanitised SPICE text of the flat network (our own names and numbers; no user text passes through)."""
-    nodes = {"a": "a", "b": "b"}
-
-    def nd(n):
-        if n not in nodes:
-            nodes[n] = f"n{len(nodes) - 1}"
-        return nodes[n]
-
-    lines = [f".subckt SHUNT_{name} a b"]
-    for i, c in enumerate(cards, start=1):
-        if c.kind in "RLC":
-            lines.append(f"{c.kind}{i} {nd(c.nodes[0])} {nd(c.nodes[1])} {float(c.value)!r}")
-        elif c.kind == "V":
-            lines.append(f"V{i} {nd(c.nodes[0])} {nd(c.nodes[1])} 0")
-        elif c.kind in "EG":
-            lines.append(f"{c.kind}{i} {nd(c.nodes[0])} {nd(c.nodes[1])} {nd(c.extra[0])} {nd(c.extra[1])} "
-                         f"{float(c.value)!r}")
-    lines.append(f".ends SHUNT_{name}")
-    return "\n".join(lines) + "\n"
-
-
-def assess_netlist(text: str, Cp: float, subckt: str | None = None, spice: bool = True, margin: float = 0.0):
-    """Stability verdict of the shunt in a netlist on a blocked patch of capacitance ``Cp`` (F).
-
-    R/L/C networks go through :func:`shuntcircuit.stability.assess` (rational + MNA + ngspice); networks
-    with op-amps/controlled sources through the MNA pencil (Python) and the ngspice checks on a
-    regenerated deck. Disagreement or a missing check -> not "stable".
-    """
-    import types
-
-    from shuntcircuit import _validation as v
-    from shuntcircuit.stability import loop as st
-
-    Cp = v.positive("Cp", Cp, "F")
-    subs = parse_netlist(text)
-    top = pick_subckt(subs, subckt)
-    cards = flatten(subs, top)
-    try:
-        port = to_oneport(cards)
-    except NotReducible as exc:
-        reason = str(exc)
-    else:
-        v = st.assess(port, Cp, margin=margin, spice=spice, spice_kwargs={"writer": "own"})
-        ev = dict(v.evidence)
-        ev["netlist"] = {"ran": True, "subckt": top.name, "reduced_to": repr(port)}
-        return st.Verdict(v.stable, v.status, v.margin, v.required_margin, v.poles, v.unstable,
-                          types.MappingProxyType(ev), v.summary)
-    br, n = branches(cards, Cp)
-    poles, nul = st.mna_poles(br, n, return_nullity=True)
-    cls = st.classify(poles, margin, semisimple_zeros=nul, n_neutral=nul)
-    evidence: dict = {"netlist": {"ran": True, "subckt": top.name, "reduced_to": None, "why": reason},
-                      "blocked_loop_mna": {"ran": True, "poles": poles, "max_re": cls["max_re"],
-                                           "status": cls["status"]}}
-    statuses = [cls["status"]]
-    notes = []
-    if spice:
-        from shuntcircuit.spice import checks as spice_checks
-
-        res = spice_checks.confirm_subckt(regenerated_subckt(cards), "DUT", Cp, python_poles=poles,
-                                          python_status=cls["status"])
-        for key, val in res.items():
-            evidence[key] = val
-            if not val.get("ran"):
-                statuses.append("unconfirmed")
-                notes.append(f"{key} did not run: {val.get('reason')}")
-            else:
-                statuses.append(val["status"])
-                if val["status"] == "unconfirmed":
-                    notes.append(f"{key} disagrees with the MNA poles")
-    return st.combine(statuses, [cls["max_re"]], list(cls["unstable"]), poles, evidence, notes, margin)
-
-
-__all__ = ["NetlistError", "NotReducible", "parse_value", "parse_netlist", "pick_subckt", "flatten",
-           "to_oneport", "read_oneport", "branches", "regenerated_subckt", "assess_netlist"]
+__all__ = ["NetlistError", "NotReducible", "parse_value", "check_identifier", "check_netlist_text",
+           "read_netlist_checked", "parse_netlist", "pick_subckt", "flatten", "to_oneport", "read_oneport",
+           "Card", "Subckt", "ALLOWED_DIRECTIVES", "RESERVED_NAMES", "SCALE_SUFFIXES", "UNIT_NAMES"]

@@ -1,4 +1,5 @@
-"""Running ngspice: AC impedance of a netlisted one-port, binary rawfile reader, batch runner.
+"""Running ngspice: the only module that starts it. AC impedance of a netlisted one-port, binary rawfile
+reader, batch runner, and :func:`run_deck` for decks with their own ``.control`` block.
 
 Two runners, same deck, same answer:
 
@@ -11,6 +12,10 @@ Two runners, same deck, same answer:
     ``ngspice -b -n deck.cir`` in a private temporary directory (so no ``.spiceinit`` of the caller's directory
     is read), results written with ``write`` as a binary rawfile and read by :func:`read_raw` (full double
     precision; ``wrdata`` text would give only ~1e-8).
+
+Every ``ngspice -b`` run (:func:`run_batch`, :func:`run_deck`) gets ``-n``, a private temporary directory as
+working directory and as ``HOME`` (so neither a ``.spiceinit`` of the caller's directory nor the user's is
+read), a timeout, and no shell.
 
 Frequencies are never interpolated: the sorted, duplicate-free request is cut into the longest runs that
 ngspice can sweep exactly (:func:`sweep_plan`): linear runs become ``ac lin``, log runs ``ac dec`` (ngspice 39
@@ -36,7 +41,8 @@ from pathlib import Path
 import numpy as np
 
 from shuntcircuit import _validation as v
-from shuntcircuit.spice.writer import R_LEAK, ac_testbench, read_netlist_checked
+from shuntcircuit.spice.reader import read_netlist_checked
+from shuntcircuit.spice.writer import R_LEAK, ac_testbench
 
 RUNNERS = ("pyspice", "batch")
 FREQ_RTOL = 1e-11
@@ -363,14 +369,7 @@ def run_batch(deck: str, commands: list[str], vectors: list[str], timeout: float
     with tempfile.TemporaryDirectory(prefix="shuntcircuit-ngspice-") as tmp:
         deck_path = Path(tmp) / "deck.cir"
         deck_path.write_text(body + "\n" + "\n".join(ctl) + "\n", encoding="ascii")
-        env = dict(os.environ, HOME=tmp)  # no user ~/.spiceinit either
-        try:
-            proc = subprocess.run([exe, "-b", "-n", deck_path.name], cwd=tmp, capture_output=True, text=True,
-                                  timeout=timeout, env=env)
-        except subprocess.TimeoutExpired as exc:
-            raise SpiceError(f"ngspice -b timed out after {timeout} s") from exc
-        except OSError as exc:
-            raise SpiceError(f"cannot run ngspice ({exc})") from exc
+        proc = _ngspice_batch(exe, tmp, deck_path.name, timeout)
         raw = Path(tmp) / "out.raw"
         msg = (proc.stderr or "") + (proc.stdout or "")
         if proc.returncode != 0 or not raw.exists():
@@ -381,6 +380,59 @@ def run_batch(deck: str, commands: list[str], vectors: list[str], timeout: float
         raise SpiceError(f"ngspice -b wrote {len(plots)} plots for {len(commands)} commands:\n"
                          + _errors(msg.splitlines()))
     return plots
+
+
+def _ngspice_batch(exe: str, tmp: str, deck_name: str, timeout: float) -> subprocess.CompletedProcess:
+    """``ngspice -b -n deck`` in the private directory ``tmp`` (also its HOME), with a timeout, no shell."""
+    env = dict(os.environ, HOME=tmp)  # no user ~/.spiceinit either
+    try:
+        return subprocess.run([exe, "-b", "-n", deck_name], cwd=tmp, capture_output=True, text=True,
+                              timeout=timeout, env=env, check=False)
+    except subprocess.TimeoutExpired as exc:
+        raise SpiceError(f"ngspice -b timed out after {timeout} s") from exc
+    except OSError as exc:
+        raise SpiceError(f"cannot run ngspice ({exc})") from exc
+
+
+def run_deck(deck: str, timeout: float = 60.0) -> tuple[str, dict[str, str]]:
+    """Run a complete deck that carries its own ``.control`` block with ``ngspice -b -n``.
+
+    The deck is written to a private temporary directory (the working directory and ``HOME`` of the run),
+    so the files its commands write (``wrdata tran.txt ...``) land there and are returned. ngspice's exit
+    status is not judged here: it exits 0 for a run that grew to 1e60 V and may exit non-zero for an
+    aborted transient, which is evidence for the caller, not a failure of the runner.
+
+    Parameters
+    ----------
+    deck : str
+        ASCII deck text (title line, cards, ``.control`` ... ``.endc``, ``.end``).
+    timeout : float
+        Seconds allowed for the run.
+
+    Returns
+    -------
+    output : str
+        ngspice's standard output followed by its standard error.
+    files : dict
+        File name -> text of every file the run wrote into its directory (the deck itself excluded).
+
+    Raises
+    ------
+    SpiceError
+        If ngspice is not installed, cannot be started or runs longer than ``timeout``.
+    ValueError
+        If ``deck`` is not ASCII text.
+    """
+    if not isinstance(deck, str) or not deck.isascii():
+        raise ValueError("deck must be ASCII text")
+    timeout = v.positive("timeout", timeout, "s")
+    exe = ngspice_executable()
+    with tempfile.TemporaryDirectory(prefix="shuntcircuit-ngspice-") as tmp:
+        (Path(tmp) / "deck.cir").write_text(deck, encoding="ascii")
+        proc = _ngspice_batch(exe, tmp, "deck.cir", timeout)
+        files = {f.name: f.read_text(encoding="ascii", errors="replace")
+                 for f in sorted(Path(tmp).iterdir()) if f.name != "deck.cir" and f.is_file()}
+    return (proc.stdout or "") + (proc.stderr or ""), files
 
 
 def _run_batch_ac(deck: str, plan, vector: str, timeout: float) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -409,9 +461,10 @@ def ac_impedance(netlist_path, subckt: str, f, runner: str = "pyspice", r_leak: 
     Parameters
     ----------
     netlist_path : path
-        A netlist defining ``.subckt <subckt> a b`` (e.g. written by :func:`shuntcircuit.netlist.write_netlist`).
-        It is screened first (:func:`shuntcircuit.netlist.check_netlist_text`): ``.control`` blocks and other
-        executable cards are refused.
+        A netlist defining ``.subckt <subckt> a b`` (e.g. written by
+        :func:`shuntcircuit.spice.writer.write_netlist`).
+        It is screened first (:func:`shuntcircuit.spice.reader.check_netlist_text`, the one whitelist):
+        ``.control`` blocks and other executable cards are refused.
     subckt : str
         Name of the two-terminal subcircuit (e.g. ``'SHUNT_P1'``).
     f : float or array_like
@@ -453,4 +506,4 @@ def ac_impedance(netlist_path, subckt: str, f, runner: str = "pyspice", r_leak: 
 
 
 __all__ = ["SpiceError", "RawPlot", "read_raw", "log_grid", "sweep_plan", "shared_ngspice",
-           "ngspice_executable", "run_batch", "ac_impedance", "RUNNERS"]
+           "ngspice_executable", "run_batch", "run_deck", "ac_impedance", "RUNNERS"]

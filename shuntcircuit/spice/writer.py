@@ -15,6 +15,10 @@ Forms
     (:func:`shuntcircuit.circuits.realise.realise`, whose default ``orientation="auto"`` picks each NIC's port
     orientation by Linvill's rule); a tree that already holds NIC nodes is used as is. An ``ocs`` NIC (port at
     the op-amp - input) is written with the op-amp pins swapped (``X<U> <U>_m p <U>_o n``) and a comment line.
+``tree``
+    The tree exactly as given: every R, L, C with its value (negative ones included), every NIC and GIC as
+    its op-amp circuit; nothing is realised or replaced. For simulating a model as it is (the stability
+    checks of :mod:`shuntcircuit.spice.checks`), not for building.
 
 Op-amp models (pins ``inp inn out ref``; the output voltage is referenced to ``ref``, which each NIC ties
 to its terminal ``n``, see :mod:`shuntcircuit.circuits.nic`)
@@ -29,17 +33,26 @@ to its terminal ``n``, see :mod:`shuntcircuit.circuits.nic`)
 ``single-pole``
     ``A(s) = A0 / (1 + s A0 / (2 pi GBW))``: a transconductance of 1 S into ``R = A0`` ohm parallel
     ``C = 1/(2 pi GBW)`` F, buffered by a unity VCVS. Exactly the numeric model of ``nic.py``.
-    Optional, for transient saturation studies (issue 5): ``rails=(vneg, vpos)`` clips the output voltage with a
+    Optional, for transient saturation studies: ``rails=(vneg, vpos)`` clips the output voltage with a
     behavioural source ``V = max(min(v, vpos), vneg)``; ``ilim`` (A) limits the output current with a
     ``tanh`` current source behind ``rout`` (ohm, default 1): ``I = ilim tanh((v_int - v_out)/(rout ilim))``.
     The rails are relative to the ``ref`` pin (the NIC's ``n`` terminal), not to a global ground.
+``own``
+    Each NIC's and GIC's own model, as the numeric tree computes it: ``ideal`` when its ``A0`` is None, a
+    flat gain (VCVS of gain ``A0``) when only ``GBW`` is None, else ``single-pole`` with its ``A0``, ``GBW``.
+
+The node map of NICs and GICs (which node each resistor, capacitor and op-amp pin sits on) is walked once,
+by :func:`circuit_parts`; the netlist text and the MNA pencil of :mod:`shuntcircuit.stability.loop` are
+both built from that walk.
 
 Safety
 ------
 ngspice ``.control`` blocks can run shell commands, so nothing user-supplied reaches a netlist unchecked:
 names must be safe identifiers (:func:`shuntcircuit.circuits.oneport.check_name`) and not an ngspice keyword,
 values are finite floats written by :func:`format_value` (digits, sign, '.', 'e', a suffix), comments are
-single printable lines. :func:`check_netlist_text` screens netlists read from disk before they are simulated.
+single printable lines. Netlists read from disk are screened by
+:func:`shuntcircuit.spice.reader.check_netlist_text` (the one whitelist) before they are simulated; values are
+read back by :func:`shuntcircuit.spice.reader.parse_value` (the one value grammar).
 SI units throughout: ohm, H, F, Hz, V, A.
 """
 
@@ -47,8 +60,9 @@ from __future__ import annotations
 
 import math
 import os
-import re
 import tempfile
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from decimal import Decimal
 from pathlib import Path
 
@@ -56,8 +70,9 @@ from shuntcircuit import __version__
 from shuntcircuit import _validation as v
 from shuntcircuit.circuits.gic import GIC
 from shuntcircuit.circuits.nic import NIC
-from shuntcircuit.circuits.oneport import Element, OnePort, Parallel, Series, check_name
+from shuntcircuit.circuits.oneport import Element, OnePort, Parallel, Series
 from shuntcircuit.circuits.topologies import PAPER_TABLE1
+from shuntcircuit.spice.reader import check_identifier
 
 IDEAL_GAIN = 1e9
 """Open-loop gain of the ``ideal`` op-amp VCVS (dimensionless)."""
@@ -65,18 +80,10 @@ IDEAL_GAIN = 1e9
 R_LEAK = 1e12
 """Testbench DC leak from terminal ``a`` to ground, ohm (removed exactly from the result)."""
 
-FORMS = ("nic", "passive")
-OPAMP_MODELS = ("ideal", "single-pole")
-
-# Names that ngspice gives a meaning of its own: refused even though they are safe identifiers.
-RESERVED_NAMES = frozenset(
-    "control endc shell exec system source include inc lib end ends subckt param func option options save "
-    "write run quit exit set unset alter alterparam let define echo print plot wrdata load cd eval".split()
-)
+FORMS = ("nic", "passive", "tree")
+OPAMP_MODELS = ("ideal", "single-pole", "own")
 
 _SUFFIX = {-15: "f", -12: "p", -9: "n", -6: "u", -3: "m", 0: "", 3: "k", 6: "meg", 9: "g", 12: "t"}
-_SUFFIX_PARSE = {"f": -15, "p": -12, "n": -9, "u": -6, "m": -3, "k": 3, "meg": 6, "g": 9, "t": 12}
-_NUM_RE = re.compile(r"^\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)(meg|[fpnumkgt])?\s*$", re.IGNORECASE)
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -98,34 +105,6 @@ def format_value(x, name: str = "value") -> str:
     mant = d.scaleb(-exp3).normalize()
     text = format(mant, "f")
     return text + _SUFFIX[exp3]
-
-
-def parse_value(text: str, name: str = "value") -> float:
-    """Parse a number in SI or SPICE notation (``'90.86n'``, ``'1meg'``, ``'2.755e3'``) to a float.
-
-    Units after the suffix are not accepted (``'10kohm'`` is an error); ``m`` is milli, ``meg`` is 1e6.
-    """
-    if isinstance(text, int | float) and not isinstance(text, bool):
-        return v.finite(name, text)
-    if not isinstance(text, str):
-        raise TypeError(f"{name} must be a number or a string in SPICE notation; got {text!r}")
-    m = _NUM_RE.match(text)
-    if not m:
-        raise ValueError(f"{name} must be a number in SI or SPICE notation (e.g. 90.86n, 2.755k, 1meg, 1e-9); "
-                         f"got {text!r}")
-    d = Decimal(m.group(1))
-    if m.group(2):
-        d = d.scaleb(_SUFFIX_PARSE[m.group(2).lower()])
-    return v.finite(name, float(d))
-
-
-def check_identifier(name, what: str = "name") -> str:
-    """A safe identifier (see :func:`~shuntcircuit.circuits.oneport.check_name`) that is no ngspice keyword."""
-    check_name(name, what)
-    if name.lower() in RESERVED_NAMES:
-        raise ValueError(f"{what} {name!r} is an ngspice keyword; choose another name "
-                         f"(reserved: {', '.join(sorted(RESERVED_NAMES))})")
-    return name
 
 
 def check_comment(text, what: str = "comment") -> str:
@@ -237,6 +216,12 @@ def realised(op: OnePort, R1=10e3, R2=10e3, A0=None, GBW=None) -> OnePort:
 def _opamp_params(model, nic, A0, GBW, rails, ilim, rout, ideal_gain):
     if model == "ideal":
         return ("ideal", ideal_gain)
+    if model == "own":
+        if nic.A0 is None:
+            return ("ideal", ideal_gain)
+        if nic.GBW is None:
+            return ("flat", nic.A0)
+        return ("single-pole", nic.A0, nic.GBW, rails, ilim, rout)
     a0 = A0 if A0 is not None else nic.A0
     gbw = GBW if GBW is not None else nic.GBW
     if a0 is None or gbw is None:
@@ -251,6 +236,12 @@ def opamp_subckt(sub: str, params: tuple) -> list[str]:
     if params[0] == "ideal":
         gain = params[1]
         return [f"* ideal op-amp: VCVS, gain {fv(gain)}",
+                f".subckt {sub} inp inn out ref",
+                f"E1 out ref inp inn {fv(gain)}",
+                f".ends {sub}"]
+    if params[0] == "flat":
+        gain = params[1]
+        return [f"* flat-gain op-amp: VCVS, gain A0 = {fv(gain)}",
                 f".subckt {sub} inp inn out ref",
                 f"E1 out ref inp inn {fv(gain)}",
                 f".ends {sub}"]
@@ -278,6 +269,101 @@ def opamp_subckt(sub: str, params: tuple) -> list[str]:
         lines.append(f"B2 ref out I = {ilim!r}*tanh(V(z,out)/{rout * ilim!r})")
     lines.append(f".ends {sub}")
     return lines
+
+
+# ---------------------------------------------------------------------------------------------------------
+# the one walk of a one-port tree into circuit parts (node map of NICs and GICs)
+@dataclass(frozen=True)
+class CircuitPart:
+    """One record of :func:`circuit_parts`.
+
+    Attributes
+    ----------
+    kind : str
+        ``"R"``, ``"L"``, ``"C"`` (an element), ``"OPAMP"`` (an op-amp, its model is the ``owner``'s ``A0``,
+        ``GBW``), or ``"NIC"`` / ``"GIC"`` (the start of an active block: no element, its internal nodes).
+    owner : OnePort
+        The :class:`~shuntcircuit.circuits.oneport.Element` itself, or the NIC/GIC the part belongs to.
+    role : str
+        ``""`` for an element; in a NIC ``"begin"``, ``"opamp"``, ``"R1"``, ``"R2"``; in a GIC ``"begin"``,
+        ``"R1"``, ``"R2"``, ``"R3"``, ``"C4"``, ``"R5"``, ``"opampA"``, ``"opampB"`` (chain of
+        :mod:`shuntcircuit.circuits.gic`).
+    nodes : tuple
+        Element: ``(n1, n2)``; op-amp: ``(in+, in-, out, ref)``, the output voltage referenced to ``ref``;
+        NIC start: ``(p, n, m, o)`` (port, reference, divider tap, op-amp output); GIC start:
+        ``(a, b, n2, n3, n4, n5)``.
+    value : float
+        Element value in ohm, H or F (0 for op-amps and block starts).
+    """
+
+    kind: str
+    owner: OnePort
+    role: str
+    nodes: tuple
+    value: float = 0.0
+
+
+def circuit_parts(tree: OnePort, a, b, node: Callable) -> Iterator[CircuitPart]:
+    """Walk a one-port tree between nodes ``a`` and ``b``: its elements and op-amps, in netlist order.
+
+    Series chains run from ``a`` to ``b`` in the order of their parts. A NIC (circuits/nic.py) gets the
+    nodes ``m`` (divider tap) and ``o`` (op-amp output): op-amp ``(p, m)`` ("scs") or ``(m, p)`` ("ocs")
+    as (+, -) inputs, output ``o`` referenced to ``n``; ``R1`` m-n, ``R2`` o-m, ``Zn`` from ``o`` to
+    ``p``. A GIC (circuits/gic.py) gets ``n2 .. n5``: ``a -R- n2 -R- n3 -R- n4 -C- n5 -R- b``, op-amp A
+    (+ n5, - n3, out n2), op-amp B (+ a, - n3, out n4), both referenced to ``b``.
+
+    Parameters
+    ----------
+    tree : OnePort
+        Element, Series, Parallel, NIC or GIC tree (values as they are, negative included).
+    a, b : hashable
+        The terminal nodes.
+    node : callable
+        ``node(label)`` returns a new node; ``label`` is the writer's name for it (``"<U>_m"``, ``"<U>_o"``,
+        ``"<G>_2"`` ...) or None for a series junction. Node labels are only hints: a caller may number
+        nodes instead.
+
+    Yields
+    ------
+    CircuitPart
+        In the order the netlist writer prints them.
+
+    Raises
+    ------
+    TypeError
+        For a node type that is none of the five.
+    """
+    if isinstance(tree, Element):
+        yield CircuitPart(tree.kind, tree, "", (a, b), tree.value)
+    elif isinstance(tree, Series):
+        nodes = [a] + [node(None) for _ in tree.parts[:-1]] + [b]
+        for part, n1, n2 in zip(tree.parts, nodes[:-1], nodes[1:], strict=True):
+            yield from circuit_parts(part, n1, n2, node)
+    elif isinstance(tree, Parallel):
+        for part in tree.parts:
+            yield from circuit_parts(part, a, b, node)
+    elif isinstance(tree, NIC):
+        u = tree.name
+        m, o = node(f"{u}_m"), node(f"{u}_o")
+        yield CircuitPart("NIC", tree, "begin", (a, b, m, o))
+        ins = (m, a) if getattr(tree, "orientation", "scs") == "ocs" else (a, m)
+        yield CircuitPart("OPAMP", tree, "opamp", (*ins, o, b))
+        yield CircuitPart("R", tree, "R1", (m, b), tree.R1)
+        yield CircuitPart("R", tree, "R2", (o, m), tree.R2)
+        yield from circuit_parts(tree.Zn, o, a, node)
+    elif isinstance(tree, GIC):
+        g = tree.name
+        n2, n3, n4, n5 = (node(f"{g}_{k}") for k in (2, 3, 4, 5))
+        yield CircuitPart("GIC", tree, "begin", (a, b, n2, n3, n4, n5))
+        for role, p_, q_ in (("R1", a, n2), ("R2", n2, n3), ("R3", n3, n4)):
+            yield CircuitPart("R", tree, role, (p_, q_), tree.R)
+        yield CircuitPart("C", tree, "C4", (n4, n5), tree.C)
+        yield CircuitPart("R", tree, "R5", (n5, b), tree.R)
+        yield CircuitPart("OPAMP", tree, "opampA", (n5, n3, n2, b))
+        yield CircuitPart("OPAMP", tree, "opampB", (a, n3, n4, b))
+    else:
+        raise TypeError(f"cannot netlist a {type(tree).__name__}; expected Element, Series, Parallel, NIC "
+                        f"or GIC")
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -310,51 +396,45 @@ class _Emitter:
         self.nodes.add(label.lower())
         return label
 
-    def emit(self, node, a, b, opamps):
+    def emit(self, tree, a, b, opamps):
+        for part in circuit_parts(tree, a, b, self.node):
+            self.lines.extend(self.card(part, opamps))
+
+    def card(self, part: CircuitPart, opamps) -> list[str]:
+        node = part.owner
         if isinstance(node, Element):
             nm = node.name
             inst = nm if nm[0].upper() == node.kind else f"{node.kind}{nm}"
             self.inst(inst, f"element {nm!r}")
-            self.lines.append(f"{inst} {a} {b} {format_value(node.value, nm)}")
-        elif isinstance(node, Series):
-            nodes = [a] + [self.node() for _ in node.parts[:-1]] + [b]
-            for part, n1, n2 in zip(node.parts, nodes[:-1], nodes[1:], strict=True):
-                self.emit(part, n1, n2, opamps)
-        elif isinstance(node, Parallel):
-            for part in node.parts:
-                self.emit(part, a, b, opamps)
-        elif isinstance(node, NIC):
+            return [f"{inst} {part.nodes[0]} {part.nodes[1]} {format_value(node.value, nm)}"]
+        if isinstance(node, NIC):
             u = node.name
-            m, o = self.node(f"{u}_m"), self.node(f"{u}_o")
-            self.lines.append(f"* NIC {u}: Z({a},{b}) = -Z({o},{a}) R1/R2, R1 = {format_value(node.R1)} ohm, "
-                              f"R2 = {format_value(node.R2)} ohm")
-            sub = opamps[u]
-            pins = f"{a} {m}"  # op-amp inp inn
-            if getattr(node, "orientation", "scs") == "ocs":
-                self.lines.append(f"* NIC {u} orientation ocs (open-circuit stable): port {a} at the op-amp - input, "
-                                  f"divider tap {m} at the + input")
-                pins = f"{m} {a}"
-            self.lines.append(f"{self.inst('X' + u, f'NIC {u!r}')} {pins} {o} {b} {sub}")
-            self.lines.append(f"{self.inst('R1_' + u, f'NIC {u!r} R1')} {m} {b} {format_value(node.R1, 'R1')}")
-            self.lines.append(f"{self.inst('R2_' + u, f'NIC {u!r} R2')} {o} {m} {format_value(node.R2, 'R2')}")
-            self.emit(node.Zn, o, a, opamps)
-        elif isinstance(node, GIC):
-            # Antoniou GIC, node numbering of shuntcircuit.circuits.gic: a=1 -R- 2 -R- 3 -R- 4 -C- 5 -R- b
-            g, sub = node.name, opamps[node.name]
-            n2, n3, n4, n5 = (self.node(f"{g}_{k}") for k in (2, 3, 4, 5))
-            fr, fc = format_value(node.R, "R"), format_value(node.C, "C")
-            self.lines.append(f"* GIC {g}: Z({a},{b}) = s L, L = {format_value(node.L)} H, R = {fr} ohm, "
-                              f"C = L/R^2 = {fc} F; op-amp outputs referenced to {b}")
-            self.lines.append(f"{self.inst(f'R1_{g}', f'GIC {g!r}')} {a} {n2} {fr}")
-            self.lines.append(f"{self.inst(f'R2_{g}', f'GIC {g!r}')} {n2} {n3} {fr}")
-            self.lines.append(f"{self.inst(f'R3_{g}', f'GIC {g!r}')} {n3} {n4} {fr}")
-            self.lines.append(f"{self.inst(f'C4_{g}', f'GIC {g!r}')} {n4} {n5} {fc}")
-            self.lines.append(f"{self.inst(f'R5_{g}', f'GIC {g!r}')} {n5} {b} {fr}")
-            self.lines.append(f"{self.inst(f'X{g}A', f'GIC {g!r} op-amp A')} {n5} {n3} {n2} {b} {sub}")
-            self.lines.append(f"{self.inst(f'X{g}B', f'GIC {g!r} op-amp B')} {a} {n3} {n4} {b} {sub}")
-        else:
-            raise TypeError(f"cannot netlist a {type(node).__name__}; expected Element, Series, Parallel, NIC "
-                            f"or GIC")
+            if part.role == "begin":
+                a, b, m, o = part.nodes
+                out = [f"* NIC {u}: Z({a},{b}) = -Z({o},{a}) R1/R2, R1 = {format_value(node.R1)} ohm, "
+                       f"R2 = {format_value(node.R2)} ohm"]
+                if getattr(node, "orientation", "scs") == "ocs":
+                    out.append(f"* NIC {u} orientation ocs (open-circuit stable): port {a} at the op-amp - input, "
+                               f"divider tap {m} at the + input")
+                return out
+            if part.role == "opamp":
+                inp, inn, o, b = part.nodes
+                return [f"{self.inst('X' + u, f'NIC {u!r}')} {inp} {inn} {o} {b} {opamps[u]}"]
+            n1, n2 = part.nodes
+            return [f"{self.inst(f'{part.role}_{u}', f'NIC {u!r} {part.role}')} {n1} {n2} "
+                    f"{format_value(part.value, part.role)}"]
+        # GIC: Antoniou chain, node numbering of shuntcircuit.circuits.gic
+        g = node.name
+        if part.role == "begin":
+            b = part.nodes[1]
+            return [f"* GIC {g}: Z({part.nodes[0]},{b}) = s L, L = {format_value(node.L)} H, "
+                    f"R = {format_value(node.R, 'R')} ohm, C = L/R^2 = {format_value(node.C, 'C')} F; "
+                    f"op-amp outputs referenced to {b}"]
+        if part.kind == "OPAMP":
+            side = part.role[-1]
+            return [f"{self.inst(f'X{g}{side}', f'GIC {g!r} op-amp {side}')} {' '.join(part.nodes)} {opamps[g]}"]
+        n1, n2 = part.nodes
+        return [f"{self.inst(f'{part.role}_{g}', f'GIC {g!r}')} {n1} {n2} {format_value(part.value, part.role[0])}"]
 
 
 def netlist_text(oneport: OnePort, name: str, form: str = "nic", opamp: str = "ideal", *,
@@ -366,14 +446,16 @@ def netlist_text(oneport: OnePort, name: str, form: str = "nic", opamp: str = "i
     Parameters
     ----------
     oneport : OnePort
-        The circuit (R, L, C, Series, Parallel, NIC); values SI (ohm, H, F).
+        The circuit (R, L, C, Series, Parallel, NIC, GIC); values SI (ohm, H, F).
     name : str
         Safe identifier; the subcircuit is ``SHUNT_<name>``.
-    form : {'nic', 'passive'}
-        ``nic``: positive elements and op-amps only; ``passive``: negative elements written directly.
-    opamp : {'ideal', 'single-pole'}
-        Op-amp model of every NIC/GIC in the ``nic`` form (see the module docstring); it decides, so
-        ``'ideal'`` ignores any A0/GBW set on the NICs. ``passive`` accepts only ``'ideal'`` (no op-amps).
+    form : {'nic', 'passive', 'tree'}
+        ``nic``: positive elements and op-amps only; ``passive``: negative elements written directly, NICs
+        and GICs replaced by their ideal equivalents; ``tree``: the tree as given (module docstring).
+    opamp : {'ideal', 'single-pole', 'own'}
+        Op-amp model of every NIC/GIC in the ``nic`` and ``tree`` forms (see the module docstring); it
+        decides, so ``'ideal'`` ignores any A0/GBW set on the NICs and ``'own'`` uses each one's.
+        ``passive`` accepts only ``'ideal'`` (no op-amps).
     R1, R2 : float
         NIC gain resistors (ohm, > 0) used when negative groups must be realised.
     A0, GBW : float, optional
@@ -437,9 +519,11 @@ def netlist_text(oneport: OnePort, name: str, form: str = "nic", opamp: str = "i
         if opamp != "ideal":
             raise ValueError(f"form='passive' has no op-amps; opamp must be 'ideal'; got {opamp!r}")
         tree = passive_equivalent(source)
+    elif form == "tree":
+        tree = source
     else:
-        tree = realised(source, R1=R1, R2=R2,
-                        A0=A0 if opamp == "single-pole" else None, GBW=GBW if opamp == "single-pole" else None)
+        own_model = opamp in ("single-pole", "own")
+        tree = realised(source, R1=R1, R2=R2, A0=A0 if own_model else None, GBW=GBW if own_model else None)
         tree = tree.named()
     actives = _actives(tree)
     seen = set()
@@ -463,7 +547,7 @@ def netlist_text(oneport: OnePort, name: str, form: str = "nic", opamp: str = "i
     em.emit(tree, "a", "b", opamps)
 
     hdr = [f"* {sub}: two-terminal shunt subcircuit (terminals a, b) for ngspice",
-           f"* generated by shuntcircuit {__version__} (shuntcircuit.netlist.netlist_text); do not edit by hand",
+           f"* generated by shuntcircuit {__version__} (shuntcircuit.spice.writer.netlist_text); do not edit by hand",
            ]
     if generator:
         hdr.append(f"* command: {generator}")
@@ -475,6 +559,13 @@ def netlist_text(oneport: OnePort, name: str, form: str = "nic", opamp: str = "i
                    + ", ".join(f"{e.name} = {format_value(e.value)}" for e in _unique(source.elements())))
     if form == "passive":
         hdr.append("* form: passive (negative R/L/C written directly; for comparison, not buildable)")
+    elif form == "tree":
+        hdr.append("* form: tree (the circuit as given: R/L/C with their values, negative ones included, and "
+                   "op-amp circuits; for simulation, not necessarily buildable)")
+        if actives:
+            hdr.append(f"* op-amp model: {opamp}"
+                       + (f" (VCVS gain {format_value(ideal_gain)})" if opamp == "ideal" else "")
+                       + (" (each NIC/GIC's own A0, GBW)" if opamp == "own" else ""))
     else:
         n_nic = sum(isinstance(x, NIC) for x in actives)
         n_gic = len(actives) - n_nic
@@ -483,7 +574,8 @@ def netlist_text(oneport: OnePort, name: str, form: str = "nic", opamp: str = "i
         hdr.append("* form: nic (positive R, L, C" + (" and op-amps: " + "; ".join(what) if what else "") + ")")
         if actives:
             hdr.append(f"* op-amp model: {opamp}"
-                       + (f" (VCVS gain {format_value(ideal_gain)})" if opamp == "ideal" else ""))
+                       + (f" (VCVS gain {format_value(ideal_gain)})" if opamp == "ideal" else "")
+                       + (" (each NIC/GIC's own A0, GBW)" if opamp == "own" else ""))
     hdr.append("* series chains run from terminal a to terminal b; NIC op-amp outputs are referenced to their "
                "n terminal")
     ocs = [x.name for x in actives if isinstance(x, NIC) and getattr(x, "orientation", "scs") == "ocs"]
@@ -491,7 +583,7 @@ def netlist_text(oneport: OnePort, name: str, form: str = "nic", opamp: str = "i
         hdr.append("* NIC orientation: scs = port at the op-amp + input (short-circuit stable, Fig. 12); ocs = port at "
                    "the - input, R2/R1 divider on the + input (open-circuit stable); ocs: " + ", ".join(ocs))
     hdr.append(f"* usage: .include this file, then  X1 <node_a> <node_b> {sub}")
-    if actives and opamp == "ideal":
+    if any(params[0] == "ideal" for params in models):
         hdr.append("* accuracy: add '.options pivrel=1' to the deck (default pivoting loses ~1e3*gain*eps in AC)")
     body = []
     for params, osub in models.items():
@@ -536,7 +628,7 @@ def write_netlist(oneport: OnePort, path, name: str, form: str = "nic", opamp: s
 
 
 # ---------------------------------------------------------------------------------------------------------
-# testbench and screening of netlists read from disk
+# testbench
 def _check_path_for_deck(path) -> str:
     p = str(Path(path).resolve())
     if any(ch in p for ch in '"\n\r\t') or not p.isprintable():
@@ -569,70 +661,45 @@ def ac_testbench(netlist_path, subckt: str, r_leak: float = R_LEAK, title: str |
     ]) + "\n"
 
 
-_BAD_CHAR = re.compile(r"[^\t\n\r\x20-\x7e]")
-_ALLOWED_DOT = {".subckt", ".ends", ".param", ".model", ".func", ".global", ".ic", ".nodeset"}
+def regenerated_subckt(cards, name: str = "DUT") -> str:
+    """Sanitised SPICE text ``.subckt SHUNT_<name> a b`` of a flat network read back by the reader.
 
+    ``cards`` are :class:`shuntcircuit.spice.reader.Card` records of :func:`~shuntcircuit.spice.reader.flatten`
+    (R, L, C, V, I, E, G; B sources already linearised to E/G). Instance and node names are ours and the
+    numbers are written with ``repr``: no text of the user's file passes through. V sources become 0 V
+    shorts, I sources (opens for small signals) are left out.
 
-def check_netlist_text(text: str, source: str = "netlist") -> dict[str, list[str]]:
-    """Refuse a netlist that would make ngspice execute commands; return its subcircuits ``{name: pins}``.
+    Parameters
+    ----------
+    cards : sequence of Card
+        The flat network between the nodes ``a`` and ``b``; values in ohm, H, F, V/V (E) or S (G).
+    name : str
+        Safe identifier; the subcircuit is ``SHUNT_<name>``.
 
-    Accepted: comments, element cards, continuation lines and the dot cards ``.subckt .ends .param .model
-    .func .global .ic .nodeset``. Refused, with the line number: ``.control``/``.endc`` and every other dot
-    card (``.include``, ``.lib``, ``.exec``, ``.end``, analyses ...), a ``*ng_script`` first line, non-ASCII
-    or control characters. Names are lower-cased (ngspice is case-insensitive).
+    Returns
+    -------
+    str
+        The subcircuit text, lines ending with ``\\n``.
     """
-    if not isinstance(text, str):
-        raise TypeError(f"{source}: expected text; got {type(text).__name__}")
-    subs: dict[str, list[str]] = {}
-    lines = text.splitlines()
-    if lines and lines[0].strip().lower().startswith("*ng_script"):
-        raise ValueError(f"{source}: line 1 '*ng_script' makes ngspice run the file as a control script; refused")
-    bad = _BAD_CHAR.search(text)
-    if bad:
-        i = text.count("\n", 0, bad.start()) + 1
-        raise ValueError(f"{source}: line {i} has a non-printable or non-ASCII character; refused: "
-                         f"{lines[i - 1] if i <= len(lines) else text[bad.start():][:40]!r}")
-    for i, raw in enumerate(lines, 1):
-        line = raw.strip()
-        if not line or line[0] in "*;$+":
-            continue
-        low = line.lower()
-        if low[0] == ".":
-            card = low.split()[0]
-            if card not in _ALLOWED_DOT:
-                raise ValueError(f"{source}: line {i}: the card {card!r} is not allowed in a shunt netlist "
-                                 f"(only {', '.join(sorted(_ALLOWED_DOT))}; .control blocks, includes and "
-                                 f"analyses would be executed by ngspice); refused: {raw!r}")
-            if card == ".subckt":
-                toks = low.split()
-                if len(toks) < 2:
-                    raise ValueError(f"{source}: line {i}: .subckt without a name: {raw!r}")
-                pins = []
-                for t in toks[2:]:
-                    if t.startswith("params:") or "=" in t:
-                        break
-                    pins.append(t)
-                subs[toks[1]] = pins
-    return subs
+    check_identifier(name, "subcircuit name")
+    nodes = {"a": "a", "b": "b"}
 
+    def nd(n):
+        if n not in nodes:
+            nodes[n] = f"n{len(nodes) - 1}"
+        return nodes[n]
 
-def read_netlist_checked(path, subckt: str | None = None, npins: int | None = 2) -> dict[str, list[str]]:
-    """Read ``path``, screen it with :func:`check_netlist_text` and check ``subckt`` exists with ``npins`` pins."""
-    p = Path(path)
-    if not p.is_file():
-        raise FileNotFoundError(f"netlist file not found: {str(p)!r}")
-    try:
-        text = p.read_text(encoding="ascii")
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"{p}: netlist must be ASCII text ({exc})") from None
-    subs = check_netlist_text(text, source=str(p))
-    if subckt is not None:
-        check_identifier(subckt, "subckt")
-        if subckt.lower() not in subs:
-            raise ValueError(f"{p}: no subcircuit {subckt!r}; it defines: {', '.join(subs) or 'none'}")
-        if npins is not None and len(subs[subckt.lower()]) != npins:
-            raise ValueError(f"{p}: subcircuit {subckt!r} has pins {subs[subckt.lower()]}, expected {npins}")
-    return subs
+    lines = [f".subckt SHUNT_{name} a b"]
+    for i, c in enumerate(cards, start=1):
+        if c.kind in "RLC":
+            lines.append(f"{c.kind}{i} {nd(c.nodes[0])} {nd(c.nodes[1])} {float(c.value)!r}")
+        elif c.kind == "V":
+            lines.append(f"V{i} {nd(c.nodes[0])} {nd(c.nodes[1])} 0")
+        elif c.kind in "EG":
+            lines.append(f"{c.kind}{i} {nd(c.nodes[0])} {nd(c.nodes[1])} {nd(c.extra[0])} {nd(c.extra[1])} "
+                         f"{float(c.value)!r}")
+    lines.append(f".ends SHUNT_{name}")
+    return "\n".join(lines) + "\n"
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -654,7 +721,6 @@ def write_table1(outdir, generator: str = TABLE1_COMMAND) -> list[Path]:
     return out
 
 
-__all__ = ["IDEAL_GAIN", "R_LEAK", "PAPER_TABLE1", "format_value", "parse_value", "check_identifier",
-           "check_comment", "netlist_text", "write_netlist", "write_text_atomic", "ac_testbench",
-           "check_netlist_text", "read_netlist_checked", "passive_equivalent", "realised", "structure",
-           "opamp_subckt", "write_table1"]
+__all__ = ["IDEAL_GAIN", "R_LEAK", "PAPER_TABLE1", "FORMS", "OPAMP_MODELS", "format_value", "check_comment",
+           "netlist_text", "write_netlist", "write_text_atomic", "ac_testbench", "passive_equivalent", "realised",
+           "structure", "opamp_subckt", "write_table1", "circuit_parts", "CircuitPart", "regenerated_subckt"]

@@ -1,11 +1,12 @@
 """Stage 5, stability: is the shunted patch (or the plate with N shunted patches) stable, and over which drift?
 
 * :mod:`.loop` -- the blocked loop (patch capacitance + shunt): rational and MNA poles, the single-mode
-  patch, the NIC orientation choice;
+  patch (physics only, no verdicts);
 * :mod:`.coupled` -- the modal plate with N shunted patches: state space, closed-loop poles, frequency
   response (energies, powers);
 * :mod:`.nyquist` -- the argument principle on one patch and the exact capacitance-drift range;
 * :mod:`.nyquist_matrix` -- the same for N patches on the modal plate (determinant of the admittance
   matrix);
-* :mod:`.assess` -- verdicts: combines the evidence (Python poles, ngspice ``.pz`` and transients).
+* :mod:`.assess` -- verdicts: combines the evidence (Python poles, ngspice ``.pz`` and transients, the
+  coupled plate), netlists read back, and the NIC orientation choice judged by those verdicts.
 """

@@ -1,9 +1,11 @@
-"""Modal plate + N shunted piezoelectric patches: state space, closed-loop poles, energies and E0/Ec.
+"""Modal plate + N shunted piezoelectric patches: state space, closed-loop poles, frequency response.
 
-The virtual experiment that replaces the paper's COMSOL model (Fig. 15). Derivation, sign conventions and
-assumptions in ``docs/coupled.md``. SI units (m, kg, s, F, V, A, N); time convention ``exp(j omega t)``.
+Derivation, sign conventions and assumptions in ``docs/coupled.md``. SI units (m, kg, s, F, V, A, N); time
+convention ``exp(j omega t)``. The modal basis (plate modes and residual modes) is
+:mod:`shuntcircuit.mechanics.modal_basis`, the patch parameters :func:`shuntcircuit.transducer.piezo.patch_parameters`;
+the virtual experiment built on :func:`responses_on_basis` is :mod:`shuntcircuit.experiment`.
 
-Model (simply supported Kirchhoff plate, patch mass and stiffness neglected as in the paper's Eq. 18)::
+Model (simply supported Kirchhoff plate, patch mass neglected as in the paper's Eq. 18)::
 
     M (q_i'' + 2 zeta_i Omega_i q_i' + Omega_i^2 q_i) = -sum_k gamma_k psi_ik V_k + F_i        (plate modes)
     I_k = Cp_k V_k' - gamma_k sum_i psi_ik q_i'                                            (patch k)
@@ -13,10 +15,8 @@ Model (simply supported Kirchhoff plate, patch mass and stiffness neglected as i
 the paper's Eq. 35 up to its overall sign), ``gamma_k`` the edge line-moment density per volt (N/V),
 ``Cp_k`` the blocked capacitance (F) and ``I_k`` the current into the patch's positive terminal. The same
 sign of ``gamma psi`` in the force and in the charge is what makes the transducer conservative (energy
-argument in the docs); the brief's draft had opposite signs, which creates energy and turns the open-circuit
-stiffening into a softening. Modes above the cut-off enter through N *residual modes* that reproduce their
-exact static compliance (``sum_all psi psi^T / K = diag(A_p) / D``, Parseval) and their second moment, so the
-model has the right low-frequency (bonded) capacitance and the blocked capacitance at high frequency.
+argument in the docs); opposite signs would create energy and turn the open-circuit stiffening into a
+softening. The patch stiffness ``K_k`` (N/m) acts on the edge rotations ``Theta_k = psi_k^T q``.
 
 Damping: hysteretic ``K (1 + j eta)`` in the frequency domain; in the time domain (state space) the
 equivalent viscous modal damping ``zeta = eta / 2`` (same loss at each resonance).
@@ -31,16 +31,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from shuntcircuit import _validation as v
-from shuntcircuit.mechanics.mobility.infinite import line_moment_mobility_infinite
-from shuntcircuit.transducer.piezo import Electromechanics
-from shuntcircuit.mechanics.plate import PatchGeometry, Plate, footprint
-from shuntcircuit.transducer.target import energy_ratio
+from shuntcircuit.mechanics.modal_basis import ModalBasis, modal_basis, mode_indices, patch_geometries
+from shuntcircuit.mechanics.plate import Plate
+from shuntcircuit.stability.nyquist import shunt_polynomials
+from shuntcircuit.transducer.piezo import patch_parameters
 
 __all__ = [
-    "ModalBasis",
-    "modal_basis",
-    "patch_parameters",
+    "CUTOFF_FACTOR",
     "shunt_admittance",
+    "shunt_admittances",
     "CoupledStateSpace",
     "coupled_state_space",
     "coupled_poles",
@@ -48,211 +47,11 @@ __all__ = [
     "ShuntRealisation",
     "FrequencyResponse",
     "frequency_response",
-    "source_admittance",
-    "optimal_admittance",
-    "randomised_plates",
-    "ExperimentResult",
-    "energy_ratio_experiment",
-    "energy_ratio_eq6",
-    "modal_density_simply_supported",
+    "responses_on_basis",
 ]
 
-#: tail modes up to TAIL_FACTOR x the cut-off enter the second moment of the residual
-TAIL_FACTOR = 10.0
 #: default cut-off of the frequency-domain model: modes up to CUTOFF_FACTOR x max(f)
 CUTOFF_FACTOR = 2.0
-
-
-# ------------------------------------------------------------------------------------------- modes
-
-
-def _mode_indices(plate: Plate, f_cut: float) -> tuple[np.ndarray, np.ndarray]:
-    """All simply supported modes with natural frequency <= f_cut (Hz)."""
-    k2_cut = 2.0 * math.pi * f_cut / math.sqrt(plate.D / plate.mass_per_area)
-    m_max = int(math.floor(math.sqrt(k2_cut) * plate.Lx / math.pi))
-    if m_max < 1:
-        return np.zeros(0, dtype=int), np.zeros(0, dtype=int)
-    m = np.arange(1, m_max + 1)
-    n_max = np.floor(np.sqrt(np.maximum(k2_cut - (m * math.pi / plate.Lx) ** 2, 0.0)) * plate.Ly
-                     / math.pi).astype(int)
-    keep = n_max >= 1
-    m, n_max = m[keep], n_max[keep]
-    mm = np.repeat(m, n_max)
-    nn = np.arange(mm.size) - np.repeat(np.cumsum(n_max) - n_max, n_max) + 1
-    return mm, nn
-
-
-def _psi(plate: Plate, g: PatchGeometry, m, n) -> np.ndarray:
-    """``psi_mn = -k_mn^2 IntInt_patch phi_mn dA`` (closed form, dimensionless)."""
-    am = np.asarray(m, dtype=float) * math.pi / plate.Lx
-    bn = np.asarray(n, dtype=float) * math.pi / plate.Ly
-    ix = (np.cos(am * g.x1) - np.cos(am * g.x2)) / am
-    iy = (np.cos(bn * g.y1) - np.cos(bn * g.y2)) / bn
-    return -(am**2 + bn**2) * ix * iy
-
-
-@dataclass(frozen=True)
-class ModalBasis:
-    """Retained plate modes plus residual modes for N patches (built by :func:`modal_basis`).
-
-    Attributes
-    ----------
-    plate : Plate
-    m, n : ndarray of int
-        Indices of the ``n_plate`` retained (real) modes.
-    omega : ndarray
-        Natural frequencies (rad/s) of all ``n_plate + n_residual`` modes; real modes first.
-    psi : ndarray, shape (n_modes, N)
-        Coupling shape functions (dimensionless) of every mode to every patch.
-    mass : float
-        Modal mass ``rho h Lx Ly / 4`` (kg), the same for every mode (residual modes included).
-    n_plate, n_residual : int
-    f_cut : float
-        Cut-off (Hz) of the retained modes.
-    """
-
-    plate: Plate
-    m: np.ndarray
-    n: np.ndarray
-    omega: np.ndarray
-    psi: np.ndarray
-    mass: float
-    n_plate: int
-    n_residual: int
-    f_cut: float
-
-    @property
-    def n_modes(self) -> int:
-        return self.n_plate + self.n_residual
-
-    @property
-    def n_patches(self) -> int:
-        return self.psi.shape[1]
-
-    def static_compliance(self) -> np.ndarray:
-        """``sum_modes psi psi^T / K`` (N x N, m/N... per unit line-moment density): ``diag(A_p) / D`` when
-        the residual is included (exact static value)."""
-        K = self.mass * self.omega**2
-        return (self.psi / K[:, None]).T @ self.psi
-
-
-def modal_basis(plate: Plate, patches, f_cut: float, residual: bool = True) -> ModalBasis:
-    """Modes of the simply supported ``plate`` up to ``f_cut`` (Hz) and their coupling to ``patches``.
-
-    With ``residual`` (default) the discarded modes are represented by N residual modes (one per patch)
-    whose static compliance matrix equals the exact tail ``diag(A_p)/D - sum_retained psi psi^T / K`` and
-    whose second moment ``sum psi psi^T M / K^2`` matches that of the modes from ``f_cut`` to
-    ``TAIL_FACTOR * f_cut``. They are passive (ordinary modes) and are not driven by the external forces.
-    """
-    if not isinstance(plate, Plate):
-        raise TypeError(f"plate must be a Plate; got {type(plate).__name__}")
-    f_cut = v.positive("f_cut", f_cut, "Hz")
-    geoms = _geometries(plate, patches)
-    m, n = _mode_indices(plate, f_cut)
-    if m.size == 0:
-        raise ValueError(f"f_cut must be at least the first natural frequency "
-                         f"{float(plate.natural_frequencies(1, 1)):.6g} Hz; got f_cut={f_cut!r} Hz")
-    mass = plate.mass_per_area * plate.area / 4.0
-    lam = 4.0 * math.pi**2 * plate.natural_frequencies(m, n) ** 2
-    psi = np.stack([_psi(plate, g, m, n) for g in geoms], axis=1)
-    omega = np.sqrt(lam)
-    n_res = 0
-    if residual:
-        r0 = np.diag([g.area / plate.D for g in geoms]) - (psi / (mass * lam)[:, None]).T @ psi
-        mt, nt = _mode_indices(plate, TAIL_FACTOR * f_cut)
-        lam_t = 4.0 * math.pi**2 * plate.natural_frequencies(mt, nt) ** 2
-        tail = lam_t > lam.max() * (1 + 1e-12)
-        mt, nt, lam_t = mt[tail], nt[tail], lam_t[tail]
-        psi_t = np.stack([_psi(plate, g, mt, nt) for g in geoms], axis=1)
-        r1 = (psi_t / (mass * lam_t**2)[:, None]).T @ psi_t
-        psi_r, lam_r = _residual_modes(0.5 * (r0 + r0.T), 0.5 * (r1 + r1.T), mass, lam.max())
-        n_res = lam_r.size
-        psi = np.vstack([psi, psi_r])
-        omega = np.concatenate([omega, np.sqrt(lam_r)])
-    return ModalBasis(plate=plate, m=m, n=n, omega=omega, psi=psi, mass=mass, n_plate=m.size,
-                      n_residual=n_res, f_cut=f_cut)
-
-
-def _residual_modes(r0, r1, mass, lam_cut):
-    """Modes (shapes psi_r (n_r, N), eigenvalues lam_r) with ``psi_r^T K^-1 psi_r = r0`` and
-    ``psi_r^T M K^-2 psi_r = r1`` (K = M lam)."""
-    w, Q = np.linalg.eigh(r0)
-    keep = w > 1e-12 * max(float(w.max()), 0.0) if w.size and w.max() > 0 else np.zeros(w.size, bool)
-    if not np.any(keep):
-        return np.zeros((0, r0.shape[0])), np.zeros(0)
-    w, Q = w[keep], Q[:, keep]
-    Lh = Q * np.sqrt(w)  # r0 ~ Lh Lh^T (N x n_r)
-    Li = Q / np.sqrt(w)  # pseudo-inverse factor: Li^T Lh = I
-    T = Li.T @ r1 @ Li  # = B diag(1/lam_r) B^T with B orthogonal (n_r x n_r), times M
-    mu, B = np.linalg.eigh(0.5 * (T + T.T))
-    # mu = M / K = 1 / lam_r; a non-positive or too-large mu (rounding) is replaced by the cut-off value
-    mu = np.where((mu > 0) & (mu <= 1.0 / lam_cut), mu, 1.0 / lam_cut)
-    lam_r = 1.0 / mu
-    # psi_r^T K^-1 psi_r = Lh B B^T Lh^T = r0  ->  psi_r = sqrt(K) B^T Lh^T
-    psi_r = np.sqrt(mass * lam_r)[:, None] * (B.T @ Lh.T)
-    return psi_r, lam_r
-
-
-def _geometries(plate: Plate, patches) -> list[PatchGeometry]:
-    if isinstance(patches, PatchGeometry) or hasattr(patches, "geometry"):
-        patches = [patches]
-    if not isinstance(patches, Sequence) or len(patches) == 0:
-        raise ValueError("patches must be a non-empty sequence of PatchGeometry or piezo.Patch objects")
-    geoms = [footprint(p) for p in patches]
-    for i, g in enumerate(geoms):
-        g.check_inside(plate, f"patch {i}")
-        for j in range(i):
-            if g.overlaps(geoms[j]):
-                raise ValueError(f"patches {j} and {i} overlap; the model needs disjoint footprints")
-    return geoms
-
-
-# ---------------------------------------------------------------------------------------- patches
-
-
-def patch_parameters(plate: Plate, patches, Cp=None, gamma=None, stiffness=None,
-                     model: str = "spring") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Bending-blocked capacitances ``Cp`` (F), couplings ``gamma`` (N/V) and edge-rotation stiffnesses
-    ``K`` (N/m) of the patches, as arrays of length N.
-
-    Given values (a number or one per patch) win. Otherwise they come from ``piezo.Patch`` objects through
-    ``patch.electromechanics(plate, model)`` (``model`` "spring" -- the toolkit's default, patch stiffness
-    and host membrane compliance kept --, "paper" -- stiffness neglected as in the paper's Eq. 18, K = 0 --
-    or "pin-force"). A bare footprint needs ``Cp`` and ``gamma``; its ``K`` defaults to 0.
-    """
-    if isinstance(patches, PatchGeometry) or hasattr(patches, "geometry"):
-        patches = [patches]
-    n = len(patches)
-    ems = []
-    for p in patches:
-        em = None
-        if hasattr(p, "electromechanics") and (Cp is None or gamma is None or stiffness is None):
-            em = p.electromechanics(plate, model=model)
-        ems.append(em)
-
-    def get(name, given, attr, unit, allow_zero=False):
-        if given is None:
-            vals = []
-            for i, em in enumerate(ems):
-                if em is None:
-                    if allow_zero:
-                        vals.append(0.0)
-                        continue
-                    raise ValueError(f"{name} must be given (patch {i} is a {type(patches[i]).__name__} "
-                                     "without piezo data)")
-                vals.append(getattr(em, attr))
-            given = vals
-        arr = np.atleast_1d(np.asarray(given, dtype=float)).ravel()
-        if arr.size == 1:
-            arr = np.full(n, float(arr[0]))
-        if arr.size != n:
-            raise ValueError(f"{name} must be one number or one per patch ({n}); got {arr.size} values")
-        for x in arr:
-            (v.nonnegative if allow_zero else v.positive)(name, x, unit)
-        return arr
-
-    return (get("Cp", Cp, "capacitance_blocked", "F"), get("gamma", gamma, "gamma", "N/V"),
-            get("stiffness", stiffness, "stiffness", "N/m", allow_zero=True))
 
 
 # ----------------------------------------------------------------------------------------- shunts
@@ -295,31 +94,40 @@ def shunt_admittance(shunt, f) -> np.ndarray:
     return arr
 
 
+def shunt_admittances(shunts, f, n_patches: int) -> np.ndarray:
+    """Admittances (S) of the shunts of ``n_patches`` patches at the frequencies ``f``.
+
+    Parameters
+    ----------
+    shunts : one shunt or a sequence of one per patch
+        Each as :func:`shunt_admittance` (``None``/``"open"``, a OnePort, ``(num, den)``, a callable or
+        values on ``f``); one shunt is used on every patch.
+    f : array_like
+        Frequencies, Hz (1-D).
+    n_patches : int
+
+    Returns
+    -------
+    ndarray of complex, shape (f.size, n_patches)
+
+    Raises
+    ------
+    ValueError
+        A count other than one or ``n_patches``, or a shunt :func:`shunt_admittance` refuses.
+    """
+    return np.stack([shunt_admittance(s, f) for s in _shunt_list(shunts, n_patches)], axis=1)
+
+
 def _admittance_polys(shunt) -> tuple[np.ndarray, np.ndarray]:
+    """``Y_sh = num/den`` of one shunt (``None``/``"open"``: ``0/1``), by
+    :func:`shuntcircuit.stability.nyquist.shunt_polynomials`."""
     if _is_open(shunt):
         return np.zeros(1), np.ones(1)
-    if isinstance(shunt, tuple) and len(shunt) == 2:
-        num, den = (np.atleast_1d(np.asarray(p, dtype=float)) for p in shunt)
-    elif hasattr(shunt, "admittance_polynomials"):
-        num, den = shunt.admittance_polynomials()
-    elif hasattr(shunt, "expr"):
-        import sympy
-
-        # fallback for one-ports without polynomials()
-        num_z, den_z = sympy.fraction(sympy.cancel(shunt.expr))
-        s = shunt.s
-        num = np.array([float(c) for c in sympy.Poly(den_z, s).all_coeffs()])
-        den = np.array([float(c) for c in sympy.Poly(num_z, s).all_coeffs()])
-    else:
+    try:
+        return shunt_polynomials(shunt)
+    except TypeError as exc:
         raise TypeError(f"a shunt for the state-space model must be a OnePort, (num, den) or 'open'; got "
-                        f"{type(shunt).__name__}")
-    num = np.trim_zeros(np.asarray(num, float), "f")
-    den = np.trim_zeros(np.asarray(den, float), "f")
-    if den.size == 0:
-        raise ValueError("shunt admittance denominator is identically zero")
-    if num.size == 0:
-        num = np.zeros(1)
-    return num, den
+                        f"{type(shunt).__name__}") from exc
 
 
 def _shunt_realisation(shunt, w0: float):
@@ -438,7 +246,7 @@ class LoopModel:
     def __init__(self, plate: Plate, patches, Cp=None, gamma=None, *, stiffness=None, model: str = "spring",
                  f_cut: float | None = None, n_modes: int | None = None, residual: bool = True,
                  zeta: float | None = None, w0: float | None = None):
-        geoms = _geometries(plate, patches)
+        geoms = patch_geometries(plate, patches)
         self.Cp, self.gamma, self.stiffness = patch_parameters(plate, patches, Cp, gamma, stiffness, model)
         self.basis = basis = _basis_for(plate, geoms, f_cut, n_modes, residual)
         zeta = plate.eta / 2.0 if zeta is None else v.nonnegative("zeta", zeta)
@@ -555,9 +363,9 @@ def _basis_for(plate, geoms, f_cut, n_modes, residual):
             raise ValueError(f"n_modes must be >= 1; got {n_modes}")
         # lowest n_modes modes: raise the cut-off until enough, then keep the lowest
         fc = float(plate.natural_frequencies(1, 1)) * 1.0001
-        while _mode_indices(plate, fc)[0].size < n_modes:
+        while mode_indices(plate, fc)[0].size < n_modes:
             fc *= 1.3
-        m, n = _mode_indices(plate, fc)
+        m, n = mode_indices(plate, fc)
         fm = plate.natural_frequencies(m, n)
         fc = float(np.sort(fm)[n_modes - 1]) * (1 + 1e-12)
         return modal_basis(plate, geoms, fc, residual)
@@ -698,13 +506,12 @@ def frequency_response(plate: Plate, patches, shunts, f, Cp=None, gamma=None, *,
     f = v.frequency(f)
     shape = f.shape
     f = f.ravel()
-    geoms = _geometries(plate, patches)
+    geoms = patch_geometries(plate, patches)
     Cp, gamma, Kp = patch_parameters(plate, patches, Cp, gamma, stiffness, model)
     fc = v.positive("cutoff_factor", cutoff_factor) * float(f.max()) if f_cut is None else f_cut
     basis = modal_basis(plate, geoms, max(fc, float(plate.natural_frequencies(1, 1)) * 1.0001), residual)
-    shunts = _shunt_list(shunts, len(geoms))
-    Ysh = np.stack([shunt_admittance(s, f) for s in shunts], axis=1)
-    return _reshape(_response_on_basis(basis, f, Cp, gamma, Kp, [Ysh], damping, chunk)[0], shape)
+    Ysh = shunt_admittances(shunts, f, len(geoms))
+    return _reshape(responses_on_basis(basis, f, Cp, gamma, Kp, [Ysh], damping, chunk)[0], shape)
 
 
 def _reshape(r: FrequencyResponse, shape) -> FrequencyResponse:
@@ -715,8 +522,32 @@ def _reshape(r: FrequencyResponse, shape) -> FrequencyResponse:
                              damping=rs(r.damping), shunt=rs(r.shunt), voltage_power=rs(r.voltage_power))
 
 
-def _response_on_basis(basis, f, Cp, gamma, Kp, Ysh_list, damping="hysteretic", chunk=512):
-    """Responses for several shunt cases (list of (F, N) admittance arrays), chunked over frequency."""
+def responses_on_basis(basis: ModalBasis, f, Cp, gamma, Kp, Ysh_list, damping: str = "hysteretic",
+                       chunk: int = 512) -> list[FrequencyResponse]:
+    """Rain-on-the-roof responses of one modal basis for several shunt cases, chunked over frequency.
+
+    The per-frequency modal quantities are computed once per chunk and shared by every case (as in
+    :func:`frequency_response`, which is this for one case).
+
+    Parameters
+    ----------
+    basis : ModalBasis
+    f : ndarray
+        Frequencies, Hz (1-D).
+    Cp, gamma, Kp : ndarray, shape (N,)
+        Blocked capacitances (F), couplings (N/V) and edge-rotation stiffnesses (N/m), e.g. from
+        :func:`shuntcircuit.transducer.piezo.patch_parameters`.
+    Ysh_list : sequence of ndarray, shape (f.size, N)
+        Shunt admittances (S) of each case (:func:`shunt_admittances`).
+    damping : {"hysteretic", "viscous"}
+    chunk : int
+        Frequencies per chunk.
+
+    Returns
+    -------
+    list of FrequencyResponse
+        One per case, in order.
+    """
     parts: list[list[FrequencyResponse]] = [[] for _ in Ysh_list]
     for i0 in range(0, f.size, chunk):
         sl = slice(i0, i0 + chunk)
@@ -729,172 +560,3 @@ def _response_on_basis(basis, f, Cp, gamma, Kp, Ysh_list, damping="hysteretic", 
                                        for name in ("f", "kinetic", "potential", "input", "damping",
                                                     "shunt", "voltage_power"))))
     return out
-
-
-# ------------------------------------------------------------------ infinite-plate source, targets
-
-
-def source_admittance(plate: Plate, patch, f, Cp: float, gamma: float, stiffness: float = 0.0,
-                      Y_L=None) -> np.ndarray:
-    """Norton admittance (S) of a patch on the infinite plate, ``j omega Cp + gamma^2 Y_L,eff`` with
-    ``Y_L,eff = 1 / (1/Y_L + K / (j omega))`` (patch stiffness ``K`` on the edge rotation, N/m), for given
-    ``Cp`` (F), ``gamma`` (N/V) and ``K``: :meth:`shuntcircuit.piezo.Electromechanics.source_admittance` on
-    the mobility package's infinite-plate ``Y_L`` (m/(N s)) unless ``Y_L`` is given. For a ``piezo.Patch``
-    with its own data, :func:`shuntcircuit.target.source_admittance` is the same quantity."""
-    f = v.frequency(f)
-    if Y_L is None:
-        Y_L = line_moment_mobility_infinite(plate, footprint(patch), f)
-    return Electromechanics(Cp, gamma, stiffness).source_admittance(f, Y_L)
-
-
-def optimal_admittance(plate: Plate, patch, f, Cp: float, gamma: float, stiffness: float = 0.0,
-                       Y_L=None) -> np.ndarray:
-    """Ideal conjugate shunt admittance (S): ``conj(Y_s)``, :func:`source_admittance` on the infinite
-    plate (Eq. 22 written as an admittance). Non-causal: it is the patch admittance reflected to ``-s``; no
-    circuit realises it over all frequencies."""
-    return np.conj(source_admittance(plate, patch, f, Cp, gamma, stiffness, Y_L))
-
-
-# ------------------------------------------------------------------------------------ experiment
-
-
-def randomised_plates(plate: Plate, n_members: int = 20, seed=0, spread: float = 0.1) -> list[Plate]:
-    """Ensemble of plates: aspect ratio randomised at constant area (``Lx (1+e)``, ``Ly / (1+e)``,
-    ``e ~ U(-spread, spread)``), so each member keeps the nominal asymptotic modal density and MOF (the x-axis
-    of Eq. 6) while its natural frequencies move by many modal spacings. ``seed``: int or Generator."""
-    n_members = int(n_members)
-    if n_members < 1:
-        raise ValueError(f"n_members must be >= 1; got {n_members}")
-    spread = v.in_open_interval("spread", spread, 0.0, 0.5)
-    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    e = rng.uniform(-spread, spread, n_members)
-    import dataclasses
-
-    return [dataclasses.replace(plate, Lx=plate.Lx * (1 + x), Ly=plate.Ly / (1 + x)) for x in e]
-
-
-def modal_density_simply_supported(plate: Plate, f) -> np.ndarray:
-    """Modal density (per rad/s) of the simply supported plate with its edge correction:
-    ``n = A/(4 pi) sqrt(rho h / D) (1 - (Lx + Ly) / (A k))`` (lattice count ``A k^2/(4 pi) - (Lx+Ly) k/(2 pi)``
-    of the modes (m, n >= 1) below wavenumber ``k``; undamped ``k``)."""
-    k = plate.wavenumber(f, damped=False)
-    return plate.modal_density() * (1.0 - (plate.Lx + plate.Ly) / (plate.area * k))
-
-
-def energy_ratio_eq6(plate: Plate, f, N: int, efficiency=1.0, modal_density: str = "asymptotic") -> np.ndarray:
-    """``E0/Ec = 1 + eff N / (2 pi omega eta n)``: the paper's Eq. (6) for ``eff = 1`` and the asymptotic
-    modal density (``modal_density="asymptotic"``); ``"simply_supported"`` uses
-    :func:`modal_density_simply_supported` (the finite plate has fewer modes than the asymptotic count).
-    The asymptotic case is :func:`shuntcircuit.target.energy_ratio`."""
-    f = v.frequency(f)
-    if modal_density == "asymptotic":
-        return energy_ratio(plate, f, N, efficiency)
-    if modal_density == "simply_supported":
-        mof = modal_density_simply_supported(plate, f) * 2.0 * math.pi * f * plate.eta
-    else:
-        raise ValueError(f"modal_density must be 'asymptotic' or 'simply_supported'; got {modal_density!r}")
-    return 1.0 + np.asarray(efficiency) * N / (2.0 * math.pi * mof)
-
-
-@dataclass(frozen=True)
-class ExperimentResult:
-    """Ensemble virtual experiment (Fig. 15). Ratios are E0/Ec of the plate's kinetic (or total) energy.
-
-    ``members``: (n_members, F) ratios; ``mean``: their ensemble mean; ``ratio_of_means``: mean E0 / mean Ec;
-    ``eq6``: Eq. (6) on the nominal plate; ``eq6_ss``: the same with the simply supported modal density;
-    ``mof``: nominal MOF. ``band``: boolean mask of MOF > 2.
-    """
-
-    f: np.ndarray
-    members: np.ndarray
-    E0: np.ndarray
-    Ec: np.ndarray
-    eq6: np.ndarray
-    eq6_ss: np.ndarray
-    mof: np.ndarray
-    plates: tuple
-    label: str = ""
-    responses: tuple = ()
-
-    @property
-    def mean(self) -> np.ndarray:
-        return self.members.mean(axis=0)
-
-    @property
-    def ratio_of_means(self) -> np.ndarray:
-        return self.E0.mean(axis=0) / self.Ec.mean(axis=0)
-
-    @property
-    def band(self) -> np.ndarray:
-        return self.mof > 2.0
-
-    def band_average_db(self, which: str = "mean") -> float:
-        """Band average over MOF > 2 of ``10 log10`` of the mean ratio ("mean"), the ratio of means
-        ("ratio_of_means"), Eq. 6 ("eq6") or Eq. 6 with the simply supported modal density ("eq6_ss"), dB."""
-        x = {"mean": self.mean, "ratio_of_means": self.ratio_of_means, "eq6": self.eq6,
-             "eq6_ss": self.eq6_ss}[which]
-        return float(np.mean(10.0 * np.log10(x[self.band])))
-
-    def fraction_of_eq6(self, which: str = "mean", reference: str = "eq6") -> float:
-        """Band-averaged dB reduction relative to Eq. 6's (``reference`` "eq6" or "eq6_ss"; 1.0 = reached)."""
-        return self.band_average_db(which) / self.band_average_db(reference)
-
-
-def energy_ratio_experiment(plate: Plate, patches, shunts="optimal", f=None, *, n_members: int = 20, seed=0,
-                            Cp=None, gamma=None, stiffness=None, model: str = "spring",
-                            spread: float = 0.1, members: Sequence[Plate] | None = None,
-                            f_cut: float | None = None, cutoff_factor: float = CUTOFF_FACTOR,
-                            energy: str = "total", keep_responses: bool = False,
-                            label: str = "") -> ExperimentResult:
-    """Monte Carlo virtual experiment: E0/Ec of randomised plates with N shunted patches (Fig. 15).
-
-    Parameters
-    ----------
-    plate : Plate
-        Nominal plate (target design, MOF axis and Eq. 6 use it).
-    patches : sequence of PatchGeometry or piezo.Patch
-        Patch positions are absolute (m) and the same on every member.
-    shunts : "optimal", one shunt, or one per patch
-        ``"optimal"``: the ideal conjugate admittance of :func:`optimal_admittance` on the nominal plate
-        (exact per frequency, non-causal: a bound, not a circuit). Otherwise as :func:`shunt_admittance`.
-    f : array_like, optional
-        Frequencies, Hz (default 1 Hz steps from 10 Hz to 3 kHz).
-    n_members, seed, spread : see :func:`randomised_plates`; or pass ``members`` (plates) directly.
-    energy : "total" (default: kinetic + potential of the plate modes, the E of Eq. 6) or "kinetic".
-    """
-    f = np.arange(10.0, 3000.0 + 0.5, 1.0) if f is None else v.frequency(f).ravel()
-    geoms = _geometries(plate, patches)
-    Cp_a, gamma_a, K_a = patch_parameters(plate, patches, Cp, gamma, stiffness, model)
-    if energy not in ("kinetic", "total"):
-        raise ValueError(f"energy must be 'kinetic' or 'total'; got {energy!r}")
-    if isinstance(shunts, str) and shunts == "optimal":
-        cache: dict = {}
-        cols = []
-        for k, g in enumerate(geoms):
-            key = (g.a, g.b)
-            if key not in cache:
-                cache[key] = line_moment_mobility_infinite(plate, g, f)
-            cols.append(optimal_admittance(plate, g, f, Cp_a[k], gamma_a[k], K_a[k], Y_L=cache[key]))
-        Ysh = np.stack(cols, axis=1)
-        label = label or "ideal conjugate (non-causal)"
-    else:
-        Ysh = np.stack([shunt_admittance(s, f) for s in _shunt_list(shunts, len(geoms))], axis=1)
-    plates = list(members) if members is not None else randomised_plates(plate, n_members, seed, spread)
-    fc = cutoff_factor * float(f.max()) if f_cut is None else f_cut
-    E0, Ec, resp = [], [], []
-    Y0 = np.zeros_like(Ysh)
-    for p in plates:
-        basis = modal_basis(p, geoms, fc, True)
-        r_open, r_sh = _response_on_basis(basis, f, Cp_a, gamma_a, K_a, [Y0, Ysh])
-        pick = (lambda r: r.kinetic) if energy == "kinetic" else (lambda r: r.total)
-        E0.append(pick(r_open))
-        Ec.append(pick(r_sh))
-        if keep_responses:
-            resp.append((r_open, r_sh))
-    E0 = np.array(E0)
-    Ec = np.array(Ec)
-    return ExperimentResult(f=f, members=E0 / Ec, E0=E0, Ec=Ec,
-                            eq6=energy_ratio_eq6(plate, f, len(geoms)),
-                            eq6_ss=energy_ratio_eq6(plate, f, len(geoms), modal_density="simply_supported"),
-                            mof=plate.modal_overlap(f),
-                            plates=tuple(plates), label=label, responses=tuple(resp))

@@ -15,7 +15,7 @@ non-zero at ``s = 0`` without adding RHP poles or zeros::
     H(s) = F(s) (s + a)^(r - 1) / (C_tot s^r),     C_tot = C_source + lim Y_sh / s,
 
 ``r`` the order of ``F`` at ``s = 0`` (1 when ``Y_sh(0) = 0``: the conserved-charge zero of a series
-capacitor is excluded from the count, as in :func:`shuntcircuit.stability.classify`; 0 for a shunt with DC
+capacitor is excluded from the count, as in :func:`shuntcircuit.stability.assess.classify`; 0 for a shunt with DC
 conductance; -1 for a DC inductive path), ``a`` a positive frequency scale. Assumptions: the source has no
 DC path (``Y_s(0) = 0``: a piezoelectric patch or a capacitor), tends to ``s C_source`` at high frequency
 (the blocked capacitance) and has no RHP poles (passive and causal: use an undamped or viscously damped
@@ -34,9 +34,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from shuntcircuit import _validation as v
+from shuntcircuit._poly import nonzero_roots, trim
 
 __all__ = ["NyquistResult", "nyquist_check", "capacitor_source", "patch_source", "tabulated_source",
-           "shunt_polynomials", "drift_crossings", "drift_curve"]
+           "shunt_polynomials", "drift_crossings", "drift_curve", "refine_phase_grid", "winding_count"]
 
 #: largest phase step (rad) between neighbouring frequencies after refinement
 MAX_STEP = 0.25
@@ -107,33 +108,40 @@ class NyquistResult:
 
 
 def shunt_polynomials(shunt) -> tuple[np.ndarray, np.ndarray]:
-    """``Y_sh = num/den`` (highest power first, ``s`` in rad/s) of a OnePort or a ``(num, den)`` pair."""
+    """``Y_sh = num/den`` of a shunt: the one conversion of a shunt to admittance polynomials.
+
+    Used by this module, :mod:`.nyquist_matrix` and :mod:`.coupled` (which maps an open circuit to ``0/1``
+    first).
+
+    Parameters
+    ----------
+    shunt : OnePort or (num, den)
+        A one-port (its ``admittance_polynomials()``) or a pair of admittance polynomial coefficients in
+        ``s`` (rad/s), highest power first.
+
+    Returns
+    -------
+    num, den : ndarray of float
+        Without leading zeros (``num = [0.]`` for a zero admittance); the admittance is in S.
+
+    Raises
+    ------
+    TypeError
+        ``shunt`` is neither.
+    ValueError
+        Non-finite coefficients or a zero denominator.
+    """
     if isinstance(shunt, tuple) and len(shunt) == 2:
-        num, den = (np.atleast_1d(np.asarray(p, dtype=float)) for p in shunt)
+        num, den = shunt
     elif hasattr(shunt, "admittance_polynomials"):
-        num, den = (np.atleast_1d(np.asarray(p, dtype=float)) for p in shunt.admittance_polynomials())
+        num, den = shunt.admittance_polynomials()
     else:
         raise TypeError(f"shunt must be a OnePort or a (num, den) pair of admittance polynomials; got "
                         f"{type(shunt).__name__}")
-    num, den = np.trim_zeros(num, "f"), np.trim_zeros(den, "f")
-    if den.size == 0 or not np.all(np.isfinite(den)) or not np.all(np.isfinite(num)):
+    num, den = trim(num), trim(den)
+    if not np.any(den) or not np.all(np.isfinite(den)) or not np.all(np.isfinite(num)):
         raise ValueError("shunt admittance polynomials must be finite with a non-zero denominator")
-    if num.size == 0:
-        num = np.zeros(1)
     return num, den
-
-
-def _roots(p: np.ndarray) -> tuple[np.ndarray, int]:
-    """Non-zero roots (s scaled for conditioning) and the multiplicity of the root at 0."""
-    nz = np.flatnonzero(p)
-    k0 = p.size - 1 - nz[-1] if nz.size else 0
-    q = p[: p.size - k0]
-    n = q.size - 1
-    if n <= 0:
-        return np.zeros(0, complex), k0
-    w0 = abs(q[-1] / q[0]) ** (1.0 / n)
-    qs = q * w0 ** np.arange(n, -1, -1)
-    return np.roots(qs / np.max(np.abs(qs))) * w0, k0
 
 
 def capacitor_source(C: float) -> Callable:
@@ -144,7 +152,7 @@ def capacitor_source(C: float) -> Callable:
 
 def patch_source(plate, patch, *, mobility="infinite", damped: bool = False, cp_scale: float = 1.0,
                  chunk: int = 2000, **kwargs) -> Callable:
-    """``f -> Y_s`` (S) of ``patch`` on ``plate`` from :func:`shuntcircuit.target.source_admittance`.
+    """``f -> Y_s`` (S) of ``patch`` on ``plate`` from :func:`shuntcircuit.transducer.target.source_admittance`.
 
     ``damped=False`` (default) gives the causal undamped infinite plate (radiation is its only loss), which
     the argument principle needs; ``cp_scale`` multiplies the blocked capacitance only (drift of ``Cp`` at
@@ -154,7 +162,7 @@ def patch_source(plate, patch, *, mobility="infinite", damped: bool = False, cp_
     from shuntcircuit.transducer import target
 
     cp_scale = v.positive("cp_scale", cp_scale)
-    Cb = target.blocked_capacitance(plate, patch, **target._model_kwargs(kwargs))
+    Cb = target.blocked_capacitance(plate, patch, **{k: x for k, x in kwargs.items() if k != "mobility_options"})
 
     def Y(f):
         f = np.asarray(f, dtype=float).ravel()
@@ -267,9 +275,29 @@ def tabulated_source(f, Y, C_source: float, *, tail_exponent: float | None = Non
     return Ys
 
 
-def _refine(f: np.ndarray, H_of: Callable, max_refine: int, notes: list) -> tuple[np.ndarray, np.ndarray]:
-    """``H_of`` on the grid ``f`` (Hz), bisecting (in log f) every interval whose phase step exceeds
-    ``MAX_STEP``, up to ``max_refine`` times; a note when steps remain."""
+def refine_phase_grid(f: np.ndarray, H_of: Callable, max_refine: int,
+                      notes: list) -> tuple[np.ndarray, np.ndarray]:
+    """A normalised loop function on a grid refined until its phase is resolved.
+
+    Every interval whose phase step exceeds ``MAX_STEP`` (rad) is bisected in log frequency, up to
+    ``max_refine`` rounds.
+
+    Parameters
+    ----------
+    f : ndarray
+        Initial grid, Hz (increasing).
+    H_of : callable
+        ``f -> H`` (complex, vectorised over frequencies in Hz).
+    max_refine : int
+        Refinement rounds.
+    notes : list of str
+        Appended to when phase steps above ``MAX_STEP`` remain.
+
+    Returns
+    -------
+    f, H : ndarray
+        The refined grid (Hz) and ``H`` on it.
+    """
     H = H_of(f)
     for _ in range(max_refine):
         bad = np.flatnonzero(np.abs(np.angle(H[1:] / H[:-1])) > MAX_STEP)
@@ -283,10 +311,33 @@ def _refine(f: np.ndarray, H_of: Callable, max_refine: int, notes: list) -> tupl
     return f, H
 
 
-def _count(H: np.ndarray, P: int, n_hidden_rhp: int, closeness: float, tol: float, notes: list):
-    """Winding ``W`` of ``H`` over ``0 < f < infinity`` (counter-clockwise, in half turns of the full
-    D-contour), ``Z = P - W`` and the status; appends to ``notes`` what the grid did not resolve.
-    ``closeness``: how near the loop comes to singular on the axis (``|H|``, or a singular value)."""
+def winding_count(H: np.ndarray, P: int, n_hidden_rhp: int, closeness: float, tol: float,
+                  notes: list) -> tuple[float, int, str]:
+    """Winding of ``H`` over ``0 < f < infinity``, the count ``Z = P - W`` and the status.
+
+    Parameters
+    ----------
+    H : ndarray
+        Normalised loop function on a refined grid (real at DC, tending to 1 at the top).
+    P : int
+        Right-half-plane poles of the shunts.
+    n_hidden_rhp : int
+        Right-half-plane modes the port does not see (any makes the status "unstable").
+    closeness : float
+        How near the loop comes to singular on the axis (``min |H|``, or a singular value).
+    tol : float
+        ``closeness`` below this is "marginal".
+    notes : list of str
+        Appended to with what the grid did not resolve.
+
+    Returns
+    -------
+    W : float
+        Counter-clockwise winding in half turns of the full D-contour (before rounding).
+    Z : int
+        Growing loop modes, ``P - round(W)``.
+    status : {"stable", "unstable", "marginal", "unresolved"}
+    """
     ph = np.unwrap(np.angle(H))
     # DC: H is real there; at infinity H -> 1
     start = 0.0 if H[0].real > 0 else math.pi
@@ -360,8 +411,8 @@ def nyquist_check(source, shunt, f_max: float, *, C_source: float, f_min: float 
     num, den = shunt_polynomials(shunt)
 
     # common factors of num/den: hidden modes (not seen by the port); the RHP ones are reported
-    zr, kz = _roots(num)
-    pr, kp = _roots(den)
+    zr, kz = nonzero_roots(num)
+    pr, kp = nonzero_roots(den)
     scale = max(float(np.max(np.abs(np.concatenate([zr, pr, [1.0]])))), 1.0)
     hidden, poles = [], list(pr)
     for z in zr:
@@ -395,9 +446,9 @@ def nyquist_check(source, shunt, f_max: float, *, C_source: float, f_min: float 
         return F_of(f) * (s + a) ** (r - 1) / (C_tot * s**r)
 
     notes: list = []
-    f, H = _refine(np.geomspace(f_min, f_max, int(n_points)), H_of, max_refine, notes)
+    f, H = refine_phase_grid(np.geomspace(f_min, f_max, int(n_points)), H_of, max_refine, notes)
     min_abs = float(np.min(np.abs(H)))
-    W, Z, status = _count(H, P, hidden_rhp.size, min_abs, tol, notes)
+    W, Z, status = winding_count(H, P, hidden_rhp.size, min_abs, tol, notes)
     drift_range, drift_f = (math.nan, math.nan), (math.nan, math.nan)
     if status == "stable":
         F = H * C_tot * (2j * np.pi * f) ** r / (2j * np.pi * f + a) ** (r - 1)

@@ -6,7 +6,7 @@ With N shunted patches the loop's natural frequencies are the zeros of
 
 ``Y_s`` the N x N short-circuit admittance matrix of the patches on the plate (current into patch k per volt
 on patch l with the other patches short-circuited; S) and ``Y_sh,k = N_k / D_k`` the rational shunt
-admittances. As in :mod:`shuntcircuit.nyquist` (one patch), ``Y_s`` of a passive causal host is analytic in
+admittances. As in :mod:`shuntcircuit.stability.nyquist` (one patch), ``Y_s`` of a passive causal host is analytic in
 ``Re s > 0``, so on the D-contour
 
     Z = P - W,     W = (1/pi) * net change of arg H(j omega), omega from 0 to infinity,
@@ -18,17 +18,17 @@ admittances. As in :mod:`shuntcircuit.nyquist` (one patch), ``Y_s`` of a passive
 
 ``C_tot,k = C_b,k + lim Y_sh,k / s`` (``C_b,k`` the blocked capacitance, ``Y_s -> s diag(C_b)`` at high
 frequency), ``r_k`` the order of row k at ``s = 0`` (1 when ``Y_sh,k(0) = 0``, the conserved-charge zero being
-excluded from the count as in :func:`shuntcircuit.stability.classify`; 0 with a DC conductance; -1 with a DC
+excluded from the count as in :func:`shuntcircuit.stability.assess.classify`; 0 with a DC conductance; -1 with a DC
 inductive path). ``H -> 1`` at infinity and ``H(0)`` is real, finite and non-zero.
 
 The same function also returns the exact range of a common relative drift ``delta`` of the blocked
 capacitances (``C_b,k -> C_b,k (1 + delta)``, coupling fixed) over which the loop stays stable: a zero is on
 the ``j omega`` axis exactly when ``-delta`` is a real eigenvalue of ``Phi(omega) = diag(1/(s C_b,k)) F(s)``.
 
-:func:`plate_source_matrix` builds ``Y_s`` from the modal basis of :mod:`shuntcircuit.coupled` (plate and
-residual modes, the spring patch model), so that its zeros of ``det F`` are the eigenvalues of the
-state-space :class:`shuntcircuit.coupled.LoopModel` for the same basis. Derivation, assumptions and checks:
-``docs/nyquist_multi.md``.
+:func:`plate_source_matrix` builds ``Y_s`` from the modal basis of :mod:`shuntcircuit.mechanics.modal_basis`
+(plate and residual modes, the spring patch model), so that its zeros of ``det F`` are the eigenvalues of the
+state-space :class:`shuntcircuit.stability.coupled.LoopModel` for the same basis. Derivation, assumptions and
+checks: ``docs/nyquist_multi.md``.
 
 SI units: S, F, Hz; ``s`` and ``omega`` in rad/s.
 """
@@ -43,9 +43,11 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from shuntcircuit import _validation as v
-from shuntcircuit.stability.coupled import ModalBasis, _geometries, modal_basis, patch_parameters
-from shuntcircuit.stability.nyquist import MAX_STEP, _count, _refine, _roots, shunt_polynomials
+from shuntcircuit._poly import nonzero_roots
+from shuntcircuit.mechanics.modal_basis import ModalBasis, modal_basis, patch_geometries
 from shuntcircuit.mechanics.plate import Plate
+from shuntcircuit.stability.nyquist import MAX_STEP, refine_phase_grid, shunt_polynomials, winding_count
+from shuntcircuit.transducer.piezo import patch_parameters
 
 __all__ = [
     "PlateSourceMatrix",
@@ -94,7 +96,7 @@ class PlateSourceMatrix:
         Y_s(s) = s diag(Cp) + s Gamma S (I + K S)^-1 Gamma,     S(s) = Psi^T Delta(s)^-1 Psi
 
     (the elimination of the modal coordinates from the state-space equations of
-    :class:`shuntcircuit.coupled.LoopModel`; derivation in docs/nyquist_multi.md).
+    :class:`shuntcircuit.stability.coupled.LoopModel`; derivation in docs/nyquist_multi.md).
 
     Attributes
     ----------
@@ -195,9 +197,10 @@ def plate_source_matrix(plate: Plate, patches, *, f_cut: float | None = None, Cp
                         zeta: float | None = None, basis: ModalBasis | None = None) -> PlateSourceMatrix:
     """Short-circuit admittance matrix ``Y_s`` of ``patches`` on the simply supported ``plate`` (modal model).
 
-    Same modal basis (:func:`shuntcircuit.coupled.modal_basis`, residual modes included) and the same patch
-    parameters (:func:`shuntcircuit.coupled.patch_parameters`) as :class:`shuntcircuit.coupled.LoopModel`: for
-    the same inputs the zeros of ``det(Y_s + diag(Y_sh))`` are exactly the state-space closed-loop poles.
+    Same modal basis (:func:`shuntcircuit.mechanics.modal_basis.modal_basis`, residual modes included) and the
+    same patch parameters (:func:`shuntcircuit.transducer.piezo.patch_parameters`) as
+    :class:`shuntcircuit.stability.coupled.LoopModel`: for the same inputs the zeros of
+    ``det(Y_s + diag(Y_sh))`` are exactly the state-space closed-loop poles.
 
     Parameters
     ----------
@@ -207,7 +210,8 @@ def plate_source_matrix(plate: Plate, patches, *, f_cut: float | None = None, Cp
         Modes up to ``f_cut`` (Hz) are retained (the residual modes carry the rest); or give ``basis``.
     Cp, gamma, stiffness, model
         Blocked capacitance (F), coupling (N/V), edge-rotation stiffness (N/m), one number or one per patch;
-        defaults and ``model`` ("spring", "paper", "pin-force") as :func:`shuntcircuit.coupled.patch_parameters`.
+        defaults and ``model`` ("spring", "paper", "pin-force") as
+        :func:`shuntcircuit.transducer.piezo.patch_parameters`.
     damping : {"viscous", "none"}
         "viscous" (default): modal damping ratio ``zeta`` (default ``plate.eta / 2``, what the state space
         uses); "none": undamped (poles on the ``j omega`` axis: for comparisons, not for
@@ -229,7 +233,7 @@ def plate_source_matrix(plate: Plate, patches, *, f_cut: float | None = None, Cp
         raise TypeError(f"plate must be a Plate; got {type(plate).__name__}")
     if not isinstance(residual, bool | np.bool_):
         raise TypeError(f"residual must be True or False; got {residual!r}")
-    geoms = _geometries(plate, patches)
+    geoms = patch_geometries(plate, patches)
     Cp_a, gamma_a, K_a = patch_parameters(plate, patches, Cp, gamma, stiffness, model)
     if damping == "viscous":
         z = plate.eta / 2.0 if zeta is None else v.nonnegative("zeta", zeta)
@@ -245,7 +249,7 @@ def plate_source_matrix(plate: Plate, patches, *, f_cut: float | None = None, Cp
         basis = modal_basis(plate, geoms, f_cut, bool(residual))
     else:
         if not isinstance(basis, ModalBasis):
-            raise TypeError(f"basis must be a coupled.ModalBasis; got {type(basis).__name__}")
+            raise TypeError(f"basis must be a modal_basis.ModalBasis; got {type(basis).__name__}")
         if f_cut is not None:
             raise ValueError(f"give f_cut or basis, not both; got f_cut={f_cut!r} and a basis")
         if basis.n_patches != len(geoms):
@@ -362,8 +366,8 @@ def _shunt_data(shunt, k: int) -> _Shunt:
     if not np.any(num):  # open circuit: Y_sh = 0
         return _Shunt(num, den, 0, np.zeros(0, complex), 0.0, 1, 0.0, True, np.zeros(0, complex),
                       np.zeros(0, complex))
-    zr, kz = _roots(num)
-    pr, kp = _roots(den)
+    zr, kz = nonzero_roots(num)
+    pr, kp = nonzero_roots(den)
     # common factors of num/den: hidden modes (not seen by the port), as nyquist.nyquist_check
     scale = max(float(np.max(np.abs(np.concatenate([zr, pr, [1.0]])))), 1.0)
     hidden, poles, zeros = [], list(pr), []
@@ -413,7 +417,7 @@ class MultiNyquistResult:
     Attributes
     ----------
     status : {"stable", "unstable", "marginal", "unresolved"}
-        As :class:`shuntcircuit.nyquist.NyquistResult`.
+        As :class:`shuntcircuit.stability.nyquist.NyquistResult`.
     n_rhp_zeros : int
         ``Z = P - W``: growing loop modes (a complex pair counts 2), conserved-charge zeros at ``s = 0``
         excluded.
@@ -665,7 +669,7 @@ def nyquist_check_multi(source_matrix, shunts, f_max: float, *, C_source=None, f
     d_all = (2j * np.pi * f[:, None] + a) ** (r[None, :] - 1) / (Ctot[None, :] * (2j * np.pi * f[:, None])
                                                                   ** r[None, :])
     min_sigma = float(np.min(np.linalg.svd(d_all[:, :, None] * F, compute_uv=False)[:, -1]))
-    W, Z, status = _count(H, P, hidden_rhp.size, min_sigma, tol, notes)
+    W, Z, status = winding_count(H, P, hidden_rhp.size, min_sigma, tol, notes)
 
     drift_range = drift_freqs = crossings = None
     if drift and status == "stable":
@@ -929,7 +933,7 @@ def decay_margin_check(source_matrix, shunts, sigma: float, f_max: float, *, f_m
     least at ``zeta * Omega_min`` (viscous modal damping ``C >= 2 zeta Omega_min M`` bounds the real part of
     every eigenvalue of the damped plate with the patch stiffness), so ``sigma`` must be below that: then
     ``P`` counts the shunts only. The conserved-charge zero at ``s = 0`` of a shunt with ``Y_sh(0) = 0`` is
-    divided out (neutral, as in :func:`shuntcircuit.stability.classify`). SI units: 1/s, Hz.
+    divided out (neutral, as in :func:`shuntcircuit.stability.assess.classify`). SI units: 1/s, Hz.
     """
     at = getattr(source_matrix, "at", None)
     if not callable(at):
@@ -952,7 +956,7 @@ def decay_margin_check(source_matrix, shunts, sigma: float, f_max: float, *, f_m
     P, hidden = 0, 0
     for s_k in sh:
         P += int(np.sum(s_k.poles.real > -sigma))
-        rest = list(_roots(s_k.den)[0])  # the non-zero roots; what the port does not see is hidden
+        rest = list(nonzero_roots(s_k.den)[0])  # the non-zero roots; what the port does not see is hidden
         for p in s_k.poles:
             if rest:
                 rest.pop(int(np.argmin(np.abs(np.array(rest) - p))))
@@ -967,8 +971,8 @@ def decay_margin_check(source_matrix, shunts, sigma: float, f_max: float, *, f_m
         return np.linalg.det(d[:, :, None] * F)
 
     notes: list = []
-    f, H = _refine(np.geomspace(f_min, f_max, n_points), H_of, max_refine, notes)
-    W, Z, status = _count(H, P, hidden, float(np.min(np.abs(H))), 0.0, notes)
+    f, H = refine_phase_grid(np.geomspace(f_min, f_max, n_points), H_of, max_refine, notes)
+    W, Z, status = winding_count(H, P, hidden, float(np.min(np.abs(H))), 0.0, notes)
     if status == "marginal":  # tol 0: not reachable; kept for symmetry with the axis check
         status = "unresolved"
     return DecayMarginResult(status=status, sigma=sigma, n_zeros=Z, n_poles=P, winding=W, notes=tuple(notes))

@@ -24,6 +24,11 @@ Electromechanical models of the bonded patch (``model=``):
 ``"pin-force"``
     the Crawley & de Luis (1987) static stiffness-ratio reduction of gamma, ``psi / (psi + alpha)``, and no
     spring (the reduction already accounts for the stiffness, statically).
+
+The Norton source admittance of a patch on a host of line-moment mobility ``Y_L`` has one implementation,
+:meth:`Electromechanics.source_admittance` (:meth:`Patch.source_admittance` wraps it for a patch with its own
+data). :func:`patch_parameters` gathers ``C_b``, ``gamma`` and ``K`` of N patches (given numbers or each
+patch's :meth:`Patch.electromechanics`) for the modal plate models.
 """
 
 from __future__ import annotations
@@ -430,12 +435,40 @@ class Patch:
         :meth:`Electromechanics.admittance`. The source admittance of the patch is
         ``j omega C_b + Y_bar`` with ``C_b = electromechanics(...).capacitance_blocked``.
         """
+        return self._checked_electromechanics(plate, model, arm, alpha, membrane).admittance(f, Y_L)
+
+    def source_admittance(self, plate: Plate, f, Y_L, model: str = "spring", arm: str = "surface",
+                          alpha: float = 4.0, membrane: bool = True) -> np.ndarray:
+        """Norton source admittance of the bonded patch, ``Y_s = j omega C_b + gamma^2 Y_L,eff`` (S).
+
+        :meth:`Electromechanics.source_admittance` of :meth:`electromechanics` (the one implementation).
+
+        Parameters
+        ----------
+        plate : Plate
+        f : float or array_like
+            Frequency, Hz.
+        Y_L : complex or array_like
+            Line-moment mobility of the host at the footprint, m/(N s), broadcast to ``f``.
+        model, arm, alpha, membrane
+            See :meth:`electromechanics`; ``model="paper"`` warns :class:`PatchStiffnessWarning` when its
+            bonded capacitance is non-physical.
+
+        Returns
+        -------
+        ndarray of complex
+            ``Y_s`` in S, shape of ``f``.
+        """
+        return self._checked_electromechanics(plate, model, arm, alpha, membrane).source_admittance(f, Y_L)
+
+    def _checked_electromechanics(self, plate, model, arm, alpha, membrane) -> Electromechanics:
+        """:meth:`electromechanics`, warning when the paper's model gives a non-physical bonded capacitance."""
         em = self.electromechanics(plate, model, arm, alpha, membrane)
         if model == "paper":
             c = em.static_capacitance(self.static_compliance(plate))
             if c >= self.capacitance_free:
-                warnings.warn(PatchStiffnessWarning(self._stiffness_message(plate, c, arm)), stacklevel=3)
-        return em.admittance(f, Y_L)
+                warnings.warn(PatchStiffnessWarning(self._stiffness_message(plate, c, arm)), stacklevel=4)
+        return em
 
 
 @dataclass(frozen=True)
@@ -492,3 +525,70 @@ class Electromechanics:
     def static_capacitance(self, G: float) -> float:
         """Static capacitance on a host of rotation compliance ``G`` (m/N): ``C_b + gamma^2 G/(1 + K G)``."""
         return self.capacitance_blocked + self.gamma**2 * G / (1.0 + self.stiffness * G)
+
+
+def patch_parameters(plate: Plate, patches, Cp=None, gamma=None, stiffness=None,
+                     model: str = "spring") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Blocked capacitances, couplings and edge-rotation stiffnesses of N patches on ``plate``.
+
+    Given values (a number or one per patch) win. Otherwise they come from :class:`Patch` objects through
+    :meth:`Patch.electromechanics` with ``model`` ("spring" -- the default, patch stiffness and host
+    membrane compliance kept --, "paper" -- stiffness neglected as in the paper's Eq. 18, K = 0 -- or
+    "pin-force"). A bare footprint needs ``Cp`` and ``gamma``; its ``K`` defaults to 0.
+
+    Parameters
+    ----------
+    plate : Plate
+    patches : Patch, PatchGeometry or a sequence of them
+    Cp : float or sequence, optional
+        Bending-blocked capacitance ``C_b`` (F, > 0), one number or one per patch.
+    gamma : float or sequence, optional
+        Coupling, line-moment density per volt (N/V, > 0).
+    stiffness : float or sequence, optional
+        Patch stiffness ``K`` on the edge rotation (N/m, >= 0).
+    model : {"spring", "paper", "pin-force"}
+
+    Returns
+    -------
+    Cp, gamma, stiffness : ndarray, shape (N,)
+        In F, N/V and N/m.
+
+    Raises
+    ------
+    ValueError
+        A value missing for a patch without piezo data, a wrong count, or a non-positive (negative for
+        ``stiffness``) value.
+    """
+    if isinstance(patches, PatchGeometry) or hasattr(patches, "geometry"):
+        patches = [patches]
+    n = len(patches)
+    ems = []
+    for p in patches:
+        em = None
+        if hasattr(p, "electromechanics") and (Cp is None or gamma is None or stiffness is None):
+            em = p.electromechanics(plate, model=model)
+        ems.append(em)
+
+    def get(name, given, attr, unit, allow_zero=False):
+        if given is None:
+            vals = []
+            for i, em in enumerate(ems):
+                if em is None:
+                    if allow_zero:
+                        vals.append(0.0)
+                        continue
+                    raise ValueError(f"{name} must be given (patch {i} is a {type(patches[i]).__name__} "
+                                     "without piezo data)")
+                vals.append(getattr(em, attr))
+            given = vals
+        arr = np.atleast_1d(np.asarray(given, dtype=float)).ravel()
+        if arr.size == 1:
+            arr = np.full(n, float(arr[0]))
+        if arr.size != n:
+            raise ValueError(f"{name} must be one number or one per patch ({n}); got {arr.size} values")
+        for x in arr:
+            (v.nonnegative if allow_zero else v.positive)(name, x, unit)
+        return arr
+
+    return (get("Cp", Cp, "capacitance_blocked", "F"), get("gamma", gamma, "gamma", "N/V"),
+            get("stiffness", stiffness, "stiffness", "N/m", allow_zero=True))

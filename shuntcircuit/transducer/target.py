@@ -1,7 +1,7 @@
-"""Plate seen from the patch terminals, the optimal (Eq. 22) shunt and the hybrid FE/SEA bound (Eqs. 2-6).
+"""The plate seen from the patch terminals and the optimal (Eq. 22) shunt.
 
 SI units: Hz, S, ohm, F; time convention ``exp(j omega t)``. Derivations, conventions and the misprints found
-in the paper's Eqs. (19), (20) and the issue's reading of Eqs. (4)-(5) are in ``docs/target.md``.
+in the paper's Eqs. (19), (20) and (22) are in ``docs/target.md``.
 
 Chain, per patch::
 
@@ -10,9 +10,10 @@ Chain, per patch::
     Y_s   = j omega C_b + Y_bar                  Norton source admittance of the bonded patch, S
     Z_sh  = conj(1 / Y_s) = conj(Z_bar || Z_Cp)  optimal shunt (Eq. 22), ohm
 
-(``C_b``: the paper's blocked ``C_p``, plus the host's membrane part in the default spring model.)
-
-and with ``N`` such controllers ``E0 / Ec = 1 + eff N / (2 pi MOF)`` (Eq. 6 when ``eff = 1``).
+(``C_b``: the paper's blocked ``C_p``, plus the host's membrane part in the default spring model.) ``Y_bar``
+and ``Y_s`` come from :class:`shuntcircuit.transducer.piezo.Electromechanics`, here on a chosen mobility
+model. Also the absorbed-power efficiency of a shunt on that source (1 at the conjugate match). The energy
+ratio ``E0 / Ec`` it buys with ``N`` such controllers (Eqs. 2-6) is in :mod:`shuntcircuit.transducer.sea`.
 """
 
 from __future__ import annotations
@@ -20,15 +21,15 @@ from __future__ import annotations
 import numpy as np
 
 from shuntcircuit import _validation as v
-from shuntcircuit.transducer.piezo import Patch
 from shuntcircuit.mechanics.plate import Plate
+from shuntcircuit.transducer.piezo import Patch
 
 MOBILITIES = ("infinite", "ensemble", "finite")
 
 
 def _check_patch(plate: Plate, patch: Patch) -> None:
     if not isinstance(patch, Patch):
-        raise TypeError(f"patch must be a shuntcircuit.piezo.Patch (geometry + material + thickness); got "
+        raise TypeError(f"patch must be a shuntcircuit.transducer.piezo.Patch (geometry + material + thickness); got "
                         f"{type(patch).__name__}")
     patch.check_on(plate)
 
@@ -41,9 +42,9 @@ def line_moment_mobility(plate: Plate, patch: Patch, f, mobility="infinite", *, 
     ----------
     mobility : {"infinite", "ensemble", "finite"}, callable or array_like
         ``"infinite"`` (default, the paper's): infinite plate,
-        :func:`shuntcircuit.mobility.line_moment_mobility_infinite`. ``"ensemble"``: Monte Carlo mean over
+        :func:`shuntcircuit.mechanics.mobility.line_moment_mobility_infinite`. ``"ensemble"``: Monte Carlo mean over
         randomised finite plates at the patch's own position (``.mean`` of
-        :func:`shuntcircuit.mobility.line_moment_mobility_ensemble`; ``mobility_options`` go to it, e.g.
+        :func:`shuntcircuit.mechanics.mobility.line_moment_mobility_ensemble`; ``mobility_options`` go to it, e.g.
         ``n``, ``seed``). ``"finite"``: one simply supported plate. A callable is called as
         ``mobility(plate, geometry, f)``; an array is taken as ``Y_L`` at ``f`` (broadcast).
     damped : bool
@@ -107,11 +108,11 @@ def plate_admittance_electrical(plate: Plate, patch: Patch, f, mobility="infinit
     mobility
         See :func:`line_moment_mobility`.
     model : {"spring", "paper", "pin-force"}
-        Electromechanical patch model, see :mod:`shuntcircuit.piezo` (default ``"spring"``: patch stiffness
+        Electromechanical patch model, see :mod:`shuntcircuit.transducer.piezo` (default ``"spring"``: patch stiffness
         kept, ``Y_L,eff = 1 / (1/Y_L + K/(j omega))``; ``"paper"``: stiffness neglected, may warn
-        :class:`~shuntcircuit.piezo.PatchStiffnessWarning`).
+        :class:`~shuntcircuit.transducer.piezo.PatchStiffnessWarning`).
     arm, alpha, membrane
-        See :meth:`shuntcircuit.piezo.Patch.electromechanics`.
+        See :meth:`shuntcircuit.transducer.piezo.Patch.electromechanics`.
     """
     Y_L = line_moment_mobility(plate, patch, f, mobility, damped=damped, mobility_options=mobility_options)
     return patch.electrical_admittance(plate, f, Y_L, model=model, arm=arm, alpha=alpha, membrane=membrane)
@@ -121,7 +122,7 @@ def blocked_capacitance(plate: Plate, patch: Patch, *, model: str = "spring", ar
                         alpha: float = 4.0, membrane: bool = True) -> float:
     """Capacitance ``C_b`` (F) that goes with :func:`plate_admittance_electrical` (host bending blocked).
 
-    The paper's ``C_p`` (:attr:`~shuntcircuit.piezo.Patch.capacitance_blocked`) for ``model="paper"`` and
+    The paper's ``C_p`` (:attr:`~shuntcircuit.transducer.piezo.Patch.capacitance_blocked`) for ``model="paper"`` and
     ``"pin-force"`` and for ``membrane=False``; with the default spring model it also holds the host's
     in-plane (membrane) part. This is the capacitance a negative capacitor ``C_n`` should cancel.
     """
@@ -138,11 +139,33 @@ def _model_kwargs(kwargs: dict) -> dict:
     return {k: kwargs[k] for k in ("model", "arm", "alpha", "membrane") if k in kwargs}
 
 
-def source_admittance(plate: Plate, patch: Patch, f, mobility="infinite", **kwargs) -> np.ndarray:
-    """Norton source admittance of the bonded patch, ``Y_s = j omega C_b + Y_bar`` (S)."""
+def source_admittance(plate: Plate, patch: Patch, f, mobility="infinite", *, model: str = "spring",
+                      arm: str = "surface", alpha: float = 4.0, membrane: bool = True, damped: bool = True,
+                      mobility_options: dict | None = None) -> np.ndarray:
+    """Norton source admittance of the bonded patch, ``Y_s = j omega C_b + Y_bar`` (S).
+
+    :meth:`shuntcircuit.transducer.piezo.Patch.source_admittance` (i.e.
+    :meth:`~shuntcircuit.transducer.piezo.Electromechanics.source_admittance`) on the mobility of
+    :func:`line_moment_mobility`.
+
+    Parameters
+    ----------
+    plate, patch : Plate, Patch
+    f : float or array_like
+        Frequency, Hz.
+    mobility
+        See :func:`line_moment_mobility`.
+    model, arm, alpha, membrane, damped, mobility_options
+        As :func:`plate_admittance_electrical`.
+
+    Returns
+    -------
+    ndarray of complex
+        ``Y_s`` in S, shape of ``f``.
+    """
     f = v.frequency(f)
-    Y_bar = plate_admittance_electrical(plate, patch, f, mobility, **kwargs)
-    return 2j * np.pi * f * blocked_capacitance(plate, patch, **_model_kwargs(kwargs)) + Y_bar
+    Y_L = line_moment_mobility(plate, patch, f, mobility, damped=damped, mobility_options=mobility_options)
+    return patch.source_admittance(plate, f, Y_L, model=model, arm=arm, alpha=alpha, membrane=membrane)
 
 
 def conjugate_target(f, Y_bar, Cp: float) -> np.ndarray:
@@ -196,72 +219,6 @@ def eq20_printed(f, D_bar, Cp: float) -> np.ndarray:
     return w * X**2 * DI / den - 1j * (DI**2 * X + X * DR * (DR + w * X)) / den
 
 
-# --- hybrid FE/SEA (Eqs. 2-6) -----------------------------------------------------------------------------
-def controller_loss(D_d, D_dir, matrix: bool = False) -> np.ndarray:
-    """The controller's loss term of Eq. (3), ``omega eta_d n`` (dimensionless).
-
-    ``(2/pi) sum_rs Im(D_d)_rs (D_tot^-1 Im(D_dir) D_tot^-H)_rs`` with ``D_tot = D_d + D_dir``
-    (Langley & Bremner 1999; Muthalif & Langley 2012). Any consistent unit of dynamic stiffness.
-
-    Parameters
-    ----------
-    D_d, D_dir : complex scalar/array, or (..., n, n) arrays with ``matrix=True``
-        Dynamic stiffness of the deterministic controller and direct-field dynamic stiffness of the
-        non-deterministic subsystem at the connection (symmetric matrices; ``Im`` is taken elementwise).
-        Broadcast against each other (e.g. over frequency).
-
-    Notes
-    -----
-    Scalar case: ``(2/pi) Im(D_d) Im(D_dir) / |D_d + D_dir|^2``, maximal (``= 1/(2 pi)``) at
-    ``D_d = -conj(D_dir)`` -- the paper's Eqs. (4)-(5) -- i.e. impedance conjugate matching
-    ``Z_d = conj(Z_dir)``, since ``D = j omega Z``. With ``n`` coupling coordinates the maximum is
-    ``n / (2 pi)``.
-    """
-    D_d = np.asarray(D_d, dtype=complex)
-    D_dir = np.asarray(D_dir, dtype=complex)
-    if not matrix:
-        return (2.0 / np.pi) * D_d.imag * D_dir.imag / np.abs(D_d + D_dir) ** 2
-    if D_d.ndim < 2 or D_dir.ndim < 2 or D_d.shape[-2:] != D_dir.shape[-2:] or D_d.shape[-1] != D_d.shape[-2]:
-        raise ValueError(f"with matrix=True, D_d and D_dir must be (..., n, n) square arrays of the same n; "
-                         f"got shapes {D_d.shape} and {D_dir.shape}")
-    D_tot = D_d + D_dir
-    inv = np.linalg.inv(D_tot)
-    T = inv @ D_dir.imag @ np.conj(np.swapaxes(inv, -1, -2))
-    return (2.0 / np.pi) * np.sum(D_d.imag * T, axis=(-2, -1)).real
-
-
-def _count(N) -> np.ndarray:
-    N = np.asarray(N, dtype=float)
-    if not np.all(np.isfinite(N)) or np.any(N < 0):
-        raise ValueError(f"N (number of controllers) must be finite and >= 0; got {N!r}")
-    return N
-
-
-def energy_ratio_bound(plate: Plate, f, N) -> np.ndarray:
-    """Eq. (6): ``E0 / Ec = 1 + N / (2 pi MOF(f))`` for ``N`` optimal, non-interacting controllers.
-
-    ``MOF = n(omega) omega eta`` (Eq. 1, ``n`` per rad/s); broadcast over ``f`` (Hz) and ``N``.
-    """
-    return energy_ratio(plate, f, N, 1.0)
-
-
-def energy_ratio(plate: Plate, f, N, eff=1.0) -> np.ndarray:
-    """``E0 / Ec = 1 + eff N / (2 pi MOF(f))`` for ``N`` controllers of absorbed-power efficiency ``eff``.
-
-    ``eff`` (in [0, 1] for a passive shunt; broadcast over ``f``) from :func:`absorbed_power_efficiency`.
-    """
-    if not isinstance(plate, Plate):
-        raise TypeError(f"plate must be a Plate; got {type(plate).__name__}")
-    if plate.eta <= 0:
-        raise ValueError(f"plate.eta must be > 0 for a finite uncontrolled energy; got eta={plate.eta!r}")
-    mof = plate.modal_overlap(f)
-    N = _count(N)
-    eff = np.asarray(eff, dtype=float)
-    if not np.all(np.isfinite(eff)) or np.any(eff > 1.0 + 1e-12):
-        raise ValueError(f"eff must be finite and <= 1 (1 = conjugate match); got max {np.max(eff)!r}")
-    return 1.0 + eff * N / (2.0 * np.pi * mof)
-
-
 def absorbed_power_efficiency(Y_source, Y_shunt) -> np.ndarray:
     """Fraction of the available power a shunt absorbs: ``4 Re(Y_s) Re(Y_sh) / |Y_s + Y_sh|^2``.
 
@@ -288,11 +245,6 @@ def shunt_efficiency(plate: Plate, patch: Patch, f, shunt, mobility="infinite", 
     return absorbed_power_efficiency(source_admittance(plate, patch, f, mobility, **kwargs), 1.0 / Z)
 
 
-def energy_ratio_db(ratio) -> np.ndarray:
-    """``10 log10(E0 / Ec)``, dB."""
-    return 10.0 * np.log10(np.asarray(ratio, dtype=float))
-
-
 __all__ = [
     "line_moment_mobility",
     "plate_admittance_electrical",
@@ -303,10 +255,6 @@ __all__ = [
     "optimal_shunt_impedance",
     "eq22_printed",
     "eq20_printed",
-    "controller_loss",
-    "energy_ratio_bound",
-    "energy_ratio",
     "absorbed_power_efficiency",
     "shunt_efficiency",
-    "energy_ratio_db",
 ]

@@ -23,8 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from shuntcircuit import _validation as v
-from shuntcircuit.mechanics.plate import PatchGeometry, Plate, footprint
 from shuntcircuit.mechanics.mobility.modal import PointMasses, line_moment_mobility_finite, point_force_mobility_finite
+from shuntcircuit.mechanics.plate import PatchGeometry, Plate, footprint
 
 __all__ = [
     "RANDOMISATIONS",
@@ -311,7 +311,7 @@ def line_moment_mobility_ensemble(
     model : PerturbationModel or MassModel, optional
         Parameters of the randomisation (defaults documented on the classes).
     f_cut, cutoff_factor : optional
-        Modal cut-off, passed to :func:`~shuntcircuit.mobility.modal.line_moment_mobility_finite`.
+        Modal cut-off, passed to :func:`~shuntcircuit.mechanics.mobility.modal.line_moment_mobility_finite`.
     compare_infinite : bool
         Also compute the infinite-plate ``Y_L`` and the :class:`Agreement` over ``f >= f(MOF = 2)``.
 

@@ -44,7 +44,7 @@ _N_MOMENT_NODES = 96  # Gauss-Legendre nodes per radial interval for the frequen
 
 def _check_plate(plate) -> Plate:
     if not isinstance(plate, Plate):
-        raise TypeError(f"plate must be a shuntcircuit.plate.Plate; got {type(plate).__name__}")
+        raise TypeError(f"plate must be a shuntcircuit.mechanics.plate.Plate; got {type(plate).__name__}")
     return plate
 
 

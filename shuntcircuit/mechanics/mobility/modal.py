@@ -33,11 +33,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from shuntcircuit import _validation as v
+from shuntcircuit.mechanics.modal_basis import mode_indices
 from shuntcircuit.mechanics.plate import Plate, footprint
 
 __all__ = [
     "PointMasses",
-    "mode_indices",
     "mode_shapes",
     "line_moment_shape_functions",
     "patch_integrals",
@@ -116,26 +116,6 @@ class PointMasses:
 
 
 # ---------------------------------------------------------------------------------------------- modes
-
-
-def mode_indices(plate: Plate, f_cut: float) -> tuple[np.ndarray, np.ndarray]:
-    """All simply supported modes (m, n) with natural frequency ``<= f_cut`` (Hz), as two int arrays."""
-    f_cut = v.positive("f_cut", f_cut, "Hz")
-    # omega_mn = sqrt(D / rho h) k^2  ->  k_cut^2
-    k2_cut = 2.0 * math.pi * f_cut / math.sqrt(plate.D / plate.mass_per_area)
-    m_max = int(math.floor(math.sqrt(k2_cut) * plate.Lx / math.pi))
-    if m_max < 1:
-        return np.zeros(0, dtype=int), np.zeros(0, dtype=int)
-    m = np.arange(1, m_max + 1)
-    rem = k2_cut - (m * math.pi / plate.Lx) ** 2
-    n_max = np.floor(np.sqrt(np.maximum(rem, 0.0)) * plate.Ly / math.pi).astype(int)
-    keep = n_max >= 1
-    m, n_max = m[keep], n_max[keep]
-    mm = np.repeat(m, n_max)
-    # n = 1..n_max for each m, built without a Python loop
-    starts = np.repeat(np.cumsum(n_max) - n_max, n_max)
-    nn = np.arange(mm.size) - starts + 1
-    return mm, nn
 
 
 def _modes_for(plate: Plate, f_cut: float) -> tuple[np.ndarray, np.ndarray]:
