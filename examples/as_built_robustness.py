@@ -13,32 +13,39 @@ benchmark's modal plate. This script asks what that leaves for what the job does
 Reproducible (``--seed``). Prints a table; writes nothing. Usage::
 
     python examples/as_built_robustness.py [--members 8] [--draws 200] [--tol 0.001 0.003 0.01] [--seed 0]
+                                          [--netlists netlists/benchmark]
 """
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 import numpy as np
 
 from shuntcircuit.config import benchmark_config
 from shuntcircuit.design import search as designs
+from shuntcircuit.design.pipeline import compute_targets, recommend_shunts
 from shuntcircuit.mechanics.plate import randomised_plates
+from shuntcircuit.spice.reader import read_oneport
 from shuntcircuit.stability.nyquist import nyquist_check
-from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
 
 
-def recommended(cfg):
-    """The design job's recommendation on patch P1 (with its six-patch modal acceptance)."""
-    plate, patches = cfg.plate, cfg.piezo_patches()
-    Ys = plate_source_matrix(plate, patches, f_cut=designs.MODAL_FCUT)
-
-    def accept(sh):
-        return designs.modal_as_built_check(plate, patches, sh, source=Ys).stable
-
-    rep = designs.recommend_design(plate, patches[0], n_patches=len(patches), eq38_continuation=1,
-                                   include=("eq38-robust",), accept=accept, modal_source=Ys)
-    return rep.host, rep.recommended.shunt
+def recommended(cfg, netlists=None):
+    """The design job's recommendation for patch P1 and its host model: read from the netlists the job wrote
+    (``netlists``: the folder with ``P1_passive.cir``), or found by running the job's search and verification
+    stages (:func:`shuntcircuit.design.pipeline.recommend_shunts`)."""
+    patches = cfg.piezo_patches()
+    if netlists is not None:
+        path = Path(netlists) / "P1_passive.cir"
+        shunt = read_oneport(path.read_text(encoding="ascii"), "SHUNT_P1")
+        host = designs.host_model(cfg.plate, patches[0], (cfg.plate.frequency_at_mof(2.0), cfg.band.f_max),
+                                  n_patches=len(patches))
+        return host, shunt
+    rec = recommend_shunts(cfg, compute_targets(cfg))
+    if rec.recommended[0] is None:
+        raise SystemExit("the design job found no stable design for P1")
+    return rec.reports[0].host, rec.recommended[0].oneport
 
 
 def main(argv=None) -> int:
@@ -48,11 +55,14 @@ def main(argv=None) -> int:
     ap.add_argument("--tol", type=float, nargs="+", default=[0.001, 0.003, 0.01],
                     help="relative component tolerances (default 0.001 0.003 0.01)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--netlists", default=None, metavar="DIR",
+                    help="read the recommended P1 design from DIR/P1_passive.cir (the design job's netlists, e.g. "
+                         "netlists/benchmark) instead of running the design search")
     args = ap.parse_args(argv)
     if args.members < 0 or args.draws < 0 or not all(0 <= t < 0.5 for t in args.tol):
         raise SystemExit("--members and --draws must be >= 0 and 0 <= --tol < 0.5")
     cfg = benchmark_config()
-    host, sh = recommended(cfg)
+    host, sh = recommended(cfg, args.netlists)
     print("recommended:", {k: float(f"{x:.5g}") for k, x in sh.values().items()})
 
     print(f"\n1. plate scatter: {args.members} randomised plates, six patches, modes to {designs.MODAL_FCUT:g} Hz, "

@@ -186,20 +186,26 @@ def test_cli_design_rejects_a_bad_config(tmp_path, capsys):
     assert "plate.Ly" in capsys.readouterr().err
 
 
-@pytest.mark.slow
-def test_stability_requirements_come_from_the_config():
+def test_stability_requirements_come_from_the_config(full):
+    """The [stability] and [opamp] options set what the verification stage demands: the same shunts pass
+    with +/-3 % drift and a 1.5x GBW spread, and fail with +/-8 % (beyond their exact drift range)."""
     import dataclasses
 
     from shuntcircuit.config import StabilityOptions
+    from shuntcircuit.design.pipeline import compute_targets, verify_designs
 
+    shunts = [("recommended", d.recommended.oneport, None) for d in full.patches]
     cfg = dataclasses.replace(benchmark_config(), stability=StabilityOptions(drift=0.03, gbw_spread=1.5,
                                                                               drift_margin=0.004))
-    res = run_design(cfg, netlist_dir=None, spice=False, progress=None)
-    assert res.drifts == (0.0, -0.03, 0.03)
-    m = res.modal_recommended
-    assert m is not None and m.drift == 0.03 and m.stable
+    targets = compute_targets(cfg)
+    ok, choices, coupled, m, decay = verify_designs(cfg, targets, shunts)
+    assert ok and len(coupled) == 3 and all(v.stable for v in coupled)
+    assert m.drift == 0.03 and m.stable and m.margin == 0.004
     assert [g for _, g in m.models] == pytest.approx([1e6 / 1.5, 1e6, 1.5e6])
-    r = res.patches[0].recommended
-    assert r.as_built.drift == 0.03
     lo, hi = m.drift_range
-    assert lo < -0.034 and hi > 0.034 and m.margin == 0.004
+    assert lo < -0.034 and hi > 0.034
+    assert decay is not None and decay.stable
+    wide = dataclasses.replace(cfg, stability=StabilityOptions(drift=0.08))
+    ok, _, coupled, m, decay = verify_designs(wide, targets, shunts)
+    assert not ok and not m.stable and m.drift == 0.08 and decay is None
+    assert hi < 0.08  # why: the exact drift range of this design ends before +8 %

@@ -115,11 +115,11 @@ def test_eq38_routh_rule_on_a_capacitive_host():
 
 
 @pytest.mark.slow
-def test_cheap_proxy_verdict_agrees_with_the_full_model_on_the_candidates():
+def test_cheap_proxy_verdict_agrees_with_the_full_model_on_the_candidates(benchmark_design):
     """The optimisers' inner proxy (modes up to PROXY_FCUT plus residual modes) gives the same verdict as the
     full coupled model of the final check (VERIFY_FCUT) on every built candidate and on designs just outside
     their bounds; the recommended design is unchanged (the fewest elements within 1 point of the best)."""
-    rep = designs.recommend_design(PLATE, PATCH, n_points=300)
+    rep = benchmark_design.patches[0].report  # the design job's search for P1 (six patches, modal acceptance)
     host = rep.host
     extra = {"parallel NC outside": C(-1.01 * host.Cp) | R(1e4),
              "series NC inside": R(100.0) + C(-0.99 * host.C_LF)}
@@ -231,7 +231,7 @@ def test_modal_as_built_check_agrees_with_the_state_space_on_two_patches():
 
 
 @pytest.mark.slow
-def test_as_built_robustness_example_runs(capsys):
+def test_as_built_robustness_example_runs(benchmark_design, capsys):
     import importlib.util
     from pathlib import Path
 
@@ -239,7 +239,8 @@ def test_as_built_robustness_example_runs(capsys):
     spec = importlib.util.spec_from_file_location("as_built_robustness", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    assert mod.main(["--members", "1", "--draws", "3", "--tol", "0.001"]) == 0
+    args = ["--members", "1", "--draws", "3", "--tol", "0.001", "--netlists", str(benchmark_design.netlist_dir)]
+    assert mod.main(args) == 0
     out = capsys.readouterr().out
     # a 0.1 % tolerance is well inside the recommended design's drift margin (>= 0.2 % by construction)
     assert "cover +/-5 %: 1 of 1" in out and "3 of 3 draws stable" in out

@@ -94,21 +94,35 @@ def test_cli_experiment_writes_figure_and_json(tmp_path):
 
 
 @pytest.mark.slow
-def test_cli_experiment_with_designs_runs_the_recommended_shunt_as_built(tmp_path):
+def test_cli_experiment_runs_the_design_jobs_netlists_as_built(benchmark_design, tmp_path):
     import json
 
     from shuntcircuit.cli import main
 
-    rc = main(["experiment", "--designs", "--n-members", "2", "--df", "50", "--fmax", "1000",
+    folder = benchmark_design.netlist_dir
+    rc = main(["experiment", "--netlists", str(folder), "--n-members", "2", "--df", "50", "--fmax", "1000",
                "--out", str(tmp_path)])
     assert rc == 0
     data = json.loads((tmp_path / "experiment.json").read_text())
     labels = [r["label"] for r in data["runs"]]
-    rec = [r for r in data["runs"] if "as built" in r["label"]]
-    assert len(rec) == 1, labels
-    ideal = data["runs"][0]  # the non-causal conjugate bounds what any causal shunt absorbs
-    assert 0 < rec[0]["band_average_db"] < ideal["band_average_db"]
-    assert data["designs"]["recommended"] in rec[0]["label"]
+    assert len(labels) == 3, labels
+    ideal, rec, fit = data["runs"]
+    assert "as built" in rec["label"] and "UNSTABLE" in fit["label"]  # the design job's own verdict on the fit
+    # the non-causal conjugate bounds what any causal shunt absorbs; the built shunt absorbs something
+    assert 0 < rec["band_average_db"] < ideal["band_average_db"]
+    assert data["netlists"]["recommended"] == [str(folder / f"P{i}_passive.cir") for i in range(1, 7)]
+
+
+def test_cli_experiment_refuses_an_incomplete_netlist_folder(benchmark_design, tmp_path):
+    import shutil
+
+    from shuntcircuit.cli import main
+
+    folder = tmp_path / "net"
+    shutil.copytree(benchmark_design.netlist_dir, folder)
+    (folder / "P3_fit_passive.cir").unlink()
+    assert main(["experiment", "--netlists", str(folder), "--n-members", "1", "--df", "200", "--fmax", "600",
+                 "--out", str(tmp_path / "out")]) == 2
 
 
 def test_plot_experiment_draws_members_mean_eq6_and_mof_line():

@@ -91,6 +91,13 @@ class OnePortModel:
     guess : callable, optional
         ``guess(f, Z_target, fixed) -> list of dict``: physically reasoned initial values (signed) of the
         parameters not in ``fixed``. Used by :func:`fit_oneport` when no ``starts`` are given.
+
+    Raises
+    ------
+    TypeError
+        ``build`` is not callable.
+    ValueError
+        ``names`` is empty, has duplicates or non-strings.
     """
 
     names: tuple[str, ...]
@@ -110,7 +117,20 @@ class OnePortModel:
         object.__setattr__(self, "units", MappingProxyType(dict(self.units)))
 
     def z(self, p: np.ndarray, s: np.ndarray) -> np.ndarray:
-        """Impedance (ohm) for parameter vector ``p`` at complex frequencies ``s`` (rad/s)."""
+        """Impedance for parameter vector ``p`` at complex frequencies ``s``.
+
+        Parameters
+        ----------
+        p : ndarray
+            Parameter values (SI), ordered as ``names``.
+        s : ndarray of complex
+            Laplace variable, rad/s.
+
+        Returns
+        -------
+        ndarray of complex
+            Impedance, ohm, shape of ``s``.
+        """
         if self.impedance_s is not None:
             return self.impedance_s(p, s)
         return np.asarray(self.build(dict(zip(self.names, p, strict=True))).impedance_s(s), dtype=complex)
@@ -158,8 +178,23 @@ def eq38_initial_guesses(f, Z_target, fixed: Mapping[str, float], include_paper_
     3. the paper's Table 1 P1 values (if ``include_paper_start``).
 
     If ``Cn`` is not in ``fixed`` it is started at 1.02 times the (negative) capacitance the target shows at
-    the top of the band (``Im(1/Z_t)/w``). Returns a list of dicts (signed values, SI) with the keys of
-    :data:`EQ38_NAMES` not in ``fixed``.
+    the top of the band (``Im(1/Z_t)/w``).
+
+    Parameters
+    ----------
+    f : array_like
+        Frequencies, Hz (1-D).
+    Z_target : array_like of complex
+        Target impedance at ``f``, ohm.
+    fixed : mapping
+        Parameters held fixed (SI); ``Cn`` (F) is used when present.
+    include_paper_start : bool
+        Append the paper's Table 1 P1 values as a start.
+
+    Returns
+    -------
+    list of dict
+        Starts: signed values (SI: ohm, H, F) keyed by the names of :data:`EQ38_NAMES` not in ``fixed``.
     """
     f = np.asarray(f, dtype=float)
     zt = np.asarray(Z_target, dtype=complex)
@@ -266,8 +301,19 @@ def match_efficiency(Z_shunt, Z_target) -> np.ndarray:
     """Fraction of the available power a shunt ``Z_shunt`` absorbs from a source ``Z_s = conj(Z_target)``.
 
     ``1 - |Z_shunt - Z_target|^2 / |Z_shunt + conj(Z_target)|^2``, which equals
-    ``4 Re Z_s Re Z_shunt / |Z_s + Z_shunt|^2``; 1 at the conjugate match. NaN where ``Re Z_target <= 0``
-    (no power available). Dimensionless.
+    ``4 Re Z_s Re Z_shunt / |Z_s + Z_shunt|^2``; 1 at the conjugate match.
+
+    Parameters
+    ----------
+    Z_shunt : complex or array_like
+        Shunt impedance, ohm.
+    Z_target : complex or array_like
+        Target (conjugate-match) impedance, ohm, broadcast against ``Z_shunt``.
+
+    Returns
+    -------
+    ndarray
+        Efficiency (dimensionless, <= 1); NaN where ``Re Z_target <= 0`` (no power available).
     """
     zl = np.asarray(Z_shunt, dtype=complex)
     zt = np.asarray(Z_target, dtype=complex)
@@ -277,7 +323,18 @@ def match_efficiency(Z_shunt, Z_target) -> np.ndarray:
 
 
 def relative_error(Z_fit, Z_target) -> np.ndarray:
-    """Per-frequency relative error ``|Z_fit - Z_target| / |Z_target|`` (dimensionless)."""
+    """Per-frequency relative error ``|Z_fit - Z_target| / |Z_target|``.
+
+    Parameters
+    ----------
+    Z_fit, Z_target : complex or array_like
+        Fitted and target impedances, ohm (broadcast against each other).
+
+    Returns
+    -------
+    ndarray
+        Relative error (dimensionless).
+    """
     Z_fit = np.asarray(Z_fit, dtype=complex)
     Z_target = np.asarray(Z_target, dtype=complex)
     return np.abs(Z_fit - Z_target) / np.abs(Z_target)
@@ -291,6 +348,25 @@ class FitProblem:
     fitted parameters (in ``fitted`` order) with a sign vector held fixed; :meth:`residuals` and
     :meth:`jacobian` are what :func:`scipy.optimize.least_squares` sees. A caller can add its own
     residual rows (e.g. a stability penalty) through ``penalty``.
+
+    Attributes
+    ----------
+    model : OnePortModel
+        The parametrised circuit.
+    f : ndarray
+        Frequencies, Hz (read-only).
+    Z_target : ndarray of complex
+        Target impedance at ``f``, ohm (read-only).
+    fixed : mapping
+        Fixed parameter values (SI).
+    fitted : tuple of str
+        Names of the fitted parameters, in ``model.names`` order.
+    weights : ndarray or None
+        Per-frequency weights of the squared residuals.
+    penalty : callable or None
+        Extra residual rows ``penalty(values) -> array``.
+    residual : {"abs", "match"}
+        Residual normalisation.
     """
 
     model: OnePortModel
@@ -309,7 +385,38 @@ class FitProblem:
     def create(cls, f, Z_target, model: OnePortModel, fixed: Mapping[str, float] | None = None,
                weights=None, penalty: Callable[[dict], np.ndarray] | None = None,
                residual: str = "abs") -> FitProblem:
-        """Validate the inputs and build the problem (see :func:`fit_oneport` for the parameters)."""
+        """Validate the inputs and build the problem.
+
+        Parameters
+        ----------
+        f : array_like
+            Frequencies, Hz (1-D, > 0, at least as many as fitted parameters).
+        Z_target : array_like of complex
+            Target impedance at ``f``, ohm (finite, non-zero; ``Re > 0`` for ``residual="match"``).
+        model : OnePortModel
+            The parametrised circuit.
+        fixed : mapping, optional
+            Parameters held at given values (SI, non-zero).
+        weights : array_like, optional
+            Non-negative per-frequency weights (not all zero).
+        penalty : callable, optional
+            ``penalty(values) -> array`` of extra residual rows.
+        residual : {"abs", "match"}
+            Residual normalisation, see :func:`fit_oneport`.
+
+        Returns
+        -------
+        FitProblem
+
+        Raises
+        ------
+        TypeError
+            ``model`` is not an OnePortModel, ``Z_target`` not numeric, or ``penalty`` not callable.
+        ValueError
+            Invalid frequencies, shapes that differ from ``f``, non-finite or zero targets, an unknown or
+            zero fixed parameter, nothing to fit, too few frequencies, an unknown ``residual`` (or
+            ``"match"`` with ``Re Z_target <= 0``), or invalid weights.
+        """
         if not isinstance(model, OnePortModel):
             raise TypeError(f"model must be an OnePortModel; got {type(model).__name__}")
         f = v.frequency(f)
@@ -368,7 +475,20 @@ class FitProblem:
 
     # --- parameter vectors -----------------------------------------------------------------------
     def full(self, theta, sign) -> np.ndarray:
-        """Full parameter vector (``model.names`` order) for log-magnitudes ``theta`` and signs ``sign``."""
+        """Full parameter vector (``model.names`` order) for log-magnitudes ``theta`` and signs ``sign``.
+
+        Parameters
+        ----------
+        theta : array_like
+            ``ln|p|`` of the fitted parameters (``fitted`` order; p in SI units).
+        sign : array_like
+            Signs (+1 or -1) of the fitted parameters.
+
+        Returns
+        -------
+        ndarray
+            All parameter values (fixed and fitted), SI.
+        """
         p = np.empty(len(self.model.names))
         for i, n in enumerate(self.model.names):
             if n in self.fixed:
@@ -377,18 +497,56 @@ class FitProblem:
         return p
 
     def values(self, theta, sign) -> dict:
-        """Mapping name -> value (SI) for ``theta`` and ``sign``."""
+        """Mapping name -> value for ``theta`` and ``sign``.
+
+        Parameters
+        ----------
+        theta : array_like
+            ``ln|p|`` of the fitted parameters (``fitted`` order; p in SI units).
+        sign : array_like
+            Signs (+1 or -1) of the fitted parameters.
+
+        Returns
+        -------
+        dict of str to float
+            All parameter values (fixed and fitted), SI.
+        """
         return dict(zip(self.model.names, self.full(theta, sign).tolist(), strict=True))
 
     def impedance(self, values: Mapping[str, float]) -> np.ndarray:
-        """Model impedance (ohm) on the problem's frequencies for a full set of values."""
+        """Model impedance on the problem's frequencies for a full set of values.
+
+        Parameters
+        ----------
+        values : mapping
+            Every parameter of ``model.names`` (SI).
+
+        Returns
+        -------
+        ndarray of complex
+            Impedance, ohm, shape of ``f``.
+        """
         p = np.array([values[n] for n in self.model.names], dtype=float)
         return self.model.z(p, self._s)
 
     # --- what least_squares sees -------------------------------------------------------------------
     def residuals(self, theta, sign) -> np.ndarray:
         """``[Re, Im]((Z_fit - Z_t) / |Z_t|)`` (``residual='abs'``) or
-        ``[Re, Im]((Z_fit - Z_t) / (2 Re Z_t))`` (``'match'``), times ``sqrt(weights)``; then penalty rows."""
+        ``[Re, Im]((Z_fit - Z_t) / (2 Re Z_t))`` (``'match'``), times ``sqrt(weights)``; then penalty rows.
+
+        Parameters
+        ----------
+        theta : array_like
+            ``ln|p|`` of the fitted parameters (``fitted`` order; p in SI units).
+        sign : array_like
+            Signs (+1 or -1) of the fitted parameters.
+
+        Returns
+        -------
+        ndarray
+            Residual vector (dimensionless), length ``2 len(f)`` plus the penalty rows; non-finite entries
+            are replaced by a large finite cap so that the optimiser keeps going.
+        """
         with np.errstate(all="ignore"):
             z = self.model.z(self.full(theta, sign), self._s)
             e = (z - self.Z_target) * self._inv_scale
@@ -401,7 +559,20 @@ class FitProblem:
         return np.clip(np.nan_to_num(r, nan=_R_CAP, posinf=_R_CAP, neginf=-_R_CAP), -_R_CAP, _R_CAP)
 
     def jacobian(self, theta, sign) -> np.ndarray:
-        """Analytic Jacobian of :meth:`residuals` w.r.t. ``theta`` (needs ``model.jacobian_s``)."""
+        """Analytic Jacobian of :meth:`residuals` w.r.t. ``theta`` (needs ``model.jacobian_s``).
+
+        Parameters
+        ----------
+        theta : array_like
+            ``ln|p|`` of the fitted parameters (``fitted`` order; p in SI units).
+        sign : array_like
+            Signs (+1 or -1) of the fitted parameters.
+
+        Returns
+        -------
+        ndarray, shape (n_residuals, len(theta))
+            Penalty rows by finite differences; non-finite entries set to 0.
+        """
         with np.errstate(all="ignore"):
             p = self.full(theta, sign)
             dz = self.model.jacobian_s(p, self._s)[self._index]  # (k, n)
@@ -425,7 +596,21 @@ def _fd_jac(fun, x, h=1e-7):
 
 @dataclass(frozen=True)
 class StartOutcome:
-    """One local fit of the multistart: its start (signed, SI), its end point, cost and status."""
+    """One local fit of the multistart: its start (signed, SI), its end point, cost and status.
+
+    Attributes
+    ----------
+    start, values : mapping
+        All parameter values (SI) at the start and at the end point.
+    cost : float
+        Final ``0.5 * sum(r^2)``.
+    success : bool
+        A least_squares termination test was met with finite values.
+    nfev : int
+        Function evaluations used.
+    label : str
+        Which start it was (e.g. ``"guess 0 (signs flipped)"``, ``"random 2"``).
+    """
 
     start: Mapping[str, float]
     values: Mapping[str, float]
@@ -509,6 +694,7 @@ class FitResult:
 
     @property
     def values(self) -> dict:
+        """All parameters (fitted and fixed) of the best fit, SI; a fresh dict on every access."""
         return dict(self._values)
 
     @property
@@ -518,7 +704,13 @@ class FitResult:
         return dict(self._sensitivity)
 
     def as_dict(self) -> dict:
-        """JSON-ready summary: values (SI), band (Hz), errors, efficiency, starts, flags."""
+        """JSON-ready summary: values (SI), band (Hz), errors, efficiency, starts, flags.
+
+        Returns
+        -------
+        dict
+            Plain Python types only.
+        """
         return {
             "values": self.values,
             "band_hz": list(self.band),
@@ -535,7 +727,13 @@ class FitResult:
         }
 
     def summary(self) -> str:
-        """A short human-readable report of values and errors."""
+        """A short human-readable report of values and errors.
+
+        Returns
+        -------
+        str
+            Several lines of text.
+        """
         lines = [f"fit over {self.band[0]:.6g}-{self.band[1]:.6g} Hz ({self.f.size} frequencies, "
                  f"{self.n_starts} starts, success={self.success})"]
         lines += [f"  {k:>4} = {val: .6g}" for k, val in self._values]
@@ -651,6 +849,16 @@ def fit_oneport(
     Returns
     -------
     FitResult
+        The best local fit, its errors and every local outcome.
+
+    Raises
+    ------
+    TypeError
+        Wrong types of ``model``, ``Z_target``, ``signs``, ``penalty`` or a start.
+    ValueError
+        Invalid inputs (see :meth:`FitProblem.create`), a bad ``signs`` entry or one contradicting a fixed
+        value, invalid ``bounds``, ``n_random``, ``max_starts``, ``tol`` or ``tidy``, no starts (or a start
+        lacking a fitted parameter or holding a zero), or no ``starts`` for a model without ``guess``.
     """
     problem = FitProblem.create(f, Z_target, model, fixed, weights, penalty, residual)
     fitted = problem.fitted
@@ -851,6 +1059,18 @@ def default_cn(Cp: float, margin: float = 0.02) -> float:
     margin : float
         Relative excess of ``|Cn|`` over ``Cp`` (default 0.02, the paper's 2 %, after Moheimani and
         Fleming's 2-5 %); in [0, 1).
+
+    Returns
+    -------
+    float
+        ``Cn``, F (negative).
+
+    Raises
+    ------
+    TypeError
+        A value is not a real number.
+    ValueError
+        ``Cp`` not finite and > 0, or ``margin`` outside [0, 1).
     """
     Cp = v.positive("Cp", Cp, "F")
     margin = v.finite("margin", margin)
@@ -908,6 +1128,11 @@ def fit_eq38(
     -------
     FitResult
         ``.values`` has keys ``Ro, Lo1, Co, Lo2, Cn``.
+
+    Raises
+    ------
+    TypeError, ValueError
+        ``Cn`` zero, non-finite or (with ``negative_cn``) not negative; otherwise as :func:`fit_oneport`.
     """
     Cn = v.nonzero("Cn", Cn, "F")
     if isinstance(signs, str) and signs == "paper":

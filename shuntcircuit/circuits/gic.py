@@ -44,7 +44,14 @@ from .oneport import OnePort, check_name
 def gic_generic():
     """lcapy's solution of the GIC circuit with symbolic impedances Z1..Z5 and op-amp gains A1, A2.
 
-    Returns ``(Z, symbols)`` with ``symbols`` a dict name -> sympy symbol. Cached.
+    Cached. Imports lcapy lazily.
+
+    Returns
+    -------
+    Z : sympy.Expr
+        Input impedance in the symbols ``Z1`` .. ``Z5``, ``A1``, ``A2``.
+    symbols : dict of str to sympy.Symbol
+        The symbols by name.
     """
     import lcapy
     import sympy
@@ -80,6 +87,13 @@ class GIC(OnePort):
         Op-amp model of both op-amps: None = ideal; A0 = flat gain; A0 and GBW (Hz) = single pole.
 
     Terminal b must be ground (both op-amp outputs are referenced to it): put a GIC last in a series chain.
+
+    Raises
+    ------
+    TypeError
+        A numeric parameter is not a real number.
+    ValueError
+        ``L``, ``R``, ``A0`` or ``GBW`` not finite and > 0, ``GBW`` without ``A0``, or an unsafe ``name``.
     """
 
     L: float
@@ -104,6 +118,7 @@ class GIC(OnePort):
         return self.L / self.R**2
 
     def impedance_s(self, s):
+        """Input impedance (ohm) at complex ``s`` (rad/s); see :meth:`OnePort.impedance_s`."""
         s = np.asarray(s, dtype=complex)
         if self.A0 is None:
             return s * self.L
@@ -128,13 +143,21 @@ class GIC(OnePort):
         return r * padd(np.array([g * g * r * c, 0.0]), k), padd(np.array([g * g]), k)
 
     def elements(self):
+        """No R/L/C leaves (the GIC is one active node); see :meth:`OnePort.elements`."""
         return []
 
     def actives(self):
+        """``[self]``; see :meth:`OnePort.actives`."""
         return [self]
 
     def symbol_values(self) -> dict[str, float]:
-        """Numeric values of this GIC's symbols in :attr:`expr_symbolic` (H, ohm, Hz)."""
+        """Numeric values of this GIC's symbols in :attr:`expr_symbolic`.
+
+        Returns
+        -------
+        dict of str to float
+            ``L_<name>`` (H), ``R_<name>`` (ohm) and, where set, ``A0_<name>``, ``GBW_<name>`` (Hz).
+        """
         return opamp_symbol_values(self, {f"L_{self.name}": self.L, f"R_{self.name}": self.R})
 
     def _named(self, counters, taken):
@@ -160,6 +183,29 @@ def gic_impedance_symbolic(L="L", R="R", A0=None, GBW=None):
 
     Arguments as in :func:`~shuntcircuit.circuits.nic.nic_impedance_symbolic`: numbers, symbol names or sympy
     expressions. ``A0=None`` is the ideal limit (``A -> oo``), ``A0="A"`` keeps a symbolic gain.
+
+    Parameters
+    ----------
+    L : str, number or sympy expression
+        Simulated inductance (H).
+    R : str, number or sympy expression
+        The equal resistors (ohm).
+    A0 : str, number, sympy expression or None
+        Open-loop DC gain of both op-amps; None for ideal op-amps.
+    GBW : str, number, sympy expression or None
+        Gain-bandwidth product (Hz); needs ``A0``.
+
+    Returns
+    -------
+    sympy.Expr
+        ``Z_in`` as a rational function of lcapy's ``s`` (rad/s).
+
+    Raises
+    ------
+    TypeError
+        A numeric argument is not a real number.
+    ValueError
+        ``GBW`` without ``A0``, an invalid symbol name or a non-finite number.
     """
     import lcapy
     import sympy

@@ -48,7 +48,25 @@ ORIENTATIONS = ("scs", "ocs")
 
 
 def check_orientation(orientation, what: str = "orientation") -> str:
-    """``orientation`` if it is one of :data:`ORIENTATIONS`, else ValueError naming the valid ones."""
+    """Check a NIC port orientation.
+
+    Parameters
+    ----------
+    orientation : {"scs", "ocs"}
+        The candidate orientation.
+    what : str
+        Name of the parameter in the error message.
+
+    Returns
+    -------
+    str
+        ``orientation`` unchanged.
+
+    Raises
+    ------
+    ValueError
+        ``orientation`` is not one of :data:`ORIENTATIONS` (the message names the valid ones).
+    """
     if not isinstance(orientation, str) or orientation not in ORIENTATIONS:
         raise ValueError(f"{what} must be one of {', '.join(map(repr, ORIENTATIONS))} ('scs': port at the "
                          f"op-amp + input, short-circuit stable; 'ocs': port at the - input, open-circuit "
@@ -68,7 +86,20 @@ def _gain_params(A0, GBW):
 
 
 def opamp_symbol_values(active, values: dict) -> dict[str, float]:
-    """``values`` plus the op-amp symbols ``A0_<name>``, ``GBW_<name>`` of an active one-port (NIC, GIC)."""
+    """``values`` plus the op-amp symbols ``A0_<name>``, ``GBW_<name>`` of an active one-port (NIC, GIC).
+
+    Parameters
+    ----------
+    active : NIC or GIC
+        The active node (its ``name``, ``A0`` and ``GBW``, Hz).
+    values : dict of str to float
+        Symbol values already collected.
+
+    Returns
+    -------
+    dict of str to float
+        A copy of ``values`` with ``A0_<name>`` (dimensionless) and ``GBW_<name>`` (Hz) where set.
+    """
     out = dict(values)
     if active.A0 is not None:
         out[f"A0_{active.name}"] = active.A0
@@ -78,8 +109,23 @@ def opamp_symbol_values(active, values: dict) -> dict[str, float]:
 
 
 def opamp_gain_s(s, A0: float | None, GBW: float | None):
-    """Open-loop gain at complex frequency ``s`` (rad/s): ``None`` -> ideal (inf), A0 only -> flat,
-    A0 and GBW (Hz) -> single pole at ``GBW / A0`` (Hz)."""
+    """Open-loop op-amp gain at complex frequency ``s``.
+
+    Parameters
+    ----------
+    s : complex or array_like
+        Laplace variable, rad/s.
+    A0 : float or None
+        Open-loop DC gain (dimensionless); None for the ideal op-amp.
+    GBW : float or None
+        Gain-bandwidth product, Hz; None for a flat gain ``A0``.
+
+    Returns
+    -------
+    None or ndarray of complex
+        None for the ideal op-amp (infinite gain); ``A0`` broadcast to ``s``; or the single-pole gain
+        ``A0 / (1 + s A0 / (2 pi GBW))`` (pole at ``GBW / A0`` Hz).
+    """
     if A0 is None:
         return None
     if GBW is None:
@@ -91,6 +137,29 @@ def nic_impedance_s(Zn, R1, R2, s=None, A0=None, GBW=None, orientation="scs"):
     """Input impedance (ohm) of the NIC for impedance values ``Zn`` (ohm) at complex ``s`` (rad/s).
 
     No validation (internal hot path); see :func:`nic_impedance` for the checked public form.
+
+    Parameters
+    ----------
+    Zn : complex or array_like
+        Impedance of the converted network at ``s``, ohm.
+    R1, R2 : float
+        Gain resistors, ohm.
+    s : complex or array_like, optional
+        Laplace variable, rad/s (needed with ``GBW``).
+    A0, GBW : float or None
+        Op-amp model, see :func:`opamp_gain_s` (``GBW`` in Hz).
+    orientation : {"scs", "ocs"}
+        Port orientation.
+
+    Returns
+    -------
+    ndarray of complex
+        ``Z_in``, ohm.
+
+    Raises
+    ------
+    ValueError
+        ``GBW`` given without ``s``.
     """
     Zn = np.asarray(Zn, dtype=complex)
     if A0 is None:
@@ -127,6 +196,15 @@ def nic_impedance(Zn, R1, R2, A0=None, GBW=None, f=None, orientation="scs") -> n
     -------
     numpy.ndarray of complex
         ``Z_in`` in ohm.
+
+    Raises
+    ------
+    TypeError
+        ``Zn`` is neither a OnePort nor numeric, or a parameter is not a real number.
+    ValueError
+        ``R1``, ``R2``, ``A0`` or ``GBW`` not finite and > 0; ``GBW`` without ``A0``; unknown
+        ``orientation``; an invalid ``f``; ``f`` missing when ``Zn`` is a OnePort or ``GBW`` is given; ``Zn``
+        empty or non-finite.
     """
     R1 = v.positive("R1", R1, "ohm")
     R2 = v.positive("R2", R2, "ohm")
@@ -161,9 +239,24 @@ def nic_impedance(Zn, R1, R2, A0=None, GBW=None, f=None, orientation="scs") -> n
 def nic_generic(orientation: str = "scs"):
     """The NIC's input impedance solved by lcapy from a netlist with a VCVS op-amp of gain ``A``.
 
-    Returns ``(Z, symbols)``: the sympy expression in the (lcapy) symbols ``Zn``, ``R1``, ``R2``, ``A``, and a
-    dict name -> symbol. Cached: lcapy's solve costs ~0.2 s. ``orientation``: "scs" (+ input at the port p)
-    or "ocs" (- input at p, + input at the divider tap m).
+    Cached (lcapy's solve is slow). Imports lcapy lazily.
+
+    Parameters
+    ----------
+    orientation : {"scs", "ocs"}
+        "scs" (+ input at the port p) or "ocs" (- input at p, + input at the divider tap m).
+
+    Returns
+    -------
+    Z : sympy.Expr
+        Input impedance in the (lcapy) symbols ``Zn``, ``R1``, ``R2``, ``A``.
+    symbols : dict of str to sympy.Symbol
+        The symbols by name.
+
+    Raises
+    ------
+    ValueError
+        Unknown ``orientation``.
     """
     import lcapy
     import sympy
@@ -213,8 +306,33 @@ def nic_impedance_symbolic(Zn="Zn", R1="R1", R2="R2", A0=None, GBW=None, orienta
     Each argument may be a number (ohm, Hz), a symbol name (str) or a sympy expression; ``Zn`` may also be a
     :class:`OnePort` (its numeric :attr:`OnePort.expr`). ``A0=None`` gives the ideal op-amp as the limit
     ``A -> oo`` of the finite-gain solution; ``A0`` alone a flat gain; ``A0`` and ``GBW`` the single-pole gain
-    ``A0 / (1 + s A0 / (2 pi GBW))``. Pass ``A0="A"`` to keep a symbolic gain. ``orientation``: "scs" or
-    "ocs" (see the module docstring), each solved by lcapy from its own netlist.
+    ``A0 / (1 + s A0 / (2 pi GBW))``. Pass ``A0="A"`` to keep a symbolic gain.
+
+    Parameters
+    ----------
+    Zn : str, number, sympy expression or OnePort
+        Converted impedance (ohm).
+    R1, R2 : str, number or sympy expression
+        Gain resistors (ohm; numbers must be > 0).
+    A0 : str, number, sympy expression or None
+        Open-loop DC gain; None for the ideal op-amp.
+    GBW : str, number, sympy expression or None
+        Gain-bandwidth product (Hz); needs ``A0``.
+    orientation : {"scs", "ocs"}
+        See the module docstring; each orientation is solved by lcapy from its own netlist.
+
+    Returns
+    -------
+    sympy.Expr
+        ``Z_in`` as a rational function of lcapy's ``s`` (rad/s).
+
+    Raises
+    ------
+    TypeError
+        A numeric argument is not a real number.
+    ValueError
+        An invalid symbol name, a non-finite number, ``R1`` or ``R2`` not > 0, ``GBW`` without ``A0``, or an
+        unknown ``orientation``.
     """
     import lcapy
     import sympy
@@ -272,6 +390,14 @@ class NIC(OnePort):
 
     Symbolic forms (:attr:`expr_symbolic`) use the symbols ``R1_<name>``, ``R2_<name>``, ``A0_<name>``,
     ``GBW_<name>``.
+
+    Raises
+    ------
+    TypeError
+        ``Zn`` is not a OnePort, or a numeric parameter is not a real number.
+    ValueError
+        ``R1``, ``R2``, ``A0`` or ``GBW`` not finite and > 0, ``GBW`` without ``A0``, an unsafe ``name`` or
+        an unknown ``orientation``.
     """
 
     Zn: OnePort
@@ -294,6 +420,7 @@ class NIC(OnePort):
         check_orientation(self.orientation)
 
     def impedance_s(self, s):
+        """Input impedance (ohm) at complex ``s`` (rad/s); see :meth:`OnePort.impedance_s`."""
         return nic_impedance_s(self.Zn.impedance_s(s), self.R1, self.R2, s=s, A0=self.A0, GBW=self.GBW,
                                orientation=self.orientation)
 
@@ -312,15 +439,23 @@ class NIC(OnePort):
         return np.convolve(nz, fn), np.convolve(dz, fd)
 
     def elements(self):
+        """The R/L/C elements of ``Zn``; see :meth:`OnePort.elements`."""
         return self.Zn.elements()
 
     active_kind = "NIC"
 
     def actives(self):
+        """This NIC, then the active nodes inside ``Zn``; see :meth:`OnePort.actives`."""
         return [self, *self.Zn.actives()]
 
     def symbol_values(self) -> dict[str, float]:
-        """Numeric values of this NIC's symbols in :attr:`expr_symbolic` (ohm, Hz)."""
+        """Numeric values of this NIC's symbols in :attr:`expr_symbolic`.
+
+        Returns
+        -------
+        dict of str to float
+            ``R1_<name>``, ``R2_<name>`` (ohm) and, where set, ``A0_<name>``, ``GBW_<name>`` (Hz).
+        """
         return opamp_symbol_values(self, {f"R1_{self.name}": self.R1, f"R2_{self.name}": self.R2})
 
     def _named(self, counters, taken):

@@ -29,6 +29,23 @@ def check_name(name: str, what: str = "name") -> str:
     """Accept only a safe identifier (letters, digits, underscore; starts with a letter; <= 32 chars).
 
     Names travel into SPICE netlists and sympy symbols; anything else could carry SPICE text.
+
+    Parameters
+    ----------
+    name : str
+        The candidate name, matching ``[A-Za-z][A-Za-z0-9_]{0,31}``.
+    what : str
+        What the name is for, used in the error message.
+
+    Returns
+    -------
+    str
+        ``name`` unchanged.
+
+    Raises
+    ------
+    ValueError
+        ``name`` is not a string or does not match the pattern.
     """
     if not isinstance(name, str) or not NAME_RE.match(name):
         raise ValueError(f"{what} must match {NAME_RE.pattern} (letters, digits, '_'; starts with a letter); "
@@ -51,7 +68,22 @@ def normalise_rational(num, den, reduce: bool = True) -> tuple[np.ndarray, np.nd
     is cancelled: common factors that are equal only to rounding (e.g. from ``Z | Z``) are kept, see
     docs/circuits.md.
 
-    Raises ValueError if ``den`` is identically zero (an identically infinite impedance).
+    Parameters
+    ----------
+    num, den : array_like
+        Coefficients of numerator and denominator, highest power of ``s`` first.
+    reduce : bool
+        Cancel the common power of ``s`` (default True).
+
+    Returns
+    -------
+    num, den : ndarray
+        Tidied coefficients with ``den[0] == 1``; ``([0], [1])`` for an identically zero numerator.
+
+    Raises
+    ------
+    ValueError
+        ``den`` is identically zero (an identically infinite impedance).
     """
     num = trim(num)
     den = trim(den)
@@ -72,7 +104,13 @@ class OnePort:
     """Base class of every two-terminal circuit (terminals ``a``, ``b``); subclasses are frozen dataclasses.
 
     ``x + y`` is the series connection and ``x | y`` the parallel connection; both flatten nested groups of
-    the same kind, so ``a + b + c`` is one :class:`Series` of three parts.
+    the same kind, so ``a + b + c`` is one :class:`Series` of three parts. The base class has no
+    parameters; the node types (:class:`Element`, :class:`Series`, :class:`Parallel`, NIC, GIC) define them.
+
+    Raises
+    ------
+    TypeError
+        An operand of ``+`` or ``|`` is not a OnePort.
     """
 
     # --- algebra -----------------------------------------------------------------------------
@@ -92,16 +130,64 @@ class OnePort:
 
     # --- numeric -----------------------------------------------------------------------------
     def impedance(self, f) -> np.ndarray:
-        """Complex impedance (ohm) at frequency ``f`` (Hz, scalar or array; finite and > 0)."""
+        """Complex impedance at frequency ``f``.
+
+        Parameters
+        ----------
+        f : float or array_like
+            Frequency, Hz (finite, > 0).
+
+        Returns
+        -------
+        ndarray of complex
+            Impedance, ohm, shape of ``f``.
+
+        Raises
+        ------
+        TypeError, ValueError
+            ``f`` is not a valid frequency (non-empty, finite, > 0 Hz).
+        """
         f = v.frequency(f)
         return np.asarray(self.impedance_s(2j * np.pi * f), dtype=complex)
 
     def admittance(self, f) -> np.ndarray:
-        """Complex admittance (S) at frequency ``f`` (Hz)."""
+        """Complex admittance ``1 / Z`` at frequency ``f``.
+
+        Parameters
+        ----------
+        f : float or array_like
+            Frequency, Hz (finite, > 0).
+
+        Returns
+        -------
+        ndarray of complex
+            Admittance, S, shape of ``f``.
+
+        Raises
+        ------
+        TypeError, ValueError
+            ``f`` is not a valid frequency (non-empty, finite, > 0 Hz).
+        """
         return 1.0 / self.impedance(f)
 
     def impedance_s(self, s):
-        """Impedance at complex frequency ``s`` (rad/s), numpy-vectorised. Subclasses implement."""
+        """Impedance at complex frequency ``s``, numpy-vectorised, unchecked (the hot path). Subclasses implement.
+
+        Parameters
+        ----------
+        s : complex or array_like
+            Laplace variable, rad/s.
+
+        Returns
+        -------
+        complex or ndarray
+            Impedance, ohm, shape of ``s``.
+
+        Raises
+        ------
+        NotImplementedError
+            On the abstract base class.
+        """
         raise NotImplementedError
 
     # --- rational function -------------------------------------------------------------------
@@ -115,6 +201,21 @@ class OnePort:
         ``s`` is cancelled too (exact). No other common factor is cancelled: e.g. ``Z | Z`` keeps the factor
         of ``Z``'s numerator in both (a hidden mode of the two branches), see docs/circuits.md.
         Units: ``num/den`` is in ohm for ``s`` in rad/s.
+
+        Parameters
+        ----------
+        reduce : bool
+            Cancel the common power of ``s`` (default True).
+
+        Returns
+        -------
+        num, den : ndarray
+            Coefficients, highest power first, ``den[0] == 1``.
+
+        Raises
+        ------
+        ValueError
+            The impedance is identically infinite (e.g. ``C | C'`` with ``C' = -C``).
         """
         num, den = self._poly()
         return normalise_rational(num, den, reduce=reduce)
@@ -123,7 +224,22 @@ class OnePort:
         """Admittance ``Y(s) = 1 / Z(s)`` as ``(num_Y, den_Y) = (den, num)`` of :meth:`polynomials`.
 
         The arrays are the same as those of :meth:`polynomials`, swapped (``num_Y[0] == 1``; ``den_Y`` is not
-        re-normalised). Raises ValueError if the impedance is identically zero (a short circuit).
+        re-normalised).
+
+        Parameters
+        ----------
+        reduce : bool
+            Cancel the common power of ``s`` (default True).
+
+        Returns
+        -------
+        num_Y, den_Y : ndarray
+            Coefficients of ``Y(s)`` (S for ``s`` in rad/s), highest power first.
+
+        Raises
+        ------
+        ValueError
+            The impedance is identically zero (a short circuit) or identically infinite.
         """
         num, den = self.polynomials(reduce=reduce)
         if not np.any(num):
@@ -135,19 +251,46 @@ class OnePort:
 
     # --- structure -----------------------------------------------------------------------------
     def elements(self) -> list[Element]:
-        """Leaf R/L/C elements, depth first, left to right (inside a NIC: the elements of its ``Zn``)."""
+        """Leaf R/L/C elements, depth first, left to right (inside a NIC: the elements of its ``Zn``).
+
+        Returns
+        -------
+        list of Element
+
+        Raises
+        ------
+        NotImplementedError
+            On the abstract base class.
+        """
         raise NotImplementedError
 
     def actives(self) -> list:
-        """Active nodes (NICs and GICs, anything with op-amps), depth first, left to right."""
+        """Active nodes (NICs and GICs, anything with op-amps), depth first, left to right.
+
+        Returns
+        -------
+        list
+            NIC and GIC nodes (empty for a passive one-port).
+        """
         return []
 
     def nics(self) -> list:
-        """NIC nodes of the tree, depth first, left to right (empty for a passive one-port)."""
+        """NIC nodes of the tree, depth first, left to right.
+
+        Returns
+        -------
+        list of NIC
+            Empty for a passive one-port.
+        """
         return [a for a in self.actives() if getattr(a, "active_kind", None) == "NIC"]
 
     def gics(self) -> list:
-        """GIC (synthetic inductor) nodes of the tree, depth first, left to right."""
+        """GIC (synthetic inductor) nodes of the tree, depth first, left to right.
+
+        Returns
+        -------
+        list of GIC
+        """
         return [a for a in self.actives() if getattr(a, "active_kind", None) == "GIC"]
 
     @property
@@ -158,7 +301,15 @@ class OnePort:
     def named(self) -> OnePort:
         """Copy in which every unnamed element gets a deterministic name (R1, R2, ..., L1, C1, ...).
 
-        Raises ValueError if two elements share a name but not a value, or two NICs share a name.
+        Returns
+        -------
+        OnePort
+            The same tree with every element named (names already present are kept).
+
+        Raises
+        ------
+        ValueError
+            Two elements share a name but not a kind and value, or two NICs/GICs share a name.
         """
         counters: dict[str, int] = {}
         taken = {e.name for e in self.elements() if e.name}
@@ -178,7 +329,18 @@ class OnePort:
         raise NotImplementedError
 
     def values(self) -> dict[str, float]:
-        """Mapping of element name -> value (SI) of the :meth:`named` tree (R/L/C leaves only)."""
+        """Mapping of element name -> value of the :meth:`named` tree (R/L/C leaves only).
+
+        Returns
+        -------
+        dict of str to float
+            Values in ohm, H or F.
+
+        Raises
+        ------
+        ValueError
+            As :meth:`named`.
+        """
         return {e.name: e.value for e in self.named().elements()}
 
     def parameters(self) -> dict[str, float]:
@@ -186,8 +348,17 @@ class OnePort:
         :meth:`values` plus, for each NIC ``U``, ``R1_U``, ``R2_U`` (ohm) and, if set, ``A0_U`` and
         ``GBW_U`` (Hz); for each GIC ``G``, ``L_G`` (H), ``R_G`` (ohm) and likewise ``A0_G``, ``GBW_G``.
 
-        These are the symbols of :attr:`expr_symbolic`. Raises ValueError if a NIC symbol clashes with an
-        element name.
+        These are the symbols of :attr:`expr_symbolic`.
+
+        Returns
+        -------
+        dict of str to float
+            Values in SI units (ohm, H, F, Hz; ``A0`` dimensionless).
+
+        Raises
+        ------
+        ValueError
+            A NIC/GIC symbol clashes with an element name, or as :meth:`named`.
         """
         tree = self.named()
         out = dict(tree.values())
@@ -200,7 +371,15 @@ class OnePort:
 
     # --- symbolic (lcapy / sympy, imported lazily) -------------------------------------------
     def to_lcapy(self):
-        """The same circuit as an lcapy one-port with symbolic element names (NICs as symbolic impedances)."""
+        """The same circuit as an lcapy one-port with symbolic element names (NICs as symbolic impedances).
+
+        Imports lcapy (lazily, on first use).
+
+        Returns
+        -------
+        lcapy.oneport.OnePort
+            The lcapy network of the :meth:`named` tree.
+        """
         return self.named()._lcapy()
 
     def _lcapy(self):
@@ -272,7 +451,21 @@ def _flatten(cls, parts):
 class Element(OnePort):
     """A single resistor (``kind='R'``), inductor (``'L'``) or capacitor (``'C'``).
 
-    ``value`` in ohm, H or F; finite and non-zero, negative allowed. ``name`` is optional (a safe identifier).
+    Parameters
+    ----------
+    kind : {"R", "L", "C"}
+        Element type.
+    value : float
+        Resistance (ohm), inductance (H) or capacitance (F); finite and non-zero, negative allowed.
+    name : str, optional
+        A safe identifier (see :func:`check_name`); unnamed elements get names from :meth:`OnePort.named`.
+
+    Raises
+    ------
+    TypeError
+        ``value`` is not a real number.
+    ValueError
+        Unknown ``kind``, ``value`` zero or non-finite, or an unsafe ``name``.
     """
 
     kind: str
@@ -289,6 +482,7 @@ class Element(OnePort):
             check_name(self.name, "element name")
 
     def impedance_s(self, s):
+        """Impedance ``R``, ``s L`` or ``1/(s C)`` (ohm) at complex ``s`` (rad/s); see :meth:`OnePort.impedance_s`."""
         if self.kind == "R":
             return self.value * np.ones_like(s)
         if self.kind == "L":
@@ -303,6 +497,7 @@ class Element(OnePort):
         return np.ones(1), np.array([self.value, 0.0])
 
     def elements(self):
+        """``[self]``; see :meth:`OnePort.elements`."""
         return [self]
 
     def _named(self, counters, taken):
@@ -352,7 +547,20 @@ class _Composite(OnePort):
 @dataclass(frozen=True, repr=False)
 class Series(_Composite):
     """Series connection of two or more one-ports (impedances add), chained from terminal a to terminal b in
-    the order of ``parts`` (the netlist writer keeps that order; realise puts NICs last, next to b)."""
+    the order of ``parts`` (the netlist writer keeps that order; realise puts NICs last, next to b).
+
+    Parameters
+    ----------
+    parts : tuple of OnePort
+        Two or more parts (a list is accepted and stored as a tuple).
+
+    Raises
+    ------
+    TypeError
+        A part is not a OnePort.
+    ValueError
+        Fewer than two parts.
+    """
 
     parts: tuple = field(default_factory=tuple)
 
@@ -360,6 +568,7 @@ class Series(_Composite):
         self._check_parts()
 
     def impedance_s(self, s):
+        """Sum of the parts' impedances (ohm) at complex ``s`` (rad/s); see :meth:`OnePort.impedance_s`."""
         return sum(p.impedance_s(s) for p in self.parts)
 
     def _poly(self):
@@ -381,7 +590,20 @@ class Series(_Composite):
 
 @dataclass(frozen=True, repr=False)
 class Parallel(_Composite):
-    """Parallel connection of two or more one-ports (admittances add), all between terminals a and b."""
+    """Parallel connection of two or more one-ports (admittances add), all between terminals a and b.
+
+    Parameters
+    ----------
+    parts : tuple of OnePort
+        Two or more parts (a list is accepted and stored as a tuple).
+
+    Raises
+    ------
+    TypeError
+        A part is not a OnePort.
+    ValueError
+        Fewer than two parts.
+    """
 
     parts: tuple = field(default_factory=tuple)
 
@@ -389,6 +611,7 @@ class Parallel(_Composite):
         self._check_parts()
 
     def impedance_s(self, s):
+        """Inverse of the summed admittances (ohm) at complex ``s`` (rad/s); see :meth:`OnePort.impedance_s`."""
         return 1.0 / sum(1.0 / p.impedance_s(s) for p in self.parts)
 
     def _poly(self):
@@ -410,17 +633,74 @@ class Parallel(_Composite):
 
 
 def R(value: float, name: str | None = None) -> Element:
-    """Resistor of ``value`` ohm (finite, non-zero; negative allowed)."""
+    """Resistor: an :class:`Element` of kind ``"R"``.
+
+    Parameters
+    ----------
+    value : float
+        Resistance, ohm (finite, non-zero; negative allowed).
+    name : str, optional
+        A safe identifier (see :func:`check_name`).
+
+    Returns
+    -------
+    Element
+
+    Raises
+    ------
+    TypeError
+        ``value`` is not a real number.
+    ValueError
+        ``value`` zero or non-finite, or an unsafe ``name``.
+    """
     return Element("R", value, name)
 
 
 def L(value: float, name: str | None = None) -> Element:
-    """Inductor of ``value`` H (finite, non-zero; negative allowed)."""
+    """Inductor: an :class:`Element` of kind ``"L"``.
+
+    Parameters
+    ----------
+    value : float
+        Inductance, H (finite, non-zero; negative allowed).
+    name : str, optional
+        A safe identifier (see :func:`check_name`).
+
+    Returns
+    -------
+    Element
+
+    Raises
+    ------
+    TypeError
+        ``value`` is not a real number.
+    ValueError
+        ``value`` zero or non-finite, or an unsafe ``name``.
+    """
     return Element("L", value, name)
 
 
 def C(value: float, name: str | None = None) -> Element:
-    """Capacitor of ``value`` F (finite, non-zero; negative allowed)."""
+    """Capacitor: an :class:`Element` of kind ``"C"``.
+
+    Parameters
+    ----------
+    value : float
+        Capacitance, F (finite, non-zero; negative allowed).
+    name : str, optional
+        A safe identifier (see :func:`check_name`).
+
+    Returns
+    -------
+    Element
+
+    Raises
+    ------
+    TypeError
+        ``value`` is not a real number.
+    ValueError
+        ``value`` zero or non-finite, or an unsafe ``name``.
+    """
     return Element("C", value, name)
 
 

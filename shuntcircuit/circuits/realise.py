@@ -70,8 +70,19 @@ def _combine(polys, series: bool):
 
 
 def asymptotic_ratio(za, zb) -> float:
-    """``lim_{s -> oo} Za(s) / Zb(s)`` for impedances given as ``(num, den)`` polynomial pairs (highest power
-    first): 0, inf, or the ratio of leading coefficients when the degrees match. NaN if ``Zb`` is zero."""
+    """High-frequency ratio ``lim_{s -> oo} Za(s) / Zb(s)`` of two impedances.
+
+    Parameters
+    ----------
+    za, zb : (array_like, array_like)
+        ``(num, den)`` polynomial pairs in ``s`` (rad/s), highest power first (ohm).
+
+    Returns
+    -------
+    float
+        0, inf, or the ratio of leading coefficients when the degrees match (dimensionless); NaN if ``Zb``
+        is identically zero.
+    """
     top = trim(np.polymul(za[0], zb[1]))
     bot = trim(np.polymul(za[1], zb[0]))
     if not np.any(bot):
@@ -87,8 +98,21 @@ def asymptotic_ratio(za, zb) -> float:
 
 
 def linvill_orientation(rho: float, k: float = 1.0) -> str:
-    """NIC orientation whose fast (op-amp) pole is stable, from ``rho = lim Z_ext/|Z_neg|`` (s -> oo) and
-    ``k = R2/R1``: "scs" iff ``(1 - rho)/(1 + rho/k) > 0``, "ocs" iff it is < 0, "scs" when undecidable."""
+    """NIC orientation whose fast (op-amp) pole is stable, by Linvill's rule at high frequency.
+
+    Parameters
+    ----------
+    rho : float
+        ``lim_{s -> oo} Z_ext / |Z_neg|`` (dimensionless; may be inf or NaN), see :func:`asymptotic_ratio`.
+    k : float
+        ``R2 / R1`` of the NIC.
+
+    Returns
+    -------
+    {"scs", "ocs"}
+        "scs" iff ``(1 - rho)/(1 + rho/k) > 0``, "ocs" iff it is < 0, "scs" when undecidable (NaN, or a zero
+        denominator).
+    """
     if np.isnan(rho):
         return "scs"
     if np.isinf(rho):
@@ -149,6 +173,15 @@ def realise(oneport: OnePort, R1: float = 10e3, R2: float = 10e3, A0: float | No
     OnePort
         Equivalent tree (the :meth:`OnePort.named` copy of ``oneport``, so element names are stable) in
         which every NIC's ``Zn`` has only positive elements. A passive input comes back unchanged (named).
+
+    Raises
+    ------
+    TypeError
+        ``oneport`` is not a OnePort, or a numeric parameter is not a real number.
+    ValueError
+        ``R1``, ``R2``, ``A0`` or ``GBW`` not finite and > 0; ``GBW`` without ``A0``; a bad ``prefix`` or
+        ``orientation``; a mapping naming a NIC the realisation does not create; an existing NIC whose ``Zn``
+        has negative elements; or duplicate names in ``oneport`` (see :meth:`OnePort.named`).
     """
     if not isinstance(oneport, OnePort):
         raise TypeError(f"oneport must be a OnePort; got {oneport!r} ({type(oneport).__name__})")
@@ -239,6 +272,16 @@ def floating_nics(oneport: OnePort) -> list[str]:
 
     In a series chain only the last part touches b; a NIC or GIC elsewhere would need floating op-amp outputs
     (fine in SPICE with a VCVS, not on a board with one ground).
+
+    Parameters
+    ----------
+    oneport : OnePort
+        A (realised) tree.
+
+    Returns
+    -------
+    list of str
+        Names of the floating NICs/GICs, in tree order (empty when every op-amp is referenced to b).
     """
     out: list[str] = []
 

@@ -12,7 +12,32 @@ def eq38(Ro: float, Lo1: float, Co: float, Lo2: float, Cn: float) -> OnePort:
     """The paper's shunt topology, Eq. (38): ``Cn | ((Ro | Lo1) + Co + Lo2)``.
 
     ``Cn`` cancels the patch capacitance (negative, about -1.02 Cp); the series branch reproduces the
-    conjugate of the plate's electrical-equivalent impedance. Ro in ohm, Lo1 and Lo2 in H, Co and Cn in F.
+    conjugate of the plate's electrical-equivalent impedance.
+
+    Parameters
+    ----------
+    Ro : float
+        Resistance, ohm.
+    Lo1, Lo2 : float
+        Inductances, H (``Lo1`` in parallel with ``Ro``, ``Lo2`` in series).
+    Co : float
+        Series capacitance, F.
+    Cn : float
+        Capacitance across the terminals, F (negative in the paper's design).
+
+    Each value must be finite and non-zero; negative values are allowed.
+
+    Returns
+    -------
+    OnePort
+        The tree ``Cn | ((Ro | Lo1) + Co + Lo2)`` with those element names.
+
+    Raises
+    ------
+    TypeError
+        A value is not a real number.
+    ValueError
+        A value is zero or non-finite.
     """
     return C(Cn, "Cn") | ((R(Ro, "Ro") | L(Lo1, "Lo1")) + C(Co, "Co") + L(Lo2, "Lo2"))
 

@@ -11,8 +11,9 @@ def add_parser(subparsers) -> None:
         help="virtual experiment (Fig. 15): E0/Ec of randomised plates with shunted patches vs Eq. (6)",
         description="Monte Carlo over randomised simply supported plates (aspect ratio at constant area) "
                     "with the config's patches under rain-on-the-roof excitation: ensemble E0/Ec with the "
-                    "ideal (non-causal) conjugate shunts and, with --designs, the stable realisable designs; "
-                    "compared with Eq. (6). Writes fig15_experiment.png and experiment.json to --out.",
+                    "ideal (non-causal) conjugate shunts and, with --netlists, the shunts the design job wrote "
+                    "(the recommended one realised with NICs on the config's op-amps, and the paper-method "
+                    "fit); compared with Eq. (6). Writes fig15_experiment.png and experiment.json to --out.",
     )
     p.add_argument("config", nargs="?", help="design TOML (default: the built-in benchmark)")
     p.add_argument("--n-members", type=int, default=20, help="ensemble size (default 20, as Fig. 15)")
@@ -20,19 +21,18 @@ def add_parser(subparsers) -> None:
     p.add_argument("--out", default="build/experiment", help="output directory (default build/experiment)")
     p.add_argument("--fmax", type=float, default=None, help="highest frequency, Hz (default: the config band)")
     p.add_argument("--df", type=float, default=2.0, help="frequency step, Hz (default 2)")
-    p.add_argument("--designs", action="store_true",
-                   help="also run the recommended stable design and the unconstrained Eq. (38) fit")
+    p.add_argument("--netlists", default=None, metavar="DIR",
+                   help="also run the shunts the design job wrote to DIR (`shuntcircuit design --netlists D` "
+                        "writes D/<design name>/): <patch>_passive.cir (recommended) and <patch>_fit_passive.cir")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    import json
-    import os
-    import tempfile
     from pathlib import Path
 
     import numpy as np
 
+    from .._io import write_json_atomic
     from ..config import benchmark_config, load_config
     from ..experiment import energy_ratio_experiment
 
@@ -52,34 +52,8 @@ def run(args: argparse.Namespace) -> int:
     summary = {"config": cfg.source, "n_members": args.n_members, "seed": args.seed,
                "f_mof2_hz": plate.frequency_at_mof(2.0), "eq6_db": results[0].band_average_db("eq6"),
                "eq6_simply_supported_db": results[0].band_average_db("eq6_ss"), "runs": []}
-    if args.designs:
-        from shuntcircuit.design import search as designs
-        from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
-
-        # as the design job: one design for every patch, searched and accepted with all of them on the plate
-        Ys = plate_source_matrix(plate, patches, f_cut=designs.MODAL_FCUT)
-        opamp = {"A0": cfg.opamp.A0, "GBW": cfg.opamp.GBW, "spread": cfg.stability.gbw_spread,
-                 "drift": cfg.stability.drift, "margin": cfg.stability.drift_margin}
-        rep = designs.recommend_design(
-            plate, patches[0], (plate.frequency_at_mof(2.0), fmax), n_patches=len(patches), eq38_continuation=1,
-            modal_source=Ys, accept=lambda sh: designs.modal_as_built_check(plate, None, sh, source=Ys,
-                                                                            **opamp).stable, **opamp)
-        print(rep.summary())
-        summary["designs"] = rep.to_dict()
-        paper = next((c for c in rep.candidates if c.name.startswith("eq38 fit")), None)
-        from ..circuits import realise
-
-        for cand in (rep.recommended, paper):
-            if cand is not None and cand.shunt is not None:
-                shunt = cand.shunt
-                if cand is rep.recommended:  # what is built: NICs on the config's single-pole op-amps
-                    shunt = realise(cand.shunt, A0=cfg.opamp.A0, GBW=cfg.opamp.GBW)
-                    tag = f"recommended, stable, as built (A0 {cfg.opamp.A0:g}, GBW {cfg.opamp.GBW:g} Hz)"
-                else:
-                    tag = "stable" if cand.stable else "UNSTABLE: AC only, no steady state"
-                results.append(energy_ratio_experiment(
-                    plate, patches, shunt, f, n_members=args.n_members, seed=args.seed,
-                    label=f"{cand.name} [{tag}]"))
+    if args.netlists is not None:
+        results += _netlist_runs(cfg, patches, f, Path(args.netlists), args, summary)
     for r in results:
         row = {"label": r.label, "band_average_db": r.band_average_db(),
                "fraction_of_eq6": r.fraction_of_eq6(), "fraction_of_eq6_ss": r.fraction_of_eq6(reference="eq6_ss")}
@@ -91,9 +65,40 @@ def run(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     png = save_figure(plot_experiment(results), out / "fig15_experiment.png")
-    fd, tmp = tempfile.mkstemp(prefix=".experiment-", suffix=".json", dir=out)
-    with os.fdopen(fd, "w") as fh:
-        json.dump(summary, fh, indent=2, default=float)
-    os.replace(tmp, out / "experiment.json")
+    write_json_atomic(out / "experiment.json", summary)
     print(f"wrote {png} and {out / 'experiment.json'}")
     return 0
+
+
+def _netlist_runs(cfg, patches, f, folder, args, summary) -> list:
+    """The experiment on the shunts the design job wrote: every patch's recommended design (realised with
+    NICs on the config's op-amps, as built) and its paper-method fit, read back from the passive netlists."""
+    from ..circuits import realise
+    from ..experiment import energy_ratio_experiment
+    from ..spice.reader import read_oneport
+    from ..stability.assess import assess
+
+    names = [s.name for s in cfg.patches]
+    runs = []
+    files: dict = {}
+    for kind, suffix in (("recommended", "_passive.cir"), ("fit", "_fit_passive.cir")):
+        paths = [folder / f"{n}{suffix}" for n in names]
+        missing = [str(p) for p in paths if not p.is_file()]
+        if missing:
+            if kind == "fit" or len(missing) < len(paths):
+                raise FileNotFoundError(f"--netlists {folder}: missing {', '.join(missing)}")
+            print(f"  no recommended netlists in {folder} (the design job found no stable design)")
+            continue
+        shunts = [read_oneport(p.read_text(encoding="ascii")) for p in paths]  # one subcircuit per file
+        files[kind] = [str(p) for p in paths]
+        if kind == "recommended":  # what is built: NICs on the config's op-amps
+            shunts = [realise(sh, A0=cfg.opamp.A0, GBW=cfg.opamp.GBW) for sh in shunts]
+            label = (f"recommended netlists, as built (NICs, A0 {cfg.opamp.A0:g}, GBW {cfg.opamp.GBW:g} Hz)")
+        else:
+            Cp = [p.electromechanics(cfg.plate).capacitance_blocked for p in patches]
+            stable = all(assess(sh, c).stable for sh, c in zip(shunts, Cp, strict=True))
+            label = "paper-method fit netlists [" + ("stable" if stable else "UNSTABLE: AC only, no steady state") + "]"
+        runs.append(energy_ratio_experiment(cfg.plate, patches, shunts, f, n_members=args.n_members, seed=args.seed,
+                                            label=label))
+    summary["netlists"] = files
+    return runs

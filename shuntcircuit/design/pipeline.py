@@ -94,9 +94,6 @@ class DesignResult:
         return (self.f >= self.fit_band[0]) & (self.f <= self.fit_band[1])
 
 
-DRIFTS = (0.0, -0.05, 0.05)  # relative Cp drifts the recommended set must survive on the coupled plate
-
-
 def _progress_default(msg: str) -> None:
     import sys
 
@@ -118,9 +115,339 @@ def fit_band_start(config: DesignConfig) -> float:
     return f0
 
 
+@dataclass(frozen=True)
+class Targets:
+    """Stage 1: the analysis grid ``f`` (Hz), the fit band and, per patch, its blocked capacitance ``Cp`` (F)
+    and the Eq. (22) target impedance ``Z_target`` (ohm) on ``f``."""
+
+    f: np.ndarray
+    f_mof2: float
+    band: tuple[float, float]
+    names: tuple[str, ...]
+    patches: tuple
+    Cp: tuple[float, ...]
+    Z_target: tuple[np.ndarray, ...]
+
+    @property
+    def mask(self) -> np.ndarray:
+        """Points of ``f`` inside the fit band."""
+        return (self.f >= self.band[0]) & (self.f <= self.band[1])
+
+
+@dataclass(frozen=True)
+class Recommendation:
+    """Stage 4: per patch the recommended :class:`ShuntChoice` (None when no design passed), the search
+    reports, and the evidence with all patches on the plate: ``coupled`` (ideal op-amps, one verdict per
+    drift of ``drifts``), ``modal`` (as built, exact drift range), ``decay`` (as built, decay-rate margin),
+    and why candidates were ``rejected``."""
+
+    recommended: tuple
+    reports: tuple
+    coupled: tuple = ()
+    modal: object | None = None
+    decay: object | None = None
+    drifts: tuple = ()
+    rejected: tuple[str, ...] = ()
+
+
+def compute_targets(config: DesignConfig) -> Targets:
+    """Stage 1: the Eq. (22) target of every patch from the configured mobility model.
+
+    Parameters
+    ----------
+    config : DesignConfig
+
+    Returns
+    -------
+    Targets
+    """
+    from shuntcircuit.transducer import target
+
+    plate = config.plate
+    f = np.geomspace(config.band.f_min, config.band.f_max, config.band.points)
+    patches = tuple(config.piezo_patches())
+    mob_opts = None
+    if config.fit.target == "ensemble":
+        mob_opts = {"n": config.ensemble.n, "seed": config.ensemble.seed,
+                    "randomisation": config.ensemble.randomisation}
+    Cps = tuple(target.blocked_capacitance(plate, p) for p in patches)
+    Zt = tuple(target.optimal_shunt_impedance(plate, p, f, mobility=config.fit.target, mobility_options=mob_opts)
+               for p in patches)
+    return Targets(f, plate.frequency_at_mof(2.0), (fit_band_start(config), config.band.f_max),
+                   tuple(s.name for s in config.patches), patches, Cps, Zt)
+
+
+def fit_targets(config: DesignConfig, targets: Targets, say=None) -> tuple:
+    """Stage 2: the paper's method, an Eq. (38) least-squares fit to each target over the fit band.
+
+    Returns
+    -------
+    tuple of shuntcircuit.circuits.fitting.FitResult
+        One per patch, in config order.
+    """
+    from shuntcircuit.circuits.fitting import default_cn, fit_eq38
+
+    say = say or _quiet
+    m = targets.mask
+    fits = []
+    for name, Zt, Cp in zip(targets.names, targets.Z_target, targets.Cp, strict=True):
+        fits.append(fit_eq38(targets.f[m], Zt[m], default_cn(Cp, config.fit.cn_margin), signs=config.fit.signs))
+        say(f"  fit {name}: Eq. (38) RMS relative error {fits[-1].rms_relative_error:.2%}")
+    return tuple(fits)
+
+
+def check_fits(config: DesignConfig, targets: Targets, fits, say=None):
+    """Stage 3: verdicts of the fitted shunts, each in its blocked loop, then all on the coupled plate.
+
+    Returns
+    -------
+    fitted : tuple of ShuntChoice
+    coupled : shuntcircuit.stability.assess.Verdict
+    """
+    from shuntcircuit.stability import assess
+
+    say = say or _quiet
+    fitted = []
+    for name, p, res, Cp, Zt in zip(targets.names, targets.patches, fits, targets.Cp, targets.Z_target, strict=True):
+        fitted.append(_choice("eq38 fit (paper method)", res.oneport, assess.assess(res.oneport, Cp), config,
+                              targets, p, Zt))
+        say(f"  stability {name}: blocked loop {fitted[-1].verdict.status} "
+            f"(max Re(s) {fitted[-1].verdict.margin:+.3g} 1/s)")
+    coupled = assess.assess([r.oneport for r in fits], targets.Cp[0], plate=config.plate, patches=targets.patches)
+    say(f"  stability, all fitted shunts on the coupled plate: {coupled.status} (max Re(s) {coupled.margin:+.3g} 1/s)")
+    return tuple(fitted), coupled
+
+
+class _ModalChecks:
+    """The as-built check with all patches on the modal plate (exact drift range), built once per job and
+    memoised per shunt set: the search's acceptance and the final verification ask the same question."""
+
+    def __init__(self, config: DesignConfig, patches, say):
+        from shuntcircuit.design.search import MODAL_FCUT
+        from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
+
+        self.config, self.patches, self.say = config, list(patches), say
+        self.source = plate_source_matrix(config.plate, self.patches, f_cut=MODAL_FCUT)
+        self._memo: dict = {}
+
+    def __call__(self, shunts):
+        from shuntcircuit.design.search import modal_as_built_check
+
+        key = repr([repr(sh) for sh in shunts])
+        if key not in self._memo:
+            self._memo[key] = modal_as_built_check(self.config.plate, self.patches, list(shunts), source=self.source,
+                                                   **_as_built_options(self.config))
+        return self._memo[key]
+
+    def accept(self, shunt) -> bool:
+        """One design for every patch: judge it with all of them on the modal plate."""
+        from shuntcircuit.design.search import MODAL_FCUT
+
+        chk = self([shunt] * len(self.patches))
+        lo, hi = chk.drift_range
+        self.say(f"    Eq. (38) designed as built, all patches on the modal plate (modes to {MODAL_FCUT:g} Hz): "
+                 f"{'stable' if chk.stable else 'refused'} for Cp drift {lo:+.4f} .. {hi:+.4f}")
+        return chk.stable
+
+
+def _as_built_options(config: DesignConfig) -> dict:
+    return {"A0": config.opamp.A0, "GBW": config.opamp.GBW, "spread": config.stability.gbw_spread,
+            "drift": config.stability.drift, "margin": config.stability.drift_margin}
+
+
+def search_designs(config: DesignConfig, targets: Targets, modal: _ModalChecks | None = None, say=None) -> tuple:
+    """Stage 4a: the candidate search (:func:`shuntcircuit.design.search.recommend_design`) per patch.
+
+    Patches with the same size, thickness and material share one search when the target is the
+    (position-independent) infinite-plate one; one design for every patch is searched and accepted with all
+    of them on the modal plate.
+
+    Returns
+    -------
+    tuple of shuntcircuit.design.search.DesignReport
+        One per patch (shared searches are the same object).
+    """
+    from shuntcircuit.design.search import recommend_design
+
+    say = say or _quiet
+    modal = modal or _ModalChecks(config, targets.patches, say)
+    keys = [(p.geometry.a, p.geometry.b, p.thickness, p.material) if config.fit.target == "infinite" else i
+            for i, p in enumerate(targets.patches)]
+    one = len(set(keys)) == 1
+    shared: dict = {}
+    reports = []
+    for key, name, p in zip(keys, targets.names, targets.patches, strict=True):
+        if key not in shared:
+            say(f"  searching stable designs for {name} (series/parallel NC + R, pole-constrained Eq. 38, "
+                "Eq. 38 designed as built) ...")
+            shared[key] = recommend_design(config.plate, p, targets.band, n_patches=len(targets.patches),
+                                           eq38_continuation=1, **_as_built_options(config),
+                                           accept=modal.accept if one else None,
+                                           modal_source=modal.source if one else None)
+        reports.append(shared[key])
+    return tuple(reports)
+
+
+def _rejected_as_built(config: DesignConfig, reports) -> list[str]:
+    """Candidates stable with ideal op-amps that fail as built, and why (each report once)."""
+    out: list[str] = []
+    seen: list = []
+    for r in reports:
+        if any(r is q for q in seen):
+            continue
+        seen.append(r)
+        for c in r.candidates:
+            if c.stable and c.shunt is not None and not c.recommendable and c.as_built is not None:
+                lo, hi = c.as_built.drift_range
+                out.append(f"{c.name} ({c.fraction:.0%} of the Eq. (6) reduction): stable with ideal op-amps "
+                           f"but as built (single-pole op-amps, GBW x/ {config.stability.gbw_spread:g}) "
+                           f"stable only for Cp drift {lo:+.4f} .. {hi:+.4f}, not +/-{c.as_built.drift:.0%}")
+    return out
+
+
+def verify_designs(config: DesignConfig, targets: Targets, shunts, modal: _ModalChecks | None = None, say=None):
+    """Stage 4b: one shunt per patch, verified as the set that would be built.
+
+    Every patch's shunt must be stable in its blocked loop (ideal op-amps and realised with NICs on the
+    config's op-amps); all patches on the coupled plate with ideal op-amps at Cp (1 + d) for d in
+    ``(0, -drift, +drift)``; all patches on the modal plate as built over the whole drift interval (exact
+    drift range, op-amp GBW spread); every loop mode as built decaying faster than the decay margin.
+
+    Parameters
+    ----------
+    config : DesignConfig
+        Its ``stability`` and ``opamp`` options set the requirements.
+    targets : Targets
+    shunts : sequence of (label, OnePort, as_built) per patch
+        ``as_built``: the candidate's one-patch as-built check (kept as evidence), or None.
+
+    Returns
+    -------
+    ok : bool
+        True when every check passes.
+    choices : tuple of ShuntChoice
+    coupled : tuple of Verdict
+        One per drift.
+    modal_check : AsBuiltCheck
+    decay : DecayMarginResult or None
+        None when the modal check already failed.
+    """
+    from shuntcircuit.circuits import realise
+    from shuntcircuit.design.search import DEFAULT_MARGIN, PLATE_SHARE
+    from shuntcircuit.stability import assess
+    from shuntcircuit.stability.nyquist_matrix import decay_margin_check
+
+    say = say or _quiet
+    modal = modal or _ModalChecks(config, targets.patches, say)
+    drifts = (0.0, -config.stability.drift, config.stability.drift)
+    trial = []
+    for (label, shunt, as_built), p, Cp, Zt in zip(shunts, targets.patches, targets.Cp, targets.Z_target,
+                                                   strict=True):
+        built = realise(shunt, A0=config.opamp.A0, GBW=config.opamp.GBW)
+        trial.append(replace(_choice(label, shunt, assess.assess(shunt, Cp), config, targets, p, Zt),
+                             realised=built, realised_verdict=assess.assess(built, Cp), as_built=as_built))
+    # the modal state space with one residual mode per patch misrepresents the plate above its cut-off, where
+    # NICs on real op-amps act (docs/stable_designs.md): all patches on it with ideal op-amps only; the loop
+    # as built is judged by the argument principle (modal_check)
+    coupled = tuple(assess.assess([t.oneport for t in trial], targets.Cp[0], plate=config.plate,
+                                  patches=targets.patches, coupled_kwargs={"Cp": [c * (1 + d) for c in targets.Cp]})
+                    for d in drifts)
+    modal_check = modal([t.oneport for t in trial])
+    # decay-rate margin as built (nominal op-amps and Cp), all patches on the modal plate, below the plate's
+    # own slowest modal decay, which bounds what any shunt can reach
+    sigma = min(DEFAULT_MARGIN, PLATE_SHARE * modal.source.slowest_decay)
+    decay = (decay_margin_check(modal.source, [t.realised for t in trial], sigma, 1e9, n_points=2000)
+             if modal_check.stable else None)
+    ok = (all(v.stable for v in coupled) and all(t.stable and t.realised_verdict.stable for t in trial)
+          and modal_check.stable and decay is not None and decay.stable)
+    lo, hi = modal_check.drift_range
+    say(f"  all patches on the coupled plate (ideal op-amps), {trial[0].label} ({trial[0].fraction:.0%} of "
+        f"Eq. 6), Cp drift {', '.join(f'{d:+.0%}' for d in drifts)}: " + ", ".join(v.status for v in coupled)
+        + "; as built, blocked loop: " + ", ".join(t.realised_verdict.status for t in trial)
+        + f"; as built, all patches on the modal plate: drift range {lo:+.4f} .. {hi:+.4f}"
+        + ("" if decay is None else f", every mode decays faster than {decay.sigma:.3g} 1/s: "
+           f"{'yes' if decay.stable else 'NO'}"))
+    return ok, tuple(trial), coupled, modal_check, decay
+
+
+def recommend_shunts(config: DesignConfig, targets: Targets, say=None) -> Recommendation:
+    """Stage 4: search (:func:`search_designs`), then verify the ranked candidates as a set
+    (:func:`verify_designs`); the first rank whose set passes every check is recommended.
+
+    Returns
+    -------
+    Recommendation
+    """
+    say = say or _quiet
+    modal = _ModalChecks(config, targets.patches, say)
+    reports = search_designs(config, targets, modal, say)
+    drifts = (0.0, -config.stability.drift, config.stability.drift)
+    rejected = _rejected_as_built(config, reports)
+    # candidates stable with ideal op-amps on the one-patch coupled plate and as built, best first
+    ranked = [sorted((c for c in r.candidates if c.recommendable), key=lambda c: -c.fraction) for r in reports]
+    found = None
+    for k in range(max((len(r) for r in ranked), default=0)):
+        if any(not r for r in ranked):
+            break
+        pick = [r[min(k, len(r) - 1)] for r in ranked]
+        ok, trial, coupled, modal_check, decay = verify_designs(
+            config, targets, [(c.name, c.shunt, c.as_built) for c in pick], modal, say)
+        if ok:
+            found = Recommendation(tuple(trial), reports, coupled, modal_check, decay, drifts, tuple(rejected))
+            break
+        worst = max(coupled, key=lambda v: v.margin)
+        lo, hi = modal_check.drift_range
+        rejected.append(f"{pick[0].name} ({pick[0].fraction:.0%} of the Eq. (6) reduction): with all patches, "
+                        f"coupled plate (ideal op-amps) max Re(s) {worst.margin:+.4g} 1/s; modal plate as "
+                        f"built drift range {lo:+.4f} .. {hi:+.4f}; blocked loop as built: "
+                        + ", ".join(t.realised_verdict.status for t in trial))
+    if found is None:
+        found = Recommendation((None,) * len(reports), reports, drifts=drifts, rejected=tuple(rejected))
+    for name, r in zip(targets.names, found.recommended, strict=True):
+        say(f"  recommended {name}: " + (f"{r.label}, {r.fraction:.0%} of the Eq. (6) reduction (dB)"
+                                          if r else "NONE (no design passed every stability check)"))
+    return found
+
+
+def compare_with_ngspice(targets: Targets, netlists, say=None) -> tuple[list[dict], list[dict]]:
+    """Stage 6: AC sweep of every written netlist in ngspice against its symbolic model and the target.
+
+    Returns
+    -------
+    agreement : list of dict
+        Per patch, netlist key -> max ``|Z_spice - Z_model| / |Z_model|`` on ``targets.f``.
+    vs_target : list of dict
+        Per patch, netlist key -> RMS ``|Z_spice - Z_target| / |Z_target|`` over the fit band.
+    """
+    from shuntcircuit.spice.runner import ac_impedance
+
+    say = say or _quiet
+    m = targets.mask
+    agreement: list[dict] = [{} for _ in netlists]
+    vs_target: list[dict] = [{} for _ in netlists]
+    for i, name in enumerate(targets.names):
+        for key, (path, subckt, oneport) in netlists[i].items():
+            Zs = ac_impedance(path, subckt, targets.f)
+            Zm = oneport.impedance(targets.f)
+            agreement[i][key] = float(np.max(np.abs(Zs - Zm) / np.abs(Zm)))
+            Zt = targets.Z_target[i][m]
+            vs_target[i][key] = float(np.sqrt(np.mean(np.abs(Zs[m] - Zt) ** 2 / np.abs(Zt) ** 2)))
+        if agreement[i]:
+            say(f"  ngspice {name}: {len(agreement[i])} netlists, max |Z_spice - Z_model| / |Z_model| = "
+                f"{max(agreement[i].values()):.1e}; RMS |Z_spice - Z_target| / |Z_target| over the band: "
+                + ", ".join(f"{k} {x:.1%}" for k, x in vs_target[i].items()))
+    return agreement, vs_target
+
+
+def _quiet(_msg: str) -> None:
+    return None
+
+
 def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, spice: bool = True,
-               recommend: bool = True, progress: Callable[[str], None] | None = _progress_default) -> DesignResult:
-    """Run the whole design chain for ``config``.
+               recommend: bool = True,
+               progress: Callable[[str], None] | None = _progress_default) -> DesignResult:
+    """Run the whole design chain for ``config``: :func:`compute_targets`, :func:`fit_targets`,
+    :func:`check_fits`, :func:`recommend_shunts`, the netlists, :func:`compare_with_ngspice`.
 
     Parameters
     ----------
@@ -131,18 +458,15 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
     spice : bool
         Run the ngspice AC sweep of every written netlist against its symbolic model.
     recommend : bool
-        Search stable alternatives (:func:`shuntcircuit.design.search.recommend_design`). Patches with the same
-        size, thickness and material share one search when the target is the (position-independent)
-        infinite-plate one; every recommendation is then verified with all patches on the coupled plate.
+        Search and verify stable alternatives (:func:`recommend_shunts`).
     progress : callable or None
         Called with one line per stage (default: print to stderr).
-    """
-    from shuntcircuit.stability import assess as stability
-    from shuntcircuit.transducer import target
-    from shuntcircuit.circuits import realise
-    from shuntcircuit.circuits.fitting import default_cn, fit_eq38
 
-    say = progress or (lambda _m: None)
+    Returns
+    -------
+    DesignResult
+    """
+    say = progress or _quiet
     timings: dict[str, float] = {}
     t_all = time.perf_counter()
     t0 = [t_all]
@@ -153,198 +477,59 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
         t0[0] = now
 
     plate = config.plate
-    f = np.geomspace(config.band.f_min, config.band.f_max, config.band.points)
-    f_mof2 = plate.frequency_at_mof(2.0)
-    band = (fit_band_start(config), config.band.f_max)
-    mask = (f >= band[0]) & (f <= band[1])
-    patches = config.piezo_patches()
-    names = [s.name for s in config.patches]
-    N = len(patches)
-    say(f"[design {config.name}] plate {plate.Lx} x {plate.Ly} x {plate.h} m, f(MOF=2) = {f_mof2:.1f} Hz; "
-        f"fit band {band[0]:.1f}-{band[1]:.0f} Hz; {N} patches")
-
-    mob_opts = None
-    if config.fit.target == "ensemble":
-        mob_opts = {"n": config.ensemble.n, "seed": config.ensemble.seed,
-                    "randomisation": config.ensemble.randomisation}
-    Cps = [target.blocked_capacitance(plate, p) for p in patches]
-    targets = [target.optimal_shunt_impedance(plate, p, f, mobility=config.fit.target, mobility_options=mob_opts)
-               for p in patches]
-    say(f"  targets: Eq. (22) from the {config.fit.target}-plate Y_L; Cp = {Cps[0] * 1e9:.2f} nF")
+    targets = compute_targets(config)
+    say(f"[design {config.name}] plate {plate.Lx} x {plate.Ly} x {plate.h} m, f(MOF=2) = {targets.f_mof2:.1f} Hz; "
+        f"fit band {targets.band[0]:.1f}-{targets.band[1]:.0f} Hz; {len(targets.patches)} patches")
+    say(f"  targets: Eq. (22) from the {config.fit.target}-plate Y_L; Cp = {targets.Cp[0] * 1e9:.2f} nF")
     lap("targets")
-
-    fits = []
-    for name, Zt, Cp in zip(names, targets, Cps, strict=True):
-        fits.append(fit_eq38(f[mask], Zt[mask], default_cn(Cp, config.fit.cn_margin), signs=config.fit.signs))
-        say(f"  fit {name}: Eq. (38) RMS relative error {fits[-1].rms_relative_error:.2%}")
+    fits = fit_targets(config, targets, say)
     lap("fits")
-
-    # per patch, the blocked electrical loop (two methods); the plate-coupled check then runs once with
-    # every patch and its shunt on the modal plate: the configuration that would be built
-    fitted = []
-    for name, p, res, Cp, Zt in zip(names, patches, fits, Cps, targets, strict=True):
-        fitted.append(_choice("eq38 fit (paper method)", res.oneport, stability.assess(res.oneport, Cp),
-                              plate, p, f[mask], Zt[mask], N, band))
-        say(f"  stability {name}: blocked loop {fitted[-1].verdict.status} "
-            f"(max Re(s) {fitted[-1].verdict.margin:+.3g} 1/s)")
-    coupled_fitted = stability.assess([r.oneport for r in fits], Cps[0], plate=plate, patches=patches)
-    say(f"  stability, all fitted shunts on the coupled plate: {coupled_fitted.status} "
-        f"(max Re(s) {coupled_fitted.margin:+.3g} 1/s)")
+    fitted, coupled_fitted = check_fits(config, targets, fits, say)
     lap("stability")
-
-    recs: list[ShuntChoice | None] = [None] * N
-    reports: list = [None] * N
-    coupled_rec: tuple = ()
-    modal_rec = decay_rec = None
-    drifts = (0.0, -config.stability.drift, config.stability.drift)
-    rejected: list[str] = []
     if recommend:
-        from shuntcircuit.design.search import DEFAULT_MARGIN, MODAL_FCUT, PLATE_SHARE, modal_as_built_check, recommend_design
-        from shuntcircuit.stability.nyquist_matrix import decay_margin_check, plate_source_matrix
-
-        opamp = {"A0": config.opamp.A0, "GBW": config.opamp.GBW, "spread": config.stability.gbw_spread,
-                 "drift": config.stability.drift, "margin": config.stability.drift_margin}
-        Ys_modal = plate_source_matrix(plate, patches, f_cut=MODAL_FCUT)
-        keys = [(p.geometry.a, p.geometry.b, p.thickness, p.material) if config.fit.target == "infinite" else i
-                for i, p in enumerate(patches)]
-
-        modal_cache: dict = {}
-
-        def modal_check(shunts):
-            key = repr([repr(sh) for sh in shunts])
-            if key not in modal_cache:
-                modal_cache[key] = modal_as_built_check(plate, patches, list(shunts), source=Ys_modal, **opamp)
-            return modal_cache[key]
-
-        def accept(sh):  # one design for every patch: judge it with all of them on the modal plate
-            chk = modal_check([sh] * len(patches))
-            lo, hi = chk.drift_range
-            say(f"    Eq. (38) designed as built, all patches on the modal plate (modes to {MODAL_FCUT:g} Hz): "
-                f"{'stable' if chk.stable else 'refused'} for Cp drift {lo:+.4f} .. {hi:+.4f}")
-            return chk.stable
-
-        shared: dict = {}
-        for i, (name, p) in enumerate(zip(names, patches, strict=True)):
-            key = keys[i]
-            if key not in shared:
-                say(f"  searching stable designs for {name} (series/parallel NC + R, pole-constrained Eq. 38, "
-                    "Eq. 38 designed as built) ...")
-                one = len(set(keys)) == 1  # one design for every patch: search and judge it with all of them
-                shared[key] = recommend_design(plate, p, band, n_patches=N, eq38_continuation=1, **opamp,
-                                               accept=accept if one else None,
-                                               modal_source=Ys_modal if one else None)
-            reports[i] = shared[key]
-        # candidates stable with ideal op-amps on the one-patch coupled plate and as built (argument principle,
-        # op-amp models, whole drift interval), best first; the first rank whose shunts also pass with all
-        # patches on the coupled plate (ideal op-amps, Cp +/- drift) and in the blocked loop as built wins
-        ranked = [sorted((c for c in r.candidates if c.recommendable), key=lambda c: -c.fraction) for r in reports]
-        seen_reports: list = []
-        for r in reports:
-            if any(r is q for q in seen_reports):
-                continue
-            seen_reports.append(r)
-            for c in r.candidates:
-                if c.stable and c.shunt is not None and not c.recommendable and c.as_built is not None:
-                    lo, hi = c.as_built.drift_range
-                    rejected.append(f"{c.name} ({c.fraction:.0%} of the Eq. (6) reduction): stable with ideal op-amps "
-                                    f"but as built (single-pole op-amps, GBW x/ {config.stability.gbw_spread:g}) "
-                                    f"stable only for Cp drift {lo:+.4f} .. {hi:+.4f}, not +/-{c.as_built.drift:.0%}")
-        for k in range(max((len(r) for r in ranked), default=0)):
-            if any(not r for r in ranked):
-                break
-            pick = [r[min(k, len(r) - 1)] for r in ranked]
-            trial = []
-            for c, p, Cp, Zt in zip(pick, patches, Cps, targets, strict=True):
-                built = realise(c.shunt, A0=config.opamp.A0, GBW=config.opamp.GBW)
-                trial.append(replace(_choice(c.name, c.shunt, stability.assess(c.shunt, Cp), plate, p, f[mask],
-                                             Zt[mask], N, band),
-                                     realised=built, realised_verdict=stability.assess(built, Cp),
-                                     as_built=c.as_built))
-            # the modal state space with one residual mode per patch misrepresents the plate above its cut-off,
-            # where NICs on real op-amps act (docs/stable_designs.md): all patches on it with ideal op-amps;
-            # the as-built loop was judged by the argument principle (Candidate.as_built)
-            checks = tuple(
-                stability.assess([t.oneport for t in trial], Cps[0], plate=plate, patches=patches,
-                                 coupled_kwargs={"Cp": [c * (1 + d) for c in Cps]})
-                for d in drifts)
-            modal = modal_check([t.oneport for t in trial])
-            # decay-rate margin of the loop as built (nominal op-amps and Cp), all patches on the modal plate
-            # (below the plate's own slowest modal decay, which bounds what any shunt can reach)
-            sigma = min(DEFAULT_MARGIN, PLATE_SHARE * Ys_modal.slowest_decay)
-            decay = decay_margin_check(Ys_modal, [t.realised for t in trial], sigma, 1e9, n_points=2000) \
-                if modal.stable else None
-            ok = (all(v.stable for v in checks) and all(t.stable and t.realised_verdict.stable for t in trial)
-                  and modal.stable and decay is not None and decay.stable)
-            lo, hi = modal.drift_range
-            say(f"  all patches on the coupled plate (ideal op-amps), {pick[0].name} ({pick[0].fraction:.0%} of "
-                f"Eq. 6), Cp drift {', '.join(f'{d:+.0%}' for d in drifts)}: " + ", ".join(v.status for v in checks)
-                + "; as built, blocked loop: " + ", ".join(t.realised_verdict.status for t in trial)
-                + f"; as built, all patches on the modal plate: drift range {lo:+.4f} .. {hi:+.4f}"
-                + ("" if decay is None else f", every mode decays faster than {decay.sigma:.3g} 1/s: "
-                   f"{'yes' if decay.stable else 'NO'}"))
-            if ok:
-                recs, coupled_rec, modal_rec, decay_rec = trial, checks, modal, decay
-                break
-            worst = max(checks, key=lambda v: v.margin)
-            rejected.append(f"{pick[0].name} ({pick[0].fraction:.0%} of the Eq. (6) reduction): with all patches, "
-                            f"coupled plate (ideal op-amps) max Re(s) {worst.margin:+.4g} 1/s; modal plate as "
-                            f"built drift range {lo:+.4f} .. {hi:+.4f}; blocked loop as built: "
-                            + ", ".join(t.realised_verdict.status for t in trial))
-        for name, r in zip(names, recs, strict=True):
-            say(f"  recommended {name}: " + (f"{r.label}, {r.fraction:.0%} of the Eq. (6) reduction (dB)"
-                                              if r else "NONE (no design passed every stability check)"))
+        rec = recommend_shunts(config, targets, say)
+    else:
+        rec = Recommendation((None,) * len(fits), (None,) * len(fits),
+                             drifts=(0.0, -config.stability.drift, config.stability.drift))
     lap("recommend")
-
-    netlists: list[dict] = [{} for _ in patches]
+    netlists: list[dict] = [{} for _ in fits]
     out_dir = None
     if netlist_dir is not None:
         out_dir = Path(netlist_dir) / config.name
         out_dir.mkdir(parents=True, exist_ok=True)
-        for i, name in enumerate(names):
-            netlists[i] = _write_patch_netlists(out_dir, name, fitted[i], recs[i], coupled_fitted, config,
-                                                modal_rec)
+        netlists = [_write_patch_netlists(out_dir, name, fc, rc, coupled_fitted, config, rec.modal)
+                    for name, fc, rc in zip(targets.names, fitted, rec.recommended, strict=True)]
     lap("netlists")
-
-    agreement: list[dict] = [{} for _ in patches]
-    vs_target: list[dict] = [{} for _ in patches]
+    agreement, vs_target = ([{} for _ in fits], [{} for _ in fits])
     if netlist_dir is not None and spice:
-        from shuntcircuit.spice.runner import ac_impedance
-
-        for i, name in enumerate(names):
-            for key, (path, subckt, oneport) in netlists[i].items():
-                Zs = ac_impedance(path, subckt, f)
-                Zm = oneport.impedance(f)
-                agreement[i][key] = float(np.max(np.abs(Zs - Zm) / np.abs(Zm)))
-                Zt = targets[i][mask]
-                vs_target[i][key] = float(np.sqrt(np.mean(np.abs(Zs[mask] - Zt) ** 2 / np.abs(Zt) ** 2)))
-            say(f"  ngspice {name}: {len(agreement[i])} netlists, max |Z_spice - Z_model| / |Z_model| = "
-                f"{max(agreement[i].values()):.1e}; RMS |Z_spice - Z_target| / |Z_target| over the band: "
-                + ", ".join(f"{k} {x:.1%}" for k, x in vs_target[i].items()))
+        agreement, vs_target = compare_with_ngspice(targets, netlists, say)
     lap("ngspice")
-
     designs = tuple(
         PatchDesign(name, p, Cp, Zt, res, fc, rc, rep, {k: v[0] for k, v in nl.items()}, ag, vt)
         for name, p, Cp, Zt, res, fc, rc, rep, nl, ag, vt in zip(
-            names, patches, Cps, targets, fits, fitted, recs, reports, netlists, agreement, vs_target, strict=True)
+            targets.names, targets.patches, targets.Cp, targets.Z_target, fits, fitted, rec.recommended,
+            rec.reports, netlists, agreement, vs_target, strict=True)
     )
     timings["total"] = time.perf_counter() - t_all
-    return DesignResult(config, f, f_mof2, band, designs, coupled_fitted, coupled_rec, timings, out_dir,
-                        tuple(rejected), modal_rec, drifts, decay_rec)
+    return DesignResult(config, targets.f, targets.f_mof2, targets.band, designs, coupled_fitted, rec.coupled,
+                        timings, out_dir, rec.rejected, rec.modal, rec.drifts, rec.decay)
 
 
 # ---------------------------------------------------------------------------------------------------------
 BAND_POINTS = 600  # linear grid for band averages (as shuntcircuit.design.search), so both report the same numbers
 
 
-def _choice(label, oneport, verdict, plate, patch, f, Zt, n_patches, band) -> ShuntChoice:
-    from shuntcircuit.transducer import target
+def _choice(label, oneport, verdict, config: DesignConfig, targets: Targets, patch, Zt) -> ShuntChoice:
     from shuntcircuit.circuits.fitting import relative_error
+    from shuntcircuit.transducer import target
 
-    rms = float(np.sqrt(np.mean(relative_error(oneport.impedance(f), Zt) ** 2)))
+    m = targets.mask
+    rms = float(np.sqrt(np.mean(relative_error(oneport.impedance(targets.f[m]), Zt[m]) ** 2)))
     # band averages of power and dB on a linear grid: every hertz of the band counts the same
-    f = np.linspace(band[0], band[1], BAND_POINTS)
+    plate = config.plate
+    f = np.linspace(targets.band[0], targets.band[1], BAND_POINTS)
     eff = target.shunt_efficiency(plate, patch, f, oneport)
-    x = n_patches / (2 * np.pi * plate.modal_overlap(f))
+    x = len(targets.patches) / (2 * np.pi * plate.modal_overlap(f))
     # an active shunt can feed power (eff < 0): clip before the log
     got = np.mean(10 * np.log10(np.maximum(1 + eff * x, 1e-6)))
     return ShuntChoice(label, oneport, verdict, rms, float(np.mean(eff)), float(got / np.mean(10 * np.log10(1 + x))))

@@ -12,7 +12,6 @@ from pathlib import Path
 
 import numpy as np
 
-from shuntcircuit.design.pipeline import DRIFTS
 from shuntcircuit.spice.writer import write_text_atomic
 
 _UNITS = {"Ro": ("kohm", 1e-3), "Lo1": ("H", 1.0), "Co": ("nF", 1e9), "Lo2": ("H", 1.0), "Cn": ("nF", 1e9)}
@@ -70,7 +69,7 @@ def summary_text(result) -> str:
                        + ", ".join(f"{k} {x:.1%}" for k, x in d.spice_vs_target.items()))
     v = result.coupled_fitted
     out.append(f"coupled plate, all patches with the fitted shunts: {v.status} (max Re(s) {v.margin:+.4g} 1/s)")
-    for d, v in zip(getattr(result, "drifts", DRIFTS), result.coupled_recommended, strict=False):
+    for d, v in zip(result.drifts, result.coupled_recommended, strict=False):
         out.append(f"coupled plate, all patches with the recommended shunts (ideal op-amps), Cp {d:+.0%}: "
                    f"{v.status} (max Re(s) {v.margin:+.4g} 1/s)")
     m = getattr(result, "modal_recommended", None)
@@ -136,7 +135,7 @@ def summary_dict(result) -> dict:
         "modal_recommended": (result.modal_recommended.to_dict()
                               if getattr(result, "modal_recommended", None) is not None else None),
         "coupled_recommended": [{"cp_drift": d, "verdict": v.to_dict()}
-                                for d, v in zip(getattr(result, "drifts", DRIFTS), result.coupled_recommended,
+                                for d, v in zip(result.drifts, result.coupled_recommended,
                                                 strict=False)],
         "rejected": list(result.rejected),
         "timings_s": result.timings,

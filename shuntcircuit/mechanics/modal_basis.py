@@ -36,6 +36,7 @@ def mode_indices(plate: Plate, f_cut: float) -> tuple[np.ndarray, np.ndarray]:
     Parameters
     ----------
     plate : Plate
+        The plate (``Lx``, ``Ly``, ``D``, ``rho h``).
     f_cut : float
         Cut-off frequency, Hz (> 0).
 
@@ -84,6 +85,7 @@ class ModalBasis:
     Attributes
     ----------
     plate : Plate
+        The plate the modes belong to.
     m, n : ndarray of int
         Indices of the ``n_plate`` retained (real) modes.
     omega : ndarray
@@ -93,6 +95,7 @@ class ModalBasis:
     mass : float
         Modal mass ``rho h Lx Ly / 4`` (kg), the same for every mode (residual modes included).
     n_plate, n_residual : int
+        Number of retained plate modes and of residual modes (0 or at most N).
     f_cut : float
         Cut-off (Hz) of the retained modes.
     """
@@ -109,15 +112,23 @@ class ModalBasis:
 
     @property
     def n_modes(self) -> int:
+        """Number of modes, ``n_plate + n_residual``."""
         return self.n_plate + self.n_residual
 
     @property
     def n_patches(self) -> int:
+        """Number of patches N."""
         return self.psi.shape[1]
 
     def static_compliance(self) -> np.ndarray:
-        """``sum_modes psi psi^T / K`` (N x N, m/N: edge rotation per unit line-moment density): ``diag(A_p) / D``
-        when the residual is included (exact static value)."""
+        """Static compliance matrix ``sum_modes psi psi^T / K`` of the basis, ``K = M omega^2``.
+
+        Returns
+        -------
+        ndarray, shape (N, N)
+            m/N (edge rotation, rad m, per unit line-moment density, N m/m); ``diag(A_p) / D`` (the exact
+            static value) when the residual modes are included.
+        """
         K = self.mass * self.omega**2
         return (self.psi / K[:, None]).T @ self.psi
 
@@ -133,6 +144,7 @@ def modal_basis(plate: Plate, patches, f_cut: float, residual: bool = True) -> M
     Parameters
     ----------
     plate : Plate
+        The simply supported plate.
     patches : PatchGeometry, piezo.Patch or a sequence of them
         Disjoint footprints strictly inside the plate (see :func:`patch_geometries`).
     f_cut : float
@@ -143,6 +155,7 @@ def modal_basis(plate: Plate, patches, f_cut: float, residual: bool = True) -> M
     Returns
     -------
     ModalBasis
+        Retained modes, then the residual modes, with their couplings to every patch.
 
     Raises
     ------
@@ -206,7 +219,9 @@ def patch_geometries(plate: Plate, patches) -> list[PatchGeometry]:
     Parameters
     ----------
     plate : Plate
+        The host plate.
     patches : PatchGeometry, an object with ``.geometry`` (e.g. ``piezo.Patch``), or a sequence of them
+        The patches (footprints in m).
 
     Returns
     -------

@@ -41,7 +41,15 @@ class Plate:
     rho : float
         Density, kg/m^3.
     eta : float
-        Hysteretic (structural) loss factor, >= 0.
+        Hysteretic (structural) loss factor, >= 0 (dimensionless).
+
+    Raises
+    ------
+    TypeError
+        A parameter is not a real number.
+    ValueError
+        A parameter is non-finite or outside its range (``Lx, Ly, h, E, rho > 0``, ``-1 < nu < 0.5``,
+        ``eta >= 0``), or ``h >= 0.1 min(Lx, Ly)`` (not a thin plate).
     """
 
     Lx: float
@@ -93,6 +101,16 @@ class Plate:
         damped : bool
             If True (default) use ``D (1 + j eta)``: ``k_B`` is complex with a negative imaginary part,
             so that ``exp(-j k_B r)`` decays with ``exp(j omega t)``. If False, the real undamped value.
+
+        Returns
+        -------
+        ndarray
+            ``k_B``, rad/m, shape of ``f`` (complex if ``damped``, else real).
+
+        Raises
+        ------
+        TypeError, ValueError
+            ``f`` is not numeric, empty, non-finite or not > 0.
         """
         f = v.frequency(f)
         omega = 2.0 * np.pi * f
@@ -104,6 +122,21 @@ class Plate:
         """Asymptotic modal density per rad/s, Eq. (1): ``A / (4 pi) sqrt(rho h / D)``, s/rad.
 
         Frequency independent for a thin plate; if ``f`` (Hz) is given the value is broadcast to its shape.
+
+        Parameters
+        ----------
+        f : float or array_like, optional
+            Frequency, Hz (> 0); only its shape is used.
+
+        Returns
+        -------
+        float or ndarray
+            Modal density, s/rad: a float without ``f``, else an array of the shape of ``f``.
+
+        Raises
+        ------
+        TypeError, ValueError
+            ``f`` is given but is not a valid frequency (non-empty, finite, > 0 Hz).
         """
         n = self.area / (4.0 * math.pi) * math.sqrt(self.mass_per_area / self.D)
         if f is None:
@@ -111,19 +144,62 @@ class Plate:
         return np.full(np.shape(v.frequency(f)), n)
 
     def modal_overlap(self, f) -> np.ndarray:
-        """Modal overlap factor ``MOF = n(omega) omega eta``, Eq. (1), at frequency ``f`` (Hz)."""
+        """Modal overlap factor ``MOF = n(omega) omega eta``, Eq. (1), at frequency ``f``.
+
+        Parameters
+        ----------
+        f : float or array_like
+            Frequency, Hz (> 0).
+
+        Returns
+        -------
+        ndarray
+            MOF (dimensionless), shape of ``f``.
+
+        Raises
+        ------
+        TypeError, ValueError
+            ``f`` is not a valid frequency (non-empty, finite, > 0 Hz).
+        """
         f = v.frequency(f)
         return self.modal_density() * 2.0 * np.pi * f * self.eta
 
     def frequency_at_mof(self, value: float = 2.0) -> float:
-        """Frequency (Hz) at which the modal overlap factor equals ``value`` (default 2)."""
+        """Frequency at which the modal overlap factor equals ``value``: ``f = value / (2 pi n eta)``.
+
+        Parameters
+        ----------
+        value : float
+            Modal overlap factor (dimensionless, > 0); default 2, where the paper's high-frequency band starts.
+
+        Returns
+        -------
+        float
+            Frequency, Hz.
+
+        Raises
+        ------
+        ValueError
+            ``value`` is not finite and > 0, or the plate is undamped (``eta == 0``: MOF is zero everywhere).
+        """
         value = v.positive("value", value)
         if self.eta == 0:
             raise ValueError("eta must be > 0 for MOF to reach a value at a finite frequency; got eta=0.0")
         return value / (2.0 * math.pi * self.eta * self.modal_density())
 
     def natural_frequencies(self, m, n) -> np.ndarray:
-        """Simply supported natural frequencies (Hz) of modes (m, n), broadcasting ``m`` and ``n``."""
+        """Simply supported natural frequencies ``sqrt(D / rho h) ((m pi/Lx)^2 + (n pi/Ly)^2) / (2 pi)``.
+
+        Parameters
+        ----------
+        m, n : int or array_like
+            Mode indices along x and y (>= 1 for a physical mode); broadcast against each other.
+
+        Returns
+        -------
+        ndarray
+            Natural frequencies, Hz (undamped), the broadcast shape of ``m`` and ``n``.
+        """
         m = np.asarray(m, dtype=float)
         n = np.asarray(n, dtype=float)
         k2 = (m * np.pi / self.Lx) ** 2 + (n * np.pi / self.Ly) ** 2
@@ -135,6 +211,22 @@ class PatchGeometry:
     """Footprint of a rectangular patch: centre ``(x, y)`` and sides ``a`` (along x) and ``b`` (along y), m.
 
     ``b`` defaults to ``a`` (square patch). Edges are parallel to the plate edges.
+
+    Parameters
+    ----------
+    x, y : float
+        Centre of the footprint, m (finite).
+    a : float
+        Side along x, m (> 0).
+    b : float, optional
+        Side along y, m (> 0); default ``a``.
+
+    Raises
+    ------
+    TypeError
+        A parameter is not a real number.
+    ValueError
+        ``x`` or ``y`` is not finite, or a side is not finite and > 0.
     """
 
     x: float
@@ -151,18 +243,22 @@ class PatchGeometry:
 
     @property
     def x1(self) -> float:
+        """Lower x edge ``x - a/2``, m."""
         return self.x - self.a / 2
 
     @property
     def x2(self) -> float:
+        """Upper x edge ``x + a/2``, m."""
         return self.x + self.a / 2
 
     @property
     def y1(self) -> float:
+        """Lower y edge ``y - b/2``, m."""
         return self.y - self.b / 2
 
     @property
     def y2(self) -> float:
+        """Upper y edge ``y + b/2``, m."""
         return self.y + self.b / 2
 
     @property
@@ -176,7 +272,20 @@ class PatchGeometry:
         return 2.0 * (self.a + self.b)
 
     def check_inside(self, plate: Plate, name: str = "patch") -> None:
-        """Raise ValueError unless the footprint lies strictly inside ``plate``."""
+        """Check that the footprint lies strictly inside ``plate`` (``0 < x1``, ``x2 < Lx``, ``0 < y1``, ``y2 < Ly``).
+
+        Parameters
+        ----------
+        plate : Plate
+            The host plate.
+        name : str
+            Name of the patch in the error message.
+
+        Raises
+        ------
+        ValueError
+            The footprint touches or crosses an edge of the plate.
+        """
         if not (0 < self.x1 and self.x2 < plate.Lx and 0 < self.y1 and self.y2 < plate.Ly):
             raise ValueError(
                 f"{name} must lie inside the plate (0 < x-a/2, x+a/2 < Lx={plate.Lx} m, 0 < y-b/2, "
@@ -184,12 +293,39 @@ class PatchGeometry:
             )
 
     def overlaps(self, other: PatchGeometry) -> bool:
-        """True if the two footprints share any area."""
+        """Whether the two footprints share any area (touching edges do not count).
+
+        Parameters
+        ----------
+        other : PatchGeometry
+            The other footprint.
+
+        Returns
+        -------
+        bool
+            True if the open rectangles intersect.
+        """
         return self.x1 < other.x2 and other.x1 < self.x2 and self.y1 < other.y2 and other.y1 < self.y2
 
 
 def footprint(patch) -> PatchGeometry:
-    """The :class:`PatchGeometry` of ``patch``: itself, or its ``.geometry`` (e.g. a ``piezo.Patch``)."""
+    """The :class:`PatchGeometry` of ``patch``: itself, or its ``.geometry``.
+
+    Parameters
+    ----------
+    patch : PatchGeometry or object
+        A footprint, or anything with a ``.geometry`` footprint (e.g. a
+        :class:`shuntcircuit.transducer.piezo.Patch`).
+
+    Returns
+    -------
+    PatchGeometry
+
+    Raises
+    ------
+    TypeError
+        ``patch`` is neither a footprint nor has one.
+    """
     if isinstance(patch, PatchGeometry):
         return patch
     geom = getattr(patch, "geometry", None)
@@ -208,6 +344,7 @@ def modal_density_simply_supported(plate: Plate, f) -> np.ndarray:
     Parameters
     ----------
     plate : Plate
+        The plate (its undamped wavenumber is used).
     f : float or array_like
         Frequency, Hz (> 0).
 
@@ -215,6 +352,11 @@ def modal_density_simply_supported(plate: Plate, f) -> np.ndarray:
     -------
     ndarray
         Modal density, s/rad, shape of ``f``.
+
+    Raises
+    ------
+    TypeError, ValueError
+        ``f`` is not a valid frequency (non-empty, finite, > 0 Hz).
     """
     k = plate.wavenumber(f, damped=False)
     return plate.modal_density() * (1.0 - (plate.Lx + plate.Ly) / (plate.area * k))
@@ -242,6 +384,7 @@ def randomised_plates(plate: Plate, n_members: int = 20, seed=0, spread: float =
     Returns
     -------
     list of Plate
+        ``n_members`` plates, the same material, thickness and loss factor as ``plate``.
 
     Raises
     ------

@@ -44,7 +44,7 @@ from decimal import Decimal, InvalidOperation
 from pathlib import Path
 
 from shuntcircuit._validation import finite
-from shuntcircuit.circuits.oneport import Element, OnePort, Parallel, Series, check_name
+from shuntcircuit.circuits.oneport import NAME_RE, Element, OnePort, Parallel, Series, check_name
 
 #: SPICE scale suffixes (case-insensitive: ``M`` is milli, as in SPICE; ``meg`` is 1e6, ``mil`` 25.4e-6)
 SCALE_SUFFIXES = {"f": Decimal("1e-15"), "p": Decimal("1e-12"), "n": Decimal("1e-9"), "u": Decimal("1e-6"),
@@ -154,6 +154,18 @@ def parse_value(text, what: str = "value", params: dict | None = None) -> float:
 def check_identifier(name, what: str = "name") -> str:
     """A safe identifier (see :func:`~shuntcircuit.circuits.oneport.check_name`) that is no ngspice keyword.
 
+    Parameters
+    ----------
+    name : str
+        The candidate name.
+    what : str
+        What the name is for, in the error message.
+
+    Returns
+    -------
+    str
+        ``name`` unchanged.
+
     Raises
     ------
     ValueError
@@ -168,7 +180,24 @@ def check_identifier(name, what: str = "name") -> str:
 
 @dataclass(frozen=True)
 class Card:
-    """One parsed element: ``kind`` (R L C E G V I X B), name, nodes, value, extra (ctrl nodes / subckt)."""
+    """One parsed element card.
+
+    Attributes
+    ----------
+    kind : str
+        ``"R"``, ``"L"``, ``"C"``, ``"E"``, ``"G"``, ``"V"``, ``"I"`` or ``"X"`` (B sources are stored as their
+        small-signal E or G).
+    name : str
+        Instance name as written (after :func:`flatten`: with the instance path).
+    nodes : tuple of str
+        Lower-case node names (for ``X``: the connection nodes).
+    value : float
+        Value in SI: ohm, H, F, V/V (E), S (G), V or A (sources); 0 for ``X``.
+    extra : tuple
+        E/G: the controlling nodes; X: the upper-case subcircuit name.
+    line : int
+        Line number in the text.
+    """
 
     kind: str
     name: str
@@ -180,6 +209,11 @@ class Card:
 
 @dataclass
 class Subckt:
+    """One subcircuit of :func:`parse_netlist`: ``name`` as written, lower-case ``ports``, its :class:`Card` list.
+
+    The top level is the subcircuit named ``""`` with no ports.
+    """
+
     name: str
     ports: tuple
     cards: list = field(default_factory=list)
@@ -311,7 +345,20 @@ def read_netlist_checked(path, subckt: str | None = None, npins: int | None = 2)
 def parse_netlist(text: str) -> dict[str, Subckt]:
     """Whitelist-parse ``text``; return the subcircuits by upper-case name (top level under ``""``).
 
+    Parameters
+    ----------
+    text : str
+        Netlist text (untrusted).
+
+    Returns
+    -------
+    dict of str to Subckt
+        Upper-case subcircuit name -> :class:`Subckt`; the cards outside any subcircuit under ``""``.
+
     Raises
+    ------
+    TypeError
+        ``text`` is not a string.
     ------
     NetlistError
         On any card, directive, name or value outside the accepted set (nothing is run).
@@ -434,7 +481,24 @@ def _parse_card(ln: int, tok: list[str], line: str, params) -> Card:
 
 def pick_subckt(subs: dict[str, Subckt], name: str | None = None) -> Subckt:
     """The two-terminal subcircuit to check: ``name`` (case-insensitive, with or without ``SHUNT_``), or
-    the only ``SHUNT_*`` one, or the only two-terminal one."""
+    the only ``SHUNT_*`` one, or the only two-terminal one.
+
+    Parameters
+    ----------
+    subs : dict of str to Subckt
+        The result of :func:`parse_netlist`.
+    name : str, optional
+        The subcircuit wanted.
+
+    Returns
+    -------
+    Subckt
+
+    Raises
+    ------
+    NetlistError
+        ``name`` not found, no unique candidate without a name, or the choice does not have two terminals.
+    """
     cands = {k: s for k, s in subs.items() if k}
     if name is not None:
         for key in (name.upper(), "SHUNT_" + name.upper()):
@@ -462,7 +526,26 @@ def pick_subckt(subs: dict[str, Subckt], name: str | None = None) -> Subckt:
 
 
 def flatten(subs: dict[str, Subckt], top: Subckt) -> list[Card]:
-    """Expand X instances; internal nodes become ``path.node``; the top's ports become ``a`` and ``b``."""
+    """Expand X instances; internal nodes become ``path.node``; the top's ports become ``a`` and ``b``.
+
+    Parameters
+    ----------
+    subs : dict of str to Subckt
+        The result of :func:`parse_netlist`.
+    top : Subckt
+        The two-terminal subcircuit to expand (e.g. from :func:`pick_subckt`).
+
+    Returns
+    -------
+    list of Card
+        Every element card (no ``X``), with flattened names and nodes.
+
+    Raises
+    ------
+    NetlistError
+        An undefined subcircuit, a pin-count mismatch, nesting deeper than ``MAX_DEPTH`` (recursion), a
+        global ground node inside the shunt, or more than ``MAX_ELEMENTS`` elements.
+    """
     out: list[Card] = []
 
     def walk(sub: Subckt, mapping: dict, prefix: str, depth: int):
@@ -498,8 +581,25 @@ def flatten(subs: dict[str, Subckt], top: Subckt) -> list[Card]:
 
 
 def to_oneport(cards: list[Card]) -> OnePort:
-    """Series/parallel reduction of a flat R/L/C network between ``a`` and ``b`` (V sources = shorts,
-    I sources = opens). Raises :class:`NotReducible` otherwise."""
+    """Series/parallel reduction of a flat R/L/C network between ``a`` and ``b``.
+
+    V sources are shorts and I sources opens (small signal); dangling elements carry nothing and are dropped.
+
+    Parameters
+    ----------
+    cards : list of Card
+        The flat network of :func:`flatten` (values in ohm, H, F).
+
+    Returns
+    -------
+    OnePort
+        The equivalent tree of unnamed R, L, C elements.
+
+    Raises
+    ------
+    NotReducible
+        A controlled source, a V source across ``a``-``b``, an open circuit, or a bridge.
+    """
     edges: list[list] = []
     alias: dict[str, str] = {}
 
@@ -518,9 +618,14 @@ def to_oneport(cards: list[Card]) -> OnePort:
                 if drop in ("a", "b"):
                     raise NotReducible("a voltage source shorts the terminals a and b")
                 alias[drop] = keep
+    used: set[str] = set()
     for c in cards:
         if c.kind in "RLC":
-            edges.append([root(c.nodes[0]), root(c.nodes[1]), Element(c.kind, c.value)])
+            # keep the card's name where it is a valid, unique element name (values() then reads as the netlist)
+            name = c.name if NAME_RE.match(c.name) and c.name not in used else None
+            if name is not None:
+                used.add(name)
+            edges.append([root(c.nodes[0]), root(c.nodes[1]), Element(c.kind, c.value, name)])
     edges = [e for e in edges if e[0] != e[1]]  # elements shorted by V sources carry nothing
     changed = True
     while changed:
@@ -566,7 +671,31 @@ def to_oneport(cards: list[Card]) -> OnePort:
 
 
 def read_oneport(text: str, subckt: str | None = None) -> OnePort:
-    """Parse ``text`` and reduce its shunt subcircuit to a one-port (raises NotReducible / NetlistError)."""
+    """Parse ``text`` and reduce its shunt subcircuit to a one-port.
+
+    :func:`parse_netlist`, :func:`pick_subckt`, :func:`flatten` and :func:`to_oneport` in turn.
+
+    Parameters
+    ----------
+    text : str
+        Netlist text (untrusted; screened by the one whitelist first).
+    subckt : str, optional
+        The subcircuit (with or without ``SHUNT_``); default: the only shunt-like one.
+
+    Returns
+    -------
+    OnePort
+        The series/parallel R/L/C tree (values in ohm, H, F).
+
+    Raises
+    ------
+    TypeError
+        ``text`` is not a string.
+    NetlistError
+        The text is refused or malformed, or the subcircuit cannot be chosen (the message names the line).
+    NotReducible
+        The subcircuit holds sources, op-amps or a bridge.
+    """
     subs = parse_netlist(text)
     return to_oneport(flatten(subs, pick_subckt(subs, subckt)))
 

@@ -5,7 +5,7 @@ Two runners, same deck, same answer:
 
 ``pyspice``
     ngspice's shared library through PySpice's :class:`NgSpiceShared` (one instance, started once per process
-    and reused: the start costs ~20-35 ms, a 2000-point sweep ~2 ms). PySpice's subprocess backend is broken
+    and reused, so later sweeps do not pay for the start). PySpice's subprocess backend is broken
     with ngspice 39 + numpy 2 and is not used. The harmless "Unsupported Ngspice version" log line is filtered;
     the rest of ngspice's output is captured and put into :class:`SpiceError` messages instead of the log.
 ``batch``
@@ -56,7 +56,16 @@ class SpiceError(RuntimeError):
 # binary rawfile reader
 @dataclass
 class RawPlot:
-    """One plot of a rawfile: header fields and vectors (names lower-cased, e.g. ``'frequency'``, ``'v(a)'``)."""
+    """One plot of a rawfile: header fields and vectors (names lower-cased, e.g. ``'frequency'``, ``'v(a)'``).
+
+    Attributes
+    ----------
+    title, plotname, flags : str
+        The rawfile header fields of the plot.
+    vectors : dict of str to ndarray
+        Lower-case vector name -> values (float64, or complex128 for a complex plot), in ngspice's units
+        (Hz, s, V, A).
+    """
 
     title: str
     plotname: str
@@ -65,6 +74,7 @@ class RawPlot:
 
     @property
     def is_complex(self) -> bool:
+        """Whether the plot holds complex vectors (an AC analysis)."""
         return "complex" in self.flags
 
 
@@ -72,7 +82,24 @@ def read_raw(path) -> list[RawPlot]:
     """Read an ngspice *binary* rawfile (one or more plots, e.g. written with ``set appendwrite``).
 
     Real plots hold one little-endian float64 per variable and point, complex plots two (re, im); the
-    abscissa is stored the same way. Returns the plots in file order.
+    abscissa is stored the same way.
+
+    Parameters
+    ----------
+    path : path-like
+        The rawfile.
+
+    Returns
+    -------
+    list of RawPlot
+        The plots in file order.
+
+    Raises
+    ------
+    SpiceError
+        An ASCII rawfile, or a truncated or malformed header or data block.
+    OSError
+        The file cannot be read.
     """
     data = Path(path).read_bytes()
     plots, pos = [], 0
@@ -129,6 +156,26 @@ def log_grid(fmin: float, fmax: float, points_per_decade: int) -> np.ndarray:
     Exactly the grid of ngspice's ``ac dec points_per_decade fmin fmax`` (ngspice 39 takes
     ``floor(points_per_decade * decades)`` equal log steps ending at ``fmax``), so :func:`ac_impedance` runs
     it as one sweep.
+
+    Parameters
+    ----------
+    fmin, fmax : float
+        First and last frequency, Hz (``0 < fmin < fmax``).
+    points_per_decade : int
+        Points per decade (>= 1).
+
+    Returns
+    -------
+    ndarray
+        Frequencies, Hz, ascending.
+
+    Raises
+    ------
+    TypeError
+        ``fmin`` or ``fmax`` is not a real number.
+    ValueError
+        ``fmin`` or ``fmax`` not finite and > 0, ``fmax <= fmin``, or ``points_per_decade`` not a positive
+        integer.
     """
     fmin, fmax = v.positive("fmin", fmin, "Hz"), v.positive("fmax", fmax, "Hz")
     if not fmax > fmin:
@@ -182,7 +229,20 @@ def sweep_plan(f_sorted: np.ndarray, strict: bool = False) -> list[tuple[str, np
     single point) or log grids ngspice can reproduce (one ``ac dec``; any log run spanning less
     than a decade qualifies, two points included); a point left alone is ``ac lin 1 f f``. A whole linear
     grid, or a log grid with an integer number of points per decade (e.g. :func:`log_grid`), is a single
-    command; ``np.geomspace(10, 1e4, 2000)`` is three. ``strict``: see :func:`_log_command`.
+    command; ``np.geomspace(10, 1e4, 2000)`` is three.
+
+    Parameters
+    ----------
+    f_sorted : array_like
+        Frequencies, Hz: sorted ascending, without duplicates, > 0.
+    strict : bool
+        Refuse ``ac dec`` runs whose ``N * decades`` lands exactly on the integer (for the retry after
+        ngspice rounded such a case the other way).
+
+    Returns
+    -------
+    list of (str, ndarray)
+        ``(command, frequencies_expected)`` pairs, covering ``f_sorted`` in order.
     """
     f = np.asarray(f_sorted, dtype=float)
     n = f.size
@@ -258,7 +318,18 @@ def _install_log_filter():
 
 
 def shared_ngspice():
-    """The process-wide PySpice :class:`NgSpiceShared` instance (started on first use, then reused)."""
+    """The process-wide PySpice :class:`NgSpiceShared` instance (started on first use, then reused).
+
+    Returns
+    -------
+    PySpice.Spice.NgSpice.Shared.NgSpiceShared
+
+    Raises
+    ------
+    SpiceError
+        PySpice is not importable or the ngspice shared library cannot be loaded (the message says what to
+        install).
+    """
     global _SHARED
     with _LOCK:
         if _SHARED is None:
@@ -343,7 +414,17 @@ def _circ_array(ffi, deck: str):
 # ---------------------------------------------------------------------------------------------------------
 # batch runner (ngspice -b, binary rawfile)
 def ngspice_executable() -> str:
-    """Path of the ``ngspice`` program, or :class:`SpiceError` saying how to install it."""
+    """Path of the ``ngspice`` program on ``PATH``.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    SpiceError
+        ngspice is not on ``PATH`` (the message says how to install it).
+    """
     exe = shutil.which("ngspice")
     if exe is None:
         raise SpiceError("the ngspice program was not found on PATH; install it (Debian: apt-get install ngspice)")
@@ -354,8 +435,31 @@ def run_batch(deck: str, commands: list[str], vectors: list[str], timeout: float
     """Run ``deck`` (text, ending with ``.end``) with ``ngspice -b``: each command, then ``write`` ``vectors``.
 
     Returns the plots read back from the binary rawfile, one per command. The deck is written to a private
-    temporary directory and passed by file; no shell is involved. Raises :class:`SpiceError` with ngspice's
-    output when it fails or writes nothing.
+    temporary directory and passed by file; no shell is involved.
+
+    Parameters
+    ----------
+    deck : str
+        ASCII deck text ending with ``.end`` (no ``.control`` block: this function adds one).
+    commands : list of str
+        ngspice analysis commands (e.g. ``"tran 1u 5m uic"``, ``"ac lin 3 10 30"``), run in order.
+    vectors : list of str
+        Vectors to write after each command (e.g. ``["time", "v(a)"]``).
+    timeout : float
+        Seconds allowed for the run.
+
+    Returns
+    -------
+    list of RawPlot
+        One plot per command, vectors in ngspice's units (Hz, s, V, A).
+
+    Raises
+    ------
+    ValueError
+        ``deck`` does not end with ``.end``.
+    SpiceError
+        ngspice is missing, cannot be started, times out, exits non-zero, writes no rawfile or the wrong
+        number of plots (the message carries ngspice's output).
     """
     exe = ngspice_executable()
     if not deck.rstrip().lower().endswith(".end"):
@@ -420,8 +524,10 @@ def run_deck(deck: str, timeout: float = 60.0) -> tuple[str, dict[str, str]]:
     ------
     SpiceError
         If ngspice is not installed, cannot be started or runs longer than ``timeout``.
+    TypeError
+        If ``timeout`` is not a real number.
     ValueError
-        If ``deck`` is not ASCII text.
+        If ``deck`` is not ASCII text or ``timeout`` is not finite and > 0.
     """
     if not isinstance(deck, str) or not deck.isascii():
         raise ValueError("deck must be ASCII text")
@@ -481,6 +587,17 @@ def ac_impedance(netlist_path, subckt: str, f, runner: str = "pyspice", r_leak: 
     -------
     ndarray of complex
         Z(f) in ohm, same shape as ``f``.
+
+    Raises
+    ------
+    FileNotFoundError
+        ``netlist_path`` is not a file.
+    ValueError
+        Unknown ``runner``; invalid ``f`` or ``r_leak``; the netlist is not ASCII, is refused by the whitelist
+        (:class:`~shuntcircuit.spice.reader.NetlistError`) or lacks a two-pin ``subckt``; an unsafe
+        ``subckt`` name or netlist path.
+    SpiceError
+        ngspice (or PySpice for ``runner="pyspice"``) is missing or fails, or returns a non-finite impedance.
     """
     if runner not in RUNNERS:
         raise ValueError(f"runner must be one of {', '.join(map(repr, RUNNERS))}; got {runner!r}")

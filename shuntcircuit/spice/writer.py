@@ -93,7 +93,27 @@ def format_value(x, name: str = "value") -> str:
 
     The mantissa is the shortest decimal that round-trips the double (Python's ``repr``), shifted by a
     multiple of three decimal places without any floating-point arithmetic, e.g. ``2755.0 -> '2.755k'``,
-    ``-9.268e-08 -> '-92.68n'``, ``1e6 -> '1meg'`` (SPICE's ``m`` is milli).
+    ``-9.268e-08 -> '-92.68n'``, ``1e6 -> '1meg'`` (SPICE's ``m`` is milli). Outside 1e-15 .. 1e15 the plain
+    exponent form is used.
+
+    Parameters
+    ----------
+    x : float
+        The value (finite), in whatever SI unit the card expects.
+    name : str
+        Name of the value in the error message.
+
+    Returns
+    -------
+    str
+        The value in SPICE notation, read back exactly by :func:`shuntcircuit.spice.reader.parse_value`.
+
+    Raises
+    ------
+    TypeError
+        ``x`` is not a real number.
+    ValueError
+        ``x`` is not finite.
     """
     x = v.finite(name, x)
     if x == 0:
@@ -108,7 +128,27 @@ def format_value(x, name: str = "value") -> str:
 
 
 def check_comment(text, what: str = "comment") -> str:
-    """A single line of printable ASCII (it becomes a ``*`` comment line; a newline would start a card)."""
+    """Check a comment: a single line of printable ASCII (a newline would start a card).
+
+    Parameters
+    ----------
+    text : str
+        The comment (it becomes a ``*`` comment line), at most 400 characters.
+    what : str
+        Name of the comment in the error message.
+
+    Returns
+    -------
+    str
+        ``text`` unchanged.
+
+    Raises
+    ------
+    TypeError
+        ``text`` is not a string.
+    ValueError
+        ``text`` is too long or holds a newline, a control or a non-ASCII character.
+    """
     if not isinstance(text, str):
         raise TypeError(f"{what} must be a string; got {type(text).__name__}")
     if len(text) > 400 or not all(32 <= ord(ch) < 127 for ch in text):
@@ -126,7 +166,18 @@ def _check_choice(name, value, choices):
 # ---------------------------------------------------------------------------------------------------------
 # structure helpers
 def structure(op: OnePort) -> str:
-    """Human-readable structure of a (named) one-port, e.g. ``Cn | ((Ro | Lo1) + Co + Lo2)``."""
+    """Human-readable structure of a (named) one-port, e.g. ``Cn | ((Ro | Lo1) + Co + Lo2)``.
+
+    Parameters
+    ----------
+    op : OnePort
+        The tree (unnamed elements are shown by their kind).
+
+    Returns
+    -------
+    str
+        ``+`` for series, ``|`` for parallel, ``NIC_<name>[...]`` and ``GIC_<name>[L = ...]`` for active nodes.
+    """
 
     def rec(node, top):
         if isinstance(node, Element):
@@ -167,7 +218,19 @@ def _scaled(node: OnePort, k: float) -> OnePort:
 
 def passive_equivalent(op: OnePort) -> OnePort:
     """Replace every NIC node by its ideal-op-amp equivalent ``-Zn R1/R2`` (negative elements) and every GIC
-    by its inductance (an ``L`` element named after the GIC)."""
+    by its inductance (an ``L`` element named after the GIC).
+
+    Parameters
+    ----------
+    op : OnePort
+        Tree of R, L, C, Series, Parallel, NIC and GIC nodes.
+
+    Returns
+    -------
+    OnePort
+        A tree of R, L, C elements only (values in ohm, H, F, negative ones included) with the ideal
+        impedance of ``op``.
+    """
     return _scaled(op, 1.0)
 
 
@@ -195,7 +258,27 @@ def _negative_outside_nic(node) -> bool:
 def realised(op: OnePort, R1=10e3, R2=10e3, A0=None, GBW=None) -> OnePort:
     """The ``nic``-form tree: ``op`` itself if it has no negative element outside NICs, else ``realise(op)``.
 
-    Raises ValueError if any element (inside NICs included) is still negative afterwards.
+    Parameters
+    ----------
+    op : OnePort
+        The circuit.
+    R1, R2 : float
+        NIC gain resistors, ohm (> 0), for :func:`~shuntcircuit.circuits.realise.realise`.
+    A0, GBW : float, optional
+        Op-amp model of the new NICs (``GBW`` in Hz); None for ideal op-amps.
+
+    Returns
+    -------
+    OnePort
+        A tree whose elements (inside NICs included) are all positive.
+
+    Raises
+    ------
+    TypeError
+        A node type the writer does not know.
+    ValueError
+        An element (inside NICs included) is still negative afterwards, or as
+        :func:`~shuntcircuit.circuits.realise.realise`.
     """
     tree = op
     if _negative_outside_nic(op):
@@ -231,7 +314,21 @@ def _opamp_params(model, nic, A0, GBW, rails, ilim, rout, ideal_gain):
 
 
 def opamp_subckt(sub: str, params: tuple) -> list[str]:
-    """Lines of one op-amp subcircuit ``sub`` with pins ``inp inn out ref`` (see the module docstring)."""
+    """Lines of one op-amp subcircuit ``sub`` with pins ``inp inn out ref`` (see the module docstring).
+
+    Parameters
+    ----------
+    sub : str
+        Subcircuit name (already checked).
+    params : tuple
+        ``("ideal", gain)``, ``("flat", A0)`` or ``("single-pole", A0, GBW, rails, ilim, rout)`` with ``GBW``
+        in Hz, ``rails`` ``(vneg, vpos)`` in V or None, ``ilim`` in A or None, ``rout`` in ohm.
+
+    Returns
+    -------
+    list of str
+        Comment lines, ``.subckt``, the cards and ``.ends``.
+    """
     fv = format_value
     if params[0] == "ideal":
         gain = params[1]
@@ -472,10 +569,25 @@ def netlist_text(oneport: OnePort, name: str, form: str = "nic", opamp: str = "i
     note : str, optional
         One more header line (e.g. a stability verdict: "NOT STABLE - for study only").
 
+    rout : float
+        Output resistance of the current limiter, ohm (> 0).
+
     Returns
     -------
     str
         The netlist, lines ending with ``\\n``, no ``.end`` (it is meant to be ``.include``-d).
+
+    Raises
+    ------
+    TypeError
+        ``oneport`` is not a OnePort, a numeric option is not a real number, or ``generator``/``note`` is not
+        a string.
+    ValueError
+        An unsafe or reserved name (netlist, element, NIC/GIC), duplicate NIC/GIC names, an unknown ``form``
+        or ``opamp``, a non-positive or non-finite ``R1``, ``R2``, ``A0``, ``GBW``, ``ideal_gain``, ``ilim``
+        or ``rout``, bad ``rails``, rails or ``ilim`` without ``opamp='single-pole'``, ``form='passive'``
+        with op-amps, ``'single-pole'`` without ``A0``/``GBW``, a negative element left after realisation,
+        or a comment line that is not one line of printable ASCII.
     """
     if not isinstance(oneport, OnePort):
         raise TypeError(f"oneport must be a OnePort (R, L, C, +, |, NIC); got {type(oneport).__name__}")
@@ -603,7 +715,27 @@ def _unique(elements):
 
 
 def write_text_atomic(path, text: str) -> Path:
-    """Write ``text`` (ASCII, ``\\n`` line ends) to ``path`` atomically: temp file in the same dir, os.replace."""
+    """Write ``text`` (ASCII, ``\\n`` line ends) to ``path`` atomically: temp file in the same dir, os.replace.
+
+    Parameters
+    ----------
+    path : path-like
+        Destination; missing parent directories are created.
+    text : str
+        ASCII text.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    UnicodeEncodeError
+        ``text`` is not ASCII (nothing is written).
+    OSError
+        The file cannot be written (the temporary file is removed).
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
@@ -623,7 +755,36 @@ def write_text_atomic(path, text: str) -> Path:
 
 
 def write_netlist(oneport: OnePort, path, name: str, form: str = "nic", opamp: str = "ideal", **kwargs) -> Path:
-    """Write :func:`netlist_text` to ``path`` atomically and return the path. Same parameters."""
+    """Write :func:`netlist_text` to ``path`` atomically and return the path.
+
+    Parameters
+    ----------
+    oneport : OnePort
+        The circuit (values SI: ohm, H, F).
+    path : path-like
+        Destination file; missing parent directories are created.
+    name : str
+        Safe identifier; the subcircuit is ``SHUNT_<name>``.
+    form : {'nic', 'passive', 'tree'}
+        See :func:`netlist_text`.
+    opamp : {'ideal', 'single-pole', 'own'}
+        See :func:`netlist_text`.
+    **kwargs
+        The keyword options of :func:`netlist_text` (``R1``, ``R2``, ``A0``, ``GBW``, ``rails``, ``ilim``,
+        ``rout``, ``ideal_gain``, ``generator``, ``note``).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    TypeError, ValueError
+        As :func:`netlist_text` (nothing is written).
+    OSError
+        The file cannot be written.
+    """
     return write_text_atomic(path, netlist_text(oneport, name, form=form, opamp=opamp, **kwargs))
 
 
@@ -645,6 +806,30 @@ def ac_testbench(netlist_path, subckt: str, r_leak: float = R_LEAK, title: str |
     ``Z = 1 / (1/V(a) - 1/r_leak)``. ``noopac`` skips the (unneeded) operating point of linear decks, so
     capacitor-only nodes inside the subcircuit do no harm either; ``pivrel=1`` makes the sparse LU pivot fully
     (the ideal op-amps' large gain costs ~1e3 G eps of accuracy with the default 1e-3).
+
+    Parameters
+    ----------
+    netlist_path : path-like
+        The netlist file to ``.include`` (its absolute path is written, quoted).
+    subckt : str
+        Name of the two-terminal subcircuit to test.
+    r_leak : float
+        DC leak from ``a`` to ground, ohm (> 0).
+    title : str, optional
+        Title line (one line of printable ASCII).
+
+    Returns
+    -------
+    str
+        The deck, ending with ``.end``.
+
+    Raises
+    ------
+    TypeError
+        ``r_leak`` is not a real number or ``title`` not a string.
+    ValueError
+        An unsafe or reserved ``subckt``, ``r_leak`` not finite and > 0, a path with quotes, tabs or
+        newlines, or a bad title.
     """
     check_identifier(subckt, "subckt")
     r_leak = v.positive("r_leak", r_leak, "ohm")
@@ -680,6 +865,11 @@ def regenerated_subckt(cards, name: str = "DUT") -> str:
     -------
     str
         The subcircuit text, lines ending with ``\\n``.
+
+    Raises
+    ------
+    ValueError
+        ``name`` is unsafe or reserved.
     """
     check_identifier(name, "subcircuit name")
     nodes = {"a": "a", "b": "b"}
@@ -708,7 +898,29 @@ TABLE1_COMMAND = "python examples/paper_table1.py --write-netlists  (or: shuntci
 
 
 def write_table1(outdir, generator: str = TABLE1_COMMAND) -> list[Path]:
-    """Write ``P1.cir`` ... ``P6.cir`` (nic form, ideal op-amps) and ``P<k>_passive.cir`` into ``outdir``."""
+    """Write ``P1.cir`` ... ``P6.cir`` (nic form, ideal op-amps) and ``P<k>_passive.cir`` into ``outdir``.
+
+    The netlists of the paper's Table 1 (:data:`PAPER_TABLE1`), as committed in ``netlists/paper_table1``.
+
+    Parameters
+    ----------
+    outdir : path-like
+        Output directory (created if missing).
+    generator : str
+        The ``* command:`` header line.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The twelve files written, in patch order (nic form, then passive).
+
+    Raises
+    ------
+    ValueError
+        ``generator`` is not one line of printable ASCII.
+    OSError
+        A file cannot be written.
+    """
     from shuntcircuit.circuits import eq38
 
     out = []

@@ -87,8 +87,11 @@ class PiezoMaterial:
 
     Raises
     ------
+    TypeError
+        A numeric parameter is not a real number.
     ValueError
-        Non-physical data: non-positive compliance or permittivity, ``|s12E| >= s11E`` (in-plane compliance
+        Neither ``s12E`` nor ``nu`` given, or ``nu`` disagrees with ``s12E``; non-physical data: ``d31 = 0``,
+        non-positive compliance, permittivity or density, ``|s12E| >= s11E`` (in-plane compliance
         not positive definite), planar coupling ``kp^2 >= 1`` (negative blocked permittivity), or
         ``eps33S`` not below the planar-clamped permittivity.
     """
@@ -177,6 +180,21 @@ class PiezoMaterial:
         ``"planar"``: both in-plane strains blocked, stresses free through the thickness (thin bonded patch,
         blocked): ``eps33T (1 - kp^2)``. ``"uniaxial"``: one in-plane strain blocked (beam):
         ``eps33T (1 - k31^2)``. ``"free"``: ``eps33T``. ``"3d"``: ``eps33S`` (all strains blocked).
+
+        Parameters
+        ----------
+        clamping : {"planar", "uniaxial", "free", "3d"}
+            Mechanical state of the ceramic.
+
+        Returns
+        -------
+        float
+            Permittivity, F/m.
+
+        Raises
+        ------
+        ValueError
+            Unknown ``clamping``, or ``"3d"`` for a material without ``eps33S``.
         """
         if clamping == "planar":
             return self.eps33T * (1.0 - self.kp**2)
@@ -215,6 +233,13 @@ class Patch:
     material : PiezoMaterial
         Default :data:`PZT5A`.
 
+    Raises
+    ------
+    TypeError
+        ``geometry`` is not a PatchGeometry, ``material`` not a PiezoMaterial, or ``thickness`` not a number.
+    ValueError
+        ``thickness`` is not finite and > 0, or not below ``0.2 min(a, b)``.
+
     Notes
     -----
     The patch's mass is neglected everywhere (as in the paper); its stiffness is kept by ``model="spring"``.
@@ -244,7 +269,23 @@ class Patch:
         return self.geometry.area
 
     def capacitance(self, clamping: str = "planar") -> float:
-        """Capacitance ``eps A / t`` (F) for a mechanical state, see :meth:`PiezoMaterial.permittivity`."""
+        """Capacitance ``eps A / t`` for a mechanical state, see :meth:`PiezoMaterial.permittivity`.
+
+        Parameters
+        ----------
+        clamping : {"planar", "uniaxial", "free", "3d"}
+            Mechanical state (default ``"planar"``: the blocked capacitance of a thin bonded patch).
+
+        Returns
+        -------
+        float
+            Capacitance, F.
+
+        Raises
+        ------
+        ValueError
+            Unknown ``clamping``, or ``"3d"`` without ``eps33S``.
+        """
         return self.material.permittivity(clamping) * self.area / self.thickness
 
     @property
@@ -262,7 +303,22 @@ class Patch:
 
     # --- mechanical coupling ----------------------------------------------------------------------------
     def check_on(self, plate: Plate, name: str = "patch") -> None:
-        """Raise unless ``plate`` is a :class:`Plate` and the footprint lies strictly inside it."""
+        """Check that ``plate`` is a :class:`Plate` and the footprint lies strictly inside it.
+
+        Parameters
+        ----------
+        plate : Plate
+            The host plate.
+        name : str
+            Name of the patch in the error message.
+
+        Raises
+        ------
+        TypeError
+            ``plate`` is not a :class:`Plate`.
+        ValueError
+            The footprint is not strictly inside ``plate``.
+        """
         if not isinstance(plate, Plate):
             raise TypeError(f"plate must be a Plate; got {type(plate).__name__}")
         self.geometry.check_inside(plate, name)
@@ -273,6 +329,23 @@ class Patch:
         ``"surface"`` (default): ``h / 2``, the force enters the plate through the bond line (pin force).
         ``"midplane"``: ``(h + t) / 2``, the force taken at the patch mid-plane (laminate view; with the
         pin-force reduction the exact free bilayer agrees to second order in ``t / h``, see docs/piezo.md).
+
+        Parameters
+        ----------
+        plate : Plate
+            Host plate (thickness ``h``, m).
+        arm : {"surface", "midplane"}
+            Where the force is taken.
+
+        Returns
+        -------
+        float
+            Arm ``z``, m.
+
+        Raises
+        ------
+        ValueError
+            Unknown ``arm``.
         """
         if arm == "surface":
             return 0.5 * plate.h
@@ -281,7 +354,18 @@ class Patch:
         raise ValueError(f"arm must be one of {ARMS}; got {arm!r}")
 
     def stiffness_ratio_psi(self, plate: Plate) -> float:
-        """Crawley & de Luis stiffness ratio ``psi = (E_b' h) / (E_p' t)``, biaxial moduli ``E/(1-nu)``."""
+        """Crawley & de Luis stiffness ratio ``psi = (E_b' h) / (E_p' t)``, biaxial moduli ``E/(1-nu)``.
+
+        Parameters
+        ----------
+        plate : Plate
+            Host plate (``E``, Pa; ``nu``; ``h``, m).
+
+        Returns
+        -------
+        float
+            ``psi`` (dimensionless).
+        """
         return (plate.E / (1.0 - plate.nu) * plate.h) / (self.material.biaxial_modulus * self.thickness)
 
     def coupling(self, plate: Plate, model: str = "block", arm: str = "surface", alpha: float = 4.0) -> float:
@@ -301,6 +385,18 @@ class Patch:
         alpha : float
             Pin-force constant: 4 for a single-sided patch (bending + extension of the host, beam kinematics,
             default), 6 for a symmetric bimorph pair driven in bending.
+
+        Returns
+        -------
+        float
+            ``gamma``, N/V (> 0).
+
+        Raises
+        ------
+        TypeError
+            ``plate`` is not a :class:`Plate`.
+        ValueError
+            The footprint is not inside ``plate``, unknown ``model`` or ``arm``, or ``alpha`` not > 0.
 
         Notes
         -----
@@ -324,6 +420,25 @@ class Patch:
         area ``z Theta``, i.e. an equal-biaxial patch strain ``z Theta / (2 A)``, which stores
         ``E_p' t A eps^2``; hence ``K = E_p' t z^2 / (2 A)``, ``E_p' = 1 / (s11E + s12E)``. Without the
         host's membrane compliance; :meth:`electromechanics` gives the value the default model uses.
+
+        Parameters
+        ----------
+        plate : Plate
+            Host plate.
+        arm : {"surface", "midplane"}
+            See :meth:`moment_arm`.
+
+        Returns
+        -------
+        float
+            ``K``, N/m.
+
+        Raises
+        ------
+        TypeError
+            ``plate`` is not a :class:`Plate`.
+        ValueError
+            The footprint is not strictly inside ``plate``, or unknown ``arm``.
         """
         self.check_on(plate)
         z = self.moment_arm(plate, arm)
@@ -334,6 +449,23 @@ class Patch:
 
         Exact for the infinite plate (``Laplacian`` of the static Green's function is ``delta / D``) and for
         the simply supported plate (modal sum + Parseval), see docs/piezo.md.
+
+        Parameters
+        ----------
+        plate : Plate
+            Host plate (real ``D``).
+
+        Returns
+        -------
+        float
+            ``A_p / D``, m/N.
+
+        Raises
+        ------
+        TypeError
+            ``plate`` is not a :class:`Plate`.
+        ValueError
+            The footprint is not strictly inside ``plate``.
         """
         self.check_on(plate)
         return self.area / plate.D
@@ -344,6 +476,23 @@ class Patch:
         Bond-line area change per uniform normal edge traction (N/m) on the footprint of an infinite sheet,
         quasi-static: exact for any footprint shape (a dilatational Eshelby inclusion in 2-D has
         ``div u = (1 + nu) eps*`` inside, whatever its shape), see docs/piezo.md.
+
+        Parameters
+        ----------
+        plate : Plate
+            Host plate (``E``, Pa; ``nu``; ``h``, m).
+
+        Returns
+        -------
+        float
+            ``C_m``, m^3/N.
+
+        Raises
+        ------
+        TypeError
+            ``plate`` is not a :class:`Plate`.
+        ValueError
+            The footprint is not strictly inside ``plate``.
         """
         self.check_on(plate)
         return self.area * (1.0 - plate.nu**2) / (plate.E * plate.h)
@@ -354,6 +503,8 @@ class Patch:
 
         Parameters
         ----------
+        plate : Plate
+            Host plate.
         model : {"spring", "paper", "pin-force"}
             See the module docstring. Default ``"spring"``.
         arm : {"surface", "midplane"}
@@ -365,7 +516,20 @@ class Patch:
             default True. It lowers gamma and K by ``1 + k C_m`` and moves part of the static
             electromechanical capacitance into the (bending-)blocked capacitance.
         membrane_compliance : float, optional
-            Override ``C_m`` (m^3/N), e.g. for a host other than an infinite sheet.
+            Override ``C_m`` (m^3/N, >= 0), e.g. for a host other than an infinite sheet.
+
+        Returns
+        -------
+        Electromechanics
+            ``C_b`` (F), ``gamma`` (N/V) and ``K`` (N/m) of the chosen model.
+
+        Raises
+        ------
+        TypeError
+            ``plate`` is not a :class:`Plate`.
+        ValueError
+            The footprint is not inside ``plate``; unknown ``model`` or ``arm``; ``alpha`` not > 0;
+            ``membrane_compliance`` negative.
         """
         self.check_on(plate)
         e31 = abs(self.material.e31_plate)
@@ -392,6 +556,30 @@ class Patch:
         ``C_b + gamma^2 G / (1 + K G)`` with ``G = A_p / D`` (:meth:`Electromechanics.static_capacitance`).
         With ``model="spring"`` it is always below :attr:`capacitance_free`; with ``model="paper"`` it may
         exceed it, which is non-physical and triggers :class:`PatchStiffnessWarning` (``warn=True``).
+
+        Parameters
+        ----------
+        plate : Plate
+            Host plate.
+        model, arm, alpha, membrane
+            See :meth:`electromechanics`.
+        warn : bool
+            Warn when the paper's model gives a non-physical value (default True).
+
+        Returns
+        -------
+        float
+            Bonded (static) capacitance, F.
+
+        Raises
+        ------
+        TypeError, ValueError
+            As :meth:`electromechanics`.
+
+        Warns
+        -----
+        PatchStiffnessWarning
+            ``model="paper"`` and the result is not below :attr:`capacitance_free`.
         """
         em = self.electromechanics(plate, model, arm, alpha, membrane)
         c = em.static_capacitance(self.static_compliance(plate))
@@ -404,6 +592,30 @@ class Patch:
         """Effective coupling ``k_eff = sqrt(1 - C_p / C_bonded)`` on ``plate`` (static; ``C_p`` blocked).
 
         Physical bound: ``k_eff < kp`` (equivalently ``C_bonded < C_free``).
+
+        Parameters
+        ----------
+        plate : Plate
+            Host plate.
+        model, arm, alpha, membrane
+            See :meth:`electromechanics`.
+        warn : bool
+            Warn when the paper's model gives ``k_eff >= kp`` (default True).
+
+        Returns
+        -------
+        float
+            ``k_eff`` (dimensionless).
+
+        Raises
+        ------
+        TypeError, ValueError
+            As :meth:`electromechanics`.
+
+        Warns
+        -----
+        PatchStiffnessWarning
+            ``model="paper"`` and ``k_eff >= kp``.
         """
         c = self.capacitance_bonded(plate, model, arm, alpha, membrane, warn=False)
         k = math.sqrt(1.0 - self.capacitance_blocked / c)
@@ -417,6 +629,23 @@ class Patch:
         The paper's stiffness-free model is physical only if this is < 1 (then its bonded capacitance stays
         below the free one); it is accurate only if it is << 1 (the spring model changes the static
         electromechanical capacitance by the factor ``1 / (1 + K A_p / D)``).
+
+        Parameters
+        ----------
+        plate : Plate
+            Host plate.
+        arm : {"surface", "midplane"}
+            See :meth:`moment_arm`.
+
+        Returns
+        -------
+        float
+            ``K A_p / D`` (dimensionless).
+
+        Raises
+        ------
+        TypeError, ValueError
+            As :meth:`rotational_stiffness`.
         """
         return self.rotational_stiffness(plate, arm) * self.static_compliance(plate)
 
@@ -434,6 +663,32 @@ class Patch:
         ``Y_L`` (m/(N s), complex, broadcast to ``f``) is the plate's line-moment mobility; see
         :meth:`Electromechanics.admittance`. The source admittance of the patch is
         ``j omega C_b + Y_bar`` with ``C_b = electromechanics(...).capacitance_blocked``.
+
+        Parameters
+        ----------
+        plate : Plate
+            Host plate.
+        f : float or array_like
+            Frequency, Hz (> 0).
+        Y_L : complex or array_like
+            Line-moment mobility of the host at the footprint, m/(N s), broadcast to ``f``.
+        model, arm, alpha, membrane
+            See :meth:`electromechanics`.
+
+        Returns
+        -------
+        ndarray of complex
+            ``Y_bar``, S, broadcast shape of ``f`` and ``Y_L``.
+
+        Raises
+        ------
+        TypeError, ValueError
+            As :meth:`electromechanics`, or ``f`` is not a valid frequency (non-empty, finite, > 0 Hz).
+
+        Warns
+        -----
+        PatchStiffnessWarning
+            ``model="paper"`` and its bonded capacitance is non-physical.
         """
         return self._checked_electromechanics(plate, model, arm, alpha, membrane).admittance(f, Y_L)
 
@@ -446,8 +701,9 @@ class Patch:
         Parameters
         ----------
         plate : Plate
+            Host plate.
         f : float or array_like
-            Frequency, Hz.
+            Frequency, Hz (> 0).
         Y_L : complex or array_like
             Line-moment mobility of the host at the footprint, m/(N s), broadcast to ``f``.
         model, arm, alpha, membrane
@@ -458,6 +714,11 @@ class Patch:
         -------
         ndarray of complex
             ``Y_s`` in S, shape of ``f``.
+
+        Raises
+        ------
+        TypeError, ValueError
+            As :meth:`electromechanics`, or ``f`` is not a valid frequency (non-empty, finite, > 0 Hz).
         """
         return self._checked_electromechanics(plate, model, arm, alpha, membrane).source_admittance(f, Y_L)
 
@@ -493,6 +754,13 @@ class Electromechanics:
         ``K`` (N/m); 0 when the patch stiffness is neglected.
     model : str
         Which model produced it.
+
+    Raises
+    ------
+    TypeError
+        A value is not a real number.
+    ValueError
+        ``capacitance_blocked`` not finite and > 0, or ``gamma`` or ``stiffness`` negative or non-finite.
     """
 
     capacitance_blocked: float
@@ -507,23 +775,84 @@ class Electromechanics:
         object.__setattr__(self, "stiffness", v.nonnegative("stiffness", self.stiffness, "N/m"))
 
     def admittance(self, f, Y_L) -> np.ndarray:
-        """``Y_bar = gamma^2 Y_L,eff``, ``Y_L,eff = 1 / (1/Y_L + K/(j omega))`` (S); ``Y_L`` in m/(N s)."""
+        """Plate admittance at the terminals, ``Y_bar = gamma^2 Y_L,eff``, ``Y_L,eff = 1 / (1/Y_L + K/(j omega))``.
+
+        Parameters
+        ----------
+        f : float or array_like
+            Frequency, Hz (> 0).
+        Y_L : complex or array_like
+            Line-moment mobility of the host, m/(N s), broadcast to ``f`` (0 for a rigid host is allowed).
+
+        Returns
+        -------
+        ndarray of complex
+            ``Y_bar``, S.
+
+        Raises
+        ------
+        TypeError, ValueError
+            ``f`` is not a valid frequency (non-empty, finite, > 0 Hz).
+        """
         f = v.frequency(f)
         Y_L = np.asarray(Y_L, dtype=complex)
         # written without 1/Y_L so that Y_L = 0 (a rigid host) is fine
         return self.gamma**2 * Y_L / (1.0 + self.stiffness * Y_L / (2j * np.pi * f))
 
     def source_admittance(self, f, Y_L) -> np.ndarray:
-        """Norton source admittance of the patch ``j omega C_b + Y_bar`` (S)."""
+        """Norton source admittance of the patch, ``Y_s = j omega C_b + Y_bar``.
+
+        The one implementation of the source admittance (:meth:`Patch.source_admittance`, the target module
+        and the virtual experiment use it).
+
+        Parameters
+        ----------
+        f : float or array_like
+            Frequency, Hz (> 0).
+        Y_L : complex or array_like
+            Line-moment mobility of the host, m/(N s), broadcast to ``f``.
+
+        Returns
+        -------
+        ndarray of complex
+            ``Y_s``, S.
+
+        Raises
+        ------
+        TypeError, ValueError
+            ``f`` is not a valid frequency (non-empty, finite, > 0 Hz).
+        """
         f = v.frequency(f)
         return 2j * np.pi * f * self.capacitance_blocked + self.admittance(f, Y_L)
 
     def moment_per_volt(self, G: float) -> float:
-        """Static moment density per volt on a host of rotation compliance ``G`` (m/N), ``gamma/(1+K G)``."""
+        """Static moment density per volt on a host of rotation compliance ``G``: ``gamma / (1 + K G)``.
+
+        Parameters
+        ----------
+        G : float
+            Static rotation compliance of the host ``Theta / m``, m/N (e.g. ``A_p / D``).
+
+        Returns
+        -------
+        float
+            Moment density per volt, N/V.
+        """
         return self.gamma / (1.0 + self.stiffness * G)
 
     def static_capacitance(self, G: float) -> float:
-        """Static capacitance on a host of rotation compliance ``G`` (m/N): ``C_b + gamma^2 G/(1 + K G)``."""
+        """Static capacitance on a host of rotation compliance ``G``: ``C_b + gamma^2 G / (1 + K G)``.
+
+        Parameters
+        ----------
+        G : float
+            Static rotation compliance of the host ``Theta / m``, m/N (e.g. ``A_p / D``).
+
+        Returns
+        -------
+        float
+            Bonded (static) capacitance, F.
+        """
         return self.capacitance_blocked + self.gamma**2 * G / (1.0 + self.stiffness * G)
 
 
@@ -539,7 +868,9 @@ def patch_parameters(plate: Plate, patches, Cp=None, gamma=None, stiffness=None,
     Parameters
     ----------
     plate : Plate
+        Host plate.
     patches : Patch, PatchGeometry or a sequence of them
+        The N patches (a bare footprint needs ``Cp`` and ``gamma``).
     Cp : float or sequence, optional
         Bending-blocked capacitance ``C_b`` (F, > 0), one number or one per patch.
     gamma : float or sequence, optional
@@ -547,6 +878,7 @@ def patch_parameters(plate: Plate, patches, Cp=None, gamma=None, stiffness=None,
     stiffness : float or sequence, optional
         Patch stiffness ``K`` on the edge rotation (N/m, >= 0).
     model : {"spring", "paper", "pin-force"}
+        Electromechanical model for the values taken from :class:`Patch` objects.
 
     Returns
     -------

@@ -92,7 +92,7 @@ def energy_ratio_bound(plate: Plate, f, N) -> np.ndarray:
     plate : Plate
         Damped plate (``eta > 0``).
     f : float or array_like
-        Frequency, Hz.
+        Frequency, Hz (> 0).
     N : float or array_like
         Number of controllers (>= 0); broadcast against ``f``.
 
@@ -117,7 +117,7 @@ def energy_ratio(plate: Plate, f, N, eff=1.0) -> np.ndarray:
     plate : Plate
         Damped plate (``eta > 0``).
     f : float or array_like
-        Frequency, Hz.
+        Frequency, Hz (> 0).
     N : float or array_like
         Number of controllers (>= 0).
     eff : float or array_like
@@ -134,7 +134,8 @@ def energy_ratio(plate: Plate, f, N, eff=1.0) -> np.ndarray:
     TypeError
         ``plate`` is not a :class:`Plate`.
     ValueError
-        ``plate.eta == 0``, a negative or non-finite ``N``, or ``eff > 1``.
+        ``plate.eta == 0``, ``f`` not a valid frequency (non-empty, finite, > 0 Hz), a negative or
+        non-finite ``N``, or ``eff > 1``.
     """
     if not isinstance(plate, Plate):
         raise TypeError(f"plate must be a Plate; got {type(plate).__name__}")
@@ -158,13 +159,15 @@ def energy_ratio_eq6(plate: Plate, f, N: int, efficiency=1.0, modal_density: str
     Parameters
     ----------
     plate : Plate
+        Damped plate (``eta > 0``).
     f : float or array_like
-        Frequency, Hz.
+        Frequency, Hz (> 0).
     N : int
         Number of controllers.
     efficiency : float or array_like
-        Absorbed-power efficiency ``eff`` (dimensionless).
+        Absorbed-power efficiency ``eff`` (dimensionless, <= 1), broadcast over ``f``.
     modal_density : {"asymptotic", "simply_supported"}
+        Which modal density ``n`` (s/rad) enters the MOF.
 
     Returns
     -------
@@ -173,8 +176,9 @@ def energy_ratio_eq6(plate: Plate, f, N: int, efficiency=1.0, modal_density: str
 
     Raises
     ------
-    ValueError
-        Unknown ``modal_density`` (and, for "asymptotic", as :func:`energy_ratio`).
+    TypeError, ValueError
+        ``f`` is not a valid frequency (non-empty, finite, > 0 Hz); unknown ``modal_density``; for
+        "asymptotic", as :func:`energy_ratio`.
     """
     f = v.frequency(f)
     if modal_density == "asymptotic":

@@ -40,6 +40,12 @@ def line_moment_mobility(plate: Plate, patch: Patch, f, mobility="infinite", *, 
 
     Parameters
     ----------
+    plate : Plate
+        Host plate.
+    patch : Patch
+        The bonded patch (its footprint is used; it must lie inside ``plate``).
+    f : float or array_like
+        Frequency, Hz (> 0).
     mobility : {"infinite", "ensemble", "finite"}, callable or array_like
         ``"infinite"`` (default, the paper's): infinite plate,
         :func:`shuntcircuit.mechanics.mobility.line_moment_mobility_infinite`. ``"ensemble"``: Monte Carlo mean over
@@ -49,11 +55,21 @@ def line_moment_mobility(plate: Plate, patch: Patch, f, mobility="infinite", *, 
         ``mobility(plate, geometry, f)``; an array is taken as ``Y_L`` at ``f`` (broadcast).
     damped : bool
         Passed to the infinite-plate model.
+    mobility_options : dict, optional
+        Keywords for the chosen model (or the callable).
+
+    Returns
+    -------
+    ndarray of complex
+        ``Y_L``, m/(N s), shape of ``f``.
 
     Raises
     ------
+    TypeError
+        ``patch`` is not a :class:`~shuntcircuit.transducer.piezo.Patch` or ``plate`` not a Plate.
     ValueError
-        Unknown model, wrong shape, or a non-passive mobility (``Re(Y_L) < 0``: the plate would supply power).
+        The patch is not inside the plate, ``f`` is not a valid frequency, unknown model, wrong shape,
+        non-finite values, or a non-passive mobility (``Re(Y_L) < 0``: the plate would supply power).
     """
     f = v.frequency(f)
     _check_patch(plate, patch)
@@ -103,8 +119,9 @@ def plate_admittance_electrical(plate: Plate, patch: Patch, f, mobility="infinit
     Parameters
     ----------
     plate, patch : Plate, Patch
+        Host plate and bonded patch.
     f : float or array_like
-        Frequency, Hz.
+        Frequency, Hz (> 0).
     mobility
         See :func:`line_moment_mobility`.
     model : {"spring", "paper", "pin-force"}
@@ -113,6 +130,21 @@ def plate_admittance_electrical(plate: Plate, patch: Patch, f, mobility="infinit
         :class:`~shuntcircuit.transducer.piezo.PatchStiffnessWarning`).
     arm, alpha, membrane
         See :meth:`shuntcircuit.transducer.piezo.Patch.electromechanics`.
+    damped, mobility_options
+        See :func:`line_moment_mobility`.
+
+    Returns
+    -------
+    ndarray of complex
+        ``Y_bar``, S, shape of ``f``; ``Re > 0``.
+
+    Raises
+    ------
+    TypeError
+        ``patch`` is not a :class:`~shuntcircuit.transducer.piezo.Patch` or ``plate`` not a Plate.
+    ValueError
+        The patch is not inside the plate, ``f`` is not a valid frequency (non-empty, finite, > 0 Hz), or the
+        mobility is invalid (see :func:`line_moment_mobility`); bad patch-model options.
     """
     Y_L = line_moment_mobility(plate, patch, f, mobility, damped=damped, mobility_options=mobility_options)
     return patch.electrical_admittance(plate, f, Y_L, model=model, arm=arm, alpha=alpha, membrane=membrane)
@@ -125,13 +157,54 @@ def blocked_capacitance(plate: Plate, patch: Patch, *, model: str = "spring", ar
     The paper's ``C_p`` (:attr:`~shuntcircuit.transducer.piezo.Patch.capacitance_blocked`) for ``model="paper"`` and
     ``"pin-force"`` and for ``membrane=False``; with the default spring model it also holds the host's
     in-plane (membrane) part. This is the capacitance a negative capacitor ``C_n`` should cancel.
+
+    Parameters
+    ----------
+    plate, patch : Plate, Patch
+        Host plate and bonded patch.
+    model, arm, alpha, membrane
+        See :meth:`shuntcircuit.transducer.piezo.Patch.electromechanics`.
+
+    Returns
+    -------
+    float
+        ``C_b``, F.
+
+    Raises
+    ------
+    TypeError
+        ``patch`` is not a Patch or ``plate`` not a Plate.
+    ValueError
+        The patch is not inside the plate, or bad patch-model options.
     """
     _check_patch(plate, patch)
     return patch.electromechanics(plate, model, arm, alpha, membrane).capacitance_blocked
 
 
 def plate_impedance_electrical(plate: Plate, patch: Patch, f, mobility="infinite", **kwargs) -> np.ndarray:
-    """``Z_bar = 1 / Y_bar`` (ohm); keywords as :func:`plate_admittance_electrical`."""
+    """Electrical-equivalent impedance of the plate at the patch terminals, ``Z_bar = 1 / Y_bar``.
+
+    Parameters
+    ----------
+    plate, patch : Plate, Patch
+        Host plate and bonded patch.
+    f : float or array_like
+        Frequency, Hz (> 0).
+    mobility
+        See :func:`line_moment_mobility`.
+    **kwargs
+        As :func:`plate_admittance_electrical`.
+
+    Returns
+    -------
+    ndarray of complex
+        ``Z_bar``, ohm, shape of ``f``.
+
+    Raises
+    ------
+    TypeError, ValueError
+        As :func:`plate_admittance_electrical`.
+    """
     return 1.0 / plate_admittance_electrical(plate, patch, f, mobility, **kwargs)
 
 
@@ -151,8 +224,9 @@ def source_admittance(plate: Plate, patch: Patch, f, mobility="infinite", *, mod
     Parameters
     ----------
     plate, patch : Plate, Patch
+        Host plate and bonded patch.
     f : float or array_like
-        Frequency, Hz.
+        Frequency, Hz (> 0).
     mobility
         See :func:`line_moment_mobility`.
     model, arm, alpha, membrane, damped, mobility_options
@@ -162,6 +236,14 @@ def source_admittance(plate: Plate, patch: Patch, f, mobility="infinite", *, mod
     -------
     ndarray of complex
         ``Y_s`` in S, shape of ``f``.
+
+    Raises
+    ------
+    TypeError
+        ``patch`` is not a :class:`~shuntcircuit.transducer.piezo.Patch` or ``plate`` not a Plate.
+    ValueError
+        The patch is not inside the plate, ``f`` is not a valid frequency (non-empty, finite, > 0 Hz), or the
+        mobility is invalid (see :func:`line_moment_mobility`); bad patch-model options.
     """
     f = v.frequency(f)
     Y_L = line_moment_mobility(plate, patch, f, mobility, damped=damped, mobility_options=mobility_options)
@@ -171,7 +253,24 @@ def source_admittance(plate: Plate, patch: Patch, f, mobility="infinite", *, mod
 def conjugate_target(f, Y_bar, Cp: float) -> np.ndarray:
     """``Z_sh = conj(Z_bar || Z_Cp) = conj(1 / (Y_bar + j omega C_p))`` (ohm), Eq. (22) from its definition.
 
-    ``Y_bar`` in S (broadcast to ``f``), ``Cp`` in F (> 0).
+    Parameters
+    ----------
+    f : float or array_like
+        Frequency, Hz (> 0).
+    Y_bar : complex or array_like
+        Plate admittance at the terminals, S, broadcast to ``f``.
+    Cp : float
+        Capacitance of the patch in parallel, F (> 0).
+
+    Returns
+    -------
+    ndarray of complex
+        ``Z_sh``, ohm.
+
+    Raises
+    ------
+    TypeError, ValueError
+        ``f`` is not a valid frequency (non-empty, finite, > 0 Hz) or ``Cp`` is not finite and > 0.
     """
     f = v.frequency(f)
     Cp = v.positive("Cp", Cp, "F")
@@ -185,6 +284,30 @@ def optimal_shunt_impedance(plate: Plate, patch: Patch, f, mobility="infinite", 
     Carlo mean at the patch's own position (edge proximity matters there). Other keywords as
     :func:`plate_admittance_electrical`. ``C_p`` is :func:`blocked_capacitance` (the paper's ``C_p`` for
     ``model="paper"``). The result does not depend on how ``C_b`` and ``Y_bar`` split ``Y_s``.
+
+    Parameters
+    ----------
+    plate, patch : Plate, Patch
+        Host plate and bonded patch.
+    f : float or array_like
+        Frequency, Hz (> 0).
+    mobility
+        See :func:`line_moment_mobility`.
+    **kwargs
+        As :func:`plate_admittance_electrical`.
+
+    Returns
+    -------
+    ndarray of complex
+        ``Z_sh``, ohm, shape of ``f``.
+
+    Raises
+    ------
+    TypeError
+        ``patch`` is not a :class:`~shuntcircuit.transducer.piezo.Patch` or ``plate`` not a Plate.
+    ValueError
+        The patch is not inside the plate, ``f`` is not a valid frequency (non-empty, finite, > 0 Hz), or the
+        mobility is invalid (see :func:`line_moment_mobility`); bad patch-model options.
     """
     Y_bar = plate_admittance_electrical(plate, patch, f, mobility, **kwargs)
     return conjugate_target(f, Y_bar, blocked_capacitance(plate, patch, **_model_kwargs(kwargs)))
@@ -192,7 +315,27 @@ def optimal_shunt_impedance(plate: Plate, patch: Patch, f, mobility="infinite", 
 
 # --- the paper's printed closed forms (kept to document and test the print) ------------------------------
 def eq22_printed(f, Z_bar, Cp: float) -> np.ndarray:
-    """The paper's printed Eq. (22), ``X_Cp = -1 / (omega C_p)`` (ohm); equals :func:`conjugate_target`."""
+    """The paper's printed Eq. (22) with ``X_Cp = -1 / (omega C_p)``; equals :func:`conjugate_target`.
+
+    Parameters
+    ----------
+    f : float or array_like
+        Frequency, Hz (> 0).
+    Z_bar : complex or array_like
+        Plate impedance at the terminals, ohm, broadcast to ``f``.
+    Cp : float
+        Patch capacitance, F (> 0).
+
+    Returns
+    -------
+    ndarray of complex
+        Shunt impedance, ohm.
+
+    Raises
+    ------
+    TypeError, ValueError
+        ``f`` is not a valid frequency or ``Cp`` is not finite and > 0.
+    """
     f = v.frequency(f)
     Cp = v.positive("Cp", Cp, "F")
     X = -1.0 / (2.0 * np.pi * f * Cp)
@@ -208,6 +351,25 @@ def eq20_printed(f, D_bar, Cp: float) -> np.ndarray:
     As printed it does NOT equal the Eq. (22) target with ``D_bar = j omega Z_bar``; it does with
     ``Re(D_bar)`` replaced by ``-Re(D_bar)``, i.e. when read in the controller's optimal stiffness
     ``D_d = -conj(D_dir)`` of Eqs. (4)-(5) (see docs/target.md).
+
+    Parameters
+    ----------
+    f : float or array_like
+        Frequency, Hz (> 0).
+    D_bar : complex or array_like
+        Electrical dynamic stiffness ``j omega Z_bar``, ohm rad/s, broadcast to ``f``.
+    Cp : float
+        Patch capacitance, F (> 0).
+
+    Returns
+    -------
+    ndarray of complex
+        Shunt impedance as printed, ohm.
+
+    Raises
+    ------
+    TypeError, ValueError
+        ``f`` is not a valid frequency or ``Cp`` is not finite and > 0.
     """
     f = v.frequency(f)
     Cp = v.positive("Cp", Cp, "F")
@@ -225,6 +387,23 @@ def absorbed_power_efficiency(Y_source, Y_shunt) -> np.ndarray:
     The patch is a Norton source (current ``I``, admittance ``Y_s = j omega C_p + Y_bar``, S); the available
     power ``|I|^2 / (8 Re Y_s)`` is reached at ``Y_sh = conj(Y_s)`` (``eff = 1``). Negative values mean the
     shunt supplies power (active). It is also the ratio of the Eq. (3) loss to its maximum ``1/(2 pi)``.
+
+    Parameters
+    ----------
+    Y_source : complex or array_like
+        Source admittance ``Y_s``, S (``Re > 0``).
+    Y_shunt : complex or array_like
+        Shunt admittance ``Y_sh``, S, broadcast against ``Y_source``.
+
+    Returns
+    -------
+    ndarray
+        Efficiency (dimensionless, <= 1; 1 at the conjugate match).
+
+    Raises
+    ------
+    ValueError
+        ``Re(Y_source) <= 0`` somewhere.
     """
     Ys = np.asarray(Y_source, dtype=complex)
     Ysh = np.asarray(Y_shunt, dtype=complex)
@@ -237,8 +416,32 @@ def absorbed_power_efficiency(Y_source, Y_shunt) -> np.ndarray:
 def shunt_efficiency(plate: Plate, patch: Patch, f, shunt, mobility="infinite", **kwargs) -> np.ndarray:
     """:func:`absorbed_power_efficiency` of a shunt on ``patch``.
 
-    ``shunt``: an object with ``.impedance(f)`` (e.g. a :class:`shuntcircuit.circuits.oneport.OnePort`) or
-    an array of shunt impedances (ohm) at ``f``. Other keywords as :func:`plate_admittance_electrical`.
+    Parameters
+    ----------
+    plate, patch : Plate, Patch
+        Host plate and bonded patch.
+    f : float or array_like
+        Frequency, Hz (> 0).
+    shunt : OnePort or array_like
+        An object with ``.impedance(f)`` (e.g. a :class:`shuntcircuit.circuits.oneport.OnePort`) or an array
+        of shunt impedances (ohm) at ``f``.
+    mobility
+        See :func:`line_moment_mobility`.
+    **kwargs
+        As :func:`plate_admittance_electrical`.
+
+    Returns
+    -------
+    ndarray
+        Efficiency per frequency (dimensionless, <= 1).
+
+    Raises
+    ------
+    TypeError
+        ``patch`` is not a :class:`~shuntcircuit.transducer.piezo.Patch` or ``plate`` not a Plate.
+    ValueError
+        The patch is not inside the plate, ``f`` is not a valid frequency (non-empty, finite, > 0 Hz), or the
+        mobility is invalid (see :func:`line_moment_mobility`); bad patch-model options.
     """
     f = v.frequency(f)
     Z = shunt.impedance(f) if hasattr(shunt, "impedance") else np.asarray(shunt, dtype=complex)

@@ -54,8 +54,14 @@ class PerturbationModel:
         The patch centre keeps its relative position ``(x / Lx, y / Ly)`` on each member (default), or its
         absolute coordinates from the corner at the origin. With "absolute" the edges x = 0 and y = 0 do not
         move relative to the patch, so their reflections are randomised only through ``h``: the ensemble mean
-        then keeps coherent ripples (measured: band-averaged difference from the infinite plate 5 % instead
-        of 3 % for patch P1 of the benchmark).
+        then keeps coherent ripples (docs/mobility_finite.md, "Randomisation models").
+
+    Raises
+    ------
+    TypeError
+        A ``sigma_*`` is not a real number.
+    ValueError
+        ``anchor`` is not one of the two names, or a ``sigma_*`` is outside [0, 0.5).
     """
 
     sigma_Lx: float = 0.03
@@ -73,7 +79,20 @@ class PerturbationModel:
             object.__setattr__(self, name, val)
 
     def draw(self, plate: Plate, rng: np.random.Generator) -> Plate:
-        """One perturbed plate."""
+        """One perturbed plate.
+
+        Parameters
+        ----------
+        plate : Plate
+            Nominal plate.
+        rng : numpy.random.Generator
+            Source of the three standard normal draws.
+
+        Returns
+        -------
+        Plate
+            ``plate`` with ``Lx``, ``Ly`` (m) and ``h`` (m) scaled by their log-normal factors.
+        """
         z = rng.standard_normal(3)
         return dataclasses.replace(
             plate,
@@ -83,7 +102,21 @@ class PerturbationModel:
         )
 
     def place(self, patch, nominal: Plate, member: Plate) -> PatchGeometry:
-        """The patch footprint on a perturbed ``member`` of the ``nominal`` plate."""
+        """The patch footprint on a perturbed ``member`` of the ``nominal`` plate.
+
+        Parameters
+        ----------
+        patch : PatchGeometry or object with ``.geometry``
+            Footprint on the nominal plate.
+        nominal, member : Plate
+            The nominal plate and the perturbed one.
+
+        Returns
+        -------
+        PatchGeometry
+            Same sides; centre scaled by ``member.Lx / nominal.Lx`` and ``member.Ly / nominal.Ly`` (m) for
+            ``anchor="relative"``, unchanged for ``"absolute"``.
+        """
         g = footprint(patch)
         if self.anchor == "absolute":
             return g
@@ -96,6 +129,22 @@ class MassModel:
 
     Positions are uniform over the plate, excluding the patch footprint enlarged by ``clearance`` (m) on
     every side (a mass under the patch would be part of the patch, not of the host).
+
+    Parameters
+    ----------
+    count : int
+        Number of masses (>= 1).
+    mass_fraction : float
+        Total added mass as a fraction of the plate mass (dimensionless, > 0).
+    clearance : float
+        Margin around the patch footprint kept free of masses, m (>= 0).
+
+    Raises
+    ------
+    TypeError
+        ``mass_fraction`` or ``clearance`` is not a real number.
+    ValueError
+        ``count`` is not an integer >= 1, ``mass_fraction`` is not > 0 or ``clearance`` is negative.
     """
 
     count: int = 10
@@ -110,7 +159,27 @@ class MassModel:
         object.__setattr__(self, "clearance", v.nonnegative("clearance", self.clearance, "m"))
 
     def draw(self, plate: Plate, patch, rng: np.random.Generator) -> PointMasses:
-        """One set of masses on ``plate`` avoiding ``patch``."""
+        """One set of masses on ``plate`` avoiding ``patch``.
+
+        Parameters
+        ----------
+        plate : Plate
+            The plate (its mass sets the size of each mass).
+        patch : PatchGeometry or object with ``.geometry``
+            The footprint to avoid (enlarged by ``clearance``).
+        rng : numpy.random.Generator
+            Source of the uniform positions.
+
+        Returns
+        -------
+        PointMasses
+            ``count`` equal masses, kg, at positions in m.
+
+        Raises
+        ------
+        ValueError
+            The masses could not be placed outside the (enlarged) footprint by rejection sampling.
+        """
         g = footprint(patch)
         c = self.clearance
         xs, ys = [], []
@@ -137,6 +206,17 @@ class Agreement:
     ``rel_re = mean_band |Re(Ybar - Yinf)| / mean_band |Re Yinf|`` (and ``rel_im`` for Im): band-averaged
     absolute relative difference. ``bias_re = mean_band Re(Ybar) / mean_band Re(Yinf) - 1`` (signed;
     ``bias_im`` likewise). Means are over the supplied frequency points in the band.
+
+    Attributes
+    ----------
+    f_lo, f_hi : float
+        Band limits actually used, Hz.
+    n_freq : int
+        Number of frequency points in the band.
+    rel_re, rel_im : float
+        Band-averaged absolute relative differences of the real and imaginary parts (dimensionless).
+    bias_re, bias_im : float
+        Signed relative differences of the band means (dimensionless).
     """
 
     f_lo: float
@@ -149,7 +229,22 @@ class Agreement:
 
 
 def agreement(f, y_mean, y_inf, f_lo: float) -> Agreement | None:
-    """Band statistic between ``y_mean`` and ``y_inf`` for ``f >= f_lo`` (None if no point is in the band)."""
+    """Band statistic between ``y_mean`` and ``y_inf`` for ``f >= f_lo``.
+
+    Parameters
+    ----------
+    f : array_like
+        Frequencies, Hz.
+    y_mean, y_inf : array_like of complex
+        Ensemble-mean and infinite-plate mobilities on ``f`` (same units, e.g. m/(N s)).
+    f_lo : float
+        Lower band limit, Hz (usually f(MOF = 2)).
+
+    Returns
+    -------
+    Agreement or None
+        The statistic, or None if no frequency point lies in the band.
+    """
     f = np.asarray(f, dtype=float).ravel()
     y_mean = np.asarray(y_mean).ravel()
     y_inf = np.asarray(y_inf).ravel()
@@ -260,14 +355,62 @@ def _check_randomisation(randomisation, model):
 
 
 def draw_plates(plate: Plate, n: int, seed=0, model: PerturbationModel | None = None) -> list[Plate]:
-    """``n`` perturbed plates (see :class:`PerturbationModel`), reproducible from ``seed``."""
+    """``n`` perturbed plates (see :class:`PerturbationModel`), reproducible from ``seed``.
+
+    Parameters
+    ----------
+    plate : Plate
+        Nominal plate.
+    n : int
+        Number of plates (>= 1).
+    seed : int, numpy.random.Generator or None
+        Source of randomness; member ``k`` uses child ``k`` of the generator.
+    model : PerturbationModel, optional
+        Scatter parameters (default ``PerturbationModel()``).
+
+    Returns
+    -------
+    list of Plate
+
+    Raises
+    ------
+    TypeError
+        ``seed`` or ``model`` has the wrong type.
+    ValueError
+        ``n`` is not an integer >= 1 or ``seed`` is negative.
+    """
     n = _check_n(n)
     model = _check_randomisation("perturbation", model)
     return [model.draw(plate, g) for g in _generators(seed, n)]
 
 
 def draw_masses(plate: Plate, patch, n: int, seed=0, model: MassModel | None = None) -> list[PointMasses]:
-    """``n`` random mass sets (see :class:`MassModel`), reproducible from ``seed``."""
+    """``n`` random mass sets (see :class:`MassModel`), reproducible from ``seed``.
+
+    Parameters
+    ----------
+    plate : Plate
+        The plate.
+    patch : PatchGeometry or object with ``.geometry``
+        The footprint the masses avoid.
+    n : int
+        Number of sets (>= 1).
+    seed : int, numpy.random.Generator or None
+        Source of randomness; set ``k`` uses child ``k`` of the generator.
+    model : MassModel, optional
+        Mass parameters (default ``MassModel()``).
+
+    Returns
+    -------
+    list of PointMasses
+
+    Raises
+    ------
+    TypeError
+        ``seed`` or ``model`` has the wrong type.
+    ValueError
+        ``n`` is not an integer >= 1, ``seed`` is negative, or the masses cannot be placed.
+    """
     n = _check_n(n)
     model = _check_randomisation("masses", model)
     return [model.draw(plate, patch, g) for g in _generators(seed, n)]
@@ -319,6 +462,14 @@ def line_moment_mobility_ensemble(
     -------
     MobilityEnsemble
         Members (n x F), mean, spreads, infinite-plate estimate and agreement statistic.
+
+    Raises
+    ------
+    TypeError
+        ``patch`` has no footprint, or ``seed`` or ``model`` has the wrong type.
+    ValueError
+        The patch is not inside the nominal plate or a perturbed member, ``f`` is not a valid frequency,
+        ``n`` is not an integer >= 1, ``randomisation`` is unknown, or the cut-off is invalid.
     """
     g = footprint(patch)
     g.check_inside(plate)
@@ -362,6 +513,32 @@ def point_force_mobility_ensemble(
 
     With ``randomisation="masses"`` the masses avoid the drive point by ``model.clearance`` (m): a mass within
     a fraction of a wavelength of the drive point dominates its mobility.
+
+    Parameters
+    ----------
+    plate : Plate
+        Nominal plate (simply supported).
+    x, y : float
+        Drive point on the nominal plate, m.
+    f : array_like
+        Frequencies, Hz (> 0).
+    n : int
+        Number of members (>= 1), default 20.
+    seed, randomisation, model, cutoff_factor
+        As in :func:`line_moment_mobility_ensemble`.
+
+    Returns
+    -------
+    ndarray of complex, shape (n, F)
+        Drive-point mobility of each member, m/(N s).
+
+    Raises
+    ------
+    TypeError
+        ``seed`` or ``model`` has the wrong type.
+    ValueError
+        ``f`` is not a valid frequency, ``n`` or ``randomisation`` is invalid, or the drive point is not
+        inside a member.
     """
     fv = np.atleast_1d(v.frequency(f)).ravel()
     n = _check_n(n)

@@ -144,13 +144,19 @@ def point_force_mobility_infinite(plate, damped: bool = False):
     Parameters
     ----------
     plate : Plate
+        The plate (``D``, ``rho h``; ``eta`` if ``damped``).
     damped : bool
         False (default): the classical real value with the real ``D``. True: ``D (1 + j eta)`` (complex).
 
     Returns
     -------
     float or complex
-        Frequency independent.
+        Mobility, m/(N s); frequency independent.
+
+    Raises
+    ------
+    TypeError
+        ``plate`` is not a :class:`~shuntcircuit.mechanics.plate.Plate`.
     """
     plate = _check_plate(plate)
     D = _rigidity(plate, damped)
@@ -168,6 +174,7 @@ def point_force_green_infinite(plate, f, r, damped: bool = True) -> np.ndarray:
     Parameters
     ----------
     plate : Plate
+        The plate.
     f : float or array_like
         Frequency, Hz (> 0).
     r : float or array_like
@@ -177,7 +184,15 @@ def point_force_green_infinite(plate, f, r, damped: bool = True) -> np.ndarray:
 
     Returns
     -------
-    ndarray of complex, shape ``broadcast(f, r)``.
+    ndarray of complex
+        ``G``, m/N, shape ``broadcast(f, r)``.
+
+    Raises
+    ------
+    TypeError
+        ``plate`` is not a Plate, or ``f`` is not numeric.
+    ValueError
+        ``f`` is not a valid frequency (non-empty, finite, > 0 Hz) or ``r`` is negative or non-finite.
     """
     plate = _check_plate(plate)
     f = v.frequency(f)
@@ -234,8 +249,9 @@ def point_moment_rotation_infinite(plate, f, r, alpha, beta, beta_p, damped: boo
     Parameters
     ----------
     plate : Plate
+        The plate.
     f : float or array_like
-        Frequency, Hz.
+        Frequency, Hz (> 0).
     r : float or array_like
         Source-receiver distance, m (>= 0).
     alpha, beta, beta_p : float or array_like
@@ -245,7 +261,15 @@ def point_moment_rotation_infinite(plate, f, r, alpha, beta, beta_p, damped: boo
 
     Returns
     -------
-    ndarray of complex, rad/(N m).
+    ndarray of complex
+        ``theta / M``, rad/(N m), the broadcast shape of the arguments (``inf`` where ``r == 0``).
+
+    Raises
+    ------
+    TypeError
+        ``plate`` is not a Plate, or ``f`` is not numeric.
+    ValueError
+        ``f`` is not a valid frequency (non-empty, finite, > 0 Hz) or ``r`` is negative or non-finite.
     """
     plate = _check_plate(plate)
     f = v.frequency(f)
@@ -275,7 +299,7 @@ def _gauss_legendre01(n: int):
     return x, w
 
 
-_gauss_legendre01(_N_MOMENT_NODES)  # fill the cache at import (~10 ms, once) so that the first call is fast too
+_gauss_legendre01(_N_MOMENT_NODES)  # fill the cache at import (once) so that the first call is fast too
 
 
 def effective_point_moment_mobility_infinite(
@@ -290,8 +314,9 @@ def effective_point_moment_mobility_infinite(
     Parameters
     ----------
     plate : Plate
+        The plate.
     f : float or array_like
-        Frequency, Hz.
+        Frequency, Hz (> 0).
     point, start, end : (float, float)
         Response point and segment end points, m.
     arm_angle : float, optional
@@ -309,7 +334,16 @@ def effective_point_moment_mobility_infinite(
 
     Returns
     -------
-    ndarray of complex, shape of ``f``.
+    ndarray of complex
+        ``Y_e``, 1/(N s), shape of ``f``.
+
+    Raises
+    ------
+    TypeError
+        ``plate`` is not a Plate, or ``f`` or an angle is not numeric.
+    ValueError
+        ``f`` is not a valid frequency, a point is not a pair of finite coordinates, the segment has zero
+        length, an angle is not finite, or ``n_quad`` is too small.
     """
     plate = _check_plate(plate)
     f = v.frequency(f)
@@ -429,7 +463,7 @@ def _patch_F_integral_series(z, a, b):
     """``II = int int_{P x P} F(k |r - r'|) dA dA'`` (m^4) for ``z = k d`` by the distance-moment series."""
     A, B = _series_coefficients(a, b)
     w = (z / 2) ** 2
-    # Horner, elementwise: no BLAS call (a threaded matmul costs ~15 ms of wake-up on a busy machine)
+    # Horner, elementwise: no BLAS call (a threaded matmul pays for waking its threads on a busy machine)
     pa = np.full(w.shape, A[-1], dtype=complex)
     pb = np.full(w.shape, B[-1], dtype=complex)
     for m in range(_N_SERIES - 2, -1, -1):
@@ -466,7 +500,26 @@ def line_moment_compliance_static_infinite(plate, patch, damped: bool = True):
     """Static limit of ``Theta / m`` for the patch's uniform edge-moment ring: ``A_p / D``, m/N.
 
     Derivation: the ring load is ``m lap(chi_P)``; the static solution has ``lap w = m chi_P / D`` (uniform
-    curvature sum inside, none outside), and ``Theta = int_P lap w dA``. ``damped`` uses ``D (1 + j eta)``.
+    curvature sum inside, none outside), and ``Theta = int_P lap w dA``.
+
+    Parameters
+    ----------
+    plate : Plate
+        The plate.
+    patch : PatchGeometry or object with ``.geometry``
+        The patch footprint (only its area enters).
+    damped : bool
+        Use ``D (1 + j eta)`` (default, complex result) or the real ``D``.
+
+    Returns
+    -------
+    float or complex
+        Static compliance ``A_p / D``, m/N.
+
+    Raises
+    ------
+    TypeError
+        ``plate`` is not a Plate or ``patch`` has no footprint.
     """
     plate = _check_plate(plate)
     g = footprint(patch)
@@ -505,7 +558,16 @@ def line_moment_mobility_infinite(plate, patch, f, damped: bool = True, normalis
 
     Returns
     -------
-    ndarray of complex, shape of ``f``; ``Re > 0`` (the plate absorbs power).
+    ndarray of complex
+        ``Y_L`` in m/(N s) (or normalised as above), shape of ``f``; ``Re > 0`` (the plate absorbs power).
+
+    Raises
+    ------
+    TypeError
+        ``plate`` is not a Plate, ``patch`` has no footprint, or ``f`` is not numeric.
+    ValueError
+        The patch is not strictly inside the plate, ``f`` is not a valid frequency (non-empty, finite,
+        > 0 Hz), or ``normalise`` is not one of the three names.
     """
     plate = _check_plate(plate)
     g = footprint(patch)
@@ -541,6 +603,25 @@ def line_moment_mobility_straight_infinite(plate, f, damped: bool = True) -> np.
     bends as an infinite beam of unit width with rigidity ``D`` (Cremer-Heckl-Petersson, beam moment mobility;
     Ljunggren 1989 for the line mobilities of plates). It is the high-frequency limit of ``Y_L / P`` when the
     edges of a patch decouple (``|k| a >> 1`` and enough damping that waves between opposite edges die out).
+
+    Parameters
+    ----------
+    plate : Plate
+        The plate.
+    f : float or array_like
+        Frequency, Hz (> 0).
+    damped : bool
+        ``D (1 + j eta)`` and complex ``k_B`` (default) or the real values.
+
+    Returns
+    -------
+    ndarray of complex
+        Line mobility per unit length, 1/(N s), shape of ``f``.
+
+    Raises
+    ------
+    TypeError, ValueError
+        ``plate`` is not a Plate, or ``f`` is not a valid frequency (non-empty, finite, > 0 Hz).
     """
     plate = _check_plate(plate)
     f = v.frequency(f)

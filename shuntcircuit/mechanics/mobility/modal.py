@@ -70,6 +70,12 @@ class PointMasses:
         Positions, m (inside the plate).
     m : array_like
         Masses, kg (> 0), same length as ``x`` and ``y``.
+
+    Raises
+    ------
+    ValueError
+        An array is not one-dimensional or not finite, the lengths differ, or a mass is not > 0.
+        (Whether the masses lie on a plate is checked by :meth:`check_inside`.)
     """
 
     x: np.ndarray
@@ -105,7 +111,18 @@ class PointMasses:
         return float(self.m.sum())
 
     def check_inside(self, plate: Plate) -> None:
-        """Raise ValueError unless every mass lies strictly inside ``plate``."""
+        """Check that every mass lies strictly inside ``plate``.
+
+        Parameters
+        ----------
+        plate : Plate
+            The host plate.
+
+        Raises
+        ------
+        ValueError
+            A mass lies on or outside an edge (the message gives the first one).
+        """
         bad = (self.x <= 0) | (self.x >= plate.Lx) | (self.y <= 0) | (self.y >= plate.Ly)
         if np.any(bad):
             i = int(np.flatnonzero(bad)[0])
@@ -128,20 +145,73 @@ def _modes_for(plate: Plate, f_cut: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def default_cutoff(f, factor: float = DEFAULT_CUTOFF_FACTOR) -> float:
-    """Default modal cut-off (Hz): ``factor * max(f)``."""
+    """Default modal cut-off: ``factor * max(f)``.
+
+    Parameters
+    ----------
+    f : float or array_like
+        Frequencies of the evaluation, Hz (> 0).
+    factor : float
+        Cut-off factor (> 0), default ``DEFAULT_CUTOFF_FACTOR``.
+
+    Returns
+    -------
+    float
+        Cut-off frequency, Hz.
+
+    Raises
+    ------
+    TypeError, ValueError
+        ``f`` is not a valid frequency (non-empty, finite, > 0 Hz) or ``factor`` is not finite and > 0.
+    """
     f = v.frequency(f)
     return v.positive("cutoff_factor", factor) * float(f.max())
 
 
 def mode_shapes(plate: Plate, m, n, x, y) -> np.ndarray:
-    """``phi_mn(x, y)`` for modes (m, n) (1-d arrays) at points (x, y) (1-d arrays): shape (points, modes)."""
+    """Simply supported mode shapes ``phi_mn(x, y) = sin(m pi x/Lx) sin(n pi y/Ly)`` (dimensionless).
+
+    Parameters
+    ----------
+    plate : Plate
+        The plate (``Lx``, ``Ly``).
+    m, n : array_like of int
+        Mode indices (1-d, same length).
+    x, y : float or array_like
+        Points, m (1-d, same length).
+
+    Returns
+    -------
+    ndarray
+        Shape (points, modes).
+    """
     x = np.atleast_1d(np.asarray(x, dtype=float))[:, None]
     y = np.atleast_1d(np.asarray(y, dtype=float))[:, None]
     return np.sin(np.asarray(m) * math.pi * x / plate.Lx) * np.sin(np.asarray(n) * math.pi * y / plate.Ly)
 
 
 def patch_integrals(plate: Plate, patch, m, n) -> np.ndarray:
-    """``IntInt_patch phi_mn dx dy`` in closed form (m^2), for modes (m, n)."""
+    """Closed-form patch integrals ``IntInt_patch phi_mn dx dy`` of the mode shapes.
+
+    Parameters
+    ----------
+    plate : Plate
+        The plate (``Lx``, ``Ly``).
+    patch : PatchGeometry or object with ``.geometry``
+        The patch footprint.
+    m, n : array_like of int
+        Mode indices (>= 1), broadcast against each other.
+
+    Returns
+    -------
+    ndarray
+        Integrals, m^2, the broadcast shape of ``m`` and ``n``.
+
+    Raises
+    ------
+    TypeError
+        ``patch`` has no footprint.
+    """
     g = footprint(patch)
     am = np.asarray(m, dtype=float) * math.pi / plate.Lx
     bn = np.asarray(n, dtype=float) * math.pi / plate.Ly
@@ -157,6 +227,25 @@ def line_moment_shape_functions(plate: Plate, patch, m, n) -> np.ndarray:
     ``= -k_mn^2 IntInt_patch phi_mn dA``. It is the generalised force of a unit line-moment density on mode
     mn (the paper's Eq. 35, which prints the same expression with the opposite overall sign) and equally the
     rotation shape function integrated along the edges (Eqs. 34, 36-37).
+
+    Parameters
+    ----------
+    plate : Plate
+        The plate (``Lx``, ``Ly``).
+    patch : PatchGeometry or object with ``.geometry``
+        The patch footprint.
+    m, n : array_like of int
+        Mode indices (>= 1), broadcast against each other.
+
+    Returns
+    -------
+    ndarray
+        ``psi_mn`` (dimensionless: rad m per unit modal amplitude), the broadcast shape of ``m`` and ``n``.
+
+    Raises
+    ------
+    TypeError
+        ``patch`` has no footprint.
     """
     k2 = (np.asarray(m, dtype=float) * math.pi / plate.Lx) ** 2 + (
         np.asarray(n, dtype=float) * math.pi / plate.Ly
@@ -181,6 +270,23 @@ def static_line_moment_compliance(plate: Plate, patch) -> float:
 
     From ``D Lap(Lap w) = m Lap(chi)`` with simply supported edges, ``D Lap(w) = m chi`` and
     ``Theta = IntInt_patch Lap(w) = m A_p / D``; equivalently Parseval on the modal sum.
+
+    Parameters
+    ----------
+    plate : Plate
+        The plate (real ``D``).
+    patch : PatchGeometry or object with ``.geometry``
+        The patch footprint (only its area enters).
+
+    Returns
+    -------
+    float
+        ``A_p / D``, m/N.
+
+    Raises
+    ------
+    TypeError
+        ``patch`` has no footprint.
     """
     return footprint(patch).area / plate.D
 
@@ -204,6 +310,22 @@ def static_point_compliance(plate: Plate, x1, y1, x2=None, y2=None, m_terms: int
     remaining series over m converges like ``m^-3``. Arrays broadcast against each other; (x2, y2) default to
     (x1, y1) (drive-point compliance). ``m_terms`` defaults to 1000 (relative error ~1e-6) plus enough terms
     to resolve points close to a y-edge (the terms decay like ``exp(-2 pi m d / Lx)`` at a distance d).
+
+    Parameters
+    ----------
+    plate : Plate
+        The plate (real ``D``).
+    x1, y1 : float or array_like
+        Force positions, m (inside the plate).
+    x2, y2 : float or array_like, optional
+        Response positions, m; default ``(x1, y1)``.
+    m_terms : int, optional
+        Terms of the series over m (default: see above).
+
+    Returns
+    -------
+    ndarray
+        Compliance, m/N, the broadcast shape of the coordinates.
     """
     x1 = np.asarray(x1, dtype=float)
     y1 = np.asarray(y1, dtype=float)
@@ -248,6 +370,27 @@ def static_ring_point_compliance(plate: Plate, patch, x, y, m_terms: int = 2000)
     By reciprocity: the static deflection at (x, y) per unit ring moment density, or the static ``Theta`` per
     unit point force at (x, y). Single series over m; the sum over n is the closed-form solution of
     ``-Y'' + alpha_m^2 Y = chi_[y1, y2]`` with ``Y(0) = Y(Ly) = 0``.
+
+    Parameters
+    ----------
+    plate : Plate
+        The plate (real ``D``).
+    patch : PatchGeometry or object with ``.geometry``
+        The patch footprint.
+    x, y : float or array_like
+        Points, m (1-d, same length).
+    m_terms : int
+        Terms of the series over m.
+
+    Returns
+    -------
+    ndarray
+        Compliance, m/N (deflection per unit ring moment density, or rad m per N), one value per point.
+
+    Raises
+    ------
+    TypeError
+        ``patch`` has no footprint.
     """
     g = footprint(patch)
     x = np.atleast_1d(np.asarray(x, dtype=float))
@@ -439,8 +582,8 @@ def line_moment_mobility_finite(
         Modal cut-off, Hz: modes with natural frequency ``<= f_cut`` are summed exactly. Default
         ``cutoff_factor * max(f)`` (at least ``MIN_MODES`` modes).
     cutoff_factor : float, optional
-        See ``f_cut``. Default 1.5 (``DEFAULT_CUTOFF_FACTOR``, ``DEFAULT_CUTOFF_FACTOR_MASSES``): measured
-        truncation error below 3e-4 relative over the band (see the tests; the goal is 1e-3).
+        See ``f_cut``. Default 1.5 (``DEFAULT_CUTOFF_FACTOR``, ``DEFAULT_CUTOFF_FACTOR_MASSES``): truncation
+        error below 3e-4 relative over the band (tested; the requirement is 1e-3).
     residual : bool
         If True (default) the discarded modes enter through their exact static sum (``A_p / D`` minus the
         retained static sum) and ``TAIL_ORDER - 1`` further terms of the expansion in
@@ -451,6 +594,15 @@ def line_moment_mobility_finite(
     -------
     ndarray of complex, shape of ``f``
         ``Y_L`` in m/(N s); ``Re(Y_L) > 0`` (the plate absorbs power).
+
+    Raises
+    ------
+    TypeError
+        ``patch`` has no footprint, ``masses`` is not a :class:`PointMasses`, or ``f`` is not numeric.
+    ValueError
+        The patch or a mass is not strictly inside the plate, ``f`` is not a valid frequency (non-empty,
+        finite, > 0 Hz), ``f_cut`` or ``cutoff_factor`` is not > 0, or ``residual`` is True and the cut-off
+        does not exceed ``max(f)``.
     """
     g = footprint(patch)
     g.check_inside(plate)
@@ -483,7 +635,31 @@ def point_force_mobility_finite(
     """Drive-point force mobility ``v / F`` of the simply supported plate at (x, y), m/(N s).
 
     Same modal model and parameters as :func:`line_moment_mobility_finite`; the exact static flexibility
-    comes from the closed-form :func:`static_point_compliance`. ``x``, ``y`` in m, ``f`` in Hz.
+    comes from the closed-form :func:`static_point_compliance`.
+
+    Parameters
+    ----------
+    plate : Plate
+        The plate (simply supported); hysteretic loss factor ``plate.eta``.
+    x, y : float
+        Drive point, m (strictly inside the plate).
+    f : float or array_like
+        Frequencies, Hz (> 0).
+    masses, f_cut, cutoff_factor, residual
+        As in :func:`line_moment_mobility_finite`.
+
+    Returns
+    -------
+    ndarray of complex, shape of ``f``
+        Mobility ``v / F``, m/(N s); ``Re > 0``.
+
+    Raises
+    ------
+    TypeError
+        ``x``, ``y`` or ``f`` is not numeric, or ``masses`` is not a :class:`PointMasses`.
+    ValueError
+        The drive point or a mass is not strictly inside the plate, ``f`` is not a valid frequency, or the
+        cut-off is invalid (as in :func:`line_moment_mobility_finite`).
     """
     x = v.finite("x", x, "m")
     y = v.finite("y", y, "m")
