@@ -14,8 +14,9 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from .circuits.oneport import check_name
 from shuntcircuit.mechanics.plate import PatchGeometry, Plate
+
+from .circuits.oneport import check_name
 
 
 class ConfigError(ValueError):
@@ -118,6 +119,64 @@ class StabilityOptions:
                f"stability.gbw_spread must lie in [1, 100] (factor either way); got {self.gbw_spread}")
 
 
+_CANDIDATES = ("eq38-unconstrained", "parallel-nc", "series-nc", "dual-nc", "eq38-constrained", "eq38-robust")
+
+
+@dataclass(frozen=True)
+class SearchOptions:
+    """How the stable-design search works (what it must survive is :class:`StabilityOptions`).
+
+    Parameters
+    ----------
+    include : tuple of str
+        Candidate families to build, from ``"eq38-unconstrained"`` (the paper's fit), ``"parallel-nc"``,
+        ``"series-nc"``, ``"dual-nc"``, ``"eq38-constrained"`` (poles constrained, ideal op-amps) and
+        ``"eq38-robust"`` (designed as built).
+    zeta_min : float
+        Minimum damping ratio -Re(s)/|s| of every closed-loop pole, in [0, 1).
+    verify_f_cut : float
+        Cut-off (Hz, > 0) of the coupled model of every candidate's final verdict.
+    max_nfev : int or None
+        Iteration limit of each least-squares run (None: each search's own default).
+    eq38_continuation : int
+        Steps (>= 1) of the drift continuation of the constrained Eq. (38) search.
+    seed : int
+        Seed (>= 0) of the as-built robust search (differential evolution).
+    clearance_steps : tuple of float
+        Extra relative drift (each >= 0, increasing) the robust search keeps beyond the drift margin, tried in
+        turn until the caller's acceptance takes the design.
+    """
+
+    include: tuple = ("eq38-unconstrained", "parallel-nc", "series-nc", "eq38-constrained", "eq38-robust")
+    zeta_min: float = 0.005
+    verify_f_cut: float = 1500.0
+    max_nfev: int | None = None
+    eq38_continuation: int = 1
+    seed: int = 0
+    clearance_steps: tuple = (0.002, 0.004, 0.006, 0.008, 0.010)
+
+    def __post_init__(self):
+        inc = tuple(self.include) if isinstance(self.include, list | tuple) else (self.include,)
+        bad = [x for x in inc if x not in _CANDIDATES]
+        _check(not bad and inc, f"search.include must be a non-empty subset of {list(_CANDIDATES)}; got "
+                                f"{self.include!r}")
+        object.__setattr__(self, "include", inc)
+        _check(_is_number(self.zeta_min) and 0 <= self.zeta_min < 1,
+               f"search.zeta_min must lie in [0, 1); got {self.zeta_min!r}")
+        _check(_is_number(self.verify_f_cut) and self.verify_f_cut > 0,
+               f"search.verify_f_cut must be > 0 Hz; got {self.verify_f_cut!r}")
+        _check(self.max_nfev is None or (isinstance(self.max_nfev, int) and self.max_nfev >= 1),
+               f"search.max_nfev must be None or an integer >= 1; got {self.max_nfev!r}")
+        _check(isinstance(self.eq38_continuation, int) and self.eq38_continuation >= 1,
+               f"search.eq38_continuation must be an integer >= 1; got {self.eq38_continuation!r}")
+        _check(isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0,
+               f"search.seed must be an integer >= 0; got {self.seed!r}")
+        steps = tuple(self.clearance_steps)
+        _check(len(steps) > 0 and all(_is_number(x) and x >= 0 for x in steps) and list(steps) == sorted(steps),
+               f"search.clearance_steps must be increasing numbers >= 0; got {self.clearance_steps!r}")
+        object.__setattr__(self, "clearance_steps", steps)
+
+
 @dataclass(frozen=True)
 class EnsembleOptions:
     """Monte Carlo ensemble of finite plates: ``n`` members (>= 1), integer ``seed``, ``randomisation``
@@ -157,6 +216,7 @@ class DesignConfig:
     ensemble: EnsembleOptions
     source: str = "<built-in benchmark>"
     stability: StabilityOptions = StabilityOptions()
+    search: SearchOptions = SearchOptions()
 
     def piezo_patches(self):
         """The patches as :class:`shuntcircuit.transducer.piezo.Patch` objects, in config order."""
@@ -166,7 +226,7 @@ class DesignConfig:
 
 
 _TABLES = {"design", "plate", "material", "patch_defaults", "patches", "band", "fit", "opamp", "ensemble",
-           "stability"}
+           "stability", "search"}
 
 
 def benchmark_path() -> Path:
@@ -277,7 +337,8 @@ def config_from_dict(data: dict, source: str = "<dict>") -> DesignConfig:
         "drift_margin": _number(st_t, "margin", "stability.", StabilityOptions.drift_margin),
     })
 
-    return DesignConfig(name, plate, material, tuple(patches), band, fit, opamp, ens, source, stab)
+    search = _build("search", SearchOptions, dict(_options_table(data, "search", SearchOptions)))
+    return DesignConfig(name, plate, material, tuple(patches), band, fit, opamp, ens, source, stab, search)
 
 
 # ---------------------------------------------------------------------------------------------------------

@@ -48,6 +48,7 @@ class ExperimentResult:
     plates : tuple of Plate
         The members.
     label : str
+        Label of the shunt case (e.g. ``"ideal conjugate (non-causal)"``).
     responses : tuple
         ``(open, shunted)`` :class:`~shuntcircuit.stability.coupled.FrequencyResponse` pairs per member when
         asked for (``keep_responses``), else empty.
@@ -80,14 +81,47 @@ class ExperimentResult:
         return self.mof > 2.0
 
     def band_average_db(self, which: str = "mean") -> float:
-        """Band average over MOF > 2 of ``10 log10`` of the mean ratio ("mean"), the ratio of means
-        ("ratio_of_means"), Eq. 6 ("eq6") or Eq. 6 with the simply supported modal density ("eq6_ss"), dB."""
+        """Band average over MOF > 2 of ``10 log10`` of an energy ratio.
+
+        Parameters
+        ----------
+        which : {"mean", "ratio_of_means", "eq6", "eq6_ss"}
+            The mean member ratio, the ratio of means, Eq. 6, or Eq. 6 with the simply supported modal density.
+
+        Returns
+        -------
+        float
+            Band-averaged reduction, dB.
+
+        Raises
+        ------
+        KeyError
+            Unknown ``which``.
+        """
         x = {"mean": self.mean, "ratio_of_means": self.ratio_of_means, "eq6": self.eq6,
              "eq6_ss": self.eq6_ss}[which]
         return float(np.mean(10.0 * np.log10(x[self.band])))
 
     def fraction_of_eq6(self, which: str = "mean", reference: str = "eq6") -> float:
-        """Band-averaged dB reduction relative to Eq. 6's (``reference`` "eq6" or "eq6_ss"; 1.0 = reached)."""
+        """Band-averaged dB reduction relative to Eq. 6's.
+
+        Parameters
+        ----------
+        which : {"mean", "ratio_of_means", "eq6", "eq6_ss"}
+            The ratio to compare (see :meth:`band_average_db`).
+        reference : {"eq6", "eq6_ss"}
+            Eq. 6 with the asymptotic or the simply supported modal density.
+
+        Returns
+        -------
+        float
+            Ratio of the band-averaged dB values (dimensionless; 1.0 = Eq. 6 reached).
+
+        Raises
+        ------
+        KeyError
+            Unknown ``which`` or ``reference``.
+        """
         return self.band_average_db(which) / self.band_average_db(reference)
 
 
@@ -101,9 +135,11 @@ def conjugate_admittances(plate: Plate, geoms, f, Cp, gamma, stiffness) -> np.nd
     Parameters
     ----------
     plate : Plate
+        Nominal plate (infinite-plate mobility from its material and thickness).
     geoms : sequence of PatchGeometry
+        Patch footprints (inside ``plate``).
     f : ndarray
-        Frequencies, Hz (1-D).
+        Frequencies, Hz (1-D, > 0).
     Cp, gamma, stiffness : sequence of float
         Per patch: blocked capacitance (F), coupling (N/V), edge-rotation stiffness (N/m).
 
@@ -111,6 +147,12 @@ def conjugate_admittances(plate: Plate, geoms, f, Cp, gamma, stiffness) -> np.nd
     -------
     ndarray of complex, shape (f.size, N)
         Shunt admittances, S.
+
+    Raises
+    ------
+    TypeError, ValueError
+        ``f`` is not a valid frequency, a footprint is not inside ``plate``, or a patch parameter is out of
+        range (``Cp > 0``, ``gamma >= 0``, ``stiffness >= 0``).
     """
     f = v.frequency(f)
     cache: dict = {}
@@ -151,6 +193,7 @@ def energy_ratio_experiment(plate: Plate, patches, shunts="optimal", f=None, *, 
     f_cut : float, optional
         Modal cut-off, Hz (default ``cutoff_factor * max(f)``), plus the residual modes.
     cutoff_factor : float
+        Default cut-off as a multiple of ``max(f)``.
     energy : {"total", "kinetic"}
         "total" (default: kinetic + potential of the plate modes, the E of Eq. 6) or "kinetic".
     keep_responses : bool
@@ -161,11 +204,15 @@ def energy_ratio_experiment(plate: Plate, patches, shunts="optimal", f=None, *, 
     Returns
     -------
     ExperimentResult
+        Member ratios, energies (J per unit rain intensity), Eq. (6) both ways and the MOF axis.
 
     Raises
     ------
+    TypeError
+        ``plate`` is not a Plate, a patch has no footprint, or a shunt of an unsupported type.
     ValueError
-        Unknown ``energy``, bad patches, shunts or patch parameters.
+        Unknown ``energy``, invalid ``f``, bad patches, shunts or patch parameters, or invalid ensemble
+        parameters (``n_members < 1``, ``spread`` outside (0, 0.5)).
     """
     f = np.arange(10.0, 3000.0 + 0.5, 1.0) if f is None else v.frequency(f).ravel()
     geoms = patch_geometries(plate, patches)

@@ -65,6 +65,10 @@ def test_load_config_roundtrip(tmp_path):
         (lambda d: d["material"].update(colour=1.0), "material: unknown key"),
         (lambda d: d.update(extra={}), "unknown key"),
         (lambda d: d["plate"].update(E="70GPa"), "plate.E must be a finite number"),
+        (lambda d: d.update(search={"include": ["eq38-robust", "lc-ladder"]}), r"search.include .*lc-ladder"),
+        (lambda d: d.update(search={"seed": -1}), r"search.seed must be an integer >= 0; got -1"),
+        (lambda d: d.update(search={"clearance_steps": [0.004, 0.002]}), "search.clearance_steps must be increasing"),
+        (lambda d: d.update(search={"budget": 3}), "unknown key.*search.budget"),
     ],
 )
 def test_bad_config_names_the_key(mutate, message):
@@ -91,3 +95,20 @@ def test_stability_table_defaults_and_values():
     d["stability"] = {"drift": 0.03}
     cfg = config_from_dict(d)
     assert cfg.stability.drift == 0.03 and cfg.stability.gbw_spread == 2.0
+
+
+def test_options_validate_where_they_are_made():
+    # a bad value fails when the options object is made, not deep inside a search
+    from shuntcircuit.config import OpampOptions, SearchOptions, StabilityOptions
+
+    with pytest.raises(ConfigError, match=r"stability.drift must lie in \[0, 0.5\).*0.6"):
+        StabilityOptions(drift=0.6)
+    with pytest.raises(ConfigError, match="opamp: need A0 > 1"):
+        OpampOptions(A0=0.5)
+    with pytest.raises(ConfigError, match="search.verify_f_cut must be > 0 Hz"):
+        SearchOptions(verify_f_cut=0.0)
+    d = _bench_dict()
+    d["search"] = {"include": ["parallel-nc", "series-nc"], "seed": 3}
+    cfg = config_from_dict(d)
+    assert cfg.search.include == ("parallel-nc", "series-nc") and cfg.search.seed == 3
+    assert benchmark_config().search == SearchOptions()  # the optional table has the documented defaults

@@ -7,11 +7,13 @@ roots and an MNA pencil), closed-form stability bounds, and the conjugate match 
 import numpy as np
 import pytest
 
-from shuntcircuit.stability import coupled, loop as stability
-from shuntcircuit.design import search as designs
 from shuntcircuit.circuits import C, R
-from shuntcircuit.transducer.piezo import Patch
+from shuntcircuit.config import SearchOptions
+from shuntcircuit.design import search as designs
 from shuntcircuit.mechanics.plate import PatchGeometry, Plate
+from shuntcircuit.stability import coupled
+from shuntcircuit.stability import loop as stability
+from shuntcircuit.transducer.piezo import Patch
 
 PLATE = Plate(1.2, 1.0, 1.5e-3, 70e9, 0.33, 2700.0, 0.04)
 PATCH = Patch(PatchGeometry(0.3, 0.33, 0.05), 0.2e-3)
@@ -62,8 +64,8 @@ def test_parallel_nc_outside_its_bound_is_flagged_unstable(host):
 
 
 def test_paper_style_eq38_fit_is_reported_unstable_and_never_recommended():
-    rep = designs.recommend_design(PLATE, PATCH, include=("eq38-unconstrained", "parallel-nc", "series-nc"),
-                                   verify_f_cut=400.0, n_points=300)
+    opts = SearchOptions(include=("eq38-unconstrained", "parallel-nc", "series-nc"), verify_f_cut=400.0)
+    rep = designs.recommend_design(PLATE, PATCH, search=opts, n_points=300)
     names = {c.name: c for c in rep.candidates}
     paper = names["eq38 fit (paper, Cn=-1.02Cp)"]
     assert paper.fraction > 0.9  # close to the target ...
@@ -81,8 +83,8 @@ def test_paper_style_eq38_fit_is_reported_unstable_and_never_recommended():
 
 
 def test_recommended_design_survives_cp_drift_on_the_six_patch_plate():
-    rep = designs.recommend_design(PLATE, PATCH, include=("parallel-nc", "series-nc"), verify_f_cut=400.0,
-                                   n_points=300)
+    opts = SearchOptions(include=("parallel-nc", "series-nc"), verify_f_cut=400.0)
+    rep = designs.recommend_design(PLATE, PATCH, search=opts, n_points=300)
     rec = rep.recommended
     assert rec is not None
     patches = [Patch(PatchGeometry(x, y, 0.05), 0.2e-3) for y in (0.33, 0.67) for x in (0.3, 0.6, 0.9)]

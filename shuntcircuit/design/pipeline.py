@@ -281,7 +281,7 @@ def search_designs(config: DesignConfig, targets: Targets, modal: _ModalChecks |
             say(f"  searching stable designs for {name} (series/parallel NC + R, pole-constrained Eq. 38, "
                 "Eq. 38 designed as built) ...")
             shared[key] = recommend_design(config.plate, p, targets.band, n_patches=len(targets.patches),
-                                           eq38_continuation=1, **_as_built_options(config),
+                                           stability=config.stability, opamp=config.opamp, search=config.search,
                                            accept=modal.accept if one else None,
                                            modal_source=modal.source if one else None)
         reports.append(shared[key])

@@ -210,8 +210,8 @@ def write_figures(result, out_dir, ensemble: bool = True) -> dict[str, Path]:
     if d is not None:  # the recommended shunt as built against the drift criterion (first such patch)
         from shuntcircuit.circuits import realise
         from shuntcircuit.design.search import opamp_models
-        from shuntcircuit.stability.nyquist import drift_curve
         from shuntcircuit.plots import stability as pstab
+        from shuntcircuit.stability.nyquist import drift_curve
 
         host = d.report.host
         f = np.geomspace(1.0, 1e8, 6000)

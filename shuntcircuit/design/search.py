@@ -1,4 +1,4 @@
-"""Stable, realisable shunt designs for the MOF > 2 band (issue 5, section 3).
+"""Stable, realisable shunt designs for the MOF > 2 band.
 
 The paper's Eq. (38) fit to the conjugate target is, on the benchmark, unstable on the actual host. This
 module builds stable alternatives and ranks them by what they buy: the band-averaged energy reduction
@@ -23,6 +23,7 @@ import numpy as np
 from shuntcircuit import _validation as v
 from shuntcircuit.circuits.oneport import C, OnePort, R
 from shuntcircuit.circuits.topologies import eq38
+from shuntcircuit.config import OpampOptions, SearchOptions, StabilityOptions
 from shuntcircuit.mechanics.mobility.infinite import line_moment_mobility_infinite
 from shuntcircuit.mechanics.plate import Plate, footprint
 from shuntcircuit.stability import coupled
@@ -50,16 +51,16 @@ __all__ = [
     "recommend_design",
 ]
 
-#: relative drift of the blocked capacitance the design must survive (temperature)
-DEFAULT_DRIFT = 0.05
+#: relative drift of the blocked capacitance the design must survive (temperature); defined in config
+DEFAULT_DRIFT = StabilityOptions.drift
 #: minimum damping ratio -Re(s)/|s| of every closed-loop pole (plate modes have eta/2 = 0.02)
-DEFAULT_ZETA_MIN = 0.005
+DEFAULT_ZETA_MIN = SearchOptions.zeta_min
 #: required absolute decay rate (1/s) of every non-neutral closed-loop pole (lowest plate mode: ~0.8 1/s)
 DEFAULT_MARGIN = 0.1
 #: cut-off (Hz) of the cheap coupled model used inside the optimisers (plus residual modes)
 PROXY_FCUT = 100.0
 #: cut-off (Hz) of the coupled model used for the final verdict of every candidate
-VERIFY_FCUT = 1500.0
+VERIFY_FCUT = SearchOptions.verify_f_cut
 #: fraction of the Eq. (6) reduction (dB, band-averaged) the recommended design should reach
 GOAL = 0.9
 
@@ -218,12 +219,12 @@ def stability_margin(host: HostModel, shunt: OnePort, *, drift: float = DEFAULT_
 
 
 #: single-pole op-amp of the as-built checks (flat gain, gain-bandwidth product in Hz), as config.OpAmp
-DEFAULT_A0, DEFAULT_GBW = 1e5, 1e6
+DEFAULT_A0, DEFAULT_GBW = OpampOptions.A0, OpampOptions.GBW
 #: the gain-bandwidth spread (factor either way) an as-built design must tolerate, besides ideal op-amps
-GBW_SPREAD = 2.0
+GBW_SPREAD = StabilityOptions.gbw_spread
 #: extra relative drift beyond ``drift`` the as-built drift range must cover, so that no design is accepted
 #: on the edge (the finite plate's modal scatter moves the bounds by a few 1e-3; docs/stable_designs.md)
-DRIFT_MARGIN = 0.002
+DRIFT_MARGIN = StabilityOptions.drift_margin
 #: the NC + R designs keep this much more than ``drift`` from their bounds (> DRIFT_MARGIN: the plate's share
 #: moves the high-frequency limit by ~2e-4)
 NC_MARGIN = 0.003
@@ -806,17 +807,12 @@ class DesignReport:
                 "band_hz": [float(self.host.f[0]), float(self.host.f[-1])]}
 
 
-def recommend_design(plate: Plate, patch, f_band=None, *, n_patches: int = 6, drift: float = DEFAULT_DRIFT,
-                     zeta_min: float = DEFAULT_ZETA_MIN, verify_f_cut: float = VERIFY_FCUT,
-                     extra: dict | None = None, eq38_start: dict | None = None,
-                     include: tuple = ("eq38-unconstrained", "parallel-nc", "series-nc", "eq38-constrained",
-                                       "eq38-robust"),
-                     max_nfev: int | None = None, eq38_continuation: int = 5, A0: float = DEFAULT_A0,
-                     GBW: float = DEFAULT_GBW, spread: float = GBW_SPREAD, seed=0,
-                     margin: float = DRIFT_MARGIN, clearance_steps: tuple = (0.002, 0.004, 0.006, 0.008, 0.010),
-                     accept=None,
-                     modal_source=None, **host_kwargs) -> DesignReport:
-    """Build, evaluate and rank stable shunt designs for ``patch`` on ``plate`` (issue 5, section 3).
+def recommend_design(plate: Plate, patch, f_band=None, *, n_patches: int = 6,
+                     stability: StabilityOptions = StabilityOptions(), opamp: OpampOptions = OpampOptions(),
+                     search: SearchOptions = SearchOptions(), extra: dict | None = None,
+                     eq38_start: dict | None = None, accept=None, modal_source=None,
+                     **host_kwargs) -> DesignReport:
+    """Build, evaluate and rank stable shunt designs for ``patch`` on ``plate``.
 
     Parameters
     ----------
@@ -826,41 +822,28 @@ def recommend_design(plate: Plate, patch, f_band=None, *, n_patches: int = 6, dr
         Default ``(f(MOF=2), 3000)``.
     n_patches : int
         N of Eq. (6) (the benchmark has six identical patches).
-    drift : float
-        Relative drift of ``Cp`` the design must survive (default 0.05).
-    zeta_min : float
-        Required minimum damping ratio of every closed-loop pole (default 0.005).
-    verify_f_cut : float
-        Cut-off (Hz) of the coupled model of the final verdicts.
+    stability : StabilityOptions
+        What the design must survive: the relative ``drift`` of ``Cp``, the op-amps' ``gbw_spread`` and the
+        ``drift_margin`` every as-built check must cover beyond ``drift`` (the NC + R designs keep
+        ``max(NC_MARGIN, drift_margin + 0.001)`` from their bounds).
+    opamp : OpampOptions
+        Single-pole op-amp (``A0``, ``GBW`` in Hz) of the as-built checks and of the "eq38-robust" search;
+        its GBW is spread by ``stability.gbw_spread`` either way.
+    search : SearchOptions
+        Which candidates to build and how (damping requirement, verdict cut-off, iteration limits, drift
+        continuation, seed, clearance steps).
     extra : dict, optional
         Further named one-ports to evaluate (e.g. a user's design).
     eq38_start : dict, optional
         Start values for the constrained Eq. (38) design (default: the unconstrained fit, if fitted).
-    include : tuple
-        Which built-in candidates to build.
-    max_nfev : int, optional
-        Iteration limit of each least-squares run of the Eq. (38) and dual-NC searches (default 60).
-    eq38_continuation : int
-        Steps of the drift continuation of the Eq. (38) search (``continuation`` of
-        :func:`eq38_constrained_design`; 1: every start at the full drift).
-    A0, GBW, spread : float
-        Op-amp model of the as-built checks (:func:`as_built_check`) and of the "eq38-robust" search
-        (:func:`robust_design`): flat gain, gain-bandwidth product (Hz) and its spread (factor either way).
-    seed : int or numpy.random.Generator
-        Seed of the "eq38-robust" search (differential evolution).
-    margin : float
-        Relative drift beyond ``drift`` every as-built check must cover (default :data:`DRIFT_MARGIN`; e.g.
-        room for component tolerances); the NC + R designs keep ``max(NC_MARGIN, margin + 0.001)`` from their
-        bounds.
-    clearance_steps : tuple of float
-        The "eq38-robust" search keeps a clearance of ``margin`` plus each step in turn (relative drift)
-        until ``accept`` takes the design: a wider clearance leaves room for what the search does not model.
     accept : callable, optional
         ``accept(shunt) -> bool``, an extra verdict on each "eq38-robust" design (e.g.
         :func:`modal_as_built_check` with all patches); None accepts the first.
     modal_source : PlateSourceMatrix, optional
         All patches on the modal plate, each to carry the design: the "eq38-robust" search keeps its clearance
         there too (:func:`robust_design`).
+    **host_kwargs
+        Passed to :func:`host_model` (e.g. ``n_points``).
 
     Returns
     -------
@@ -869,10 +852,13 @@ def recommend_design(plate: Plate, patch, f_band=None, *, n_patches: int = 6, dr
         on the coupled plate and as built for every op-amp model over the whole drift interval); within one
         percentage point of the best, the one with the fewest elements.
     """
+    drift, margin, seed = stability.drift, stability.drift_margin, search.seed
+    A0, GBW, spread = opamp.A0, opamp.GBW, stability.gbw_spread
+    zeta_min, verify_f_cut, include = search.zeta_min, search.verify_f_cut, search.include
+    max_nfev, eq38_continuation, clearance_steps = search.max_nfev, search.eq38_continuation, search.clearance_steps
     host = host_model(plate, patch, f_band, n_patches=n_patches, **host_kwargs)
     kw = {"drift": drift, "zeta_min": zeta_min}
     opamp = {"A0": A0, "GBW": GBW, "spread": spread}
-    margin = v.nonnegative("margin", margin)
     it = {} if max_nfev is None else {"max_nfev": int(max_nfev)}
     cands = []
 

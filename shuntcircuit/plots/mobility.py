@@ -1,6 +1,7 @@
 """Fig. 8 analogue: finite-plate ensemble members, their mean and the infinite-plate estimate of ``Y_L``.
 
-Only this plotting package imports matplotlib; the computation (:mod:`shuntcircuit.mechanics.mobility`) never imports it.
+Only this plotting package imports matplotlib; the computation (:mod:`shuntcircuit.mechanics.mobility`) never
+imports it.
 """
 
 from __future__ import annotations

@@ -95,7 +95,24 @@ def shunt_subckt(shunt: OnePort, name: str = "DUT") -> tuple[str, str]:
 
 
 def testbench(sub: str, name: str, Cp: float, analysis: str) -> str:
-    """Deck: the subcircuit ``sub`` (defining ``SHUNT_<name> a b``), ``Cp`` (F) on node a, an analysis block."""
+    """Deck: the subcircuit ``sub`` (defining ``SHUNT_<name> a b``), ``Cp`` on node a, an analysis block.
+
+    Parameters
+    ----------
+    sub : str
+        Subcircuit text.
+    name : str
+        Its name suffix.
+    Cp : float
+        Capacitance from node a to ground, F.
+    analysis : str
+        Cards and/or a ``.control`` block placed before ``.end``.
+
+    Returns
+    -------
+    str
+        The deck, ending with ``.end``.
+    """
     return (f"* shuntcircuit stability testbench\n{sub}\nCp a 0 {_num(Cp)}\nX1 a 0 SHUNT_{name}\n"
             f"{analysis}\n.end\n")
 
@@ -119,6 +136,13 @@ def pz_poles_subckt(sub: str, name: str, Cp: float) -> dict:
     -------
     dict
         ``poles`` (sorted, 1/s), ``warnings`` (ngspice's warning/error lines, at most 8), ``found`` (bool).
+
+    Raises
+    ------
+    TypeError, ValueError
+        ``Cp`` (or a time) is not finite and > 0.
+    SpiceError
+        ngspice is missing, cannot be started or times out.
     """
     Cp = v.positive("Cp", Cp, "F")
     deck = testbench(sub, name, Cp, ".control\nset numdgt=15\npz a 0 a 0 cur pol\nprint all\n.endc")
@@ -131,7 +155,27 @@ def pz_poles_subckt(sub: str, name: str, Cp: float) -> dict:
 
 
 def pz_poles(shunt: OnePort, Cp: float) -> dict:
-    """ngspice ``.pz`` poles (1/s) of ``shunt`` on ``Cp`` (F): :func:`pz_poles_subckt` plus ``writer``."""
+    """ngspice ``.pz`` poles of ``shunt`` on ``Cp``: :func:`pz_poles_subckt` plus ``writer``.
+
+    Parameters
+    ----------
+    shunt : OnePort
+        The shunt (SI values).
+    Cp : float
+        Blocked patch capacitance, F (> 0).
+
+    Returns
+    -------
+    dict
+        ``poles`` (1/s), ``warnings``, ``found`` and ``writer`` (the writer call that made the deck).
+
+    Raises
+    ------
+    TypeError, ValueError
+        ``shunt`` cannot be written or ``Cp`` is not finite and > 0.
+    SpiceError
+        ngspice is missing, cannot be started or times out.
+    """
     sub, used = shunt_subckt(shunt, "DUT")
     res = pz_poles_subckt(sub, "DUT", Cp)
     res["writer"] = used
@@ -149,6 +193,22 @@ def time_window(poles, n_decay: float = 12.0, per_period: int = 40, max_steps: i
     oscillation); ``tstep`` resolves, with ``per_period`` points, every pole decaying less than 50 times
     faster than the slowest one (faster, heavily damped modes are left to ngspice's adaptive step).
     Capped at ``max_steps`` output points.
+
+    Parameters
+    ----------
+    poles : array_like of complex
+        Loop poles, 1/s (exact zeros are ignored).
+    n_decay : float
+        Time constants of the slowest pole to simulate.
+    per_period : int
+        Output points per period of the fastest relevant pole.
+    max_steps : int
+        Cap on ``tstop / tstep``.
+
+    Returns
+    -------
+    tstop, tstep : float
+        Simulated time and output step, s (1 ms and 1 us without poles).
     """
     p = np.asarray(poles, dtype=complex)
     scale = float(np.max(np.abs(p))) if p.size else 0.0
@@ -169,9 +229,21 @@ def time_window(poles, n_decay: float = 12.0, per_period: int = 40, max_steps: i
 def growth_from_waveform(t, y, n_windows: int = 10) -> dict:
     """Growth evidence of a kicked response: window ranges, log-linear growth fit, runaway.
 
-    Returns dict with ``verdict`` ("growing", "decaying", "flat": what the waveform does, not a stability
-    status), ``growth_rate`` (1/s, fitted slope of log range), ``ratio`` (last / first window range),
-    ``max_abs`` (V), ``runaway`` (bool), ``window_ranges`` (V).
+    Parameters
+    ----------
+    t : array_like
+        Time points, s (ascending).
+    y : array_like
+        Voltage ``v(a)``, V.
+    n_windows : int
+        Number of equal time windows.
+
+    Returns
+    -------
+    dict
+        ``verdict`` ("growing", "decaying", "flat": what the waveform does, not a stability status),
+        ``growth_rate`` (1/s, fitted slope of log range), ``ratio`` (last / first window range),
+        ``max_abs`` (V), ``runaway`` (bool), ``window_ranges`` (V).
     """
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
@@ -223,6 +295,13 @@ def transient_subckt(sub: str, name: str, Cp: float, tstop: float, tstep: float)
         ``ran``; when it ran, :func:`growth_from_waveform` of ``v(a)`` after the kick plus ``tstop``,
         ``tstep``, ``t_end`` (s), ``aborted`` (the run stopped early: counted as growing), ``n_points``;
         otherwise ``reason`` and the tail of ngspice's output.
+
+    Raises
+    ------
+    TypeError, ValueError
+        ``Cp`` (or a time) is not finite and > 0.
+    SpiceError
+        ngspice is missing, cannot be started or times out.
     """
     Cp = v.positive("Cp", Cp, "F")
     tstop = v.positive("tstop", tstop, "s")
@@ -266,10 +345,30 @@ def transient(shunt: OnePort, Cp: float, tstop: float | None = None, tstep: floa
     (1/s; e.g. :func:`shuntcircuit.stability.loop.loop_poles`, or use
     :func:`shuntcircuit.stability.assess.transient`, which computes them).
 
+    Parameters
+    ----------
+    shunt : OnePort
+        The shunt (SI values).
+    Cp : float
+        Blocked patch capacitance, F (> 0).
+    tstop, tstep : float, optional
+        Simulated time and output step, s.
+    poles : array_like of complex, optional
+        Loop poles, 1/s, that set the window when ``tstop``/``tstep`` are not given.
+
+    Returns
+    -------
+    dict
+        As :func:`transient_subckt`, plus ``writer``.
+
     Raises
     ------
     ValueError
-        If neither the window nor ``poles`` are given.
+        If neither the window nor ``poles`` are given, or a value is not finite and > 0.
+    TypeError
+        ``shunt`` is not a OnePort.
+    SpiceError
+        ngspice is missing, cannot be started or times out.
     """
     if tstop is None or tstep is None:
         if poles is None:

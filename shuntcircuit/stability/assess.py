@@ -52,8 +52,17 @@ STATUSES = ("stable", "marginal", "unstable", "unconfirmed")
 # ---------------------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class UnstablePole:
-    """An unstable natural frequency: ``pole`` (1/s), ``frequency`` = |Im|/(2 pi) (Hz), ``growth_rate`` =
-    Re (1/s); the amplitude grows as exp(growth_rate t)."""
+    """An unstable natural frequency; the amplitude grows as ``exp(growth_rate t)``.
+
+    Attributes
+    ----------
+    pole : complex
+        The pole, 1/s (rad/s).
+    frequency : float
+        ``|Im(pole)| / (2 pi)``, Hz (0 for a real pole).
+    growth_rate : float
+        ``Re(pole)``, 1/s (> 0).
+    """
 
     pole: complex
     frequency: float
@@ -164,8 +173,14 @@ class Verdict:
     summary: str = ""
 
     def to_dict(self) -> dict:
-        """JSON-ready dictionary (:func:`shuntcircuit._io.jsonable`: complex numbers as [re, im], +/-inf as
-        the strings "inf"/"-inf", NaN as null)."""
+        """JSON-ready dictionary of the verdict.
+
+        Returns
+        -------
+        dict
+            Plain Python types (:func:`shuntcircuit._io.jsonable`: complex numbers as [re, im], +/-inf as the
+            strings "inf"/"-inf", NaN as null); frequencies in Hz, rates and poles in 1/s.
+        """
         return jsonable({
             "stable": self.stable, "status": self.status, "margin": self.margin,
             "required_margin": self.required_margin, "poles": self.poles,

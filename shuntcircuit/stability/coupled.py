@@ -73,9 +73,27 @@ def _shunt_list(shunts, n: int) -> list:
 
 
 def shunt_admittance(shunt, f) -> np.ndarray:
-    """Admittance (S) of one shunt at ``f`` (Hz): ``None``/``"open"`` -> 0; a OnePort; a ``(num, den)``
-    pair of admittance polynomials in ``s`` (rad/s, highest power first); a callable ``f -> Y``; or an array
-    of values on ``f``."""
+    """Admittance of one shunt at the frequencies ``f``.
+
+    Parameters
+    ----------
+    shunt : None, "open", OnePort, (num, den), callable or array_like
+        ``None``/``"open"`` -> 0; a OnePort; a ``(num, den)`` pair of admittance polynomials in ``s``
+        (rad/s, highest power first); a callable ``f -> Y`` (S); or an array of values (S) on ``f``.
+    f : float or array_like
+        Frequencies, Hz (> 0).
+
+    Returns
+    -------
+    ndarray of complex
+        ``Y_sh``, S, shape of ``f``.
+
+    Raises
+    ------
+    TypeError, ValueError
+        ``f`` is not a valid frequency, ``shunt`` is a string other than ``"open"``, or values of the wrong
+        shape.
+    """
     f = v.frequency(f)
     if _is_open(shunt):
         return np.zeros(f.shape, dtype=complex)
@@ -105,10 +123,12 @@ def shunt_admittances(shunts, f, n_patches: int) -> np.ndarray:
     f : array_like
         Frequencies, Hz (1-D).
     n_patches : int
+        Number of patches N.
 
     Returns
     -------
     ndarray of complex, shape (f.size, n_patches)
+        Admittances, S.
 
     Raises
     ------
@@ -175,6 +195,19 @@ class CoupledStateSpace:
     ``q`` (m, retained modes) followed by the patch voltages ``V`` (V). States (scaled for conditioning):
     ``Omega_i sqrt(M) q_i`` and ``sqrt(M) q_i'`` for every mode (residual ones included), the patch
     voltages times ``sqrt(|C_k|)``, then the shunts' internal states.
+
+    Attributes
+    ----------
+    A, B, C, D : ndarray
+        State, input, output and feed-through matrices (``A`` in 1/s).
+    basis : ModalBasis
+        The modal basis (retained and residual modes).
+    Cp, gamma, stiffness : ndarray, shape (N,)
+        Blocked capacitances (F), couplings (N/V) and edge-rotation stiffnesses (N/m) used.
+    voltage_slice : slice
+        Rows of the (scaled) patch voltages in the state vector.
+    shunt_slices : tuple of slice
+        Rows of each shunt's internal states.
     """
 
     A: np.ndarray
@@ -190,6 +223,7 @@ class CoupledStateSpace:
 
     @property
     def n_states(self) -> int:
+        """Number of states."""
         return self.A.shape[0]
 
     def __iter__(self):
@@ -230,6 +264,20 @@ def coupled_state_space(plate: Plate, patches, shunts, Cp=None, gamma=None, *, s
         Viscous modal damping ratio (default ``plate.eta / 2``).
     w0 : float, optional
         Frequency scale (rad/s) of the shunt realisations (default ``2 pi 1 kHz``).
+
+    Returns
+    -------
+    CoupledStateSpace
+        ``A, B, C, D`` (also unpackable) with the basis and the patch parameters.
+
+    Raises
+    ------
+    TypeError
+        ``plate`` is not a Plate, a patch has no footprint, or a shunt has an unsupported type.
+    ValueError
+        Bad or overlapping patches, missing or invalid ``Cp``/``gamma``/``stiffness``, both ``f_cut`` and
+        ``n_modes`` (or an invalid one), a shunt count other than one or N, an admittance improper by more
+        than one degree, or ``Cp + C_inf = 0`` for a patch.
     """
     return LoopModel(plate, patches, Cp, gamma, stiffness=stiffness, model=model, f_cut=f_cut, n_modes=n_modes,
                      residual=residual, zeta=zeta, w0=w0).state_space(shunts)
@@ -240,7 +288,25 @@ class LoopModel:
 
     The modal basis and the plate block of ``A`` (modes, damping, patch stiffness) do not depend on the
     shunts or on ``Cp``; only the voltage and shunt rows and columns are rebuilt by :meth:`state_space`.
-    Parameters as :func:`coupled_state_space` (without ``shunts``).
+
+    Parameters
+    ----------
+    plate, patches, Cp, gamma, stiffness, model, f_cut, n_modes, residual, zeta, w0
+        As :func:`coupled_state_space` (without ``shunts``).
+
+    Attributes
+    ----------
+    basis : ModalBasis
+        The modal basis.
+    Cp, gamma, stiffness : ndarray, shape (N,)
+        Default blocked capacitances (F), couplings (N/V) and stiffnesses (N/m).
+    w0 : float
+        Frequency scale of the shunt realisations, rad/s.
+
+    Raises
+    ------
+    TypeError, ValueError
+        As :func:`coupled_state_space` for the plate, patches, their parameters and the modal basis.
     """
 
     def __init__(self, plate: Plate, patches, Cp=None, gamma=None, *, stiffness=None, model: str = "spring",
@@ -275,7 +341,24 @@ class LoopModel:
 
     def realise(self, shunts) -> ShuntRealisation:
         """State-space realisations of ``shunts`` (one or one per patch), reusable for many ``Cp`` values in
-        :meth:`state_space` and :meth:`poles` (which accept them in place of the shunts)."""
+        :meth:`state_space` and :meth:`poles` (which accept them in place of the shunts).
+
+        Parameters
+        ----------
+        shunts : one shunt, one per patch, or a ShuntRealisation
+            OnePort, ``(num, den)`` admittance polynomials (rad/s) or ``None``/``"open"``.
+
+        Returns
+        -------
+        ShuntRealisation
+
+        Raises
+        ------
+        TypeError
+            A shunt of an unsupported type.
+        ValueError
+            A count other than one or N, or an admittance improper by more than one degree.
+        """
         if isinstance(shunts, ShuntRealisation):
             return shunts
         return ShuntRealisation(tuple(_shunt_realisation(s, self.w0)
@@ -322,8 +405,24 @@ class LoopModel:
         return A, Cp, sc, tuple(slices)
 
     def state_space(self, shunts, Cp=None) -> CoupledStateSpace:
-        """:class:`CoupledStateSpace` with ``shunts`` (one or one per patch, or :meth:`realise` of them) and
-        blocked capacitances ``Cp`` (F, one number or one per patch; default the model's)."""
+        """:class:`CoupledStateSpace` with ``shunts`` and blocked capacitances ``Cp``.
+
+        Parameters
+        ----------
+        shunts : one shunt, one per patch, or a ShuntRealisation
+            As :meth:`realise`.
+        Cp : float or sequence, optional
+            Blocked capacitances, F (> 0), one number or one per patch; default the model's.
+
+        Returns
+        -------
+        CoupledStateSpace
+
+        Raises
+        ------
+        TypeError, ValueError
+            As :meth:`realise`; a ``Cp`` that is not > 0, or ``Cp + C_inf = 0`` for a patch.
+        """
         basis = self.basis
         N, nm, npl = basis.n_patches, basis.n_modes, basis.n_plate
         A, Cp, sc, slices = self._matrix(self.realise(shunts).parts, Cp, self._A_plate, basis.psi)
@@ -339,9 +438,26 @@ class LoopModel:
                                  shunt_slices=slices)
 
     def poles(self, shunts, Cp=None) -> np.ndarray:
-        """Closed-loop poles (1/s), sorted by decreasing real part (see :func:`coupled_poles`): the
-        eigenvalues of the state-space ``A``, decoupled modes (``psi = 0`` on every patch) in closed form.
-        ``shunts`` as :meth:`state_space`."""
+        """Closed-loop poles: the eigenvalues of the state-space ``A``, decoupled modes (``psi = 0`` on every
+        patch) in closed form.
+
+        Parameters
+        ----------
+        shunts : one shunt, one per patch, or a ShuntRealisation
+            As :meth:`realise`.
+        Cp : float or sequence, optional
+            Blocked capacitances, F; default the model's.
+
+        Returns
+        -------
+        ndarray of complex
+            Poles, 1/s, sorted by decreasing real part (see :func:`coupled_poles`).
+
+        Raises
+        ------
+        TypeError, ValueError
+            As :meth:`state_space`.
+        """
         A = self._matrix(self.realise(shunts).parts, Cp, *self._reduced)[0]
         lam = np.concatenate([np.linalg.eigvals(A), self._free_poles])
         return lam[np.argsort(-lam.real, kind="stable")]
@@ -349,7 +465,14 @@ class LoopModel:
 
 @dataclass(frozen=True)
 class ShuntRealisation:
-    """Shunt state-space parts ``(C_inf, G_0, A, b, c)`` per patch, from :meth:`LoopModel.realise`."""
+    """Shunt state-space parts per patch, from :meth:`LoopModel.realise`.
+
+    Attributes
+    ----------
+    parts : tuple
+        One ``(C_inf, G_0, A, b, c)`` per patch: ``Y_sh = C_inf s + G_0 + c^T (sI - A)^-1 b`` with ``C_inf``
+        in F, ``G_0`` in S, ``A`` in 1/s.
+    """
 
     parts: tuple
 
@@ -374,9 +497,32 @@ def _basis_for(plate, geoms, f_cut, n_modes, residual):
 
 
 def coupled_poles(plate: Plate, patches, shunts, Cp=None, gamma=None, **kwargs) -> np.ndarray:
-    """Closed-loop poles (1/s, complex) of the plate with its shunted patches: eigenvalues of
-    :func:`coupled_state_space` (same parameters), sorted by decreasing real part. For many shunts on the
-    same plate, build a :class:`LoopModel` once and call its ``poles``."""
+    """Closed-loop poles of the plate with its shunted patches: eigenvalues of :func:`coupled_state_space`.
+
+    For many shunts on the same plate, build a :class:`LoopModel` once and call its ``poles``.
+
+    Parameters
+    ----------
+    plate, patches, shunts, Cp, gamma
+        As :func:`coupled_state_space`.
+    **kwargs
+        The keyword options of :func:`coupled_state_space` (``stiffness``, ``model``, ``f_cut``, ``n_modes``,
+        ``residual``, ``zeta``, ``w0``).
+
+    Returns
+    -------
+    ndarray of complex
+        Poles, 1/s, sorted by decreasing real part.
+
+    Raises
+    ------
+    TypeError
+        ``plate`` is not a Plate, a patch has no footprint, or a shunt has an unsupported type.
+    ValueError
+        Bad or overlapping patches, missing or invalid ``Cp``/``gamma``/``stiffness``, both ``f_cut`` and
+        ``n_modes`` (or an invalid one), a shunt count other than one or N, an admittance improper by more
+        than one degree, or ``Cp + C_inf = 0`` for a patch.
+    """
     return LoopModel(plate, patches, Cp, gamma, **kwargs).poles(shunts)
 
 
@@ -387,10 +533,23 @@ def coupled_poles(plate: Plate, patches, shunts, Cp=None, gamma=None, **kwargs) 
 class FrequencyResponse:
     """Rain-on-the-roof response of one plate with given shunts (all arrays over ``f``).
 
-    Energies are time-averaged, per unit rain intensity (modal force variance ``rho... = Lx Ly / 4`` per
-    unit spatially white pressure spectral density, N^2/m^2): ``kinetic`` and ``potential`` (J) of the
-    retained plate modes; powers (W): ``input``, ``damping`` (all modes, residual included) and
-    ``shunt`` (per patch, shape (F, N)); ``voltage_power`` = E|V_k|^2 (V^2).
+    Energies are time-averaged, per unit rain intensity (modal force variance ``Lx Ly / 4`` per unit
+    spatially white pressure spectral density).
+
+    Attributes
+    ----------
+    f : ndarray
+        Frequencies, Hz.
+    kinetic, potential : ndarray
+        Expected kinetic and potential energies of the retained plate modes, J.
+    input : ndarray
+        Input power, W.
+    damping : ndarray
+        Power dissipated by the structural damping (all modes, residual included), W.
+    shunt : ndarray, shape (F, N)
+        Power absorbed by each shunt, W.
+    voltage_power : ndarray, shape (F, N)
+        ``E|V_k|^2``, V^2.
     """
 
     f: np.ndarray
@@ -403,6 +562,7 @@ class FrequencyResponse:
 
     @property
     def total(self) -> np.ndarray:
+        """Total energy ``kinetic + potential``, J (the ``E`` of Eq. 2)."""
         return self.kinetic + self.potential
 
 
@@ -502,6 +662,39 @@ def frequency_response(plate: Plate, patches, shunts, f, Cp=None, gamma=None, *,
     in N x N per frequency (no large inverse). Shunts as in :func:`shunt_admittance` (one or one per patch).
     ``damping``: "hysteretic" (default, ``K (1 + j eta)``) or "viscous" (``zeta = eta / 2``, the time-domain
     model's). Modes up to ``f_cut`` (default ``cutoff_factor * max(f)``) plus residual modes.
+
+    Parameters
+    ----------
+    plate : Plate
+        Simply supported plate (``eta`` its loss factor).
+    patches : sequence of PatchGeometry or piezo.Patch
+        The N patches (disjoint, inside the plate).
+    shunts : one shunt or one per patch
+        As :func:`shunt_admittance`.
+    f : float or array_like
+        Frequencies, Hz (> 0); any shape.
+    Cp, gamma, stiffness, model
+        Patch parameters, see :func:`shuntcircuit.transducer.piezo.patch_parameters` (F, N/V, N/m).
+    f_cut : float, optional
+        Modal cut-off, Hz.
+    cutoff_factor : float
+        Default cut-off as a multiple of ``max(f)`` (> 0).
+    residual : bool
+        Add the residual modes (default True).
+    damping : {"hysteretic", "viscous"}
+        Damping model.
+    chunk : int
+        Frequencies per chunk (memory bound).
+
+    Returns
+    -------
+    FrequencyResponse
+        Arrays of the shape of ``f`` (``shunt`` and ``voltage_power`` with a trailing patch axis).
+
+    Raises
+    ------
+    TypeError, ValueError
+        Invalid ``f``, plate, patches, patch parameters, shunts, ``cutoff_factor`` or ``damping``.
     """
     f = v.frequency(f)
     shape = f.shape
@@ -532,6 +725,7 @@ def responses_on_basis(basis: ModalBasis, f, Cp, gamma, Kp, Ysh_list, damping: s
     Parameters
     ----------
     basis : ModalBasis
+        The modal basis (its plate's ``eta`` sets the damping).
     f : ndarray
         Frequencies, Hz (1-D).
     Cp, gamma, Kp : ndarray, shape (N,)
@@ -540,6 +734,7 @@ def responses_on_basis(basis: ModalBasis, f, Cp, gamma, Kp, Ysh_list, damping: s
     Ysh_list : sequence of ndarray, shape (f.size, N)
         Shunt admittances (S) of each case (:func:`shunt_admittances`).
     damping : {"hysteretic", "viscous"}
+        Damping model.
     chunk : int
         Frequencies per chunk.
 
@@ -547,6 +742,11 @@ def responses_on_basis(basis: ModalBasis, f, Cp, gamma, Kp, Ysh_list, damping: s
     -------
     list of FrequencyResponse
         One per case, in order.
+
+    Raises
+    ------
+    ValueError
+        Unknown ``damping``.
     """
     parts: list[list[FrequencyResponse]] = [[] for _ in Ysh_list]
     for i0 in range(0, f.size, chunk):

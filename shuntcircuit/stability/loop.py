@@ -44,6 +44,23 @@ def admittance_polynomials(shunt: OnePort) -> tuple[np.ndarray, np.ndarray]:
     From :meth:`OnePort.admittance_polynomials <shuntcircuit.circuits.oneport.OnePort.admittance_polynomials>`
     (exact recursive arithmetic on the element tree: R, L, C, series, parallel, NICs, GICs), zero leading
     coefficients trimmed.
+
+    Parameters
+    ----------
+    shunt : OnePort
+        The shunt (SI values).
+
+    Returns
+    -------
+    num, den : ndarray
+        Coefficients of ``Y_sh`` (S for ``s`` in rad/s), highest power first.
+
+    Raises
+    ------
+    TypeError
+        ``shunt`` is not a OnePort.
+    ValueError
+        The impedance is identically zero or infinite.
     """
     if not isinstance(shunt, OnePort):
         raise TypeError(f"shunt must be a OnePort; got {type(shunt).__name__}")
@@ -107,6 +124,19 @@ class Branch:
     kind: ``"R"``, ``"L"``, ``"C"`` (value in ohm/H/F), ``"V"`` (0 V short), ``"E"`` (VCVS, value = gain,
     ``ctrl`` = (nc+, nc-)), ``"G"`` (VCCS, value = transconductance S), ``"OPAMP"`` (nodes = (in+, in-),
     ``ctrl`` = (out, ref), value = A0 or inf for a nullor, ``tau`` = A0 / (2 pi GBW) in s).
+
+    Attributes
+    ----------
+    kind : str
+        One of ``"R"``, ``"L"``, ``"C"``, ``"V"``, ``"E"``, ``"G"``, ``"OPAMP"``.
+    n1, n2 : int
+        Nodes (0 = ground); for ``"OPAMP"`` the inputs (in+, in-).
+    value : float
+        ohm, H, F, V/V (E), S (G) or the op-amp's ``A0`` (``inf``: ideal).
+    ctrl : (int, int) or None
+        Controlling nodes (E, G) or (out, ref) of an op-amp.
+    tau : float
+        Op-amp time constant ``A0 / (2 pi GBW)``, s (0: flat gain).
     """
 
     kind: str
@@ -134,6 +164,7 @@ def oneport_branches(shunt: OnePort, Cp: float | None = None) -> tuple[list[Bran
     Returns
     -------
     branches : list of Branch
+        The network, node 1 = terminal a, 0 = ground.
     n_nodes : int
         Number of non-ground nodes.
 
@@ -179,6 +210,7 @@ def netlist_branches(cards, Cp: float | None = None) -> tuple[list[Branch], int]
     Returns
     -------
     branches : list of Branch
+        The network, node 1 = terminal a, 0 = ground.
     n_nodes : int
         Number of non-ground nodes.
     """
@@ -208,8 +240,24 @@ def mna_poles(branches: Sequence[Branch], n_nodes: int | None = None, return_nul
     """Natural frequencies (1/s) of a linear network: finite eigenvalues of ``(G + s C) x = 0``.
 
     The pencil is scaled (frequency and row/column equilibration) before the QZ solve; infinite
-    eigenvalues (algebraic constraints) are discarded. With ``return_nullity`` also the nullity of ``G``
-    (the geometric multiplicity of s = 0: independent conserved charges/fluxes).
+    eigenvalues (algebraic constraints) are discarded.
+
+    Parameters
+    ----------
+    branches : sequence of Branch
+        The network (values in ohm, H, F, S; op-amp ``tau`` in s).
+    n_nodes : int, optional
+        Number of non-ground nodes (default: the largest node index).
+    return_nullity : bool
+        Also return the nullity of ``G`` (the geometric multiplicity of s = 0: independent conserved
+        charges/fluxes).
+
+    Returns
+    -------
+    poles : ndarray of complex
+        Finite natural frequencies, 1/s, sorted (empty for a network without energy storage).
+    nullity : int
+        Only with ``return_nullity``.
     """
     import scipy.linalg
 
@@ -328,6 +376,15 @@ def loop_poles(shunt: OnePort, Cp: float, method: str = "rational") -> np.ndarra
     ndarray of complex
         Poles in 1/s (rad/s), sorted. A simple pole at ``s = 0`` is a conserved charge (no DC path through
         the shunt across a capacitor) and neither grows nor decays.
+
+    Raises
+    ------
+    TypeError
+        ``shunt`` is not a OnePort (or holds a node type the MNA walk does not know), or ``Cp`` is not a
+        real number.
+    ValueError
+        ``Cp`` not finite and > 0, unknown ``method``, a loop that is identically zero, or an impedance that
+        is identically zero or infinite.
     """
     Cp = v.positive("Cp", Cp, "F")
     if method == "rational":
@@ -345,8 +402,25 @@ def loop_poles(shunt: OnePort, Cp: float, method: str = "rational") -> np.ndarra
 class SingleModePatch:
     """Patch with one structural mode: ``m q'' + c q' + k q - theta V = 0``, charge ``Q = theta q + C_S V``.
 
-    Parameters (SI): ``C_S`` blocked (clamped) capacitance, F; ``theta`` electromechanical coupling, C/m
-    (N/V); ``m`` modal mass, kg; ``c`` modal damping, N s/m (>= 0); ``k`` short-circuit modal stiffness, N/m.
+    Parameters
+    ----------
+    C_S : float
+        Blocked (clamped) capacitance, F (> 0).
+    theta : float
+        Electromechanical coupling, C/m (= N/V), finite.
+    m : float
+        Modal mass, kg (> 0).
+    c : float
+        Modal damping, N s/m (>= 0).
+    k : float
+        Short-circuit modal stiffness, N/m (> 0).
+
+    Raises
+    ------
+    TypeError
+        A value is not a real number.
+    ValueError
+        A value is non-finite or outside its range.
     """
 
     C_S: float
@@ -373,14 +447,40 @@ class SingleModePatch:
         return self.C_S + self.theta**2 / self.k
 
     def admittance_polynomials(self) -> tuple[np.ndarray, np.ndarray]:
-        """Patch admittance ``Y_p = s C_S + s theta^2 / (m s^2 + c s + k)`` as (num, den)."""
+        """Patch admittance ``Y_p = s C_S + s theta^2 / (m s^2 + c s + k)`` as (num, den).
+
+        Returns
+        -------
+        num, den : ndarray
+            Coefficients (S for ``s`` in rad/s), highest power first.
+        """
         mech = np.array([self.m, self.c, self.k])
         num = padd(pmul([self.C_S, 0.0], mech), [self.theta**2, 0.0])
         return num, mech
 
 
 def parallel_nc_state_matrix(patch: SingleModePatch, Cn: float, R: float) -> np.ndarray:
-    """State matrix of the patch shunted by ``Cn || R`` (states q, q', V); needs C_S + Cn != 0."""
+    """State matrix of the patch shunted by ``Cn || R`` (states q, q', V).
+
+    Parameters
+    ----------
+    patch : SingleModePatch
+        The single-mode patch.
+    Cn : float
+        Shunt capacitance, F (negative for a negative capacitance).
+    R : float
+        Shunt resistance, ohm.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        ``A`` of ``x' = A x`` (1/s).
+
+    Raises
+    ------
+    ValueError
+        ``C_S + Cn == 0`` (the loop has no state equation: a pole at infinity).
+    """
     Cq = patch.C_S + Cn
     if Cq == 0:
         raise ValueError("C_S + Cn = 0: the parallel NC loop has no state equation (pole at infinity)")
@@ -394,6 +494,20 @@ def series_nc_state_matrix(patch: SingleModePatch, Cn: float, R: float) -> np.nd
     """State matrix of the patch shunted by ``Cn + R`` in series (states q, q', Q, V_n).
 
     Q is the patch charge, V_n the voltage on Cn; ``Q + Cn V_n`` is conserved (one eigenvalue at 0).
+
+    Parameters
+    ----------
+    patch : SingleModePatch
+        The single-mode patch.
+    Cn : float
+        Series capacitance, F (non-zero; negative for a negative capacitance).
+    R : float
+        Series resistance, ohm (non-zero).
+
+    Returns
+    -------
+    ndarray, shape (4, 4)
+        ``A`` of ``x' = A x`` (1/s).
     """
     m, c, k, th, Cs = patch.m, patch.c, patch.k, patch.theta, patch.C_S
     # V = (Q - th q)/C_S ; i = (V - V_n)/R ; Q' = -i ; V_n' = i / Cn ; m q'' = -c q' - k q + th V
@@ -410,7 +524,27 @@ def series_nc_state_matrix(patch: SingleModePatch, Cn: float, R: float) -> np.nd
 
 
 def single_mode_poles(patch: SingleModePatch, shunt: OnePort) -> np.ndarray:
-    """Poles of a single-mode patch with any shunt: roots of ``Y_p(s) + Y_sh(s) = 0`` (1/s)."""
+    """Poles of a single-mode patch with any shunt: roots of ``Y_p(s) + Y_sh(s) = 0``.
+
+    Parameters
+    ----------
+    patch : SingleModePatch
+        The single-mode patch.
+    shunt : OnePort
+        The shunt (SI values).
+
+    Returns
+    -------
+    ndarray of complex
+        Poles, 1/s, sorted.
+
+    Raises
+    ------
+    TypeError
+        ``shunt`` is not a OnePort.
+    ValueError
+        The shunt impedance is identically zero or infinite.
+    """
     pn, pd = patch.admittance_polynomials()
     yn, yd = admittance_polynomials(shunt)
     char = padd(pmul(pn, yd), pmul(yn, pd))

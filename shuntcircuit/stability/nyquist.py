@@ -20,7 +20,7 @@ conductance; -1 for a DC inductive path), ``a`` a positive frequency scale. Assu
 DC path (``Y_s(0) = 0``: a piezoelectric patch or a capacitor), tends to ``s C_source`` at high frequency
 (the blocked capacitance) and has no RHP poles (passive and causal: use an undamped or viscously damped
 mobility for rigour; the constant hysteretic loss factor is not causal and only perturbs ``H`` slightly
-near DC). See docs/stable_designs.md ("As-built stability of the 85.6 % design: converged check").
+near DC). See docs/stable_designs.md (the converged as-built check at its end).
 
 SI units: S, F, Hz; ``s`` in rad/s.
 """
@@ -73,6 +73,7 @@ class NyquistResult:
     min_abs_H : float
         Closest approach of ``H`` to the origin.
     notes : tuple of str
+        What the grid or the frequency range did not resolve (empty when resolved).
     drift_range : tuple of float
         For a stable loop, the open interval ``(delta_lo, delta_hi)`` of relative drifts of the drifting
         capacitance (``C_drift`` of :func:`nyquist_check`, at fixed coupling) inside which the loop stays
@@ -97,11 +98,24 @@ class NyquistResult:
 
     @property
     def stable(self) -> bool:
+        """Whether ``status == "stable"``."""
         return self.status == "stable"
 
     def stable_for(self, drift: float, margin: float = 0.0) -> bool:
-        """True when the loop is stable and stays stable for every relative drift in
-        ``[-drift - margin, drift + margin]`` of the drifting capacitance."""
+        """Whether the loop is stable and stays stable for every relative drift in
+        ``[-drift - margin, drift + margin]`` of the drifting capacitance.
+
+        Parameters
+        ----------
+        drift : float
+            Relative drift (dimensionless, e.g. 0.05 for +/-5 %).
+        margin : float
+            Extra relative margin added to ``drift``.
+
+        Returns
+        -------
+        bool
+        """
         lo, hi = self.drift_range
         d = float(drift) + float(margin)
         return self.stable and lo < -d and hi > d
@@ -145,7 +159,23 @@ def shunt_polynomials(shunt) -> tuple[np.ndarray, np.ndarray]:
 
 
 def capacitor_source(C: float) -> Callable:
-    """Source admittance of a capacitor, ``f -> j 2 pi f C`` (S); ``C`` in F (> 0)."""
+    """Source admittance of a capacitor, ``f -> j 2 pi f C``.
+
+    Parameters
+    ----------
+    C : float
+        Capacitance, F (> 0).
+
+    Returns
+    -------
+    callable
+        ``f`` (Hz, array) -> admittance (S).
+
+    Raises
+    ------
+    TypeError, ValueError
+        ``C`` is not finite and > 0.
+    """
     C = v.positive("C", C, "F")
     return lambda f: 2j * np.pi * np.asarray(f, dtype=float) * C
 
@@ -157,7 +187,35 @@ def patch_source(plate, patch, *, mobility="infinite", damped: bool = False, cp_
     ``damped=False`` (default) gives the causal undamped infinite plate (radiation is its only loss), which
     the argument principle needs; ``cp_scale`` multiplies the blocked capacitance only (drift of ``Cp`` at
     fixed coupling). Evaluated in chunks of ``chunk`` frequencies (the infinite-plate quadrature at high
-    frequency is memory-hungry). Other keywords go to ``source_admittance``.
+    frequency is memory-hungry).
+
+    Parameters
+    ----------
+    plate : Plate
+        Host plate.
+    patch : Patch
+        The bonded patch.
+    mobility
+        See :func:`shuntcircuit.transducer.target.line_moment_mobility` (default the infinite plate).
+    damped : bool
+        Hysteretic damping in the infinite plate (default False: causal).
+    cp_scale : float
+        Factor on the blocked capacitance (> 0; 1 = nominal).
+    chunk : int
+        Frequencies per evaluation.
+    **kwargs
+        Patch-model options of ``source_admittance`` (``model``, ``arm``, ``alpha``, ``membrane``,
+        ``mobility_options``).
+
+    Returns
+    -------
+    callable
+        ``f`` (Hz, array) -> ``Y_s`` (S), flattened.
+
+    Raises
+    ------
+    TypeError, ValueError
+        ``cp_scale`` not finite and > 0, or an invalid plate, patch or patch-model option.
     """
     from shuntcircuit.transducer import target
 
@@ -176,10 +234,32 @@ def patch_source(plate, patch, *, mobility="infinite", damped: bool = False, cp_
 
 
 def drift_curve(source, shunt, f, C_drift: float) -> np.ndarray:
-    """``Phi(f) = (Y_s + Y_sh) / (j 2 pi f C_drift)`` on the frequencies ``f`` (Hz): the curve whose real-axis
-    crossings bound the stable drift of ``C_drift`` (F): a crossing at ``x`` is a loop zero on the axis at
-    drift ``-x`` (:func:`drift_crossings`). ``source``: ``f -> Y_s`` (S); ``shunt``: a OnePort or ``(num,
-    den)``. For plots (``shuntcircuit.plots.stability``) and inspection."""
+    """``Phi(f) = (Y_s + Y_sh) / (j 2 pi f C_drift)``: the curve whose real-axis crossings bound the stable drift.
+
+    A crossing at ``x`` is a loop zero on the axis at drift ``-x`` (:func:`drift_crossings`). For plots
+    (``shuntcircuit.plots.stability``) and inspection.
+
+    Parameters
+    ----------
+    source : callable
+        ``f -> Y_s`` (S), vectorised over frequencies in Hz.
+    shunt : OnePort or (num, den)
+        The shunt (admittance polynomials in ``s``, rad/s).
+    f : float or array_like
+        Frequencies, Hz (> 0).
+    C_drift : float
+        The drifting capacitance, F (> 0).
+
+    Returns
+    -------
+    ndarray of complex
+        ``Phi`` (dimensionless), shape of ``f``.
+
+    Raises
+    ------
+    TypeError, ValueError
+        Invalid ``f``, ``C_drift`` or ``shunt`` (see :func:`shunt_polynomials`).
+    """
     f = v.frequency(f)
     C_drift = v.positive("C_drift", C_drift, "F")
     num, den = shunt_polynomials(shunt)
@@ -198,6 +278,19 @@ def drift_crossings(F_of: Callable, f: np.ndarray, F: np.ndarray, C_drift: float
     by ``Phi`` at ``x`` bounds the stable drift at ``delta = -x``. Every sign change of ``Im Phi`` between
     neighbours is refined by ``n_bisect`` bisections in log-frequency; one where ``Phi`` passes through
     infinity (a pole of ``F`` on the axis) instead of the real axis is dropped.
+
+    Parameters
+    ----------
+    F_of : callable
+        ``f -> F`` (S), vectorised over frequencies in Hz.
+    f : ndarray
+        Grid, Hz (increasing).
+    F : ndarray of complex
+        ``F`` on ``f``, S.
+    C_drift : float
+        The drifting capacitance, F.
+    n_bisect : int
+        Bisection steps per crossing.
 
     Returns
     -------
@@ -243,6 +336,28 @@ def tabulated_source(f, Y, C_source: float, *, tail_exponent: float | None = Non
     ``tail_exponent = p`` continues the ratio above ``f[-1]`` as ``ratio(f[-1]) (f[-1] / f)^p`` instead of
     raising (the infinite plate's share decays like ``f^(-1/2)``, measured between 1 MHz and 1 GHz; the
     Kirchhoff model is not valid there anyway, and its share is below 0.2 % of ``j omega C_source``).
+
+    Parameters
+    ----------
+    f : array_like
+        Sample frequencies, Hz (1-D, strictly increasing, > 0, at least 4).
+    Y : array_like of complex
+        Source admittance at ``f``, S (finite).
+    C_source : float
+        Blocked capacitance of the source, F (> 0).
+    tail_exponent : float, optional
+        Decay exponent ``p`` (>= 0) of the share above ``f[-1]``.
+
+    Returns
+    -------
+    callable
+        ``f`` (Hz, array) -> ``Y_s`` (S); raises ``ValueError`` outside the tabulated range.
+
+    Raises
+    ------
+    TypeError, ValueError
+        ``C_source`` not finite and > 0, shapes that differ or are too short, a grid that is not positive and
+        strictly increasing, non-finite ``Y``, or a negative ``tail_exponent``.
     """
     from scipy.interpolate import CubicSpline
 
@@ -397,6 +512,16 @@ def nyquist_check(source, shunt, f_max: float, *, C_source: float, f_min: float 
     Returns
     -------
     NyquistResult
+        Status, count ``Z = P - W``, the refined grid and ``H``, and for a stable loop the exact drift range.
+
+    Raises
+    ------
+    TypeError
+        ``source`` is not callable, or ``shunt`` is neither a OnePort nor ``(num, den)``.
+    ValueError
+        ``f_min``/``f_max``/``C_source``/``C_drift`` not finite and > 0, ``f_min >= f_max``, ``n_points`` not an
+        integer >= 100, invalid shunt polynomials, a shunt admittance improper by more than one degree, or
+        ``C_source`` plus the shunt's high-frequency capacitance equal to zero.
     """
     if not callable(source):
         raise TypeError(f"source must be a callable f -> Y_s (S); got {type(source).__name__}")

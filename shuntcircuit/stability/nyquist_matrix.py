@@ -98,14 +98,29 @@ class PlateSourceMatrix:
     (the elimination of the modal coordinates from the state-space equations of
     :class:`shuntcircuit.stability.coupled.LoopModel`; derivation in docs/nyquist_multi.md).
 
+    Parameters
+    ----------
+    basis : ModalBasis
+        The modal basis (retained and residual modes).
+    Cp, gamma, stiffness : array_like, shape (N,)
+        Blocked capacitances (F), couplings (N/V), edge-rotation stiffnesses (N/m).
+    zeta : float
+        Viscous modal damping ratio.
+    damping : {"viscous", "none"}
+        Label of the damping model (``"none"`` is refused by :func:`nyquist_check_multi`).
+    chunk : int
+        Frequencies per evaluation block.
+
     Attributes
     ----------
     basis : ModalBasis
+        The modal basis.
     Cp, gamma, stiffness : ndarray, shape (N,)
         Blocked capacitances (F), couplings (N/V), edge-rotation stiffnesses (N/m).
     zeta : float
         Viscous modal damping ratio (0 for ``damping="none"``).
     damping : {"viscous", "none"}
+        The damping model.
     """
 
     def __init__(self, basis: ModalBasis, Cp, gamma, stiffness, zeta: float, damping: str, chunk: int = 256):
@@ -126,6 +141,7 @@ class PlateSourceMatrix:
 
     @property
     def n_patches(self) -> int:
+        """Number of patches N."""
         return self.basis.n_patches
 
     @property
@@ -155,7 +171,18 @@ class PlateSourceMatrix:
         return self._omega / (2.0 * math.pi), np.full(self._omega.size, z)
 
     def at(self, s) -> np.ndarray:
-        """``Y_s(s)`` (S) at complex frequencies ``s`` (rad/s, any shape; flattened): shape ``(s.size, N, N)``."""
+        """``Y_s(s)`` at complex frequencies ``s``.
+
+        Parameters
+        ----------
+        s : complex or array_like
+            Laplace variable, rad/s (any shape; flattened).
+
+        Returns
+        -------
+        ndarray of complex, shape (s.size, N, N)
+            ``Y_s``, S.
+        """
         s = np.asarray(s, dtype=complex).ravel()
         N = self.n_patches
         out = np.empty((s.size, N, N), dtype=complex)
@@ -205,7 +232,9 @@ def plate_source_matrix(plate: Plate, patches, *, f_cut: float | None = None, Cp
     Parameters
     ----------
     plate : Plate
+        Simply supported plate (``eta`` sets the default damping).
     patches : sequence of PatchGeometry or piezo.Patch
+        The N patches (disjoint, inside the plate).
     f_cut : float
         Modes up to ``f_cut`` (Hz) are retained (the residual modes carry the rest); or give ``basis``.
     Cp, gamma, stiffness, model
@@ -228,6 +257,16 @@ def plate_source_matrix(plate: Plate, patches, *, f_cut: float | None = None, Cp
     PlateSourceMatrix
         Callable ``f -> Y_s(j 2 pi f)``, shape ``(f.size, N, N)``, complex, S; its ``Cb`` are the blocked
         capacitances that :func:`nyquist_check_multi` needs as ``C_source``.
+
+    Raises
+    ------
+    TypeError
+        ``plate`` is not a Plate, ``residual`` not a bool, ``basis`` not a ModalBasis, or a patch has no
+        footprint.
+    ValueError
+        Bad or overlapping patches; missing or invalid patch parameters; unknown ``damping`` (or a non-zero
+        ``zeta`` with ``"none"``); neither or both of ``f_cut`` and ``basis``; a ``basis`` for another number
+        of patches; an ``f_cut`` below the first natural frequency.
     """
     if not isinstance(plate, Plate):
         raise TypeError(f"plate must be a Plate; got {type(plate).__name__}")
@@ -274,7 +313,23 @@ class _FunctionSource:
 
 
 def capacitor_source_matrix(C) -> Callable:
-    """``Y_s = s diag(C)`` (S): N capacitors ``C`` (F, each > 0) and no plate, as a source matrix."""
+    """``Y_s = s diag(C)``: N capacitors and no plate, as a source matrix.
+
+    Parameters
+    ----------
+    C : float or array_like
+        Capacitances, F (each > 0).
+
+    Returns
+    -------
+    callable
+        ``f`` (Hz) -> ``Y_s`` (S, shape ``(f.size, N, N)``), with attributes ``Cb`` and ``C_static`` (F).
+
+    Raises
+    ------
+    TypeError, ValueError
+        ``C`` empty, or a value not finite and > 0.
+    """
     C = np.atleast_1d(np.asarray(C, dtype=float)).ravel()
     if C.size == 0:
         raise ValueError("C must hold at least one capacitance (F); got an empty array")
@@ -293,8 +348,28 @@ def capacitor_source_matrix(C) -> Callable:
 def diagonal_source_matrix(sources: Sequence[Callable], C_blocked, C_static=None) -> Callable:
     """``Y_s = diag(Y_s,k)`` (S) from single-patch sources ``f -> Y_s,k`` (decoupled patches).
 
-    ``C_blocked`` (F, one per source): their high-frequency capacitances; ``C_static`` (F, optional): their
-    static capacitances ``lim Y_s,k / s`` (default: estimated by :func:`nyquist_check_multi` at ``f_min``).
+    Parameters
+    ----------
+    sources : sequence of callable
+        ``f -> Y_s,k`` (S), vectorised over frequencies in Hz (e.g.
+        :func:`shuntcircuit.stability.nyquist.patch_source`).
+    C_blocked : float or array_like
+        High-frequency capacitances, F, one per source (> 0).
+    C_static : array_like, optional
+        Static capacitances ``lim Y_s,k / s``, F, one per source (default: estimated by
+        :func:`nyquist_check_multi` at ``f_min``).
+
+    Returns
+    -------
+    callable
+        ``f`` (Hz) -> ``Y_s`` (S, shape ``(f.size, N, N)``), with attributes ``Cb`` (and ``C_static``).
+
+    Raises
+    ------
+    TypeError
+        ``sources`` is empty or holds a non-callable.
+    ValueError
+        A count other than one per source, or a capacitance not finite and > 0.
     """
     sources = list(sources)
     if not sources or not all(callable(s) for s in sources):
@@ -455,6 +530,7 @@ class MultiNyquistResult:
         included (DC at f = 0, high frequency at f = inf). Crossings that cannot tighten the range are not
         all located.
     notes : tuple of str
+        What the grid or the frequency range did not resolve (empty when resolved).
     """
 
     status: str
@@ -476,10 +552,12 @@ class MultiNyquistResult:
 
     @property
     def stable(self) -> bool:
+        """Whether ``status == "stable"``."""
         return self.status == "stable"
 
     @property
     def n_patches(self) -> int:
+        """Number of patches N."""
         return len(self.orders)
 
 
@@ -550,6 +628,18 @@ def nyquist_check_multi(source_matrix, shunts, f_max: float, *, C_source=None, f
     Returns
     -------
     MultiNyquistResult
+        Status, count ``Z = P - W``, the grid and normalised determinant, and for a stable loop the exact
+        common drift range.
+
+    Raises
+    ------
+    TypeError
+        ``source_matrix`` is not callable, ``drift`` not a bool, or a shunt of an unsupported type.
+    ValueError
+        Invalid grid parameters (``0 < f_min < f_max`` Hz, ``n_points >= 100``, ``max_refine >= 0``), ``tol``
+        not > 0, an undamped plate source (``damping="none"``), a source of the wrong shape, a shunt count
+        other than one or N, invalid ``C_source``, or a shunt improper by more than one degree or whose
+        high-frequency capacitance cancels ``C_source``.
 
     Notes
     -----
@@ -906,7 +996,9 @@ class DecayMarginResult:
     n_poles : int
         Poles of the shunts with ``Re s > -sigma`` (the source has none there: checked).
     winding : float
+        ``W`` before rounding.
     notes : tuple of str
+        What the grid did not resolve (empty when resolved).
     """
 
     status: str
@@ -918,6 +1010,7 @@ class DecayMarginResult:
 
     @property
     def stable(self) -> bool:
+        """Whether ``status == "stable"``."""
         return self.status == "stable"
 
 
@@ -934,6 +1027,35 @@ def decay_margin_check(source_matrix, shunts, sigma: float, f_max: float, *, f_m
     every eigenvalue of the damped plate with the patch stiffness), so ``sigma`` must be below that: then
     ``P`` counts the shunts only. The conserved-charge zero at ``s = 0`` of a shunt with ``Y_sh(0) = 0`` is
     divided out (neutral, as in :func:`shuntcircuit.stability.assess.classify`). SI units: 1/s, Hz.
+
+    Parameters
+    ----------
+    source_matrix : PlateSourceMatrix
+        The plate's source matrix (must provide ``at(s)``, ``Cb`` and ``slowest_decay``).
+    shunts : OnePort, (num, den), None/"open", or a sequence of them (one per patch)
+        As :func:`nyquist_check_multi`.
+    sigma : float
+        Required decay rate, 1/s (``0 < sigma < source_matrix.slowest_decay``).
+    f_max : float
+        Highest frequency of the grid, Hz.
+    f_min : float
+        Lowest frequency, Hz.
+    n_points : int
+        Initial log-spaced grid (>= 100).
+    max_refine : int
+        Refinement rounds (>= 0).
+
+    Returns
+    -------
+    DecayMarginResult
+
+    Raises
+    ------
+    TypeError
+        ``source_matrix`` cannot evaluate at complex ``s``, or a shunt of an unsupported type.
+    ValueError
+        ``sigma`` not > 0 or not below the plate's slowest modal decay, invalid grid parameters,
+        ``2 pi sqrt(f_min f_max) <= sigma``, or an invalid shunt or shunt count.
     """
     at = getattr(source_matrix, "at", None)
     if not callable(at):
