@@ -24,6 +24,7 @@ demo: deps
 
 test: deps
 	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
 	$(BIN)/python -m pytest
 
 lint: deps

@@ -47,11 +47,15 @@ def main() -> None:
     print(f"{'stage':<12}{'full job (s)':>14}{'no search (s)':>15}")
     for k in full.timings:
         print(f"{k:<12}{full.timings[k]:>14.3f}{plain.timings.get(k, float('nan')):>15.3f}")
-    print(f"wall time: full {t_full:.2f} s, without the stable-design search {t_plain:.2f} s "
-          f"(ratio {t_full / t_plain:.1f}); goal {GOAL_S:.0f} s: {'met' if t_full < GOAL_S else 'NOT met'} "
-          f"({t_full / GOAL_S:.2f} of the goal)")
-    print(f"Y_L per patch: infinite plate {1e3 * t_inf:.2f} ms vs {cfg.ensemble.n}-member Monte Carlo "
-          f"{1e3 * t_mc:.1f} ms (ratio {t_mc / t_inf:.0f})")
+    print(
+        f"wall time: full {t_full:.2f} s, without the stable-design search {t_plain:.2f} s "
+        f"(ratio {t_full / t_plain:.1f}); goal {GOAL_S:.0f} s: {'met' if t_full < GOAL_S else 'NOT met'} "
+        f"({t_full / GOAL_S:.2f} of the goal)"
+    )
+    print(
+        f"Y_L per patch: infinite plate {1e3 * t_inf:.2f} ms vs {cfg.ensemble.n}-member Monte Carlo "
+        f"{1e3 * t_mc:.1f} ms (ratio {t_mc / t_inf:.0f})"
+    )
 
 
 if __name__ == "__main__":

@@ -61,28 +61,37 @@ def main(argv=None) -> int:
     t_inf, _ = best(lambda: line_moment_mobility_infinite(PLATE, PATCH, F), max(args.repeat, 10))
 
     def mc(randomisation):
-        return line_moment_mobility_ensemble(PLATE, PATCH, F, n=50, seed=0, randomisation=randomisation,
-                                             compare_infinite=False)
+        return line_moment_mobility_ensemble(
+            PLATE, PATCH, F, n=50, seed=0, randomisation=randomisation, compare_infinite=False
+        )
 
     t_mc, ens = best(lambda: mc("perturbation"), args.repeat)
     y_inf = line_moment_mobility_infinite(PLATE, PATCH, F)
     from shuntcircuit.mechanics.mobility.ensemble import agreement
 
     agr = agreement(F, ens.mean, y_inf, PLATE.frequency_at_mof(2.0))
-    print(f"benchmark plate, patch 50 mm at (0.3, 0.33) m, {F.size} frequencies 50 Hz - 3 kHz "
-          f"(best wall time of {args.repeat} runs; load average {_load()})")
-    print(f"infinite plate Y_L           : {t_inf * 1e3:8.2f} ms   (goal <= 10 ms; first call for this patch "
-          f"size, imports included: {t_cold * 1e3:.1f} ms)")
+    print(
+        f"benchmark plate, patch 50 mm at (0.3, 0.33) m, {F.size} frequencies 50 Hz - 3 kHz "
+        f"(best wall time of {args.repeat} runs; load average {_load()})"
+    )
+    print(
+        f"infinite plate Y_L           : {t_inf * 1e3:8.2f} ms   (goal <= 10 ms; first call for this patch "
+        f"size, imports included: {t_cold * 1e3:.1f} ms)"
+    )
     print(f"Monte Carlo, perturbation x50: {t_mc * 1e3:8.1f} ms   (goal <= 2000 ms)")
     print(f"ratio Monte Carlo / infinite : {t_mc / t_inf:8.1f}      (goal >= 100; paper ~40)")
-    print(f"agreement f >= {agr.f_lo:.1f} Hz      : mean |rel. diff.| Re {agr.rel_re:.3f}, Im {agr.rel_im:.3f}; "
-          f"bias Re {agr.bias_re:+.4f}, Im {agr.bias_im:+.4f}")
+    print(
+        f"agreement f >= {agr.f_lo:.1f} Hz      : mean |rel. diff.| Re {agr.rel_re:.3f}, Im {agr.rel_im:.3f}; "
+        f"bias Re {agr.bias_re:+.4f}, Im {agr.bias_im:+.4f}"
+    )
     if not args.no_masses:
         t_m, ens_m = best(lambda: mc("masses"), 1)
         agr_m = agreement(F, ens_m.mean, y_inf, PLATE.frequency_at_mof(2.0))
         print(f"Monte Carlo, masses x50      : {t_m * 1e3:8.1f} ms   (ratio to infinite {t_m / t_inf:.0f})")
-        print(f"agreement (masses)           : mean |rel. diff.| Re {agr_m.rel_re:.3f}, Im {agr_m.rel_im:.3f}; "
-              f"bias Re {agr_m.bias_re:+.4f}, Im {agr_m.bias_im:+.4f}")
+        print(
+            f"agreement (masses)           : mean |rel. diff.| Re {agr_m.rel_re:.3f}, Im {agr_m.rel_im:.3f}; "
+            f"bias Re {agr_m.bias_re:+.4f}, Im {agr_m.bias_im:+.4f}"
+        )
     return 0
 
 

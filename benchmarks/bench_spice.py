@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from shuntcircuit.circuits import eq38
-from shuntcircuit.spice.writer import PAPER_TABLE1, ac_testbench, write_netlist
 from shuntcircuit.spice.runner import ac_impedance, log_grid, shared_ngspice, sweep_plan
+from shuntcircuit.spice.writer import PAPER_TABLE1, ac_testbench, write_netlist
 
 
 def bare_pyspice(ns, deck: str, command: str) -> np.ndarray:
@@ -52,7 +52,7 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         path = write_netlist(eq38(**PAPER_TABLE1["P1"]), Path(tmp) / "P1.cir", "P1", form="nic")
         f = log_grid(10.0, 10e3, 667)  # 2002 points, one 'ac dec 667 10 10000'
-        (command, _), = sweep_plan(f)
+        ((command, _),) = sweep_plan(f)
         deck = ac_testbench(path, "SHUNT_P1")
         ns = shared_ngspice()  # start the library once, outside the timings (~20-35 ms)
 
@@ -75,12 +75,13 @@ def main(argv=None) -> int:
 
     print(f"AC sweep of Table 1 P1 (nic form), {f.size} points, '{command}', median of {args.repeat}:")
     print(f"  bare PySpice NgSpiceShared      {1e3 * t_bare:8.2f} ms")
-    print(f"  ac_impedance(runner='pyspice')  {1e3 * t_ours:8.2f} ms   ratio to bare: {t_ours / t_bare:.2f}"
-          f"  (goal <= 2)   max |Z_ours/Z_bare - 1| = {agree:.1e}")
+    print(
+        f"  ac_impedance(runner='pyspice')  {1e3 * t_ours:8.2f} ms   ratio to bare: {t_ours / t_bare:.2f}"
+        f"  (goal <= 2)   max |Z_ours/Z_bare - 1| = {agree:.1e}"
+    )
     print(f"  ac_impedance(runner='batch')    {1e3 * t_batch:8.2f} ms   ratio to bare: {t_batch / t_bare:.2f}")
     print(f"  ac_impedance, np.geomspace(10, 1e4, 2000) ({len(sweep_plan(f_geo))} sweeps)  {1e3 * t_geo:8.2f} ms")
-    print(f"  ac_impedance, 2000 random frequencies ({len(sweep_plan(np.sort(f_rnd)))} sweeps)  "
-          f"{1e3 * t_rnd:8.2f} ms")
+    print(f"  ac_impedance, 2000 random frequencies ({len(sweep_plan(np.sort(f_rnd)))} sweeps)  {1e3 * t_rnd:8.2f} ms")
     return 0
 
 

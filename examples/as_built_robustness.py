@@ -39,8 +39,9 @@ def recommended(cfg, netlists=None):
     if netlists is not None:
         path = Path(netlists) / "P1_passive.cir"
         shunt = read_oneport(path.read_text(encoding="ascii"), "SHUNT_P1")
-        host = designs.host_model(cfg.plate, patches[0], (cfg.plate.frequency_at_mof(2.0), cfg.band.f_max),
-                                  n_patches=len(patches))
+        host = designs.host_model(
+            cfg.plate, patches[0], (cfg.plate.frequency_at_mof(2.0), cfg.band.f_max), n_patches=len(patches)
+        )
         return host, shunt
     rec = recommend_shunts(cfg, compute_targets(cfg))
     if rec.recommended[0] is None:
@@ -52,12 +53,21 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--members", type=int, default=8, help="randomised plates (default 8)")
     ap.add_argument("--draws", type=int, default=200, help="component-tolerance draws (default 200)")
-    ap.add_argument("--tol", type=float, nargs="+", default=[0.001, 0.003, 0.01],
-                    help="relative component tolerances (default 0.001 0.003 0.01)")
+    ap.add_argument(
+        "--tol",
+        type=float,
+        nargs="+",
+        default=[0.001, 0.003, 0.01],
+        help="relative component tolerances (default 0.001 0.003 0.01)",
+    )
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--netlists", default=None, metavar="DIR",
-                    help="read the recommended P1 design from DIR/P1_passive.cir (the design job's netlists, e.g. "
-                         "netlists/benchmark) instead of running the design search")
+    ap.add_argument(
+        "--netlists",
+        default=None,
+        metavar="DIR",
+        help="read the recommended P1 design from DIR/P1_passive.cir (the design job's netlists, e.g. "
+        "netlists/benchmark) instead of running the design search",
+    )
     args = ap.parse_args(argv)
     if args.members < 0 or args.draws < 0 or not all(0 <= t < 0.5 for t in args.tol):
         raise SystemExit("--members and --draws must be >= 0 and 0 <= --tol < 0.5")
@@ -65,24 +75,32 @@ def main(argv=None) -> int:
     host, sh = recommended(cfg, args.netlists)
     print("recommended:", {k: float(f"{x:.5g}") for k, x in sh.values().items()})
 
-    print(f"\n1. plate scatter: {args.members} randomised plates, six patches, modes to {designs.MODAL_FCUT:g} Hz, "
-          "single-pole op-amps GBW 0.5, 1, 2 MHz")
+    print(
+        f"\n1. plate scatter: {args.members} randomised plates, six patches, modes to {designs.MODAL_FCUT:g} Hz, "
+        "single-pole op-amps GBW 0.5, 1, 2 MHz"
+    )
     patches = cfg.piezo_patches()
     lows, highs = [], []
     for i, pl in enumerate(randomised_plates(cfg.plate, args.members, seed=args.seed)):
         chk = designs.modal_as_built_check(pl, patches, sh)
-        lo, hi = chk.drift_range
+        lo, hi = chk.drift_range if chk.drift_range is not None else (np.nan, np.nan)  # nan: no stable range
         lows.append(lo)
         highs.append(hi)
-        print(f"  member {i:2d}: Lx {pl.Lx:.4f} m, Ly {pl.Ly:.4f} m: drift {lo:+.4f} .. {hi:+.4f}"
-              f"{'' if chk.stable else '  (does not cover +/-5.2 %)'}")
+        print(
+            f"  member {i:2d}: Lx {pl.Lx:.4f} m, Ly {pl.Ly:.4f} m: drift {lo:+.4f} .. {hi:+.4f}"
+            f"{'' if chk.stable else '  (does not cover +/-5.2 %)'}"
+        )
     if lows:
         lows, highs = np.array(lows), np.array(highs)
-        print(f"  lower bound: mean {np.nanmean(lows):+.4f}, worst {np.nanmax(lows):+.4f}; upper bound: worst "
-              f"{np.nanmin(highs):+.4f}; cover +/-5 %: {int(np.sum((lows < -0.05) & (highs > 0.05)))} of {lows.size}")
+        print(
+            f"  lower bound: mean {np.nanmean(lows):+.4f}, worst {np.nanmax(lows):+.4f}; upper bound: worst "
+            f"{np.nanmin(highs):+.4f}; cover +/-5 %: {int(np.sum((lows < -0.05) & (highs > 0.05)))} of {lows.size}"
+        )
 
-    print("\n2. component tolerances (uniform; Ro, Lo1, Lo2, |Co|, |Cn|, NIC R1 and R2), one patch, infinite "
-          "plate, single-pole op-amps GBW 0.5 and 1 MHz")
+    print(
+        "\n2. component tolerances (uniform; Ro, Lo1, Lo2, |Co|, |Cn|, NIC R1 and R2), one patch, infinite "
+        "plate, single-pole op-amps GBW 0.5 and 1 MHz"
+    )
     rng = np.random.default_rng(args.seed)
     src = host.nyquist_source()
     vals = sh.values()
@@ -102,9 +120,11 @@ def main(argv=None) -> int:
         if args.draws:
             lo_all, hi_all = np.array(lo_all), np.array(hi_all)
             ok = int(np.sum((lo_all < -0.05) & (hi_all > 0.05)))
-            print(f"  +/-{tol:.2%}: {ok} of {args.draws} draws stable for every Cp drift in +/-5 %; drift bounds "
-                  f"5th-95th percentile: lower {np.percentile(lo_all, 95):+.4f} .. {np.percentile(lo_all, 5):+.4f}, "
-                  f"upper {np.percentile(hi_all, 5):+.4f} .. {np.percentile(hi_all, 95):+.4f}")
+            print(
+                f"  +/-{tol:.2%}: {ok} of {args.draws} draws stable for every Cp drift in +/-5 %; drift bounds "
+                f"5th-95th percentile: lower {np.percentile(lo_all, 95):+.4f} .. {np.percentile(lo_all, 5):+.4f}, "
+                f"upper {np.percentile(hi_all, 5):+.4f} .. {np.percentile(hi_all, 95):+.4f}"
+            )
     return 0
 
 

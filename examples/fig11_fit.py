@@ -25,8 +25,8 @@ from shuntcircuit.circuits.fitting import PAPER_TABLE1_P1, default_cn, fit_eq38
 
 def benchmark_p1_target(points: int):
     """Frequencies (Hz), Eq. (22) target (ohm) and Cn (F) of the benchmark's patch P1."""
-    from shuntcircuit.transducer import piezo, target
     from shuntcircuit.mechanics.plate import PatchGeometry, Plate
+    from shuntcircuit.transducer import piezo, target
 
     plate = Plate(Lx=1.2, Ly=1.0, h=1.5e-3, E=70e9, nu=0.33, rho=2700.0, eta=0.04)
     patch = piezo.Patch(geometry=PatchGeometry(0.3, 0.33, 0.05), material=piezo.PZT5A, thickness=0.2e-3)
@@ -58,8 +58,11 @@ def main(argv=None) -> int:
 
     from shuntcircuit.plots.fitting import plot_fit, save_figure
 
-    fig = plot_fit(res, title=f"Fig. 11 analogue: {what}",
-                   target_label="target (Table 1 P1 curve)" if use_paper else "target, Eq. (22)")
+    fig = plot_fit(
+        res,
+        title=f"Fig. 11 analogue: {what}",
+        target_label="target (Table 1 P1 curve)" if use_paper else "target, Eq. (22)",
+    )
     out = save_figure(fig, args.out / "fig11_fit.png")
     print(f"wrote {out}")
     return 0

@@ -32,16 +32,22 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     plate = Plate(Lx=1.2, Ly=1.0, h=1.5e-3, E=70e9, nu=0.33, rho=2700.0, eta=0.04)
-    patches = [piezo.Patch(geometry=PatchGeometry(x, y, 0.05), material=piezo.PZT5A, thickness=0.2e-3)
-               for y in (0.33, 0.67) for x in (0.3, 0.6, 0.9)]
+    patches = [
+        piezo.Patch(geometry=PatchGeometry(x, y, 0.05), material=piezo.PZT5A, thickness=0.2e-3)
+        for y in (0.33, 0.67)
+        for x in (0.3, 0.6, 0.9)
+    ]
     f = np.arange(10.0, 3000.0 + 1.0, 2.0)
     res = energy_ratio_experiment(plate, patches, "optimal", f, n_members=args.n_members, seed=args.seed)
     print(f"MOF = 2 at {plate.frequency_at_mof(2.0):.1f} Hz; band averages over MOF > 2:")
     print(f"  ensemble mean E0/Ec      {res.band_average_db():.3f} dB")
-    print(f"  Eq. (6), as printed      {res.band_average_db('eq6'):.3f} dB "
-          f"(mean / Eq. 6 = {res.fraction_of_eq6():.3f})")
-    print(f"  Eq. (6), SS modal density {res.band_average_db('eq6_ss'):.3f} dB "
-          f"(mean / Eq. 6 = {res.fraction_of_eq6(reference='eq6_ss'):.3f})")
+    print(
+        f"  Eq. (6), as printed      {res.band_average_db('eq6'):.3f} dB (mean / Eq. 6 = {res.fraction_of_eq6():.3f})"
+    )
+    print(
+        f"  Eq. (6), SS modal density {res.band_average_db('eq6_ss'):.3f} dB "
+        f"(mean / Eq. 6 = {res.fraction_of_eq6(reference='eq6_ss'):.3f})"
+    )
 
     from shuntcircuit.plots.experiment import plot_experiment, save_figure
 

@@ -41,8 +41,10 @@ def main(argv=None) -> int:
     Ys = target.source_admittance(plate, patch, f)
     eff_opt = target.absorbed_power_efficiency(Ys, 1 / target.optimal_shunt_impedance(plate, patch, f))
     eff_r = target.absorbed_power_efficiency(Ys, np.full(f.shape, np.mean(np.abs(Ys))))
-    print(f"patch P1: efficiency of the Eq. (22) target = {eff_opt.min():.6f}..{eff_opt.max():.6f}; "
-          f"of a plain resistor 1/mean|Y_s| = {np.mean(eff_r):.3g} (band mean)")
+    print(
+        f"patch P1: efficiency of the Eq. (22) target = {eff_opt.min():.6f}..{eff_opt.max():.6f}; "
+        f"of a plain resistor 1/mean|Y_s| = {np.mean(eff_r):.3g} (band mean)"
+    )
 
     from shuntcircuit.plots.fitting import save_figure
     from shuntcircuit.plots.target import plot_energy_ratio

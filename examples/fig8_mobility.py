@@ -35,17 +35,19 @@ def main(argv=None) -> int:
     plate = cfg.plate
     patch = next(p for p in cfg.patches if p.name == args.patch).geometry
     f = np.geomspace(cfg.band.f_min, cfg.band.f_max, cfg.band.points)
-    ens = line_moment_mobility_ensemble(plate, patch, f, n=args.n, seed=args.seed,
-                                        randomisation=args.randomisation)
+    ens = line_moment_mobility_ensemble(plate, patch, f, n=args.n, seed=args.seed, randomisation=args.randomisation)
     a = ens.agreement
     print(f"{args.patch} at ({patch.x}, {patch.y}) m, {patch.a * 1e3:.0f} mm, {args.randomisation}, n = {ens.n}")
-    print(f"band {a.f_lo:.1f} - {a.f_hi:.0f} Hz ({a.n_freq} points): mean |relative difference| "
-          f"Re {a.rel_re:.3f}, Im {a.rel_im:.3f}; bias of band means Re {a.bias_re:+.3f}, Im {a.bias_im:+.3f}")
+    print(
+        f"band {a.f_lo:.1f} - {a.f_hi:.0f} Hz ({a.n_freq} points): mean |relative difference| "
+        f"Re {a.rel_re:.3f}, Im {a.rel_im:.3f}; bias of band means Re {a.bias_re:+.3f}, Im {a.bias_im:+.3f}"
+    )
 
     from shuntcircuit.plots.mobility import plot_fig8, save_figure
 
-    fig = plot_fig8(ens, title=f"Benchmark plate, patch {args.patch}: line-moment mobility "
-                               f"({args.randomisation}, n = {ens.n})")
+    fig = plot_fig8(
+        ens, title=f"Benchmark plate, patch {args.patch}: line-moment mobility ({args.randomisation}, n = {ens.n})"
+    )
     out = save_figure(fig, args.out / "fig8_mobility.png")
     print(f"wrote {out}")
     return 0

@@ -22,8 +22,13 @@ DEFAULT_DIR = ROOT / "netlists" / "paper_table1"
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--write-netlists", nargs="?", const=str(DEFAULT_DIR), metavar="DIR",
-                    help=f"write the netlists (default {DEFAULT_DIR.relative_to(ROOT)})")
+    ap.add_argument(
+        "--write-netlists",
+        nargs="?",
+        const=str(DEFAULT_DIR),
+        metavar="DIR",
+        help=f"write the netlists (default {DEFAULT_DIR.relative_to(ROOT)})",
+    )
     args = ap.parse_args(argv)
 
     keys = ("Ro", "Lo1", "Co", "Lo2", "Cn")

@@ -25,9 +25,9 @@ def main(argv=None) -> int:
     import sympy
 
     from shuntcircuit.circuits import eq38
-    from shuntcircuit.spice.writer import PAPER_TABLE1, write_netlist
     from shuntcircuit.plots.circuits import plot_impedance, save_figure
     from shuntcircuit.spice.runner import ac_impedance, log_grid
+    from shuntcircuit.spice.writer import PAPER_TABLE1, write_netlist
 
     if args.patch not in PAPER_TABLE1:
         raise SystemExit(f"--patch must be one of {', '.join(PAPER_TABLE1)}; got {args.patch!r}")
@@ -38,10 +38,16 @@ def main(argv=None) -> int:
     print("Z(s) with the values:", shunt.expr)
 
     out = Path(args.out)
-    nic = write_netlist(shunt, out / f"{args.patch}.cir", args.patch, form="nic",
-                        generator="python examples/table1_ac_sweep.py")
-    passive = write_netlist(shunt, out / f"{args.patch}_passive.cir", f"{args.patch}_passive", form="passive",
-                            generator="python examples/table1_ac_sweep.py")
+    nic = write_netlist(
+        shunt, out / f"{args.patch}.cir", args.patch, form="nic", generator="python examples/table1_ac_sweep.py"
+    )
+    passive = write_netlist(
+        shunt,
+        out / f"{args.patch}_passive.cir",
+        f"{args.patch}_passive",
+        form="passive",
+        generator="python examples/table1_ac_sweep.py",
+    )
     print(f"wrote {nic} and {passive}")
 
     f = log_grid(10.0, 10e3, args.points_per_decade)  # a grid ngspice sweeps in one 'ac dec'
@@ -51,9 +57,12 @@ def main(argv=None) -> int:
     for label, z in (("ngspice nic form (PySpice)", z_nic), ("ngspice passive form (ngspice -b)", z_pas)):
         print(f"max |Z/Z_symbolic - 1| 10 Hz..10 kHz, {label}: {np.max(np.abs(z / z_sym - 1)):.2e}")
 
-    fig = plot_impedance(f, {"symbolic Eq. (38)": z_sym, "ngspice, nic form (ideal op-amps)": z_nic,
-                             "ngspice, passive form": z_pas}, reference="symbolic Eq. (38)",
-                         title=f"Table 1 {args.patch}: shunt impedance, symbolic vs ngspice AC")
+    fig = plot_impedance(
+        f,
+        {"symbolic Eq. (38)": z_sym, "ngspice, nic form (ideal op-amps)": z_nic, "ngspice, passive form": z_pas},
+        reference="symbolic Eq. (38)",
+        title=f"Table 1 {args.patch}: shunt impedance, symbolic vs ngspice AC",
+    )
     png = save_figure(fig, out / f"{args.patch}_ac_sweep.png")
     print(f"wrote {png}")
     return 0

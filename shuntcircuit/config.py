@@ -14,9 +14,8 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
+from shuntcircuit.circuits.oneport import check_name
 from shuntcircuit.mechanics.plate import PatchGeometry, Plate
-
-from .circuits.oneport import check_name
 
 
 class ConfigError(ValueError):
@@ -49,19 +48,24 @@ class Band:
     fit_from: str | float = "mof2"
 
     def __post_init__(self):
-        _check(_is_number(self.f_min) and _is_number(self.f_max) and 0 < self.f_min < self.f_max,
-               f"band: need 0 < f_min < f_max (Hz); got f_min={self.f_min}, f_max={self.f_max}")
-        _check(isinstance(self.points, int) and not isinstance(self.points, bool) and self.points >= 10,
-               f"band.points must be an integer >= 10; got {self.points!r}")
+        _check(
+            _is_number(self.f_min) and _is_number(self.f_max) and 0 < self.f_min < self.f_max,
+            f"band: need 0 < f_min < f_max (Hz); got f_min={self.f_min}, f_max={self.f_max}",
+        )
+        _check(
+            isinstance(self.points, int) and not isinstance(self.points, bool) and self.points >= 10,
+            f"band.points must be an integer >= 10; got {self.points!r}",
+        )
         if isinstance(self.fit_from, str):
-            _check(self.fit_from == "mof2",
-                   f"band.fit_from must be \"mof2\" or a frequency in Hz; got {self.fit_from!r}")
+            _check(self.fit_from == "mof2", f'band.fit_from must be "mof2" or a frequency in Hz; got {self.fit_from!r}')
         else:
-            _check(_is_number(self.fit_from),
-                   f"band.fit_from must be \"mof2\" or a frequency in Hz; got {self.fit_from!r}")
-            _check(self.f_min <= self.fit_from < self.f_max,
-                   f"band.fit_from must lie in [f_min, f_max) = [{self.f_min}, {self.f_max}) Hz; "
-                   f"got {self.fit_from}")
+            _check(
+                _is_number(self.fit_from), f'band.fit_from must be "mof2" or a frequency in Hz; got {self.fit_from!r}'
+            )
+            _check(
+                self.f_min <= self.fit_from < self.f_max,
+                f"band.fit_from must lie in [f_min, f_max) = [{self.f_min}, {self.f_max}) Hz; got {self.fit_from}",
+            )
 
 
 @dataclass(frozen=True)
@@ -74,10 +78,14 @@ class FitOptions:
     signs: str = "free"
 
     def __post_init__(self):
-        _check(self.target in ("infinite", "ensemble"),
-               f"fit.target must be one of ['infinite', 'ensemble']; got {self.target!r}")
-        _check(_is_number(self.cn_margin) and 0 <= self.cn_margin < 1,
-               f"fit.cn_margin must lie in [0, 1); got {self.cn_margin!r}")
+        _check(
+            self.target in ("infinite", "ensemble"),
+            f"fit.target must be one of ['infinite', 'ensemble']; got {self.target!r}",
+        )
+        _check(
+            _is_number(self.cn_margin) and 0 <= self.cn_margin < 1,
+            f"fit.cn_margin must lie in [0, 1); got {self.cn_margin!r}",
+        )
         _check(self.signs in ("free", "paper"), f"fit.signs must be one of ['free', 'paper']; got {self.signs!r}")
 
 
@@ -91,10 +99,14 @@ class OpampOptions:
     GBW: float = 1e6
 
     def __post_init__(self):
-        _check(self.model in ("ideal", "single-pole"),
-               f"opamp.model must be one of ['ideal', 'single-pole']; got {self.model!r}")
-        _check(_is_number(self.A0) and _is_number(self.GBW) and self.A0 > 1 and self.GBW > 0,
-               f"opamp: need A0 > 1 and GBW > 0 Hz; got A0={self.A0}, GBW={self.GBW}")
+        _check(
+            self.model in ("ideal", "single-pole"),
+            f"opamp.model must be one of ['ideal', 'single-pole']; got {self.model!r}",
+        )
+        _check(
+            _is_number(self.A0) and _is_number(self.GBW) and self.A0 > 1 and self.GBW > 0,
+            f"opamp: need A0 > 1 and GBW > 0 Hz; got A0={self.A0}, GBW={self.GBW}",
+        )
 
 
 @dataclass(frozen=True)
@@ -111,12 +123,18 @@ class StabilityOptions:
     drift_margin: float = 0.002
 
     def __post_init__(self):
-        _check(_is_number(self.drift) and 0 <= self.drift < 0.5,
-               f"stability.drift must lie in [0, 0.5) (relative Cp drift); got {self.drift}")
-        _check(_is_number(self.drift_margin) and 0 <= self.drift_margin < 0.1,
-               f"stability.margin must lie in [0, 0.1) (relative Cp drift); got {self.drift_margin}")
-        _check(_is_number(self.gbw_spread) and 1 <= self.gbw_spread <= 100,
-               f"stability.gbw_spread must lie in [1, 100] (factor either way); got {self.gbw_spread}")
+        _check(
+            _is_number(self.drift) and 0 <= self.drift < 0.5,
+            f"stability.drift must lie in [0, 0.5) (relative Cp drift); got {self.drift}",
+        )
+        _check(
+            _is_number(self.drift_margin) and 0 <= self.drift_margin < 0.1,
+            f"stability.margin must lie in [0, 0.1) (relative Cp drift); got {self.drift_margin}",
+        )
+        _check(
+            _is_number(self.gbw_spread) and 1 <= self.gbw_spread <= 100,
+            f"stability.gbw_spread must lie in [1, 100] (factor either way); got {self.gbw_spread}",
+        )
 
 
 _CANDIDATES = ("eq38-unconstrained", "parallel-nc", "series-nc", "dual-nc", "eq38-constrained", "eq38-robust")
@@ -158,22 +176,35 @@ class SearchOptions:
     def __post_init__(self):
         inc = tuple(self.include) if isinstance(self.include, list | tuple) else (self.include,)
         bad = [x for x in inc if x not in _CANDIDATES]
-        _check(not bad and inc, f"search.include must be a non-empty subset of {list(_CANDIDATES)}; got "
-                                f"{self.include!r}")
+        _check(
+            not bad and inc, f"search.include must be a non-empty subset of {list(_CANDIDATES)}; got {self.include!r}"
+        )
         object.__setattr__(self, "include", inc)
-        _check(_is_number(self.zeta_min) and 0 <= self.zeta_min < 1,
-               f"search.zeta_min must lie in [0, 1); got {self.zeta_min!r}")
-        _check(_is_number(self.verify_f_cut) and self.verify_f_cut > 0,
-               f"search.verify_f_cut must be > 0 Hz; got {self.verify_f_cut!r}")
-        _check(self.max_nfev is None or (isinstance(self.max_nfev, int) and self.max_nfev >= 1),
-               f"search.max_nfev must be None or an integer >= 1; got {self.max_nfev!r}")
-        _check(isinstance(self.eq38_continuation, int) and self.eq38_continuation >= 1,
-               f"search.eq38_continuation must be an integer >= 1; got {self.eq38_continuation!r}")
-        _check(isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0,
-               f"search.seed must be an integer >= 0; got {self.seed!r}")
+        _check(
+            _is_number(self.zeta_min) and 0 <= self.zeta_min < 1,
+            f"search.zeta_min must lie in [0, 1); got {self.zeta_min!r}",
+        )
+        _check(
+            _is_number(self.verify_f_cut) and self.verify_f_cut > 0,
+            f"search.verify_f_cut must be > 0 Hz; got {self.verify_f_cut!r}",
+        )
+        _check(
+            self.max_nfev is None or (isinstance(self.max_nfev, int) and self.max_nfev >= 1),
+            f"search.max_nfev must be None or an integer >= 1; got {self.max_nfev!r}",
+        )
+        _check(
+            isinstance(self.eq38_continuation, int) and self.eq38_continuation >= 1,
+            f"search.eq38_continuation must be an integer >= 1; got {self.eq38_continuation!r}",
+        )
+        _check(
+            isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0,
+            f"search.seed must be an integer >= 0; got {self.seed!r}",
+        )
         steps = tuple(self.clearance_steps)
-        _check(len(steps) > 0 and all(_is_number(x) and x >= 0 for x in steps) and list(steps) == sorted(steps),
-               f"search.clearance_steps must be increasing numbers >= 0; got {self.clearance_steps!r}")
+        _check(
+            len(steps) > 0 and all(_is_number(x) and x >= 0 for x in steps) and list(steps) == sorted(steps),
+            f"search.clearance_steps must be increasing numbers >= 0; got {self.clearance_steps!r}",
+        )
         object.__setattr__(self, "clearance_steps", steps)
 
 
@@ -187,12 +218,18 @@ class EnsembleOptions:
     randomisation: str = "perturbation"
 
     def __post_init__(self):
-        _check(isinstance(self.n, int) and not isinstance(self.n, bool) and self.n >= 1,
-               f"ensemble.n must be an integer >= 1; got {self.n!r}")
-        _check(isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0,
-               f"ensemble.seed must be an integer >= 0; got {self.seed!r}")
-        _check(self.randomisation in ("perturbation", "masses"),
-               f"ensemble.randomisation must be one of ['perturbation', 'masses']; got {self.randomisation!r}")
+        _check(
+            isinstance(self.n, int) and not isinstance(self.n, bool) and self.n >= 1,
+            f"ensemble.n must be an integer >= 1; got {self.n!r}",
+        )
+        _check(
+            isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0,
+            f"ensemble.seed must be an integer >= 0; got {self.seed!r}",
+        )
+        _check(
+            self.randomisation in ("perturbation", "masses"),
+            f"ensemble.randomisation must be one of ['perturbation', 'masses']; got {self.randomisation!r}",
+        )
 
 
 @dataclass(frozen=True)
@@ -225,8 +262,19 @@ class DesignConfig:
         return [Patch(geometry=p.geometry, material=self.material, thickness=p.thickness) for p in self.patches]
 
 
-_TABLES = {"design", "plate", "material", "patch_defaults", "patches", "band", "fit", "opamp", "ensemble",
-           "stability", "search"}
+_TABLES = {
+    "design",
+    "plate",
+    "material",
+    "patch_defaults",
+    "patches",
+    "band",
+    "fit",
+    "opamp",
+    "ensemble",
+    "stability",
+    "search",
+}
 
 
 def benchmark_path() -> Path:
@@ -291,8 +339,9 @@ def config_from_dict(data: dict, source: str = "<dict>") -> DesignConfig:
         merged = {**defaults, **p}
         a = _number(merged, "a", where)
         b = _number(merged, "b", where) if "b" in merged else None
-        geom = _build(where.rstrip("."), PatchGeometry, {"x": _number(p, "x", where), "y": _number(p, "y", where),
-                                                         "a": a, "b": b})
+        geom = _build(
+            where.rstrip("."), PatchGeometry, {"x": _number(p, "x", where), "y": _number(p, "y", where), "a": a, "b": b}
+        )
         try:
             geom.check_inside(plate, name=f"{where}(x, y, a, b)")
         except ValueError as exc:
@@ -310,32 +359,54 @@ def config_from_dict(data: dict, source: str = "<dict>") -> DesignConfig:
                 raise ConfigError(f"patches[{i}] ({patches[i].name}) and patches[{j}] ({patches[j].name}) overlap")
 
     band_t = _options_table(data, "band", Band)
-    band = _build("band", Band, {
-        "f_min": _number(band_t, "f_min", "band.", Band.f_min),
-        "f_max": _number(band_t, "f_max", "band.", Band.f_max),
-        "points": _integer(band_t, "points", "band.", Band.points),
-        "fit_from": band_t.get("fit_from", Band.fit_from),
-    })
+    band = _build(
+        "band",
+        Band,
+        {
+            "f_min": _number(band_t, "f_min", "band.", Band.f_min),
+            "f_max": _number(band_t, "f_max", "band.", Band.f_max),
+            "points": _integer(band_t, "points", "band.", Band.points),
+            "fit_from": band_t.get("fit_from", Band.fit_from),
+        },
+    )
     fit_t = _options_table(data, "fit", FitOptions)
-    fit = _build("fit", FitOptions, {k: fit_t.get(k, getattr(FitOptions, k)) for k in ("target", "signs")}
-                 | {"cn_margin": _number(fit_t, "cn_margin", "fit.", FitOptions.cn_margin)})
+    fit = _build(
+        "fit",
+        FitOptions,
+        {k: fit_t.get(k, getattr(FitOptions, k)) for k in ("target", "signs")}
+        | {"cn_margin": _number(fit_t, "cn_margin", "fit.", FitOptions.cn_margin)},
+    )
     op_t = _options_table(data, "opamp", OpampOptions)
-    opamp = _build("opamp", OpampOptions, {"model": op_t.get("model", OpampOptions.model),
-                                           "A0": _number(op_t, "A0", "opamp.", OpampOptions.A0),
-                                           "GBW": _number(op_t, "GBW", "opamp.", OpampOptions.GBW)})
+    opamp = _build(
+        "opamp",
+        OpampOptions,
+        {
+            "model": op_t.get("model", OpampOptions.model),
+            "A0": _number(op_t, "A0", "opamp.", OpampOptions.A0),
+            "GBW": _number(op_t, "GBW", "opamp.", OpampOptions.GBW),
+        },
+    )
     ens_t = _options_table(data, "ensemble", EnsembleOptions)
-    ens = _build("ensemble", EnsembleOptions, {
-        "n": _integer(ens_t, "n", "ensemble.", EnsembleOptions.n),
-        "seed": _integer(ens_t, "seed", "ensemble.", EnsembleOptions.seed),
-        "randomisation": ens_t.get("randomisation", EnsembleOptions.randomisation),
-    })
+    ens = _build(
+        "ensemble",
+        EnsembleOptions,
+        {
+            "n": _integer(ens_t, "n", "ensemble.", EnsembleOptions.n),
+            "seed": _integer(ens_t, "seed", "ensemble.", EnsembleOptions.seed),
+            "randomisation": ens_t.get("randomisation", EnsembleOptions.randomisation),
+        },
+    )
     st_t = _table(data, "stability", required=False)
     _no_unknown(st_t, {"drift", "gbw_spread", "margin"}, "stability.")
-    stab = _build("stability", StabilityOptions, {
-        "drift": _number(st_t, "drift", "stability.", StabilityOptions.drift),
-        "gbw_spread": _number(st_t, "gbw_spread", "stability.", StabilityOptions.gbw_spread),
-        "drift_margin": _number(st_t, "margin", "stability.", StabilityOptions.drift_margin),
-    })
+    stab = _build(
+        "stability",
+        StabilityOptions,
+        {
+            "drift": _number(st_t, "drift", "stability.", StabilityOptions.drift),
+            "gbw_spread": _number(st_t, "gbw_spread", "stability.", StabilityOptions.gbw_spread),
+            "drift_margin": _number(st_t, "margin", "stability.", StabilityOptions.drift_margin),
+        },
+    )
 
     search = _build("search", SearchOptions, dict(_options_table(data, "search", SearchOptions)))
     return DesignConfig(name, plate, material, tuple(patches), band, fit, opamp, ens, source, stab, search)
@@ -388,8 +459,10 @@ def _table(data: dict, key: str, required: bool = True) -> dict:
 def _no_unknown(t: dict, allowed: set, prefix: str) -> None:
     unknown = set(t) - set(allowed)
     if unknown:
-        raise ConfigError(f"unknown key(s) {sorted(prefix + k for k in unknown)}; valid: "
-                          f"{', '.join(sorted(prefix + k for k in allowed))}")
+        raise ConfigError(
+            f"unknown key(s) {sorted(prefix + k for k in unknown)}; valid: "
+            f"{', '.join(sorted(prefix + k for k in allowed))}"
+        )
 
 
 def _number(t: dict, key: str, prefix: str, default=None) -> float:

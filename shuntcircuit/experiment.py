@@ -98,8 +98,7 @@ class ExperimentResult:
         KeyError
             Unknown ``which``.
         """
-        x = {"mean": self.mean, "ratio_of_means": self.ratio_of_means, "eq6": self.eq6,
-             "eq6_ss": self.eq6_ss}[which]
+        x = {"mean": self.mean, "ratio_of_means": self.ratio_of_means, "eq6": self.eq6, "eq6_ss": self.eq6_ss}[which]
         return float(np.mean(10.0 * np.log10(x[self.band])))
 
     def fraction_of_eq6(self, which: str = "mean", reference: str = "eq6") -> float:
@@ -166,12 +165,26 @@ def conjugate_admittances(plate: Plate, geoms, f, Cp, gamma, stiffness) -> np.nd
     return np.stack(cols, axis=1)
 
 
-def energy_ratio_experiment(plate: Plate, patches, shunts="optimal", f=None, *, n_members: int = 20, seed=0,
-                            Cp=None, gamma=None, stiffness=None, model: str = "spring",
-                            spread: float = 0.1, members: Sequence[Plate] | None = None,
-                            f_cut: float | None = None, cutoff_factor: float = CUTOFF_FACTOR,
-                            energy: str = "total", keep_responses: bool = False,
-                            label: str = "") -> ExperimentResult:
+def energy_ratio_experiment(
+    plate: Plate,
+    patches,
+    shunts="optimal",
+    f=None,
+    *,
+    n_members: int = 20,
+    seed=0,
+    Cp=None,
+    gamma=None,
+    stiffness=None,
+    model: str = "spring",
+    spread: float = 0.1,
+    members: Sequence[Plate] | None = None,
+    f_cut: float | None = None,
+    cutoff_factor: float = CUTOFF_FACTOR,
+    energy: str = "total",
+    keep_responses: bool = False,
+    label: str = "",
+) -> ExperimentResult:
     """Monte Carlo virtual experiment: E0/Ec of randomised plates with N shunted patches (Fig. 15).
 
     Parameters
@@ -188,6 +201,8 @@ def energy_ratio_experiment(plate: Plate, patches, shunts="optimal", f=None, *, 
         Frequencies, Hz (default 1 Hz steps from 10 Hz to 3 kHz).
     n_members, seed, spread
         See :func:`shuntcircuit.mechanics.plate.randomised_plates`; or pass ``members`` (plates) directly.
+    members : sequence of Plate, optional
+        The ensemble itself (then ``n_members``, ``seed`` and ``spread`` are not used).
     Cp, gamma, stiffness, model
         Patch parameters (F, N/V, N/m), see :func:`shuntcircuit.transducer.piezo.patch_parameters`.
     f_cut : float, optional
@@ -238,8 +253,15 @@ def energy_ratio_experiment(plate: Plate, patches, shunts="optimal", f=None, *, 
             resp.append((r_open, r_sh))
     E0 = np.array(E0)
     Ec = np.array(Ec)
-    return ExperimentResult(f=f, members=E0 / Ec, E0=E0, Ec=Ec,
-                            eq6=energy_ratio_eq6(plate, f, len(geoms)),
-                            eq6_ss=energy_ratio_eq6(plate, f, len(geoms), modal_density="simply_supported"),
-                            mof=plate.modal_overlap(f),
-                            plates=tuple(plates), label=label, responses=tuple(resp))
+    return ExperimentResult(
+        f=f,
+        members=E0 / Ec,
+        E0=E0,
+        Ec=Ec,
+        eq6=energy_ratio_eq6(plate, f, len(geoms)),
+        eq6_ss=energy_ratio_eq6(plate, f, len(geoms), modal_density="simply_supported"),
+        mof=plate.modal_overlap(f),
+        plates=tuple(plates),
+        label=label,
+        responses=tuple(resp),
+    )

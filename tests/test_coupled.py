@@ -31,9 +31,11 @@ def test_psi_is_the_papers_eq35_up_to_sign_and_parseval_static_compliance():
     g = GEOMS[0]
     m, n = b.m.astype(float), b.n.astype(float)
     Lx, Ly = PLATE.Lx, PLATE.Ly
-    eq35 = ((n / m) * (Lx / Ly) + (m / n) * (Ly / Lx)) * (
-        np.cos(m * np.pi * g.x1 / Lx) - np.cos(m * np.pi * g.x2 / Lx)) * (
-        np.cos(n * np.pi * g.y1 / Ly) - np.cos(n * np.pi * g.y2 / Ly))
+    eq35 = (
+        ((n / m) * (Lx / Ly) + (m / n) * (Ly / Lx))
+        * (np.cos(m * np.pi * g.x1 / Lx) - np.cos(m * np.pi * g.x2 / Lx))
+        * (np.cos(n * np.pi * g.y1 / Ly) - np.cos(n * np.pi * g.y2 / Ly))
+    )
     np.testing.assert_allclose(b.psi[:, 0], -eq35, rtol=1e-12, atol=1e-12)
     # with the residual modes the static compliance is Parseval's exact diag(A_p)/D, zero across patches
     br = modal_basis(PLATE, GEOMS, 800.0)
@@ -44,8 +46,7 @@ def test_psi_is_the_papers_eq35_up_to_sign_and_parseval_static_compliance():
 
 def test_open_circuit_poles_are_the_stiffened_plate_modes():
     K = 500.0  # patch edge-rotation stiffness, N/m
-    ss = coupled.coupled_state_space(PLATE, GEOMS[:3], None, Cp=CP, gamma=GAMMA, stiffness=K, f_cut=150.0,
-                                     zeta=0.0)
+    ss = coupled.coupled_state_space(PLATE, GEOMS[:3], None, Cp=CP, gamma=GAMMA, stiffness=K, f_cut=150.0, zeta=0.0)
     lam = np.linalg.eigvals(ss.A)
     b = ss.basis
     # independent: symmetric eigenproblem of the modal stiffness + rank-3 open-circuit stiffening
@@ -62,8 +63,9 @@ def test_open_circuit_poles_are_the_stiffened_plate_modes():
 
 
 def _single_mode(shunt, Cp=CP, gamma=GAMMA):
-    ss = coupled.coupled_state_space(PLATE, GEOMS[:1], shunt, Cp=Cp, gamma=gamma, stiffness=0.0, n_modes=1,
-                                     residual=False)
+    ss = coupled.coupled_state_space(
+        PLATE, GEOMS[:1], shunt, Cp=Cp, gamma=gamma, stiffness=0.0, n_modes=1, residual=False
+    )
     b = ss.basis
     return np.linalg.eigvals(ss.A), b.mass, b.omega[0], b.psi[0, 0], PLATE.eta / 2
 
@@ -103,8 +105,12 @@ def test_single_mode_series_nc_poles_and_bonded_capacitance_boundary():
         assert abs(lam[i0]) < 1e-6
         lam = np.delete(lam, i0)
         g2p2 = GAMMA**2 * p**2
-        poly = [Rv * Cn * CP * M, M * (Cn + CP) + 2 * z * w * Rv * Cn * CP * M,
-                2 * z * w * M * (Cn + CP) + Rv * Cn * (CP * w**2 * M + g2p2), w**2 * M * (Cn + CP) + g2p2]
+        poly = [
+            Rv * Cn * CP * M,
+            M * (Cn + CP) + 2 * z * w * Rv * Cn * CP * M,
+            2 * z * w * M * (Cn + CP) + Rv * Cn * (CP * w**2 * M + g2p2),
+            w**2 * M * (Cn + CP) + g2p2,
+        ]
         np.testing.assert_allclose(np.sort_complex(lam), np.sort_complex(np.roots(poly)), rtol=1e-7, atol=1e-9)
         assert (np.max(lam.real) < 0) == stable
 
@@ -220,8 +226,9 @@ def test_source_admittance_uses_the_mobility_package_checked_by_a_wavenumber_int
     from shuntcircuit.transducer import target
 
     em = PATCHES[0].electromechanics(PLATE)
-    np.testing.assert_allclose(em.source_admittance(f, Y_inf), target.source_admittance(PLATE, PATCHES[0], f),
-                               rtol=1e-12)
+    np.testing.assert_allclose(
+        em.source_admittance(f, Y_inf), target.source_admittance(PLATE, PATCHES[0], f), rtol=1e-12
+    )
 
 
 def test_bad_inputs_name_the_parameter():
@@ -234,8 +241,7 @@ def test_bad_inputs_name_the_parameter():
     with pytest.raises(ValueError, match="one per patch"):
         coupled.coupled_state_space(PLATE, GEOMS[:2], [None, None, None], Cp=CP, gamma=GAMMA)
     with pytest.raises(ValueError, match="improper"):
-        coupled.coupled_state_space(PLATE, GEOMS[:1], ([1.0, 0.0, 0.0], [1.0]), Cp=CP, gamma=GAMMA,
-                                    f_cut=100.0)
+        coupled.coupled_state_space(PLATE, GEOMS[:1], ([1.0, 0.0, 0.0], [1.0]), Cp=CP, gamma=GAMMA, f_cut=100.0)
     with pytest.raises(ValueError, match="zero"):
         coupled.coupled_state_space(PLATE, GEOMS[:1], C(-CP), Cp=CP, gamma=GAMMA, f_cut=100.0)
     with pytest.raises(ValueError, match="f_cut"):

@@ -195,8 +195,9 @@ def test_stability_requirements_come_from_the_config(full):
     from shuntcircuit.design.pipeline import compute_targets, verify_designs
 
     shunts = [("recommended", d.recommended.oneport, None) for d in full.patches]
-    cfg = dataclasses.replace(benchmark_config(), stability=StabilityOptions(drift=0.03, gbw_spread=1.5,
-                                                                              drift_margin=0.004))
+    cfg = dataclasses.replace(
+        benchmark_config(), stability=StabilityOptions(drift=0.03, gbw_spread=1.5, drift_margin=0.004)
+    )
     targets = compute_targets(cfg)
     ok, choices, coupled, m, decay = verify_designs(cfg, targets, shunts)
     assert ok and len(coupled) == 3 and all(v.stable for v in coupled)

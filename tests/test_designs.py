@@ -90,8 +90,15 @@ def test_recommended_design_survives_cp_drift_on_the_six_patch_plate():
     patches = [Patch(PatchGeometry(x, y, 0.05), 0.2e-3) for y in (0.33, 0.67) for x in (0.3, 0.6, 0.9)]
     em = PATCH.electromechanics(PLATE)
     for scale in (0.95, 1.0, 1.05):
-        lam = coupled.coupled_poles(PLATE, patches, rec.shunt, Cp=em.capacitance_blocked * scale,
-                                    gamma=em.gamma, stiffness=em.stiffness, f_cut=600.0)
+        lam = coupled.coupled_poles(
+            PLATE,
+            patches,
+            rec.shunt,
+            Cp=em.capacitance_blocked * scale,
+            gamma=em.gamma,
+            stiffness=em.stiffness,
+            f_cut=600.0,
+        )
         n0 = rec.stability["neutral"] * len(patches)
         lam = lam[np.argsort(np.abs(lam))][n0:]  # conserved-charge poles at s = 0 (one per series capacitor)
         assert lam.real.max() < -0.1, (scale, lam[np.argmax(lam.real)])
@@ -123,8 +130,7 @@ def test_cheap_proxy_verdict_agrees_with_the_full_model_on_the_candidates(benchm
     their bounds; the recommended design is unchanged (the fewest elements within 1 point of the best)."""
     rep = benchmark_design.patches[0].report  # the design job's search for P1 (six patches, modal acceptance)
     host = rep.host
-    extra = {"parallel NC outside": C(-1.01 * host.Cp) | R(1e4),
-             "series NC inside": R(100.0) + C(-0.99 * host.C_LF)}
+    extra = {"parallel NC outside": C(-1.01 * host.Cp) | R(1e4), "series NC inside": R(100.0) + C(-0.99 * host.C_LF)}
     full = [c for c in rep.candidates if c.shunt is not None]  # verdicts of the full model (evaluate)
     full += [designs.evaluate(host, sh, name) for name, sh in extra.items()]
     assert len(full) == 7
@@ -153,8 +159,13 @@ def test_fast_eq38_builder_is_what_realise_builds():
     rng = np.random.default_rng(3)
     f = np.geomspace(1.0, 1e8, 400)
     for _ in range(10):
-        vals = {"Cn": -10 ** rng.uniform(-7.5, -6.5), "Ro": 10 ** rng.uniform(2, 5), "Lo1": 10 ** rng.uniform(-2, 1),
-                "Co": -10 ** rng.uniform(-9, -7.3), "Lo2": 10 ** rng.uniform(-4, 0)}
+        vals = {
+            "Cn": -(10 ** rng.uniform(-7.5, -6.5)),
+            "Ro": 10 ** rng.uniform(2, 5),
+            "Lo1": 10 ** rng.uniform(-2, 1),
+            "Co": -(10 ** rng.uniform(-9, -7.3)),
+            "Lo2": 10 ** rng.uniform(-4, 0),
+        }
         ref = realise(eq38(**vals), A0=1e5, GBW=1e6)
         fast = designs._eq38_as_built(vals, A0=1e5, GBW=1e6)
         assert repr(fast) == repr(ref)
@@ -180,13 +191,17 @@ def test_robust_design_is_stable_as_built_for_every_drift_and_op_amp(host, robus
     for (A0, GBW), res in zip(chk.models, chk.results, strict=True):
         built = realise(robust) if A0 is None else realise(robust, A0=A0, GBW=GBW)
         for delta in (-0.05, -0.025, 0.025, 0.05):
+
             def drifted(f, d=delta):
                 return src(f) + 2j * np.pi * np.asarray(f) * d * host.Cp
+
             assert nyquist_check(drifted, built, 1e9, C_source=host.Cp * (1 + delta)).status == "stable"
         for bound in res.drift_range:
             if np.isfinite(bound) and abs(bound) < 0.5:
+
                 def outside(f, d=bound * 1.02):
                     return src(f) + 2j * np.pi * np.asarray(f) * d * host.Cp
+
                 r = nyquist_check(outside, built, 1e9, C_source=host.Cp * (1 + bound * 1.02))
                 assert r.n_rhp_zeros > 0
     # ideal op-amps on the coupled modal plate (state space, another model of the host) at Cp -5 %, 0, +5 %

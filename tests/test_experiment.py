@@ -100,8 +100,21 @@ def test_cli_experiment_runs_the_design_jobs_netlists_as_built(benchmark_design,
     from shuntcircuit.cli import main
 
     folder = benchmark_design.netlist_dir
-    rc = main(["experiment", "--netlists", str(folder), "--n-members", "2", "--df", "50", "--fmax", "1000",
-               "--out", str(tmp_path)])
+    rc = main(
+        [
+            "experiment",
+            "--netlists",
+            str(folder),
+            "--n-members",
+            "2",
+            "--df",
+            "50",
+            "--fmax",
+            "1000",
+            "--out",
+            str(tmp_path),
+        ]
+    )
     assert rc == 0
     data = json.loads((tmp_path / "experiment.json").read_text())
     labels = [r["label"] for r in data["runs"]]
@@ -121,16 +134,31 @@ def test_cli_experiment_refuses_an_incomplete_netlist_folder(benchmark_design, t
     folder = tmp_path / "net"
     shutil.copytree(benchmark_design.netlist_dir, folder)
     (folder / "P3_fit_passive.cir").unlink()
-    assert main(["experiment", "--netlists", str(folder), "--n-members", "1", "--df", "200", "--fmax", "600",
-                 "--out", str(tmp_path / "out")]) == 2
+    assert (
+        main(
+            [
+                "experiment",
+                "--netlists",
+                str(folder),
+                "--n-members",
+                "1",
+                "--df",
+                "200",
+                "--fmax",
+                "600",
+                "--out",
+                str(tmp_path / "out"),
+            ]
+        )
+        == 2
+    )
 
 
 def test_plot_experiment_draws_members_mean_eq6_and_mof_line():
     from shuntcircuit.plots.experiment import plot_experiment
 
     f = np.arange(150.0, 600.0, 10.0)
-    res = experiment.energy_ratio_experiment(PLATE, PATCHES[:2], "optimal", f, n_members=3, seed=0,
-                                             cutoff_factor=1.5)
+    res = experiment.energy_ratio_experiment(PLATE, PATCHES[:2], "optimal", f, n_members=3, seed=0, cutoff_factor=1.5)
     fig = plot_experiment(res)
     ax = fig.axes[0]
     assert len(ax.lines) == 3 + 1 + 1 + 1  # members, mean, Eq. (6), MOF = 2
@@ -138,7 +166,6 @@ def test_plot_experiment_draws_members_mean_eq6_and_mof_line():
     import matplotlib.pyplot as plt
 
     plt.close(fig)
-
 
 
 def test_bad_inputs_name_the_parameter():

@@ -15,7 +15,18 @@ import pytest
 from _helpers import CN, TABLE1
 
 from shuntcircuit.circuits import C, L, R, eq38
-from shuntcircuit.circuits.fitting import EQ38, EQ38_NAMES, PAPER_TABLE1, PAPER_TABLE1_P1, FitProblem, OnePortModel, default_cn, eq38_initial_guesses, fit_eq38, fit_oneport
+from shuntcircuit.circuits.fitting import (
+    EQ38,
+    EQ38_NAMES,
+    PAPER_TABLE1,
+    PAPER_TABLE1_P1,
+    FitProblem,
+    OnePortModel,
+    default_cn,
+    eq38_initial_guesses,
+    fit_eq38,
+    fit_oneport,
+)
 
 P1 = dict(PAPER_TABLE1_P1)
 F_PAPER = np.geomspace(190.0, 3000.0, 300)  # the paper fits from 190 Hz (MOF = 2) up
@@ -64,7 +75,8 @@ def test_paper_table1_transcription():
     for name, (ro, lo1, co, lo2) in TABLE1.items():
         row = PAPER_TABLE1[name]
         assert (row["Ro"], row["Lo1"], row["Co"], row["Lo2"], row["Cn"]) == pytest.approx(
-            (ro, lo1, co, lo2, CN), rel=1e-15), name
+            (ro, lo1, co, lo2, CN), rel=1e-15
+        ), name
 
 
 @pytest.mark.parametrize("patch", ["P1", "P4"])  # one of each of Table 1's two groups
@@ -94,8 +106,7 @@ def test_optimiser_converges_from_far_starts(factors):
     # start far from the answer so that the nonlinear iterations, not the reasoned guess, do the work
     Z = _z(P1, F_PAPER)
     start = {k: P1[k] * fac for k, fac in zip(FITTED, factors, strict=True)}
-    res = fit_eq38(F_PAPER, Z, P1["Cn"], starts=[start], n_random=0,
-                   signs={"Ro": 1, "Lo1": 1, "Co": -1, "Lo2": -1})
+    res = fit_eq38(F_PAPER, Z, P1["Cn"], starts=[start], n_random=0, signs={"Ro": 1, "Lo1": 1, "Co": -1, "Lo2": -1})
     assert res.n_starts == 1
     assert res.outcomes[0].nfev > 3
     for k in FITTED:
@@ -145,8 +156,9 @@ def test_match_residual_definition_and_fit():
     prob = FitProblem.create(f, zt, EQ38, fixed={"Cn": P1["Cn"]}, residual="match")
     theta = np.log([abs(P1[k]) for k in FITTED])
     e = (_z(P1, f) - zt) / (2 * zt.real)
-    np.testing.assert_allclose(prob.residuals(theta, np.sign([P1[k] for k in FITTED])),
-                               np.concatenate([e.real, e.imag]), rtol=1e-12)
+    np.testing.assert_allclose(
+        prob.residuals(theta, np.sign([P1[k] for k in FITTED])), np.concatenate([e.real, e.imag]), rtol=1e-12
+    )
     # an exact Eq. (38) target is recovered with either normalisation
     res = fit_eq38(F_PAPER, _z(P1, F_PAPER), P1["Cn"], residual="match", include_paper_start=False)
     assert res.residual == "match"
@@ -181,8 +193,9 @@ def test_default_cn():
 
 # ---------------------------------------------------------------------------------------- generality
 def test_general_fitter_on_series_rlc_without_jacobian():
-    model = OnePortModel(names=("R", "L", "C"), build=lambda p: R(p["R"]) + L(p["L"]) + C(p["C"]),
-                         units={"R": "ohm", "L": "H", "C": "F"})
+    model = OnePortModel(
+        names=("R", "L", "C"), build=lambda p: R(p["R"]) + L(p["L"]) + C(p["C"]), units={"R": "ohm", "L": "H", "C": "F"}
+    )
     f = np.geomspace(50.0, 5000.0, 80)
     w = 2 * np.pi * f
     Z = 47.0 + 1j * (w * 0.1 - 1.0 / (w * 2.2e-6))  # closed form of R + L + C
@@ -195,8 +208,9 @@ def test_general_fitter_on_series_rlc_without_jacobian():
 def test_penalty_and_bounds_hooks():
     # the stability-constrained fit builds on these: extra residual rows, magnitude bounds
     Z = _z(P1, F_PAPER)
-    pen = fit_eq38(F_PAPER, Z, P1["Cn"], penalty=lambda vals: [1e3 * (vals["Ro"] / 2000.0 - 1.0)],
-                   n_random=0, signs="paper")
+    pen = fit_eq38(
+        F_PAPER, Z, P1["Cn"], penalty=lambda vals: [1e3 * (vals["Ro"] / 2000.0 - 1.0)], n_random=0, signs="paper"
+    )
     assert pen.values["Ro"] == pytest.approx(2000.0, rel=1e-2)
     assert pen.rms_relative_error > 1e-3
     bnd = fit_eq38(F_PAPER, Z, P1["Cn"], bounds={"Ro": (100.0, 2000.0)}, n_random=0, signs={"Ro": 1})
@@ -313,8 +327,8 @@ def test_positive_cn_allowed_when_asked():
 def _benchmark_p1(points=200):
     """Benchmark plate and patch P1 (issue 4), the Eq. (22) target over f(MOF=2)..3 kHz, Cn = -1.02 Cb (the
     blocked capacitance that goes with the target)."""
-    from shuntcircuit.transducer import piezo, target
     from shuntcircuit.mechanics.plate import PatchGeometry, Plate
+    from shuntcircuit.transducer import piezo, target
 
     plate = Plate(Lx=1.2, Ly=1.0, h=1.5e-3, E=70e9, nu=0.33, rho=2700.0, eta=0.04)
     patch = piezo.Patch(geometry=PatchGeometry(0.3, 0.33, 0.05), material=piezo.PZT5A, thickness=0.2e-3)

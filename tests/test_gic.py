@@ -21,9 +21,9 @@ def hand_nodal():
     V1, V2, V3, V4, V5, I = sympy.symbols("V1 V2 V3 V4 V5 I")
     Z1, Z2, Z3, Z4, Z5, A1, A2 = sympy.symbols("Z1 Z2 Z3 Z4 Z5 A1 A2")
     eqs = [
-        sympy.Eq(I, (V1 - V2) / Z1),               # port current flows into Z1 (OA2 + input draws none)
+        sympy.Eq(I, (V1 - V2) / Z1),  # port current flows into Z1 (OA2 + input draws none)
         sympy.Eq((V2 - V3) / Z2, (V3 - V4) / Z3),  # KCL at node 3 (two - inputs draw none)
-        sympy.Eq((V4 - V5) / Z4, V5 / Z5),         # KCL at node 5 (OA1 + input draws none)
+        sympy.Eq((V4 - V5) / Z4, V5 / Z5),  # KCL at node 5 (OA1 + input draws none)
         sympy.Eq(V2, A1 * (V5 - V3)),
         sympy.Eq(V4, A2 * (V1 - V3)),
     ]
@@ -93,11 +93,19 @@ def test_stable_open_short_and_loaded_with_single_pole_op_amps():
     assert np.all(np.roots(char).real < 0)
 
 
-@pytest.mark.parametrize("kw,match", [
-    (dict(L=0.0), "L"), (dict(L=-1.0), "L"), (dict(L=math.nan), "L"), (dict(R=0.0), "R"),
-    (dict(R=math.inf), "R"), (dict(name="G 1"), "GIC name"), (dict(GBW=1e6), "GBW needs A0"),
-    (dict(A0=-1.0), "A0"),
-])
+@pytest.mark.parametrize(
+    "kw,match",
+    [
+        (dict(L=0.0), "L"),
+        (dict(L=-1.0), "L"),
+        (dict(L=math.nan), "L"),
+        (dict(R=0.0), "R"),
+        (dict(R=math.inf), "R"),
+        (dict(name="G 1"), "GIC name"),
+        (dict(GBW=1e6), "GBW needs A0"),
+        (dict(A0=-1.0), "A0"),
+    ],
+)
 def test_bad_input(kw, match):
     args = dict(L=1.0) | kw
     with pytest.raises((ValueError, TypeError), match=match):

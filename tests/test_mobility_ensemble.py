@@ -40,8 +40,7 @@ def test_point_force_mean_tends_to_infinite_plate_value_at_high_mof():
     # point masses kept 0.1 m (> half a wavelength at 500 Hz) from the drive point: at high frequency they act
     # like pins, which leave the asymptotic modal density, hence the SEA mean, unchanged
     model = E.MassModel(count=10, mass_fraction=0.1, clearance=0.1)
-    ym = E.point_force_mobility_ensemble(PLATE, 0.5, 0.4, fb[::2], n=6, seed=2, randomisation="masses",
-                                         model=model)
+    ym = E.point_force_mobility_ensemble(PLATE, 0.5, 0.4, fb[::2], n=6, seed=2, randomisation="masses", model=model)
     assert ym.real.mean() == pytest.approx(y_inf, rel=0.03)
 
 
@@ -101,8 +100,9 @@ def test_members_positive_real_part_and_statistics(ens_p1):
 
 def test_zero_scatter_members_equal_the_nominal_plate():
     f = BAND[::20]
-    ens = line_moment_mobility_ensemble(PLATE, P1, f, n=3, model=E.PerturbationModel(0.0, 0.0, 0.0),
-                                        compare_infinite=False)
+    ens = line_moment_mobility_ensemble(
+        PLATE, P1, f, n=3, model=E.PerturbationModel(0.0, 0.0, 0.0), compare_infinite=False
+    )
     ref = line_moment_mobility_finite(PLATE, P1, f)
     for row in ens.members:
         np.testing.assert_allclose(row, ref, rtol=1e-14)

@@ -58,8 +58,11 @@ def _q1_over_z(z):
     zs = z[~big]
     s = np.zeros(zs.shape, complex)
     for kk in range(0, 14, 2):
-        s += (sp.digamma(kk + 1) + sp.digamma(kk + 2)) * 2 * (zs**2 / 4) ** kk / (
-            math.factorial(kk) * math.factorial(kk + 1)
+        s += (
+            (sp.digamma(kk + 1) + sp.digamma(kk + 2))
+            * 2
+            * (zs**2 / 4) ** kk
+            / (math.factorial(kk) * math.factorial(kk + 1))
         )
     y1k1 = 2 / np.pi * np.log(zs / 2) * (sp.jv(1, zs) + sp.iv(1, zs)) - (zs / 2) * s / np.pi
     out[~big] = (sp.jv(1, zs) - 1j * y1k1) / zs
@@ -252,8 +255,13 @@ def _rotation_by_differentiation(f, r, alpha, beta, beta_p, damped):
         return complex(mp.diff(phi, (0, 0), (1, 1)))
 
 
-EQ23_POINTS = [(0.05, 0.0, 0.3, 0.3), (0.4, 1.0, 0.2, -0.7), (1.3, 2.5, 1.0, 1.0), (3.0, -0.8, 0.0, 1.5708),
-               (9.0, 0.6, 2.0, 0.1)]
+EQ23_POINTS = [
+    (0.05, 0.0, 0.3, 0.3),
+    (0.4, 1.0, 0.2, -0.7),
+    (1.3, 2.5, 1.0, 1.0),
+    (3.0, -0.8, 0.0, 1.5708),
+    (9.0, 0.6, 2.0, 0.1),
+]
 
 
 @pytest.mark.parametrize("damped", [False, True])
@@ -273,9 +281,14 @@ def test_eq23_as_printed_disagrees(plate):
     r = kr / _k(f, False).real
     z = kr
     q1 = sp.hankel2(1, z) - 2j / np.pi * sp.kv(1, z)
-    printed = (1 / (1j * 2 * np.pi * f)) * (2 * np.pi * f) / (8 * D) * (
-        np.sin(alpha - beta_p) * np.sin(alpha - beta) * ((sp.hankel2(0, z) - 2j / np.pi * sp.kv(0, z)) - q1 / z)
-        + np.cos(alpha - beta_p) * np.cos(alpha - beta) * q1 / z
+    printed = (
+        (1 / (1j * 2 * np.pi * f))
+        * (2 * np.pi * f)
+        / (8 * D)
+        * (
+            np.sin(alpha - beta_p) * np.sin(alpha - beta) * ((sp.hankel2(0, z) - 2j / np.pi * sp.kv(0, z)) - q1 / z)
+            + np.cos(alpha - beta_p) * np.cos(alpha - beta) * q1 / z
+        )
     )
     ref = _rotation_by_differentiation(f, r, alpha, beta, beta_p, False)
     got = inf.point_moment_rotation_infinite(plate, f, r, alpha, beta, beta_p, damped=False)
@@ -313,8 +326,13 @@ def test_brute_force_converges():
 
 @pytest.mark.parametrize(
     "a,b,f,damped",
-    [(0.05, 0.05, 120.0, True), (0.05, 0.05, 3000.0, True), (0.05, 0.09, 900.0, True), (0.05, 0.05, 1000.0, False),
-     (0.1, 0.1, 6000.0, True)],  # last one: |k| d ~ 18, the fixed-node quadrature branch
+    [
+        (0.05, 0.05, 120.0, True),
+        (0.05, 0.05, 3000.0, True),
+        (0.05, 0.09, 900.0, True),
+        (0.05, 0.05, 1000.0, False),
+        (0.1, 0.1, 6000.0, True),
+    ],  # last one: |k| d ~ 18, the fixed-node quadrature branch
 )
 def test_line_moment_mobility_matches_edge_double_integral(plate, a, b, f, damped):
     g = PatchGeometry(x=0.3, y=0.33, a=a, b=b)

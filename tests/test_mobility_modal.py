@@ -27,8 +27,11 @@ BAND = np.geomspace(50.0, 3000.0, 400)
 def _masses(seed, count=10, fraction=0.1, plate=PLATE):
     rng = np.random.default_rng(seed)
     total = fraction * plate.mass_per_area * plate.area
-    return M.PointMasses(rng.uniform(0.02, plate.Lx - 0.02, count), rng.uniform(0.02, plate.Ly - 0.02, count),
-                         np.full(count, total / count))
+    return M.PointMasses(
+        rng.uniform(0.02, plate.Lx - 0.02, count),
+        rng.uniform(0.02, plate.Ly - 0.02, count),
+        np.full(count, total / count),
+    )
 
 
 # ------------------------------------------------------------------------------------ shape functions
@@ -69,6 +72,7 @@ def test_shape_function_equals_edge_integral_of_normal_slope(patch, mn):
 
 def test_patch_integral_against_2d_quadrature():
     m, n = np.array([3]), np.array([5])
+
     def phi(y, x):
         return math.sin(3 * math.pi * x / PLATE.Lx) * math.sin(5 * math.pi * y / PLATE.Ly)
 
@@ -113,8 +117,10 @@ def test_static_identity_by_extrapolated_modal_sum():
     def partial(f_cut):
         m, n = mode_indices(PLATE, f_cut)
         psi = M.line_moment_shape_functions(PLATE, P1, m, n)
-        return np.sum(psi**2 / (PLATE.D * PLATE.Lx * PLATE.Ly * (
-            (m * math.pi / PLATE.Lx) ** 2 + (n * math.pi / PLATE.Ly) ** 2) ** 2 / 4))
+        return np.sum(
+            psi**2
+            / (PLATE.D * PLATE.Lx * PLATE.Ly * ((m * math.pi / PLATE.Lx) ** 2 + (n * math.pi / PLATE.Ly) ** 2) ** 2 / 4)
+        )
 
     s1, s2 = partial(2.5e5), partial(1e6)  # k_cut ratio 2
     exact = P1.area / PLATE.D
@@ -149,8 +155,13 @@ def test_static_point_compliance_against_double_modal_sum():
     K = PLATE.D * PLATE.Lx * PLATE.Ly * k2**2 / 4
     pairs = [(0.3, 0.33, 0.71, 0.2), (0.05, 0.95, 0.08, 0.9), (0.6, 0.5, 0.62, 0.51)]
     for x1, y1, x2, y2 in pairs:
-        brute = np.sum(np.sin(m * np.pi * x1 / PLATE.Lx) * np.sin(n * np.pi * y1 / PLATE.Ly)
-                       * np.sin(m * np.pi * x2 / PLATE.Lx) * np.sin(n * np.pi * y2 / PLATE.Ly) / K)
+        brute = np.sum(
+            np.sin(m * np.pi * x1 / PLATE.Lx)
+            * np.sin(n * np.pi * y1 / PLATE.Ly)
+            * np.sin(m * np.pi * x2 / PLATE.Lx)
+            * np.sin(n * np.pi * y2 / PLATE.Ly)
+            / K
+        )
         assert M.static_point_compliance(PLATE, x1, y1, x2, y2) == pytest.approx(brute, rel=1e-6)
     # drive point: the brute sum converges like 1/cut-off; compare with a 2-point Richardson estimate
     sel = K <= np.quantile(K, 0.25)
@@ -161,7 +172,8 @@ def test_static_point_compliance_against_double_modal_sum():
     assert M.static_point_compliance(PLATE, 0.3, 0.33) == pytest.approx(rich, rel=2e-5)
     # symmetry
     assert M.static_point_compliance(PLATE, 0.3, 0.33, 0.71, 0.2) == pytest.approx(
-        M.static_point_compliance(PLATE, 0.71, 0.2, 0.3, 0.33), rel=1e-13)
+        M.static_point_compliance(PLATE, 0.71, 0.2, 0.3, 0.33), rel=1e-13
+    )
 
 
 # ----------------------------------------------------------------------------------------- convergence
@@ -173,8 +185,10 @@ def test_truncation_error_below_1e3_over_the_band(patch):
     ref = M.line_moment_mobility_finite(PLATE, patch, BAND, cutoff_factor=10)
     assert np.max(np.abs(y - ref) / np.abs(ref)) < 1e-3
     # and the error decreases with the cut-off
-    errs = [np.max(np.abs(M.line_moment_mobility_finite(PLATE, patch, BAND, cutoff_factor=c) - ref)
-                   / np.abs(ref)) for c in (1.1, 1.25, 1.5)]
+    errs = [
+        np.max(np.abs(M.line_moment_mobility_finite(PLATE, patch, BAND, cutoff_factor=c) - ref) / np.abs(ref))
+        for c in (1.1, 1.25, 1.5)
+    ]
     assert errs[0] > errs[1] > errs[2]
 
 
@@ -224,8 +238,10 @@ def test_woodbury_equals_generalised_eigenproblem():
     Mmat = mmod * np.eye(m.size) + Phi.T @ np.diag(masses.m) @ Phi
     lam, V = sl.eigh(K, Mmat)
     w = 2 * np.pi * f[:, None]
-    for drive, got in ((M.line_moment_shape_functions(PLATE, RECT, m, n), y_w),
-                       (np.sin(m * np.pi * 0.4 / PLATE.Lx) * np.sin(n * np.pi * 0.6 / PLATE.Ly), yp_w)):
+    for drive, got in (
+        (M.line_moment_shape_functions(PLATE, RECT, m, n), y_w),
+        (np.sin(m * np.pi * 0.4 / PLATE.Lx) * np.sin(n * np.pi * 0.6 / PLATE.Ly), yp_w),
+    ):
         q = V.T @ drive
         expected = 1j * w[:, 0] * np.sum(q**2 / (lam * (1 + 1j * PLATE.eta) - w**2), axis=1)
         np.testing.assert_allclose(got, expected, rtol=1e-9)
@@ -234,13 +250,15 @@ def test_woodbury_equals_generalised_eigenproblem():
 def test_vanishing_masses_change_nothing_and_a_mass_at_the_drive_point_adds_its_impedance():
     f = BAND[::8]
     tiny = M.PointMasses([0.4, 0.8], [0.3, 0.7], [1e-12, 1e-12])
-    np.testing.assert_allclose(M.line_moment_mobility_finite(PLATE, P1, f, masses=tiny, cutoff_factor=2.0),
-                               M.line_moment_mobility_finite(PLATE, P1, f, cutoff_factor=2.0), rtol=1e-9)
+    np.testing.assert_allclose(
+        M.line_moment_mobility_finite(PLATE, P1, f, masses=tiny, cutoff_factor=2.0),
+        M.line_moment_mobility_finite(PLATE, P1, f, cutoff_factor=2.0),
+        rtol=1e-9,
+    )
     # a mass at the drive point: Y = 1 / (1/Y_bare + j omega m)  (exact, same basis and residual)
     x0, y0, mass = 0.5, 0.4, 0.3
     yb = M.point_force_mobility_finite(PLATE, x0, y0, f, cutoff_factor=2.0)
-    ym = M.point_force_mobility_finite(PLATE, x0, y0, f, masses=M.PointMasses([x0], [y0], [mass]),
-                                       cutoff_factor=2.0)
+    ym = M.point_force_mobility_finite(PLATE, x0, y0, f, masses=M.PointMasses([x0], [y0], [mass]), cutoff_factor=2.0)
     np.testing.assert_allclose(ym, 1.0 / (1.0 / yb + 2j * np.pi * f * mass), rtol=1e-9)
 
 
@@ -273,8 +291,9 @@ def test_heavily_damped_single_plate_matches_infinite_plate():
 def test_mirror_symmetry_of_the_simply_supported_plate():
     f = BAND[::10]
     mirrored = PatchGeometry(x=PLATE.Lx - RECT.x, y=PLATE.Ly - RECT.y, a=RECT.a, b=RECT.b)
-    np.testing.assert_allclose(M.line_moment_mobility_finite(PLATE, mirrored, f),
-                               M.line_moment_mobility_finite(PLATE, RECT, f), rtol=1e-10)
+    np.testing.assert_allclose(
+        M.line_moment_mobility_finite(PLATE, mirrored, f), M.line_moment_mobility_finite(PLATE, RECT, f), rtol=1e-10
+    )
 
 
 def test_vectorised_over_frequency_shapes():

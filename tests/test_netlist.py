@@ -35,15 +35,27 @@ def subckt_body(text, name):
     lines = text.splitlines()
     i = lines.index(next(ln for ln in lines if ln.lower().startswith(f".subckt {name.lower()} ")))
     j = lines.index(f".ends {name}")
-    return [ln for ln in lines[i + 1:j] if not ln.startswith("*")]
+    return [ln for ln in lines[i + 1 : j] if not ln.startswith("*")]
 
 
 # --- values ------------------------------------------------------------------------------------------------
-@pytest.mark.parametrize("x, text", [
-    (2755.0, "2.755k"), (-98.02e-9, "-98.02n"), (-0.1645, "-164.5m"), (1e6, "1meg"), (1e9, "1g"),
-    (3.215, "3.215"), (1e-15, "1f"), (47e-12, "47p"), (2.2e-6, "2.2u"), (0.0, "0"), (1e-18, "1e-18"),
-    (1e16, "1e16"),
-])
+@pytest.mark.parametrize(
+    "x, text",
+    [
+        (2755.0, "2.755k"),
+        (-98.02e-9, "-98.02n"),
+        (-0.1645, "-164.5m"),
+        (1e6, "1meg"),
+        (1e9, "1g"),
+        (3.215, "3.215"),
+        (1e-15, "1f"),
+        (47e-12, "47p"),
+        (2.2e-6, "2.2u"),
+        (0.0, "0"),
+        (1e-18, "1e-18"),
+        (1e16, "1e16"),
+    ],
+)
 def test_format_value_known(x, text):
     assert format_value(x) == text
 
@@ -54,13 +66,32 @@ def test_format_value_round_trips_exactly(x):
     s = format_value(x)
     assert re.fullmatch(r"-?[0-9.]+(e-?[0-9]+)?(meg|[fpnumkgt])?", s), s
     assert parse_value(s) == x
-    assert float(s.replace("meg", "e6").replace("f", "e-15").replace("p", "e-12").replace("n", "e-9")
-                 .replace("u", "e-6").replace("m", "e-3").replace("k", "e3").replace("g", "e9")
-                 .replace("t", "e12")) == pytest.approx(x, rel=1e-15, abs=0)
+    assert float(
+        s.replace("meg", "e6")
+        .replace("f", "e-15")
+        .replace("p", "e-12")
+        .replace("n", "e-9")
+        .replace("u", "e-6")
+        .replace("m", "e-3")
+        .replace("k", "e3")
+        .replace("g", "e9")
+        .replace("t", "e12")
+    ) == pytest.approx(x, rel=1e-15, abs=0)
 
 
-@pytest.mark.parametrize("text, x", [("90.86n", 90.86e-9), ("1meg", 1e6), ("1M", 1e-3), ("2.755K", 2755.0),
-                                     ("1e-9", 1e-9), (" -3.5u ", -3.5e-6), (".5", 0.5), (12, 12.0)])
+@pytest.mark.parametrize(
+    "text, x",
+    [
+        ("90.86n", 90.86e-9),
+        ("1meg", 1e6),
+        ("1M", 1e-3),
+        ("2.755K", 2755.0),
+        ("1e-9", 1e-9),
+        (" -3.5u ", -3.5e-6),
+        (".5", 0.5),
+        (12, 12.0),
+    ],
+)
 def test_parse_value(text, x):
     assert parse_value(text) == x
 
@@ -117,8 +148,16 @@ def test_header_says_what_and_how():
     text = netlist_text(eq38(**P1), "P1", form="nic", generator="make netlists")
     head = [ln for ln in text.splitlines() if ln.startswith("*")][:12]
     joined = "\n".join(head)
-    for needle in ("SHUNT_P1", "shuntcircuit", "command: make netlists", "Cn | ((Ro | Lo1) + Co + Lo2)",
-                   "Ro = 2.755k", "Co = -98.02n", "form: nic", "op-amp model: ideal"):
+    for needle in (
+        "SHUNT_P1",
+        "shuntcircuit",
+        "command: make netlists",
+        "Cn | ((Ro | Lo1) + Co + Lo2)",
+        "Ro = 2.755k",
+        "Co = -98.02n",
+        "form: nic",
+        "op-amp model: ideal",
+    ):
         assert needle in joined
     assert not re.search(r"20\d\d|:\d\d:\d\d", text)  # no dates or times: reproducible bytes
 
@@ -133,8 +172,12 @@ def test_deterministic_bytes():
 def test_single_pole_model_text():
     text = netlist_text(eq38(**P1), "P1", opamp="single-pole", A0=1e5, GBW=1e6)
     body = subckt_body(text, "SHUNT_P1_OA1")
-    assert body == ["G1 ref x inp inn 1", "R1 x ref 100k", f"C1 x ref {format_value(1 / (2 * math.pi * 1e6))}",
-                    "E1 out ref x ref 1"]
+    assert body == [
+        "G1 ref x inp inn 1",
+        "R1 x ref 100k",
+        f"C1 x ref {format_value(1 / (2 * math.pi * 1e6))}",
+        "E1 out ref x ref 1",
+    ]
 
 
 def test_single_pole_from_nic_attributes_and_distinct_models():
@@ -176,8 +219,26 @@ def test_instance_names_prefixed_and_unique():
 
 
 # --- validation and injection --------------------------------------------------------------------------------
-@pytest.mark.parametrize("name", ["P1\n.control", "P1.x", "P1;", "P 1", ".control", "shell", "SHELL",
-                                  "*P1", "P1\r", "", "1P", "P1$", "a" * 40, "control", "endc"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "P1\n.control",
+        "P1.x",
+        "P1;",
+        "P 1",
+        ".control",
+        "shell",
+        "SHELL",
+        "*P1",
+        "P1\r",
+        "",
+        "1P",
+        "P1$",
+        "a" * 40,
+        "control",
+        "endc",
+    ],
+)
 def test_bad_netlist_names_rejected(name):
     with pytest.raises(ValueError, match="netlist name"):
         netlist_text(eq38(**P1), name)
@@ -219,17 +280,25 @@ def test_note_in_header():
     assert "* note: NOT STABLE - for study only" in text.splitlines()
 
 
-@pytest.mark.parametrize("kw, match", [
-    (dict(form="spice"), "form"), (dict(opamp="real"), "opamp"), (dict(R1=0.0), "R1"), (dict(R2=-1.0), "R2"),
-    (dict(R1=math.nan), "R1"), (dict(opamp="single-pole", A0=-1.0, GBW=1e6), "A0"),
-    (dict(opamp="single-pole", A0=1e5, GBW=0.0), "GBW"), (dict(rails=(1.0, 2.0), opamp="single-pole",
-                                                                 A0=1e5, GBW=1e6), "rails"),
-    (dict(rails=(-1.0,), opamp="single-pole", A0=1e5, GBW=1e6), "rails"),
-    (dict(rails=(-1.0, 1.0)), "single-pole"), (dict(ilim=0.01), "single-pole"),
-    (dict(ilim=-0.01, opamp="single-pole", A0=1e5, GBW=1e6), "ilim"),
-    (dict(form="passive", opamp="single-pole", A0=1e5, GBW=1e6), "passive"),
-    (dict(ideal_gain=math.inf), "ideal_gain"),
-])
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        (dict(form="spice"), "form"),
+        (dict(opamp="real"), "opamp"),
+        (dict(R1=0.0), "R1"),
+        (dict(R2=-1.0), "R2"),
+        (dict(R1=math.nan), "R1"),
+        (dict(opamp="single-pole", A0=-1.0, GBW=1e6), "A0"),
+        (dict(opamp="single-pole", A0=1e5, GBW=0.0), "GBW"),
+        (dict(rails=(1.0, 2.0), opamp="single-pole", A0=1e5, GBW=1e6), "rails"),
+        (dict(rails=(-1.0,), opamp="single-pole", A0=1e5, GBW=1e6), "rails"),
+        (dict(rails=(-1.0, 1.0)), "single-pole"),
+        (dict(ilim=0.01), "single-pole"),
+        (dict(ilim=-0.01, opamp="single-pole", A0=1e5, GBW=1e6), "ilim"),
+        (dict(form="passive", opamp="single-pole", A0=1e5, GBW=1e6), "passive"),
+        (dict(ideal_gain=math.inf), "ideal_gain"),
+    ],
+)
 def test_bad_options(kw, match):
     with pytest.raises(ValueError, match=match):
         netlist_text(eq38(**P1), "P1", **kw)
@@ -277,8 +346,12 @@ def test_tree_form_writes_the_circuit_as_given():
     from shuntcircuit.stability.loop import loop_poles, mna_poles, netlist_branches
 
     cp = 1e-7
-    sh = ((NIC(C(50e-9), 2e3, 1e3, "U1", A0=1e5, GBW=1e6) + R(1e3)) | (L(0.2) + C(-40e-9))
-          | (R(2.7e3) + GIC(3.0, 10e3, "G1", A0=1e5)) | NIC(R(5e3), 1e3, 1e3, "U2"))
+    sh = (
+        (NIC(C(50e-9), 2e3, 1e3, "U1", A0=1e5, GBW=1e6) + R(1e3))
+        | (L(0.2) + C(-40e-9))
+        | (R(2.7e3) + GIC(3.0, 10e3, "G1", A0=1e5))
+        | NIC(R(5e3), 1e3, 1e3, "U2")
+    )
     text = netlist_text(sh, "T", form="tree", opamp="own")
     body = subckt_body(text, "SHUNT_T")
     assert "C2 n2 b -40n" in body and "* form: tree" in text
@@ -298,25 +371,29 @@ def test_check_netlist_accepts_ours():
     for form in ("nic", "passive"):
         subs = check_netlist_text(netlist_text(eq38(**P1), "P1", form=form))
         assert subs["shunt_p1"] == ["a", "b"]
-    subs = check_netlist_text(netlist_text(eq38(**P1), "P1", opamp="single-pole", A0=1e5, GBW=1e6,
-                                           rails=(-15, 15), ilim=0.02))
+    subs = check_netlist_text(
+        netlist_text(eq38(**P1), "P1", opamp="single-pole", A0=1e5, GBW=1e6, rails=(-15, 15), ilim=0.02)
+    )
     assert subs["shunt_p1_oa1"] == ["inp", "inn", "out", "ref"]
 
 
-@pytest.mark.parametrize("evil", [
-    ".control\nshell touch /tmp/pwned\n.endc",
-    "  .CONTROL\n.endc",
-    ".endc",
-    ".include /etc/passwd",
-    ".lib x.lib tt",
-    ".model D1 D",  # the one whitelist (spice.reader): .model/.func/.ic are refused too
-    ".func f(x) = {x}",
-    "R2 a b 1k\n+ .control",
-    ".tran 1u 1m",
-    ".exec shell ls",
-    "R1 a b 1k\n.if (1)\n.endif",
-    "R1 a b 1k \u00e9",
-])
+@pytest.mark.parametrize(
+    "evil",
+    [
+        ".control\nshell touch /tmp/pwned\n.endc",
+        "  .CONTROL\n.endc",
+        ".endc",
+        ".include /etc/passwd",
+        ".lib x.lib tt",
+        ".model D1 D",  # the one whitelist (spice.reader): .model/.func/.ic are refused too
+        ".func f(x) = {x}",
+        "R2 a b 1k\n+ .control",
+        ".tran 1u 1m",
+        ".exec shell ls",
+        "R1 a b 1k\n.if (1)\n.endif",
+        "R1 a b 1k \u00e9",
+    ],
+)
 def test_check_netlist_refuses(evil):
     text = ".subckt S a b\nR1 a b 1k\n.ends S\n" + evil + "\n"
     with pytest.raises(ValueError, match="refused"):
@@ -342,8 +419,24 @@ def test_read_netlist_checked(tmp_path):
 # --- CLI ---------------------------------------------------------------------------------------------------
 def test_cli_netlist_values(tmp_path, capsys):
     out = tmp_path / "my.cir"
-    rc = main(["netlist", "--Ro", "2.755k", "--Lo1", "3.215", "--Co=-98.02n", "--Lo2=-0.1645",
-               "--Cn=-92.68e-9", "--name", "P1", "--out", str(out), "--form", "both"])
+    rc = main(
+        [
+            "netlist",
+            "--Ro",
+            "2.755k",
+            "--Lo1",
+            "3.215",
+            "--Co=-98.02n",
+            "--Lo2=-0.1645",
+            "--Cn=-92.68e-9",
+            "--name",
+            "P1",
+            "--out",
+            str(out),
+            "--form",
+            "both",
+        ]
+    )
     assert rc == 0
     text = out.read_text()
     # same circuit as eq38(**P1) apart from the generator line
@@ -357,8 +450,26 @@ def test_cli_netlist_values(tmp_path, capsys):
 def test_cli_netlist_errors(tmp_path, capsys):
     assert main(["netlist", "--Ro", "1k", "--out", str(tmp_path / "x.cir")]) == 2
     assert "--Lo1" in capsys.readouterr().err
-    assert main(["netlist", "--Ro", "1kx", "--Lo1", "1", "--Co", "1n", "--Lo2", "1", "--Cn", "1n",
-                 "--out", str(tmp_path / "x.cir")]) == 2
+    assert (
+        main(
+            [
+                "netlist",
+                "--Ro",
+                "1kx",
+                "--Lo1",
+                "1",
+                "--Co",
+                "1n",
+                "--Lo2",
+                "1",
+                "--Cn",
+                "1n",
+                "--out",
+                str(tmp_path / "x.cir"),
+            ]
+        )
+        == 2
+    )
     assert "Ro" in capsys.readouterr().err
     assert main(["netlist", "--table1", str(tmp_path), "--Ro", "1k"]) == 2
     assert not (tmp_path / "x.cir").exists()
@@ -366,8 +477,33 @@ def test_cli_netlist_errors(tmp_path, capsys):
 
 def test_cli_netlist_single_pole(tmp_path):
     out = tmp_path / "sp.cir"
-    assert main(["netlist", "--Ro", "2.755k", "--Lo1", "3.215", "--Co=-98.02n", "--Lo2=-0.1645",
-                 "--Cn=-92.68n", "--out", str(out), "--opamp", "single-pole", "--A0", "1e5", "--GBW", "1meg",
-                 "--rails", "-15", "15", "--ilim", "20m"]) == 0
+    assert (
+        main(
+            [
+                "netlist",
+                "--Ro",
+                "2.755k",
+                "--Lo1",
+                "3.215",
+                "--Co=-98.02n",
+                "--Lo2=-0.1645",
+                "--Cn=-92.68n",
+                "--out",
+                str(out),
+                "--opamp",
+                "single-pole",
+                "--A0",
+                "1e5",
+                "--GBW",
+                "1meg",
+                "--rails",
+                "-15",
+                "15",
+                "--ilim",
+                "20m",
+            ]
+        )
+        == 0
+    )
     text = out.read_text()
     assert "R1 x ref 100k" in text and "B2 ref out I = 0.02*" in text

@@ -25,9 +25,20 @@ def _writer():
     return netlist_text
 
 
-@pytest.mark.parametrize("text, value", [("90.86n", 90.86e-9), ("2.755k", 2755.0), ("1meg", 1e6),
-                                         ("1M", 1e-3), ("10uF", 10e-6), ("-164.5m", -0.1645),
-                                         ("1e-9", 1e-9), ("3.3pF", 3.3e-12), ("2mil", 50.8e-6)])
+@pytest.mark.parametrize(
+    "text, value",
+    [
+        ("90.86n", 90.86e-9),
+        ("2.755k", 2755.0),
+        ("1meg", 1e6),
+        ("1M", 1e-3),
+        ("10uF", 10e-6),
+        ("-164.5m", -0.1645),
+        ("1e-9", 1e-9),
+        ("3.3pF", 3.3e-12),
+        ("2mil", 50.8e-6),
+    ],
+)
 def test_parse_value(text, value):
     assert nr.parse_value(text) == pytest.approx(value, rel=1e-15)
 
@@ -39,11 +50,26 @@ def test_parse_value_rejects(bad):
 
 
 # --- the one value grammar (SPICE: suffix case-insensitive, M = milli; only unit names may follow) ------------
-@pytest.mark.parametrize("text, value", [
-    ("2.755M", 2.755e-3), ("2.755m", 2.755e-3), ("2.755meg", 2.755e6), ("2.755MEG", 2.755e6), ("10uF", 1e-5),
-    ("1mil", 25.4e-6), ("1kohm", 1e3), ("3.215H", 3.215), ("1e-9f", 1e-24), ("100Hz", 100.0), ("1megHz", 1e6),
-    ("5V", 5.0), ("2mA", 2e-3), ("1us", 1e-6), ("1F", 1e-15),
-])
+@pytest.mark.parametrize(
+    "text, value",
+    [
+        ("2.755M", 2.755e-3),
+        ("2.755m", 2.755e-3),
+        ("2.755meg", 2.755e6),
+        ("2.755MEG", 2.755e6),
+        ("10uF", 1e-5),
+        ("1mil", 25.4e-6),
+        ("1kohm", 1e3),
+        ("3.215H", 3.215),
+        ("1e-9f", 1e-24),
+        ("100Hz", 100.0),
+        ("1megHz", 1e6),
+        ("5V", 5.0),
+        ("2mA", 2e-3),
+        ("1us", 1e-6),
+        ("1F", 1e-15),
+    ],
+)
 def test_parse_value_spice_grammar(text, value):
     assert nr.parse_value(text) == pytest.approx(value, rel=1e-15)
 
@@ -155,7 +181,7 @@ MALICIOUS = {
     "param_expr": ".param x = {2*pi}\n.subckt SHUNT_A a b\nR1 a b {x}\n.ends\n",
     "value_expr": ".subckt SHUNT_A a b\nR1 a b {1k*2}\n.ends\n",
     "bsource_exp": ".subckt SHUNT_A a b\nR1 a b 1k\nB1 a b I = exp(V(a))\n.ends\n",
-    "bsource_system": ".subckt SHUNT_A a b\nB1 a b V = system(\"ls\")\n.ends\n",
+    "bsource_system": '.subckt SHUNT_A a b\nB1 a b V = system("ls")\n.ends\n',
     "extra_param": ".subckt SHUNT_A a b\nR1 a b 1k m=2\n.ends\n",
     "continuation_smuggle": ".subckt SHUNT_A a b\nR1 a b 1k\n+ .control\n.ends\n",
     "undefined_sub": ".subckt SHUNT_A a b\nX1 a b EVIL\n.ends\n",

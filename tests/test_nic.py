@@ -19,9 +19,9 @@ def node_equation_solution():
     """
     V, Vo, Vm, I, A, Zn, R1, R2 = sympy.symbols("V Vo Vm I A Zn R1 R2")
     eqs = [
-        sympy.Eq(Vo, A * (V - Vm)),                 # op-amp: + input at p, - input at m
-        sympy.Eq((Vo - Vm) / R2, Vm / R1),          # no current into the - input
-        sympy.Eq(I, (V - Vo) / Zn),                 # no current into the + input: all of I flows through Zn
+        sympy.Eq(Vo, A * (V - Vm)),  # op-amp: + input at p, - input at m
+        sympy.Eq((Vo - Vm) / R2, Vm / R1),  # no current into the - input
+        sympy.Eq(I, (V - Vo) / Zn),  # no current into the + input: all of I flows through Zn
     ]
     sol = sympy.solve(eqs, [Vo, Vm, I], dict=True)[0]
     return sympy.simplify(V / sol[I]), dict(A=A, Zn=Zn, R1=R1, R2=R2, V=V, Vo=Vo, sol=sol)
@@ -117,18 +117,27 @@ def test_single_pole_dc_limit_and_high_frequency():
     zv = np.full(3, 1e3 + 0j)
     f = np.array([1e-3, 1e-2, 1e-1])
     # far below the open-loop pole GBW/A0 = 10 Hz the gain is A0
-    np.testing.assert_allclose(nic_impedance(zv, 1e3, 1e3, A0=1e5, GBW=1e6, f=f),
-                               nic_impedance(zv, 1e3, 1e3, A0=1e5), rtol=1e-6)
+    np.testing.assert_allclose(
+        nic_impedance(zv, 1e3, 1e3, A0=1e5, GBW=1e6, f=f), nic_impedance(zv, 1e3, 1e3, A0=1e5), rtol=1e-6
+    )
     # far above GBW the op-amp gain vanishes: Z_in -> Zn (the op-amp output does nothing)
     np.testing.assert_allclose(nic_impedance(zv, 1e3, 1e3, A0=1e5, GBW=1e6, f=1e12), zv, rtol=1e-5)
 
 
 # --- bad input ---------------------------------------------------------------------------------------
-@pytest.mark.parametrize("kw,match", [
-    (dict(R1=0.0), "R1"), (dict(R1=-1.0), "R1"), (dict(R2=math.nan), "R2"), (dict(R2=math.inf), "R2"),
-    (dict(A0=0.0), "A0"), (dict(A0=-5.0), "A0"), (dict(GBW=1e6), "GBW needs A0"),
-    (dict(A0=1e5, GBW=-1.0), "GBW"),
-])
+@pytest.mark.parametrize(
+    "kw,match",
+    [
+        (dict(R1=0.0), "R1"),
+        (dict(R1=-1.0), "R1"),
+        (dict(R2=math.nan), "R2"),
+        (dict(R2=math.inf), "R2"),
+        (dict(A0=0.0), "A0"),
+        (dict(A0=-5.0), "A0"),
+        (dict(GBW=1e6), "GBW needs A0"),
+        (dict(A0=1e5, GBW=-1.0), "GBW"),
+    ],
+)
 def test_bad_parameters(kw, match):
     args = dict(R1=1e3, R2=1e3) | kw
     with pytest.raises((ValueError, TypeError), match=match):

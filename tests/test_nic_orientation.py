@@ -30,9 +30,11 @@ R_SER, CN_SER, CP = 105.69, -142.5e-9, 124.6e-9
 def hand_ocs():
     """Nodal analysis of the ocs NIC: - input at p, + input at the divider tap m."""
     V, Vo, Vm, I, A, Zn, R1, R2 = sympy.symbols("V Vo Vm I A Zn R1 R2")
-    eqs = [sympy.Eq(Vo, A * (Vm - V)),          # + input at m, - input at p
-           sympy.Eq((Vo - Vm) / R2, Vm / R1),   # no current into the + input
-           sympy.Eq(I, (V - Vo) / Zn)]          # no current into the - input: I flows through Zn
+    eqs = [
+        sympy.Eq(Vo, A * (Vm - V)),  # + input at m, - input at p
+        sympy.Eq((Vo - Vm) / R2, Vm / R1),  # no current into the + input
+        sympy.Eq(I, (V - Vo) / Zn),
+    ]  # no current into the - input: I flows through Zn
     sol = sympy.solve(eqs, [Vo, Vm, I], dict=True)[0]
     return sympy.simplify(V / sol[I]), (A, Zn, R1, R2)
 
@@ -72,8 +74,7 @@ def test_ocs_numeric_symbolic_polynomials_agree(a0, gbw):
     s = [x for x in z.free_symbols if x.name == "s"]
     got_sym = sympy.lambdify(s, z, "numpy")(sv) if s else complex(z) * np.ones_like(sv)
     np.testing.assert_allclose(got_sym, expect, rtol=1e-11)
-    np.testing.assert_allclose(nic_impedance(zn, r1, r2, A0=a0, GBW=gbw, f=F, orientation="ocs"), expect,
-                               rtol=1e-11)
+    np.testing.assert_allclose(nic_impedance(zn, r1, r2, A0=a0, GBW=gbw, f=F, orientation="ocs"), expect, rtol=1e-11)
     u = NIC(zn, r1, r2, "U3", A0=a0, GBW=gbw, orientation="ocs")
     np.testing.assert_allclose(u.impedance(F), expect, rtol=1e-11)
     num, den = u.polynomials()
@@ -88,8 +89,10 @@ def test_linvill_port_types_from_the_single_pole_closed_form():
     # Z_in / Zn = [(R1+R2) s + wp (R1+R2 -/+ A0 R1)] / [(R1+R2) s + wp (R1+R2 +/- A0 R2)]
     r1 = r2 = 10e3
     wp = WT / A0
-    for orient, zero, pole in (("scs", -wp * (r1 + r2 + A0 * r1) / (r1 + r2), wp * (A0 * r2 - r1 - r2) / (r1 + r2)),
-                               ("ocs", wp * (A0 * r1 - r1 - r2) / (r1 + r2), -wp * (r1 + r2 + A0 * r2) / (r1 + r2))):
+    for orient, zero, pole in (
+        ("scs", -wp * (r1 + r2 + A0 * r1) / (r1 + r2), wp * (A0 * r2 - r1 - r2) / (r1 + r2)),
+        ("ocs", wp * (A0 * r1 - r1 - r2) / (r1 + r2), -wp * (r1 + r2 + A0 * r2) / (r1 + r2)),
+    ):
         num, den = NIC(R(1e3), r1, r2, A0=A0, GBW=GBW, orientation=orient).polynomials()
         assert np.roots(num)[0].real == pytest.approx(zero, rel=1e-12)
         assert np.roots(den)[0].real == pytest.approx(pole, rel=1e-12)
@@ -153,12 +156,15 @@ def test_realise_auto_fixes_the_recommended_series_design():
         assert sa.assess(new, cp).stable
 
 
-@pytest.mark.parametrize("sh, cp", [
-    (C(-0.9 * CP) | R(1e3), CP),
-    (R(-50.0) + C(200e-9) + R(100.0), CP),
-    (C(-0.5 * CP) | (R(100.0) + L(0.01)), CP),
-    (R(1e3) + C(-2 * CP), CP),
-])
+@pytest.mark.parametrize(
+    "sh, cp",
+    [
+        (C(-0.9 * CP) | R(1e3), CP),
+        (R(-50.0) + C(200e-9) + R(100.0), CP),
+        (C(-0.5 * CP) | (R(100.0) + L(0.01)), CP),
+        (R(1e3) + C(-2 * CP), CP),
+    ],
+)
 def test_rule_matches_pole_search(sh, cp):
     ch = sa.choose_nic_orientation(sh, cp, A0=A0, GBW=GBW)
     assert ch.verdict.stable, ch.table
@@ -244,8 +250,7 @@ def test_ngspice_ac_of_ocs_matches_model(tmp_path):
         z = ac_impedance(path, "SHUNT_OCS", F)
         np.testing.assert_allclose(z, tree.impedance(F), rtol=1e-6)
         # the scs model of the same parts is far off near GBW: the comparison can tell them apart
-        scs = dataclasses.replace(tree.nics()[0], orientation="scs") if isinstance(tree, NIC) else \
-            _series_tree("scs")
+        scs = dataclasses.replace(tree.nics()[0], orientation="scs") if isinstance(tree, NIC) else _series_tree("scs")
         assert np.max(np.abs(z / scs.impedance(F) - 1)) > 1e-2
 
 
@@ -264,8 +269,9 @@ def test_ngspice_transient_series_nc_ocs_decays_scs_grows():
         tr = res["ngspice_transient"]
         assert tr["ran"] and tr["transient_status"] == expect, tr
         # the fitted growth (decay) rate is the dominant Python pole: +3.0e6 (scs), -9.15e3 (ocs)
-        assert tr["growth_rate"] == pytest.approx(poles.real.max() if orient == "scs" else
-                                                  poles[np.argsort(np.abs(poles))[1]].real, rel=0.02)
+        assert tr["growth_rate"] == pytest.approx(
+            poles.real.max() if orient == "scs" else poles[np.argsort(np.abs(poles))[1]].real, rel=0.02
+        )
     # the deck of assess(spice=True) for finite-gain trees (the writer's tree form, each op-amp's own model)
     # is the circuit of the nic form written above (same cards up to the instance names), and agrees
     tree = _series_tree("ocs")

@@ -24,8 +24,13 @@ def benchmark_plate_patch():
     return cfg.plate, cfg.piezo_patches()[0]
 
 
-EQ38_856 = dict(Ro=5332.859150079084, Lo1=4.14016767377089, Co=-2.4097488222754274e-08,
-                Lo2=0.30675706732785596, Cn=-1.1828197065582645e-07)
+EQ38_856 = dict(
+    Ro=5332.859150079084,
+    Lo1=4.14016767377089,
+    Co=-2.4097488222754274e-08,
+    Lo2=0.30675706732785596,
+    Cn=-1.1828197065582645e-07,
+)
 
 
 @pytest.mark.parametrize("ratio", [0.5, 0.9, 0.99, 1.01, 1.1, 2.0])
@@ -73,8 +78,9 @@ def test_single_mode_host_with_as_built_eq38_matches_polynomial_roots():
     for f_mode in (300.0, 2881.0, 6000.0, 5e4):
         for c_mode in (2e-9, 11.5e-9):
             Y, p, W = _single_mode_source(Cb, c_mode, f_mode, 0.02)
-            char = np.polyadd(np.polymul(np.polyadd(Cb * np.polymul([1.0, 0.0], p), [c_mode * W**2, 0.0]), den),
-                              np.polymul(num, p))
+            char = np.polyadd(
+                np.polymul(np.polyadd(Cb * np.polymul([1.0, 0.0], p), [c_mode * W**2, 0.0]), den), np.polymul(num, p)
+            )
             roots = np.roots(char)
             z_roots = int(np.sum(roots.real > 1e-6 * np.abs(roots).max()))
             r = nyquist_check(Y, built, 1e9, C_source=Cb)
@@ -97,9 +103,9 @@ def test_modal_plate_with_residual_mode_matches_state_space(benchmark_plate_patc
         s = 2j * np.pi * np.asarray(f, dtype=float)
         out = np.empty(s.shape, complex)
         for i in range(0, s.size, 1000):
-            ss = s[i:i + 1000, None]
+            ss = s[i : i + 1000, None]
             YL = ss[:, 0] * (psi2 / (b.mass * (ss**2 + 2 * zeta * Om * ss + Om**2))).sum(1)
-            out[i:i + 1000] = ss[:, 0] * Cb + g**2 * YL / (1 + K * YL / ss[:, 0])
+            out[i : i + 1000] = ss[:, 0] * Cb + g**2 * YL / (1 + K * YL / ss[:, 0])
         return out
 
     poles = model.poles([built])
@@ -109,7 +115,7 @@ def test_modal_plate_with_residual_mode_matches_state_space(benchmark_plate_patc
     assert r.n_rhp_zeros == n_growing and r.status == "unstable"
 
 
-def test_bad_inputs_and_unresolved_range():
+def test_bad_inputs_and_unconfirmed_range():
     src = capacitor_source(CP)
     with pytest.raises(ValueError, match="f_max"):
         nyquist_check(src, C(-0.5 * CP) | R(1e3), -1.0, C_source=CP)
@@ -122,7 +128,7 @@ def test_bad_inputs_and_unresolved_range():
     # a range that stops before the op-amps' poles is not resolved, never "stable"
     built = realise(eq38(**EQ38_856), A0=1e5, GBW=1e6)
     r = nyquist_check(capacitor_source(124.63e-9), built, 1e4, C_source=124.63e-9)
-    assert r.status == "unresolved" and not r.stable
+    assert r.status == "unconfirmed" and not r.stable
 
 
 # ------------------------------------------------------------------ drift range (exact crossing criterion)
@@ -135,8 +141,21 @@ def test_drift_range_parallel_nc_on_capacitor_closed_form(ratio):
     lo, hi = r.drift_range
     assert lo == pytest.approx(ratio - 1.0, rel=1e-9, abs=1e-12)
     assert hi == math.inf
-    assert r.drift_limits_f[0] == math.inf
+    assert r.drift_frequencies[0] == math.inf
     assert r.stable_for(0.9 * (1 - ratio)) and not r.stable_for(1.1 * (1 - ratio))
+
+
+def test_an_unstable_loop_has_no_drift_range_and_says_so():
+    # |Cn| = 1.05 Cp in parallel: Cp + Cn < 0, a real pole at +G/|Cp + Cn| (closed form); there is no range,
+    # and the absent value is None, as in the N-patch check (never a pair of NaNs)
+    from shuntcircuit.stability.nyquist import format_drift_range
+
+    r = nyquist_check(capacitor_source(CP), C(-1.05 * CP) | R(1e3), 1e9, C_source=CP)
+    assert r.status == "unstable" and r.n_rhp_zeros == 1
+    assert r.drift_range is None and r.drift_frequencies is None
+    assert not r.stable_for(0.0)
+    assert format_drift_range(r.drift_range) == "none (not stable)"
+    assert format_drift_range((-0.0544, 0.0545), percent=True) == "-5.44% .. +5.45%"
 
 
 @pytest.mark.parametrize("ratio", [1.01, 1.1, 2.0])
@@ -147,7 +166,7 @@ def test_drift_range_series_nc_on_capacitor_closed_form(ratio):
     lo, hi = r.drift_range
     assert hi == pytest.approx(ratio - 1.0, rel=1e-6)
     assert lo == pytest.approx(-1.0, rel=1e-9)
-    assert r.drift_limits_f == (math.inf, 0.0)
+    assert r.drift_frequencies == (math.inf, 0.0)
 
 
 def test_drift_range_single_mode_host_matches_polynomial_roots():
@@ -160,8 +179,9 @@ def test_drift_range_single_mode_host_matches_polynomial_roots():
 
     def growing(delta):
         Cd = Cb * (1 + delta)
-        char = np.polyadd(np.polymul(np.polyadd(Cd * np.polymul([1.0, 0.0], p), [c_mode * W**2, 0.0]), den),
-                          np.polymul(num, p))
+        char = np.polyadd(
+            np.polymul(np.polyadd(Cd * np.polymul([1.0, 0.0], p), [c_mode * W**2, 0.0]), den), np.polymul(num, p)
+        )
         roots = np.roots(char)
         return int(np.sum(roots.real > 1e-9 * np.abs(roots).max()))
 
@@ -212,14 +232,14 @@ def test_drift_bound_of_the_as_built_blocked_loop_is_confirmed_by_ngspice_transi
     Cp = 124.632e-9
     r = nyquist_check(capacitor_source(Cp), built, 1e9, C_source=Cp)
     lo = r.drift_range[0]
-    assert -0.2 < lo < 0 and 1e3 < r.drift_limits_f[0] < 1e5  # a finite-frequency crossing (a pair)
+    assert -0.2 < lo < 0 and 1e3 < r.drift_frequencies[0] < 1e5  # a finite-frequency crossing (a pair)
     inside = spice_checks.transient(built, Cp * (1 + 0.9 * lo))
     assert inside["verdict"] == "decaying"
     outside = spice_checks.transient(built, Cp * (1 + 1.1 * lo))
     poles = stability.loop_poles(built, Cp * (1 + 1.1 * lo))
     assert outside["verdict"] == "growing"
     assert outside["growth_rate"] == pytest.approx(poles.real.max(), rel=0.05)
-    assert abs(poles[np.argmax(poles.real)].imag) / (2 * np.pi) == pytest.approx(r.drift_limits_f[0], rel=0.05)
+    assert abs(poles[np.argmax(poles.real)].imag) / (2 * np.pi) == pytest.approx(r.drift_frequencies[0], rel=0.05)
 
 
 def test_drift_curve_closed_form_and_its_plot():

@@ -138,8 +138,9 @@ def _leaf(allow_negative=True):
 def _tree(allow_negative=False):
     return st.recursive(
         _leaf(allow_negative),
-        lambda ch: st.one_of(st.tuples(ch, ch).map(lambda t: t[0] + t[1]),
-                             st.tuples(ch, ch).map(lambda t: t[0] | t[1])),
+        lambda ch: st.one_of(
+            st.tuples(ch, ch).map(lambda t: t[0] + t[1]), st.tuples(ch, ch).map(lambda t: t[0] | t[1])
+        ),
         max_leaves=6,
     )
 
@@ -231,8 +232,8 @@ def test_polynomials_vs_sympy_random_trees():
             continue
         # compare as rational functions: num * den_sym == den * num_sym exactly up to rounding
         n_sym, d_sym = sympy.fraction(zs)
-        lhs = sympy.Poly(sum(sympy.Float(c, 17) * s ** i for i, c in enumerate(num[::-1])) * d_sym, s)
-        rhs = sympy.Poly(sum(sympy.Float(c, 17) * s ** i for i, c in enumerate(den[::-1])) * n_sym, s)
+        lhs = sympy.Poly(sum(sympy.Float(c, 17) * s**i for i, c in enumerate(num[::-1])) * d_sym, s)
+        rhs = sympy.Poly(sum(sympy.Float(c, 17) * s**i for i, c in enumerate(den[::-1])) * n_sym, s)
         diff = np.array([float(c) for c in (lhs - rhs).all_coeffs()])
         scale = max(float(c) for c in [abs(x) for x in lhs.all_coeffs()] + [1.0])
         assert np.max(np.abs(diff)) <= 1e-10 * scale

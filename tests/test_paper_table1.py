@@ -22,15 +22,19 @@ RTOL = 1e-6
 def test_table1_values_as_printed():
     # Table 1 of the paper, in its printed units (kohm, H, nF, H, nF)
     printed = {
-        "P1": (2.755, 3.215, -98.02, -0.1645), "P2": (4.512, 4.784, -61.11, -0.2695),
-        "P3": (2.795, 3.122, -97.39, -0.1669), "P4": (4.584, 4.490, -60.69, -0.2752),
-        "P5": (2.755, 3.225, -97.96, -0.1645), "P6": (4.419, 4.902, -60.69, -0.2645),
+        "P1": (2.755, 3.215, -98.02, -0.1645),
+        "P2": (4.512, 4.784, -61.11, -0.2695),
+        "P3": (2.795, 3.122, -97.39, -0.1669),
+        "P4": (4.584, 4.490, -60.69, -0.2752),
+        "P5": (2.755, 3.225, -97.96, -0.1645),
+        "P6": (4.419, 4.902, -60.69, -0.2645),
     }
     assert list(PAPER_TABLE1) == list(printed)
     for name, (ro, lo1, co, lo2) in printed.items():
         v = PAPER_TABLE1[name]
         assert (v["Ro"], v["Lo1"], v["Co"], v["Lo2"], v["Cn"]) == pytest.approx(
-            (ro * 1e3, lo1, co * 1e-9, lo2, -92.68e-9), rel=1e-15)
+            (ro * 1e3, lo1, co * 1e-9, lo2, -92.68e-9), rel=1e-15
+        )
 
 
 @pytest.fixture(scope="module")
@@ -69,20 +73,23 @@ def test_symbolic_numeric_ngspice_agree(name, netlists):
 def test_nic_form_uses_two_nics_of_fig13(netlists):
     text = (netlists / "P1.cir").read_text()
     assert text.count("SHUNT_P1_OA1\n") == 3  # two instances (U1, U2) + the .ends line
-    assert "-" not in "".join(ln.split()[-1] for ln in text.splitlines()
-                              if ln[:1] in ("R", "L", "C"))  # only positive R, L, C
+    assert "-" not in "".join(
+        ln.split()[-1] for ln in text.splitlines() if ln[:1] in ("R", "L", "C")
+    )  # only positive R, L, C
 
 
 def test_committed_netlists_are_current(netlists, tmp_path):
     expected = sorted([f"P{k}.cir" for k in range(1, 7)] + [f"P{k}_passive.cir" for k in range(1, 7)])
-    assert sorted(p.name for p in COMMITTED.glob("*.cir")) == expected, \
+    assert sorted(p.name for p in COMMITTED.glob("*.cir")) == expected, (
         "run: python examples/paper_table1.py --write-netlists"
+    )
     cli_dir = tmp_path / "cli"
     assert main(["netlist", "--table1", str(cli_dir)]) == 0
     for fname in expected:
         committed = (COMMITTED / fname).read_bytes()
-        assert (netlists / fname).read_bytes() == committed, \
+        assert (netlists / fname).read_bytes() == committed, (
             f"{fname} is stale: run python examples/paper_table1.py --write-netlists"
+        )
         assert (cli_dir / fname).read_bytes() == committed
 
 

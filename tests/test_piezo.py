@@ -121,8 +121,7 @@ def test_bad_types():
 
 def test_patch_off_the_plate():
     p = bench_patch(x=1.19)
-    for call in (lambda: p.coupling(BENCH), lambda: p.capacitance_bonded(BENCH),
-                 lambda: p.rotational_stiffness(BENCH)):
+    for call in (lambda: p.coupling(BENCH), lambda: p.capacitance_bonded(BENCH), lambda: p.rotational_stiffness(BENCH)):
         with pytest.raises(ValueError, match="must lie inside the plate"):
             call()
 

@@ -131,8 +131,9 @@ def test_patch_off_plate(plate, x, y):
         PatchGeometry(x=x, y=y, a=0.05).check_inside(plate)
 
 
-@pytest.mark.parametrize("kw,name", [({"a": 0.0}, "a"), ({"a": -0.05}, "a"), ({"b": 0.0}, "b"),
-                                     ({"x": float("inf")}, "x")])
+@pytest.mark.parametrize(
+    "kw,name", [({"a": 0.0}, "a"), ({"a": -0.05}, "a"), ({"b": 0.0}, "b"), ({"x": float("inf")}, "x")]
+)
 def test_patch_bad_values(kw, name):
     args = {"x": 0.3, "y": 0.3, "a": 0.05, **kw}
     with pytest.raises(ValueError, match=f"{name} must be"):

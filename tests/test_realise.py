@@ -104,11 +104,19 @@ def test_symbolic_expr_of_realised_tree_equals_original():
 
 
 def _signed_tree():
-    leaf = st.builds(lambda k, e, neg: Element(k, 10.0 ** e * (-1 if neg else 1)),
-                     st.sampled_from("RLC"), st.floats(-2, 2), st.booleans())
-    return st.recursive(leaf, lambda ch: st.one_of(st.tuples(ch, ch).map(lambda t: t[0] + t[1]),
-                                                   st.tuples(ch, ch).map(lambda t: t[0] | t[1])),
-                        max_leaves=7)
+    leaf = st.builds(
+        lambda k, e, neg: Element(k, 10.0**e * (-1 if neg else 1)),
+        st.sampled_from("RLC"),
+        st.floats(-2, 2),
+        st.booleans(),
+    )
+    return st.recursive(
+        leaf,
+        lambda ch: st.one_of(
+            st.tuples(ch, ch).map(lambda t: t[0] + t[1]), st.tuples(ch, ch).map(lambda t: t[0] | t[1])
+        ),
+        max_leaves=7,
+    )
 
 
 @settings(max_examples=60, deadline=None)
@@ -119,21 +127,22 @@ def test_realise_preserves_impedance_random(z, e1, e2):
         zz = z.impedance(f)
     # a pole or zero on a test point; assume() (not return) so that hypothesis reports over-filtering
     assume(np.all(np.isfinite(zz)) and not np.any(np.abs(zz) < 1e-9) and not np.any(np.abs(zz) > 1e12))
-    t = realise(z, R1=10 ** e1, R2=10 ** e2)
+    t = realise(z, R1=10**e1, R2=10**e2)
     assert not t.has_negative
     assert all(not n.Zn.has_negative for n in t.nics())
     names = [n.name for n in t.nics()]
     assert sorted(names) == sorted(f"U{i + 1}" for i in range(len(names)))
     np.testing.assert_allclose(t.impedance(f), zz, rtol=1e-8, atol=1e-12 * np.max(np.abs(zz)))
     # polynomials of trees holding (finite-gain) NICs agree with their numeric impedance
-    tf = realise(z, R1=10 ** e1, R2=10 ** e2, A0=1e3, GBW=1e4)
+    tf = realise(z, R1=10**e1, R2=10**e2, A0=1e3, GBW=1e4)
     s = 2j * np.pi * f
     with np.errstate(divide="ignore", invalid="ignore"):
         ztf = tf.impedance_s(s)
     if np.all(np.isfinite(ztf)) and np.all(np.abs(ztf) > 1e-9):
         num, den = tf.polynomials()
-        np.testing.assert_allclose(np.polyval(num, s) / np.polyval(den, s), ztf, rtol=1e-6,
-                                   atol=1e-9 * np.max(np.abs(ztf)))
+        np.testing.assert_allclose(
+            np.polyval(num, s) / np.polyval(den, s), ztf, rtol=1e-6, atol=1e-9 * np.max(np.abs(ztf))
+        )
 
 
 def test_bad_input():

@@ -30,8 +30,10 @@ def rc_netlist(tmp_path_factory):
 # --- rawfile reader -----------------------------------------------------------------------------------------
 def test_read_raw_hand_built(tmp_path):
     """A binary rawfile written here byte by byte (format: ngspice manual, 'rawfile')."""
-    hdr = (b"Title: t\nDate: x\nPlotname: AC Analysis\nFlags: complex\nNo. Variables: 2\nNo. Points: 2\n"
-           b"Variables:\n\t0\tfrequency\tfrequency grid=3\n\t1\tv(a)\tvoltage\nBinary:\n")
+    hdr = (
+        b"Title: t\nDate: x\nPlotname: AC Analysis\nFlags: complex\nNo. Variables: 2\nNo. Points: 2\n"
+        b"Variables:\n\t0\tfrequency\tfrequency grid=3\n\t1\tv(a)\tvoltage\nBinary:\n"
+    )
     vals = [(10.0, 0.0, 1.5, -2.5), (20.0, 0.0, 1 / 3, math.pi)]
     data = b"".join(struct.pack("<4d", *row) for row in vals)
     hdr2 = hdr.replace(b"complex", b"real").replace(b"AC Analysis", b"Transient Analysis")
@@ -62,8 +64,11 @@ def test_sweep_plan():
     assert not any(c.startswith("ac dec 1 ") for c, _ in sweep_plan(np.array([37.3, 373.0])))
     assert sweep_plan(np.array([37.3, 373.0]), strict=True) == sweep_plan(np.array([37.3, 373.0]))
     rng = np.random.default_rng(7)
-    for f in (np.sort(rng.uniform(10, 1e4, 101)), np.geomspace(10, 1e4, 2000), np.r_[np.linspace(10, 100, 10),
-                                                                                    np.geomspace(200, 5e3, 30)]):
+    for f in (
+        np.sort(rng.uniform(10, 1e4, 101)),
+        np.geomspace(10, 1e4, 2000),
+        np.r_[np.linspace(10, 100, 10), np.geomspace(200, 5e3, 30)],
+    ):
         plan = sweep_plan(f)
         assert np.array_equal(np.concatenate([e for _, e in plan]), f)  # every point, once, in order
 
@@ -181,10 +186,15 @@ def _sat_deck(rails, ilim, follower):
     return f"saturation test\n{oa}\n{body}\n.end\n"
 
 
-@pytest.mark.parametrize("rails, ilim, follower, peak", [
-    (None, None, False, 10.0), ((-5.0, 4.0), None, False, None),
-    (None, None, True, 1.0), (None, 0.02, True, 0.2),
-])
+@pytest.mark.parametrize(
+    "rails, ilim, follower, peak",
+    [
+        (None, None, False, 10.0),
+        ((-5.0, 4.0), None, False, None),
+        (None, None, True, 1.0),
+        (None, 0.02, True, 0.2),
+    ],
+)
 def test_opamp_saturation_transient(rails, ilim, follower, peak):
     p = run_batch(_sat_deck(rails, ilim, follower), ["tran 2u 3m"], ["time", "v(out)"])[0]
     v = p.vectors["v(out)"]
@@ -243,8 +253,10 @@ def test_cli_ac(rc_netlist, tmp_path, capsys):
     np.testing.assert_allclose(f, np.geomspace(10, 1e4, 7), rtol=1e-15)
     np.testing.assert_allclose(re_ + 1j * im, 1 / (1e-3 + w(f) * 1e-6), rtol=1e-12)
     out = tmp_path / "z.csv"
-    assert main(["ac", str(rc_netlist), "--subckt", "SHUNT_RC", "--points", "5", "--spacing", "lin",
-                 "--csv", str(out)]) == 0
+    assert (
+        main(["ac", str(rc_netlist), "--subckt", "SHUNT_RC", "--points", "5", "--spacing", "lin", "--csv", str(out)])
+        == 0
+    )
     assert out.read_text().count("\n") == 6
     assert main(["ac", str(rc_netlist), "--fmin", "1k", "--fmax", "10"]) == 2
     assert "fmin" in capsys.readouterr().err
@@ -265,8 +277,13 @@ def _trees(allow_negative):
             val = -val
         return {"R": R, "L": L, "C": C}[kind](val)
 
-    return st.recursive(leaf(), lambda kids: st.lists(kids, min_size=2, max_size=3).map(
-        lambda ps: ps[0] + ps[1] if len(ps) == 2 else ps[0] | ps[1] | ps[2]), max_leaves=7)
+    return st.recursive(
+        leaf(),
+        lambda kids: st.lists(kids, min_size=2, max_size=3).map(
+            lambda ps: ps[0] + ps[1] if len(ps) == 2 else ps[0] | ps[1] | ps[2]
+        ),
+        max_leaves=7,
+    )
 
 
 def _hypothesis_ngspice(allow_negative, form, rtol):
@@ -309,10 +326,10 @@ def test_table1_p1_transient_rails_instead_of_runaway(tmp_path):
     peaks = {}
     for rails in (None, (-15.0, 15.0)):
         kw = {"rails": rails} if rails else {}
-        path = write_netlist(eq38(**PAPER_TABLE1["P1"]), tmp_path / "p1.cir", "P1", opamp="single-pole",
-                             A0=1e5, GBW=1e6, **kw)
-        deck = (f'kick\n.include "{path}"\nX1 a 0 SHUNT_P1\nCp a 0 90.86n\n'
-                "I1 0 a PULSE(0 1m 0 1u 1u 10u)\n.end\n")
+        path = write_netlist(
+            eq38(**PAPER_TABLE1["P1"]), tmp_path / "p1.cir", "P1", opamp="single-pole", A0=1e5, GBW=1e6, **kw
+        )
+        deck = f'kick\n.include "{path}"\nX1 a 0 SHUNT_P1\nCp a 0 90.86n\nI1 0 a PULSE(0 1m 0 1u 1u 10u)\n.end\n'
         p = run_batch(deck, ["tran 1u 5m"], ["time", "v(a)", "v(x1.u1_o)", "v(x1.u2_o)"])[0]
         peaks[rails] = {k: float(np.abs(x).max()) for k, x in p.vectors.items() if k != "time"}
     assert min(peaks[None].values()) > 1e6  # runaway (ngspice itself reports nothing)

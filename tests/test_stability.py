@@ -168,8 +168,9 @@ def test_verdict_is_frozen_and_jsonable():
     d = json.loads(json.dumps(v.to_dict(), allow_nan=False))
     assert d["status"] == "unstable" and d["unstable"][0]["frequency_hz"] > 0
     # shuntcircuit._io.jsonable: complex as [re, im], +/-inf as strings, NaN as null
-    ev = sa.Verdict(False, "unconfirmed", -math.inf, 0.0, np.array([1 + 2j]), (),
-                    {"x": {"ran": True, "ratio": math.nan}}).to_dict()
+    ev = sa.Verdict(
+        False, "unconfirmed", -math.inf, 0.0, np.array([1 + 2j]), (), {"x": {"ran": True, "ratio": math.nan}}
+    ).to_dict()
     assert ev["margin"] == "-inf" and ev["poles"] == [[1.0, 2.0]] and ev["evidence"]["x"]["ratio"] is None
 
 
@@ -184,8 +185,14 @@ def test_nic_orientation_finite_gbw():
         assert bool(p_rat.real.max() < 0) == ideal_stable
         # the same ideal impedance with the op-amp inputs swapped (port on the inverting input):
         # open-circuit-stable port facing a capacitor -> unstable even where the ideal loop is stable
-        br = [Branch("C", 2, 1, cn), Branch("R", 2, 3, 1e3), Branch("R", 3, 0, 1e3),
-              Branch("OPAMP", 3, 1, a0, (2, 0), tau), Branch("R", 1, 0, rr), Branch("C", 1, 0, CP)]
+        br = [
+            Branch("C", 2, 1, cn),
+            Branch("R", 2, 3, 1e3),
+            Branch("R", 3, 0, 1e3),
+            Branch("OPAMP", 3, 1, a0, (2, 0), tau),
+            Branch("R", 1, 0, rr),
+            Branch("C", 1, 0, CP),
+        ]
         assert st.mna_poles(br, 3).real.max() > 0
     # ideal-pole limit: large GBW -> the slow pole tends to -1/(R (Cp - Cn))
     sh = NIC(C(0.8 * CP), 1e3, 1e3, A0=1e7, GBW=1e9) | R(rr)
@@ -265,8 +272,9 @@ def test_gic_loop_matches_ideal_inductor_and_mna():
     rr, ll = 2.7e3, 3.0
     # ideal GIC: exactly the R + L series loop on Cp
     disc = np.roots([ll * CP, rr * CP, 1.0])
-    np.testing.assert_allclose(np.sort_complex(st.loop_poles(R(rr) + GIC(ll, 10e3), CP)),
-                               np.sort_complex(disc), rtol=1e-9)
+    np.testing.assert_allclose(
+        np.sort_complex(st.loop_poles(R(rr) + GIC(ll, 10e3), CP)), np.sort_complex(disc), rtol=1e-9
+    )
     # single-pole op-amps: two methods (the GIC's polynomials vs the MNA of the Antoniou topology) agree,
     # the slow pair stays close to the ideal one, and the loop is stable
     sh = R(rr) + GIC(ll, 10e3, A0=1e5, GBW=1e6)
@@ -290,8 +298,10 @@ def bench():
     return cfg.plate, pats, cb, clf
 
 
-@pytest.mark.parametrize("kind, ratio, stable", [("parallel", 0.98, True), ("parallel", 1.02, False),
-                                                 ("series", 0.99, False), ("series", 1.01, True)])
+@pytest.mark.parametrize(
+    "kind, ratio, stable",
+    [("parallel", 0.98, True), ("parallel", 1.02, False), ("series", 0.99, False), ("series", 1.01, True)],
+)
 def test_coupled_plate_obeys_nc_rules(bench, kind, ratio, stable):
     plate, pats, cb, clf = bench
     assert cb < clf
@@ -316,8 +326,14 @@ def test_nic_orientation_series_nc_needs_the_other_port():
     # at high frequency Zn -> 0 ties the + input to the output (positive feedback 1) against the negative
     # feedback R1 / (R1 + R2) = 1/2: the loop runs away at about (1 - 1/2) 2 pi GBW
     assert p.real.max() == pytest.approx(0.5 * 2 * math.pi * gbw, rel=0.02)
-    br = [Branch("C", 1, 0, CP), Branch("R", 1, 2, rr), Branch("C", 3, 2, cn), Branch("R", 3, 4, 1e3),
-          Branch("R", 4, 0, 1e3), Branch("OPAMP", 4, 2, a0, (3, 0), tau)]
+    br = [
+        Branch("C", 1, 0, CP),
+        Branch("R", 1, 2, rr),
+        Branch("C", 3, 2, cn),
+        Branch("R", 3, 4, 1e3),
+        Branch("R", 4, 0, 1e3),
+        Branch("OPAMP", 4, 2, a0, (3, 0), tau),
+    ]
     ps, nul = st.mna_poles(br, 4, return_nullity=True)
     assert sa.classify(ps, semisimple_zeros=nul)["status"] == "stable"
     # its slow pole is the ideal one, -(1/Cp - 1/cn) / R

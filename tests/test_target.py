@@ -104,8 +104,9 @@ def test_optimal_shunt_is_conjugate_match(model):
 def test_target_independent_of_membrane_split():
     # with and without the membrane part the source admittance differs, but each target matches its own source
     Ys = tg.source_admittance(BENCH, PATCH, F, stand_in_mobility)
-    np.testing.assert_allclose(tg.optimal_shunt_impedance(BENCH, PATCH, F, stand_in_mobility),
-                               np.conj(1 / Ys), rtol=1e-12)
+    np.testing.assert_allclose(
+        tg.optimal_shunt_impedance(BENCH, PATCH, F, stand_in_mobility), np.conj(1 / Ys), rtol=1e-12
+    )
 
 
 def test_non_passive_or_malformed_mobility_rejected():
@@ -292,8 +293,11 @@ def test_infinite_plate_target_over_the_band():
     em = PATCH.electromechanics(BENCH)
     Y_L = tg.line_moment_mobility(BENCH, PATCH, F)
     w = 2 * np.pi * F
-    np.testing.assert_allclose(1 / Z_sh + 1j * w * em.capacitance_blocked,
-                               np.conj(em.gamma**2 / (1 / Y_L + em.stiffness / (1j * w))), rtol=1e-12)
+    np.testing.assert_allclose(
+        1 / Z_sh + 1j * w * em.capacitance_blocked,
+        np.conj(em.gamma**2 / (1 / Y_L + em.stiffness / (1j * w))),
+        rtol=1e-12,
+    )
     # the infinite plate is the ensemble's mean (MOF > 2): default target == explicit "infinite"
     np.testing.assert_array_equal(Z_sh, tg.optimal_shunt_impedance(BENCH, PATCH, F, "infinite"))
 
@@ -306,8 +310,7 @@ def test_ensemble_target_at_the_patch_position():
     np.testing.assert_allclose(Z_e, tg.optimal_shunt_impedance(BENCH, PATCH, f, Y_e), rtol=1e-12)
     assert np.all(Z_e.real > 0)
     # reproducible: the same seed gives the same target
-    np.testing.assert_array_equal(Z_e, tg.optimal_shunt_impedance(BENCH, PATCH, f, "ensemble",
-                                                                  mobility_options=opts))
+    np.testing.assert_array_equal(Z_e, tg.optimal_shunt_impedance(BENCH, PATCH, f, "ensemble", mobility_options=opts))
     # above MOF = 2 the ensemble mean is close to the infinite plate (Fig. 8), so are the targets
     Z_i = tg.optimal_shunt_impedance(BENCH, PATCH, f)
     assert np.median(np.abs(Z_e / Z_i - 1)) < 0.05

@@ -382,9 +382,16 @@ class FitProblem:
     _index: np.ndarray = field(default=None, repr=False)
 
     @classmethod
-    def create(cls, f, Z_target, model: OnePortModel, fixed: Mapping[str, float] | None = None,
-               weights=None, penalty: Callable[[dict], np.ndarray] | None = None,
-               residual: str = "abs") -> FitProblem:
+    def create(
+        cls,
+        f,
+        Z_target,
+        model: OnePortModel,
+        fixed: Mapping[str, float] | None = None,
+        weights=None,
+        penalty: Callable[[dict], np.ndarray] | None = None,
+        residual: str = "abs",
+    ) -> FitProblem:
         """Validate the inputs and build the problem.
 
         Parameters
@@ -425,8 +432,7 @@ class FitProblem:
         try:
             zt = np.asarray(Z_target, dtype=complex)
         except (TypeError, ValueError) as exc:
-            raise TypeError(f"Z_target must be an array of complex impedances (ohm); got {Z_target!r}") \
-                from exc
+            raise TypeError(f"Z_target must be an array of complex impedances (ohm); got {Z_target!r}") from exc
         if zt.shape != f.shape:
             raise ValueError(f"Z_target must have the shape of f {f.shape}; got shape {zt.shape}")
         if not np.all(np.isfinite(zt)):
@@ -434,8 +440,7 @@ class FitProblem:
             raise ValueError(f"Z_target must be finite (ohm); got {zt[i]!r} at f={f[i]!r} Hz (index {i})")
         if np.any(zt == 0):
             i = int(np.flatnonzero(zt == 0)[0])
-            raise ValueError(f"Z_target must be non-zero for relative residuals; got 0 at f={f[i]!r} Hz "
-                             f"(index {i})")
+            raise ValueError(f"Z_target must be non-zero for relative residuals; got 0 at f={f[i]!r} Hz (index {i})")
         fixed = dict(fixed or {})
         for k, val in fixed.items():
             if k not in model.names:
@@ -445,20 +450,25 @@ class FitProblem:
         if not fitted:
             raise ValueError("every parameter is fixed: nothing to fit")
         if f.size < len(fitted):
-            raise ValueError(f"f must have at least as many frequencies as fitted parameters ({len(fitted)}: "
-                             f"{', '.join(fitted)}); got {f.size}")
+            raise ValueError(
+                f"f must have at least as many frequencies as fitted parameters ({len(fitted)}: "
+                f"{', '.join(fitted)}); got {f.size}"
+            )
         wts = None
         if residual == "abs":
             inv_scale = 1.0 / np.abs(zt)
         elif residual == "match":
             if np.any(zt.real <= 0):
                 i = int(np.flatnonzero(zt.real <= 0)[0])
-                raise ValueError(f"residual='match' needs Re(Z_target) > 0 (a conjugate-matching target); "
-                                 f"got {zt[i]!r} ohm at f={f[i]!r} Hz")
+                raise ValueError(
+                    f"residual='match' needs Re(Z_target) > 0 (a conjugate-matching target); "
+                    f"got {zt[i]!r} ohm at f={f[i]!r} Hz"
+                )
             inv_scale = 0.5 / zt.real
         else:
-            raise ValueError(f"residual must be 'abs' ((Z - Z_t)/|Z_t|) or 'match' ((Z - Z_t)/(2 Re Z_t)); "
-                             f"got {residual!r}")
+            raise ValueError(
+                f"residual must be 'abs' ((Z - Z_t)/|Z_t|) or 'match' ((Z - Z_t)/(2 Re Z_t)); got {residual!r}"
+            )
         if weights is not None:
             wts = np.asarray(weights, dtype=float)
             if wts.shape != f.shape:
@@ -470,8 +480,19 @@ class FitProblem:
         if penalty is not None and not callable(penalty):
             raise TypeError(f"penalty must be callable or None; got {penalty!r}")
         index = np.array([model.names.index(n) for n in fitted])
-        return cls(model, v.readonly(f), v.readonly(zt), MappingProxyType(fixed), fitted, wts, penalty,
-                   residual, v.readonly(2j * np.pi * f), v.readonly(inv_scale), index)
+        return cls(
+            model,
+            v.readonly(f),
+            v.readonly(zt),
+            MappingProxyType(fixed),
+            fitted,
+            wts,
+            penalty,
+            residual,
+            v.readonly(2j * np.pi * f),
+            v.readonly(inv_scale),
+            index,
+        )
 
     # --- parameter vectors -----------------------------------------------------------------------
     def full(self, theta, sign) -> np.ndarray:
@@ -579,8 +600,9 @@ class FitProblem:
             dz = dz * p[self._index][:, None] * self._inv_scale  # dp/dtheta = p
         J = np.concatenate([dz.real, dz.imag], axis=1).T
         if self.penalty is not None:
-            J = np.vstack([J, _fd_jac(lambda t: np.atleast_1d(
-                np.asarray(self.penalty(self.values(t, sign)), float)), theta)])
+            J = np.vstack(
+                [J, _fd_jac(lambda t: np.atleast_1d(np.asarray(self.penalty(self.values(t, sign)), float)), theta)]
+            )
         return np.where(np.isfinite(J), J, 0.0)
 
 
@@ -734,15 +756,21 @@ class FitResult:
         str
             Several lines of text.
         """
-        lines = [f"fit over {self.band[0]:.6g}-{self.band[1]:.6g} Hz ({self.f.size} frequencies, "
-                 f"{self.n_starts} starts, success={self.success})"]
+        lines = [
+            f"fit over {self.band[0]:.6g}-{self.band[1]:.6g} Hz ({self.f.size} frequencies, "
+            f"{self.n_starts} starts, success={self.success})"
+        ]
         lines += [f"  {k:>4} = {val: .6g}" for k, val in self._values]
-        lines.append(f"  RMS relative error {self.rms_relative_error:.4g}, "
-                     f"max {self.max_relative_error:.4g}; mean matching efficiency "
-                     f"{self.mean_match_efficiency:.4g} (residual={self.residual!r})")
+        lines.append(
+            f"  RMS relative error {self.rms_relative_error:.4g}, "
+            f"max {self.max_relative_error:.4g}; mean matching efficiency "
+            f"{self.mean_match_efficiency:.4g} (residual={self.residual!r})"
+        )
         if self.undetermined:
-            lines.append(f"  not determined by the target: {', '.join(self.undetermined)}"
-                         + (f" (tidied: {', '.join(self.tidied)})" if self.tidied else ""))
+            lines.append(
+                f"  not determined by the target: {', '.join(self.undetermined)}"
+                + (f" (tidied: {', '.join(self.tidied)})" if self.tidied else "")
+            )
         return "\n".join(lines)
 
 
@@ -865,8 +893,9 @@ def fit_oneport(
     sign_of = _parse_signs(signs, model, fitted)
     for k, sv in sign_of.items():
         if k in problem.fixed and sv and math.copysign(1, problem.fixed[k]) != sv:
-            raise ValueError(f"{k} is fixed at {problem.fixed[k]!r} {model.units.get(k, '')} but signs asks "
-                             f"for sign {sv:+d}")
+            raise ValueError(
+                f"{k} is fixed at {problem.fixed[k]!r} {model.units.get(k, '')} but signs asks for sign {sv:+d}"
+            )
     n_random = int(v.nonnegative("n_random", n_random))
     max_starts = int(v.positive("max_starts", max_starts))
     tol = v.positive("tol", tol)
@@ -913,13 +942,36 @@ def fit_oneport(
 
     def run(theta0, sg, label):
         theta0 = np.clip(theta0, lo + 1e-12, hi - 1e-12)
-        sol = least_squares(problem.residuals, theta0, jac=jac, args=(sg,), bounds=(lo, hi), method="trf",
-                            ftol=tol, xtol=tol, gtol=tol, max_nfev=max_nfev, x_scale=1.0)
+        sol = least_squares(
+            problem.residuals,
+            theta0,
+            jac=jac,
+            args=(sg,),
+            bounds=(lo, hi),
+            method="trf",
+            ftol=tol,
+            xtol=tol,
+            gtol=tol,
+            max_nfev=max_nfev,
+            x_scale=1.0,
+        )
         vals = problem.values(sol.x, sg)
         ok = bool(sol.status > 0 and np.all(np.isfinite(sol.x)) and np.isfinite(sol.cost))
-        outcomes.append((float(sol.cost), StartOutcome(
-            MappingProxyType(problem.values(theta0, sg)), MappingProxyType(vals), float(sol.cost), ok,
-            int(sol.nfev), label), sol, sg))
+        outcomes.append(
+            (
+                float(sol.cost),
+                StartOutcome(
+                    MappingProxyType(problem.values(theta0, sg)),
+                    MappingProxyType(vals),
+                    float(sol.cost),
+                    ok,
+                    int(sol.nfev),
+                    label,
+                ),
+                sol,
+                sg,
+            )
+        )
 
     for theta0, sg, label in queue:
         run(theta0, sg, label)
@@ -997,6 +1049,7 @@ def _refit(problem, theta, sign, k, tk, lo, hi, tol, max_nfev):
         return problem.residuals(th, sign)
 
     if problem.model.jacobian_s is not None:
+
         def jac(t):
             th = theta.copy()
             th[free] = t
@@ -1004,8 +1057,9 @@ def _refit(problem, theta, sign, k, tk, lo, hi, tol, max_nfev):
     else:
         jac = "2-point"
     x0 = np.clip(theta[free], lo[free] + 1e-12, hi[free] - 1e-12)
-    sol = least_squares(res, x0, jac=jac, bounds=(lo[free], hi[free]), method="trf", ftol=tol, xtol=tol,
-                        gtol=tol, max_nfev=max_nfev)
+    sol = least_squares(
+        res, x0, jac=jac, bounds=(lo[free], hi[free]), method="trf", ftol=tol, xtol=tol, gtol=tol, max_nfev=max_nfev
+    )
     theta[free] = sol.x
     return theta, float(sol.cost)
 
@@ -1138,12 +1192,24 @@ def fit_eq38(
     if isinstance(signs, str) and signs == "paper":
         signs = PAPER_SIGNS
     if negative_cn and Cn >= 0:
-        raise ValueError(f"Cn must be < 0 F (a negative capacitance cancelling the patch's Cp; pass "
-                         f"negative_cn=False to allow a positive one); got Cn={Cn!r} F")
+        raise ValueError(
+            f"Cn must be < 0 F (a negative capacitance cancelling the patch's Cp; pass "
+            f"negative_cn=False to allow a positive one); got Cn={Cn!r} F"
+        )
     if starts is None:
         f_arr = v.frequency(f)
         zt = np.asarray(Z_target, dtype=complex) if np.shape(Z_target) == np.shape(f_arr) else None
         if zt is not None and np.all(np.isfinite(zt)) and np.all(zt != 0) and f_arr.ndim == 1:
             starts = eq38_initial_guesses(f_arr, zt, {"Cn": Cn}, include_paper_start)
-    return fit_oneport(f, Z_target, EQ38, fixed={"Cn": Cn}, signs=signs, starts=starts,
-                       n_random=n_random, seed=seed, tidy=tidy, **kwargs)
+    return fit_oneport(
+        f,
+        Z_target,
+        EQ38,
+        fixed={"Cn": Cn},
+        signs=signs,
+        starts=starts,
+        n_random=n_random,
+        seed=seed,
+        tidy=tidy,
+        **kwargs,
+    )

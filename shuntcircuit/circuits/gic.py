@@ -34,10 +34,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import _validation as v
-from .._poly import padd, pmul_all
-from .nic import _gain_params, opamp_gain_s, opamp_symbol_values
-from .oneport import OnePort, check_name
+from shuntcircuit import _validation as v
+from shuntcircuit._poly import padd, pmul_all
+from shuntcircuit.circuits.nic import _gain_params, opamp_gain_s, opamp_symbol_values
+from shuntcircuit.circuits.oneport import OnePort, check_name
 
 
 @functools.lru_cache(maxsize=1)
@@ -167,8 +167,9 @@ class GIC(OnePort):
         import lcapy
 
         g = self.name
-        z = gic_impedance_symbolic(f"L_{g}", f"R_{g}", A0=None if self.A0 is None else f"A0_{g}",
-                                   GBW=None if self.GBW is None else f"GBW_{g}")
+        z = gic_impedance_symbolic(
+            f"L_{g}", f"R_{g}", A0=None if self.A0 is None else f"A0_{g}", GBW=None if self.GBW is None else f"GBW_{g}"
+        )
         return lcapy.Z(lcapy.expr(z))
 
     def __repr__(self):
@@ -210,7 +211,7 @@ def gic_impedance_symbolic(L="L", R="R", A0=None, GBW=None):
     import lcapy
     import sympy
 
-    from .nic import _to_sympy
+    from shuntcircuit.circuits.nic import _to_sympy
 
     if GBW is not None and A0 is None:
         raise ValueError(f"GBW needs A0; got GBW={GBW!r} with A0=None")
@@ -218,8 +219,9 @@ def gic_impedance_symbolic(L="L", R="R", A0=None, GBW=None):
     ls, rs = _to_sympy(L, "L"), _to_sympy(R, "R")
     z, S = gic_generic()
     a = sympy.Symbol("A_gic_internal")
-    zs = z.xreplace({S["Z1"]: rs, S["Z2"]: rs, S["Z3"]: rs, S["Z5"]: rs, S["Z4"]: rs**2 / (s * ls),
-                     S["A1"]: a, S["A2"]: a})
+    zs = z.xreplace(
+        {S["Z1"]: rs, S["Z2"]: rs, S["Z3"]: rs, S["Z5"]: rs, S["Z4"]: rs**2 / (s * ls), S["A1"]: a, S["A2"]: a}
+    )
     if A0 is None:
         return sympy.limit(sympy.cancel(zs), a, sympy.oo)
     a0 = _to_sympy(A0, "A0")

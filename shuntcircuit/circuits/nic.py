@@ -39,8 +39,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import _validation as v
-from .oneport import OnePort, check_name
+from shuntcircuit import _validation as v
+from shuntcircuit.circuits.oneport import OnePort, check_name
 
 #: NIC port orientations: "scs" = port at the op-amp + input (short-circuit stable, Fig. 12),
 #: "ocs" = port at the - input (open-circuit stable)
@@ -68,9 +68,11 @@ def check_orientation(orientation, what: str = "orientation") -> str:
         ``orientation`` is not one of :data:`ORIENTATIONS` (the message names the valid ones).
     """
     if not isinstance(orientation, str) or orientation not in ORIENTATIONS:
-        raise ValueError(f"{what} must be one of {', '.join(map(repr, ORIENTATIONS))} ('scs': port at the "
-                         f"op-amp + input, short-circuit stable; 'ocs': port at the - input, open-circuit "
-                         f"stable); got {orientation!r}")
+        raise ValueError(
+            f"{what} must be one of {', '.join(map(repr, ORIENTATIONS))} ('scs': port at the "
+            f"op-amp + input, short-circuit stable; 'ocs': port at the - input, open-circuit "
+            f"stable); got {orientation!r}"
+        )
     return orientation
 
 
@@ -79,8 +81,9 @@ def _gain_params(A0, GBW):
         A0 = v.positive("A0", A0)
     if GBW is not None:
         if A0 is None:
-            raise ValueError(f"GBW needs A0: the single-pole model is A0 / (1 + s A0 / (2 pi GBW)); "
-                             f"got GBW={GBW!r} with A0=None")
+            raise ValueError(
+                f"GBW needs A0: the single-pole model is A0 / (1 + s A0 / (2 pi GBW)); got GBW={GBW!r} with A0=None"
+            )
         GBW = v.positive("GBW", GBW, "Hz")
     return A0, GBW
 
@@ -220,16 +223,14 @@ def nic_impedance(Zn, R1, R2, A0=None, GBW=None, f=None, orientation="scs") -> n
         try:
             zn = np.asarray(Zn, dtype=complex)
         except (TypeError, ValueError) as exc:
-            raise TypeError(f"Zn must be a OnePort or an array of complex impedances (ohm); "
-                            f"got {Zn!r}") from exc
+            raise TypeError(f"Zn must be a OnePort or an array of complex impedances (ohm); got {Zn!r}") from exc
         if zn.size == 0:
             raise ValueError("Zn must contain at least one impedance value (ohm); got an empty array")
         if not np.all(np.isfinite(zn)):
             bad = zn[~np.isfinite(zn)].flat[0]
             raise ValueError(f"Zn must be finite (ohm); got a non-finite value {bad!r}")
         if GBW is not None and f is None:
-            raise ValueError("f (Hz) is required when GBW is given: the single-pole gain depends on "
-                             "frequency")
+            raise ValueError("f (Hz) is required when GBW is given: the single-pole gain depends on frequency")
     s = None if f is None else 2j * np.pi * f
     return np.asarray(nic_impedance_s(zn, R1, R2, s=s, A0=A0, GBW=GBW, orientation=orientation), dtype=complex)
 
@@ -421,8 +422,9 @@ class NIC(OnePort):
 
     def impedance_s(self, s):
         """Input impedance (ohm) at complex ``s`` (rad/s); see :meth:`OnePort.impedance_s`."""
-        return nic_impedance_s(self.Zn.impedance_s(s), self.R1, self.R2, s=s, A0=self.A0, GBW=self.GBW,
-                               orientation=self.orientation)
+        return nic_impedance_s(
+            self.Zn.impedance_s(s), self.R1, self.R2, s=s, A0=self.A0, GBW=self.GBW, orientation=self.orientation
+        )
 
     def _poly(self):
         nz, dz = self.Zn._poly()
@@ -459,17 +461,19 @@ class NIC(OnePort):
         return opamp_symbol_values(self, {f"R1_{self.name}": self.R1, f"R2_{self.name}": self.R2})
 
     def _named(self, counters, taken):
-        return NIC(self.Zn._named(counters, taken), self.R1, self.R2, self.name, self.A0, self.GBW,
-                   self.orientation)
+        return NIC(self.Zn._named(counters, taken), self.R1, self.R2, self.name, self.A0, self.GBW, self.orientation)
 
     def _lcapy(self):
         import lcapy
 
         u = self.name
         z = nic_impedance_symbolic(
-            self.Zn._lcapy().Z.sympy, f"R1_{u}", f"R2_{u}",
+            self.Zn._lcapy().Z.sympy,
+            f"R1_{u}",
+            f"R2_{u}",
             A0=None if self.A0 is None else f"A0_{u}",
-            GBW=None if self.GBW is None else f"GBW_{u}", orientation=self.orientation,
+            GBW=None if self.GBW is None else f"GBW_{u}",
+            orientation=self.orientation,
         )
         return lcapy.Z(lcapy.expr(z))
 
@@ -480,5 +484,13 @@ class NIC(OnePort):
         return f"NIC({self.Zn!r}, R1={self.R1!r}, R2={self.R2!r}, name={self.name!r}{extra})"
 
 
-__all__ = ["NIC", "nic_impedance", "nic_impedance_s", "nic_impedance_symbolic", "nic_generic", "opamp_gain_s",
-           "ORIENTATIONS", "check_orientation"]
+__all__ = [
+    "NIC",
+    "nic_impedance",
+    "nic_impedance_s",
+    "nic_impedance_symbolic",
+    "nic_generic",
+    "opamp_gain_s",
+    "ORIENTATIONS",
+    "check_orientation",
+]

@@ -19,8 +19,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import _validation as v
-from .._poly import padd, pmul, trim
+from shuntcircuit import _validation as v
+from shuntcircuit._poly import padd, pmul, trim
 
 NAME_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,31}$")
 
@@ -48,15 +48,18 @@ def check_name(name: str, what: str = "name") -> str:
         ``name`` is not a string or does not match the pattern.
     """
     if not isinstance(name, str) or not NAME_RE.match(name):
-        raise ValueError(f"{what} must match {NAME_RE.pattern} (letters, digits, '_'; starts with a letter); "
-                         f"got {name!r}")
+        raise ValueError(
+            f"{what} must match {NAME_RE.pattern} (letters, digits, '_'; starts with a letter); got {name!r}"
+        )
     return name
 
 
 def _operand(op: str, other, side: str = "right"):
     if not isinstance(other, OnePort):
-        raise TypeError(f"{side} operand of {op!r} must be a OnePort (R, L, C, or a combination); "
-                        f"got {other!r} ({type(other).__name__})")
+        raise TypeError(
+            f"{side} operand of {op!r} must be a OnePort (R, L, C, or a combination); "
+            f"got {other!r} ({type(other).__name__})"
+        )
     return other
 
 
@@ -88,8 +91,10 @@ def normalise_rational(num, den, reduce: bool = True) -> tuple[np.ndarray, np.nd
     num = trim(num)
     den = trim(den)
     if not np.any(den):
-        raise ValueError("the denominator is identically zero: the one-port is an open circuit at every "
-                         "frequency (e.g. C | C' with C' = -C)")
+        raise ValueError(
+            "the denominator is identically zero: the one-port is an open circuit at every "
+            "frequency (e.g. C | C' with C' = -C)"
+        )
     if not np.any(num):
         return np.zeros(1), np.ones(1)
     if reduce:
@@ -527,12 +532,10 @@ class _Composite(OnePort):
         if isinstance(self.parts, list):  # accept a list (hashability needs a tuple)
             object.__setattr__(self, "parts", tuple(self.parts))
         if not isinstance(self.parts, tuple) or len(self.parts) < 2:
-            raise ValueError(f"{type(self).__name__} needs a tuple of two or more OnePort parts; "
-                             f"got {self.parts!r}")
+            raise ValueError(f"{type(self).__name__} needs a tuple of two or more OnePort parts; got {self.parts!r}")
         for i, p in enumerate(self.parts):
             if not isinstance(p, OnePort):
-                raise TypeError(f"{type(self).__name__} part {i} must be a OnePort; "
-                                f"got {p!r} ({type(p).__name__})")
+                raise TypeError(f"{type(self).__name__} part {i} must be a OnePort; got {p!r} ({type(p).__name__})")
 
     def elements(self):
         return [e for p in self.parts for e in p.elements()]

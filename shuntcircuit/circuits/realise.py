@@ -39,10 +39,10 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from .. import _validation as v
-from .._poly import trim
-from .nic import NIC, ORIENTATIONS, _gain_params, check_orientation
-from .oneport import Element, OnePort, Parallel, Series
+from shuntcircuit import _validation as v
+from shuntcircuit._poly import trim
+from shuntcircuit.circuits.nic import NIC, ORIENTATIONS, _gain_params, check_orientation
+from shuntcircuit.circuits.oneport import Element, OnePort, Parallel, Series
 
 ORIENTATION_MODES = ("auto", *ORIENTATIONS)
 
@@ -146,8 +146,15 @@ def _magnitude(node: OnePort, k: float) -> OnePort:
     raise TypeError(f"cannot take the magnitude of {type(node).__name__}")
 
 
-def realise(oneport: OnePort, R1: float = 10e3, R2: float = 10e3, A0: float | None = None,
-            GBW: float | None = None, prefix: str = "U", orientation="auto") -> OnePort:
+def realise(
+    oneport: OnePort,
+    R1: float = 10e3,
+    R2: float = 10e3,
+    A0: float | None = None,
+    GBW: float | None = None,
+    prefix: str = "U",
+    orientation="auto",
+) -> OnePort:
     """Turn a one-port with negative elements into positive R/L/C elements plus NIC nodes.
 
     Parameters
@@ -196,13 +203,14 @@ def realise(oneport: OnePort, R1: float = 10e3, R2: float = 10e3, A0: float | No
     elif isinstance(orientation, str) and orientation in ORIENTATION_MODES:
         chosen, mode = {}, orientation
     else:
-        raise ValueError(f"orientation must be one of {', '.join(map(repr, ORIENTATION_MODES))} or a mapping "
-                         f"{{NIC name: 'scs'|'ocs'}}; got {orientation!r}")
+        raise ValueError(
+            f"orientation must be one of {', '.join(map(repr, ORIENTATION_MODES))} or a mapping "
+            f"{{NIC name: 'scs'|'ocs'}}; got {orientation!r}"
+        )
     tree = oneport.named()
     for n in tree.nics():
         if n.Zn.has_negative:
-            raise ValueError(f"NIC {n.name!r} already in the tree has negative elements in Zn; "
-                             "realise them first")
+            raise ValueError(f"NIC {n.name!r} already in the tree has negative elements in Zn; realise them first")
     taken = {n.name for n in tree.actives()}
     k = R2 / R1
     count = [0]
@@ -249,21 +257,30 @@ def realise(oneport: OnePort, R1: float = 10e3, R2: float = 10e3, A0: float | No
             return new_nic(node, zext)
         # mixed Series/Parallel: recurse into mixed children first (inner NICs get the lower numbers)
         pos = [p for p in node.parts if _kind(p) == "pos"]
-        mixed = [walk(p, ext_of(node, zext, [q for j, q in enumerate(node.parts) if j != i]))
-                 for i, p in enumerate(node.parts) if _kind(p) == "mixed"]
+        mixed = [
+            walk(p, ext_of(node, zext, [q for j, q in enumerate(node.parts) if j != i]))
+            for i, p in enumerate(node.parts)
+            if _kind(p) == "mixed"
+        ]
         neg = [p for p in node.parts if _kind(p) == "neg"]
         group = []
         if neg:
-            group = [new_nic(neg[0] if len(neg) == 1 else type(node)(tuple(neg)),
-                             ext_of(node, zext, [q for q in node.parts if _kind(q) != "neg"]))]
+            group = [
+                new_nic(
+                    neg[0] if len(neg) == 1 else type(node)(tuple(neg)),
+                    ext_of(node, zext, [q for q in node.parts if _kind(q) != "neg"]),
+                )
+            ]
         parts = pos + mixed + group
         return parts[0] if len(parts) == 1 else type(node)(tuple(parts))
 
     out = walk(tree, _SHORT)
     unknown = sorted(set(chosen) - {n.name for n in out.nics()})
     if unknown:
-        raise ValueError(f"orientation names NIC(s) {unknown} that the realisation does not create; it creates "
-                         f"{[n.name for n in out.nics()]}")
+        raise ValueError(
+            f"orientation names NIC(s) {unknown} that the realisation does not create; it creates "
+            f"{[n.name for n in out.nics()]}"
+        )
     return out
 
 

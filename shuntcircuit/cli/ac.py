@@ -10,7 +10,7 @@ def add_parser(subparsers) -> None:
         "ac",
         help="AC impedance Z(f) of a two-terminal subcircuit with ngspice (CSV: f_Hz, re_ohm, im_ohm)",
         description="Run an ngspice AC sweep of a two-terminal subcircuit (1 A AC current into terminal a, "
-                    "b grounded) and print Z(f) = V/I as CSV. Values in SI or SPICE notation.",
+        "b grounded) and print Z(f) = V/I as CSV. Values in SI or SPICE notation.",
     )
     p.add_argument("netlist", help="netlist file defining .subckt NAME a b (e.g. from 'shuntcircuit netlist')")
     p.add_argument("--subckt", help="subcircuit name (default: the only SHUNT_* subcircuit in the file)")
@@ -28,9 +28,9 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
+    from shuntcircuit._io import write_text_atomic
     from shuntcircuit.spice.reader import parse_value, read_netlist_checked
     from shuntcircuit.spice.runner import ac_impedance
-    from shuntcircuit.spice.writer import write_text_atomic
 
     fmin, fmax = parse_value(args.fmin, "fmin"), parse_value(args.fmax, "fmax")
     if not 0 < fmin < fmax:
@@ -42,8 +42,9 @@ def run(args: argparse.Namespace) -> int:
         subs = read_netlist_checked(args.netlist)
         cands = [name for name, pins in subs.items() if name.startswith("shunt_") and len(pins) == 2]
         if len(cands) != 1:
-            raise ValueError(f"{args.netlist}: cannot guess the subcircuit (candidates: {cands or 'none'}); "
-                             f"pass --subckt NAME")
+            raise ValueError(
+                f"{args.netlist}: cannot guess the subcircuit (candidates: {cands or 'none'}); pass --subckt NAME"
+            )
         subckt = cands[0].upper()
     f = np.geomspace(fmin, fmax, args.points) if args.spacing == "log" else np.linspace(fmin, fmax, args.points)
     z = ac_impedance(args.netlist, subckt, f, runner=args.runner)

@@ -10,13 +10,15 @@ def add_parser(sub) -> None:
         "design",
         help="design, fit, netlist and verify the shunts of every patch (default: the built-in benchmark)",
         description="Plate and MOF band -> line-moment mobility -> Eq. (22) targets -> Eq. (38) fits -> stability "
-                    "verdicts (and stable alternatives) -> netlists -> ngspice AC check -> summary and figures.",
+        "verdicts (and stable alternatives) -> netlists -> ngspice AC check -> summary and figures.",
     )
     p.add_argument("config", nargs="?", help="design TOML (default: the built-in benchmark, examples/benchmark.toml)")
-    p.add_argument("--out", default="build/design", help="directory for summary.txt/json and figures "
-                                                          "(default: build/design)")
-    p.add_argument("--netlists", default="netlists",
-                   help="netlists are written to NETLISTS/<design name>/ (default: netlists)")
+    p.add_argument(
+        "--out", default="build/design", help="directory for summary.txt/json and figures (default: build/design)"
+    )
+    p.add_argument(
+        "--netlists", default="netlists", help="netlists are written to NETLISTS/<design name>/ (default: netlists)"
+    )
     p.add_argument("--no-spice", action="store_true", help="skip the ngspice AC verification")
     p.add_argument("--no-figures", action="store_true", help="do not draw the PNG figures")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
@@ -24,7 +26,7 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from ..config import benchmark_config, load_config
+    from shuntcircuit.config import benchmark_config, load_config
     from shuntcircuit.design.pipeline import run_design
     from shuntcircuit.design.report import summary_text, write_figures, write_summary
 

@@ -10,10 +10,10 @@ def add_parser(subparsers) -> None:
         "experiment",
         help="virtual experiment (Fig. 15): E0/Ec of randomised plates with shunted patches vs Eq. (6)",
         description="Monte Carlo over randomised simply supported plates (aspect ratio at constant area) "
-                    "with the config's patches under rain-on-the-roof excitation: ensemble E0/Ec with the "
-                    "ideal (non-causal) conjugate shunts and, with --netlists, the shunts the design job wrote "
-                    "(the recommended one realised with NICs on the config's op-amps, and the paper-method "
-                    "fit); compared with Eq. (6). Writes fig15_experiment.png and experiment.json to --out.",
+        "with the config's patches under rain-on-the-roof excitation: ensemble E0/Ec with the "
+        "ideal (non-causal) conjugate shunts and, with --netlists, the shunts the design job wrote "
+        "(the recommended one realised with NICs on the config's op-amps, and the paper-method "
+        "fit); compared with Eq. (6). Writes fig15_experiment.png and experiment.json to --out.",
     )
     p.add_argument("config", nargs="?", help="design TOML (default: the built-in benchmark)")
     p.add_argument("--n-members", type=int, default=20, help="ensemble size (default 20, as Fig. 15)")
@@ -21,9 +21,13 @@ def add_parser(subparsers) -> None:
     p.add_argument("--out", default="build/experiment", help="output directory (default build/experiment)")
     p.add_argument("--fmax", type=float, default=None, help="highest frequency, Hz (default: the config band)")
     p.add_argument("--df", type=float, default=2.0, help="frequency step, Hz (default 2)")
-    p.add_argument("--netlists", default=None, metavar="DIR",
-                   help="also run the shunts the design job wrote to DIR (`shuntcircuit design --netlists D` "
-                        "writes D/<design name>/): <patch>_passive.cir (recommended) and <patch>_fit_passive.cir")
+    p.add_argument(
+        "--netlists",
+        default=None,
+        metavar="DIR",
+        help="also run the shunts the design job wrote to DIR (`shuntcircuit design --netlists D` "
+        "writes D/<design name>/): <patch>_passive.cir (recommended) and <patch>_fit_passive.cir",
+    )
     p.set_defaults(func=run)
 
 
@@ -32,9 +36,9 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from .._io import write_json_atomic
-    from ..config import benchmark_config, load_config
-    from ..experiment import energy_ratio_experiment
+    from shuntcircuit._io import write_json_atomic
+    from shuntcircuit.config import benchmark_config, load_config
+    from shuntcircuit.experiment import energy_ratio_experiment
 
     if args.n_members < 1:
         raise ValueError(f"--n-members must be >= 1; got {args.n_members}")
@@ -45,23 +49,40 @@ def run(args: argparse.Namespace) -> int:
     patches = cfg.piezo_patches()
     fmax = float(args.fmax or cfg.band.f_max)
     f = np.arange(max(10.0, args.df), fmax + 0.5 * args.df, args.df)
-    print(f"{cfg.name}: {len(patches)} patches, MOF = 2 at {plate.frequency_at_mof(2.0):.1f} Hz, "
-          f"{args.n_members} members, {f.size} frequencies up to {fmax:g} Hz")
-    results = [energy_ratio_experiment(plate, patches, "optimal", f, n_members=args.n_members,
-                                       seed=args.seed, label="ideal conjugate (non-causal)")]
-    summary = {"config": cfg.source, "n_members": args.n_members, "seed": args.seed,
-               "f_mof2_hz": plate.frequency_at_mof(2.0), "eq6_db": results[0].band_average_db("eq6"),
-               "eq6_simply_supported_db": results[0].band_average_db("eq6_ss"), "runs": []}
+    print(
+        f"{cfg.name}: {len(patches)} patches, MOF = 2 at {plate.frequency_at_mof(2.0):.1f} Hz, "
+        f"{args.n_members} members, {f.size} frequencies up to {fmax:g} Hz"
+    )
+    results = [
+        energy_ratio_experiment(
+            plate, patches, "optimal", f, n_members=args.n_members, seed=args.seed, label="ideal conjugate (non-causal)"
+        )
+    ]
+    summary = {
+        "config": cfg.source,
+        "n_members": args.n_members,
+        "seed": args.seed,
+        "f_mof2_hz": plate.frequency_at_mof(2.0),
+        "eq6_db": results[0].band_average_db("eq6"),
+        "eq6_simply_supported_db": results[0].band_average_db("eq6_ss"),
+        "runs": [],
+    }
     if args.netlists is not None:
         results += _netlist_runs(cfg, patches, f, Path(args.netlists), args, summary)
     for r in results:
-        row = {"label": r.label, "band_average_db": r.band_average_db(),
-               "fraction_of_eq6": r.fraction_of_eq6(), "fraction_of_eq6_ss": r.fraction_of_eq6(reference="eq6_ss")}
+        row = {
+            "label": r.label,
+            "band_average_db": r.band_average_db(),
+            "fraction_of_eq6": r.fraction_of_eq6(),
+            "fraction_of_eq6_ss": r.fraction_of_eq6(reference="eq6_ss"),
+        }
         summary["runs"].append(row)
-        print(f"  {r.label}: band-averaged E0/Ec over MOF > 2 = {row['band_average_db']:.3f} dB "
-              f"({100 * row['fraction_of_eq6']:.1f} % of Eq. (6) {summary['eq6_db']:.3f} dB)")
+        print(
+            f"  {r.label}: band-averaged E0/Ec over MOF > 2 = {row['band_average_db']:.3f} dB "
+            f"({100 * row['fraction_of_eq6']:.1f} % of Eq. (6) {summary['eq6_db']:.3f} dB)"
+        )
 
-    from ..plots.experiment import plot_experiment, save_figure
+    from shuntcircuit.plots.experiment import plot_experiment, save_figure
 
     out = Path(args.out)
     png = save_figure(plot_experiment(results), out / "fig15_experiment.png")
@@ -73,10 +94,10 @@ def run(args: argparse.Namespace) -> int:
 def _netlist_runs(cfg, patches, f, folder, args, summary) -> list:
     """The experiment on the shunts the design job wrote: every patch's recommended design (realised with
     NICs on the config's op-amps, as built) and its paper-method fit, read back from the passive netlists."""
-    from ..circuits import realise
-    from ..experiment import energy_ratio_experiment
-    from ..spice.reader import read_oneport
-    from ..stability.assess import assess
+    from shuntcircuit.circuits import realise
+    from shuntcircuit.experiment import energy_ratio_experiment
+    from shuntcircuit.spice.reader import read_oneport
+    from shuntcircuit.stability.assess import assess
 
     names = [s.name for s in cfg.patches]
     runs = []
@@ -93,12 +114,15 @@ def _netlist_runs(cfg, patches, f, folder, args, summary) -> list:
         files[kind] = [str(p) for p in paths]
         if kind == "recommended":  # what is built: NICs on the config's op-amps
             shunts = [realise(sh, A0=cfg.opamp.A0, GBW=cfg.opamp.GBW) for sh in shunts]
-            label = (f"recommended netlists, as built (NICs, A0 {cfg.opamp.A0:g}, GBW {cfg.opamp.GBW:g} Hz)")
+            label = f"recommended netlists, as built (NICs, A0 {cfg.opamp.A0:g}, GBW {cfg.opamp.GBW:g} Hz)"
         else:
             Cp = [p.electromechanics(cfg.plate).capacitance_blocked for p in patches]
             stable = all(assess(sh, c).stable for sh, c in zip(shunts, Cp, strict=True))
             label = "paper-method fit netlists [" + ("stable" if stable else "UNSTABLE: AC only, no steady state") + "]"
-        runs.append(energy_ratio_experiment(cfg.plate, patches, shunts, f, n_members=args.n_members, seed=args.seed,
-                                            label=label))
+        runs.append(
+            energy_ratio_experiment(
+                cfg.plate, patches, shunts, f, n_members=args.n_members, seed=args.seed, label=label
+            )
+        )
     summary["netlists"] = files
     return runs

@@ -10,16 +10,19 @@ def add_parser(subparsers) -> None:
         "netlist",
         help="write ngspice netlists (.subckt SHUNT_<name> a b) of an Eq. (38) shunt or of the paper's Table 1",
         description="Write ngspice netlists of the paper's Eq. (38) shunt Cn | ((Ro | Lo1) + Co + Lo2). "
-                    "Values in SI or SPICE notation (e.g. 2.755k, -98.02n). Either --table1 DIR (the six "
-                    "circuits of Table 1, nic and passive forms) or all five values and --out. Write negative values "
-                    "with '=', e.g. --Co=-98.02n.",
+        "Values in SI or SPICE notation (e.g. 2.755k, -98.02n). Either --table1 DIR (the six "
+        "circuits of Table 1, nic and passive forms) or all five values and --out. Write negative values "
+        "with '=', e.g. --Co=-98.02n.",
     )
     p.add_argument("--table1", metavar="DIR", help="write P1..P6.cir (nic, ideal op-amps) and P<k>_passive.cir")
     for key, unit in (("Ro", "ohm"), ("Lo1", "H"), ("Co", "F"), ("Lo2", "H"), ("Cn", "F")):
         p.add_argument(f"--{key}", metavar="VALUE", help=f"{key} in {unit}")
     p.add_argument("--name", default="SHUNT1", help="subcircuit name suffix: .subckt SHUNT_<name> (default SHUNT1)")
-    p.add_argument("--out", metavar="PATH", help="output netlist file (with --form both: the nic file; the "
-                                                  "passive one gets a _passive suffix)")
+    p.add_argument(
+        "--out",
+        metavar="PATH",
+        help="output netlist file (with --form both: the nic file; the passive one gets a _passive suffix)",
+    )
     p.add_argument("--form", choices=("nic", "passive", "both"), default="nic")
     p.add_argument("--opamp", choices=("ideal", "single-pole"), default="ideal")
     p.add_argument("--A0", metavar="VALUE", help="single-pole op-amp DC gain")
@@ -34,10 +37,9 @@ def add_parser(subparsers) -> None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from shuntcircuit.circuits import eq38
     from shuntcircuit.spice.reader import parse_value
     from shuntcircuit.spice.writer import write_netlist, write_table1
-
-    from ..circuits import eq38
 
     keys = ("Ro", "Lo1", "Co", "Lo2", "Cn")
     given = {k: getattr(args, k) for k in keys if getattr(args, k) is not None}
@@ -49,8 +51,9 @@ def run(args: argparse.Namespace) -> int:
         return 0
     missing = [k for k in keys if k not in given]
     if missing:
-        raise ValueError(f"give --table1 DIR, or all of --Ro --Lo1 --Co --Lo2 --Cn; missing: "
-                         f"{', '.join('--' + k for k in missing)}")
+        raise ValueError(
+            f"give --table1 DIR, or all of --Ro --Lo1 --Co --Lo2 --Cn; missing: {', '.join('--' + k for k in missing)}"
+        )
     if not args.out:
         raise ValueError("--out PATH is required with element values")
     op = eq38(**{k: parse_value(given[k], k) for k in keys})

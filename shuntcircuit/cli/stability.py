@@ -17,8 +17,10 @@ EXIT = {"stable": 0, "unstable": 1, "marginal": 3, "unconfirmed": 3}
 
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser(
-        "stability", help="stability verdict of a shunt netlist on a blocked patch (exit 1 if unstable)",
-        description=__doc__.split("\n\n")[1] if __doc__ else None)
+        "stability",
+        help="stability verdict of a shunt netlist on a blocked patch (exit 1 if unstable)",
+        description=__doc__.split("\n\n")[1] if __doc__ else None,
+    )
     p.add_argument("netlist", help="SPICE netlist file holding the shunt subcircuit (.subckt NAME a b)")
     p.add_argument("--cp", required=True, help="patch capacitance, F (SI or SPICE notation, e.g. 90.86n)")
     p.add_argument("--subckt", default=None, help="subcircuit name (default: the only SHUNT_* one)")
@@ -63,8 +65,10 @@ def run(args) -> int:
             kind = f"{u.frequency:.6g} Hz" if u.frequency > 0 else "real pole"
             print(f"  unstable: {kind}, growth rate {u.growth_rate:.6g} 1/s (pole {u.pole:.6g})")
         if drift is not None:
-            print(f"  blocked loop stays stable for every Cp drift in ({drift[0]:+.4%}, {drift[1]:+.4%}) "
-                  "(argument principle)")
+            print(
+                f"  blocked loop stays stable for every Cp drift in ({drift[0]:+.4%}, {drift[1]:+.4%}) "
+                "(argument principle)"
+            )
     sys.stdout.flush()
     return EXIT[verdict.status]
 

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from shuntcircuit.config import DesignConfig
+from shuntcircuit.stability.nyquist import format_drift_range
 
 
 class BandBelowMOFWarning(UserWarning):
@@ -87,7 +88,9 @@ class DesignResult:
     rejected: tuple[str, ...] = ()  # stable-with-ideal-op-amps candidates that failed as built, and why
     modal_recommended: object | None = None  # designs.AsBuiltCheck: all patches on the modal plate, as built
     drifts: tuple = (0.0, -0.05, 0.05)  # the relative Cp drifts of coupled_recommended (config [stability] drift)
-    decay_recommended: object | None = None  # nyquist_multi.DecayMarginResult: as built, modal plate, nominal
+    decay_recommended: object | None = (
+        None  # stability.nyquist_matrix.DecayMarginResult: as built, modal plate, nominal
+    )
 
     @property
     def fit_mask(self) -> np.ndarray:
@@ -110,7 +113,8 @@ def fit_band_start(config: DesignConfig) -> float:
         warnings.warn(
             f"band.fit_from = {f0:g} Hz is below f(MOF=2) = {f_mof2:.1f} Hz: the plate is not yet "
             "non-deterministic there and the infinite-plate target is not its mean response",
-            BandBelowMOFWarning, stacklevel=2,
+            BandBelowMOFWarning,
+            stacklevel=2,
         )
     return f0
 
@@ -168,13 +172,25 @@ def compute_targets(config: DesignConfig) -> Targets:
     patches = tuple(config.piezo_patches())
     mob_opts = None
     if config.fit.target == "ensemble":
-        mob_opts = {"n": config.ensemble.n, "seed": config.ensemble.seed,
-                    "randomisation": config.ensemble.randomisation}
+        mob_opts = {
+            "n": config.ensemble.n,
+            "seed": config.ensemble.seed,
+            "randomisation": config.ensemble.randomisation,
+        }
     Cps = tuple(target.blocked_capacitance(plate, p) for p in patches)
-    Zt = tuple(target.optimal_shunt_impedance(plate, p, f, mobility=config.fit.target, mobility_options=mob_opts)
-               for p in patches)
-    return Targets(f, plate.frequency_at_mof(2.0), (fit_band_start(config), config.band.f_max),
-                   tuple(s.name for s in config.patches), patches, Cps, Zt)
+    Zt = tuple(
+        target.optimal_shunt_impedance(plate, p, f, mobility=config.fit.target, mobility_options=mob_opts)
+        for p in patches
+    )
+    return Targets(
+        f,
+        plate.frequency_at_mof(2.0),
+        (fit_band_start(config), config.band.f_max),
+        tuple(s.name for s in config.patches),
+        patches,
+        Cps,
+        Zt,
+    )
 
 
 def fit_targets(config: DesignConfig, targets: Targets, say=None) -> tuple:
@@ -209,10 +225,13 @@ def check_fits(config: DesignConfig, targets: Targets, fits, say=None):
     say = say or _quiet
     fitted = []
     for name, p, res, Cp, Zt in zip(targets.names, targets.patches, fits, targets.Cp, targets.Z_target, strict=True):
-        fitted.append(_choice("eq38 fit (paper method)", res.oneport, assess.assess(res.oneport, Cp), config,
-                              targets, p, Zt))
-        say(f"  stability {name}: blocked loop {fitted[-1].verdict.status} "
-            f"(max Re(s) {fitted[-1].verdict.margin:+.3g} 1/s)")
+        fitted.append(
+            _choice("eq38 fit (paper method)", res.oneport, assess.assess(res.oneport, Cp), config, targets, p, Zt)
+        )
+        say(
+            f"  stability {name}: blocked loop {fitted[-1].verdict.status} "
+            f"(max Re(s) {fitted[-1].verdict.margin:+.3g} 1/s)"
+        )
     coupled = assess.assess([r.oneport for r in fits], targets.Cp[0], plate=config.plate, patches=targets.patches)
     say(f"  stability, all fitted shunts on the coupled plate: {coupled.status} (max Re(s) {coupled.margin:+.3g} 1/s)")
     return tuple(fitted), coupled
@@ -235,8 +254,9 @@ class _ModalChecks:
 
         key = repr([repr(sh) for sh in shunts])
         if key not in self._memo:
-            self._memo[key] = modal_as_built_check(self.config.plate, self.patches, list(shunts), source=self.source,
-                                                   **_as_built_options(self.config))
+            self._memo[key] = modal_as_built_check(
+                self.config.plate, self.patches, list(shunts), source=self.source, **_as_built_options(self.config)
+            )
         return self._memo[key]
 
     def accept(self, shunt) -> bool:
@@ -244,15 +264,21 @@ class _ModalChecks:
         from shuntcircuit.design.search import MODAL_FCUT
 
         chk = self([shunt] * len(self.patches))
-        lo, hi = chk.drift_range
-        self.say(f"    Eq. (38) designed as built, all patches on the modal plate (modes to {MODAL_FCUT:g} Hz): "
-                 f"{'stable' if chk.stable else 'refused'} for Cp drift {lo:+.4f} .. {hi:+.4f}")
+        self.say(
+            f"    Eq. (38) designed as built, all patches on the modal plate (modes to {MODAL_FCUT:g} Hz): "
+            f"{'stable' if chk.stable else 'refused'} for Cp drift {format_drift_range(chk.drift_range)}"
+        )
         return chk.stable
 
 
 def _as_built_options(config: DesignConfig) -> dict:
-    return {"A0": config.opamp.A0, "GBW": config.opamp.GBW, "spread": config.stability.gbw_spread,
-            "drift": config.stability.drift, "margin": config.stability.drift_margin}
+    return {
+        "A0": config.opamp.A0,
+        "GBW": config.opamp.GBW,
+        "spread": config.stability.gbw_spread,
+        "drift": config.stability.drift,
+        "margin": config.stability.drift_margin,
+    }
 
 
 def search_designs(config: DesignConfig, targets: Targets, modal: _ModalChecks | None = None, say=None) -> tuple:
@@ -271,19 +297,30 @@ def search_designs(config: DesignConfig, targets: Targets, modal: _ModalChecks |
 
     say = say or _quiet
     modal = modal or _ModalChecks(config, targets.patches, say)
-    keys = [(p.geometry.a, p.geometry.b, p.thickness, p.material) if config.fit.target == "infinite" else i
-            for i, p in enumerate(targets.patches)]
+    keys = [
+        (p.geometry.a, p.geometry.b, p.thickness, p.material) if config.fit.target == "infinite" else i
+        for i, p in enumerate(targets.patches)
+    ]
     one = len(set(keys)) == 1
     shared: dict = {}
     reports = []
     for key, name, p in zip(keys, targets.names, targets.patches, strict=True):
         if key not in shared:
-            say(f"  searching stable designs for {name} (series/parallel NC + R, pole-constrained Eq. 38, "
-                "Eq. 38 designed as built) ...")
-            shared[key] = recommend_design(config.plate, p, targets.band, n_patches=len(targets.patches),
-                                           stability=config.stability, opamp=config.opamp, search=config.search,
-                                           accept=modal.accept if one else None,
-                                           modal_source=modal.source if one else None)
+            say(
+                f"  searching stable designs for {name} (series/parallel NC + R, pole-constrained Eq. 38, "
+                "Eq. 38 designed as built) ..."
+            )
+            shared[key] = recommend_design(
+                config.plate,
+                p,
+                targets.band,
+                n_patches=len(targets.patches),
+                stability=config.stability,
+                opamp=config.opamp,
+                search=config.search,
+                accept=modal.accept if one else None,
+                modal_source=modal.source if one else None,
+            )
         reports.append(shared[key])
     return tuple(reports)
 
@@ -298,10 +335,12 @@ def _rejected_as_built(config: DesignConfig, reports) -> list[str]:
         seen.append(r)
         for c in r.candidates:
             if c.stable and c.shunt is not None and not c.recommendable and c.as_built is not None:
-                lo, hi = c.as_built.drift_range
-                out.append(f"{c.name} ({c.fraction:.0%} of the Eq. (6) reduction): stable with ideal op-amps "
-                           f"but as built (single-pole op-amps, GBW x/ {config.stability.gbw_spread:g}) "
-                           f"stable only for Cp drift {lo:+.4f} .. {hi:+.4f}, not +/-{c.as_built.drift:.0%}")
+                out.append(
+                    f"{c.name} ({c.fraction:.0%} of the Eq. (6) reduction): stable with ideal op-amps "
+                    f"but as built (single-pole op-amps, GBW x/ {config.stability.gbw_spread:g}) "
+                    f"stable only for Cp drift {format_drift_range(c.as_built.drift_range)}, "
+                    f"not +/-{c.as_built.drift:.0%}"
+                )
     return out
 
 
@@ -341,32 +380,58 @@ def verify_designs(config: DesignConfig, targets: Targets, shunts, modal: _Modal
     modal = modal or _ModalChecks(config, targets.patches, say)
     drifts = (0.0, -config.stability.drift, config.stability.drift)
     trial = []
-    for (label, shunt, as_built), p, Cp, Zt in zip(shunts, targets.patches, targets.Cp, targets.Z_target,
-                                                   strict=True):
+    for (label, shunt, as_built), p, Cp, Zt in zip(shunts, targets.patches, targets.Cp, targets.Z_target, strict=True):
         built = realise(shunt, A0=config.opamp.A0, GBW=config.opamp.GBW)
-        trial.append(replace(_choice(label, shunt, assess.assess(shunt, Cp), config, targets, p, Zt),
-                             realised=built, realised_verdict=assess.assess(built, Cp), as_built=as_built))
+        trial.append(
+            replace(
+                _choice(label, shunt, assess.assess(shunt, Cp), config, targets, p, Zt),
+                realised=built,
+                realised_verdict=assess.assess(built, Cp),
+                as_built=as_built,
+            )
+        )
     # the modal state space with one residual mode per patch misrepresents the plate above its cut-off, where
     # NICs on real op-amps act (docs/stable_designs.md): all patches on it with ideal op-amps only; the loop
     # as built is judged by the argument principle (modal_check)
-    coupled = tuple(assess.assess([t.oneport for t in trial], targets.Cp[0], plate=config.plate,
-                                  patches=targets.patches, coupled_kwargs={"Cp": [c * (1 + d) for c in targets.Cp]})
-                    for d in drifts)
+    coupled = tuple(
+        assess.assess(
+            [t.oneport for t in trial],
+            targets.Cp[0],
+            plate=config.plate,
+            patches=targets.patches,
+            coupled_kwargs={"Cp": [c * (1 + d) for c in targets.Cp]},
+        )
+        for d in drifts
+    )
     modal_check = modal([t.oneport for t in trial])
     # decay-rate margin as built (nominal op-amps and Cp), all patches on the modal plate, below the plate's
     # own slowest modal decay, which bounds what any shunt can reach
     sigma = min(DEFAULT_MARGIN, PLATE_SHARE * modal.source.slowest_decay)
-    decay = (decay_margin_check(modal.source, [t.realised for t in trial], sigma, 1e9, n_points=2000)
-             if modal_check.stable else None)
-    ok = (all(v.stable for v in coupled) and all(t.stable and t.realised_verdict.stable for t in trial)
-          and modal_check.stable and decay is not None and decay.stable)
-    lo, hi = modal_check.drift_range
-    say(f"  all patches on the coupled plate (ideal op-amps), {trial[0].label} ({trial[0].fraction:.0%} of "
-        f"Eq. 6), Cp drift {', '.join(f'{d:+.0%}' for d in drifts)}: " + ", ".join(v.status for v in coupled)
-        + "; as built, blocked loop: " + ", ".join(t.realised_verdict.status for t in trial)
-        + f"; as built, all patches on the modal plate: drift range {lo:+.4f} .. {hi:+.4f}"
-        + ("" if decay is None else f", every mode decays faster than {decay.sigma:.3g} 1/s: "
-           f"{'yes' if decay.stable else 'NO'}"))
+    decay = (
+        decay_margin_check(modal.source, [t.realised for t in trial], sigma, 1e9, n_points=2000)
+        if modal_check.stable
+        else None
+    )
+    ok = (
+        all(v.stable for v in coupled)
+        and all(t.stable and t.realised_verdict.stable for t in trial)
+        and modal_check.stable
+        and decay is not None
+        and decay.stable
+    )
+    say(
+        f"  all patches on the coupled plate (ideal op-amps), {trial[0].label} ({trial[0].fraction:.0%} of "
+        f"Eq. 6), Cp drift {', '.join(f'{d:+.0%}' for d in drifts)}: "
+        + ", ".join(v.status for v in coupled)
+        + "; as built, blocked loop: "
+        + ", ".join(t.realised_verdict.status for t in trial)
+        + f"; as built, all patches on the modal plate: drift range {format_drift_range(modal_check.drift_range)}"
+        + (
+            ""
+            if decay is None
+            else f", every mode decays faster than {decay.sigma:.3g} 1/s: {'yes' if decay.stable else 'NO'}"
+        )
+    )
     return ok, tuple(trial), coupled, modal_check, decay
 
 
@@ -391,21 +456,29 @@ def recommend_shunts(config: DesignConfig, targets: Targets, say=None) -> Recomm
             break
         pick = [r[min(k, len(r) - 1)] for r in ranked]
         ok, trial, coupled, modal_check, decay = verify_designs(
-            config, targets, [(c.name, c.shunt, c.as_built) for c in pick], modal, say)
+            config, targets, [(c.name, c.shunt, c.as_built) for c in pick], modal, say
+        )
         if ok:
             found = Recommendation(tuple(trial), reports, coupled, modal_check, decay, drifts, tuple(rejected))
             break
         worst = max(coupled, key=lambda v: v.margin)
-        lo, hi = modal_check.drift_range
-        rejected.append(f"{pick[0].name} ({pick[0].fraction:.0%} of the Eq. (6) reduction): with all patches, "
-                        f"coupled plate (ideal op-amps) max Re(s) {worst.margin:+.4g} 1/s; modal plate as "
-                        f"built drift range {lo:+.4f} .. {hi:+.4f}; blocked loop as built: "
-                        + ", ".join(t.realised_verdict.status for t in trial))
+        rejected.append(
+            f"{pick[0].name} ({pick[0].fraction:.0%} of the Eq. (6) reduction): with all patches, "
+            f"coupled plate (ideal op-amps) max Re(s) {worst.margin:+.4g} 1/s; modal plate as "
+            f"built drift range {format_drift_range(modal_check.drift_range)}; blocked loop as built: "
+            + ", ".join(t.realised_verdict.status for t in trial)
+        )
     if found is None:
         found = Recommendation((None,) * len(reports), reports, drifts=drifts, rejected=tuple(rejected))
     for name, r in zip(targets.names, found.recommended, strict=True):
-        say(f"  recommended {name}: " + (f"{r.label}, {r.fraction:.0%} of the Eq. (6) reduction (dB)"
-                                          if r else "NONE (no design passed every stability check)"))
+        say(
+            f"  recommended {name}: "
+            + (
+                f"{r.label}, {r.fraction:.0%} of the Eq. (6) reduction (dB)"
+                if r
+                else "NONE (no design passed every stability check)"
+            )
+        )
     return found
 
 
@@ -433,9 +506,11 @@ def compare_with_ngspice(targets: Targets, netlists, say=None) -> tuple[list[dic
             Zt = targets.Z_target[i][m]
             vs_target[i][key] = float(np.sqrt(np.mean(np.abs(Zs[m] - Zt) ** 2 / np.abs(Zt) ** 2)))
         if agreement[i]:
-            say(f"  ngspice {name}: {len(agreement[i])} netlists, max |Z_spice - Z_model| / |Z_model| = "
+            say(
+                f"  ngspice {name}: {len(agreement[i])} netlists, max |Z_spice - Z_model| / |Z_model| = "
                 f"{max(agreement[i].values()):.1e}; RMS |Z_spice - Z_target| / |Z_target| over the band: "
-                + ", ".join(f"{k} {x:.1%}" for k, x in vs_target[i].items()))
+                + ", ".join(f"{k} {x:.1%}" for k, x in vs_target[i].items())
+            )
     return agreement, vs_target
 
 
@@ -443,9 +518,14 @@ def _quiet(_msg: str) -> None:
     return None
 
 
-def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, spice: bool = True,
-               recommend: bool = True,
-               progress: Callable[[str], None] | None = _progress_default) -> DesignResult:
+def run_design(
+    config: DesignConfig,
+    netlist_dir: str | Path | None = None,
+    *,
+    spice: bool = True,
+    recommend: bool = True,
+    progress: Callable[[str], None] | None = _progress_default,
+) -> DesignResult:
     """Run the whole design chain for ``config``: :func:`compute_targets`, :func:`fit_targets`,
     :func:`check_fits`, :func:`recommend_shunts`, the netlists, :func:`compare_with_ngspice`.
 
@@ -478,8 +558,10 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
 
     plate = config.plate
     targets = compute_targets(config)
-    say(f"[design {config.name}] plate {plate.Lx} x {plate.Ly} x {plate.h} m, f(MOF=2) = {targets.f_mof2:.1f} Hz; "
-        f"fit band {targets.band[0]:.1f}-{targets.band[1]:.0f} Hz; {len(targets.patches)} patches")
+    say(
+        f"[design {config.name}] plate {plate.Lx} x {plate.Ly} x {plate.h} m, f(MOF=2) = {targets.f_mof2:.1f} Hz; "
+        f"fit band {targets.band[0]:.1f}-{targets.band[1]:.0f} Hz; {len(targets.patches)} patches"
+    )
     say(f"  targets: Eq. (22) from the {config.fit.target}-plate Y_L; Cp = {targets.Cp[0] * 1e9:.2f} nF")
     lap("targets")
     fits = fit_targets(config, targets, say)
@@ -489,16 +571,19 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
     if recommend:
         rec = recommend_shunts(config, targets, say)
     else:
-        rec = Recommendation((None,) * len(fits), (None,) * len(fits),
-                             drifts=(0.0, -config.stability.drift, config.stability.drift))
+        rec = Recommendation(
+            (None,) * len(fits), (None,) * len(fits), drifts=(0.0, -config.stability.drift, config.stability.drift)
+        )
     lap("recommend")
     netlists: list[dict] = [{} for _ in fits]
     out_dir = None
     if netlist_dir is not None:
         out_dir = Path(netlist_dir) / config.name
         out_dir.mkdir(parents=True, exist_ok=True)
-        netlists = [_write_patch_netlists(out_dir, name, fc, rc, coupled_fitted, config, rec.modal)
-                    for name, fc, rc in zip(targets.names, fitted, rec.recommended, strict=True)]
+        netlists = [
+            _write_patch_netlists(out_dir, name, fc, rc, coupled_fitted, config, rec.modal)
+            for name, fc, rc in zip(targets.names, fitted, rec.recommended, strict=True)
+        ]
     lap("netlists")
     agreement, vs_target = ([{} for _ in fits], [{} for _ in fits])
     if netlist_dir is not None and spice:
@@ -507,12 +592,36 @@ def run_design(config: DesignConfig, netlist_dir: str | Path | None = None, *, s
     designs = tuple(
         PatchDesign(name, p, Cp, Zt, res, fc, rc, rep, {k: v[0] for k, v in nl.items()}, ag, vt)
         for name, p, Cp, Zt, res, fc, rc, rep, nl, ag, vt in zip(
-            targets.names, targets.patches, targets.Cp, targets.Z_target, fits, fitted, rec.recommended,
-            rec.reports, netlists, agreement, vs_target, strict=True)
+            targets.names,
+            targets.patches,
+            targets.Cp,
+            targets.Z_target,
+            fits,
+            fitted,
+            rec.recommended,
+            rec.reports,
+            netlists,
+            agreement,
+            vs_target,
+            strict=True,
+        )
     )
     timings["total"] = time.perf_counter() - t_all
-    return DesignResult(config, targets.f, targets.f_mof2, targets.band, designs, coupled_fitted, rec.coupled,
-                        timings, out_dir, rec.rejected, rec.modal, rec.drifts, rec.decay)
+    return DesignResult(
+        config,
+        targets.f,
+        targets.f_mof2,
+        targets.band,
+        designs,
+        coupled_fitted,
+        rec.coupled,
+        timings,
+        out_dir,
+        rec.rejected,
+        rec.modal,
+        rec.drifts,
+        rec.decay,
+    )
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -538,12 +647,21 @@ def _choice(label, oneport, verdict, config: DesignConfig, targets: Targets, pat
 def _drift_text(choice) -> str:
     if choice.as_built is None:
         return "(not checked)"
+    if choice.as_built.drift_range is None:
+        return "(none: not stable)"
     lo, hi = choice.as_built.drift_range
     return f"({lo:+.2%}, {hi:+.2%})"
 
 
-def _write_patch_netlists(out_dir: Path, name: str, fitted: ShuntChoice, rec: ShuntChoice | None,
-                          coupled_fitted, config: DesignConfig, modal=None) -> dict:
+def _write_patch_netlists(
+    out_dir: Path,
+    name: str,
+    fitted: ShuntChoice,
+    rec: ShuntChoice | None,
+    coupled_fitted,
+    config: DesignConfig,
+    modal=None,
+) -> dict:
     """Write the fitted design (labelled when unstable) and the recommended one.
 
     Returns key -> (path, subckt name, one-port)."""
@@ -553,26 +671,46 @@ def _write_patch_netlists(out_dir: Path, name: str, fitted: ShuntChoice, rec: Sh
     opamp = config.opamp.model
     gen = f"shuntcircuit design ({config.source})"
     ok = fitted.stable and coupled_fitted.stable
-    status = ("STABLE" if ok else f"NOT STABLE (blocked loop: {fitted.verdict.status}, coupled plate: "
-              f"{coupled_fitted.status}) - FOR STUDY ONLY, DO NOT BUILD")
+    status = (
+        "STABLE"
+        if ok
+        else f"NOT STABLE (blocked loop: {fitted.verdict.status}, coupled plate: "
+        f"{coupled_fitted.status}) - FOR STUDY ONLY, DO NOT BUILD"
+    )
     jobs = [("fit", fitted, f"{name}_fit", f"Eq. (38) least-squares fit (paper method). Stability: {status}")]
     d = 100 * config.stability.drift
     if rec is not None:
-        jobs.append(("recommended", rec, name,
-                     f"Recommended stable design: {rec.label}; all patches on the coupled plate, ideal op-amps: "
-                     f"stable at Cp -{d:g} %, 0, +{d:g} %; as built with NICs (ideal, and single-pole op-amps A0 "
-                     f"{config.opamp.A0:g}, GBW {config.opamp.GBW:g} Hz x/ {config.stability.gbw_spread:g}): "
-                     f"stable for every Cp drift in "
-                     f"{_drift_text(rec)} (argument principle, infinite plate)"
-                     + ("" if modal is None else
-                        f" and {'({:+.2%}, {:+.2%})'.format(*modal.drift_range)} with all patches on the modal plate")
-                     + f"; blocked-loop max Re(s) {rec.realised_verdict.margin:.4g} 1/s"))
+        jobs.append(
+            (
+                "recommended",
+                rec,
+                name,
+                f"Recommended stable design: {rec.label}; all patches on the coupled plate, ideal op-amps: "
+                f"stable at Cp -{d:g} %, 0, +{d:g} %; as built with NICs (ideal, and single-pole op-amps A0 "
+                f"{config.opamp.A0:g}, GBW {config.opamp.GBW:g} Hz x/ {config.stability.gbw_spread:g}): "
+                f"stable for every Cp drift in "
+                f"{_drift_text(rec)} (argument principle, infinite plate)"
+                + (
+                    ""
+                    if modal is None or modal.drift_range is None
+                    else f" and {'({:+.2%}, {:+.2%})'.format(*modal.drift_range)} with all patches on the modal plate"
+                )
+                + f"; blocked-loop max Re(s) {rec.realised_verdict.margin:.4g} 1/s",
+            )
+        )
     for key, choice, sub, note in jobs:
         for form in ("nic", "passive"):
             suffix = "" if form == "nic" else "_passive"
-            kw = {"A0": config.opamp.A0, "GBW": config.opamp.GBW} if (form == "nic" and opamp == "single-pole") \
-                else {}
-            path = write_netlist(choice.oneport, out_dir / f"{sub}{suffix}.cir", sub, form=form,
-                                 opamp=opamp if form == "nic" else "ideal", generator=gen, note=note, **kw)
+            kw = {"A0": config.opamp.A0, "GBW": config.opamp.GBW} if (form == "nic" and opamp == "single-pole") else {}
+            path = write_netlist(
+                choice.oneport,
+                out_dir / f"{sub}{suffix}.cir",
+                sub,
+                form=form,
+                opamp=opamp if form == "nic" else "ideal",
+                generator=gen,
+                note=note,
+                **kw,
+            )
             out[f"{key}_{form}"] = (path, f"SHUNT_{sub}", choice.oneport)
     return out

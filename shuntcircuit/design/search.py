@@ -27,6 +27,7 @@ from shuntcircuit.config import OpampOptions, SearchOptions, StabilityOptions
 from shuntcircuit.mechanics.mobility.infinite import line_moment_mobility_infinite
 from shuntcircuit.mechanics.plate import Plate, footprint
 from shuntcircuit.stability import coupled
+from shuntcircuit.stability.nyquist import format_drift_range
 from shuntcircuit.transducer.piezo import Electromechanics, patch_parameters
 from shuntcircuit.transducer.target import absorbed_power_efficiency
 
@@ -104,8 +105,9 @@ class HostModel:
         """The coupled plate + patch model with modes up to ``f_cut`` (Hz), built once per host."""
         key = float(f_cut)
         if key not in self._models:
-            self._models[key] = coupled.LoopModel(self.plate, [footprint(self.patch)], self.Cp, self.gamma,
-                                                  stiffness=self.K, f_cut=key)
+            self._models[key] = coupled.LoopModel(
+                self.plate, [footprint(self.patch)], self.Cp, self.gamma, stiffness=self.K, f_cut=key
+            )
         return self._models[key]
 
     @property
@@ -119,8 +121,18 @@ class HostModel:
         return 1.0 / np.conj(self.Ys)
 
 
-def host_model(plate: Plate, patch, f_band=None, *, n_patches: int = 6, n_points: int = 600,
-               model: str = "spring", Cp=None, gamma=None, stiffness=None) -> HostModel:
+def host_model(
+    plate: Plate,
+    patch,
+    f_band=None,
+    *,
+    n_patches: int = 6,
+    n_points: int = 600,
+    model: str = "spring",
+    Cp=None,
+    gamma=None,
+    stiffness=None,
+) -> HostModel:
     """Build the :class:`HostModel` of ``patch`` (a ``piezo.Patch``, or a footprint with ``Cp``/``gamma``)
     on ``plate`` over ``f_band = (f_lo, f_hi)`` Hz (default ``(f(MOF=2), 3000)``)."""
     if f_band is None:
@@ -141,8 +153,18 @@ def host_model(plate: Plate, patch, f_band=None, *, n_patches: int = 6, n_points
     # bonded low-frequency capacitance on the static host compliance G = A_p / D
     C_LF = Electromechanics(Cp_a[0], g_a[0], K_a[0]).static_capacitance(footprint(patch).area / plate.D)
     x = n_patches / (2.0 * math.pi * plate.modal_overlap(f))
-    return HostModel(plate=plate, patch=patch, f=f, Ys=Ys, x=x, Cp=float(Cp_a[0]), gamma=float(g_a[0]),
-                     K=float(K_a[0]), C_LF=C_LF, n_patches=n_patches)
+    return HostModel(
+        plate=plate,
+        patch=patch,
+        f=f,
+        Ys=Ys,
+        x=x,
+        Cp=float(Cp_a[0]),
+        gamma=float(g_a[0]),
+        K=float(K_a[0]),
+        C_LF=C_LF,
+        n_patches=n_patches,
+    )
 
 
 def efficiency(host: HostModel, shunt: OnePort) -> np.ndarray:
@@ -169,8 +191,15 @@ def _ratio_db(host: HostModel, eff: np.ndarray) -> float:
     return float(np.mean(10.0 * np.log10(np.maximum(1.0 + eff * host.x, 1e-6))))
 
 
-def stability_margin(host: HostModel, shunt: OnePort, *, drift: float = DEFAULT_DRIFT,
-                     f_cut: float = PROXY_FCUT, n_patches: int = 1, patches=None) -> dict:
+def stability_margin(
+    host: HostModel,
+    shunt: OnePort,
+    *,
+    drift: float = DEFAULT_DRIFT,
+    f_cut: float = PROXY_FCUT,
+    n_patches: int = 1,
+    patches=None,
+) -> dict:
     """Closed-loop poles of the shunted patch(es) on the coupled modal plate, for ``Cp (1 - drift)``,
     ``Cp`` and ``Cp (1 + drift)``.
 
@@ -186,8 +215,9 @@ def stability_margin(host: HostModel, shunt: OnePort, *, drift: float = DEFAULT_
     if patches is None:
         model = host.loop_model(f_cut)
     else:
-        model = coupled.LoopModel(host.plate, [footprint(p) for p in pats], host.Cp, host.gamma,
-                                  stiffness=host.K, f_cut=f_cut)
+        model = coupled.LoopModel(
+            host.plate, [footprint(p) for p in pats], host.Cp, host.gamma, stiffness=host.K, f_cut=f_cut
+        )
     try:
         realised, why = model.realise([(num, den)] * len(pats)), None  # once for the three scenarios
     except ValueError as exc:  # e.g. improper beyond a capacitor: no state-space form in any scenario
@@ -243,7 +273,7 @@ def opamp_models(A0: float = DEFAULT_A0, GBW: float = DEFAULT_GBW, spread: float
 
 
 #: modal cut-off (Hz) of the N-patch as-built check: converged for NICs on 1 MHz op-amps (the residual modes'
-#: artefact sits far above the op-amps' action; docs/stable_designs.md, docs/nyquist_multi.md)
+#: artefact sits far above the op-amps' action; docs/stable_designs.md, docs/nyquist_matrix.md)
 MODAL_FCUT = 48000.0
 
 
@@ -263,13 +293,16 @@ class AsBuiltCheck:
     host: str = "infinite plate, one patch"
 
     @property
-    def drift_range(self) -> tuple:
-        if not all(r.stable for r in self.results):
-            return (math.nan, math.nan)
+    def drift_range(self) -> tuple | None:
+        """The drift range common to every op-amp model; None when the loop is not stable for one of them."""
+        if not all(r.stable and r.drift_range is not None for r in self.results):
+            return None
         return (max(r.drift_range[0] for r in self.results), min(r.drift_range[1] for r in self.results))
 
     @property
     def stable(self) -> bool:
+        if self.drift_range is None:
+            return False
         lo, hi = self.drift_range
         d = self.drift + self.margin
         return bool(lo < -d and hi > d)
@@ -279,19 +312,36 @@ class AsBuiltCheck:
             return "ideal" if m[0] is None else {"A0": m[0], "GBW_Hz": m[1]}
 
         def limits(r):
-            lim = getattr(r, "drift_limits_f", None)
-            lim = getattr(r, "drift_frequencies", None) if lim is None else lim
-            return None if lim is None else [float(x) for x in lim]
+            return None if r.drift_frequencies is None else [float(x) for x in r.drift_frequencies]
+
+        def rng(x):
+            return None if x is None else list(x)
 
         rows = zip(self.models, self.results, strict=True)
-        return {"host": self.host, "stable": self.stable, "drift": self.drift, "margin": self.margin,
-                "drift_range": list(self.drift_range), "fraction_of_eq6": self.fraction,
-                "models": [{"opamp": op(m), "status": r.status, "drift_range": list(r.drift_range),
-                            "drift_limits_hz": limits(r)} for m, r in rows]}
+        return {
+            "host": self.host,
+            "stable": self.stable,
+            "drift": self.drift,
+            "margin": self.margin,
+            "drift_range": rng(self.drift_range),
+            "fraction_of_eq6": self.fraction,
+            "models": [
+                {"opamp": op(m), "status": r.status, "drift_range": rng(r.drift_range), "drift_limits_hz": limits(r)}
+                for m, r in rows
+            ],
+        }
 
 
-def as_built_check(host: HostModel, shunt: OnePort, *, drift: float = DEFAULT_DRIFT, margin: float = DRIFT_MARGIN,
-                   A0: float = DEFAULT_A0, GBW: float = DEFAULT_GBW, spread: float = GBW_SPREAD) -> AsBuiltCheck:
+def as_built_check(
+    host: HostModel,
+    shunt: OnePort,
+    *,
+    drift: float = DEFAULT_DRIFT,
+    margin: float = DRIFT_MARGIN,
+    A0: float = DEFAULT_A0,
+    GBW: float = DEFAULT_GBW,
+    spread: float = GBW_SPREAD,
+) -> AsBuiltCheck:
     """Check ``shunt`` (ideal values) as built with each op-amp model of :func:`opamp_models` ``(A0, GBW,
     spread)`` on the host's undamped infinite plate; see :class:`AsBuiltCheck`. ``fraction`` is computed
     with the nominal ``(A0, GBW)`` realisation."""
@@ -309,10 +359,21 @@ def as_built_check(host: HostModel, shunt: OnePort, *, drift: float = DEFAULT_DR
     return AsBuiltCheck(models=models, results=tuple(res), drift=float(drift), margin=float(margin), fraction=frac)
 
 
-def modal_as_built_check(plate: Plate, patches, shunts, *, drift: float = DEFAULT_DRIFT,
-                         margin: float = DRIFT_MARGIN, A0: float = DEFAULT_A0, GBW: float = DEFAULT_GBW,
-                         spread: float = GBW_SPREAD, f_cut: float = MODAL_FCUT, ideal: bool = False,
-                         source=None, **source_kwargs) -> AsBuiltCheck:
+def modal_as_built_check(
+    plate: Plate,
+    patches,
+    shunts,
+    *,
+    drift: float = DEFAULT_DRIFT,
+    margin: float = DRIFT_MARGIN,
+    A0: float = DEFAULT_A0,
+    GBW: float = DEFAULT_GBW,
+    spread: float = GBW_SPREAD,
+    f_cut: float = MODAL_FCUT,
+    ideal: bool = False,
+    source=None,
+    **source_kwargs,
+) -> AsBuiltCheck:
     """All ``patches`` (None when ``source`` is given) on the modal simply supported ``plate`` (modes to
     ``f_cut`` Hz plus residual modes, viscous damping), each with its shunt (one OnePort for all, or one per
     patch) realised with NICs on the single-pole op-amps of :func:`opamp_models` (and ideal ones if
@@ -335,9 +396,13 @@ def modal_as_built_check(plate: Plate, patches, shunts, *, drift: float = DEFAUL
     for a0, gbw in models:
         built = [realise(sh) if a0 is None else realise(sh, A0=a0, GBW=gbw) for sh in shs]
         res.append(nyquist_check_multi(Ys, built, 1e9))
-    return AsBuiltCheck(models=models, results=tuple(res), drift=float(drift), margin=float(margin),
-                        host=f"modal plate, {n} patches, modes to "
-                             f"{getattr(getattr(Ys, 'basis', None), 'f_cut', f_cut):g} Hz")
+    return AsBuiltCheck(
+        models=models,
+        results=tuple(res),
+        drift=float(drift),
+        margin=float(margin),
+        host=f"modal plate, {n} patches, modes to {getattr(getattr(Ys, 'basis', None), 'f_cut', f_cut):g} Hz",
+    )
 
 
 @dataclass(frozen=True)
@@ -375,18 +440,34 @@ class Candidate:
         return bool(self.stable and self.as_built is not None and self.as_built.stable)
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "values": None if self.shunt is None else self.shunt.values(),
-                "stable": self.stable,
-                "min_damping_ratio": self.min_damping_ratio, "max_re": self.max_re,
-                "fit_error": self.fit_error, "efficiency": self.efficiency, "ratio_db": self.ratio_db,
-                "eq6_db": self.eq6_db, "fraction_of_eq6": self.fraction, "notes": self.notes,
-                "as_built": None if self.as_built is None else self.as_built.to_dict(),
-                "recommendable": self.recommendable}
+        return {
+            "name": self.name,
+            "values": None if self.shunt is None else self.shunt.values(),
+            "stable": self.stable,
+            "min_damping_ratio": self.min_damping_ratio,
+            "max_re": self.max_re,
+            "fit_error": self.fit_error,
+            "efficiency": self.efficiency,
+            "ratio_db": self.ratio_db,
+            "eq6_db": self.eq6_db,
+            "fraction_of_eq6": self.fraction,
+            "notes": self.notes,
+            "as_built": None if self.as_built is None else self.as_built.to_dict(),
+            "recommendable": self.recommendable,
+        }
 
 
-def evaluate(host: HostModel, shunt: OnePort, name: str, *, drift: float = DEFAULT_DRIFT,
-             zeta_min: float = DEFAULT_ZETA_MIN, f_cut: float = VERIFY_FCUT, notes: str = "",
-             as_built: dict | bool = True) -> Candidate:
+def evaluate(
+    host: HostModel,
+    shunt: OnePort,
+    name: str,
+    *,
+    drift: float = DEFAULT_DRIFT,
+    zeta_min: float = DEFAULT_ZETA_MIN,
+    f_cut: float = VERIFY_FCUT,
+    notes: str = "",
+    as_built: dict | bool = True,
+) -> Candidate:
     """Figures of merit of ``shunt`` on ``host``: stability with ideal op-amps on the coupled model with modes
     up to ``f_cut``; ``as_built`` (True, or keywords of :func:`as_built_check`; False to skip) adds the
     as-built argument-principle check."""
@@ -401,11 +482,20 @@ def evaluate(host: HostModel, shunt: OnePort, name: str, *, drift: float = DEFAU
         except ValueError as exc:  # e.g. no capacitive high-frequency limit: no as-built verdict
             notes = f"{notes}; as-built check not possible: {exc}" if notes else f"as-built check not possible: {exc}"
     z_req, m_req = required_damping(host, zeta_min)
-    return Candidate(name=name, shunt=shunt,
-                     stable=bool(st["min_damping_ratio"] >= z_req and st["max_re"] <= -m_req),
-                     min_damping_ratio=st["min_damping_ratio"], max_re=st["max_re"],
-                     fit_error=float(np.sqrt(np.mean(rel**2))), efficiency=float(np.mean(eff)),
-                     ratio_db=_ratio_db(host, eff), eq6_db=host.eq6_db, notes=notes, stability=st, as_built=ab)
+    return Candidate(
+        name=name,
+        shunt=shunt,
+        stable=bool(st["min_damping_ratio"] >= z_req and st["max_re"] <= -m_req),
+        min_damping_ratio=st["min_damping_ratio"],
+        max_re=st["max_re"],
+        fit_error=float(np.sqrt(np.mean(rel**2))),
+        efficiency=float(np.mean(eff)),
+        ratio_db=_ratio_db(host, eff),
+        eq6_db=host.eq6_db,
+        notes=notes,
+        stability=st,
+        as_built=ab,
+    )
 
 
 # --------------------------------------------------------------------------------------- optimiser
@@ -470,8 +560,7 @@ def _grid_best(host, make, grid):
     return make(grid[int(np.argmax(scores))])
 
 
-def parallel_nc_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, nc_margin: float = NC_MARGIN,
-                       **_) -> OnePort:
+def parallel_nc_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, nc_margin: float = NC_MARGIN, **_) -> OnePort:
     """Parallel ``C(-a Cp) | R``: stable for any ``R > 0`` iff ``a < 1`` (blocked-capacitance bound:
     ``s (Cp - a Cp) + Y_bar + 1/R`` is positive real), so ``a = 1 - drift - nc_margin`` keeps the bound
     under the drift; ``R`` is the best of a log grid for the band-averaged dB reduction."""
@@ -481,8 +570,7 @@ def parallel_nc_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, nc_marg
     return _grid_best(host, lambda r: C(-a * host.Cp, "Cn") | R(float(r), "R"), grid)
 
 
-def series_nc_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, nc_margin: float = NC_MARGIN,
-                     **_) -> OnePort:
+def series_nc_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, nc_margin: float = NC_MARGIN, **_) -> OnePort:
     """Series ``R + C(-b C_LF)``: stable iff ``b > 1`` (bonded low-frequency capacitance bound, Routh-
     Hurwitz), so ``|Cn| = C_LF + (drift + nc_margin) Cp``; ``R`` from a log grid."""
     Cn = -(host.C_LF + (drift + nc_margin) * host.Cp)
@@ -492,8 +580,9 @@ def series_nc_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, nc_margin
     return _grid_best(host, lambda r: R(float(r), "R") + C(Cn, "Cn"), grid)
 
 
-def dual_nc_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, zeta_min: float = DEFAULT_ZETA_MIN,
-                   max_nfev: int = 60) -> OnePort:
+def dual_nc_design(
+    host: HostModel, *, drift: float = DEFAULT_DRIFT, zeta_min: float = DEFAULT_ZETA_MIN, max_nfev: int = 60
+) -> OnePort:
     """Dual negative capacitance ``C(-a Cp) | R(R1) | (R(R2) + C(-C2))`` with ``a < 1 - drift``: the series
     branch adds negative capacitance at low frequency and fades into a resistor at high frequency, to track
     ``Im(Y_s)/omega``, which falls from the bonded towards the blocked capacitance across the band."""
@@ -503,20 +592,29 @@ def dual_nc_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, zeta_min: f
 
     def build(x):
         a = a_max / (1.0 + math.exp(-x[0]))
-        return (C(-a * host.Cp, "Cn") | R(math.exp(x[1]), "R1")
-                | (R(math.exp(x[2]), "R2") + C(-math.exp(x[3]) * host.Cp, "C2")))
+        return (
+            C(-a * host.Cp, "Cn")
+            | R(math.exp(x[1]), "R1")
+            | (R(math.exp(x[2]), "R2") + C(-math.exp(x[3]) * host.Cp, "C2"))
+        )
 
-    starts = [[6.0, math.log(R1), math.log(r2), math.log(c2)]
-              for r2 in (1e3, 1e4) for c2 in (0.02, 0.05)]
+    starts = [[6.0, math.log(R1), math.log(r2), math.log(c2)] for r2 in (1e3, 1e4) for c2 in (0.02, 0.05)]
     out = _optimise(host, build, starts, drift=drift, zeta_min=zeta_min, max_nfev=max_nfev)
     if out is None:
         raise RuntimeError("no stable dual negative-capacitance design found")
     return out[0]
 
 
-def eq38_constrained_design(host: HostModel, start: dict | None = None, *, drift: float = DEFAULT_DRIFT,
-                            zeta_min: float = DEFAULT_ZETA_MIN, max_nfev: int = 60,
-                            continuation: int = 5, proxy_f_cut: float = PROXY_FCUT) -> OnePort:
+def eq38_constrained_design(
+    host: HostModel,
+    start: dict | None = None,
+    *,
+    drift: float = DEFAULT_DRIFT,
+    zeta_min: float = DEFAULT_ZETA_MIN,
+    max_nfev: int = 60,
+    continuation: int = 5,
+    proxy_f_cut: float = PROXY_FCUT,
+) -> OnePort:
     """Eq. (38) ``Cn | ((Ro | Lo1) + Co + Lo2)``, values free, fitted to the conjugate target in the
     efficiency-weighted sense subject to every closed-loop pole of the coupled proxy model having damping
     ratio ``>= zeta_min`` (and real part ``<= -DEFAULT_MARGIN``) for ``Cp (1 +/- drift)``.
@@ -534,6 +632,7 @@ def eq38_constrained_design(host: HostModel, start: dict | None = None, *, drift
         def build(x):
             vals = {k: sg[k] * math.exp(xi) for k, xi in zip(keys, x[:4], strict=True)}
             return eq38(**vals, Cn=-a_max * host.Cp / (1.0 + math.exp(-x[4])))
+
         return build
 
     def encode(vals, a_max):
@@ -547,16 +646,25 @@ def eq38_constrained_design(host: HostModel, start: dict | None = None, *, drift
     for cn_frac in (0.98, 0.94):
         co = 1.3 * (host.C_LF - cn_frac * host.Cp)
         for ro in (0.3 / G0, 3.0 / G0):
-            seeds.append((physics, {"Ro": ro, "Lo1": ro / w_hi, "Co": -co, "Lo2": 0.2 / (w_hi**2 * co),
-                                    "Cn": -cn_frac * host.Cp}))
+            seeds.append(
+                (
+                    physics,
+                    {"Ro": ro, "Lo1": ro / w_hi, "Co": -co, "Lo2": 0.2 / (w_hi**2 * co), "Cn": -cn_frac * host.Cp},
+                )
+            )
     if start is not None:
         seeds.append(({k: math.copysign(1.0, start[k]) for k in keys}, dict(start)))
     # the series NC + R is an Eq. (38) circuit (Cn -> 0-, Lo1 -> oo, Lo2 -> 0+): a start that is feasible
     # at the full drift, refined without continuation
     ser = series_nc_design(host, drift=drift).values()
     w_lo = 2.0 * math.pi * float(host.f[0])
-    series_seed = {"Ro": ser["R"], "Lo1": 1e3 * ser["R"] / w_lo, "Co": ser["Cn"], "Lo2": 1e-3 / (w_hi**2 * host.Cp),
-                   "Cn": -1e-3 * host.Cp}
+    series_seed = {
+        "Ro": ser["R"],
+        "Lo1": 1e3 * ser["R"] / w_lo,
+        "Co": ser["Cn"],
+        "Lo2": 1e-3 / (w_hi**2 * host.Cp),
+        "Cn": -1e-3 * host.Cp,
+    }
     steps_all = [drift] if continuation <= 1 else list(np.linspace(0.0, drift, int(continuation)))
     best = None
     for i, (sg, vals) in enumerate([*seeds, (physics, series_seed)]):
@@ -564,8 +672,15 @@ def eq38_constrained_design(host: HostModel, start: dict | None = None, *, drift
         steps = [drift] if i == len(seeds) else steps_all
         for d in steps:
             a_max = (1.0 - d) * (1.0 - 1e-3)
-            out = _optimise(host, builder(sg, a_max), [encode(cur, a_max)], drift=d, zeta_min=zeta_min,
-                            max_nfev=max_nfev, f_cut=proxy_f_cut)
+            out = _optimise(
+                host,
+                builder(sg, a_max),
+                [encode(cur, a_max)],
+                drift=d,
+                zeta_min=zeta_min,
+                max_nfev=max_nfev,
+                f_cut=proxy_f_cut,
+            )
             if out is None:
                 cur = None
                 break
@@ -600,8 +715,11 @@ def _eq38_as_built(vals: dict, A0: float, GBW: float, R1: float = 10e3, R2: floa
     from shuntcircuit.circuits.nic import NIC
     from shuntcircuit.circuits.oneport import L
 
-    branch = ((R(vals["Ro"], "Ro") | L(vals["Lo1"], "Lo1")) + L(vals["Lo2"], "Lo2")
-              + NIC(C(-vals["Co"], "Co"), R1=R1, R2=R2, name="U1", A0=A0, GBW=GBW, orientation="ocs"))
+    branch = (
+        (R(vals["Ro"], "Ro") | L(vals["Lo1"], "Lo1"))
+        + L(vals["Lo2"], "Lo2")
+        + NIC(C(-vals["Co"], "Co"), R1=R1, R2=R2, name="U1", A0=A0, GBW=GBW, orientation="ocs")
+    )
     return branch | NIC(C(-vals["Cn"], "Cn"), R1=R1, R2=R2, name="U2", A0=A0, GBW=GBW, orientation="scs")
 
 
@@ -618,10 +736,22 @@ def _slab_violation(Phi: np.ndarray, phi_0: complex, phi_inf: float, D: float, e
     return out
 
 
-def robust_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, margin: float = DRIFT_MARGIN,
-                  clearance: float = 0.004, A0: float = DEFAULT_A0, GBW: float = DEFAULT_GBW,
-                  spread: float = GBW_SPREAD, start: dict | None = None, seed=0, popsize: int = 8,
-                  maxiter: int = 40, polish_iter: int = 600, modal_source=None) -> OnePort:
+def robust_design(
+    host: HostModel,
+    *,
+    drift: float = DEFAULT_DRIFT,
+    margin: float = DRIFT_MARGIN,
+    clearance: float = 0.004,
+    A0: float = DEFAULT_A0,
+    GBW: float = DEFAULT_GBW,
+    spread: float = GBW_SPREAD,
+    start: dict | None = None,
+    seed=0,
+    popsize: int = 8,
+    maxiter: int = 40,
+    polish_iter: int = 600,
+    modal_source=None,
+) -> OnePort:
     """Eq. (38) designed *as built*: the best band-averaged dB reduction with NICs on single-pole op-amps
     ``(A0, GBW)`` subject to stability for every op-amp model of :func:`opamp_models` ``(A0, GBW, spread)``
     (ideal, GBW / spread, GBW, GBW * spread) and every drift of ``Cp`` in ``[-drift, drift]``.
@@ -664,8 +794,13 @@ def robust_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, margin: floa
     nominal = (float(A0), float(GBW))
     keys = tuple(EQ38_BOX)
     w0 = 2.0 * math.pi * float(host.f[0])
-    unit = {"Cn": host.Cp, "Co": host.Cp, "Ro": 1.0 / (w0 * host.Cp), "Lo1": 1.0 / (w0**2 * host.Cp),
-            "Lo2": 1.0 / (w0**2 * host.Cp)}
+    unit = {
+        "Cn": host.Cp,
+        "Co": host.Cp,
+        "Ro": 1.0 / (w0 * host.Cp),
+        "Lo1": 1.0 / (w0**2 * host.Cp),
+        "Lo2": 1.0 / (w0**2 * host.Cp),
+    }
     bounds = [(math.log(EQ38_BOX[k][0]), math.log(EQ38_BOX[k][1])) for k in keys]
     src = host.nyquist_source()
     fg = np.geomspace(*ROBUST_GRID[:2], int(ROBUST_GRID[2]))
@@ -675,8 +810,9 @@ def robust_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, margin: floa
     if modal_source is not None:
         Cb = np.asarray(modal_source.Cb, dtype=float)
         if not np.allclose(Cb, host.Cp, rtol=1e-9):
-            raise ValueError(f"modal_source must hold patches with the host's blocked capacitance {host.Cp:.6g} F; "
-                             f"got {Cb}")
+            raise ValueError(
+                f"modal_source must hold patches with the host's blocked capacitance {host.Cp:.6g} F; got {Cb}"
+            )
         zeta = max(float(getattr(modal_source, "zeta", 0.0)), 1e-4)
         fm = np.geomspace(100.0, 5e4, int(math.log(500.0) / math.log1p(zeta / 3.0)) + 1)
         sm = 2j * np.pi * fm
@@ -691,8 +827,9 @@ def robust_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, margin: floa
     def built_fast(x, m):  # what realise() builds for these signs (checked in tests), 80 times faster
         if m[0] is None:
             return build(x)
-        return _eq38_as_built({k: EQ38_SIGNS[k] * unit[k] * math.exp(xi) for k, xi in zip(keys, x, strict=True)},
-                              A0=m[0], GBW=m[1])
+        return _eq38_as_built(
+            {k: EQ38_SIGNS[k] * unit[k] * math.exp(xi) for k, xi in zip(keys, x, strict=True)}, A0=m[0], GBW=m[1]
+        )
 
     def cost(x):
         try:
@@ -717,12 +854,15 @@ def robust_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, margin: floa
 
     def verified(x):  # winding number (nominal stability) and the exact drift range, every model
         sh = build(x)
-        return all(nyquist_check(src, built(sh, m), 1e9, C_source=host.Cp, n_points=1500).stable_for(drift, margin)
-                   for m in models)
+        return all(
+            nyquist_check(src, built(sh, m), 1e9, C_source=host.Cp, n_points=1500).stable_for(drift, margin)
+            for m in models
+        )
 
     def verified_modal(x):  # the same with every patch on the modal plate (its winding is not in the penalty)
-        return modal_as_built_check(host.plate, None, build(x), drift=drift, margin=margin, A0=A0, GBW=GBW,
-                                    spread=spread, source=modal_source).stable
+        return modal_as_built_check(
+            host.plate, None, build(x), drift=drift, margin=margin, A0=A0, GBW=GBW, spread=spread, source=modal_source
+        ).stable
 
     def best_verified():
         feasible.sort(key=lambda e: e[0])
@@ -779,39 +919,61 @@ class DesignReport:
         return self.recommended is not None and self.recommended.fraction >= self.goal
 
     def summary(self) -> str:
-        lines = [f"band {self.host.f[0]:.1f}-{self.host.f[-1]:.0f} Hz, N = {self.host.n_patches}, "
-                 f"Eq. (6) band-averaged {self.host.eq6_db:.3f} dB",
-                 f"{'design':<28} {'stable':>6} {'zeta_min':>9} {'max Re':>10} {'fit err':>8} {'eff':>6} "
-                 f"{'E0/Ec dB':>9} {'of Eq.6':>7} {'as built':>9} {'drift range (as built)':>23}"]
+        lines = [
+            f"band {self.host.f[0]:.1f}-{self.host.f[-1]:.0f} Hz, N = {self.host.n_patches}, "
+            f"Eq. (6) band-averaged {self.host.eq6_db:.3f} dB",
+            f"{'design':<28} {'stable':>6} {'zeta_min':>9} {'max Re':>10} {'fit err':>8} {'eff':>6} "
+            f"{'E0/Ec dB':>9} {'of Eq.6':>7} {'as built':>9} {'drift range (as built)':>23}",
+        ]
         for c in self.candidates:
             ab = c.as_built
-            lo, hi = (math.nan, math.nan) if ab is None else ab.drift_range
-            lines.append(f"{c.name:<28} {('yes' if c.stable else 'NO'):>6} {c.min_damping_ratio:>9.4f} "
-                         f"{c.max_re:>10.4g} {c.fit_error:>8.3f} {c.efficiency:>6.3f} {c.ratio_db:>9.3f} "
-                         f"{100 * c.fraction:>6.1f}% {('--' if ab is None else 'yes' if ab.stable else 'NO'):>9} "
-                         f"{f'{lo:+.4f} .. {hi:+.4f}':>23}")
-        lines.append("stable: coupled modal plate, ideal op-amps, Cp and Cp (1 +/- drift); as built: ideal and "
-                     "single-pole op-amps (GBW spread), argument principle over the whole drift interval")
+            dr = "--" if ab is None else format_drift_range(ab.drift_range)
+            lines.append(
+                f"{c.name:<28} {('yes' if c.stable else 'NO'):>6} {c.min_damping_ratio:>9.4f} "
+                f"{c.max_re:>10.4g} {c.fit_error:>8.3f} {c.efficiency:>6.3f} {c.ratio_db:>9.3f} "
+                f"{100 * c.fraction:>6.1f}% {('--' if ab is None else 'yes' if ab.stable else 'NO'):>9} "
+                f"{dr:>23}"
+            )
+        lines.append(
+            "stable: coupled modal plate, ideal op-amps, Cp and Cp (1 +/- drift); as built: ideal and "
+            "single-pole op-amps (GBW spread), argument principle over the whole drift interval"
+        )
         if self.recommended is None:
             lines.append("no stable design found: nothing recommended")
         else:
-            lines.append(f"recommended: {self.recommended.name} ({100 * self.recommended.fraction:.1f} % of the "
-                         f"Eq. (6) reduction; goal {100 * self.goal:.0f} %: "
-                         f"{'met' if self.goal_met else 'NOT met'})")
+            lines.append(
+                f"recommended: {self.recommended.name} ({100 * self.recommended.fraction:.1f} % of the "
+                f"Eq. (6) reduction; goal {100 * self.goal:.0f} %: "
+                f"{'met' if self.goal_met else 'NOT met'})"
+            )
         return "\n".join(lines)
 
     def to_dict(self) -> dict:
-        return {"candidates": [c.to_dict() for c in self.candidates],
-                "recommended": None if self.recommended is None else self.recommended.name,
-                "goal": self.goal, "goal_met": self.goal_met, "eq6_db": self.host.eq6_db,
-                "band_hz": [float(self.host.f[0]), float(self.host.f[-1])]}
+        return {
+            "candidates": [c.to_dict() for c in self.candidates],
+            "recommended": None if self.recommended is None else self.recommended.name,
+            "goal": self.goal,
+            "goal_met": self.goal_met,
+            "eq6_db": self.host.eq6_db,
+            "band_hz": [float(self.host.f[0]), float(self.host.f[-1])],
+        }
 
 
-def recommend_design(plate: Plate, patch, f_band=None, *, n_patches: int = 6,
-                     stability: StabilityOptions = StabilityOptions(), opamp: OpampOptions = OpampOptions(),
-                     search: SearchOptions = SearchOptions(), extra: dict | None = None,
-                     eq38_start: dict | None = None, accept=None, modal_source=None,
-                     **host_kwargs) -> DesignReport:
+def recommend_design(
+    plate: Plate,
+    patch,
+    f_band=None,
+    *,
+    n_patches: int = 6,
+    stability: StabilityOptions = StabilityOptions(),
+    opamp: OpampOptions = OpampOptions(),
+    search: SearchOptions = SearchOptions(),
+    extra: dict | None = None,
+    eq38_start: dict | None = None,
+    accept=None,
+    modal_source=None,
+    **host_kwargs,
+) -> DesignReport:
     """Build, evaluate and rank stable shunt designs for ``patch`` on ``plate``.
 
     Parameters
@@ -863,22 +1025,27 @@ def recommend_design(plate: Plate, patch, f_band=None, *, n_patches: int = 6,
     cands = []
 
     def add(name, shunt, notes=""):
-        cands.append(evaluate(host, shunt, name, f_cut=verify_f_cut, notes=notes, as_built={**opamp, "margin": margin},
-                              **kw))
+        cands.append(
+            evaluate(host, shunt, name, f_cut=verify_f_cut, notes=notes, as_built={**opamp, "margin": margin}, **kw)
+        )
 
     start = eq38_start
     if "eq38-unconstrained" in include:
         from shuntcircuit.circuits.fitting import default_cn, fit_eq38
 
-        fit = fit_eq38(host.f[:: max(1, host.f.size // 200)], host.Z_target[:: max(1, host.f.size // 200)],
-                       default_cn(host.Cp))
+        fit = fit_eq38(
+            host.f[:: max(1, host.f.size // 200)], host.Z_target[:: max(1, host.f.size // 200)], default_cn(host.Cp)
+        )
         add("eq38 fit (paper, Cn=-1.02Cp)", fit.oneport, "unconstrained least-squares fit (fitting.fit_eq38)")
         if start is None:
             start = dict(fit.values)
     builders = {
         "parallel-nc": ("parallel NC + R", parallel_nc_design, "Behrens et al. 2003 family; bound: blocked Cp"),
-        "series-nc": ("series NC + R", series_nc_design, "bound: bonded low-frequency capacitance; one "
-                      "conserved-charge pole at s = 0"),
+        "series-nc": (
+            "series NC + R",
+            series_nc_design,
+            "bound: bonded low-frequency capacitance; one conserved-charge pole at s = 0",
+        ),
         "dual-nc": ("dual NC", dual_nc_design, "-C1 | R1 | (R2 + -C2)"),
     }
     for key, (name, fn, notes) in builders.items():
@@ -890,8 +1057,11 @@ def recommend_design(plate: Plate, patch, f_band=None, *, n_patches: int = 6,
                 cands.append(_failed(host, name, str(exc)))
     if "eq38-constrained" in include:
         try:
-            add("eq38 constrained", eq38_constrained_design(host, start, **kw, **it, continuation=eq38_continuation),
-                "all five values free, poles constrained")
+            add(
+                "eq38 constrained",
+                eq38_constrained_design(host, start, **kw, **it, continuation=eq38_continuation),
+                "all five values free, poles constrained",
+            )
         except RuntimeError as exc:
             cands.append(_failed(host, "eq38 constrained", str(exc)))
     if "eq38-robust" in include:
@@ -899,17 +1069,21 @@ def recommend_design(plate: Plate, patch, f_band=None, *, n_patches: int = 6,
         for step in clearance_steps:
             clr = margin + float(step)
             try:
-                sh = robust_design(host, drift=drift, margin=margin, seed=seed, clearance=clr,
-                                   modal_source=modal_source, **opamp)
+                sh = robust_design(
+                    host, drift=drift, margin=margin, seed=seed, clearance=clr, modal_source=modal_source, **opamp
+                )
             except RuntimeError as exc:  # a wider clearance cannot do better
                 why = str(exc)
                 break
             if accept is None or accept(sh):
                 done = True
-                add("eq38 robust as built", sh,
+                add(
+                    "eq38 robust as built",
+                    sh,
                     f"designed as built: stable for ideal and single-pole op-amps (A0 {A0:g}, GBW {GBW:g} Hz "
                     f"x/ {spread:g}) over Cp +/-{drift:.0%} (exact drift range, infinite plate, clearance "
-                    f"{clr:g})" + ("" if accept is None else "; accepted by the caller's check"))
+                    f"{clr:g})" + ("" if accept is None else "; accepted by the caller's check"),
+                )
                 break
             why = f"the caller's check refused the designs up to clearance {clr:g}"
         if not done:
@@ -927,6 +1101,15 @@ def recommend_design(plate: Plate, patch, f_band=None, *, n_patches: int = 6,
 
 
 def _failed(host, name, why) -> Candidate:
-    return Candidate(name=name, shunt=None, stable=False, min_damping_ratio=-math.inf, max_re=math.inf,
-                     fit_error=math.nan, efficiency=math.nan, ratio_db=math.nan, eq6_db=host.eq6_db,
-                     notes=f"not built: {why}")
+    return Candidate(
+        name=name,
+        shunt=None,
+        stable=False,
+        min_damping_ratio=-math.inf,
+        max_re=math.inf,
+        fit_error=math.nan,
+        efficiency=math.nan,
+        ratio_db=math.nan,
+        eq6_db=host.eq6_db,
+        notes=f"not built: {why}",
+    )

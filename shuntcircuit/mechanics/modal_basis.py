@@ -170,8 +170,10 @@ def modal_basis(plate: Plate, patches, f_cut: float, residual: bool = True) -> M
     geoms = patch_geometries(plate, patches)
     m, n = mode_indices(plate, f_cut)
     if m.size == 0:
-        raise ValueError(f"f_cut must be at least the first natural frequency "
-                         f"{float(plate.natural_frequencies(1, 1)):.6g} Hz; got f_cut={f_cut!r} Hz")
+        raise ValueError(
+            f"f_cut must be at least the first natural frequency "
+            f"{float(plate.natural_frequencies(1, 1)):.6g} Hz; got f_cut={f_cut!r} Hz"
+        )
     mass = plate.mass_per_area * plate.area / 4.0
     lam = 4.0 * math.pi**2 * plate.natural_frequencies(m, n) ** 2
     psi = np.stack([_psi(plate, g, m, n) for g in geoms], axis=1)
@@ -189,8 +191,9 @@ def modal_basis(plate: Plate, patches, f_cut: float, residual: bool = True) -> M
         n_res = lam_r.size
         psi = np.vstack([psi, psi_r])
         omega = np.concatenate([omega, np.sqrt(lam_r)])
-    return ModalBasis(plate=plate, m=m, n=n, omega=omega, psi=psi, mass=mass, n_plate=m.size,
-                      n_residual=n_res, f_cut=f_cut)
+    return ModalBasis(
+        plate=plate, m=m, n=n, omega=omega, psi=psi, mass=mass, n_plate=m.size, n_residual=n_res, f_cut=f_cut
+    )
 
 
 def _residual_modes(r0, r1, mass, lam_cut):

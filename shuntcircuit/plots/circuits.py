@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._common import frequency_axis, save_figure
+from shuntcircuit.plots._common import frequency_axis, save_figure
 
 
-def plot_impedance(f, curves, *, reference: str | None = None, title: str | None = None, xscale: str = "log",
-                   ax=None):
+def plot_impedance(f, curves, *, reference: str | None = None, title: str | None = None, xscale: str = "log", ax=None):
     """Real (left) and imaginary (right) part of impedances (ohm) against frequency (Hz).
 
     Parameters
@@ -53,8 +52,7 @@ def plot_impedance(f, curves, *, reference: str | None = None, title: str | None
                 ax[k].plot(f, part(z), "-", color="k", lw=1.4, label=label)
             else:
                 step = max(1, f.size // 40)
-                ax[k].plot(f[::step], part(z)[::step], markers[(i - 1) % len(markers)], ms=5, mfc="none",
-                           label=label)
+                ax[k].plot(f[::step], part(z)[::step], markers[(i - 1) % len(markers)], ms=5, mfc="none", label=label)
     for k, name in enumerate(("Re", "Im")):
         frequency_axis(ax[k], f"{name} Z (ohm)", xscale)
     ax[0].legend(fontsize="small")

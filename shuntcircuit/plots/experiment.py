@@ -4,11 +4,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._common import frequency_axis, save_figure
+from shuntcircuit.plots._common import frequency_axis, save_figure
 
 
-def plot_experiment(results, *, ax=None, db: bool = True, mof_line: float = 2.0, xscale: str = "log",
-                    title: str | None = None, show_members: bool = True):
+def plot_experiment(
+    results,
+    *,
+    ax=None,
+    db: bool = True,
+    mof_line: float = 2.0,
+    xscale: str = "log",
+    title: str | None = None,
+    show_members: bool = True,
+):
     """Plot one or more :class:`shuntcircuit.experiment.ExperimentResult` against frequency (Hz).
 
     The first result's members are drawn grey (thin), every result's ensemble mean solid (black for the
@@ -41,8 +49,9 @@ def plot_experiment(results, *, ax=None, db: bool = True, mof_line: float = 2.0,
     first = results[0]
     if show_members:
         for k, m in enumerate(first.members):
-            ax.plot(first.f, tr(m), color="0.75", lw=0.5, label=f"members ({first.members.shape[0]})" if k == 0
-                    else None)
+            ax.plot(
+                first.f, tr(m), color="0.75", lw=0.5, label=f"members ({first.members.shape[0]})" if k == 0 else None
+            )
     colors = ["k", "tab:blue", "tab:red", "tab:green", "tab:purple"]
     for i, r in enumerate(results):
         lab = r.label or "shunted"
@@ -53,8 +62,9 @@ def plot_experiment(results, *, ax=None, db: bool = True, mof_line: float = 2.0,
         if first.mof.min() <= mof_line <= first.mof.max():
             ax.axvline(f_line, color="0.3", ls=":", lw=1.0, label=f"MOF = {mof_line:g} ({f_line:.0f} Hz)")
     frequency_axis(ax, "E0 / Ec (dB)" if db else "E0 / Ec", xscale)
-    ax.set_title(title or f"Virtual experiment: {first.members.shape[0]} randomised plates, "
-                          f"{_n_patches(first)} shunted patches")
+    ax.set_title(
+        title or f"Virtual experiment: {first.members.shape[0]} randomised plates, {_n_patches(first)} shunted patches"
+    )
     ax.legend(fontsize=8)
     fig.tight_layout()
     return fig

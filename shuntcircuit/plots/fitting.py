@@ -4,11 +4,22 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._common import frequency_axis, save_figure
+from shuntcircuit.plots._common import frequency_axis, save_figure
 
 
-def plot_fit(result, Z_target=None, Z_fit=None, *, band=None, f=None, ax=None, xscale: str = "log",
-             title: str | None = None, label: str = "fitted circuit", target_label: str = "target, Eq. (22)"):
+def plot_fit(
+    result,
+    Z_target=None,
+    Z_fit=None,
+    *,
+    band=None,
+    f=None,
+    ax=None,
+    xscale: str = "log",
+    title: str | None = None,
+    label: str = "fitted circuit",
+    target_label: str = "target, Eq. (22)",
+):
     """Plot a fit: real part (left) and imaginary part (right) of the impedance (ohm) against frequency (Hz).
 
     Two call forms:
@@ -46,12 +57,10 @@ def plot_fit(result, Z_target=None, Z_fit=None, *, band=None, f=None, ax=None, x
     else:
         ff = np.asarray(result, dtype=float)
         if Z_target is None or Z_fit is None:
-            raise TypeError("plot_fit(f, Z_target, Z_fit): Z_target and Z_fit are needed with a frequency "
-                            "array")
+            raise TypeError("plot_fit(f, Z_target, Z_fit): Z_target and Z_fit are needed with a frequency array")
         zt, zf = np.asarray(Z_target, complex), np.asarray(Z_fit, complex)
         if not zt.shape == zf.shape == ff.shape:
-            raise ValueError(f"f, Z_target and Z_fit must have one shape; got {ff.shape}, {zt.shape}, "
-                             f"{zf.shape}")
+            raise ValueError(f"f, Z_target and Z_fit must have one shape; got {ff.shape}, {zt.shape}, {zf.shape}")
         sel = np.ones(ff.shape, bool) if band is None else (ff >= band[0]) & (ff <= band[1])
         rms = float(np.sqrt(np.mean(np.abs(zf[sel] - zt[sel]) ** 2 / np.abs(zt[sel]) ** 2)))
         curves = [(ff, zt, zf, rms)]
@@ -72,8 +81,7 @@ def plot_fit(result, Z_target=None, Z_fit=None, *, band=None, f=None, ax=None, x
         lo, hi = min(lo, float(np.min(ff))), max(hi, float(np.max(ff)))
         suffix = f" {i + 1}" if len(curves) > 1 else ""
         for k, part in enumerate((np.real, np.imag)):
-            ax[k].plot(ff, part(zf), "-", color=c, lw=1.6,
-                       label=f"{label}{suffix} (RMS rel. err. {100 * rms:.2g} %)")
+            ax[k].plot(ff, part(zf), "-", color=c, lw=1.6, label=f"{label}{suffix} (RMS rel. err. {100 * rms:.2g} %)")
             if zt is not None:  # dashed on top, so that a perfect fit still shows both
                 ax[k].plot(ff, part(zt), "--", color=tc, lw=1.2, label=target_label + suffix, zorder=3)
     for k, name in enumerate(("Re", "Im")):

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import _common
-from ._common import frequency_axis
+from shuntcircuit.plots import _common
+from shuntcircuit.plots._common import frequency_axis
 
 
 def plot_fig8(ensemble, *, title: str | None = None, fig=None, re_scale: str = "log", im_scale: str = "linear"):

@@ -40,8 +40,14 @@ def plot_drift_criterion(curves, drift: float, *, ax=None, title: str | None = N
     for label, phi in curves:
         phi = np.asarray(phi, dtype=complex)
         ax.plot(phi.real, phi.imag, lw=1.2, label=label)
-    ax.plot([-drift, drift], [0.0, 0.0], color="red", lw=4, solid_capstyle="butt",
-            label=f"forbidden: Phi = -delta, |delta| <= {drift:g}")
+    ax.plot(
+        [-drift, drift],
+        [0.0, 0.0],
+        color="red",
+        lw=4,
+        solid_capstyle="butt",
+        label=f"forbidden: Phi = -delta, |delta| <= {drift:g}",
+    )
     ax.axhline(0.0, color="0.6", lw=0.6)
     ax.axvline(0.0, color="0.6", lw=0.6)
     ax.set_xlim(-window, window)

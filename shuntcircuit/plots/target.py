@@ -4,13 +4,20 @@ from __future__ import annotations
 
 import numpy as np
 
+from shuntcircuit.plots._common import frequency_axis
 from shuntcircuit.transducer.sea import energy_ratio_bound, energy_ratio_db
 
-from ._common import frequency_axis
 
-
-def plot_energy_ratio(plate, f=None, N=(1, 2, 4, 6), *, ax=None, db: bool = True, mof_line: float = 2.0,
-                      title: str | None = "Fig. 3 analogue: Eq. (6), N optimal controllers"):
+def plot_energy_ratio(
+    plate,
+    f=None,
+    N=(1, 2, 4, 6),
+    *,
+    ax=None,
+    db: bool = True,
+    mof_line: float = 2.0,
+    title: str | None = "Fig. 3 analogue: Eq. (6), N optimal controllers",
+):
     """Plot ``E0 / Ec = 1 + N / (2 pi MOF)`` (Eq. 6) against frequency (Hz) for each ``N``.
 
     Parameters

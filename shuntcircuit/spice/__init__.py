@@ -14,5 +14,4 @@ from shuntcircuit.spice.reader import parse_value
 from shuntcircuit.spice.runner import SpiceError, ac_impedance, run_batch
 from shuntcircuit.spice.writer import netlist_text, write_netlist, write_table1
 
-__all__ = ["SpiceError", "ac_impedance", "netlist_text", "parse_value", "run_batch", "write_netlist",
-           "write_table1"]
+__all__ = ["SpiceError", "ac_impedance", "netlist_text", "parse_value", "run_batch", "write_netlist", "write_table1"]

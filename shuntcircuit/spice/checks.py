@@ -113,8 +113,7 @@ def testbench(sub: str, name: str, Cp: float, analysis: str) -> str:
     str
         The deck, ending with ``.end``.
     """
-    return (f"* shuntcircuit stability testbench\n{sub}\nCp a 0 {_num(Cp)}\nX1 a 0 SHUNT_{name}\n"
-            f"{analysis}\n.end\n")
+    return f"* shuntcircuit stability testbench\n{sub}\nCp a 0 {_num(Cp)}\nX1 a 0 SHUNT_{name}\n{analysis}\n.end\n"
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -149,8 +148,9 @@ def pz_poles_subckt(sub: str, name: str, Cp: float) -> dict:
     out, _ = run_deck(deck, timeout=_DECK_TIMEOUT)
     found = _POLE_RE.findall(out) or _ALL_RE.findall(out)  # a single vector prints as "all = re,im"
     poles = np.array([complex(float(a), float(b)) for a, b in found], dtype=complex)
-    warnings = list(dict.fromkeys(ln.strip() for ln in out.splitlines()
-                                  if re.search(r"warning|error|iteration limit", ln, re.I)))[:8]
+    warnings = list(
+        dict.fromkeys(ln.strip() for ln in out.splitlines() if re.search(r"warning|error|iteration limit", ln, re.I))
+    )[:8]
     return {"poles": np.sort_complex(poles), "warnings": warnings, "found": bool(poles.size)}
 
 
@@ -185,8 +185,7 @@ def pz_poles(shunt: OnePort, Cp: float) -> dict:
 # ---------------------------------------------------------------------------------------------------------
 # transient kick with growth detection
 # ---------------------------------------------------------------------------------------------------------
-def time_window(poles, n_decay: float = 12.0, per_period: int = 40, max_steps: int = 100_000
-                ) -> tuple[float, float]:
+def time_window(poles, n_decay: float = 12.0, per_period: int = 40, max_steps: int = 100_000) -> tuple[float, float]:
     """(tstop, tstep) in s for a transient kick.
 
     ``tstop`` spans ``n_decay`` time constants of the slowest non-zero pole (and six periods of the slowest
@@ -271,8 +270,14 @@ def growth_from_waveform(t, y, n_windows: int = 10) -> dict:
         verdict = "decaying"
     else:
         verdict = "flat"
-    return {"verdict": verdict, "growth_rate": growth, "ratio": ratio, "max_abs": max_abs,
-            "runaway": bool(runaway), "window_ranges": ranges}
+    return {
+        "verdict": verdict,
+        "growth_rate": growth,
+        "ratio": ratio,
+        "max_abs": max_abs,
+        "runaway": bool(runaway),
+        "window_ranges": ranges,
+    }
 
 
 def transient_subckt(sub: str, name: str, Cp: float, tstop: float, tstep: float) -> dict:
@@ -308,9 +313,11 @@ def transient_subckt(sub: str, name: str, Cp: float, tstop: float, tstep: float)
     tstep = v.positive("tstep", tstep, "s")
     tw = tstep  # pulse width: one output step, shorter than the fastest period / 40
     i0 = Cp / tw
-    analysis = (f"Ik 0 a pwl(0 0 {_num(tw / 2)} {_num(i0)} {_num(tw)} {_num(i0)} {_num(1.5 * tw)} 0)\n"
-                f".options method=trap\n.control\ntran {_num(tstep)} {_num(tstop)} uic\n"
-                f"wrdata tran.txt v(a)\n.endc")
+    analysis = (
+        f"Ik 0 a pwl(0 0 {_num(tw / 2)} {_num(i0)} {_num(tw)} {_num(i0)} {_num(1.5 * tw)} 0)\n"
+        f".options method=trap\n.control\ntran {_num(tstep)} {_num(tstop)} uic\n"
+        f"wrdata tran.txt v(a)\n.endc"
+    )
     out, files = run_deck(testbench(sub, name, Cp, analysis), timeout=_DECK_TIMEOUT)
     txt = files.get("tran.txt", "")
     data = []
@@ -332,13 +339,20 @@ def transient_subckt(sub: str, name: str, Cp: float, tstop: float, tstep: float)
     if aborted:
         res["runaway"] = True
         res["verdict"] = "growing"
-    res.update({"ran": True, "tstop": tstop, "tstep": tstep, "t_end": float(t[-1]), "aborted": bool(aborted),
-                "n_points": int(t.size)})
+    res.update(
+        {
+            "ran": True,
+            "tstop": tstop,
+            "tstep": tstep,
+            "t_end": float(t[-1]),
+            "aborted": bool(aborted),
+            "n_points": int(t.size),
+        }
+    )
     return res
 
 
-def transient(shunt: OnePort, Cp: float, tstop: float | None = None, tstep: float | None = None,
-              poles=None) -> dict:
+def transient(shunt: OnePort, Cp: float, tstop: float | None = None, tstep: float | None = None, poles=None) -> dict:
     """Transient kick of ``shunt`` on ``Cp`` (F): :func:`transient_subckt` plus ``writer``.
 
     The window is ``tstop``, ``tstep`` (s) when both are given, else :func:`time_window` of ``poles``
@@ -382,5 +396,14 @@ def transient(shunt: OnePort, Cp: float, tstop: float | None = None, tstep: floa
     return res
 
 
-__all__ = ["shunt_subckt", "testbench", "pz_poles", "pz_poles_subckt", "transient", "transient_subckt",
-           "growth_from_waveform", "time_window", "RUNAWAY_V"]
+__all__ = [
+    "shunt_subckt",
+    "testbench",
+    "pz_poles",
+    "pz_poles_subckt",
+    "transient",
+    "transient_subckt",
+    "growth_from_waveform",
+    "time_window",
+    "RUNAWAY_V",
+]

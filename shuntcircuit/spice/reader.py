@@ -47,9 +47,18 @@ from shuntcircuit._validation import finite
 from shuntcircuit.circuits.oneport import NAME_RE, Element, OnePort, Parallel, Series, check_name
 
 #: SPICE scale suffixes (case-insensitive: ``M`` is milli, as in SPICE; ``meg`` is 1e6, ``mil`` 25.4e-6)
-SCALE_SUFFIXES = {"f": Decimal("1e-15"), "p": Decimal("1e-12"), "n": Decimal("1e-9"), "u": Decimal("1e-6"),
-                  "m": Decimal("1e-3"), "k": Decimal("1e3"), "meg": Decimal("1e6"), "g": Decimal("1e9"),
-                  "t": Decimal("1e12"), "mil": Decimal("25.4e-6")}
+SCALE_SUFFIXES = {
+    "f": Decimal("1e-15"),
+    "p": Decimal("1e-12"),
+    "n": Decimal("1e-9"),
+    "u": Decimal("1e-6"),
+    "m": Decimal("1e-3"),
+    "k": Decimal("1e3"),
+    "meg": Decimal("1e6"),
+    "g": Decimal("1e9"),
+    "t": Decimal("1e12"),
+    "mil": Decimal("25.4e-6"),
+}
 #: unit names that may follow the number and its suffix (ignored, as SPICE ignores them)
 UNIT_NAMES = ("f", "h", "ohm", "v", "a", "s", "hz")
 _VALUE_RE = re.compile(r"([+-]?(?:\d+\.?\d*|\.\d+)(?:e[+-]?\d+)?)(meg|mil|[fpnumkgt])?(ohm|hz|[fhvas])?", re.I)
@@ -68,10 +77,16 @@ RESERVED_NAMES = frozenset(
     "write run quit exit set unset alter alterparam let define echo print plot wrdata load cd eval".split()
 )
 
-_B_CLIP = re.compile(r"^v\s*=\s*max\s*\(\s*min\s*\(\s*v\s*\(\s*(\w+)\s*,\s*(\w+)\s*\)\s*,\s*([-+0-9.e]+)\s*\)"
-                     r"\s*,\s*([-+0-9.e]+)\s*\)$", re.I)
-_B_TANH = re.compile(r"^i\s*=\s*([-+0-9.e]+)\s*\*\s*tanh\s*\(\s*v\s*\(\s*(\w+)\s*,\s*(\w+)\s*\)\s*/\s*"
-                     r"([-+0-9.e]+)\s*\)$", re.I)
+_B_CLIP = re.compile(
+    r"^v\s*=\s*max\s*\(\s*min\s*\(\s*v\s*\(\s*(\w+)\s*,\s*(\w+)\s*\)\s*,\s*([-+0-9.e]+)\s*\)"
+    r"\s*,\s*([-+0-9.e]+)\s*\)$",
+    re.I,
+)
+_B_TANH = re.compile(
+    r"^i\s*=\s*([-+0-9.e]+)\s*\*\s*tanh\s*\(\s*v\s*\(\s*(\w+)\s*,\s*(\w+)\s*\)\s*/\s*"
+    r"([-+0-9.e]+)\s*\)$",
+    re.I,
+)
 MAX_DEPTH = 8
 MAX_ELEMENTS = 10_000
 
@@ -132,10 +147,12 @@ def parse_value(text, what: str = "value", params: dict | None = None) -> float:
         return params[t.lower()]
     m = _VALUE_RE.fullmatch(t)
     if not m:
-        raise NetlistError(f"{what}: {text!r} is not a number in SI or SPICE notation (e.g. 90.86n, 2.755k, "
-                           f"1meg, 1e-9, 10uF): after the number and an optional scale suffix (f p n u m k meg "
-                           f"g t mil) only a unit name ({', '.join(UNIT_NAMES)}) may follow; nor is it a "
-                           f"numeric .param; expressions are not accepted")
+        raise NetlistError(
+            f"{what}: {text!r} is not a number in SI or SPICE notation (e.g. 90.86n, 2.755k, "
+            f"1meg, 1e-9, 10uF): after the number and an optional scale suffix (f p n u m k meg "
+            f"g t mil) only a unit name ({', '.join(UNIT_NAMES)}) may follow; nor is it a "
+            f"numeric .param; expressions are not accepted"
+        )
     try:
         d = Decimal(m.group(1))
         suffix = (m.group(2) or "").lower()
@@ -173,8 +190,10 @@ def check_identifier(name, what: str = "name") -> str:
     """
     check_name(name, what)
     if name.lower() in RESERVED_NAMES:
-        raise ValueError(f"{what} {name!r} is an ngspice keyword; choose another name "
-                         f"(reserved: {', '.join(sorted(RESERVED_NAMES))})")
+        raise ValueError(
+            f"{what} {name!r} is an ngspice keyword; choose another name "
+            f"(reserved: {', '.join(sorted(RESERVED_NAMES))})"
+        )
     return name
 
 
@@ -209,9 +228,16 @@ class Card:
 
 @dataclass
 class Subckt:
-    """One subcircuit of :func:`parse_netlist`: ``name`` as written, lower-case ``ports``, its :class:`Card` list.
+    """One subcircuit of :func:`parse_netlist`; the top level is the subcircuit named ``""`` with no ports.
 
-    The top level is the subcircuit named ``""`` with no ports.
+    Attributes
+    ----------
+    name : str
+        Name as written.
+    ports : tuple of str
+        Lower-case pin names.
+    cards : list of Card
+        Its element cards, in file order.
     """
 
     name: str
@@ -246,7 +272,7 @@ def _screen(text: str, source: str | None = None) -> list[tuple[int, str]]:
     bad = _BAD_CHAR.search(text)
     if bad:
         i = text.count("\n", 0, bad.start()) + 1
-        shown = raw_lines[i - 1] if i <= len(raw_lines) else text[bad.start():][:40]
+        shown = raw_lines[i - 1] if i <= len(raw_lines) else text[bad.start() :][:40]
         raise NetlistError(f"{where}line {i} has a non-printable or non-ASCII character; refused: {shown[:80]!r}")
     lines = _logical_lines(text)
     allowed = ", ".join(sorted(ALLOWED_DIRECTIVES))
@@ -256,9 +282,11 @@ def _screen(text: str, source: str | None = None) -> list[tuple[int, str]]:
         refused = [w for w in words if w not in ALLOWED_DIRECTIVES]
         if refused or _FORBIDDEN_WORD.search(line):
             what = f"the card {refused[0]!r}" if refused else "a shell command"
-            raise NetlistError(f"{where}line {i}: {what} is not allowed in a shunt netlist (dot cards: only "
-                               f"{allowed}; .control blocks, includes, .model/.func and analyses would be "
-                               f"executed or interpreted by ngspice); refused: {line.strip()[:80]!r}")
+            raise NetlistError(
+                f"{where}line {i}: {what} is not allowed in a shunt netlist (dot cards: only "
+                f"{allowed}; .control blocks, includes, .model/.func and analyses would be "
+                f"executed or interpreted by ngspice); refused: {line.strip()[:80]!r}"
+            )
     return lines
 
 
@@ -376,8 +404,10 @@ def parse_netlist(text: str) -> dict[str, Subckt]:
                 if cur.name:
                     raise NetlistError(f"line {ln}: nested .subckt definitions are not accepted")
                 if len(tok) < 3 or not _NAME_RE.match(tok[1]) or not all(_NODE_RE.match(t) for t in tok[2:]):
-                    raise NetlistError(f"line {ln}: .subckt needs a name and node names (letters, digits, "
-                                       f"'_'); parameters are not accepted: {line[:80]!r}")
+                    raise NetlistError(
+                        f"line {ln}: .subckt needs a name and node names (letters, digits, "
+                        f"'_'); parameters are not accepted: {line[:80]!r}"
+                    )
                 key = tok[1].upper()
                 if key in subs:
                     raise NetlistError(f"line {ln}: subcircuit {tok[1]!r} defined twice")
@@ -452,8 +482,7 @@ def _parse_card(ln: int, tok: list[str], line: str, params) -> Card:
         return Card(kind, name, nodes(tok[1:3]), val, line=ln)
     if kind == "X":
         if len(tok) < 3 or "=" in line:
-            raise NetlistError(f"{where}: subcircuit instance needs nodes and a subcircuit name "
-                               f"(no parameters)")
+            raise NetlistError(f"{where}: subcircuit instance needs nodes and a subcircuit name (no parameters)")
         if not _NAME_RE.match(tok[-1]):
             raise NetlistError(f"{where}: bad subcircuit name {tok[-1]!r}")
         return Card("X", name, nodes(tok[1:-1]), extra=(tok[-1].upper(),), line=ln)
@@ -474,8 +503,10 @@ def _parse_card(ln: int, tok: list[str], line: str, params) -> Card:
             if not (math.isfinite(gm) and gm > 0):
                 raise NetlistError(f"{where}: tanh limit needs positive finite i0 and v0")
             return Card("G", name, nodes(tok[1:3]), gm, nodes((p, q)), ln)  # small signal: i0/v0 S
-        raise NetlistError(f"{where}: B-source expression {expr[:60]!r} not accepted (only the op-amp clip "
-                           f"'V = max(min(V(x,r), hi), lo)' and limit 'I = i0*tanh(V(p,q)/v0)' forms)")
+        raise NetlistError(
+            f"{where}: B-source expression {expr[:60]!r} not accepted (only the op-amp clip "
+            f"'V = max(min(V(x,r), hi), lo)' and limit 'I = i0*tanh(V(p,q)/v0)' forms)"
+        )
     raise NetlistError(f"{where}: element type {kind!r} is not accepted (R, L, C, E, G, V, I, X, B)")
 
 
@@ -518,8 +549,10 @@ def pick_subckt(subs: dict[str, Subckt], name: str | None = None) -> Subckt:
         elif len(shunts) == 1:
             s = shunts[0]
         else:
-            raise NetlistError(f"give --subckt: {len(shunts)} two-terminal subcircuits found "
-                               f"({', '.join(x.name for x in shunts) or 'none'})")
+            raise NetlistError(
+                f"give --subckt: {len(shunts)} two-terminal subcircuits found "
+                f"({', '.join(x.name for x in shunts) or 'none'})"
+            )
     if len(s.ports) != 2:
         raise NetlistError(f"subckt {s.name!r} has {len(s.ports)} terminals; a shunt has 2")
     return s
@@ -554,25 +587,36 @@ def flatten(subs: dict[str, Subckt], top: Subckt) -> list[Card]:
 
         def nd(n):
             if n == "0" or n == "gnd":
-                raise NetlistError(f"subckt {sub.name}: global ground node {n!r} inside a shunt is not "
-                                   f"accepted")
+                raise NetlistError(f"subckt {sub.name}: global ground node {n!r} inside a shunt is not accepted")
             return mapping.get(n, prefix + n)
 
         for c in sub.cards:
             if c.kind == "X":
                 key = c.extra[0]
                 if key not in subs or not key:
-                    raise NetlistError(f"line {c.line} ({c.name}): subcircuit {key!r} is not defined in "
-                                       f"the file")
+                    raise NetlistError(f"line {c.line} ({c.name}): subcircuit {key!r} is not defined in the file")
                 child = subs[key]
                 if len(child.ports) != len(c.nodes):
-                    raise NetlistError(f"line {c.line} ({c.name}): {key} has {len(child.ports)} terminals, "
-                                       f"{len(c.nodes)} given")
-                walk(child, {p: nd(n) for p, n in zip(child.ports, c.nodes, strict=True)},
-                     prefix + c.name.lower() + ".", depth + 1)
+                    raise NetlistError(
+                        f"line {c.line} ({c.name}): {key} has {len(child.ports)} terminals, {len(c.nodes)} given"
+                    )
+                walk(
+                    child,
+                    {p: nd(n) for p, n in zip(child.ports, c.nodes, strict=True)},
+                    prefix + c.name.lower() + ".",
+                    depth + 1,
+                )
             else:
-                out.append(Card(c.kind, prefix + c.name, tuple(nd(n) for n in c.nodes), c.value,
-                                tuple(nd(n) for n in c.extra), c.line))
+                out.append(
+                    Card(
+                        c.kind,
+                        prefix + c.name,
+                        tuple(nd(n) for n in c.nodes),
+                        c.value,
+                        tuple(nd(n) for n in c.extra),
+                        c.line,
+                    )
+                )
                 if len(out) > MAX_ELEMENTS:
                     raise NetlistError(f"more than {MAX_ELEMENTS} elements after expansion: refused")
 
@@ -700,6 +744,22 @@ def read_oneport(text: str, subckt: str | None = None) -> OnePort:
     return to_oneport(flatten(subs, pick_subckt(subs, subckt)))
 
 
-__all__ = ["NetlistError", "NotReducible", "parse_value", "check_identifier", "check_netlist_text",
-           "read_netlist_checked", "parse_netlist", "pick_subckt", "flatten", "to_oneport", "read_oneport",
-           "Card", "Subckt", "ALLOWED_DIRECTIVES", "RESERVED_NAMES", "SCALE_SUFFIXES", "UNIT_NAMES"]
+__all__ = [
+    "NetlistError",
+    "NotReducible",
+    "parse_value",
+    "check_identifier",
+    "check_netlist_text",
+    "read_netlist_checked",
+    "parse_netlist",
+    "pick_subckt",
+    "flatten",
+    "to_oneport",
+    "read_oneport",
+    "Card",
+    "Subckt",
+    "ALLOWED_DIRECTIVES",
+    "RESERVED_NAMES",
+    "SCALE_SUFFIXES",
+    "UNIT_NAMES",
+]

@@ -137,9 +137,15 @@ def read_raw(path) -> list[RawPlot]:
         arr = np.frombuffer(data, dtype="<f8", count=count, offset=pos)
         pos += 8 * count
         arr = arr.view("<c16").reshape(npts, nvar) if cplx else arr.reshape(npts, nvar)
-        plots.append(RawPlot(hdr.get("Title", ""), hdr.get("Plotname", ""), hdr.get("Flags", ""),
-                             {nm: np.array(arr[:, k]) for k, nm in enumerate(names)}))
-        while pos < len(data) and data[pos:pos + 1] in (b"\n", b"\r"):
+        plots.append(
+            RawPlot(
+                hdr.get("Title", ""),
+                hdr.get("Plotname", ""),
+                hdr.get("Flags", ""),
+                {nm: np.array(arr[:, k]) for k, nm in enumerate(names)},
+            )
+        )
+        while pos < len(data) and data[pos : pos + 1] in (b"\n", b"\r"):
             pos += 1
     return plots
 
@@ -180,15 +186,14 @@ def log_grid(fmin: float, fmax: float, points_per_decade: int) -> np.ndarray:
     fmin, fmax = v.positive("fmin", fmin, "Hz"), v.positive("fmax", fmax, "Hz")
     if not fmax > fmin:
         raise ValueError(f"fmax must be > fmin; got fmin={fmin!r}, fmax={fmax!r}")
-    if isinstance(points_per_decade, bool) or int(points_per_decade) != points_per_decade \
-            or points_per_decade < 1:
+    if isinstance(points_per_decade, bool) or int(points_per_decade) != points_per_decade or points_per_decade < 1:
         raise ValueError(f"points_per_decade must be a positive integer; got {points_per_decade!r}")
     steps = max(1, math.floor(int(points_per_decade) * math.log10(fmax / fmin)))
     return np.geomspace(fmin, fmax, steps + 1)
 
 
 def _point_plan(f):
-    return [(f"ac lin 1 {_fmt(x)} {_fmt(x)}", f[i:i + 1]) for i, x in enumerate(f)]
+    return [(f"ac lin 1 {_fmt(x)} {_fmt(x)}", f[i : i + 1]) for i, x in enumerate(f)]
 
 
 def _log_command(f0: float, f1: float, n: int, strict: bool = False) -> str | None:
@@ -267,13 +272,13 @@ def sweep_plan(f_sorted: np.ndarray, strict: bool = False) -> list[tuple[str, np
         if cmd_log is None:
             j_log = i
         if j_lin == i and j_log == i:
-            plan += _point_plan(f[i:i + 1])
+            plan += _point_plan(f[i : i + 1])
             i += 1
         elif j_lin >= j_log:
-            plan.append((f"ac lin {j_lin - i + 1} {_fmt(f[i])} {_fmt(f[j_lin])}", f[i:j_lin + 1]))
+            plan.append((f"ac lin {j_lin - i + 1} {_fmt(f[i])} {_fmt(f[j_lin])}", f[i : j_lin + 1]))
             i = j_lin + 1
         else:
-            plan.append((cmd_log, f[i:j_log + 1]))
+            plan.append((cmd_log, f[i : j_log + 1]))
             i = j_log + 1
     return plan
 
@@ -287,8 +292,10 @@ def _match(got_f: np.ndarray, expected: np.ndarray, cmd: str) -> slice:
     n = expected.size
     if got_f.size < n or not np.allclose(got_f[:n], expected, rtol=FREQ_RTOL, atol=0):
         worst = np.max(np.abs(got_f[:n] / expected[: got_f[:n].size] - 1)) if got_f.size else float("nan")
-        raise _GridMismatch(f"ngspice '{cmd}' returned {got_f.size} frequencies that do not match the {n} requested "
-                         f"(worst relative difference {worst:.3g}); not interpolating")
+        raise _GridMismatch(
+            f"ngspice '{cmd}' returned {got_f.size} frequencies that do not match the {n} requested "
+            f"(worst relative difference {worst:.3g}); not interpolating"
+        )
     return slice(0, n)
 
 
@@ -341,14 +348,28 @@ def shared_ngspice():
             try:
                 _SHARED = NgSpiceShared.new_instance()
             except OSError as exc:
-                raise SpiceError(f"cannot load the ngspice shared library ({exc}); install libngspice0-dev "
-                                 f"(apt-get install libngspice0-dev) or set NGSPICE_LIBRARY_PATH") from exc
+                raise SpiceError(
+                    f"cannot load the ngspice shared library ({exc}); install libngspice0-dev "
+                    f"(apt-get install libngspice0-dev) or set NGSPICE_LIBRARY_PATH"
+                ) from exc
         return _SHARED
 
 
-_NOISE = ("note: no compatibility mode", "circuit:", "doing analysis at temp", "no. of data rows",
-          "binary raw file", "linear circuit, option noopac", 'note: no ".plot"', "reference value",
-          "using sparse", "total analysis time", "total elapsed time", "ngspice-", "******")
+_NOISE = (
+    "note: no compatibility mode",
+    "circuit:",
+    "doing analysis at temp",
+    "no. of data rows",
+    "binary raw file",
+    "linear circuit, option noopac",
+    'note: no ".plot"',
+    "reference value",
+    "using sparse",
+    "total analysis time",
+    "total elapsed time",
+    "ngspice-",
+    "******",
+)
 
 
 def _errors(lines) -> str:
@@ -371,16 +392,18 @@ def _run_shared(deck: str, plan, vector: str) -> list[tuple[np.ndarray, np.ndarr
             rc = lib.ngSpice_Circ(arr)
             del arr, keep
             if rc or any(ln.lower().lstrip().startswith("error") for ln in ns._stderr + ns._stdout):
-                raise SpiceError("ngspice (shared library) could not load the testbench:\n"
-                                 + _errors(ns._stderr + ns._stdout))
+                raise SpiceError(
+                    "ngspice (shared library) could not load the testbench:\n" + _errors(ns._stderr + ns._stdout)
+                )
             for cmd, _expected in plan:
                 ns.clear_output()
                 before = set(ns.plot_names)
                 lib.ngSpice_Command(cmd.encode("ascii"))
                 cur = ffi.string(lib.ngSpice_CurPlot()).decode()
                 if not cur.startswith("ac") or cur in before:  # never read somebody else's old plot
-                    raise SpiceError(f"ngspice (shared library) '{cmd}' produced no AC plot:\n"
-                                     + _errors(ns._stderr + ns._stdout))
+                    raise SpiceError(
+                        f"ngspice (shared library) '{cmd}' produced no AC plot:\n" + _errors(ns._stderr + ns._stdout)
+                    )
                 try:
                     out.append(tuple(_shared_vector(lib, ffi, cur, name, cmd, ns) for name in ("frequency", vector)))
                 finally:
@@ -397,8 +420,7 @@ def _run_shared(deck: str, plan, vector: str) -> list[tuple[np.ndarray, np.ndarr
 def _shared_vector(lib, ffi, plot: str, name: str, cmd: str, ns) -> np.ndarray:
     info = lib.ngGet_Vec_Info(f"{plot}.{name}".encode("ascii"))
     if info == ffi.NULL or info.v_length == 0:
-        raise SpiceError(f"ngspice (shared library) '{cmd}': no vector {name!r}:\n"
-                         + _errors(ns._stderr + ns._stdout))
+        raise SpiceError(f"ngspice (shared library) '{cmd}': no vector {name!r}:\n" + _errors(ns._stderr + ns._stdout))
     nn = info.v_length
     if info.v_compdata != ffi.NULL:
         return np.frombuffer(ffi.buffer(info.v_compdata, 16 * nn), dtype="<c16").copy()
@@ -477,12 +499,15 @@ def run_batch(deck: str, commands: list[str], vectors: list[str], timeout: float
         raw = Path(tmp) / "out.raw"
         msg = (proc.stderr or "") + (proc.stdout or "")
         if proc.returncode != 0 or not raw.exists():
-            raise SpiceError(f"ngspice -b failed (exit code {proc.returncode}):\n"
-                             + _errors([ln for ln in msg.splitlines() if ln.strip()]))
+            raise SpiceError(
+                f"ngspice -b failed (exit code {proc.returncode}):\n"
+                + _errors([ln for ln in msg.splitlines() if ln.strip()])
+            )
         plots = read_raw(raw)
     if len(plots) != len(commands):
-        raise SpiceError(f"ngspice -b wrote {len(plots)} plots for {len(commands)} commands:\n"
-                         + _errors(msg.splitlines()))
+        raise SpiceError(
+            f"ngspice -b wrote {len(plots)} plots for {len(commands)} commands:\n" + _errors(msg.splitlines())
+        )
     return plots
 
 
@@ -490,8 +515,9 @@ def _ngspice_batch(exe: str, tmp: str, deck_name: str, timeout: float) -> subpro
     """``ngspice -b -n deck`` in the private directory ``tmp`` (also its HOME), with a timeout, no shell."""
     env = dict(os.environ, HOME=tmp)  # no user ~/.spiceinit either
     try:
-        return subprocess.run([exe, "-b", "-n", deck_name], cwd=tmp, capture_output=True, text=True,
-                              timeout=timeout, env=env, check=False)
+        return subprocess.run(
+            [exe, "-b", "-n", deck_name], cwd=tmp, capture_output=True, text=True, timeout=timeout, env=env, check=False
+        )
     except subprocess.TimeoutExpired as exc:
         raise SpiceError(f"ngspice -b timed out after {timeout} s") from exc
     except OSError as exc:
@@ -536,8 +562,11 @@ def run_deck(deck: str, timeout: float = 60.0) -> tuple[str, dict[str, str]]:
     with tempfile.TemporaryDirectory(prefix="shuntcircuit-ngspice-") as tmp:
         (Path(tmp) / "deck.cir").write_text(deck, encoding="ascii")
         proc = _ngspice_batch(exe, tmp, "deck.cir", timeout)
-        files = {f.name: f.read_text(encoding="ascii", errors="replace")
-                 for f in sorted(Path(tmp).iterdir()) if f.name != "deck.cir" and f.is_file()}
+        files = {
+            f.name: f.read_text(encoding="ascii", errors="replace")
+            for f in sorted(Path(tmp).iterdir())
+            if f.name != "deck.cir" and f.is_file()
+        }
     return (proc.stdout or "") + (proc.stderr or ""), files
 
 
@@ -560,8 +589,9 @@ def _run_plan(deck, plan, runner, timeout) -> np.ndarray:
     return np.concatenate(parts)
 
 
-def ac_impedance(netlist_path, subckt: str, f, runner: str = "pyspice", r_leak: float = R_LEAK,
-                 timeout: float = 120.0) -> np.ndarray:
+def ac_impedance(
+    netlist_path, subckt: str, f, runner: str = "pyspice", r_leak: float = R_LEAK, timeout: float = 120.0
+) -> np.ndarray:
     """Impedance (ohm) between the two terminals of subcircuit ``subckt`` of a netlist file, from ngspice AC.
 
     Parameters
@@ -622,5 +652,16 @@ def ac_impedance(netlist_path, subckt: str, f, runner: str = "pyspice", r_leak: 
     return z[inverse].reshape(f.shape)
 
 
-__all__ = ["SpiceError", "RawPlot", "read_raw", "log_grid", "sweep_plan", "shared_ngspice",
-           "ngspice_executable", "run_batch", "run_deck", "ac_impedance", "RUNNERS"]
+__all__ = [
+    "SpiceError",
+    "RawPlot",
+    "read_raw",
+    "log_grid",
+    "sweep_plan",
+    "shared_ngspice",
+    "ngspice_executable",
+    "run_batch",
+    "run_deck",
+    "ac_impedance",
+    "RUNNERS",
+]

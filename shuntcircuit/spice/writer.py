@@ -59,8 +59,6 @@ SI units throughout: ohm, H, F, Hz, V, A.
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from decimal import Decimal
@@ -68,6 +66,7 @@ from pathlib import Path
 
 from shuntcircuit import __version__
 from shuntcircuit import _validation as v
+from shuntcircuit._io import write_text_atomic
 from shuntcircuit.circuits.gic import GIC
 from shuntcircuit.circuits.nic import NIC
 from shuntcircuit.circuits.oneport import Element, OnePort, Parallel, Series
@@ -152,8 +151,10 @@ def check_comment(text, what: str = "comment") -> str:
     if not isinstance(text, str):
         raise TypeError(f"{what} must be a string; got {type(text).__name__}")
     if len(text) > 400 or not all(32 <= ord(ch) < 127 for ch in text):
-        raise ValueError(f"{what} must be one line of printable ASCII (<= 400 characters, no newline or "
-                         f"control character); got {text!r}")
+        raise ValueError(
+            f"{what} must be one line of printable ASCII (<= 400 characters, no newline or "
+            f"control character); got {text!r}"
+        )
     return text
 
 
@@ -285,8 +286,10 @@ def realised(op: OnePort, R1=10e3, R2=10e3, A0=None, GBW=None) -> OnePort:
         try:
             from shuntcircuit.circuits.realise import realise
         except ImportError as exc:  # pragma: no cover - realise.py is part of the package
-            raise NotImplementedError("form='nic' needs shuntcircuit.circuits.realise to replace negative "
-                                      "elements by NICs; pass a tree built with NIC(...) nodes") from exc
+            raise NotImplementedError(
+                "form='nic' needs shuntcircuit.circuits.realise to replace negative "
+                "elements by NICs; pass a tree built with NIC(...) nodes"
+            ) from exc
         tree = realise(op, R1=R1, R2=R2, A0=A0, GBW=GBW)
     bad = [e for e in tree.elements() if e.value < 0]
     if bad:
@@ -308,8 +311,10 @@ def _opamp_params(model, nic, A0, GBW, rails, ilim, rout, ideal_gain):
     a0 = A0 if A0 is not None else nic.A0
     gbw = GBW if GBW is not None else nic.GBW
     if a0 is None or gbw is None:
-        raise ValueError(f"opamp='single-pole' needs A0 and GBW (Hz): pass them to the writer or set them on "
-                         f"every NIC/GIC; {type(nic).__name__} {nic.name!r} has A0={nic.A0!r}, GBW={nic.GBW!r}")
+        raise ValueError(
+            f"opamp='single-pole' needs A0 and GBW (Hz): pass them to the writer or set them on "
+            f"every NIC/GIC; {type(nic).__name__} {nic.name!r} has A0={nic.A0!r}, GBW={nic.GBW!r}"
+        )
     return ("single-pole", v.positive("A0", a0), v.positive("GBW", gbw, "Hz"), rails, ilim, rout)
 
 
@@ -332,16 +337,20 @@ def opamp_subckt(sub: str, params: tuple) -> list[str]:
     fv = format_value
     if params[0] == "ideal":
         gain = params[1]
-        return [f"* ideal op-amp: VCVS, gain {fv(gain)}",
-                f".subckt {sub} inp inn out ref",
-                f"E1 out ref inp inn {fv(gain)}",
-                f".ends {sub}"]
+        return [
+            f"* ideal op-amp: VCVS, gain {fv(gain)}",
+            f".subckt {sub} inp inn out ref",
+            f"E1 out ref inp inn {fv(gain)}",
+            f".ends {sub}",
+        ]
     if params[0] == "flat":
         gain = params[1]
-        return [f"* flat-gain op-amp: VCVS, gain A0 = {fv(gain)}",
-                f".subckt {sub} inp inn out ref",
-                f"E1 out ref inp inn {fv(gain)}",
-                f".ends {sub}"]
+        return [
+            f"* flat-gain op-amp: VCVS, gain A0 = {fv(gain)}",
+            f".subckt {sub} inp inn out ref",
+            f"E1 out ref inp inn {fv(gain)}",
+            f".ends {sub}",
+        ]
     _, a0, gbw, rails, ilim, rout = params
     cpole = 1.0 / (2.0 * math.pi * gbw)
     desc = f"* single-pole op-amp: A0 = {fv(a0)}, GBW = {fv(gbw)} Hz, pole at GBW/A0 = {fv(gbw / a0)} Hz"
@@ -350,10 +359,7 @@ def opamp_subckt(sub: str, params: tuple) -> list[str]:
         lines.append(f"* output rails {fv(rails[0])} V .. {fv(rails[1])} V relative to ref (hard clip)")
     if ilim is not None:
         lines.append(f"* output current limit {fv(ilim)} A (tanh) behind {fv(rout)} ohm")
-    lines += [f".subckt {sub} inp inn out ref",
-              "G1 ref x inp inn 1",
-              f"R1 x ref {fv(a0)}",
-              f"C1 x ref {fv(cpole)}"]
+    lines += [f".subckt {sub} inp inn out ref", "G1 ref x inp inn 1", f"R1 x ref {fv(a0)}", f"C1 x ref {fv(cpole)}"]
     node = "x"
     if rails is not None:
         # plain exponent notation inside expressions (suffix parsing differs between expression parsers)
@@ -459,8 +465,7 @@ def circuit_parts(tree: OnePort, a, b, node: Callable) -> Iterator[CircuitPart]:
         yield CircuitPart("OPAMP", tree, "opampA", (n5, n3, n2, b))
         yield CircuitPart("OPAMP", tree, "opampB", (a, n3, n4, b))
     else:
-        raise TypeError(f"cannot netlist a {type(tree).__name__}; expected Element, Series, Parallel, NIC "
-                        f"or GIC")
+        raise TypeError(f"cannot netlist a {type(tree).__name__}; expected Element, Series, Parallel, NIC or GIC")
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -476,8 +481,10 @@ class _Emitter:
     def inst(self, inst: str, origin: str) -> str:
         key = inst.lower()  # ngspice is case-insensitive
         if key in self.insts:
-            raise ValueError(f"SPICE instance name {inst!r} ({origin}) clashes with {self.insts[key]}; "
-                             f"element and NIC names must be unique (case-insensitive)")
+            raise ValueError(
+                f"SPICE instance name {inst!r} ({origin}) clashes with {self.insts[key]}; "
+                f"element and NIC names must be unique (case-insensitive)"
+            )
         self.insts[key] = origin
         return inst
 
@@ -508,25 +515,33 @@ class _Emitter:
             u = node.name
             if part.role == "begin":
                 a, b, m, o = part.nodes
-                out = [f"* NIC {u}: Z({a},{b}) = -Z({o},{a}) R1/R2, R1 = {format_value(node.R1)} ohm, "
-                       f"R2 = {format_value(node.R2)} ohm"]
+                out = [
+                    f"* NIC {u}: Z({a},{b}) = -Z({o},{a}) R1/R2, R1 = {format_value(node.R1)} ohm, "
+                    f"R2 = {format_value(node.R2)} ohm"
+                ]
                 if getattr(node, "orientation", "scs") == "ocs":
-                    out.append(f"* NIC {u} orientation ocs (open-circuit stable): port {a} at the op-amp - input, "
-                               f"divider tap {m} at the + input")
+                    out.append(
+                        f"* NIC {u} orientation ocs (open-circuit stable): port {a} at the op-amp - input, "
+                        f"divider tap {m} at the + input"
+                    )
                 return out
             if part.role == "opamp":
                 inp, inn, o, b = part.nodes
                 return [f"{self.inst('X' + u, f'NIC {u!r}')} {inp} {inn} {o} {b} {opamps[u]}"]
             n1, n2 = part.nodes
-            return [f"{self.inst(f'{part.role}_{u}', f'NIC {u!r} {part.role}')} {n1} {n2} "
-                    f"{format_value(part.value, part.role)}"]
+            return [
+                f"{self.inst(f'{part.role}_{u}', f'NIC {u!r} {part.role}')} {n1} {n2} "
+                f"{format_value(part.value, part.role)}"
+            ]
         # GIC: Antoniou chain, node numbering of shuntcircuit.circuits.gic
         g = node.name
         if part.role == "begin":
             b = part.nodes[1]
-            return [f"* GIC {g}: Z({part.nodes[0]},{b}) = s L, L = {format_value(node.L)} H, "
-                    f"R = {format_value(node.R, 'R')} ohm, C = L/R^2 = {format_value(node.C, 'C')} F; "
-                    f"op-amp outputs referenced to {b}"]
+            return [
+                f"* GIC {g}: Z({part.nodes[0]},{b}) = s L, L = {format_value(node.L)} H, "
+                f"R = {format_value(node.R, 'R')} ohm, C = L/R^2 = {format_value(node.C, 'C')} F; "
+                f"op-amp outputs referenced to {b}"
+            ]
         if part.kind == "OPAMP":
             side = part.role[-1]
             return [f"{self.inst(f'X{g}{side}', f'GIC {g!r} op-amp {side}')} {' '.join(part.nodes)} {opamps[g]}"]
@@ -534,10 +549,23 @@ class _Emitter:
         return [f"{self.inst(f'{part.role}_{g}', f'GIC {g!r}')} {n1} {n2} {format_value(part.value, part.role[0])}"]
 
 
-def netlist_text(oneport: OnePort, name: str, form: str = "nic", opamp: str = "ideal", *,
-                 R1: float = 10e3, R2: float = 10e3, A0: float | None = None, GBW: float | None = None,
-                 rails: tuple[float, float] | None = None, ilim: float | None = None, rout: float = 1.0,
-                 ideal_gain: float = IDEAL_GAIN, generator: str | None = None, note: str | None = None) -> str:
+def netlist_text(
+    oneport: OnePort,
+    name: str,
+    form: str = "nic",
+    opamp: str = "ideal",
+    *,
+    R1: float = 10e3,
+    R2: float = 10e3,
+    A0: float | None = None,
+    GBW: float | None = None,
+    rails: tuple[float, float] | None = None,
+    ilim: float | None = None,
+    rout: float = 1.0,
+    ideal_gain: float = IDEAL_GAIN,
+    generator: str | None = None,
+    note: str | None = None,
+) -> str:
     """SPICE text of ``.subckt SHUNT_<name> a b`` realising ``oneport`` (deterministic: same input, same bytes).
 
     Parameters
@@ -607,14 +635,15 @@ def netlist_text(oneport: OnePort, name: str, form: str = "nic", opamp: str = "i
             raise ValueError(f"rails must be a pair (vneg, vpos) in V; got {rails!r}")
         lo, hi = v.finite("rails[0] (vneg)", rails[0], "V"), v.finite("rails[1] (vpos)", rails[1], "V")
         if not lo < 0 < hi:
-            raise ValueError(f"rails must satisfy vneg < 0 < vpos (V, relative to the op-amp ref pin); "
-                             f"got {rails!r}")
+            raise ValueError(f"rails must satisfy vneg < 0 < vpos (V, relative to the op-amp ref pin); got {rails!r}")
         rails = (lo, hi)
     if ilim is not None:
         ilim = v.positive("ilim", ilim, "A")
     if (rails is not None or ilim is not None) and opamp != "single-pole":
-        raise ValueError("rails and ilim need opamp='single-pole' (a saturating ideal op-amp has no finite "
-                         f"transient); got opamp={opamp!r}")
+        raise ValueError(
+            "rails and ilim need opamp='single-pole' (a saturating ideal op-amp has no finite "
+            f"transient); got opamp={opamp!r}"
+        )
     if generator is not None:
         check_comment(generator, "generator")
     if note is not None:
@@ -658,42 +687,55 @@ def netlist_text(oneport: OnePort, name: str, form: str = "nic", opamp: str = "i
     em = _Emitter(name)
     em.emit(tree, "a", "b", opamps)
 
-    hdr = [f"* {sub}: two-terminal shunt subcircuit (terminals a, b) for ngspice",
-           f"* generated by shuntcircuit {__version__} (shuntcircuit.spice.writer.netlist_text); do not edit by hand",
-           ]
+    hdr = [
+        f"* {sub}: two-terminal shunt subcircuit (terminals a, b) for ngspice",
+        f"* generated by shuntcircuit {__version__} (shuntcircuit.spice.writer.netlist_text); do not edit by hand",
+    ]
     if generator:
         hdr.append(f"* command: {generator}")
     if note:
         hdr.append(f"* note: {note}")
     hdr.append(f"* circuit: {structure(source)}")
     if source.elements():
-        hdr.append("* element values (SI: ohm, H, F): "
-                   + ", ".join(f"{e.name} = {format_value(e.value)}" for e in _unique(source.elements())))
+        hdr.append(
+            "* element values (SI: ohm, H, F): "
+            + ", ".join(f"{e.name} = {format_value(e.value)}" for e in _unique(source.elements()))
+        )
     if form == "passive":
         hdr.append("* form: passive (negative R/L/C written directly; for comparison, not buildable)")
     elif form == "tree":
-        hdr.append("* form: tree (the circuit as given: R/L/C with their values, negative ones included, and "
-                   "op-amp circuits; for simulation, not necessarily buildable)")
+        hdr.append(
+            "* form: tree (the circuit as given: R/L/C with their values, negative ones included, and "
+            "op-amp circuits; for simulation, not necessarily buildable)"
+        )
         if actives:
-            hdr.append(f"* op-amp model: {opamp}"
-                       + (f" (VCVS gain {format_value(ideal_gain)})" if opamp == "ideal" else "")
-                       + (" (each NIC/GIC's own A0, GBW)" if opamp == "own" else ""))
+            hdr.append(
+                f"* op-amp model: {opamp}"
+                + (f" (VCVS gain {format_value(ideal_gain)})" if opamp == "ideal" else "")
+                + (" (each NIC/GIC's own A0, GBW)" if opamp == "own" else "")
+            )
     else:
         n_nic = sum(isinstance(x, NIC) for x in actives)
         n_gic = len(actives) - n_nic
-        what = ([f"{n_nic} NIC(s), Z_in = -Zn R1/R2 each"] if n_nic else []) \
-            + ([f"{n_gic} GIC synthetic inductor(s), Z_in = s L each"] if n_gic else [])
+        what = ([f"{n_nic} NIC(s), Z_in = -Zn R1/R2 each"] if n_nic else []) + (
+            [f"{n_gic} GIC synthetic inductor(s), Z_in = s L each"] if n_gic else []
+        )
         hdr.append("* form: nic (positive R, L, C" + (" and op-amps: " + "; ".join(what) if what else "") + ")")
         if actives:
-            hdr.append(f"* op-amp model: {opamp}"
-                       + (f" (VCVS gain {format_value(ideal_gain)})" if opamp == "ideal" else "")
-                       + (" (each NIC/GIC's own A0, GBW)" if opamp == "own" else ""))
-    hdr.append("* series chains run from terminal a to terminal b; NIC op-amp outputs are referenced to their "
-               "n terminal")
+            hdr.append(
+                f"* op-amp model: {opamp}"
+                + (f" (VCVS gain {format_value(ideal_gain)})" if opamp == "ideal" else "")
+                + (" (each NIC/GIC's own A0, GBW)" if opamp == "own" else "")
+            )
+    hdr.append(
+        "* series chains run from terminal a to terminal b; NIC op-amp outputs are referenced to their n terminal"
+    )
     ocs = [x.name for x in actives if isinstance(x, NIC) and getattr(x, "orientation", "scs") == "ocs"]
     if ocs:
-        hdr.append("* NIC orientation: scs = port at the op-amp + input (short-circuit stable, Fig. 12); ocs = port at "
-                   "the - input, R2/R1 divider on the + input (open-circuit stable); ocs: " + ", ".join(ocs))
+        hdr.append(
+            "* NIC orientation: scs = port at the op-amp + input (short-circuit stable, Fig. 12); ocs = port at "
+            "the - input, R2/R1 divider on the + input (open-circuit stable); ocs: " + ", ".join(ocs)
+        )
     hdr.append(f"* usage: .include this file, then  X1 <node_a> <node_b> {sub}")
     if any(params[0] == "ideal" for params in models):
         hdr.append("* accuracy: add '.options pivrel=1' to the deck (default pivoting loses ~1e3*gain*eps in AC)")
@@ -712,46 +754,6 @@ def _unique(elements):
             seen.add(e.name)
             out.append(e)
     return out
-
-
-def write_text_atomic(path, text: str) -> Path:
-    """Write ``text`` (ASCII, ``\\n`` line ends) to ``path`` atomically: temp file in the same dir, os.replace.
-
-    Parameters
-    ----------
-    path : path-like
-        Destination; missing parent directories are created.
-    text : str
-        ASCII text.
-
-    Returns
-    -------
-    pathlib.Path
-        ``path``.
-
-    Raises
-    ------
-    UnicodeEncodeError
-        ``text`` is not ASCII (nothing is written).
-    OSError
-        The file cannot be written (the temporary file is removed).
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(text.encode("ascii"))
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    return path
 
 
 def write_netlist(oneport: OnePort, path, name: str, form: str = "nic", opamp: str = "ideal", **kwargs) -> Path:
@@ -835,15 +837,20 @@ def ac_testbench(netlist_path, subckt: str, r_leak: float = R_LEAK, title: str |
     r_leak = v.positive("r_leak", r_leak, "ohm")
     inc = _check_path_for_deck(netlist_path)
     title = check_comment(title or f"shuntcircuit AC impedance testbench for {subckt}", "title")
-    return "\n".join([
-        title,
-        f'.include "{inc}"',
-        f"X1 a 0 {subckt}",
-        f"Rleak a 0 {format_value(r_leak)}",
-        "I1 0 a DC 0 AC 1",
-        ".options noopac pivrel=1",
-        ".end",
-    ]) + "\n"
+    return (
+        "\n".join(
+            [
+                title,
+                f'.include "{inc}"',
+                f"X1 a 0 {subckt}",
+                f"Rleak a 0 {format_value(r_leak)}",
+                "I1 0 a DC 0 AC 1",
+                ".options noopac pivrel=1",
+                ".end",
+            ]
+        )
+        + "\n"
+    )
 
 
 def regenerated_subckt(cards, name: str = "DUT") -> str:
@@ -886,8 +893,9 @@ def regenerated_subckt(cards, name: str = "DUT") -> str:
         elif c.kind == "V":
             lines.append(f"V{i} {nd(c.nodes[0])} {nd(c.nodes[1])} 0")
         elif c.kind in "EG":
-            lines.append(f"{c.kind}{i} {nd(c.nodes[0])} {nd(c.nodes[1])} {nd(c.extra[0])} {nd(c.extra[1])} "
-                         f"{float(c.value)!r}")
+            lines.append(
+                f"{c.kind}{i} {nd(c.nodes[0])} {nd(c.nodes[1])} {nd(c.extra[0])} {nd(c.extra[1])} {float(c.value)!r}"
+            )
     lines.append(f".ends SHUNT_{name}")
     return "\n".join(lines) + "\n"
 
@@ -926,13 +934,34 @@ def write_table1(outdir, generator: str = TABLE1_COMMAND) -> list[Path]:
     out = []
     for pname, vals in PAPER_TABLE1.items():
         op = eq38(**vals)
-        out.append(write_netlist(op, Path(outdir) / f"{pname}.cir", pname, form="nic", opamp="ideal",
-                                 generator=generator))
-        out.append(write_netlist(op, Path(outdir) / f"{pname}_passive.cir", f"{pname}_passive",
-                                 form="passive", generator=generator))
+        out.append(
+            write_netlist(op, Path(outdir) / f"{pname}.cir", pname, form="nic", opamp="ideal", generator=generator)
+        )
+        out.append(
+            write_netlist(
+                op, Path(outdir) / f"{pname}_passive.cir", f"{pname}_passive", form="passive", generator=generator
+            )
+        )
     return out
 
 
-__all__ = ["IDEAL_GAIN", "R_LEAK", "PAPER_TABLE1", "FORMS", "OPAMP_MODELS", "format_value", "check_comment",
-           "netlist_text", "write_netlist", "write_text_atomic", "ac_testbench", "passive_equivalent", "realised",
-           "structure", "opamp_subckt", "write_table1", "circuit_parts", "CircuitPart", "regenerated_subckt"]
+__all__ = [
+    "IDEAL_GAIN",
+    "R_LEAK",
+    "PAPER_TABLE1",
+    "FORMS",
+    "OPAMP_MODELS",
+    "format_value",
+    "check_comment",
+    "netlist_text",
+    "write_netlist",
+    "ac_testbench",
+    "passive_equivalent",
+    "realised",
+    "structure",
+    "opamp_subckt",
+    "write_table1",
+    "circuit_parts",
+    "CircuitPart",
+    "regenerated_subckt",
+]

@@ -69,8 +69,9 @@ class UnstablePole:
     growth_rate: float
 
 
-def classify(poles, margin: float = 0.0, scale: float | None = None, semisimple_zeros: int = 1,
-             n_neutral: int | None = None) -> dict:
+def classify(
+    poles, margin: float = 0.0, scale: float | None = None, semisimple_zeros: int = 1, n_neutral: int | None = None
+) -> dict:
     """Split poles into neutral (s = 0), unstable, marginal; return status and margin.
 
     ``margin`` (1/s, >= 0) is the required decay rate: stable iff every non-neutral pole has
@@ -134,8 +135,7 @@ def classify(poles, margin: float = 0.0, scale: float | None = None, semisimple_
         for x in sorted(unstable, key=lambda z: -z.real)
         if x.imag >= 0
     )
-    return {"status": status, "max_re": max_re, "unstable": ups, "n_zero": n_zero,
-            "on_axis": on_axis, "scale": scale}
+    return {"status": status, "max_re": max_re, "unstable": ups, "n_zero": n_zero, "on_axis": on_axis, "scale": scale}
 
 
 @dataclass(frozen=True)
@@ -181,24 +181,42 @@ class Verdict:
             Plain Python types (:func:`shuntcircuit._io.jsonable`: complex numbers as [re, im], +/-inf as the
             strings "inf"/"-inf", NaN as null); frequencies in Hz, rates and poles in 1/s.
         """
-        return jsonable({
-            "stable": self.stable, "status": self.status, "margin": self.margin,
-            "required_margin": self.required_margin, "poles": self.poles,
-            "unstable": [{"pole": u.pole, "frequency_hz": u.frequency, "growth_rate": u.growth_rate}
-                         for u in self.unstable],
-            "evidence": dict(self.evidence), "summary": self.summary,
-        })
+        return jsonable(
+            {
+                "stable": self.stable,
+                "status": self.status,
+                "margin": self.margin,
+                "required_margin": self.required_margin,
+                "poles": self.poles,
+                "unstable": [
+                    {"pole": u.pole, "frequency_hz": u.frequency, "growth_rate": u.growth_rate} for u in self.unstable
+                ],
+                "evidence": dict(self.evidence),
+                "summary": self.summary,
+            }
+        )
 
 
 def _fmt_unstable(ups, show: int = 3) -> str:
-    txt = ", ".join((f"{u.frequency:.4g} Hz" if u.frequency > 0 else "non-oscillatory (real)")
-                    + f" growing at {u.growth_rate:.4g} 1/s" for u in ups[:show])
+    txt = ", ".join(
+        (f"{u.frequency:.4g} Hz" if u.frequency > 0 else "non-oscillatory (real)")
+        + f" growing at {u.growth_rate:.4g} 1/s"
+        for u in ups[:show]
+    )
     return txt + (f" and {len(ups) - show} more" if len(ups) > show else "")
 
 
-def assess(shunt: OnePort, Cp: float, plate=None, patches=None, margin: float = 0.0, *,
-           spice: bool = False, coupled_kwargs: Mapping | None = None, spice_kwargs: Mapping | None = None
-           ) -> Verdict:
+def assess(
+    shunt: OnePort,
+    Cp: float,
+    plate=None,
+    patches=None,
+    margin: float = 0.0,
+    *,
+    spice: bool = False,
+    coupled_kwargs: Mapping | None = None,
+    spice_kwargs: Mapping | None = None,
+) -> Verdict:
     """Stability verdict of ``shunt`` on a patch of capacitance ``Cp`` (F), with evidence.
 
     Checks: the blocked loop by two Python methods (rational roots and the MNA pencil; disagreement ->
@@ -256,9 +274,17 @@ def assess(shunt: OnePort, Cp: float, plate=None, patches=None, margin: float = 
         tag = "blocked_loop" if len(shunts) == 1 else f"blocked_loop[{i}]"
         roots, cancelled, w0, k0 = _loop_poles_rational(sh, Cp)
         cls = classify(roots, margin, n_neutral=k0)
-        ev = {"ran": True, "method": "roots of s Cp D + N (s scaled by w0), common factors removed",
-              "Cp": Cp, "w0": w0, "poles": roots, "max_re": cls["max_re"], "status": cls["status"],
-              "neutral_zero_poles": cls["n_zero"], "cancelled_factors": cancelled}
+        ev = {
+            "ran": True,
+            "method": "roots of s Cp D + N (s scaled by w0), common factors removed",
+            "Cp": Cp,
+            "w0": w0,
+            "poles": roots,
+            "max_re": cls["max_re"],
+            "status": cls["status"],
+            "neutral_zero_poles": cls["n_zero"],
+            "cancelled_factors": cancelled,
+        }
         if np.any(cancelled.real > REL_TOL * np.maximum(np.abs(cancelled), w0)):
             ev["hidden_rhp_factor"] = True
             cls["status"] = "unstable" if cls["status"] == "unstable" else "unconfirmed"
@@ -273,9 +299,14 @@ def assess(shunt: OnePort, Cp: float, plate=None, patches=None, margin: float = 
             m_rest = mp[np.argsort(np.abs(mp), kind="stable")[nul:]]
             pairs, ur, um = _match(r_rest, m_rest, 1e-5, 1e-12 * w0)
             agree = ur.size == 0 and mcls["status"] == cls["status"]
-            evidence[tag + "_mna"] = {"ran": True, "poles": mp, "max_re": mcls["max_re"],
-                                      "status": mcls["status"], "agrees_with_rational": bool(agree),
-                                      "extra_modes": um}
+            evidence[tag + "_mna"] = {
+                "ran": True,
+                "poles": mp,
+                "max_re": mcls["max_re"],
+                "status": mcls["status"],
+                "agrees_with_rational": bool(agree),
+                "extra_modes": um,
+            }
             if not agree:
                 if "unstable" in (cls["status"], mcls["status"]):
                     cls["status"] = "unstable"
@@ -297,8 +328,10 @@ def assess(shunt: OnePort, Cp: float, plate=None, patches=None, margin: float = 
             try:
                 res = confirm(sh, Cp, python_poles=ref, python_status=statuses[i], **(spice_kwargs or {}))
             except (TypeError, ValueError, RuntimeError, OSError) as exc:  # no deck, no simulator
-                res = {"ngspice_pz": {"ran": False, "reason": f"{type(exc).__name__}: {exc}"},
-                       "ngspice_transient": {"ran": False, "reason": f"{type(exc).__name__}: {exc}"}}
+                res = {
+                    "ngspice_pz": {"ran": False, "reason": f"{type(exc).__name__}: {exc}"},
+                    "ngspice_transient": {"ran": False, "reason": f"{type(exc).__name__}: {exc}"},
+                }
             for key, val in res.items():
                 evidence[key + tag] = val
                 if key.startswith("ngspice"):
@@ -327,9 +360,15 @@ def assess(shunt: OnePort, Cp: float, plate=None, patches=None, margin: float = 
             notes.append("coupled plate check asked for but failed")
             return combine(statuses, margins, unstable_all, poles_used, evidence, notes, margin)
         ccls = classify(cp, margin, semisimple_zeros=nul, n_neutral=nul)
-        evidence["coupled"] = {"ran": True, "n_poles": int(cp.size), "max_re": ccls["max_re"],
-                               "status": ccls["status"], "neutral_zero_poles": ccls["n_zero"],
-                               "poles": cp, "kwargs": {k: repr(x) for k, x in kw.items()}}
+        evidence["coupled"] = {
+            "ran": True,
+            "n_poles": int(cp.size),
+            "max_re": ccls["max_re"],
+            "status": ccls["status"],
+            "neutral_zero_poles": ccls["n_zero"],
+            "poles": cp,
+            "kwargs": {k: repr(x) for k, x in kw.items()},
+        }
         statuses.append(ccls["status"])
         margins.append(ccls["max_re"])
         unstable_all.extend(ccls["unstable"])
@@ -375,13 +414,13 @@ def combine(statuses, margins, unstable_all, poles, evidence, notes, margin: flo
     worst = max(margins)
     unstable_all = sorted(set(unstable_all), key=lambda u: -u.growth_rate)
     if status == "unstable":
-        summary = (f"UNSTABLE: {len(unstable_all)} growing mode(s): {_fmt_unstable(unstable_all)}; "
-                   f"max Re(s) = {worst:.4g} 1/s")
+        summary = (
+            f"UNSTABLE: {len(unstable_all)} growing mode(s): {_fmt_unstable(unstable_all)}; max Re(s) = {worst:.4g} 1/s"
+        )
     elif status == "stable":
         summary = f"stable: max Re(s) = {worst:.4g} 1/s (required <= {-margin:.4g})"
     elif status == "marginal":
-        summary = (f"marginal (not asymptotically stable with margin {margin:g} 1/s): "
-                   f"max Re(s) = {worst:.4g} 1/s")
+        summary = f"marginal (not asymptotically stable with margin {margin:g} 1/s): max Re(s) = {worst:.4g} 1/s"
     else:
         summary = f"UNCONFIRMED (not reported stable): max Re(s) = {worst:.4g} 1/s"
     ran = [k for k, e in evidence.items() if isinstance(e, Mapping) and e.get("ran")]
@@ -390,8 +429,16 @@ def combine(statuses, margins, unstable_all, poles, evidence, notes, margin: flo
         summary += "; " + "; ".join(dict.fromkeys(notes))
     poles_arr = np.asarray(poles, dtype=complex).copy()
     poles_arr.setflags(write=False)
-    return Verdict(status == "stable", status, worst, margin, poles_arr, tuple(unstable_all),
-                   types.MappingProxyType(evidence), summary)
+    return Verdict(
+        status == "stable",
+        status,
+        worst,
+        margin,
+        poles_arr,
+        tuple(unstable_all),
+        types.MappingProxyType(evidence),
+        summary,
+    )
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -420,17 +467,30 @@ def compare_poles(python_poles, spice_poles, rtol: float = 1e-4) -> dict:
     b = b[np.abs(b) > 1e-6 * scale]
     pairs, ua, ub = _match(a, b, rtol, 1e-6 * scale)
     worst = max((abs(x - y) / max(abs(x), 1e-300) for x, y in pairs), default=0.0)
-    return {"agree": bool(ua.size == 0 and ub.size == 0 and a.size == b.size), "matched": len(pairs),
-            "unmatched_python": ua, "unmatched_spice": ub, "max_rel_diff": worst}
+    return {
+        "agree": bool(ua.size == 0 and ub.size == 0 and a.size == b.size),
+        "matched": len(pairs),
+        "unmatched_python": ua,
+        "unmatched_spice": ub,
+        "max_rel_diff": worst,
+    }
 
 
 #: status of a kicked transient by its waveform evidence (:func:`shuntcircuit.spice.checks.growth_from_waveform`)
 TRANSIENT_STATUS = {"growing": "unstable", "decaying": "stable", "flat": "marginal"}
 
 
-def confirm_subckt(sub: str, name: str, Cp: float, python_poles=None, pz: bool = True, tran: bool = True,
-                   tstop: float | None = None, tstep: float | None = None, python_status: str | None = None
-                   ) -> dict:
+def confirm_subckt(
+    sub: str,
+    name: str,
+    Cp: float,
+    python_poles=None,
+    pz: bool = True,
+    tran: bool = True,
+    tstop: float | None = None,
+    tstep: float | None = None,
+    python_status: str | None = None,
+) -> dict:
     """Run the ngspice checks on a subcircuit text and judge them against ``python_poles`` (if given).
 
     Parameters
@@ -473,12 +533,16 @@ def confirm_subckt(sub: str, name: str, Cp: float, python_poles=None, pz: bool =
     if pz:
         pz_res = checks.pz_poles_subckt(sub, name, Cp)
         if not pz_res["found"]:
-            out["ngspice_pz"] = {"ran": False, "reason": "ngspice pz returned no poles",
-                                 "warnings": pz_res["warnings"]}
+            out["ngspice_pz"] = {"ran": False, "reason": "ngspice pz returned no poles", "warnings": pz_res["warnings"]}
         else:
             st = classify(pz_res["poles"])["status"]
-            entry = {"ran": True, "poles": pz_res["poles"], "warnings": pz_res["warnings"], "pz_status": st,
-                     "status": st}
+            entry = {
+                "ran": True,
+                "poles": pz_res["poles"],
+                "warnings": pz_res["warnings"],
+                "pz_status": st,
+                "status": st,
+            }
             if python_poles is not None:
                 cmp_ = compare_poles(python_poles, pz_res["poles"])
                 entry["comparison"] = cmp_
@@ -491,8 +555,10 @@ def confirm_subckt(sub: str, name: str, Cp: float, python_poles=None, pz: bool =
             poles_for_window = pz_res["poles"]
         if tstop is None or tstep is None:
             if poles_for_window is None:
-                out["ngspice_transient"] = {"ran": False, "reason": "no poles to choose a time window; "
-                                            "give tstop and tstep"}
+                out["ngspice_transient"] = {
+                    "ran": False,
+                    "reason": "no poles to choose a time window; give tstop and tstep",
+                }
                 return out
             ts, dt = checks.time_window(poles_for_window)
             tstop, tstep = tstop or ts, tstep or dt
@@ -500,8 +566,7 @@ def confirm_subckt(sub: str, name: str, Cp: float, python_poles=None, pz: bool =
         if res.get("ran"):
             tv = TRANSIENT_STATUS[res["verdict"]]
             res["transient_status"] = tv
-            ref = ref_status if ref_status is not None else (
-                out.get("ngspice_pz", {}).get("pz_status"))
+            ref = ref_status if ref_status is not None else (out.get("ngspice_pz", {}).get("pz_status"))
             # a decaying response slower than the window cannot be told from "flat": treat as unconfirmed
             res["status"] = tv if ref in (None, tv) else "unconfirmed"
         out["ngspice_transient"] = res
@@ -534,8 +599,7 @@ def confirm(shunt: OnePort, Cp: float, python_poles=None, **kw) -> dict:
     return out
 
 
-def transient(shunt: OnePort, Cp: float, tstop: float | None = None, tstep: float | None = None,
-              poles=None) -> dict:
+def transient(shunt: OnePort, Cp: float, tstop: float | None = None, tstep: float | None = None, poles=None) -> dict:
     """:func:`shuntcircuit.spice.checks.transient` with the window from the loop poles when none is given.
 
     Parameters
@@ -562,8 +626,7 @@ def transient(shunt: OnePort, Cp: float, tstop: float | None = None, tstep: floa
 # ---------------------------------------------------------------------------------------------------------
 # a netlist read back from disk
 # ---------------------------------------------------------------------------------------------------------
-def assess_netlist(text: str, Cp: float, subckt: str | None = None, spice: bool = True,
-                   margin: float = 0.0) -> Verdict:
+def assess_netlist(text: str, Cp: float, subckt: str | None = None, spice: bool = True, margin: float = 0.0) -> Verdict:
     """Stability verdict of the shunt in a netlist on a blocked patch of capacitance ``Cp`` (F).
 
     R/L/C networks (series/parallel reducible) go through :func:`assess` (rational + MNA + ngspice);
@@ -610,14 +673,23 @@ def assess_netlist(text: str, Cp: float, subckt: str | None = None, spice: bool 
         ver = assess(port, Cp, margin=margin, spice=spice)
         ev = dict(ver.evidence)
         ev["netlist"] = {"ran": True, "subckt": top.name, "reduced_to": repr(port)}
-        return Verdict(ver.stable, ver.status, ver.margin, ver.required_margin, ver.poles, ver.unstable,
-                       types.MappingProxyType(ev), ver.summary)
+        return Verdict(
+            ver.stable,
+            ver.status,
+            ver.margin,
+            ver.required_margin,
+            ver.poles,
+            ver.unstable,
+            types.MappingProxyType(ev),
+            ver.summary,
+        )
     br, n = netlist_branches(cards, Cp)
     poles, nul = mna_poles(br, n, return_nullity=True)
     cls = classify(poles, margin, semisimple_zeros=nul, n_neutral=nul)
-    evidence: dict = {"netlist": {"ran": True, "subckt": top.name, "reduced_to": None, "why": reason},
-                      "blocked_loop_mna": {"ran": True, "poles": poles, "max_re": cls["max_re"],
-                                           "status": cls["status"]}}
+    evidence: dict = {
+        "netlist": {"ran": True, "subckt": top.name, "reduced_to": None, "why": reason},
+        "blocked_loop_mna": {"ran": True, "poles": poles, "max_re": cls["max_re"], "status": cls["status"]},
+    }
     statuses = [cls["status"]]
     notes = []
     if spice:
@@ -666,8 +738,16 @@ class OrientationChoice:
     table: tuple
 
 
-def choose_nic_orientation(shunt: OnePort, Cp: float, A0: float = 1e5, GBW: float = 1e6, R1: float = 10e3,
-                           R2: float = 10e3, margin: float = 0.0, max_nics: int = 8) -> OrientationChoice:
+def choose_nic_orientation(
+    shunt: OnePort,
+    Cp: float,
+    A0: float = 1e5,
+    GBW: float = 1e6,
+    R1: float = 10e3,
+    R2: float = 10e3,
+    margin: float = 0.0,
+    max_nics: int = 8,
+) -> OrientationChoice:
     """Try every port orientation of the shunt's NICs with a single-pole op-amp on the patch ``Cp`` (F).
 
     ``shunt`` holds negative elements (realised here with ``R1``, ``R2`` in ohm and the op-amp model
@@ -740,8 +820,9 @@ def choose_nic_orientation(shunt: OnePort, Cp: float, A0: float = 1e5, GBW: floa
     rule_row = next(r for r in rows if dict(r[0]) == rule)
     tol = 1e-6 * max(abs(best[2]), 1.0)
     rule_ok = rule_row[1] == best[1] and rule_row[2] <= best[2] + tol
-    return OrientationChoice(best[0], best[3], best[4], types.MappingProxyType(rule), bool(rule_ok),
-                             tuple((r[0], r[1], r[2]) for r in rows))
+    return OrientationChoice(
+        best[0], best[3], best[4], types.MappingProxyType(rule), bool(rule_ok), tuple((r[0], r[1], r[2]) for r in rows)
+    )
 
 
 def _reoriented(node: OnePort, assign: dict, NIC, replace) -> OnePort:
@@ -753,6 +834,20 @@ def _reoriented(node: OnePort, assign: dict, NIC, replace) -> OnePort:
     return node
 
 
-__all__ = ["assess", "Verdict", "UnstablePole", "classify", "combine", "compare_poles", "confirm",
-           "confirm_subckt", "transient", "assess_netlist", "choose_nic_orientation", "OrientationChoice",
-           "REL_TOL", "STATUSES", "TRANSIENT_STATUS"]
+__all__ = [
+    "assess",
+    "Verdict",
+    "UnstablePole",
+    "classify",
+    "combine",
+    "compare_poles",
+    "confirm",
+    "confirm_subckt",
+    "transient",
+    "assess_netlist",
+    "choose_nic_orientation",
+    "OrientationChoice",
+    "REL_TOL",
+    "STATUSES",
+    "TRANSIENT_STATUS",
+]

@@ -146,17 +146,20 @@ def _admittance_polys(shunt) -> tuple[np.ndarray, np.ndarray]:
     try:
         return shunt_polynomials(shunt)
     except TypeError as exc:
-        raise TypeError(f"a shunt for the state-space model must be a OnePort, (num, den) or 'open'; got "
-                        f"{type(shunt).__name__}") from exc
+        raise TypeError(
+            f"a shunt for the state-space model must be a OnePort, (num, den) or 'open'; got {type(shunt).__name__}"
+        ) from exc
 
 
 def _shunt_realisation(shunt, w0: float):
     """Split ``Y_sh = C_inf s + G_0 + c^T (sI - A)^-1 b``; returns (C_inf, G_0, A, b, c)."""
     num, den = _admittance_polys(shunt)
     if num.size > den.size + 1:
-        raise ValueError(f"shunt admittance has numerator degree {num.size - 1} > denominator degree "
-                         f"{den.size - 1} + 1: it cannot be connected across a capacitance in a state-space "
-                         "model (improper beyond a capacitor)")
+        raise ValueError(
+            f"shunt admittance has numerator degree {num.size - 1} > denominator degree "
+            f"{den.size - 1} + 1: it cannot be connected across a capacitance in a state-space "
+            "model (improper beyond a capacitor)"
+        )
     # scale s = w0 sigma for conditioning
     nd, dd = num.size - 1, den.size - 1
     num_s = num * w0 ** np.arange(nd, -1, -1)
@@ -235,10 +238,21 @@ class CoupledStateSpace:
 DEFAULT_FCUT_POLES = 1500.0
 
 
-def coupled_state_space(plate: Plate, patches, shunts, Cp=None, gamma=None, *, stiffness=None,
-                        model: str = "spring", f_cut: float | None = None, n_modes: int | None = None,
-                        residual: bool = True, zeta: float | None = None,
-                        w0: float | None = None) -> CoupledStateSpace:
+def coupled_state_space(
+    plate: Plate,
+    patches,
+    shunts,
+    Cp=None,
+    gamma=None,
+    *,
+    stiffness=None,
+    model: str = "spring",
+    f_cut: float | None = None,
+    n_modes: int | None = None,
+    residual: bool = True,
+    zeta: float | None = None,
+    w0: float | None = None,
+) -> CoupledStateSpace:
     """State-space model of ``plate`` with ``patches``, each shunted by a rational admittance.
 
     Parameters
@@ -257,6 +271,8 @@ def coupled_state_space(plate: Plate, patches, shunts, Cp=None, gamma=None, *, s
     f_cut : float, optional
         Modes up to ``f_cut`` Hz are retained (default 1500 Hz; the residual modes carry the rest), or give
         ``n_modes`` (the lowest ones).
+    n_modes : int, optional
+        Retain the ``n_modes`` lowest modes (>= 1) instead of a cut-off frequency.
     residual : bool
         Add the residual modes (default True): exact static (bonded) capacitance, blocked one at high
         frequency.
@@ -279,8 +295,19 @@ def coupled_state_space(plate: Plate, patches, shunts, Cp=None, gamma=None, *, s
         ``n_modes`` (or an invalid one), a shunt count other than one or N, an admittance improper by more
         than one degree, or ``Cp + C_inf = 0`` for a patch.
     """
-    return LoopModel(plate, patches, Cp, gamma, stiffness=stiffness, model=model, f_cut=f_cut, n_modes=n_modes,
-                     residual=residual, zeta=zeta, w0=w0).state_space(shunts)
+    return LoopModel(
+        plate,
+        patches,
+        Cp,
+        gamma,
+        stiffness=stiffness,
+        model=model,
+        f_cut=f_cut,
+        n_modes=n_modes,
+        residual=residual,
+        zeta=zeta,
+        w0=w0,
+    ).state_space(shunts)
 
 
 class LoopModel:
@@ -309,9 +336,21 @@ class LoopModel:
         As :func:`coupled_state_space` for the plate, patches, their parameters and the modal basis.
     """
 
-    def __init__(self, plate: Plate, patches, Cp=None, gamma=None, *, stiffness=None, model: str = "spring",
-                 f_cut: float | None = None, n_modes: int | None = None, residual: bool = True,
-                 zeta: float | None = None, w0: float | None = None):
+    def __init__(
+        self,
+        plate: Plate,
+        patches,
+        Cp=None,
+        gamma=None,
+        *,
+        stiffness=None,
+        model: str = "spring",
+        f_cut: float | None = None,
+        n_modes: int | None = None,
+        residual: bool = True,
+        zeta: float | None = None,
+        w0: float | None = None,
+    ):
         geoms = patch_geometries(plate, patches)
         self.Cp, self.gamma, self.stiffness = patch_parameters(plate, patches, Cp, gamma, stiffness, model)
         self.basis = basis = _basis_for(plate, geoms, f_cut, n_modes, residual)
@@ -361,8 +400,9 @@ class LoopModel:
         """
         if isinstance(shunts, ShuntRealisation):
             return shunts
-        return ShuntRealisation(tuple(_shunt_realisation(s, self.w0)
-                                      for s in _shunt_list(shunts, self.basis.n_patches)))
+        return ShuntRealisation(
+            tuple(_shunt_realisation(s, self.w0) for s in _shunt_list(shunts, self.basis.n_patches))
+        )
 
     def _matrix(self, reals, Cp, A_plate, psi):
         """``A`` on a plate block ``A_plate`` (displacements, then velocities of the rows of ``psi``), the
@@ -377,8 +417,10 @@ class LoopModel:
         Ctot = Cp + np.array([r[0] for r in reals])
         for k, c in enumerate(Ctot):
             if abs(c) <= 1e-12 * Cp[k]:
-                raise ValueError(f"patch {k}: Cp + C_inf of the shunt is zero ({Cp[k]:.6g} F + "
-                                 f"{reals[k][0]:.6g} F); the loop has no state-space form (no V equation)")
+                raise ValueError(
+                    f"patch {k}: Cp + C_inf of the shunt is zero ({Cp[k]:.6g} F + "
+                    f"{reals[k][0]:.6g} F); the loop has no state-space form (no V equation)"
+                )
         nm = psi.shape[0]
         ns = [r[2].shape[0] for r in reals]
         n_states = 2 * nm + N + sum(ns)
@@ -433,9 +475,18 @@ class LoopModel:
         C[np.arange(npl), np.arange(npl)] = 1.0 / (basis.omega[:npl] * sM)
         C[npl + np.arange(N), 2 * nm + np.arange(N)] = 1.0 / sc
         D = np.zeros((npl + N, npl))
-        return CoupledStateSpace(A=A, B=B, C=C, D=D, basis=basis, Cp=Cp, gamma=self.gamma,
-                                 stiffness=self.stiffness, voltage_slice=slice(2 * nm, 2 * nm + N),
-                                 shunt_slices=slices)
+        return CoupledStateSpace(
+            A=A,
+            B=B,
+            C=C,
+            D=D,
+            basis=basis,
+            Cp=Cp,
+            gamma=self.gamma,
+            stiffness=self.stiffness,
+            voltage_slice=slice(2 * nm, 2 * nm + N),
+            shunt_slices=slices,
+        )
 
     def poles(self, shunts, Cp=None) -> np.ndarray:
         """Closed-loop poles: the eigenvalues of the state-space ``A``, decoupled modes (``psi = 0`` on every
@@ -646,14 +697,27 @@ def _solve_case(ker: _Kernel, Cp, gamma, Kp, Ysh) -> FrequencyResponse:
     TT = X @ ker.Qf @ np.conj(np.swapaxes(X, 1, 2))
     vpow = s_f * np.abs(w[:, None] * gamma[None, :] / E) ** 2 * np.real(np.einsum("fkk->fk", TT))
     shunt = 0.5 * np.real(Ysh) * vpow
-    return FrequencyResponse(f=ker.f, kinetic=kinetic, potential=potential, input=inp, damping=damping,
-                             shunt=shunt, voltage_power=vpow)
+    return FrequencyResponse(
+        f=ker.f, kinetic=kinetic, potential=potential, input=inp, damping=damping, shunt=shunt, voltage_power=vpow
+    )
 
 
-def frequency_response(plate: Plate, patches, shunts, f, Cp=None, gamma=None, *, stiffness=None,
-                       model: str = "spring", f_cut: float | None = None,
-                       cutoff_factor: float = CUTOFF_FACTOR, residual: bool = True,
-                       damping: str = "hysteretic", chunk: int = 512) -> FrequencyResponse:
+def frequency_response(
+    plate: Plate,
+    patches,
+    shunts,
+    f,
+    Cp=None,
+    gamma=None,
+    *,
+    stiffness=None,
+    model: str = "spring",
+    f_cut: float | None = None,
+    cutoff_factor: float = CUTOFF_FACTOR,
+    residual: bool = True,
+    damping: str = "hysteretic",
+    chunk: int = 512,
+) -> FrequencyResponse:
     """Rain-on-the-roof energies and powers of ``plate`` with shunted ``patches`` at ``f`` (Hz).
 
     Excitation: spatially uncorrelated (white in space) pressure of unit spectral density on the whole plate,
@@ -711,12 +775,20 @@ def _reshape(r: FrequencyResponse, shape) -> FrequencyResponse:
     def rs(x):
         return x.reshape(shape + x.shape[1:])
 
-    return FrequencyResponse(f=rs(r.f), kinetic=rs(r.kinetic), potential=rs(r.potential), input=rs(r.input),
-                             damping=rs(r.damping), shunt=rs(r.shunt), voltage_power=rs(r.voltage_power))
+    return FrequencyResponse(
+        f=rs(r.f),
+        kinetic=rs(r.kinetic),
+        potential=rs(r.potential),
+        input=rs(r.input),
+        damping=rs(r.damping),
+        shunt=rs(r.shunt),
+        voltage_power=rs(r.voltage_power),
+    )
 
 
-def responses_on_basis(basis: ModalBasis, f, Cp, gamma, Kp, Ysh_list, damping: str = "hysteretic",
-                       chunk: int = 512) -> list[FrequencyResponse]:
+def responses_on_basis(
+    basis: ModalBasis, f, Cp, gamma, Kp, Ysh_list, damping: str = "hysteretic", chunk: int = 512
+) -> list[FrequencyResponse]:
     """Rain-on-the-roof responses of one modal basis for several shunt cases, chunked over frequency.
 
     The per-frequency modal quantities are computed once per chunk and shared by every case (as in
@@ -756,7 +828,12 @@ def responses_on_basis(basis: ModalBasis, f, Cp, gamma, Kp, Ysh_list, damping: s
             parts[j].append(_solve_case(ker, Cp, gamma, Kp, Y[sl]))
     out = []
     for p in parts:
-        out.append(FrequencyResponse(*(np.concatenate([getattr(r, name) for r in p])
-                                       for name in ("f", "kinetic", "potential", "input", "damping",
-                                                    "shunt", "voltage_power"))))
+        out.append(
+            FrequencyResponse(
+                *(
+                    np.concatenate([getattr(r, name) for r in p])
+                    for name in ("f", "kinetic", "potential", "input", "damping", "shunt", "voltage_power")
+                )
+            )
+        )
     return out

@@ -485,9 +485,7 @@ def parallel_nc_state_matrix(patch: SingleModePatch, Cn: float, R: float) -> np.
     if Cq == 0:
         raise ValueError("C_S + Cn = 0: the parallel NC loop has no state equation (pole at infinity)")
     m, c, k, th = patch.m, patch.c, patch.k, patch.theta
-    return np.array([[0.0, 1.0, 0.0],
-                     [-k / m, -c / m, th / m],
-                     [0.0, -th / Cq, -1.0 / (R * Cq)]])
+    return np.array([[0.0, 1.0, 0.0], [-k / m, -c / m, th / m], [0.0, -th / Cq, -1.0 / (R * Cq)]])
 
 
 def series_nc_state_matrix(patch: SingleModePatch, Cn: float, R: float) -> np.ndarray:
@@ -551,5 +549,15 @@ def single_mode_poles(patch: SingleModePatch, shunt: OnePort) -> np.ndarray:
     return np.sort_complex(scaled_roots(char)[0])
 
 
-__all__ = ["loop_poles", "admittance_polynomials", "mna_poles", "Branch", "oneport_branches", "netlist_branches",
-           "SingleModePatch", "parallel_nc_state_matrix", "series_nc_state_matrix", "single_mode_poles"]
+__all__ = [
+    "loop_poles",
+    "admittance_polynomials",
+    "mna_poles",
+    "Branch",
+    "oneport_branches",
+    "netlist_branches",
+    "SingleModePatch",
+    "parallel_nc_state_matrix",
+    "series_nc_state_matrix",
+    "single_mode_poles",
+]

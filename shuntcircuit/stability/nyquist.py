@@ -36,8 +36,19 @@ import numpy as np
 from shuntcircuit import _validation as v
 from shuntcircuit._poly import nonzero_roots, trim
 
-__all__ = ["NyquistResult", "nyquist_check", "capacitor_source", "patch_source", "tabulated_source",
-           "shunt_polynomials", "drift_crossings", "drift_curve", "refine_phase_grid", "winding_count"]
+__all__ = [
+    "NyquistResult",
+    "nyquist_check",
+    "capacitor_source",
+    "patch_source",
+    "tabulated_source",
+    "shunt_polynomials",
+    "drift_crossings",
+    "drift_curve",
+    "refine_phase_grid",
+    "winding_count",
+    "format_drift_range",
+]
 
 #: largest phase step (rad) between neighbouring frequencies after refinement
 MAX_STEP = 0.25
@@ -51,9 +62,9 @@ class NyquistResult:
 
     Attributes
     ----------
-    status : {"stable", "unstable", "marginal", "unresolved"}
+    status : {"stable", "unstable", "marginal", "unconfirmed"}
         "marginal": ``H`` passes within ``tol`` of the origin on the axis (a loop mode on or next to the
-        ``j omega`` axis, or ``F`` of higher order at ``s = 0``); "unresolved": the frequency range or the
+        ``j omega`` axis, or ``F`` of higher order at ``s = 0``); "unconfirmed": the frequency range or the
         grid did not resolve the winding (see ``notes``).
     n_rhp_zeros : int
         ``Z = P - W``: growing loop modes (a complex pair counts 2).
@@ -77,10 +88,11 @@ class NyquistResult:
     drift_range : tuple of float
         For a stable loop, the open interval ``(delta_lo, delta_hi)`` of relative drifts of the drifting
         capacitance (``C_drift`` of :func:`nyquist_check`, at fixed coupling) inside which the loop stays
-        stable: exact to the grid's resolution (see :func:`drift_crossings`); ``(nan, nan)`` otherwise.
-    drift_limits_f : tuple of float
+        stable: exact to the grid's resolution (see :func:`drift_crossings`); None when the loop is not stable
+        (there is no range), the same absent value as the N-patch check.
+    drift_frequencies : tuple of float or None
         Frequencies (Hz) where ``delta_lo`` and ``delta_hi`` are attained (0 for the DC limit, inf for the
-        high-frequency limit, nan when unbounded).
+        high-frequency limit, nan for a side that is unbounded); None when the loop is not stable.
     """
 
     status: str
@@ -93,8 +105,8 @@ class NyquistResult:
     H: np.ndarray
     min_abs_H: float
     notes: tuple = ()
-    drift_range: tuple = (math.nan, math.nan)
-    drift_limits_f: tuple = (math.nan, math.nan)
+    drift_range: tuple | None = None
+    drift_frequencies: tuple | None = None
 
     @property
     def stable(self) -> bool:
@@ -116,9 +128,11 @@ class NyquistResult:
         -------
         bool
         """
+        if not self.stable or self.drift_range is None:
+            return False
         lo, hi = self.drift_range
         d = float(drift) + float(margin)
-        return self.stable and lo < -d and hi > d
+        return lo < -d and hi > d
 
 
 def shunt_polynomials(shunt) -> tuple[np.ndarray, np.ndarray]:
@@ -150,8 +164,9 @@ def shunt_polynomials(shunt) -> tuple[np.ndarray, np.ndarray]:
     elif hasattr(shunt, "admittance_polynomials"):
         num, den = shunt.admittance_polynomials()
     else:
-        raise TypeError(f"shunt must be a OnePort or a (num, den) pair of admittance polynomials; got "
-                        f"{type(shunt).__name__}")
+        raise TypeError(
+            f"shunt must be a OnePort or a (num, den) pair of admittance polynomials; got {type(shunt).__name__}"
+        )
     num, den = trim(num), trim(den)
     if not np.any(den) or not np.all(np.isfinite(den)) or not np.all(np.isfinite(num)):
         raise ValueError("shunt admittance polynomials must be finite with a non-zero denominator")
@@ -180,8 +195,9 @@ def capacitor_source(C: float) -> Callable:
     return lambda f: 2j * np.pi * np.asarray(f, dtype=float) * C
 
 
-def patch_source(plate, patch, *, mobility="infinite", damped: bool = False, cp_scale: float = 1.0,
-                 chunk: int = 2000, **kwargs) -> Callable:
+def patch_source(
+    plate, patch, *, mobility="infinite", damped: bool = False, cp_scale: float = 1.0, chunk: int = 2000, **kwargs
+) -> Callable:
     """``f -> Y_s`` (S) of ``patch`` on ``plate`` from :func:`shuntcircuit.transducer.target.source_admittance`.
 
     ``damped=False`` (default) gives the causal undamped infinite plate (radiation is its only loss), which
@@ -226,8 +242,9 @@ def patch_source(plate, patch, *, mobility="infinite", damped: bool = False, cp_
         f = np.asarray(f, dtype=float).ravel()
         out = np.empty(f.shape, complex)
         for i in range(0, f.size, chunk):
-            out[i:i + chunk] = target.source_admittance(plate, patch, f[i:i + chunk], mobility, damped=damped,
-                                                        **kwargs)
+            out[i : i + chunk] = target.source_admittance(
+                plate, patch, f[i : i + chunk], mobility, damped=damped, **kwargs
+            )
         return out + 2j * np.pi * f * (cp_scale - 1.0) * Cb
 
     return Y
@@ -268,8 +285,9 @@ def drift_curve(source, shunt, f, C_drift: float) -> np.ndarray:
     return F / (s * C_drift)
 
 
-def drift_crossings(F_of: Callable, f: np.ndarray, F: np.ndarray, C_drift: float,
-                    n_bisect: int = 40) -> tuple[np.ndarray, np.ndarray]:
+def drift_crossings(
+    F_of: Callable, f: np.ndarray, F: np.ndarray, C_drift: float, n_bisect: int = 40
+) -> tuple[np.ndarray, np.ndarray]:
     """Real-axis crossings of ``Phi(f) = F / (j 2 pi f C_drift)`` on the grid ``f`` (Hz).
 
     ``F = Y_s + Y_sh`` (S) sampled at ``f``; ``F_of`` evaluates it at new frequencies. A drift
@@ -379,8 +397,10 @@ def tabulated_source(f, Y, C_source: float, *, tail_exponent: float | None = Non
     def Ys(fq):
         fq = np.asarray(fq, dtype=float)
         if fq.size and (np.min(fq) < lo * (1 - 1e-12) or (p is None and np.max(fq) > hi * (1 + 1e-12))):
-            raise ValueError(f"frequency outside the tabulated range [{lo:.6g}, {hi:.6g}] Hz: "
-                             f"[{np.min(fq):.6g}, {np.max(fq):.6g}] Hz")
+            raise ValueError(
+                f"frequency outside the tabulated range [{lo:.6g}, {hi:.6g}] Hz: "
+                f"[{np.min(fq):.6g}, {np.max(fq):.6g}] Hz"
+            )
         x = np.log(np.clip(fq, lo, hi))
         rq = sr(x) + 1j * si(x)
         if p is not None:
@@ -390,8 +410,7 @@ def tabulated_source(f, Y, C_source: float, *, tail_exponent: float | None = Non
     return Ys
 
 
-def refine_phase_grid(f: np.ndarray, H_of: Callable, max_refine: int,
-                      notes: list) -> tuple[np.ndarray, np.ndarray]:
+def refine_phase_grid(f: np.ndarray, H_of: Callable, max_refine: int, notes: list) -> tuple[np.ndarray, np.ndarray]:
     """A normalised loop function on a grid refined until its phase is resolved.
 
     Every interval whose phase step exceeds ``MAX_STEP`` (rad) is bisected in log frequency, up to
@@ -426,8 +445,9 @@ def refine_phase_grid(f: np.ndarray, H_of: Callable, max_refine: int,
     return f, H
 
 
-def winding_count(H: np.ndarray, P: int, n_hidden_rhp: int, closeness: float, tol: float,
-                  notes: list) -> tuple[float, int, str]:
+def winding_count(
+    H: np.ndarray, P: int, n_hidden_rhp: int, closeness: float, tol: float, notes: list
+) -> tuple[float, int, str]:
     """Winding of ``H`` over ``0 < f < infinity``, the count ``Z = P - W`` and the status.
 
     Parameters
@@ -451,7 +471,7 @@ def winding_count(H: np.ndarray, P: int, n_hidden_rhp: int, closeness: float, to
         Counter-clockwise winding in half turns of the full D-contour (before rounding).
     Z : int
         Growing loop modes, ``P - round(W)``.
-    status : {"stable", "unstable", "marginal", "unresolved"}
+    status : {"stable", "unstable", "marginal", "unconfirmed"}
     """
     ph = np.unwrap(np.angle(H))
     # DC: H is real there; at infinity H -> 1
@@ -467,7 +487,7 @@ def winding_count(H: np.ndarray, P: int, n_hidden_rhp: int, closeness: float, to
     if abs(W - round(W)) > 0.05:
         notes.append(f"winding {W:.4f} is not close to an integer")
     if notes:
-        status = "unresolved"
+        status = "unconfirmed"
     elif closeness < tol:
         status = "marginal"
     elif Z > 0 or n_hidden_rhp:
@@ -476,13 +496,22 @@ def winding_count(H: np.ndarray, P: int, n_hidden_rhp: int, closeness: float, to
         status = "stable"
     if Z < 0:
         notes.append(f"negative count Z = {Z}: the source has RHP poles or the assumptions do not hold")
-        status = "unresolved"
+        status = "unconfirmed"
     return float(W), Z, status
 
 
-def nyquist_check(source, shunt, f_max: float, *, C_source: float, f_min: float = 1e-3,
-                  n_points: int = 4000, max_refine: int = 12, tol: float = 1e-9,
-                  C_drift: float | None = None) -> NyquistResult:
+def nyquist_check(
+    source,
+    shunt,
+    f_max: float,
+    *,
+    C_source: float,
+    f_min: float = 1e-3,
+    n_points: int = 4000,
+    max_refine: int = 12,
+    tol: float = 1e-9,
+    C_drift: float | None = None,
+) -> NyquistResult:
     """Count the growing modes of a patch (source admittance ``source``) shunted by ``shunt``.
 
     Parameters
@@ -502,8 +531,10 @@ def nyquist_check(source, shunt, f_max: float, *, C_source: float, f_min: float 
     f_min : float
         Lowest frequency, Hz (``H`` must be near its real DC value there; checked).
     n_points : int
-        Initial log-spaced grid; intervals whose phase step exceeds ``MAX_STEP`` are bisected up to
+        Initial log-spaced grid (>= 100); intervals whose phase step exceeds ``MAX_STEP`` are bisected up to
         ``max_refine`` times.
+    max_refine : int
+        Refinement rounds of the grid.
     tol : float
         ``|H|`` below this counts as passing through the origin ("marginal").
     C_drift : float or None
@@ -552,12 +583,15 @@ def nyquist_check(source, shunt, f_max: float, *, C_source: float, f_min: float 
 
     c_sh = num[0] / den[0] if num.size == den.size + 1 else 0.0
     if num.size > den.size + 1:
-        raise ValueError("shunt admittance is improper by more than one degree (more than a capacitor at "
-                         "high frequency)")
+        raise ValueError(
+            "shunt admittance is improper by more than one degree (more than a capacitor at high frequency)"
+        )
     C_tot = C_source + c_sh
     if abs(C_tot) <= 1e-12 * C_source:
-        raise ValueError(f"C_source + the shunt's high-frequency capacitance is zero ({C_source:.6g} F + "
-                         f"{c_sh:.6g} F): the loop has no capacitive limit; the check needs one")
+        raise ValueError(
+            f"C_source + the shunt's high-frequency capacitance is zero ({C_source:.6g} F + "
+            f"{c_sh:.6g} F): the loop has no capacitive limit; the check needs one"
+        )
     m = kz - kp
     r = 1 if m >= 1 else m
     a = 2.0 * math.pi * math.sqrt(f_min * f_max)
@@ -574,7 +608,7 @@ def nyquist_check(source, shunt, f_max: float, *, C_source: float, f_min: float 
     f, H = refine_phase_grid(np.geomspace(f_min, f_max, int(n_points)), H_of, max_refine, notes)
     min_abs = float(np.min(np.abs(H)))
     W, Z, status = winding_count(H, P, hidden_rhp.size, min_abs, tol, notes)
-    drift_range, drift_f = (math.nan, math.nan), (math.nan, math.nan)
+    drift_range = drift_f = None
     if status == "stable":
         F = H * C_tot * (2j * np.pi * f) ** r / (2j * np.pi * f + a) ** (r - 1)
         fc, xc = drift_crossings(F_of, f, F, C_d)
@@ -588,8 +622,30 @@ def nyquist_check(source, shunt, f_max: float, *, C_source: float, f_min: float 
         cf = np.asarray(cand_f)
         lo, hi = d < 0, d > 0
         drift_range = (float(np.max(d[lo])) if lo.any() else -math.inf, float(np.min(d[hi])) if hi.any() else math.inf)
-        drift_f = (float(cf[lo][np.argmax(d[lo])]) if lo.any() else math.nan,
-                   float(cf[hi][np.argmin(d[hi])]) if hi.any() else math.nan)
-    return NyquistResult(status=status, n_rhp_zeros=Z, n_rhp_poles=P, winding=float(W), hidden_rhp=hidden_rhp,
-                         order_at_zero=r, f=v.readonly(f), H=v.readonly(H), min_abs_H=min_abs, notes=tuple(notes),
-                         drift_range=drift_range, drift_limits_f=drift_f)
+        drift_f = (
+            float(cf[lo][np.argmax(d[lo])]) if lo.any() else math.nan,
+            float(cf[hi][np.argmin(d[hi])]) if hi.any() else math.nan,
+        )
+    return NyquistResult(
+        status=status,
+        n_rhp_zeros=Z,
+        n_rhp_poles=P,
+        winding=float(W),
+        hidden_rhp=hidden_rhp,
+        order_at_zero=r,
+        f=v.readonly(f),
+        H=v.readonly(H),
+        min_abs_H=min_abs,
+        notes=tuple(notes),
+        drift_range=drift_range,
+        drift_frequencies=drift_f,
+    )
+
+
+def format_drift_range(drift_range, percent: bool = False) -> str:
+    """``"-0.0544 .. +0.0545"`` (or ``"-5.44% .. +5.45%"``) for a drift range; ``"none (not stable)"`` for
+    None, the absent value of :attr:`NyquistResult.drift_range` and of the N-patch check."""
+    if drift_range is None:
+        return "none (not stable)"
+    lo, hi = drift_range
+    return f"{lo:+.2%} .. {hi:+.2%}" if percent else f"{lo:+.4f} .. {hi:+.4f}"

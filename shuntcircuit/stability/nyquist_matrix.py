@@ -28,7 +28,7 @@ the ``j omega`` axis exactly when ``-delta`` is a real eigenvalue of ``Phi(omega
 :func:`plate_source_matrix` builds ``Y_s`` from the modal basis of :mod:`shuntcircuit.mechanics.modal_basis`
 (plate and residual modes, the spring patch model), so that its zeros of ``det F`` are the eigenvalues of the
 state-space :class:`shuntcircuit.stability.coupled.LoopModel` for the same basis. Derivation, assumptions and
-checks: ``docs/nyquist_multi.md``.
+checks: ``docs/nyquist_matrix.md``.
 
 SI units: S, F, Hz; ``s`` and ``omega`` in rad/s.
 """
@@ -96,7 +96,7 @@ class PlateSourceMatrix:
         Y_s(s) = s diag(Cp) + s Gamma S (I + K S)^-1 Gamma,     S(s) = Psi^T Delta(s)^-1 Psi
 
     (the elimination of the modal coordinates from the state-space equations of
-    :class:`shuntcircuit.stability.coupled.LoopModel`; derivation in docs/nyquist_multi.md).
+    :class:`shuntcircuit.stability.coupled.LoopModel`; derivation in docs/nyquist_matrix.md).
 
     Parameters
     ----------
@@ -190,14 +190,14 @@ class PlateSourceMatrix:
         eye = np.eye(N)[None]
         idx = np.arange(N)
         for i0 in range(0, s.size, self._chunk):
-            ss = s[i0:i0 + self._chunk]
+            ss = s[i0 : i0 + self._chunk]
             a = 1.0 / (ss[:, None] ** 2 + 2.0 * z * Om[None, :] * ss[:, None] + Om[None, :] ** 2)
             S = (a @ self._O).reshape(-1, N, N)
             if np.any(K):
                 S = np.linalg.solve(eye + S * K[None, None, :], S)  # (I + S K)^-1 S = S (I + K S)^-1
             Y = ss[:, None, None] * (g[None, :, None] * S * g[None, None, :])
             Y[:, idx, idx] += ss[:, None] * self.Cp[None, :]
-            out[i0:i0 + self._chunk] = Y
+            out[i0 : i0 + self._chunk] = Y
         return out
 
     def __call__(self, f) -> np.ndarray:
@@ -215,13 +215,26 @@ class PlateSourceMatrix:
         return np.array([memo[x] for x in f.tolist()]).reshape(f.size, N, N)
 
     def __repr__(self) -> str:
-        return (f"PlateSourceMatrix(N={self.n_patches}, modes={self.basis.n_plate}+{self.basis.n_residual}, "
-                f"f_cut={self.basis.f_cut:.6g} Hz, damping={self.damping!r}, zeta={self.zeta:.6g})")
+        return (
+            f"PlateSourceMatrix(N={self.n_patches}, modes={self.basis.n_plate}+{self.basis.n_residual}, "
+            f"f_cut={self.basis.f_cut:.6g} Hz, damping={self.damping!r}, zeta={self.zeta:.6g})"
+        )
 
 
-def plate_source_matrix(plate: Plate, patches, *, f_cut: float | None = None, Cp=None, gamma=None,
-                        stiffness=None, model: str = "spring", damping: str = "viscous", residual: bool = True,
-                        zeta: float | None = None, basis: ModalBasis | None = None) -> PlateSourceMatrix:
+def plate_source_matrix(
+    plate: Plate,
+    patches,
+    *,
+    f_cut: float | None = None,
+    Cp=None,
+    gamma=None,
+    stiffness=None,
+    model: str = "spring",
+    damping: str = "viscous",
+    residual: bool = True,
+    zeta: float | None = None,
+    basis: ModalBasis | None = None,
+) -> PlateSourceMatrix:
     """Short-circuit admittance matrix ``Y_s`` of ``patches`` on the simply supported ``plate`` (modal model).
 
     Same modal basis (:func:`shuntcircuit.mechanics.modal_basis.modal_basis`, residual modes included) and the
@@ -434,13 +447,14 @@ def _shunt_data(shunt, k: int) -> _Shunt:
         except ValueError as exc:
             raise ValueError(f"shunts[{k}]: {exc}") from exc
     if num.size > den.size + 1:
-        raise ValueError(f"shunts[{k}] admittance is improper by more than one degree (numerator degree "
-                         f"{num.size - 1}, denominator degree {den.size - 1}): more than a capacitor at high "
-                         "frequency")
+        raise ValueError(
+            f"shunts[{k}] admittance is improper by more than one degree (numerator degree "
+            f"{num.size - 1}, denominator degree {den.size - 1}): more than a capacitor at high "
+            "frequency"
+        )
     c_inf = float(num[0] / den[0]) if num.size == den.size + 1 else 0.0
     if not np.any(num):  # open circuit: Y_sh = 0
-        return _Shunt(num, den, 0, np.zeros(0, complex), 0.0, 1, 0.0, True, np.zeros(0, complex),
-                      np.zeros(0, complex))
+        return _Shunt(num, den, 0, np.zeros(0, complex), 0.0, 1, 0.0, True, np.zeros(0, complex), np.zeros(0, complex))
     zr, kz = nonzero_roots(num)
     pr, kp = nonzero_roots(den)
     # common factors of num/den: hidden modes (not seen by the port), as nyquist.nyquist_check
@@ -466,8 +480,11 @@ def _shunt_data(shunt, k: int) -> _Shunt:
 def _shunt_list(shunts, N: int) -> list:
     if _is_open(shunts) or isinstance(shunts, str):
         return [shunts] * N
-    if isinstance(shunts, tuple) and len(shunts) == 2 and not any(
-            hasattr(x, "admittance_polynomials") or _is_open(x) or isinstance(x, tuple) for x in shunts):
+    if (
+        isinstance(shunts, tuple)
+        and len(shunts) == 2
+        and not any(hasattr(x, "admittance_polynomials") or _is_open(x) or isinstance(x, tuple) for x in shunts)
+    ):
         return [shunts] * N  # one (num, den) pair for every patch
     if hasattr(shunts, "admittance_polynomials"):
         return [shunts] * N
@@ -478,8 +495,10 @@ def _shunt_list(shunts, N: int) -> list:
         if len(shunts) != N:
             raise ValueError(f"shunts must be one shunt or one per patch ({N}); got {len(shunts)}")
         return shunts
-    raise TypeError(f"shunts must be a OnePort, a (num, den) pair, or a sequence of them (one per patch); got "
-                    f"{type(shunts).__name__}")
+    raise TypeError(
+        f"shunts must be a OnePort, a (num, den) pair, or a sequence of them (one per patch); got "
+        f"{type(shunts).__name__}"
+    )
 
 
 # ------------------------------------------------------------------------------------------ result
@@ -491,7 +510,7 @@ class MultiNyquistResult:
 
     Attributes
     ----------
-    status : {"stable", "unstable", "marginal", "unresolved"}
+    status : {"stable", "unstable", "marginal", "unconfirmed"}
         As :class:`shuntcircuit.stability.nyquist.NyquistResult`.
     n_rhp_zeros : int
         ``Z = P - W``: growing loop modes (a complex pair counts 2), conserved-charge zeros at ``s = 0``
@@ -584,17 +603,25 @@ def _hint_points(f0, width, f_min, f_max, spacing) -> np.ndarray:
     relative grid ``spacing`` (the others are resolved by the log grid)."""
     f0 = np.asarray(f0, dtype=float).ravel()
     width = np.broadcast_to(np.asarray(width, dtype=float), f0.shape)
-    ok = (np.isfinite(f0) & (f0 > f_min) & (f0 < f_max) & np.isfinite(width) & (width > 0)
-          & (width < 2.0 * spacing))
+    ok = np.isfinite(f0) & (f0 > f_min) & (f0 < f_max) & np.isfinite(width) & (width > 0) & (width < 2.0 * spacing)
     if not np.any(ok):
         return np.zeros(0)
     pts = (f0[ok, None] * (1.0 + width[ok, None] * _HINT_OFFSETS[None, :])).ravel()
     return pts[(pts > f_min) & (pts < f_max)]
 
 
-def nyquist_check_multi(source_matrix, shunts, f_max: float, *, C_source=None, f_min: float = 1e-3,
-                        n_points: int = 4000, max_refine: int = 12, tol: float = 1e-9,
-                        drift: bool = True) -> MultiNyquistResult:
+def nyquist_check_multi(
+    source_matrix,
+    shunts,
+    f_max: float,
+    *,
+    C_source=None,
+    f_min: float = 1e-3,
+    n_points: int = 4000,
+    max_refine: int = 12,
+    tol: float = 1e-9,
+    drift: bool = True,
+) -> MultiNyquistResult:
     """Count the growing modes of N patches (source matrix ``Y_s``) shunted by ``shunts``, and their drift range.
 
     Parameters
@@ -671,29 +698,36 @@ def nyquist_check_multi(source_matrix, shunts, f_max: float, *, C_source=None, f
     between two grid points is not detected) and that ``f_min``/``f_max`` are in the asymptotic ranges.
     """
     if not callable(source_matrix):
-        raise TypeError(f"source_matrix must be a callable f -> Y_s (S, shape (nf, N, N)); got "
-                        f"{type(source_matrix).__name__}")
+        raise TypeError(
+            f"source_matrix must be a callable f -> Y_s (S, shape (nf, N, N)); got {type(source_matrix).__name__}"
+        )
     f_min, f_max, n_points, max_refine = _grid_params(f_min, f_max, n_points, max_refine)
     tol = v.positive("tol", tol)
     if not isinstance(drift, bool | np.bool_):
         raise TypeError(f"drift must be True or False; got {drift!r}")
     if getattr(source_matrix, "damping", None) == "none":
-        raise ValueError("source_matrix is undamped (damping='none'): its poles lie on the j omega axis, where the "
-                         "argument principle needs an indented contour; use damping='viscous'")
+        raise ValueError(
+            "source_matrix is undamped (damping='none'): its poles lie on the j omega axis, where the "
+            "argument principle needs an indented contour; use damping='viscous'"
+        )
 
     def source(f):
         Y = np.array(source_matrix(f), dtype=complex)
         if Y.ndim != 3 or Y.shape[0] != f.size or Y.shape[1] != Y.shape[2]:
-            raise ValueError(f"source_matrix must return an array of shape (nf, N, N) for nf = {f.size} "
-                             f"frequencies; got shape {Y.shape}")
+            raise ValueError(
+                f"source_matrix must return an array of shape (nf, N, N) for nf = {f.size} "
+                f"frequencies; got shape {Y.shape}"
+            )
         return Y
 
     N = source(np.array([f_min])).shape[1]
     if C_source is None:
         C_source = getattr(source_matrix, "Cb", None)
         if C_source is None:
-            raise ValueError("C_source must be given (blocked capacitance per patch, F) when source_matrix has no "
-                             "Cb attribute; got C_source=None")
+            raise ValueError(
+                "C_source must be given (blocked capacitance per patch, F) when source_matrix has no "
+                "Cb attribute; got C_source=None"
+            )
     Cb = np.atleast_1d(np.asarray(C_source, dtype=float)).ravel()
     if Cb.size == 1:
         Cb = np.full(N, float(Cb[0]))
@@ -708,8 +742,10 @@ def nyquist_check_multi(source_matrix, shunts, f_max: float, *, C_source=None, f
     Ctot = Cb + np.array([s.c_inf for s in sh])
     for k in range(N):
         if abs(Ctot[k]) <= 1e-12 * Cb[k]:
-            raise ValueError(f"C_source + the high-frequency capacitance of shunts[{k}] is zero ({Cb[k]:.6g} F + "
-                             f"{sh[k].c_inf:.6g} F): the loop has no capacitive limit; the check needs one")
+            raise ValueError(
+                f"C_source + the high-frequency capacitance of shunts[{k}] is zero ({Cb[k]:.6g} F + "
+                f"{sh[k].c_inf:.6g} F): the loop has no capacitive limit; the check needs one"
+            )
     r = np.array([s.order for s in sh])
     a = 2.0 * math.pi * math.sqrt(f_min * f_max)
 
@@ -735,8 +771,7 @@ def nyquist_check_multi(source_matrix, shunts, f_max: float, *, C_source=None, f
     for s_k in sh:
         pz = np.concatenate([s_k.poles, s_k.zeros])
         pz = pz[np.abs(pz) > 0]
-        extra.append(_hint_points(np.abs(pz) / (2 * math.pi), np.abs(pz.real) / np.abs(pz), f_min, f_max,
-                                  spacing))
+        extra.append(_hint_points(np.abs(pz) / (2 * math.pi), np.abs(pz.real) / np.abs(pz), f_min, f_max, spacing))
     f = np.unique(np.concatenate(extra))
     F = F_of(f)
     H = H_of(f, F)
@@ -756,8 +791,9 @@ def nyquist_check_multi(source_matrix, shunts, f_max: float, *, C_source=None, f
             notes.append(f"phase steps above {MAX_STEP} rad remain after {max_refine} refinements")
     min_abs = float(np.min(np.abs(H)))
     # distance of the normalised matrix to singularity (|H| itself for N = 1): "marginal" below tol
-    d_all = (2j * np.pi * f[:, None] + a) ** (r[None, :] - 1) / (Ctot[None, :] * (2j * np.pi * f[:, None])
-                                                                  ** r[None, :])
+    d_all = (2j * np.pi * f[:, None] + a) ** (r[None, :] - 1) / (
+        Ctot[None, :] * (2j * np.pi * f[:, None]) ** r[None, :]
+    )
     min_sigma = float(np.min(np.linalg.svd(d_all[:, :, None] * F, compute_uv=False)[:, -1]))
     W, Z, status = winding_count(H, P, hidden_rhp.size, min_sigma, tol, notes)
 
@@ -769,17 +805,29 @@ def nyquist_check_multi(source_matrix, shunts, f_max: float, *, C_source=None, f
             C_static = np.real(source(f[:1])[0] / (1j * w0))
         C_static = np.asarray(C_static, dtype=float)
         if C_static.shape != (N, N) or not np.all(np.isfinite(C_static)):
-            raise ValueError(f"source_matrix.C_static must be a finite ({N}, {N}) array (F); got shape "
-                             f"{C_static.shape}")
+            raise ValueError(
+                f"source_matrix.C_static must be a finite ({N}, {N}) array (F); got shape {C_static.shape}"
+            )
         drift_range, drift_freqs, crossings, dnotes = _drift_range(f, F, Cb, Ctot, sh, C_static, F_of)
         notes.extend(dnotes)
-    return MultiNyquistResult(status=status, n_rhp_zeros=Z, n_rhp_poles=P, winding=float(W),
-                              hidden_rhp=v.readonly(hidden_rhp), order_at_zero=int(r.sum()),
-                              orders=tuple(int(x) for x in r), C_total=v.readonly(Ctot), f=v.readonly(f),
-                              H=v.readonly(H), min_abs_H=min_abs, min_sigma=min_sigma, drift_range=drift_range,
-                              drift_frequencies=drift_freqs,
-                              drift_crossings=None if crossings is None else v.readonly(crossings),
-                              notes=tuple(notes))
+    return MultiNyquistResult(
+        status=status,
+        n_rhp_zeros=Z,
+        n_rhp_poles=P,
+        winding=float(W),
+        hidden_rhp=v.readonly(hidden_rhp),
+        order_at_zero=int(r.sum()),
+        orders=tuple(int(x) for x in r),
+        C_total=v.readonly(Ctot),
+        f=v.readonly(f),
+        H=v.readonly(H),
+        min_abs_H=min_abs,
+        min_sigma=min_sigma,
+        drift_range=drift_range,
+        drift_frequencies=drift_freqs,
+        drift_crossings=None if crossings is None else v.readonly(crossings),
+        notes=tuple(notes),
+    )
 
 
 # ------------------------------------------------------------------------------------------ drift
@@ -874,7 +922,7 @@ def _drift_range(f, F, Cb, Ctot, sh, C_static, F_of):
         ya, yb = Ea.imag, Eb.imag
         m = np.abs(Eb - Ea)
         scale = 1.0 + np.maximum(np.abs(Ea), np.abs(Eb))
-        relevant = ((np.minimum(Ea.real, Eb.real) - m < x_hi) & (np.maximum(Ea.real, Eb.real) + m > x_lo))
+        relevant = (np.minimum(Ea.real, Eb.real) - m < x_hi) & (np.maximum(Ea.real, Eb.real) + m > x_lo)
         cross = (ya == 0) | (ya * yb < 0)
         narrow = (f[1:] / f[:-1] - 1.0 < F_RESOLUTION)[:, None]
         floor = EIG_FLOOR * scale
@@ -887,8 +935,11 @@ def _drift_range(f, F, Cb, Ctot, sh, C_static, F_of):
         curved = ~cross & (ymin <= DEV_FACTOR * dev_int)
         near_amb = ~cross & amb & (m + sep > EIG_STEP * ymin)
         jump = m > EIG_JUMP * scale
-        refine = relevant & ~narrow & (
-            (curved & (dev_int > floor)) | (near_amb & (m > floor)) | jump | (cross & amb & (m > floor)))
+        refine = (
+            relevant
+            & ~narrow
+            & ((curved & (dev_int > floor)) | (near_amb & (m > floor)) | jump | (cross & amb & (m > floor)))
+        )
         # crossings (ambiguous pairings are refined first): bisected once (cached per grid interval and
         # eigenvalue), the bracket is not added to the grid
         cr = relevant & cross & ~(amb & (m > floor) & ~narrow)
@@ -925,8 +976,10 @@ def _drift_range(f, F, Cb, Ctot, sh, C_static, F_of):
                 fc = float(fa[q] * (fb[q] / fa[q]) ** t)
                 x = float(ua[q].real + t * (ub[q].real - ua[q].real))
                 if max(abs(y1), abs(y2)) > 1e-6 * (1.0 + abs(ua[q])):
-                    notes.append(f"drift: a locus of Phi jumps across the real axis near {fc:.6g} Hz (pairing "
-                                 "ambiguous); counted as a crossing (conservative)")
+                    notes.append(
+                        f"drift: a locus of Phi jumps across the real axis near {fc:.6g} Hz (pairing "
+                        "ambiguous); counted as a crossing (conservative)"
+                    )
                 cache[(float(f[i]), float(f[i + 1]), j)] = (fc, x)
                 found[_key(fc, x)] = (fc, -x)
         touch = relevant & ((curved & ((dev_int <= floor) | narrow)) | (near_amb & ((m <= floor) | narrow)))
@@ -958,8 +1011,9 @@ def _drift_range(f, F, Cb, Ctot, sh, C_static, F_of):
         F = np.concatenate([F, Fn])[order][keep]
         E = np.concatenate([E, En])[order][keep]
     if not resolved:
-        notes.append(f"drift: eigenvalue loci of Phi not resolved after {DRIFT_ROUNDS} rounds; the range may be "
-                     "too wide")
+        notes.append(
+            f"drift: eigenvalue loci of Phi not resolved after {DRIFT_ROUNDS} rounds; the range may be too wide"
+        )
     # the loci must be near their limits at the ends of the grid
     lim_inf = Ctot / Cb
     Eend = _pair(lim_inf[None, :].astype(complex), E[-1:])[0]
@@ -968,8 +1022,11 @@ def _drift_range(f, F, Cb, Ctot, sh, C_static, F_of):
     # a locus that runs into its DC or high-frequency limit along the real axis touches it at every grid point
     # near the end: candidates within LIMIT_MERGE of a limit value are attributed to that limit
     lim = np.array([d for _, d in cands])
-    extra = [(fc, d) for fc, d in list(found.values()) + list(touched.values())
-             if not np.any(np.abs(lim - d) <= LIMIT_MERGE * (1.0 + abs(d)))]
+    extra = [
+        (fc, d)
+        for fc, d in list(found.values()) + list(touched.values())
+        if not np.any(np.abs(lim - d) <= LIMIT_MERGE * (1.0 + abs(d)))
+    ]
     allc = cands + extra
     lo, hi, flo, fhi = bounds(allc)
     if any(d == 0.0 for _, d in allc):
@@ -987,7 +1044,7 @@ class DecayMarginResult:
 
     Attributes
     ----------
-    status : {"stable", "unstable", "unresolved"}
+    status : {"stable", "unstable", "unconfirmed"}
         "stable": no loop zero with ``Re s > -sigma`` (conserved-charge zeros at ``s = 0`` excepted).
     sigma : float
         The required decay rate, 1/s.
@@ -1014,8 +1071,16 @@ class DecayMarginResult:
         return self.status == "stable"
 
 
-def decay_margin_check(source_matrix, shunts, sigma: float, f_max: float, *, f_min: float = 1e-3,
-                       n_points: int = 4000, max_refine: int = 12) -> DecayMarginResult:
+def decay_margin_check(
+    source_matrix,
+    shunts,
+    sigma: float,
+    f_max: float,
+    *,
+    f_min: float = 1e-3,
+    n_points: int = 4000,
+    max_refine: int = 12,
+) -> DecayMarginResult:
     """Count the loop modes of N shunted patches with ``Re s > -sigma`` (decay slower than ``sigma``, 1/s).
 
     The argument principle of :func:`nyquist_check_multi` on the shifted line ``s = -sigma + j omega``
@@ -1059,13 +1124,17 @@ def decay_margin_check(source_matrix, shunts, sigma: float, f_max: float, *, f_m
     """
     at = getattr(source_matrix, "at", None)
     if not callable(at):
-        raise TypeError("source_matrix must evaluate at complex s (a PlateSourceMatrix with method at(s)); got "
-                        f"{type(source_matrix).__name__}")
+        raise TypeError(
+            "source_matrix must evaluate at complex s (a PlateSourceMatrix with method at(s)); got "
+            f"{type(source_matrix).__name__}"
+        )
     sigma = v.positive("sigma", sigma, "1/s")
     bound = float(getattr(source_matrix, "slowest_decay", 0.0))
     if not sigma < bound:
-        raise ValueError(f"sigma must be below the plate's own slowest modal decay rate zeta * Omega_min = "
-                         f"{bound:.6g} 1/s (the check assumes no source pole right of -sigma); got {sigma!r} 1/s")
+        raise ValueError(
+            f"sigma must be below the plate's own slowest modal decay rate zeta * Omega_min = "
+            f"{bound:.6g} 1/s (the check assumes no source pole right of -sigma); got {sigma!r} 1/s"
+        )
     f_min, f_max, n_points, max_refine = _grid_params(f_min, f_max, n_points, max_refine)
     Cb = np.asarray(source_matrix.Cb, dtype=float)
     N = Cb.size
@@ -1096,5 +1165,5 @@ def decay_margin_check(source_matrix, shunts, sigma: float, f_max: float, *, f_m
     f, H = refine_phase_grid(np.geomspace(f_min, f_max, n_points), H_of, max_refine, notes)
     W, Z, status = winding_count(H, P, hidden, float(np.min(np.abs(H))), 0.0, notes)
     if status == "marginal":  # tol 0: not reachable; kept for symmetry with the axis check
-        status = "unresolved"
+        status = "unconfirmed"
     return DecayMarginResult(status=status, sigma=sigma, n_zeros=Z, n_poles=P, winding=W, notes=tuple(notes))

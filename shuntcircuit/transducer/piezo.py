@@ -119,24 +119,31 @@ class PiezoMaterial:
             if self.s12E is None:
                 set_(self, "s12E", -nu * self.s11E)
             elif not math.isclose(-float(self.s12E) / self.s11E, nu, rel_tol=1e-6, abs_tol=1e-9):
-                raise ValueError(f"nu={nu!r} disagrees with -s12E/s11E={-float(self.s12E) / self.s11E!r}; "
-                                 "give one of them")
+                raise ValueError(
+                    f"nu={nu!r} disagrees with -s12E/s11E={-float(self.s12E) / self.s11E!r}; give one of them"
+                )
         s12 = v.finite("s12E", self.s12E, "m^2/N")
         if not abs(s12) < self.s11E:
-            raise ValueError(f"s12E must satisfy |s12E| < s11E={self.s11E!r} m^2/N (positive definite "
-                             f"in-plane compliance, nu in (-1, 1)); got s12E={s12!r}")
+            raise ValueError(
+                f"s12E must satisfy |s12E| < s11E={self.s11E!r} m^2/N (positive definite "
+                f"in-plane compliance, nu in (-1, 1)); got s12E={s12!r}"
+            )
         set_(self, "s12E", s12)
         kp2 = self.kp**2
         if not kp2 < 1.0:
-            raise ValueError(f"planar coupling kp^2 = 2 d31^2 / ((s11E + s12E) eps33T) must be < 1; got "
-                             f"kp^2={kp2!r} from d31={self.d31!r}, s11E={self.s11E!r}, s12E={s12!r}, "
-                             f"eps33T={self.eps33T!r} (non-physical data)")
+            raise ValueError(
+                f"planar coupling kp^2 = 2 d31^2 / ((s11E + s12E) eps33T) must be < 1; got "
+                f"kp^2={kp2!r} from d31={self.d31!r}, s11E={self.s11E!r}, s12E={s12!r}, "
+                f"eps33T={self.eps33T!r} (non-physical data)"
+            )
         if self.eps33S is not None:
             eS = v.positive("eps33S", self.eps33S, "F/m")
             planar = self.eps33T * (1.0 - kp2)
             if not eS < planar:
-                raise ValueError(f"eps33S must be < eps33T (1 - kp^2) = {planar!r} F/m (every added "
-                                 f"clamping lowers the permittivity); got eps33S={eS!r}")
+                raise ValueError(
+                    f"eps33S must be < eps33T (1 - kp^2) = {planar!r} F/m (every added "
+                    f"clamping lowers the permittivity); got eps33S={eS!r}"
+                )
             set_(self, "eps33S", eS)
 
     @property
@@ -216,8 +223,9 @@ class PiezoMaterial:
 #: PZT-5A (Berlincourt, Curran & Jaffe, Physical Acoustics I-A, 1964), informational only.
 #: Derived: k31 = 0.344, kp = 0.604, E = 61.0 GPa, nu = 0.35 (Table E.2 of Erturk & Inman lists the beam
 #: values c11 = 61.0 GPa, e31 = -10.4 C/m^2, eps33 = 13.3 nF/m, which the tests reproduce).
-PZT5A = PiezoMaterial(d31=-171e-12, s11E=16.4e-12, s12E=-5.74e-12, eps33T=1700 * EPS0, density=7750.0,
-                      eps33S=830 * EPS0, name="PZT-5A")
+PZT5A = PiezoMaterial(
+    d31=-171e-12, s11E=16.4e-12, s12E=-5.74e-12, eps33T=1700 * EPS0, density=7750.0, eps33S=830 * EPS0, name="PZT-5A"
+)
 
 
 @dataclass(frozen=True)
@@ -258,8 +266,9 @@ class Patch:
         t = v.positive("thickness", self.thickness, "m")
         lim = 0.2 * min(self.geometry.a, self.geometry.b)
         if not t < lim:
-            raise ValueError(f"thickness must be < 0.2 min(a, b) = {lim!r} m for a thin 31-mode patch; "
-                             f"got thickness={t!r} m")
+            raise ValueError(
+                f"thickness must be < 0.2 min(a, b) = {lim!r} m for a thin 31-mode patch; got thickness={t!r} m"
+            )
         object.__setattr__(self, "thickness", t)
 
     # --- electrical -------------------------------------------------------------------------------------
@@ -497,8 +506,15 @@ class Patch:
         self.check_on(plate)
         return self.area * (1.0 - plate.nu**2) / (plate.E * plate.h)
 
-    def electromechanics(self, plate: Plate, model: str = "spring", arm: str = "surface", alpha: float = 4.0,
-                         membrane: bool = True, membrane_compliance: float | None = None) -> Electromechanics:
+    def electromechanics(
+        self,
+        plate: Plate,
+        model: str = "spring",
+        arm: str = "surface",
+        alpha: float = 4.0,
+        membrane: bool = True,
+        membrane_compliance: float | None = None,
+    ) -> Electromechanics:
         """The bonded patch as a two-port on the edge-rotation coordinate (see :class:`Electromechanics`).
 
         Parameters
@@ -536,8 +552,7 @@ class Patch:
         if model == "paper":
             return Electromechanics(self.capacitance_blocked, self.coupling(plate, "block", arm), 0.0, model)
         if model == "pin-force":
-            return Electromechanics(self.capacitance_blocked, self.coupling(plate, "pin-force", arm, alpha),
-                                    0.0, model)
+            return Electromechanics(self.capacitance_blocked, self.coupling(plate, "pin-force", arm, alpha), 0.0, model)
         if model != "spring":
             raise ValueError(f"model must be one of {MODELS}; got {model!r}")
         z = self.moment_arm(plate, arm)
@@ -549,8 +564,15 @@ class Patch:
         s = 1.0 + k * Cm
         return Electromechanics(self.capacitance_blocked + e31**2 * Cm / s, e31 * z / s, k * z**2 / s, model)
 
-    def capacitance_bonded(self, plate: Plate, model: str = "spring", arm: str = "surface",
-                           alpha: float = 4.0, membrane: bool = True, warn: bool = True) -> float:
+    def capacitance_bonded(
+        self,
+        plate: Plate,
+        model: str = "spring",
+        arm: str = "surface",
+        alpha: float = 4.0,
+        membrane: bool = True,
+        warn: bool = True,
+    ) -> float:
         """Low-frequency (static) capacitance of the patch bonded to ``plate``, F.
 
         ``C_b + gamma^2 G / (1 + K G)`` with ``G = A_p / D`` (:meth:`Electromechanics.static_capacitance`).
@@ -587,8 +609,15 @@ class Patch:
             warnings.warn(PatchStiffnessWarning(self._stiffness_message(plate, c, arm)), stacklevel=2)
         return c
 
-    def effective_coupling(self, plate: Plate, model: str = "spring", arm: str = "surface",
-                           alpha: float = 4.0, membrane: bool = True, warn: bool = True) -> float:
+    def effective_coupling(
+        self,
+        plate: Plate,
+        model: str = "spring",
+        arm: str = "surface",
+        alpha: float = 4.0,
+        membrane: bool = True,
+        warn: bool = True,
+    ) -> float:
         """Effective coupling ``k_eff = sqrt(1 - C_p / C_bonded)`` on ``plate`` (static; ``C_p`` blocked).
 
         Physical bound: ``k_eff < kp`` (equivalently ``C_bonded < C_free``).
@@ -650,14 +679,24 @@ class Patch:
         return self.rotational_stiffness(plate, arm) * self.static_compliance(plate)
 
     def _stiffness_message(self, plate: Plate, c: float, arm: str) -> str:
-        return (f"the paper's stiffness-free patch model gives a bonded capacitance {c:.6g} F >= free "
-                f"capacitance {self.capacitance_free:.6g} F "
-                f"(K A_p/D = {self.stiffness_check(plate, arm):.3g} "
-                f">= 1; patch t={self.thickness} m on plate h={plate.h} m): k_eff >= kp is non-physical; "
-                "use model='spring'")
+        return (
+            f"the paper's stiffness-free patch model gives a bonded capacitance {c:.6g} F >= free "
+            f"capacitance {self.capacitance_free:.6g} F "
+            f"(K A_p/D = {self.stiffness_check(plate, arm):.3g} "
+            f">= 1; patch t={self.thickness} m on plate h={plate.h} m): k_eff >= kp is non-physical; "
+            "use model='spring'"
+        )
 
-    def electrical_admittance(self, plate: Plate, f, Y_L, model: str = "spring", arm: str = "surface",
-                              alpha: float = 4.0, membrane: bool = True) -> np.ndarray:
+    def electrical_admittance(
+        self,
+        plate: Plate,
+        f,
+        Y_L,
+        model: str = "spring",
+        arm: str = "surface",
+        alpha: float = 4.0,
+        membrane: bool = True,
+    ) -> np.ndarray:
         """Plate admittance seen at the terminals, ``gamma^2 Y_L,eff`` (S), from a line-moment mobility.
 
         ``Y_L`` (m/(N s), complex, broadcast to ``f``) is the plate's line-moment mobility; see
@@ -692,8 +731,16 @@ class Patch:
         """
         return self._checked_electromechanics(plate, model, arm, alpha, membrane).admittance(f, Y_L)
 
-    def source_admittance(self, plate: Plate, f, Y_L, model: str = "spring", arm: str = "surface",
-                          alpha: float = 4.0, membrane: bool = True) -> np.ndarray:
+    def source_admittance(
+        self,
+        plate: Plate,
+        f,
+        Y_L,
+        model: str = "spring",
+        arm: str = "surface",
+        alpha: float = 4.0,
+        membrane: bool = True,
+    ) -> np.ndarray:
         """Norton source admittance of the bonded patch, ``Y_s = j omega C_b + gamma^2 Y_L,eff`` (S).
 
         :meth:`Electromechanics.source_admittance` of :meth:`electromechanics` (the one implementation).
@@ -769,8 +816,9 @@ class Electromechanics:
     model: str = "spring"
 
     def __post_init__(self):
-        object.__setattr__(self, "capacitance_blocked", v.positive("capacitance_blocked",
-                                                                   self.capacitance_blocked, "F"))
+        object.__setattr__(
+            self, "capacitance_blocked", v.positive("capacitance_blocked", self.capacitance_blocked, "F")
+        )
         object.__setattr__(self, "gamma", v.nonnegative("gamma", self.gamma, "N/V"))
         object.__setattr__(self, "stiffness", v.nonnegative("stiffness", self.stiffness, "N/m"))
 
@@ -856,8 +904,9 @@ class Electromechanics:
         return self.capacitance_blocked + self.gamma**2 * G / (1.0 + self.stiffness * G)
 
 
-def patch_parameters(plate: Plate, patches, Cp=None, gamma=None, stiffness=None,
-                     model: str = "spring") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def patch_parameters(
+    plate: Plate, patches, Cp=None, gamma=None, stiffness=None, model: str = "spring"
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Blocked capacitances, couplings and edge-rotation stiffnesses of N patches on ``plate``.
 
     Given values (a number or one per patch) win. Otherwise they come from :class:`Patch` objects through
@@ -909,8 +958,9 @@ def patch_parameters(plate: Plate, patches, Cp=None, gamma=None, stiffness=None,
                     if allow_zero:
                         vals.append(0.0)
                         continue
-                    raise ValueError(f"{name} must be given (patch {i} is a {type(patches[i]).__name__} "
-                                     "without piezo data)")
+                    raise ValueError(
+                        f"{name} must be given (patch {i} is a {type(patches[i]).__name__} without piezo data)"
+                    )
                 vals.append(getattr(em, attr))
             given = vals
         arr = np.atleast_1d(np.asarray(given, dtype=float)).ravel()
@@ -922,5 +972,8 @@ def patch_parameters(plate: Plate, patches, Cp=None, gamma=None, stiffness=None,
             (v.nonnegative if allow_zero else v.positive)(name, x, unit)
         return arr
 
-    return (get("Cp", Cp, "capacitance_blocked", "F"), get("gamma", gamma, "gamma", "N/V"),
-            get("stiffness", stiffness, "stiffness", "N/m", allow_zero=True))
+    return (
+        get("Cp", Cp, "capacitance_blocked", "F"),
+        get("gamma", gamma, "gamma", "N/V"),
+        get("stiffness", stiffness, "stiffness", "N/m", allow_zero=True),
+    )

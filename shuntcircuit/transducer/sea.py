@@ -32,6 +32,7 @@ __all__ = [
     "energy_ratio_db",
 ]
 
+
 def controller_loss(D_d, D_dir, matrix: bool = False) -> np.ndarray:
     """The controller's loss term of Eq. (3), ``omega eta_d n`` (dimensionless).
 
@@ -69,8 +70,10 @@ def controller_loss(D_d, D_dir, matrix: bool = False) -> np.ndarray:
     if not matrix:
         return (2.0 / np.pi) * D_d.imag * D_dir.imag / np.abs(D_d + D_dir) ** 2
     if D_d.ndim < 2 or D_dir.ndim < 2 or D_d.shape[-2:] != D_dir.shape[-2:] or D_d.shape[-1] != D_d.shape[-2]:
-        raise ValueError(f"with matrix=True, D_d and D_dir must be (..., n, n) square arrays of the same n; "
-                         f"got shapes {D_d.shape} and {D_dir.shape}")
+        raise ValueError(
+            f"with matrix=True, D_d and D_dir must be (..., n, n) square arrays of the same n; "
+            f"got shapes {D_d.shape} and {D_dir.shape}"
+        )
     D_tot = D_d + D_dir
     inv = np.linalg.inv(D_tot)
     T = inv @ D_dir.imag @ np.conj(np.swapaxes(inv, -1, -2))

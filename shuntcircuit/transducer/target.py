@@ -29,13 +29,16 @@ MOBILITIES = ("infinite", "ensemble", "finite")
 
 def _check_patch(plate: Plate, patch: Patch) -> None:
     if not isinstance(patch, Patch):
-        raise TypeError(f"patch must be a shuntcircuit.transducer.piezo.Patch (geometry + material + thickness); got "
-                        f"{type(patch).__name__}")
+        raise TypeError(
+            f"patch must be a shuntcircuit.transducer.piezo.Patch (geometry + material + thickness); got "
+            f"{type(patch).__name__}"
+        )
     patch.check_on(plate)
 
 
-def line_moment_mobility(plate: Plate, patch: Patch, f, mobility="infinite", *, damped: bool = True,
-                         mobility_options: dict | None = None) -> np.ndarray:
+def line_moment_mobility(
+    plate: Plate, patch: Patch, f, mobility="infinite", *, damped: bool = True, mobility_options: dict | None = None
+) -> np.ndarray:
     """Line-moment mobility ``Y_L`` (m/(N s)) of the patch footprint on ``plate`` from a chosen model.
 
     Parameters
@@ -85,8 +88,7 @@ def line_moment_mobility(plate: Plate, patch: Patch, f, mobility="infinite", *, 
         elif mobility == "finite":
             Y = mob.line_moment_mobility_finite(plate, geom, f, **opts)
         else:
-            raise ValueError(f"mobility must be one of {MOBILITIES}, a callable or an array; "
-                             f"got {mobility!r}")
+            raise ValueError(f"mobility must be one of {MOBILITIES}, a callable or an array; got {mobility!r}")
     elif callable(mobility):
         Y = mobility(plate, geom, f, **opts)
     else:
@@ -94,21 +96,33 @@ def line_moment_mobility(plate: Plate, patch: Patch, f, mobility="infinite", *, 
     try:
         Y = np.broadcast_to(np.asarray(Y, dtype=complex), f.shape)
     except ValueError as exc:
-        raise ValueError(f"mobility must give one value per frequency (shape {f.shape}); got shape "
-                         f"{np.shape(Y)}") from exc
+        raise ValueError(
+            f"mobility must give one value per frequency (shape {f.shape}); got shape {np.shape(Y)}"
+        ) from exc
     if not np.all(np.isfinite(Y)):
         raise ValueError("mobility Y_L must be finite at every frequency")
     bad = Y.real < -1e-9 * np.abs(Y)
     if np.any(bad):
         i = np.flatnonzero(bad.ravel())[0]
-        raise ValueError(f"mobility Y_L must be passive (Re(Y_L) >= 0, m/(N s)); got Y_L={Y.ravel()[i]!r} at "
-                         f"f={f.ravel()[i]!r} Hz")
+        raise ValueError(
+            f"mobility Y_L must be passive (Re(Y_L) >= 0, m/(N s)); got Y_L={Y.ravel()[i]!r} at f={f.ravel()[i]!r} Hz"
+        )
     return np.array(Y)
 
 
-def plate_admittance_electrical(plate: Plate, patch: Patch, f, mobility="infinite", *, model: str = "spring",
-                                arm: str = "surface", alpha: float = 4.0, membrane: bool = True,
-                                damped: bool = True, mobility_options: dict | None = None) -> np.ndarray:
+def plate_admittance_electrical(
+    plate: Plate,
+    patch: Patch,
+    f,
+    mobility="infinite",
+    *,
+    model: str = "spring",
+    arm: str = "surface",
+    alpha: float = 4.0,
+    membrane: bool = True,
+    damped: bool = True,
+    mobility_options: dict | None = None,
+) -> np.ndarray:
     """Electrical-equivalent admittance of the plate at the patch terminals, ``Y_bar = gamma^2 Y_L,eff`` (S).
 
     Eq. (21) in scalar form (uniform line moment on the four edges: the shape-function maps reduce to the
@@ -150,8 +164,15 @@ def plate_admittance_electrical(plate: Plate, patch: Patch, f, mobility="infinit
     return patch.electrical_admittance(plate, f, Y_L, model=model, arm=arm, alpha=alpha, membrane=membrane)
 
 
-def blocked_capacitance(plate: Plate, patch: Patch, *, model: str = "spring", arm: str = "surface",
-                        alpha: float = 4.0, membrane: bool = True) -> float:
+def blocked_capacitance(
+    plate: Plate,
+    patch: Patch,
+    *,
+    model: str = "spring",
+    arm: str = "surface",
+    alpha: float = 4.0,
+    membrane: bool = True,
+) -> float:
     """Capacitance ``C_b`` (F) that goes with :func:`plate_admittance_electrical` (host bending blocked).
 
     The paper's ``C_p`` (:attr:`~shuntcircuit.transducer.piezo.Patch.capacitance_blocked`) for ``model="paper"`` and
@@ -212,9 +233,19 @@ def _model_kwargs(kwargs: dict) -> dict:
     return {k: kwargs[k] for k in ("model", "arm", "alpha", "membrane") if k in kwargs}
 
 
-def source_admittance(plate: Plate, patch: Patch, f, mobility="infinite", *, model: str = "spring",
-                      arm: str = "surface", alpha: float = 4.0, membrane: bool = True, damped: bool = True,
-                      mobility_options: dict | None = None) -> np.ndarray:
+def source_admittance(
+    plate: Plate,
+    patch: Patch,
+    f,
+    mobility="infinite",
+    *,
+    model: str = "spring",
+    arm: str = "surface",
+    alpha: float = 4.0,
+    membrane: bool = True,
+    damped: bool = True,
+    mobility_options: dict | None = None,
+) -> np.ndarray:
     """Norton source admittance of the bonded patch, ``Y_s = j omega C_b + Y_bar`` (S).
 
     :meth:`shuntcircuit.transducer.piezo.Patch.source_admittance` (i.e.
@@ -408,8 +439,9 @@ def absorbed_power_efficiency(Y_source, Y_shunt) -> np.ndarray:
     Ys = np.asarray(Y_source, dtype=complex)
     Ysh = np.asarray(Y_shunt, dtype=complex)
     if np.any(Ys.real <= 0):
-        raise ValueError("Y_source must have Re(Y_s) > 0 (S): the plate must absorb power; got min "
-                         f"Re={np.min(Ys.real)!r}")
+        raise ValueError(
+            f"Y_source must have Re(Y_s) > 0 (S): the plate must absorb power; got min Re={np.min(Ys.real)!r}"
+        )
     return 4.0 * Ys.real * Ysh.real / np.abs(Ys + Ysh) ** 2
 
 

@@ -348,8 +348,7 @@ def _check_randomisation(randomisation, model):
         return expected()
     if not isinstance(model, expected):
         raise TypeError(
-            f"model for randomisation={randomisation!r} must be a {expected.__name__}; "
-            f"got {type(model).__name__}"
+            f"model for randomisation={randomisation!r} must be a {expected.__name__}; got {type(model).__name__}"
         )
     return model
 
@@ -492,7 +491,12 @@ def line_moment_mobility_ensemble(
     y_inf = _infinite(plate, g, fv) if compare_infinite else None
     agr = agreement(fv, members.mean(axis=0), y_inf, f_mof2) if y_inf is not None else None
     return MobilityEnsemble(
-        f=fv, members=members, randomisation=randomisation, model=model, infinite=y_inf, f_mof2=f_mof2,
+        f=fv,
+        members=members,
+        randomisation=randomisation,
+        model=model,
+        infinite=y_inf,
+        f_mof2=f_mof2,
         agreement=agr,
     )
 

@@ -217,8 +217,10 @@ def _rotation_kernel(D, k, R, alpha, phi_s, phi_r):
     the rotation is ``-(j/(8D)) [P2 cos(a-phi_s) cos(a-phi_r) + (Q1/z) sin(a-phi_s) sin(a-phi_r)]``.
     """
     _, Q1z, P2 = _bessel_F_Q1z_P2(k * R)
-    return -1j / (8.0 * D) * (
-        P2 * np.cos(alpha - phi_s) * np.cos(alpha - phi_r) + Q1z * np.sin(alpha - phi_s) * np.sin(alpha - phi_r)
+    return (
+        -1j
+        / (8.0 * D)
+        * (P2 * np.cos(alpha - phi_s) * np.cos(alpha - phi_r) + Q1z * np.sin(alpha - phi_s) * np.sin(alpha - phi_r))
     )
 
 

@@ -247,9 +247,7 @@ def line_moment_shape_functions(plate: Plate, patch, m, n) -> np.ndarray:
     TypeError
         ``patch`` has no footprint.
     """
-    k2 = (np.asarray(m, dtype=float) * math.pi / plate.Lx) ** 2 + (
-        np.asarray(n, dtype=float) * math.pi / plate.Ly
-    ) ** 2
+    k2 = (np.asarray(m, dtype=float) * math.pi / plate.Lx) ** 2 + (np.asarray(n, dtype=float) * math.pi / plate.Ly) ** 2
     return -k2 * patch_integrals(plate, patch, m, n)
 
 
@@ -357,8 +355,11 @@ def _dirichlet_band_response(alpha: np.ndarray, L: float, u1: float, u2: float, 
     sgn = np.where(u <= u1, 1.0, -1.0)  # below the band: +, above: - (unused inside)
     # I1 = int_{u1}^{u2} exp(-a |u - s|) ds ; I4 = exp(-2 a L) int_{u1}^{u2} exp(+a |u - s|) ds
     i1 = np.where(inside, 2.0 - e(-a * d1) - e(-a * d2), sgn * (e(-a * d1) - e(-a * d2)))
-    i4 = np.where(inside, e(-a * (2 * L - d1)) + e(-a * (2 * L - d2)) - 2.0 * e(-2.0 * a * L),
-                  sgn * (e(-a * (2 * L - d2)) - e(-a * (2 * L - d1))))
+    i4 = np.where(
+        inside,
+        e(-a * (2 * L - d1)) + e(-a * (2 * L - d2)) - 2.0 * e(-2.0 * a * L),
+        sgn * (e(-a * (2 * L - d2)) - e(-a * (2 * L - d1))),
+    )
     i2 = e(-a * (u + u1)) - e(-a * (u + u2))
     i3 = e(-a * (2 * L - u - u2)) - e(-a * (2 * L - u - u1))
     return (i1 + i4 - i2 - i3) / (2.0 * a * a * (-np.expm1(-2.0 * a * L)))
@@ -448,12 +449,13 @@ class _Modal:
         self.lam_ref = lam_cut
 
     def ring(self, g):
-        return (line_moment_shape_functions(self.plate, g, self.m, self.n),
-                line_moment_shape_functions(self.plate, g, self.mt, self.nt))
+        return (
+            line_moment_shape_functions(self.plate, g, self.m, self.n),
+            line_moment_shape_functions(self.plate, g, self.mt, self.nt),
+        )
 
     def points(self, x, y):
-        return (mode_shapes(self.plate, self.m, self.n, x, y).T,
-                mode_shapes(self.plate, self.mt, self.nt, x, y).T)
+        return (mode_shapes(self.plate, self.m, self.n, x, y).T, mode_shapes(self.plate, self.mt, self.nt, x, y).T)
 
 
 def _drive_sum(md: _Modal, w2, d, d_t, s_dd, residual, block: int = 64):

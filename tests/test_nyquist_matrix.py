@@ -26,8 +26,13 @@ from shuntcircuit.stability.nyquist_matrix import (
 )
 from shuntcircuit.transducer.piezo import Electromechanics
 
-EQ38_856 = dict(Ro=5332.859150079084, Lo1=4.14016767377089, Co=-2.4097488222754274e-08,
-                Lo2=0.30675706732785596, Cn=-1.1828197065582645e-07)
+EQ38_856 = dict(
+    Ro=5332.859150079084,
+    Lo1=4.14016767377089,
+    Co=-2.4097488222754274e-08,
+    Lo2=0.30675706732785596,
+    Cn=-1.1828197065582645e-07,
+)
 F_CUT = 400.0  # Hz: 93 plate modes + residual modes on the benchmark, eigenvalues in ~0.03 s for six patches
 CP = 100e-9
 
@@ -48,8 +53,10 @@ def models(bench):
 
     def get(N):
         if N not in cache:
-            cache[N] = (coupled.LoopModel(plate, patches[:N], f_cut=F_CUT),
-                        plate_source_matrix(plate, patches[:N], f_cut=F_CUT))
+            cache[N] = (
+                coupled.LoopModel(plate, patches[:N], f_cut=F_CUT),
+                plate_source_matrix(plate, patches[:N], f_cut=F_CUT),
+            )
         return cache[N]
 
     return get
@@ -158,8 +165,7 @@ def test_det_vanishes_at_the_state_space_poles(bench):
 # ------------------------------------------------------------------------------------------ counts
 
 
-@pytest.mark.parametrize("case", ["parallel 0.9", "parallel 1.05", "series 1.05", "series 0.95", "eq38 ideal",
-                                  "built"])
+@pytest.mark.parametrize("case", ["parallel 0.9", "parallel 1.05", "series 1.05", "series 0.95", "eq38 ideal", "built"])
 def test_single_patch_agrees_with_nyquist_check(bench, models, built, case):
     _, Ys = models(1)
     Cb = float(Ys.Cb[0])
@@ -222,8 +228,9 @@ def test_decoupled_patches_add_their_counts(built):
     sources, counts = [], []
     for f_mode, c_mode in hosts:
         Y, p, W = _single_mode(Cb, c_mode, f_mode)
-        char = np.polyadd(np.polymul(np.polyadd(Cb * np.polymul([1.0, 0.0], p), [c_mode * W**2, 0.0]), den),
-                          np.polymul(num, p))
+        char = np.polyadd(
+            np.polymul(np.polyadd(Cb * np.polymul([1.0, 0.0], p), [c_mode * W**2, 0.0]), den), np.polymul(num, p)
+        )
         roots = np.roots(char)
         counts.append(int(np.sum(roots.real > 1e-6 * np.abs(roots).max())))
         sources.append(Y)
@@ -283,8 +290,12 @@ def test_drift_finite_frequency_crossing_closed_form():
     # just outside the upper bound the loop is unstable (Z from the check itself on the drifted source)
     for eps, Z in ((-1e-4, 0), (1e-4, 2)):
         scale = 1 + d_hi + eps
-        r2 = nyquist_check_multi(capacitor_source_matrix([CP * scale, 2 * CP * scale]),
-                                 [(num, den), C(-0.2 * 2 * CP) | R(1e3)], 1e9, drift=False)
+        r2 = nyquist_check_multi(
+            capacitor_source_matrix([CP * scale, 2 * CP * scale]),
+            [(num, den), C(-0.2 * 2 * CP) | R(1e3)],
+            1e9,
+            drift=False,
+        )
         assert r2.n_rhp_zeros == Z
 
 
@@ -386,17 +397,18 @@ def test_bad_inputs_name_the_parameter(bench):
     with pytest.raises(ValueError, match="C"):
         capacitor_source_matrix([CP, 0.0])
     # a range that stops before the op-amps' poles is not resolved, never "stable"
-    r = nyquist_check_multi(capacitor_source_matrix([124.63e-9] * 2), realise(eq38(**EQ38_856), A0=1e5, GBW=1e6),
-                            1e4)
-    assert r.status == "unresolved" and not r.stable and r.drift_range is None
+    r = nyquist_check_multi(capacitor_source_matrix([124.63e-9] * 2), realise(eq38(**EQ38_856), A0=1e5, GBW=1e6), 1e4)
+    assert r.status == "unconfirmed" and not r.stable and r.drift_range is None
 
 
 def test_import_pulls_neither_plotting_nor_lcapy_nor_pyspice():
     import subprocess
     import sys
 
-    code = ("import sys, shuntcircuit.stability.nyquist_matrix\n"
-            "print(','.join(sorted(m for m in sys.modules if m.split('.')[0] in ('matplotlib', 'lcapy', 'PySpice'))))")
+    code = (
+        "import sys, shuntcircuit.stability.nyquist_matrix\n"
+        "print(','.join(sorted(m for m in sys.modules if m.split('.')[0] in ('matplotlib', 'lcapy', 'PySpice'))))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == ""
 
@@ -422,8 +434,7 @@ def test_decay_margin_counts_match_state_space_eigenvalues():
     seen = set()
     for shunts in cases:
         lam = model.poles(model.realise(shunts))
-        n_zero = sum(int(np.polyval(np.trim_zeros(s.admittance_polynomials()[0], "f"), 0.0) == 0.0)
-                     for s in shunts)
+        n_zero = sum(int(np.polyval(np.trim_zeros(s.admittance_polynomials()[0], "f"), 0.0) == 0.0) for s in shunts)
         lam = lam[np.argsort(np.abs(lam))][n_zero:]  # conserved-charge poles at s = 0
         for sigma in (0.05, 0.2, 0.5, 0.7):
             r = decay_margin_check(Ys, shunts, sigma, 1e9)
