@@ -44,3 +44,11 @@ def benchmark_design(tmp_path_factory):
 
     out = tmp_path_factory.mktemp("benchmark-design")
     return run_design(benchmark_config(), netlist_dir=out, progress=None)
+
+
+def pytest_collection_modifyitems(config, items):
+    # under pytest-xdist (`make test` runs two workers), every test that needs the benchmark design runs on
+    # one worker, so the search is computed once per session there too
+    for item in items:
+        if "benchmark_design" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.xdist_group("benchmark-design"))

@@ -10,8 +10,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
 PKG = Path(__file__).resolve().parents[1] / "shuntcircuit"
 
 # rank of each stage: a module may import only from stages of equal or lower rank
@@ -160,15 +158,15 @@ def test_the_folder_list_is_the_stage_list():
     assert flat == ["__init__", "__main__", "_io", "_poly", "_validation", "config", "experiment"]
 
 
-@pytest.mark.parametrize("heavy", ["matplotlib", "lcapy", "PySpice"])
-def test_importing_any_computation_module_pulls_no_heavy_dependency(heavy):
+def test_importing_any_computation_module_pulls_no_heavy_dependency():
     mods = sorted(m for m in import_graph() if stage(m) != "shuntcircuit.plots" and m != "shuntcircuit.__main__")
     code = (
         "import importlib, sys\n"
         f"for m in {mods!r}:\n"
         "    importlib.import_module(m)\n"
-        f"print(','.join(sorted(m for m in sys.modules if m.split('.')[0] == {heavy!r}"
+        "print(','.join(sorted(m for m in sys.modules if m.split('.')[0] in ('matplotlib', 'lcapy', 'PySpice')"
         " or m.startswith('shuntcircuit.plots'))))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == ""
+    assert len(mods) > 40  # every computation module was imported, not an empty list

@@ -160,8 +160,15 @@ def test_committed_benchmark_netlists_are_current(full):
 
 
 def test_fast_chain_without_search_or_netlists():
-    res = run_design(benchmark_config(), netlist_dir=None, recommend=False, progress=None)
+    import tomllib
+
+    from shuntcircuit.config import benchmark_path
+
+    d = tomllib.loads(benchmark_path().read_text())
+    d["patches"] = d["patches"][:2]  # two patches: the chain, not the fits, is under test
+    res = run_design(config_from_dict(d), netlist_dir=None, recommend=False, progress=None)
     assert res.fit_band[0] == pytest.approx(res.config.plate.frequency_at_mof(2))
+    assert len(res.patches) == 2 and res.coupled_fitted is not None
     assert all(d.recommended is None for d in res.patches)  # nothing searched, nothing recommended
     assert all(not d.netlists for d in res.patches)
 
