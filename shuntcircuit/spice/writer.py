@@ -70,6 +70,7 @@ from shuntcircuit._io import write_text_atomic
 from shuntcircuit.circuits.gic import GIC
 from shuntcircuit.circuits.nic import NIC
 from shuntcircuit.circuits.oneport import Element, OnePort, Parallel, Series
+from shuntcircuit.circuits.realise import realise
 from shuntcircuit.circuits.topologies import PAPER_TABLE1
 from shuntcircuit.spice.reader import check_identifier
 
@@ -283,13 +284,6 @@ def realised(op: OnePort, R1=10e3, R2=10e3, A0=None, GBW=None) -> OnePort:
     """
     tree = op
     if _negative_outside_nic(op):
-        try:
-            from shuntcircuit.circuits.realise import realise
-        except ImportError as exc:  # pragma: no cover - realise.py is part of the package
-            raise NotImplementedError(
-                "form='nic' needs shuntcircuit.circuits.realise to replace negative "
-                "elements by NICs; pass a tree built with NIC(...) nodes"
-            ) from exc
         tree = realise(op, R1=R1, R2=R2, A0=A0, GBW=GBW)
     bad = [e for e in tree.elements() if e.value < 0]
     if bad:
