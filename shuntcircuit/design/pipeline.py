@@ -121,16 +121,33 @@ def fit_band_start(config: DesignConfig) -> float:
 
 @dataclass(frozen=True)
 class Targets:
-    """Stage 1: the analysis grid ``f`` (Hz), the fit band and, per patch, its blocked capacitance ``Cp`` (F)
-    and the Eq. (22) target impedance ``Z_target`` (ohm) on ``f``."""
+    """Stage 1: the analysis grid ``f`` (Hz), the fit band and, per patch, its electromechanics on the plate
+    (:class:`~shuntcircuit.transducer.piezo.Electromechanics`: blocked capacitance, coupling, stiffness;
+    computed once here and handed to every later stage) and the Eq. (22) target impedance ``Z_target`` (ohm)
+    on ``f``."""
 
     f: np.ndarray
     f_mof2: float
     band: tuple[float, float]
     names: tuple[str, ...]
     patches: tuple
-    Cp: tuple[float, ...]
+    electromechanics: tuple
     Z_target: tuple[np.ndarray, ...]
+
+    @property
+    def Cp(self) -> tuple[float, ...]:
+        """Blocked capacitance of each patch on the plate, F."""
+        return tuple(em.capacitance_blocked for em in self.electromechanics)
+
+    def patch_values(self, scale: float = 1.0) -> dict:
+        """``Cp`` (times ``scale``, a drift), ``gamma`` and ``stiffness`` of every patch, as the coupled-plate
+        and search functions take them (so they do not recompute the electromechanics)."""
+        ems = self.electromechanics
+        return {
+            "Cp": [em.capacitance_blocked * scale for em in ems],
+            "gamma": [em.gamma for em in ems],
+            "stiffness": [em.stiffness for em in ems],
+        }
 
     @property
     def mask(self) -> np.ndarray:
@@ -177,7 +194,7 @@ def compute_targets(config: DesignConfig) -> Targets:
             "seed": config.ensemble.seed,
             "randomisation": config.ensemble.randomisation,
         }
-    Cps = tuple(target.blocked_capacitance(plate, p) for p in patches)
+    ems = tuple(p.electromechanics(plate) for p in patches)  # the model target.* uses by default
     Zt = tuple(
         target.optimal_shunt_impedance(plate, p, f, mobility=config.fit.target, mobility_options=mob_opts)
         for p in patches
@@ -188,7 +205,7 @@ def compute_targets(config: DesignConfig) -> Targets:
         (fit_band_start(config), config.band.f_max),
         tuple(s.name for s in config.patches),
         patches,
-        Cps,
+        ems,
         Zt,
     )
 
@@ -232,7 +249,13 @@ def check_fits(config: DesignConfig, targets: Targets, fits, say=None):
             f"  stability {name}: blocked loop {fitted[-1].verdict.status} "
             f"(max Re(s) {fitted[-1].verdict.margin:+.3g} 1/s)"
         )
-    coupled = assess.assess([r.oneport for r in fits], targets.Cp[0], plate=config.plate, patches=targets.patches)
+    coupled = assess.assess(
+        [r.oneport for r in fits],
+        targets.Cp[0],
+        plate=config.plate,
+        patches=targets.patches,
+        coupled_kwargs=targets.patch_values(),
+    )
     say(f"  stability, all fitted shunts on the coupled plate: {coupled.status} (max Re(s) {coupled.margin:+.3g} 1/s)")
     return tuple(fitted), coupled
 
@@ -304,7 +327,7 @@ def search_designs(config: DesignConfig, targets: Targets, modal: _ModalChecks |
     one = len(set(keys)) == 1
     shared: dict = {}
     reports = []
-    for key, name, p in zip(keys, targets.names, targets.patches, strict=True):
+    for i, (key, name, p) in enumerate(zip(keys, targets.names, targets.patches, strict=True)):
         if key not in shared:
             say(
                 f"  searching stable designs for {name} (series/parallel NC + R, pole-constrained Eq. 38, "
@@ -315,6 +338,9 @@ def search_designs(config: DesignConfig, targets: Targets, modal: _ModalChecks |
                 p,
                 targets.band,
                 n_patches=len(targets.patches),
+                Cp=targets.electromechanics[i].capacitance_blocked,
+                gamma=targets.electromechanics[i].gamma,
+                stiffness=targets.electromechanics[i].stiffness,
                 stability=config.stability,
                 opamp=config.opamp,
                 search=config.search,
@@ -399,7 +425,7 @@ def verify_designs(config: DesignConfig, targets: Targets, shunts, modal: _Modal
             targets.Cp[0],
             plate=config.plate,
             patches=targets.patches,
-            coupled_kwargs={"Cp": [c * (1 + d) for c in targets.Cp]},
+            coupled_kwargs=targets.patch_values(1 + d),
         )
         for d in drifts
     )
