@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from shuntcircuit.config import ExperimentOptions
 from shuntcircuit.experiment import energy_ratio_experiment
 from shuntcircuit.mechanics.plate import PatchGeometry, Plate
 from shuntcircuit.transducer import piezo
@@ -38,7 +39,9 @@ def main(argv=None) -> int:
         for x in (0.3, 0.6, 0.9)
     ]
     f = np.arange(10.0, 3000.0 + 1.0, 2.0)
-    res = energy_ratio_experiment(plate, patches, "optimal", f, n_members=args.n_members, seed=args.seed)
+    res = energy_ratio_experiment(
+        plate, patches, "optimal", f, options=ExperimentOptions(n_members=args.n_members, seed=args.seed)
+    )
     print(f"MOF = 2 at {plate.frequency_at_mof(2.0):.1f} Hz; band averages over MOF > 2:")
     print(f"  ensemble mean E0/Ec      {res.band_average_db():.3f} dB")
     print(

@@ -209,6 +209,47 @@ class SearchOptions:
 
 
 @dataclass(frozen=True)
+class ExperimentOptions:
+    """The virtual experiment (Fig. 15): ``n_members`` randomised plates (>= 1; aspect ratio scattered by
+    ``+/-spread`` at constant area, ``spread`` in (0, 0.5)) drawn from ``seed`` (integer >= 0), modes up to
+    ``f_cut`` Hz (None: ``cutoff_factor`` (>= 1) times the highest frequency) plus the residual modes, and the
+    ``energy`` compared ("total": kinetic + potential, the E of Eq. 6; or "kinetic")."""
+
+    n_members: int = 20
+    seed: int = 0
+    spread: float = 0.1
+    f_cut: float | None = None
+    cutoff_factor: float = 2.0
+    energy: str = "total"
+
+    def __post_init__(self):
+        _check(
+            isinstance(self.n_members, int) and not isinstance(self.n_members, bool) and self.n_members >= 1,
+            f"experiment.n_members must be an integer >= 1; got {self.n_members!r}",
+        )
+        _check(
+            isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0,
+            f"experiment.seed must be an integer >= 0; got {self.seed!r}",
+        )
+        _check(
+            _is_number(self.spread) and 0 < self.spread < 0.5,
+            f"experiment.spread must lie in (0, 0.5); got {self.spread!r}",
+        )
+        _check(
+            self.f_cut is None or (_is_number(self.f_cut) and self.f_cut > 0),
+            f"experiment.f_cut must be None or > 0 Hz; got {self.f_cut!r}",
+        )
+        _check(
+            _is_number(self.cutoff_factor) and self.cutoff_factor >= 1,
+            f"experiment.cutoff_factor must be a number >= 1; got {self.cutoff_factor!r}",
+        )
+        _check(
+            self.energy in ("total", "kinetic"),
+            f"experiment.energy must be one of ['total', 'kinetic']; got {self.energy!r}",
+        )
+
+
+@dataclass(frozen=True)
 class EnsembleOptions:
     """Monte Carlo ensemble of finite plates: ``n`` members (>= 1), integer ``seed``, ``randomisation``
     ("perturbation" of the plate or added point "masses")."""

@@ -17,10 +17,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from shuntcircuit import _validation as v
+from shuntcircuit.config import ExperimentOptions
 from shuntcircuit.mechanics.mobility.infinite import line_moment_mobility_infinite
 from shuntcircuit.mechanics.modal_basis import modal_basis, patch_geometries
 from shuntcircuit.mechanics.plate import Plate, randomised_plates
-from shuntcircuit.stability.coupled import CUTOFF_FACTOR, responses_on_basis, shunt_admittances
+from shuntcircuit.stability.coupled import responses_on_basis, shunt_admittances
 from shuntcircuit.transducer.piezo import Electromechanics, patch_parameters
 from shuntcircuit.transducer.sea import energy_ratio_eq6
 
@@ -171,17 +172,13 @@ def energy_ratio_experiment(
     shunts="optimal",
     f=None,
     *,
-    n_members: int = 20,
-    seed=0,
+    options: ExperimentOptions = ExperimentOptions(),
+    seed=None,
+    members: Sequence[Plate] | None = None,
     Cp=None,
     gamma=None,
     stiffness=None,
     model: str = "spring",
-    spread: float = 0.1,
-    members: Sequence[Plate] | None = None,
-    f_cut: float | None = None,
-    cutoff_factor: float = CUTOFF_FACTOR,
-    energy: str = "total",
     keep_responses: bool = False,
     label: str = "",
 ) -> ExperimentResult:
@@ -199,18 +196,16 @@ def energy_ratio_experiment(
         :func:`shuntcircuit.stability.coupled.shunt_admittance`.
     f : array_like, optional
         Frequencies, Hz (default 1 Hz steps from 10 Hz to 3 kHz).
-    n_members, seed, spread
-        See :func:`shuntcircuit.mechanics.plate.randomised_plates`; or pass ``members`` (plates) directly.
+    options : shuntcircuit.config.ExperimentOptions
+        Ensemble size, seed and spread (:func:`shuntcircuit.mechanics.plate.randomised_plates`), modal
+        cut-off (``f_cut`` Hz, default ``cutoff_factor * max(f)``, plus the residual modes) and the energy
+        compared ("total": kinetic + potential of the plate modes, the E of Eq. 6; or "kinetic").
+    seed : int or numpy.random.Generator, optional
+        Overrides ``options.seed`` (a Generator continues its own stream).
     members : sequence of Plate, optional
         The ensemble itself (then ``n_members``, ``seed`` and ``spread`` are not used).
     Cp, gamma, stiffness, model
         Patch parameters (F, N/V, N/m), see :func:`shuntcircuit.transducer.piezo.patch_parameters`.
-    f_cut : float, optional
-        Modal cut-off, Hz (default ``cutoff_factor * max(f)``), plus the residual modes.
-    cutoff_factor : float
-        Default cut-off as a multiple of ``max(f)``.
-    energy : {"total", "kinetic"}
-        "total" (default: kinetic + potential of the plate modes, the E of Eq. 6) or "kinetic".
     keep_responses : bool
         Keep every member's open and shunted responses in the result.
     label : str
@@ -226,21 +221,24 @@ def energy_ratio_experiment(
     TypeError
         ``plate`` is not a Plate, a patch has no footprint, or a shunt of an unsupported type.
     ValueError
-        Unknown ``energy``, invalid ``f``, bad patches, shunts or patch parameters, or invalid ensemble
-        parameters (``n_members < 1``, ``spread`` outside (0, 0.5)).
+        Invalid ``f``, bad patches, shunts or patch parameters (invalid options fail when the
+        :class:`~shuntcircuit.config.ExperimentOptions` is made).
     """
+    energy = options.energy
     f = np.arange(10.0, 3000.0 + 0.5, 1.0) if f is None else v.frequency(f).ravel()
     geoms = patch_geometries(plate, patches)
     Cp_a, gamma_a, K_a = patch_parameters(plate, patches, Cp, gamma, stiffness, model)
-    if energy not in ("kinetic", "total"):
-        raise ValueError(f"energy must be 'kinetic' or 'total'; got {energy!r}")
     if isinstance(shunts, str) and shunts == "optimal":
         Ysh = conjugate_admittances(plate, geoms, f, Cp_a, gamma_a, K_a)
         label = label or "ideal conjugate (non-causal)"
     else:
         Ysh = shunt_admittances(shunts, f, len(geoms))
-    plates = list(members) if members is not None else randomised_plates(plate, n_members, seed, spread)
-    fc = cutoff_factor * float(f.max()) if f_cut is None else f_cut
+    if members is not None:
+        plates = list(members)
+    else:
+        seed = options.seed if seed is None else seed
+        plates = randomised_plates(plate, options.n_members, seed, options.spread)
+    fc = options.cutoff_factor * float(f.max()) if options.f_cut is None else options.f_cut
     E0, Ec, resp = [], [], []
     Y0 = np.zeros_like(Ysh)
     for p in plates:

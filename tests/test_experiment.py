@@ -12,6 +12,7 @@ import pytest
 
 from shuntcircuit import experiment
 from shuntcircuit.circuits import R
+from shuntcircuit.config import ExperimentOptions
 from shuntcircuit.mechanics.mobility.infinite import line_moment_mobility_infinite
 from shuntcircuit.mechanics.modal_basis import modal_basis
 from shuntcircuit.mechanics.plate import PatchGeometry, Plate, modal_density_simply_supported, randomised_plates
@@ -38,7 +39,9 @@ def test_ideal_conjugate_ensemble_mean_agrees_with_eq6_above_mof2():
     of Eq. (6) evaluated with the simply supported plate's modal density, and within 15 % of the printed
     (asymptotic) Eq. (6), over MOF > 2 (6 members, 4 Hz steps: sampling scatter ~2 %)."""
     f = np.arange(200.0, 3000.0, 4.0)
-    res = experiment.energy_ratio_experiment(PLATE, PATCHES, "optimal", f, n_members=6, seed=3)
+    res = experiment.energy_ratio_experiment(
+        PLATE, PATCHES, "optimal", f, options=ExperimentOptions(n_members=6, seed=3)
+    )
     assert res.fraction_of_eq6(reference="eq6_ss") == pytest.approx(1.0, abs=0.08)
     assert res.fraction_of_eq6() == pytest.approx(1.0, abs=0.15)
     # every member gains on average over the band (at single frequencies the reactive part of the shunt can
@@ -48,7 +51,7 @@ def test_ideal_conjugate_ensemble_mean_agrees_with_eq6_above_mof2():
 
 def test_experiment_is_reproducible_with_seeds_and_realisable_shunts_do_less():
     f = np.arange(200.0, 600.0, 8.0)
-    kw = dict(n_members=2, cutoff_factor=1.5)
+    kw = dict(options=ExperimentOptions(n_members=2, cutoff_factor=1.5))
     a = experiment.energy_ratio_experiment(PLATE, PATCHES[:2], "optimal", f, seed=7, **kw)
     b = experiment.energy_ratio_experiment(PLATE, PATCHES[:2], "optimal", f, seed=7, **kw)
     c = experiment.energy_ratio_experiment(PLATE, PATCHES[:2], "optimal", f, seed=8, **kw)
@@ -158,7 +161,9 @@ def test_plot_experiment_draws_members_mean_eq6_and_mof_line():
     from shuntcircuit.plots.experiment import plot_experiment
 
     f = np.arange(150.0, 600.0, 10.0)
-    res = experiment.energy_ratio_experiment(PLATE, PATCHES[:2], "optimal", f, n_members=3, seed=0, cutoff_factor=1.5)
+    res = experiment.energy_ratio_experiment(
+        PLATE, PATCHES[:2], "optimal", f, options=ExperimentOptions(n_members=3, cutoff_factor=1.5)
+    )
     fig = plot_experiment(res)
     ax = fig.axes[0]
     assert len(ax.lines) == 3 + 1 + 1 + 1  # members, mean, Eq. (6), MOF = 2
@@ -170,7 +175,7 @@ def test_plot_experiment_draws_members_mean_eq6_and_mof_line():
 
 def test_bad_inputs_name_the_parameter():
     with pytest.raises(ValueError, match="energy"):
-        experiment.energy_ratio_experiment(PLATE, GEOMS[:1], None, [100.0], Cp=CP, gamma=GAMMA, energy="x")
+        ExperimentOptions(energy="x")
     with pytest.raises(ValueError, match="n_members"):
         randomised_plates(PLATE, 0)
     with pytest.raises(ValueError, match="modal_density"):

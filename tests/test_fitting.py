@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -18,6 +19,7 @@ from shuntcircuit.circuits import C, L, R, eq38
 from shuntcircuit.circuits.fitting import (
     EQ38,
     EQ38_NAMES,
+    EQ38_SOLVER,
     PAPER_TABLE1,
     PAPER_TABLE1_P1,
     FitProblem,
@@ -33,6 +35,9 @@ F_PAPER = np.geomspace(190.0, 3000.0, 300)  # the paper fits from 190 Hz (MOF = 
 FITTED = ("Ro", "Lo1", "Co", "Lo2")
 # an Eq. (38) circuit unrelated to Table 1 (different corner, resonance and Cn)
 OTHER = {"Ro": 1.2e3, "Lo1": 0.8, "Co": -150e-9, "Lo2": -0.05, "Cn": -50e-9}
+
+NO_RESTARTS = dataclasses.replace(EQ38_SOLVER, n_random=0)  # the reasoned starts only
+MATCH = dataclasses.replace(EQ38_SOLVER, residual="match")
 
 
 def _rel(a, b):
@@ -106,7 +111,14 @@ def test_optimiser_converges_from_far_starts(factors):
     # start far from the answer so that the nonlinear iterations, not the reasoned guess, do the work
     Z = _z(P1, F_PAPER)
     start = {k: P1[k] * fac for k, fac in zip(FITTED, factors, strict=True)}
-    res = fit_eq38(F_PAPER, Z, P1["Cn"], starts=[start], n_random=0, signs={"Ro": 1, "Lo1": 1, "Co": -1, "Lo2": -1})
+    res = fit_eq38(
+        F_PAPER,
+        Z,
+        P1["Cn"],
+        starts=[start],
+        solver=NO_RESTARTS,
+        signs={"Ro": 1, "Lo1": 1, "Co": -1, "Lo2": -1},
+    )
     assert res.n_starts == 1
     assert res.outcomes[0].nfev > 3
     for k in FITTED:
@@ -160,7 +172,13 @@ def test_match_residual_definition_and_fit():
         prob.residuals(theta, np.sign([P1[k] for k in FITTED])), np.concatenate([e.real, e.imag]), rtol=1e-12
     )
     # an exact Eq. (38) target is recovered with either normalisation
-    res = fit_eq38(F_PAPER, _z(P1, F_PAPER), P1["Cn"], residual="match", include_paper_start=False)
+    res = fit_eq38(
+        F_PAPER,
+        _z(P1, F_PAPER),
+        P1["Cn"],
+        solver=MATCH,
+        include_paper_start=False,
+    )
     assert res.residual == "match"
     for k in FITTED:
         assert _rel(res.values[k], P1[k]) < 1e-6, k
@@ -209,11 +227,23 @@ def test_penalty_and_bounds_hooks():
     # the stability-constrained fit builds on these: extra residual rows, magnitude bounds
     Z = _z(P1, F_PAPER)
     pen = fit_eq38(
-        F_PAPER, Z, P1["Cn"], penalty=lambda vals: [1e3 * (vals["Ro"] / 2000.0 - 1.0)], n_random=0, signs="paper"
+        F_PAPER,
+        Z,
+        P1["Cn"],
+        penalty=lambda vals: [1e3 * (vals["Ro"] / 2000.0 - 1.0)],
+        solver=NO_RESTARTS,
+        signs="paper",
     )
     assert pen.values["Ro"] == pytest.approx(2000.0, rel=1e-2)
     assert pen.rms_relative_error > 1e-3
-    bnd = fit_eq38(F_PAPER, Z, P1["Cn"], bounds={"Ro": (100.0, 2000.0)}, n_random=0, signs={"Ro": 1})
+    bnd = fit_eq38(
+        F_PAPER,
+        Z,
+        P1["Cn"],
+        bounds={"Ro": (100.0, 2000.0)},
+        solver=NO_RESTARTS,
+        signs={"Ro": 1},
+    )
     assert 100.0 <= bnd.values["Ro"] <= 2000.0 * (1 + 1e-9)
     assert all(100.0 * (1 - 1e-9) <= abs(o.values["Ro"]) <= 2000.0 * (1 + 1e-9) for o in bnd.outcomes)
 
@@ -248,7 +278,7 @@ def test_undetermined_element_is_flagged_and_tidied():
     f = np.geomspace(190.0, 3000.0, 150)
     gen = {"Ro": 3e3, "Co": -40e-9, "Lo2": -0.2, "Cn": -100e-9}
     Z = (C(gen["Cn"]) | (R(gen["Ro"]) + C(gen["Co"]) + L(gen["Lo2"]))).impedance(f)
-    raw = fit_eq38(f, Z, gen["Cn"], tidy=None, include_paper_start=False)
+    raw = fit_eq38(f, Z, gen["Cn"], solver=dataclasses.replace(EQ38_SOLVER, tidy=None), include_paper_start=False)
     assert raw.undetermined == ("Lo1",) and raw.tidied == ()
     assert abs(raw.values["Lo1"]) > 1e4  # Ro || Lo1 -> Ro needs omega Lo1 >> Ro over the band
     assert raw.values["Lo1"] > 0  # equal fits: the one with fewer negative elements wins
@@ -268,7 +298,7 @@ def test_undetermined_element_is_flagged_and_tidied():
 
 # --------------------------------------------------------------------------------------------- result
 def test_result_is_frozen_and_values_is_a_copy():
-    res = fit_eq38(F_PAPER[:40], _z(P1, F_PAPER[:40]), P1["Cn"], n_random=0)
+    res = fit_eq38(F_PAPER[:40], _z(P1, F_PAPER[:40]), P1["Cn"], solver=NO_RESTARTS)
     with pytest.raises(dataclasses.FrozenInstanceError):
         res.rms_relative_error = 0.0
     d = res.values
@@ -305,13 +335,21 @@ def test_result_is_frozen_and_values_is_a_copy():
         ({"weights": np.ones(3)}, "weights"),
         ({"bounds": {"Ro": (10.0, 1.0)}}, r"bounds\['Ro'\]"),
         ({"bounds": {"Cn": (1e-9, 1e-7)}}, "not fitted"),
-        ({"residual": "relative"}, "residual must be"),
-        ({"Z_target": -np.ones(30, complex), "residual": "match"}, r"Re\(Z_target\) > 0"),
+        ({"solver": {"residual": "relative"}}, "residual must be"),
+        ({"solver": {"tol": 0.0}}, "tol must be > 0"),
+        ({"solver": {"n_random": -1}}, "n_random must be >= 0"),
+        ({"Z_target": -np.ones(30, complex), "solver": {"residual": "match"}}, r"Re\(Z_target\) > 0"),
     ],
 )
 def test_bad_input(kwargs, match):
     f = F_PAPER[:30]
     args = {"f": f, "Z_target": _z(P1, f), "Cn": P1["Cn"], **kwargs}
+    if "solver" in args:
+        try:
+            args["solver"] = dataclasses.replace(EQ38_SOLVER, **args["solver"])
+        except ValueError as exc:  # bad solver settings fail where the options are made
+            assert re.search(match, str(exc)), str(exc)
+            return
     with pytest.raises((ValueError, TypeError), match=match):
         fit_eq38(args.pop("f"), args.pop("Z_target"), args.pop("Cn"), **args)
 
@@ -356,7 +394,7 @@ BENCHMARK_RMS_BOUND = 0.01
 def test_plot_fit_draws_target_dashed_and_fit_solid(tmp_path):
     from shuntcircuit.plots.fitting import plot_fit, save_figure
 
-    res = fit_eq38(F_PAPER[::5], _z(P1, F_PAPER[::5]), P1["Cn"], n_random=0)
+    res = fit_eq38(F_PAPER[::5], _z(P1, F_PAPER[::5]), P1["Cn"], solver=NO_RESTARTS)
     fig = plot_fit(res)
     axes = fig.axes
     assert len(axes) == 2
@@ -392,6 +430,6 @@ def test_plot_fit_array_form_shades_band():
 def test_general_fitter_can_fit_cn_too():
     # the EQ38 model with nothing fixed (e.g. for a constrained variant that moves Cn)
     f = np.geomspace(190.0, 3000.0, 120)
-    res = fit_oneport(f, _z(P1, f), EQ38, signs={"Cn": -1, "Ro": 1, "Lo1": 1}, n_random=0)
+    res = fit_oneport(f, _z(P1, f), EQ38, signs={"Cn": -1, "Ro": 1, "Lo1": 1})
     for k in EQ38_NAMES:
         assert _rel(res.values[k], P1[k]) < 1e-6, k

@@ -807,6 +807,63 @@ def _check_start(start, fitted, model, i):
     return {n: v.nonzero(f"starts[{i}][{n!r}]", start[n], model.units.get(n, "")) for n in fitted}
 
 
+@dataclass(frozen=True)
+class SolverOptions:
+    """How :func:`fit_oneport` searches (what it fits is its other arguments).
+
+    Parameters
+    ----------
+    n_random : int
+        Extra starts (>= 0) drawn log-normally (factor ~e) around the best reasoned start's end point; seeded.
+    max_starts : int
+        Cap (>= 1) on the number of local fits (after sign expansion).
+    tol : float
+        ``ftol = xtol = gtol`` (> 0) of each local fit.
+    max_nfev : int or None
+        Cap on function evaluations per local fit.
+    undetermined_below : float
+        A fitted parameter whose :attr:`FitResult.sensitivity` is below this (>= 0) is reported as undetermined.
+    tidy : float or None
+        If given (>= 0), move each undetermined parameter from its (often extreme) value towards the magnitude
+        at which its element's impedance equals the geometric-mean ``|Z_target|`` at the band's geometric-mean
+        frequency, re-fitting the others, as far as the RMS-equivalent misfit stays within
+        ``(1 + tidy) * best + 1e-6``. Keeps element values practical when the target does not need an element.
+    residual : {"abs", "match"}
+        Normalisation of the complex misfit: ``"abs"`` divides by ``|Z_t|``; ``"match"`` divides by
+        ``2 Re Z_t`` (needs ``Re Z_t > 0``), the first-order reflection coefficient against a source whose
+        conjugate is ``Z_t``, so that ``sum r^2`` approximates the lost fraction of the available power.
+
+    Raises
+    ------
+    ValueError
+        A value outside the range given above, naming it.
+    """
+
+    n_random: int = 0
+    max_starts: int = 256
+    tol: float = 1e-12
+    max_nfev: int | None = 400
+    undetermined_below: float = 1e-3
+    tidy: float | None = None
+    residual: str = "abs"
+
+    def __post_init__(self):
+        object.__setattr__(self, "n_random", int(v.nonnegative("n_random", self.n_random)))
+        object.__setattr__(self, "max_starts", int(v.positive("max_starts", self.max_starts)))
+        v.positive("tol", self.tol)
+        if self.max_nfev is not None:
+            v.positive("max_nfev", self.max_nfev)
+        v.nonnegative("undetermined_below", self.undetermined_below)
+        if self.tidy is not None:
+            v.nonnegative("tidy", self.tidy)
+        if self.residual not in ("abs", "match"):
+            raise ValueError(f"residual must be 'abs' or 'match'; got {self.residual!r}")
+
+
+#: the settings of :func:`fit_eq38` (random restarts and tidying of undetermined elements)
+EQ38_SOLVER = SolverOptions(n_random=4, tidy=0.01)
+
+
 def fit_oneport(
     f,
     Z_target,
@@ -818,14 +875,8 @@ def fit_oneport(
     bounds: Mapping[str, tuple[float, float]] | None = None,
     weights=None,
     penalty: Callable[[dict], np.ndarray] | None = None,
-    n_random: int = 0,
+    solver: SolverOptions = SolverOptions(),
     seed: int | np.random.Generator | None = 0,
-    max_starts: int = 256,
-    tol: float = 1e-12,
-    max_nfev: int | None = 400,
-    undetermined_below: float = 1e-3,
-    tidy: float | None = None,
-    residual: str = "abs",
 ) -> FitResult:
     """Fit the free parameters of ``model`` to ``Z_target(f)`` by multistart nonlinear least squares.
 
@@ -849,30 +900,14 @@ def fit_oneport(
         Bounds on the *magnitude* ``|p|`` (``0 < lo < hi``); starts are clipped into them.
     weights : array_like, optional
         Non-negative per-frequency weights of the squared relative error.
-    residual : {"abs", "match"}
-        Normalisation of the complex misfit: ``"abs"`` (default) divides by ``|Z_t|``; ``"match"`` divides by
-        ``2 Re Z_t`` (needs ``Re Z_t > 0``), the first-order reflection coefficient against a source whose
-        conjugate is ``Z_t``, so that ``sum r^2`` approximates the lost fraction of the available power.
     penalty : callable, optional
         ``penalty(values) -> array``: extra residual rows appended to the relative residuals (e.g. a
         stability margin violation); its Jacobian is taken by finite differences.
-    n_random : int
-        Extra starts drawn log-normally (factor ~e) around the best reasoned start's end point; seeded.
+    solver : SolverOptions
+        Random restarts, start cap, tolerances, the undetermined threshold, tidying and the residual's
+        normalisation.
     seed : int or numpy.random.Generator
-        Seed (or generator) of those random starts.
-    max_starts : int
-        Cap on the number of local fits (after sign expansion).
-    tol : float
-        ``ftol = xtol = gtol`` of each local fit.
-    max_nfev : int or None
-        Cap on function evaluations per local fit.
-    undetermined_below : float
-        A fitted parameter whose :attr:`FitResult.sensitivity` is below this is reported as undetermined.
-    tidy : float or None
-        If given, move each undetermined parameter from its (often extreme) value towards the magnitude at
-        which its element's impedance equals the geometric-mean ``|Z_target|`` at the band's geometric-mean
-        frequency, re-fitting the others, as far as the RMS-equivalent misfit stays within
-        ``(1 + tidy) * best + 1e-6``. Keeps element values practical when the target does not need an element.
+        Seed (or generator) of the random starts.
 
     Returns
     -------
@@ -885,10 +920,12 @@ def fit_oneport(
         Wrong types of ``model``, ``Z_target``, ``signs``, ``penalty`` or a start.
     ValueError
         Invalid inputs (see :meth:`FitProblem.create`), a bad ``signs`` entry or one contradicting a fixed
-        value, invalid ``bounds``, ``n_random``, ``max_starts``, ``tol`` or ``tidy``, no starts (or a start
+        value, invalid ``bounds``, no starts (or a start
         lacking a fitted parameter or holding a zero), or no ``starts`` for a model without ``guess``.
     """
-    problem = FitProblem.create(f, Z_target, model, fixed, weights, penalty, residual)
+    n_random, max_starts, tol, max_nfev = solver.n_random, solver.max_starts, solver.tol, solver.max_nfev
+    undetermined_below, tidy = solver.undetermined_below, solver.tidy
+    problem = FitProblem.create(f, Z_target, model, fixed, weights, penalty, solver.residual)
     fitted = problem.fitted
     sign_of = _parse_signs(signs, model, fitted)
     for k, sv in sign_of.items():
@@ -896,9 +933,6 @@ def fit_oneport(
             raise ValueError(
                 f"{k} is fixed at {problem.fixed[k]!r} {model.units.get(k, '')} but signs asks for sign {sv:+d}"
             )
-    n_random = int(v.nonnegative("n_random", n_random))
-    max_starts = int(v.positive("max_starts", max_starts))
-    tol = v.positive("tol", tol)
 
     lo = np.full(len(fitted), _LOG_MIN)
     hi = np.full(len(fitted), _LOG_MAX)
@@ -993,7 +1027,6 @@ def fit_oneport(
     undetermined = tuple(n for n, sv in zip(fitted, sens, strict=True) if sv < undetermined_below)
     tidied: tuple[str, ...] = ()
     if tidy is not None and undetermined:
-        tidy = v.nonnegative("tidy", tidy)
         theta, cost, tidied = _tidy(problem, theta, sg, cost, lo, hi, undetermined, sens, tidy, tol, max_nfev)
         sens = _sensitivity(problem, theta, sg)
     vals = problem.values(theta, sg)
@@ -1019,7 +1052,7 @@ def fit_oneport(
         _sensitivity=tuple(zip(fitted, sens.tolist(), strict=True)),
         match_efficiency=v.readonly(eff),
         mean_match_efficiency=float(np.mean(eff)),
-        residual=residual,
+        residual=solver.residual,
         undetermined=undetermined,
         tidied=tidied,
     )
@@ -1142,9 +1175,8 @@ def fit_eq38(
     negative_cn: bool = True,
     include_paper_start: bool = True,
     starts: Sequence[Mapping[str, float]] | None = None,
-    n_random: int = 4,
+    solver: SolverOptions = EQ38_SOLVER,
     seed: int | np.random.Generator | None = 0,
-    tidy: float | None = 0.01,
     **kwargs,
 ) -> FitResult:
     """Fit ``Ro, Lo1, Co, Lo2`` of the paper's Eq. (38) circuit ``Cn | ((Ro | Lo1) + Co + Lo2)`` to a target.
@@ -1169,14 +1201,15 @@ def fit_eq38(
         Add the paper's Table 1 P1 values to the reasoned starts (:func:`eq38_initial_guesses`).
     starts : sequence of mapping, optional
         Replace the reasoned starts by these (signed values of Ro, Lo1, Co, Lo2, SI).
-    n_random, seed :
-        Random restarts around the best reasoned solution (seeded); see :func:`fit_oneport`.
-    tidy : float or None
-        Default 0.01: an element the target does not determine (typically ``Lo1 -> inf``, i.e.
+    solver : SolverOptions
+        Default :data:`EQ38_SOLVER`: four random restarts around the best reasoned solution (seeded) and
+        ``tidy=0.01``: an element the target does not determine (typically ``Lo1 -> inf``, i.e.
         ``Ro || Lo1 -> Ro``) is brought back to the most moderate value that keeps the RMS misfit within 1 %
-        (relative) of the optimum; see :func:`fit_oneport`. ``None`` returns the raw optimum.
+        (relative) of the optimum; ``tidy=None`` returns the raw optimum. See :func:`fit_oneport`.
+    seed : int or numpy.random.Generator
+        Seed of the random restarts.
     **kwargs :
-        Passed to :func:`fit_oneport` (``residual``, ``bounds``, ``weights``, ``penalty``, ``tol``, ...).
+        Passed to :func:`fit_oneport` (``bounds``, ``weights``, ``penalty``).
 
     Returns
     -------
@@ -1208,8 +1241,7 @@ def fit_eq38(
         fixed={"Cn": Cn},
         signs=signs,
         starts=starts,
-        n_random=n_random,
+        solver=solver,
         seed=seed,
-        tidy=tidy,
         **kwargs,
     )

@@ -37,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from shuntcircuit._io import write_json_atomic
-    from shuntcircuit.config import benchmark_config, load_config
+    from shuntcircuit.config import ExperimentOptions, benchmark_config, load_config
     from shuntcircuit.experiment import energy_ratio_experiment
 
     if args.n_members < 1:
@@ -45,6 +45,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.df > 0:
         raise ValueError(f"--df must be > 0 Hz; got {args.df}")
     cfg = load_config(args.config) if args.config else benchmark_config()
+    opts = ExperimentOptions(n_members=args.n_members, seed=args.seed)
     plate = cfg.plate
     patches = cfg.piezo_patches()
     fmax = float(args.fmax or cfg.band.f_max)
@@ -54,9 +55,7 @@ def run(args: argparse.Namespace) -> int:
         f"{args.n_members} members, {f.size} frequencies up to {fmax:g} Hz"
     )
     results = [
-        energy_ratio_experiment(
-            plate, patches, "optimal", f, n_members=args.n_members, seed=args.seed, label="ideal conjugate (non-causal)"
-        )
+        energy_ratio_experiment(plate, patches, "optimal", f, options=opts, label="ideal conjugate (non-causal)")
     ]
     summary = {
         "config": cfg.source,
@@ -95,6 +94,7 @@ def _netlist_runs(cfg, patches, f, folder, args, summary) -> list:
     """The experiment on the shunts the design job wrote: every patch's recommended design (realised with
     NICs on the config's op-amps, as built) and its paper-method fit, read back from the passive netlists."""
     from shuntcircuit.circuits import realise
+    from shuntcircuit.config import ExperimentOptions
     from shuntcircuit.experiment import energy_ratio_experiment
     from shuntcircuit.spice.reader import read_oneport
     from shuntcircuit.stability.assess import assess
@@ -121,7 +121,12 @@ def _netlist_runs(cfg, patches, f, folder, args, summary) -> list:
             label = "paper-method fit netlists [" + ("stable" if stable else "UNSTABLE: AC only, no steady state") + "]"
         runs.append(
             energy_ratio_experiment(
-                cfg.plate, patches, shunts, f, n_members=args.n_members, seed=args.seed, label=label
+                cfg.plate,
+                patches,
+                shunts,
+                f,
+                options=ExperimentOptions(n_members=args.n_members, seed=args.seed),
+                label=label,
             )
         )
     summary["netlists"] = files
