@@ -217,3 +217,24 @@ def test_stability_requirements_come_from_the_config(full):
     ok, _, coupled, m, decay = verify_designs(wide, targets, shunts)
     assert not ok and not m.stable and m.drift == 0.08 and decay is None
     assert hi < 0.08  # why: the exact drift range of this design ends before +8 %
+
+
+@pytest.mark.ngspice
+def test_the_stability_cli_confirms_every_netlist_the_job_writes(full, capsys):
+    """Each netlist says in its header how to check it; run that command: exit 0 (stable) for every
+    recommended netlist, exit 1 (unstable) for the paper-method fits the job labels NOT STABLE."""
+    import shlex
+
+    paths = sorted(Path(full.netlist_dir).glob("*.cir"))
+    assert len(paths) == 24
+    for path in paths:
+        check = [ln for ln in path.read_text().splitlines() if ln.startswith("* check: shuntcircuit stability ")]
+        assert len(check) == 1, path.name
+        args = shlex.split(check[0][len("* check: shuntcircuit ") :].split(" (")[0])
+        assert args[1] == path.name
+        args[1] = str(path)
+        cp = parse_value(args[3])
+        assert cp == pytest.approx(full.patches[0].Cp, rel=1e-12)  # the blocked capacitance the job designed for
+        rc = main(args)
+        out = capsys.readouterr().out
+        assert rc == (1 if "_fit" in path.name else 0), (path.name, out)

@@ -327,8 +327,8 @@ def test_drift_negative_resistance_resonator_closed_form_and_coarse_start():
         return F
 
     f = np.geomspace(1e-3, 1e9, 30)
-    rng, fr, _, notes = nm._drift_range(f, F_of(f), np.array([CP]), np.array([CP]), sd, np.diag([CP]), F_of)
-    assert not notes
+    rng, fr, _, notes, decided = nm._drift_range(f, F_of(f), np.array([CP]), np.array([CP]), sd, np.diag([CP]), F_of)
+    assert not notes and decided
     assert rng == pytest.approx((-1.0, xp / CP - 1), rel=1e-9)
     assert fr[1] == pytest.approx(f_x, rel=1e-9)
 

@@ -204,3 +204,22 @@ def test_missing_ngspice_gives_unconfirmed_not_stable(monkeypatch, tmp_path):
     assert v.evidence["ngspice_pz"]["ran"] is False
     assert "not found" in v.evidence["ngspice_pz"]["reason"]
     assert "did not run" in v.summary
+
+
+@pytest.mark.ngspice
+def test_pz_returning_part_of_the_poles_confirms_them_unless_a_missing_one_is_unstable():
+    # a passive R || (L + C) shunt on Cp: ngspice's pz finds the true poles; a pole that only the Python side
+    # lists (appended here) is "missed" by pz. Missed and stable: pz still confirms what it found. Missed and
+    # in the right half-plane: the check cannot vouch for it, so it is unconfirmed.
+    sh = R(1e3) | (L(0.1) + C(1e-7))
+    poles = st.loop_poles(sh, CP)
+    assert np.all(poles.real < 0)
+    sub, _ = sc.shunt_subckt(sh)
+    stable_extra = np.append(poles, -5e3 + 2e4j)
+    res = sa.confirm_subckt(sub, "DUT", CP, python_poles=stable_extra, tran=False, python_status="stable")
+    assert res["ngspice_pz"]["status"] == "stable" and "missed" in res["ngspice_pz"]["note"]
+    unstable_extra = np.append(poles, 5e3 + 2e4j)
+    res = sa.confirm_subckt(sub, "DUT", CP, python_poles=unstable_extra, tran=False, python_status="stable")
+    assert res["ngspice_pz"]["status"] == "unconfirmed"
+    exact = sa.confirm_subckt(sub, "DUT", CP, python_poles=poles, tran=False)
+    assert exact["ngspice_pz"]["status"] == "stable" and "note" not in exact["ngspice_pz"]

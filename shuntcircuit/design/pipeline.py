@@ -607,8 +607,8 @@ def run_design(
         out_dir = Path(netlist_dir) / config.name
         out_dir.mkdir(parents=True, exist_ok=True)
         netlists = [
-            _write_patch_netlists(out_dir, name, fc, rc, coupled_fitted, config, rec.modal)
-            for name, fc, rc in zip(targets.names, fitted, rec.recommended, strict=True)
+            _write_patch_netlists(out_dir, name, fc, rc, coupled_fitted, config, Cp, rec.modal)
+            for name, fc, rc, Cp in zip(targets.names, fitted, rec.recommended, targets.Cp, strict=True)
         ]
     lap("netlists")
     agreement, vs_target = ([{} for _ in fits], [{} for _ in fits])
@@ -686,12 +686,14 @@ def _write_patch_netlists(
     rec: ShuntChoice | None,
     coupled_fitted,
     config: DesignConfig,
+    Cp: float,
     modal=None,
 ) -> dict:
-    """Write the fitted design (labelled when unstable) and the recommended one.
+    """Write the fitted design (labelled when unstable) and the recommended one; each note ends with the
+    patch's blocked capacitance and the command that checks the file on it.
 
     Returns key -> (path, subckt name, one-port)."""
-    from shuntcircuit.spice.writer import write_netlist
+    from shuntcircuit.spice.writer import format_value, write_netlist
 
     out = {}
     opamp = config.opamp.model
@@ -736,6 +738,8 @@ def _write_patch_netlists(
                 opamp=opamp if form == "nic" else "ideal",
                 generator=gen,
                 note=note,
+                check=f"shuntcircuit stability {sub}{suffix}.cir --cp {format_value(Cp)} (Cp = {format_value(Cp)}F, "
+                "the patch's blocked capacitance on the plate)",
                 **kw,
             )
             out[f"{key}_{form}"] = (path, f"SHUNT_{sub}", choice.oneport)

@@ -16,7 +16,7 @@ capacitance); (c) a dual negative capacitance ``-C1 | R1 | (R2 + (-C2))``. SI un
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -205,7 +205,8 @@ def stability_margin(
 
     Returns a dict: ``min_damping_ratio`` (worst ``-Re(s)/|s|`` over the scenarios, conserved-charge poles
     at s = 0 excluded -- one per shunt with ``Y_sh(0) = 0``), ``max_re`` (1/s, worst real part of the other
-    poles), per-scenario values, and ``neutral`` (number of zero poles excluded per scenario).
+    poles), per-scenario values, and ``neutral`` (number of zero poles excluded per scenario). Any other pole
+    at s = 0 counts with damping ratio 0 (marginal). Raises FloatingPointError when a pole is NaN.
     """
     pats = [host.patch] if patches is None else list(patches)
     num, den = shunt.admittance_polynomials()
@@ -231,6 +232,11 @@ def stability_margin(
             out["scenarios"][scale] = {"error": str(exc)}
             worst_z, worst_re = -math.inf, math.inf
             continue
+        if not np.all(np.isfinite(P)):
+            raise FloatingPointError(
+                f"stability_margin: a closed-loop pole of the coupled plate is not finite at Cp x {scale:g} "
+                f"({int(np.sum(~np.isfinite(P)))} of {P.size}): a NaN cannot enter a verdict"
+            )
         order = np.argsort(np.abs(P))
         neutral = order[:n_neutral]
         scale_s = float(np.max(np.abs(P)))
@@ -239,7 +245,9 @@ def stability_margin(
         keep = np.ones(P.size, dtype=bool)
         keep[neutral] = False
         Q = P[keep]
-        z = float(np.min(-Q.real / np.abs(Q)))
+        # a pole at s = 0 beyond the conserved-charge ones is marginal: damping ratio 0 (not 0 / 0)
+        aq = np.abs(Q)
+        z = float(np.min(np.divide(-Q.real, aq, out=np.zeros(Q.size), where=aq > 0)))
         re = float(np.max(Q.real))
         out["scenarios"][scale] = {"min_damping_ratio": z, "max_re": re}
         worst_z, worst_re = min(worst_z, z), max(worst_re, re)
@@ -283,18 +291,48 @@ class AsBuiltCheck:
     op-amp model: on one patch of the undamped infinite plate (:func:`as_built_check`, no modal truncation)
     or with all patches on the modal plate (:func:`modal_as_built_check`). ``drift_range``: the relative
     drifts of ``Cp`` (exact crossing criterion over the whole interval, not sampled) inside which the loop is
-    stable for *every* model; ``stable``: that range covers ``[-(drift + margin), drift + margin]``."""
+    stable for *every* model; ``stable``: that range covers ``[-(drift + margin), drift + margin]``.
+
+    A result holding a NaN (winding, drift bound, or the frequency of a finite bound) is refused at
+    construction with FloatingPointError: a NaN is an error, never a reason to reject a design. A result the
+    check could not decide ("unconfirmed") makes :attr:`status` "unconfirmed" (:attr:`undecided` says why),
+    not "unstable"."""
 
     models: tuple
     results: tuple
     drift: float
     margin: float
-    fraction: float = math.nan  # band-averaged dB reduction / Eq. (6) with the nominal single-pole op-amps
+    fraction: float | None = None  # band-averaged dB reduction / Eq. (6) with the nominal single-pole op-amps
     host: str = "infinite plate, one patch"
+
+    def __post_init__(self):
+        if len(self.models) != len(self.results):
+            raise ValueError(
+                f"AsBuiltCheck needs one result per op-amp model; got {len(self.models)} models and "
+                f"{len(self.results)} results"
+            )
+        for m, r in zip(self.models, self.results, strict=True):
+            where = f"AsBuiltCheck ({self.host}, op-amp {_opamp_text(m)})"
+            if math.isnan(float(r.winding)):
+                raise FloatingPointError(f"{where}: the winding count is NaN: an error, not a verdict")
+            if r.drift_range is None:
+                continue
+            lo, hi = (float(x) for x in r.drift_range)
+            freqs = (math.nan, math.nan) if r.drift_frequencies is None else r.drift_frequencies
+            for name, bound, fb in (("lower", lo, freqs[0]), ("upper", hi, freqs[1])):
+                if math.isnan(bound):
+                    raise FloatingPointError(
+                        f"{where}: the {name} drift bound is NaN (at {fb!r} Hz): an error, not a rejection"
+                    )
+                if math.isfinite(bound) and math.isnan(float(fb)):
+                    raise FloatingPointError(
+                        f"{where}: the {name} drift bound {bound:+.6g} has no frequency (NaN): an error"
+                    )
 
     @property
     def drift_range(self) -> tuple | None:
-        """The drift range common to every op-amp model; None when the loop is not stable for one of them."""
+        """The drift range common to every op-amp model; None when the loop is not stable (or undecided) for
+        one of them."""
         if not all(r.stable and r.drift_range is not None for r in self.results):
             return None
         return (max(r.drift_range[0] for r in self.results), min(r.drift_range[1] for r in self.results))
@@ -306,6 +344,28 @@ class AsBuiltCheck:
         lo, hi = self.drift_range
         d = self.drift + self.margin
         return bool(lo < -d and hi > d)
+
+    @property
+    def undecided(self) -> tuple:
+        """Why the check could not decide: one ``"op-amp <model>: <notes>"`` per "unconfirmed" result."""
+        return tuple(
+            f"op-amp {_opamp_text(m)}: " + ("; ".join(r.notes) or "unconfirmed")
+            for m, r in zip(self.models, self.results, strict=True)
+            if r.status == "unconfirmed"
+        )
+
+    @property
+    def status(self) -> str:
+        """ "stable" (:attr:`stable`), "unstable" (a model unstable, or a drift in the interval that is not
+        stable), "marginal" (a loop zero on the axis) or "unconfirmed" (a model the check could not decide)."""
+        st = [r.status for r in self.results]
+        if "unstable" in st:
+            return "unstable"
+        if "marginal" in st:
+            return "marginal"
+        if "unconfirmed" in st:
+            return "unconfirmed"
+        return "stable" if self.stable else "unstable"
 
     def to_dict(self) -> dict:
         def op(m):
@@ -321,15 +381,27 @@ class AsBuiltCheck:
         return {
             "host": self.host,
             "stable": self.stable,
+            "status": self.status,
+            "undecided": list(self.undecided),
             "drift": self.drift,
             "margin": self.margin,
             "drift_range": rng(self.drift_range),
             "fraction_of_eq6": self.fraction,
             "models": [
-                {"opamp": op(m), "status": r.status, "drift_range": rng(r.drift_range), "drift_limits_hz": limits(r)}
+                {
+                    "opamp": op(m),
+                    "status": r.status,
+                    "drift_range": rng(r.drift_range),
+                    "drift_limits_hz": limits(r),
+                    "notes": list(r.notes),
+                }
                 for m, r in rows
             ],
         }
+
+
+def _opamp_text(m) -> str:
+    return "ideal" if m[0] is None else f"A0 {m[0]:g}, GBW {m[1]:g} Hz"
 
 
 def as_built_check(
@@ -414,6 +486,9 @@ class Candidate:
     ``fit_error``: RMS relative error of ``Z_sh`` against the Eq. (22) target on the band.
     ``efficiency``: band mean of eff. ``ratio_db``:
     band-averaged ``10 log10(1 + eff N / (2 pi MOF))``; ``fraction``: ``ratio_db / eq6_db``.
+    ``not_checked``: why a check the recommendation needs could not be run or could not decide (a NaN, an
+    "unconfirmed" verdict); such a candidate is reported, never recommended, and never counted as rejected
+    by a check.
     """
 
     name: str
@@ -428,6 +503,7 @@ class Candidate:
     notes: str = ""
     stability: dict = field(default_factory=dict, repr=False)
     as_built: AsBuiltCheck | None = field(default=None, repr=False)
+    not_checked: str = ""
 
     @property
     def fraction(self) -> float:
@@ -436,8 +512,9 @@ class Candidate:
     @property
     def recommendable(self) -> bool:
         """Stable with ideal op-amps on the coupled modal plate (``stable``) *and* as built over the op-amp
-        models and the whole drift interval (``as_built``, argument principle on the infinite plate)."""
-        return bool(self.stable and self.as_built is not None and self.as_built.stable)
+        models and the whole drift interval (``as_built``, argument principle on the infinite plate), and no
+        check left undone (``not_checked``)."""
+        return bool(self.stable and self.as_built is not None and self.as_built.stable and not self.not_checked)
 
     def to_dict(self) -> dict:
         return {
@@ -453,6 +530,7 @@ class Candidate:
             "fraction_of_eq6": self.fraction,
             "notes": self.notes,
             "as_built": None if self.as_built is None else self.as_built.to_dict(),
+            "not_checked": self.not_checked or None,
             "recommendable": self.recommendable,
         }
 
@@ -474,13 +552,26 @@ def evaluate(
     eff = efficiency(host, shunt)
     Z = shunt.impedance(host.f)
     rel = np.abs(Z - host.Z_target) / np.abs(host.Z_target)
-    st = stability_margin(host, shunt, drift=drift, f_cut=f_cut)
+    unchecked = []
+    try:
+        st = stability_margin(host, shunt, drift=drift, f_cut=f_cut)
+    except FloatingPointError as exc:  # no verdict from NaN poles: the candidate is not checked, not unstable
+        st = {"min_damping_ratio": math.nan, "max_re": math.nan, "error": str(exc)}
+        unchecked.append(f"coupled plate: {exc}")
     ab = None
     if as_built is not False:
         try:
             ab = as_built_check(host, shunt, drift=drift, **({} if as_built is True else dict(as_built)))
         except ValueError as exc:  # e.g. no capacitive high-frequency limit: no as-built verdict
             notes = f"{notes}; as-built check not possible: {exc}" if notes else f"as-built check not possible: {exc}"
+        except FloatingPointError as exc:  # a NaN in the check: an error, reported, never a rejection
+            unchecked.append(f"as built: {exc}")
+        else:
+            if ab.status == "unconfirmed":
+                unchecked.append("as built, undecided: " + " | ".join(ab.undecided))
+    if unchecked:
+        why = "; ".join(unchecked)
+        notes = f"{notes}; not checked: {why}" if notes else f"not checked: {why}"
     z_req, m_req = required_damping(host, zeta_min)
     return Candidate(
         name=name,
@@ -495,6 +586,7 @@ def evaluate(
         notes=notes,
         stability=st,
         as_built=ab,
+        not_checked="; ".join(unchecked),
     )
 
 
@@ -526,7 +618,10 @@ def _optimise(host, build, starts, *, drift, zeta_min, f_cut=PROXY_FCUT, max_nfe
     re_scale = 2.0 * math.pi * float(host.f[0])
 
     def violation(sh):
-        st = stability_margin(host, sh, drift=drift, f_cut=f_cut)
+        try:
+            st = stability_margin(host, sh, drift=drift, f_cut=f_cut)
+        except FloatingPointError:  # no verdict for this point: the search steers away (never returned)
+            return 10.0, {"min_damping_ratio": -math.inf, "max_re": math.inf}
         z, re = st["min_damping_ratio"], st["max_re"]
         if not (np.isfinite(z) and np.isfinite(re)):
             return 10.0, st
@@ -774,7 +869,8 @@ def robust_design(
     branch is held off the segment. :func:`modal_as_built_check` verifies the answer exactly.
 
     Returns the ideal-valued Eq. (38) one-port; :func:`as_built_check` verifies it. Raises RuntimeError
-    when no feasible point is found. SI units (F, ohm, H, Hz).
+    when no feasible point is found, FloatingPointError when a verification meets a NaN (an error, not a
+    refusal). SI units (F, ohm, H, Hz).
     """
     from scipy.optimize import differential_evolution, minimize
 
@@ -832,6 +928,10 @@ def robust_design(
         )
 
     def cost(x):
+        with np.errstate(all="ignore"):  # extreme trial values overflow: penalised below, never a verdict
+            return _cost(x)
+
+    def _cost(x):
         try:
             trees = [built_fast(x, m) for m in models]
             pen = 0.0
@@ -886,17 +986,18 @@ def robust_design(
     if start is not None:
         x_start = [math.log(min(max(abs(start[k]) / unit[k], EQ38_BOX[k][0]), EQ38_BOX[k][1])) for k in keys]
         init[0] = x_start
-    with np.errstate(all="ignore"):
-        differential_evolution(cost, bounds, init=init, maxiter=maxiter, tol=1e-8, polish=False, rng=rng)
+    # the verdicts (best_verified) run with numpy's warnings on: a NaN there raises FloatingPointError (the
+    # checks refuse it), which propagates: a point that cannot be checked is an error, not a refused point
+    differential_evolution(cost, bounds, init=init, maxiter=maxiter, tol=1e-8, polish=False, rng=rng)
+    x = best_verified()
+    if x is not None:
+        x_de = x
+        feasible.clear()
+        cost(x)  # the verified point is a candidate of the polish too
+        minimize(cost, x, method="Nelder-Mead", options={"maxiter": polish_iter, "xatol": 1e-7, "fatol": 1e-8})
         x = best_verified()
-        if x is not None:
-            x_de = x
-            feasible.clear()
-            cost(x)  # the verified point is a candidate of the polish too
-            minimize(cost, x, method="Nelder-Mead", options={"maxiter": polish_iter, "xatol": 1e-7, "fatol": 1e-8})
-            x = best_verified()
-            if x is None:  # more than 50 better points, none verified: keep the verified one
-                x = x_de
+        if x is None:  # more than 50 better points, none verified: keep the verified one
+            x = x_de
     if x is None:
         raise RuntimeError("no Eq. (38) design is stable as built for every op-amp model and drift in the box")
     return build(x)
@@ -926,14 +1027,25 @@ class DesignReport:
             f"{'E0/Ec dB':>9} {'of Eq.6':>7} {'as built':>9} {'drift range (as built)':>23}",
         ]
         for c in self.candidates:
+            if c.shunt is None:  # no design: its figures of merit do not exist (never printed as nan / inf)
+                lines.append(f"{c.name:<28} {c.notes}")
+                continue
             ab = c.as_built
-            dr = "--" if ab is None else format_drift_range(ab.drift_range)
+            if ab is None:
+                built, dr = ("not checked" if c.not_checked else "--"), "--"
+            elif ab.status == "unconfirmed":
+                built, dr = "undecided", "undecided"
+            else:
+                built, dr = ("yes" if ab.stable else "NO"), format_drift_range(ab.drift_range)
+            checked = not math.isnan(c.min_damping_ratio)  # NaN: the coupled-plate check could not run
             lines.append(
-                f"{c.name:<28} {('yes' if c.stable else 'NO'):>6} {c.min_damping_ratio:>9.4f} "
-                f"{c.max_re:>10.4g} {c.fit_error:>8.3f} {c.efficiency:>6.3f} {c.ratio_db:>9.3f} "
-                f"{100 * c.fraction:>6.1f}% {('--' if ab is None else 'yes' if ab.stable else 'NO'):>9} "
-                f"{dr:>23}"
+                f"{c.name:<28} {(('yes' if c.stable else 'NO') if checked else '--'):>6} "
+                f"{_num(c.min_damping_ratio, '9.4f')} {_num(c.max_re, '10.4g')} {_num(c.fit_error, '8.3f')} "
+                f"{_num(c.efficiency, '6.3f')} {_num(c.ratio_db, '9.3f')} {_num(100 * c.fraction, '6.1f')}% "
+                f"{built:>9} {dr:>23}"
             )
+            if c.not_checked:
+                lines.append(f"{'':<28} not checked: {c.not_checked}")
         lines.append(
             "stable: coupled modal plate, ideal op-amps, Cp and Cp (1 +/- drift); as built: ideal and "
             "single-pole op-amps (GBW spread), argument principle over the whole drift interval"
@@ -1065,7 +1177,8 @@ def recommend_design(
         except RuntimeError as exc:
             cands.append(_failed(host, "eq38 constrained", str(exc)))
     if "eq38-robust" in include:
-        why, done = "no clearance tried", False
+        name = "eq38 robust as built"
+        why, done, unchecked = "no clearance tried", False, None
         for step in clearance_steps:
             clr = margin + float(step)
             try:
@@ -1075,19 +1188,47 @@ def recommend_design(
             except RuntimeError as exc:  # a wider clearance cannot do better
                 why = str(exc)
                 break
-            if accept is None or accept(sh):
+            except FloatingPointError as exc:  # a NaN in a verification: the search could not check its points
+                unchecked = (None, clr, f"the search could not verify its designs: {exc}")
+                break
+            try:
+                ok = accept is None or accept(sh)
+            except FloatingPointError as exc:  # the caller's check met a NaN: not a refusal; try a wider one
+                if unchecked is None:
+                    unchecked = (sh, clr, f"the caller's check failed on a NaN: {exc}")
+                continue
+            if ok:
                 done = True
                 add(
-                    "eq38 robust as built",
+                    name,
                     sh,
                     f"designed as built: stable for ideal and single-pole op-amps (A0 {A0:g}, GBW {GBW:g} Hz "
                     f"x/ {spread:g}) over Cp +/-{drift:.0%} (exact drift range, infinite plate, clearance "
-                    f"{clr:g})" + ("" if accept is None else "; accepted by the caller's check"),
+                    f"{clr:g})"
+                    + ("" if accept is None else "; accepted by the caller's check")
+                    + ("" if unchecked is None else f"; clearance {unchecked[1]:g} not checked: {unchecked[2]}"),
                 )
                 break
             why = f"the caller's check refused the designs up to clearance {clr:g}"
-        if not done:
-            cands.append(_failed(host, "eq38 robust as built", why))
+        if not done and unchecked is not None:
+            # reported as "not checked" (and never recommended), with the design when there is one: an error in
+            # a check is not a reason to drop the candidate from the report
+            sh, clr, reason = unchecked
+            if sh is None:
+                cands.append(_failed(host, name, reason, kind="not checked"))
+            else:
+                c = evaluate(
+                    host,
+                    sh,
+                    name,
+                    f_cut=verify_f_cut,
+                    notes=f"designed as built (clearance {clr:g}); not checked: {reason}",
+                    as_built={**opamp, "margin": margin},
+                    **kw,
+                )
+                cands.append(replace(c, not_checked="; ".join(x for x in (c.not_checked, reason) if x)))
+        elif not done:
+            cands.append(_failed(host, name, why))
     for name, shunt in (extra or {}).items():
         add(name, shunt, "user design")
     ok = [c for c in cands if c.recommendable and c.shunt is not None]
@@ -1100,7 +1241,16 @@ def recommend_design(
     return DesignReport(candidates=tuple(cands), recommended=rec, host=host)
 
 
-def _failed(host, name, why) -> Candidate:
+def _num(x: float, fmt: str) -> str:
+    """``x`` formatted, or "--" right-aligned in the same width when it is NaN (never "nan" in a report)."""
+    width = int(fmt.split(".")[0])
+    return f"{'--':>{width}}" if math.isnan(x) else f"{x:{fmt}}"
+
+
+def _failed(host, name, why, kind: str = "not built") -> Candidate:
+    """A candidate that has no design (``kind`` "not built": its search found none) or whose search could not
+    check its designs (``kind`` "not checked"): reported with the reason, never recommended. Its figures of merit
+    are undefined (NaN in the fields, "--" in :meth:`DesignReport.summary`)."""
     return Candidate(
         name=name,
         shunt=None,
@@ -1111,5 +1261,6 @@ def _failed(host, name, why) -> Candidate:
         efficiency=math.nan,
         ratio_db=math.nan,
         eq6_db=host.eq6_db,
-        notes=f"not built: {why}",
+        notes=f"{kind}: {why}",
+        not_checked=why if kind == "not checked" else "",
     )

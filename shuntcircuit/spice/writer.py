@@ -559,6 +559,7 @@ def netlist_text(
     ideal_gain: float = IDEAL_GAIN,
     generator: str | None = None,
     note: str | None = None,
+    check: str | None = None,
 ) -> str:
     """SPICE text of ``.subckt SHUNT_<name> a b`` realising ``oneport`` (deterministic: same input, same bytes).
 
@@ -590,7 +591,9 @@ def netlist_text(
         One line saying how the file was generated (e.g. the command), written into the header.
     note : str, optional
         One more header line (e.g. a stability verdict: "NOT STABLE - for study only").
-
+    check : str, optional
+        One line saying how to check the file (a ``* check:`` header line), e.g. the ``shuntcircuit
+        stability`` command with the patch capacitance it was designed for.
     rout : float
         Output resistance of the current limiter, ohm (> 0).
 
@@ -642,6 +645,8 @@ def netlist_text(
         check_comment(generator, "generator")
     if note is not None:
         check_comment(note, "note")
+    if check is not None:
+        check_comment(check, "check")
 
     source = oneport.named()
     for e in source.elements():
@@ -689,6 +694,8 @@ def netlist_text(
         hdr.append(f"* command: {generator}")
     if note:
         hdr.append(f"* note: {note}")
+    if check:
+        hdr.append(f"* check: {check}")
     hdr.append(f"* circuit: {structure(source)}")
     if source.elements():
         hdr.append(

@@ -546,7 +546,23 @@ def confirm_subckt(
             if python_poles is not None:
                 cmp_ = compare_poles(python_poles, pz_res["poles"])
                 entry["comparison"] = cmp_
-                if not cmp_["agree"] or st != ref_status:
+                missed = np.asarray(cmp_["unmatched_python"], dtype=complex)
+                # ngspice's pz often returns only some of the poles (docs/stability.md); when every pole it does
+                # return matches a Python pole and the ones it missed are all in the left half-plane by the
+                # Python computation, it confirms what it found: that is not a disagreement
+                subset = (
+                    not cmp_["agree"]
+                    and cmp_["matched"] > 0
+                    and np.asarray(cmp_["unmatched_spice"]).size == 0
+                    and missed.size > 0
+                    and bool(np.all(missed.real < 0))
+                )
+                if subset:
+                    entry["note"] = (
+                        f"ngspice pz returned {cmp_['matched']} of {cmp_['matched'] + missed.size} poles, all "
+                        f"matching; the {missed.size} it missed are in the left half-plane (Python poles)"
+                    )
+                if (not cmp_["agree"] and not subset) or st != ref_status:
                     entry["status"] = "unconfirmed"
             out["ngspice_pz"] = entry
     if tran:

@@ -46,14 +46,77 @@ __all__ = [
     "drift_crossings",
     "drift_curve",
     "refine_phase_grid",
+    "note_unresolved_phase",
     "winding_count",
     "format_drift_range",
+    "require_finite",
+    "phase_steps",
+    "merge_close",
+    "F_RESOLUTION",
 ]
 
 #: largest phase step (rad) between neighbouring frequencies after refinement
 MAX_STEP = 0.25
 #: the endpoint values of H must lie within this angle (rad) of the real axis
 END_TOL = 0.35
+#: grid frequencies closer than this (relative) are one frequency: intervals are not split below it and
+#: points closer than it are merged (their logarithms may be equal in floating point)
+F_RESOLUTION = 1e-12
+
+
+def require_finite(check: str, quantity: str, values, f) -> np.ndarray:
+    """``values`` (one row per frequency of ``f``, Hz) as an array, or FloatingPointError naming the check, the
+    quantity and the first frequency where it is NaN or infinite: a non-finite number is an error, never an
+    input to a verdict (a winding count or a drift bound).
+
+    Parameters
+    ----------
+    check : str
+        The check that computes it (e.g. ``"nyquist_check"``), for the message.
+    quantity : str
+        What ``values`` is (e.g. ``"H"``), for the message.
+    values : array_like
+        Shape ``(f.size, ...)``.
+    f : array_like
+        Frequencies, Hz.
+
+    Returns
+    -------
+    ndarray
+        ``values``.
+
+    Raises
+    ------
+    FloatingPointError
+        A value is NaN or infinite.
+    """
+    x = np.asarray(values)
+    f = np.atleast_1d(np.asarray(f, dtype=float)).ravel()
+    ok = np.isfinite(x).reshape(x.shape[0], -1).all(axis=1) if x.ndim else np.atleast_1d(np.isfinite(x))
+    if not np.all(ok):
+        i = int(np.flatnonzero(~ok)[0])
+        at = f"{f[i]:.10g} Hz" if f.size == ok.size else "a grid frequency"
+        bad = x.reshape(x.shape[0], -1)[i] if x.ndim else np.atleast_1d(x)
+        raise FloatingPointError(
+            f"{check}: {quantity} is not finite at {at} ({int(np.sum(~ok))} of {ok.size} frequencies; first "
+            f"values {bad[:4]}): a NaN or infinity cannot enter a verdict"
+        )
+    return x
+
+
+def phase_steps(H: np.ndarray) -> np.ndarray:
+    """``|arg(H[i+1] / H[i])|`` (rad) without dividing: 0 where ``H`` is exactly 0 (then ``min |H| = 0`` makes
+    the verdict "marginal")."""
+    return np.abs(np.angle(H[1:] * np.conj(H[:-1])))
+
+
+def merge_close(f: np.ndarray, rel: float = F_RESOLUTION) -> np.ndarray:
+    """Sorted unique frequencies with every point that is within ``rel`` (relative) of its lower neighbour
+    dropped: consecutive points of the result differ by more than ``rel``, so their logarithms differ."""
+    f = np.unique(np.asarray(f, dtype=float))
+    if f.size < 2:
+        return f
+    return f[np.concatenate([[True], f[1:] > f[:-1] * (1.0 + rel)])]
 
 
 @dataclass(frozen=True)
@@ -410,11 +473,14 @@ def tabulated_source(f, Y, C_source: float, *, tail_exponent: float | None = Non
     return Ys
 
 
-def refine_phase_grid(f: np.ndarray, H_of: Callable, max_refine: int, notes: list) -> tuple[np.ndarray, np.ndarray]:
+def refine_phase_grid(
+    f: np.ndarray, H_of: Callable, max_refine: int, notes: list, check: str = "nyquist_check"
+) -> tuple[np.ndarray, np.ndarray]:
     """A normalised loop function on a grid refined until its phase is resolved.
 
     Every interval whose phase step exceeds ``MAX_STEP`` (rad) is bisected in log frequency, up to
-    ``max_refine`` rounds.
+    ``max_refine`` rounds; intervals narrower than ``2 F_RESOLUTION`` (relative) are not split (their midpoint
+    would coincide with an end in floating point).
 
     Parameters
     ----------
@@ -425,28 +491,63 @@ def refine_phase_grid(f: np.ndarray, H_of: Callable, max_refine: int, notes: lis
     max_refine : int
         Refinement rounds.
     notes : list of str
-        Appended to when phase steps above ``MAX_STEP`` remain.
+        Appended to when phase steps above ``MAX_STEP`` remain (see :func:`note_unresolved_phase`).
+    check : str
+        Name of the calling check, for error messages.
 
     Returns
     -------
     f, H : ndarray
         The refined grid (Hz) and ``H`` on it.
+
+    Raises
+    ------
+    FloatingPointError
+        ``H`` is NaN or infinite at a grid frequency.
     """
-    H = H_of(f)
+    f = merge_close(f)
+    H = require_finite(check, "H (normalised loop function)", H_of(f), f)
     for _ in range(max_refine):
-        bad = np.flatnonzero(np.abs(np.angle(H[1:] / H[:-1])) > MAX_STEP)
+        bad = np.flatnonzero((phase_steps(H) > MAX_STEP) & (f[1:] / f[:-1] - 1.0 >= 2.0 * F_RESOLUTION))
         if bad.size == 0:
             break
         fm = np.sqrt(f[bad] * f[bad + 1])
+        Hm = require_finite(check, "H (normalised loop function)", H_of(fm), fm)
         f = np.insert(f, bad + 1, fm)
-        H = np.insert(H, bad + 1, H_of(fm))
-    else:
-        notes.append(f"phase steps above {MAX_STEP} rad remain after {max_refine} refinements")
+        H = np.insert(H, bad + 1, Hm)
+    note_unresolved_phase(f, H, max_refine, notes)
     return f, H
 
 
+def note_unresolved_phase(f: np.ndarray, H: np.ndarray, max_refine: int, notes: list) -> None:
+    """Append to ``notes`` what the refined grid ``f`` (Hz) leaves unresolved in the phase of ``H``: steps above
+    ``MAX_STEP`` after ``max_refine`` rounds, or (a "cannot decide" case) a step across an interval that cannot
+    be split any more, where ``H`` passes next to the origin (a loop zero on or next to the axis)."""
+    bad = phase_steps(H) > MAX_STEP
+    if not np.any(bad):
+        return
+    narrow = f[1:] / f[:-1] - 1.0 < 2.0 * F_RESOLUTION
+    if np.any(bad & narrow):
+        i = int(np.flatnonzero(bad & narrow)[0])
+        notes.append(
+            f"the phase of H jumps by {float(phase_steps(H[i : i + 2])[0]):.3g} rad within a frequency interval "
+            f"narrower than {F_RESOLUTION:g} (relative) at {f[i]:.10g} Hz: H passes next to the origin there "
+            "(a loop zero on or next to the j omega axis, or a shunt pole on it); not decided"
+        )
+    if np.any(bad & ~narrow):
+        notes.append(f"phase steps above {MAX_STEP} rad remain after {max_refine} refinements")
+
+
 def winding_count(
-    H: np.ndarray, P: int, n_hidden_rhp: int, closeness: float, tol: float, notes: list
+    H: np.ndarray,
+    P: int,
+    n_hidden_rhp: int,
+    closeness: float,
+    tol: float,
+    notes: list,
+    *,
+    f: np.ndarray | None = None,
+    check: str = "winding count",
 ) -> tuple[float, int, str]:
     """Winding of ``H`` over ``0 < f < infinity``, the count ``Z = P - W`` and the status.
 
@@ -464,6 +565,10 @@ def winding_count(
         ``closeness`` below this is "marginal".
     notes : list of str
         Appended to with what the grid did not resolve.
+    f : ndarray, optional
+        The grid (Hz) of ``H``, for error messages.
+    check : str
+        Name of the calling check, for error messages.
 
     Returns
     -------
@@ -472,7 +577,19 @@ def winding_count(
     Z : int
         Growing loop modes, ``P - round(W)``.
     status : {"stable", "unstable", "marginal", "unconfirmed"}
+
+    Raises
+    ------
+    FloatingPointError
+        ``H`` or ``closeness`` is NaN (or infinite): never a verdict.
     """
+    H = np.asarray(H)
+    require_finite(check, "H (normalised loop function)", H, np.full(H.shape[0], np.nan) if f is None else f)
+    if not math.isfinite(float(closeness)):
+        raise FloatingPointError(
+            f"{check}: the closeness of the loop to singular on the axis is {closeness!r}: a NaN or "
+            "infinity cannot enter a verdict"
+        )
     ph = np.unwrap(np.angle(H))
     # DC: H is real there; at infinity H -> 1
     start = 0.0 if H[0].real > 0 else math.pi
@@ -498,6 +615,17 @@ def winding_count(
         notes.append(f"negative count Z = {Z}: the source has RHP poles or the assumptions do not hold")
         status = "unconfirmed"
     return float(W), Z, status
+
+
+#: a shunt pole with ``|Re p| <= AXIS_POLE |p|`` lies on the j omega axis (the contour passes through it)
+AXIS_POLE = 1e-12
+
+
+def _axis_poles(poles: np.ndarray) -> np.ndarray:
+    """Frequencies (Hz) of the non-zero poles on the ``j omega`` axis (upper half), sorted."""
+    p = np.asarray(poles, complex)
+    p = p[(np.abs(p) > 0) & (np.abs(p.real) <= AXIS_POLE * np.abs(p)) & (p.imag > 0)]
+    return np.sort(p.imag / (2.0 * math.pi))
 
 
 def nyquist_check(
@@ -553,6 +681,16 @@ def nyquist_check(
         ``f_min``/``f_max``/``C_source``/``C_drift`` not finite and > 0, ``f_min >= f_max``, ``n_points`` not an
         integer >= 100, invalid shunt polynomials, a shunt admittance improper by more than one degree, or
         ``C_source`` plus the shunt's high-frequency capacitance equal to zero.
+    FloatingPointError
+        ``Y_s + Y_sh`` (hence ``H``), the winding or a critical drift is NaN or infinite at a grid frequency
+        (the message names the quantity and the frequency): an error, never a verdict.
+
+    Notes
+    -----
+    Degenerate loops the grid cannot decide are "unconfirmed" (with a note, and no drift range), never
+    "stable": a shunt pole on the ``j omega`` axis, a phase jump of ``H`` inside an interval narrower than
+    ``F_RESOLUTION``, a critical drift at exactly ``delta = 0``. ``H`` exactly 0 at a grid point is a loop
+    zero on the axis: "marginal".
     """
     if not callable(source):
         raise TypeError(f"source must be a callable f -> Y_s (S); got {type(source).__name__}")
@@ -598,16 +736,24 @@ def nyquist_check(
 
     def F_of(f):
         s = 2j * np.pi * f
-        return np.asarray(source(f), dtype=complex).reshape(f.shape) + np.polyval(num, s) / np.polyval(den, s)
+        F = np.asarray(source(f), dtype=complex).reshape(f.shape) + np.polyval(num, s) / np.polyval(den, s)
+        return require_finite("nyquist_check", "Y_s + Y_sh", F, f)
 
     def H_of(f):
         s = 2j * np.pi * f
         return F_of(f) * (s + a) ** (r - 1) / (C_tot * s**r)
 
     notes: list = []
+    axis = _axis_poles(np.array(poles, complex))
+    if axis.size:
+        notes.append(
+            "the shunt has a pole on the j omega axis at "
+            + ", ".join(f"{x:.6g}" for x in axis)
+            + " Hz: the contour passes through it (it would need an indentation); not decided"
+        )
     f, H = refine_phase_grid(np.geomspace(f_min, f_max, int(n_points)), H_of, max_refine, notes)
     min_abs = float(np.min(np.abs(H)))
-    W, Z, status = winding_count(H, P, hidden_rhp.size, min_abs, tol, notes)
+    W, Z, status = winding_count(H, P, hidden_rhp.size, min_abs, tol, notes, f=f, check="nyquist_check")
     drift_range = drift_f = None
     if status == "stable":
         F = H * C_tot * (2j * np.pi * f) ** r / (2j * np.pi * f + a) ** (r - 1)
@@ -618,14 +764,35 @@ def nyquist_check(
         if r == 1:  # F ~ s C_LF at DC: Phi tends to a real limit
             cand_f.append(0.0)
             cand_x.append(float((F[0] / (2j * np.pi * f[0] * C_d)).real))
-        d = -np.asarray(cand_x)
-        cf = np.asarray(cand_f)
-        lo, hi = d < 0, d > 0
-        drift_range = (float(np.max(d[lo])) if lo.any() else -math.inf, float(np.min(d[hi])) if hi.any() else math.inf)
-        drift_f = (
-            float(cf[lo][np.argmax(d[lo])]) if lo.any() else math.nan,
-            float(cf[hi][np.argmin(d[hi])]) if hi.any() else math.nan,
-        )
+        d = -np.asarray(cand_x, dtype=float)
+        cf = np.asarray(cand_f, dtype=float)
+        if not np.all(np.isfinite(d)):
+            i = int(np.flatnonzero(~np.isfinite(d))[0])
+            raise FloatingPointError(
+                f"nyquist_check: the critical drift at {cf[i]:.10g} Hz is {d[i]!r}: a NaN or infinity cannot "
+                "bound the drift range"
+            )
+        if np.any(d == 0.0):
+            # a real-axis crossing of Phi at 0 is a loop zero on the j omega axis at the nominal values (or the
+            # DC limit at 0: a double zero of F at s = 0): the winding said "stable", the crossing says
+            # "marginal"; the grid cannot tell which, so neither is reported
+            notes.append(
+                "drift: a critical drift at delta = 0 (at "
+                + ", ".join(f"{x:.6g}" for x in cf[d == 0.0])
+                + " Hz): a loop zero on the j omega axis (or a double zero at s = 0) at the nominal values; "
+                "not decided"
+            )
+            status = "unconfirmed"
+        else:
+            lo, hi = d < 0, d > 0
+            drift_range = (
+                float(np.max(d[lo])) if lo.any() else -math.inf,
+                float(np.min(d[hi])) if hi.any() else math.inf,
+            )
+            drift_f = (
+                float(cf[lo][np.argmax(d[lo])]) if lo.any() else math.nan,
+                float(cf[hi][np.argmin(d[hi])]) if hi.any() else math.nan,
+            )
     return NyquistResult(
         status=status,
         n_rhp_zeros=Z,
@@ -644,8 +811,11 @@ def nyquist_check(
 
 def format_drift_range(drift_range, percent: bool = False) -> str:
     """``"-0.0544 .. +0.0545"`` (or ``"-5.44% .. +5.45%"``) for a drift range; ``"none (not stable)"`` for
-    None, the absent value of :attr:`NyquistResult.drift_range` and of the N-patch check."""
+    None, the absent value of :attr:`NyquistResult.drift_range` and of the N-patch check. A NaN bound raises
+    FloatingPointError: it is an error, never a range to print."""
     if drift_range is None:
         return "none (not stable)"
     lo, hi = drift_range
+    if math.isnan(lo) or math.isnan(hi):
+        raise FloatingPointError(f"drift range {drift_range!r} holds a NaN: an error, not a range")
     return f"{lo:+.2%} .. {hi:+.2%}" if percent else f"{lo:+.4f} .. {hi:+.4f}"

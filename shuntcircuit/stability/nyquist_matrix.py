@@ -46,7 +46,18 @@ from shuntcircuit import _validation as v
 from shuntcircuit._poly import nonzero_roots
 from shuntcircuit.mechanics.modal_basis import ModalBasis, modal_basis, patch_geometries
 from shuntcircuit.mechanics.plate import Plate
-from shuntcircuit.stability.nyquist import MAX_STEP, refine_phase_grid, shunt_polynomials, winding_count
+from shuntcircuit.stability.nyquist import (
+    F_RESOLUTION,
+    MAX_STEP,
+    _axis_poles,
+    merge_close,
+    note_unresolved_phase,
+    phase_steps,
+    refine_phase_grid,
+    require_finite,
+    shunt_polynomials,
+    winding_count,
+)
 from shuntcircuit.transducer.piezo import patch_parameters
 
 __all__ = [
@@ -73,8 +84,10 @@ EIG_JUMP = 0.05
 EIG_FLOOR = 1e-9
 #: drift: a critical drift within this (times 1 + |delta|) of a DC or high-frequency limit value is that limit
 LIMIT_MERGE = 1e-8
-#: drift tracking: frequency intervals are not split below this relative width
-F_RESOLUTION = 1e-12
+#: drift: a critical drift within this of 0 is at 0: a loop zero on the axis at the nominal values ("unconfirmed")
+DRIFT_ZERO = 1e-12
+#: drift tracking: frequency intervals are not split below this relative width (``nyquist.F_RESOLUTION``; the
+#: grids are built with no two points closer than that)
 #: drift tracking: refinement rounds (each bisects every interval that needs it)
 DRIFT_ROUNDS = 60
 #: relative half-widths (multiples of a resonance's damping ratio) of the extra grid points around each
@@ -537,7 +550,8 @@ class MultiNyquistResult:
         Smallest singular value of the normalised matrix ``diag(d_k) F`` on the grid (``|H|`` for N = 1): the
         status is "marginal" when it is below ``tol``.
     drift_range : tuple of float or None
-        For a stable result (and ``drift=True``): ``(delta_lo, delta_hi)``, ``delta_lo < 0 < delta_hi``: the loop
+        None unless the result is stable (an "unconfirmed" one has none). For a stable result (and
+        ``drift=True``): ``(delta_lo, delta_hi)``, ``delta_lo < 0 < delta_hi``: the loop
         is stable for every common drift ``C_b,k -> C_b,k (1 + delta)`` with ``delta_lo < delta < delta_hi``
         and has a zero on the ``j omega`` axis (or at 0 or infinity) at each finite bound; ``-inf``/``inf``
         when unbounded. ``delta_lo <= -1`` means the range reaches non-positive blocked capacitances.
@@ -667,6 +681,9 @@ def nyquist_check_multi(
         not > 0, an undamped plate source (``damping="none"``), a source of the wrong shape, a shunt count
         other than one or N, invalid ``C_source``, or a shunt improper by more than one degree or whose
         high-frequency capacitance cancels ``C_source``.
+    FloatingPointError
+        ``Y_s + diag(Y_sh)``, the normalised determinant, an eigenvalue of ``Phi`` or a critical drift is NaN
+        or infinite (the message names the quantity and the frequency): an error, never a verdict or a bound.
 
     Notes
     -----
@@ -696,6 +713,12 @@ def nyquist_check_multi(
     limit (a locus that runs into its limit along the real axis). The method assumes, like the winding count,
     that the loci are resolved by the grid at the scale of their curvature (aliasing of a whole excursion
     between two grid points is not detected) and that ``f_min``/``f_max`` are in the asymptotic ranges.
+
+    **Degenerate loops.** No two grid points are closer than ``F_RESOLUTION`` (relative): coincident hint
+    points (degenerate plate modes) are merged. What the grid cannot decide is "unconfirmed" with a note and
+    no drift range, never "stable": a shunt pole on the ``j omega`` axis, a phase jump of ``H`` inside an
+    interval that cannot be split, a critical drift at ``delta = 0`` (a loop zero on the axis at the nominal
+    values, e.g. a zero of ``det F`` at DC beyond the shunts' order). A NaN anywhere raises.
     """
     if not callable(source_matrix):
         raise TypeError(
@@ -754,12 +777,12 @@ def nyquist_check_multi(
         F = source(f)
         for k, s_k in enumerate(sh):
             F[:, k, k] += s_k.Y(s)
-        return F
+        return require_finite("nyquist_check_multi", "Y_s + diag(Y_sh)", F, f)
 
     def H_of(f, F):
         s = 2j * np.pi * f
         d = (s[:, None] + a) ** (r[None, :] - 1) / (Ctot[None, :] * s[:, None] ** r[None, :])
-        return np.linalg.det(d[:, :, None] * F)
+        return require_finite("nyquist_check_multi", "H (normalised determinant)", np.linalg.det(d[:, :, None] * F), f)
 
     # grid: log-spaced, dense around the source's resonances and the shunts' lightly damped poles and zeros
     f = np.geomspace(f_min, f_max, n_points)
@@ -772,13 +795,26 @@ def nyquist_check_multi(
         pz = np.concatenate([s_k.poles, s_k.zeros])
         pz = pz[np.abs(pz) > 0]
         extra.append(_hint_points(np.abs(pz) / (2 * math.pi), np.abs(pz.real) / np.abs(pz), f_min, f_max, spacing))
-    f = np.unique(np.concatenate(extra))
+    # The hint points of different resonances can coincide: on a plate with a rational aspect ratio the natural
+    # frequencies are in integer ratios (degenerate pairs such as (5, 4) and (3, 5) on 0.4 x 0.3 m differ only by
+    # rounding) and the offsets 1 + k zeta are rational too, so f_a (1 + k_a zeta) and f_b (1 + k_b zeta) can
+    # land one or two ulps apart. np.unique kept all of them; three such points have equal log f, and the drift
+    # tracking's second difference in log frequency (_deviation) divided 0 by 0: a NaN deviation that silently
+    # switched off the refinement of those intervals (and a RuntimeWarning). Points closer than F_RESOLUTION
+    # are one frequency: merge them (and never split an interval below it).
+    f = merge_close(np.concatenate(extra))
     F = F_of(f)
     H = H_of(f, F)
     notes = []
+    axis = np.concatenate([_axis_poles(s_k.poles) for s_k in sh]) if sh else np.zeros(0)
+    if axis.size:
+        notes.append(
+            "a shunt has a pole on the j omega axis at "
+            + ", ".join(f"{x:.6g}" for x in np.sort(axis))
+            + " Hz: the contour passes through it (it would need an indentation); not decided"
+        )
     for _ in range(max_refine):
-        step = np.abs(np.angle(H[1:] / H[:-1]))
-        bad = np.flatnonzero(step > MAX_STEP)
+        bad = np.flatnonzero((phase_steps(H) > MAX_STEP) & (f[1:] / f[:-1] - 1.0 >= 2.0 * F_RESOLUTION))
         if bad.size == 0:
             break
         fm = np.sqrt(f[bad] * f[bad + 1])
@@ -786,16 +822,14 @@ def nyquist_check_multi(
         f = np.insert(f, bad + 1, fm)
         F = np.insert(F, bad + 1, Fm, axis=0)
         H = np.insert(H, bad + 1, H_of(fm, Fm))
-    else:
-        if np.any(np.abs(np.angle(H[1:] / H[:-1])) > MAX_STEP):
-            notes.append(f"phase steps above {MAX_STEP} rad remain after {max_refine} refinements")
+    note_unresolved_phase(f, H, max_refine, notes)
     min_abs = float(np.min(np.abs(H)))
     # distance of the normalised matrix to singularity (|H| itself for N = 1): "marginal" below tol
     d_all = (2j * np.pi * f[:, None] + a) ** (r[None, :] - 1) / (
         Ctot[None, :] * (2j * np.pi * f[:, None]) ** r[None, :]
     )
     min_sigma = float(np.min(np.linalg.svd(d_all[:, :, None] * F, compute_uv=False)[:, -1]))
-    W, Z, status = winding_count(H, P, hidden_rhp.size, min_sigma, tol, notes)
+    W, Z, status = winding_count(H, P, hidden_rhp.size, min_sigma, tol, notes, f=f, check="nyquist_check_multi")
 
     drift_range = drift_freqs = crossings = None
     if drift and status == "stable":
@@ -808,8 +842,11 @@ def nyquist_check_multi(
             raise ValueError(
                 f"source_matrix.C_static must be a finite ({N}, {N}) array (F); got shape {C_static.shape}"
             )
-        drift_range, drift_freqs, crossings, dnotes = _drift_range(f, F, Cb, Ctot, sh, C_static, F_of)
+        drift_range, drift_freqs, crossings, dnotes, decided = _drift_range(f, F, Cb, Ctot, sh, C_static, F_of)
         notes.extend(dnotes)
+        if not decided:  # a degenerate loop (see _drift_range): no verdict and no range
+            status = "unconfirmed"
+            drift_range = drift_freqs = None
     return MultiNyquistResult(
         status=status,
         n_rhp_zeros=Z,
@@ -835,7 +872,8 @@ def nyquist_check_multi(
 
 def _eigs(f, F, Cb):
     s = 2j * np.pi * f
-    return np.linalg.eigvals(F / (s[:, None, None] * Cb[None, :, None]))
+    E = np.linalg.eigvals(F / (s[:, None, None] * Cb[None, :, None]))
+    return require_finite("nyquist_check_multi (drift)", "an eigenvalue of Phi", E, f)
 
 
 def _pair(Ea, Eb, with_index=False):
@@ -864,6 +902,12 @@ def _deviation(f, E, idx):
     nxt = np.take_along_axis(E[2:], idx[1:], axis=1)  # partners at i + 1 of the eigenvalues at i (i = 1..n-2)
     prv = np.take_along_axis(E[:-2], inv[:-1], axis=1)  # partners at i - 1
     t = np.log(f)
+    if not np.all(np.diff(t) > 0):  # the grids are built with no two points closer than F_RESOLUTION
+        i = int(np.flatnonzero(np.diff(t) <= 0)[0])
+        raise RuntimeError(
+            f"nyquist_check_multi (drift): the grid is not strictly increasing in log f at {f[i]:.17g} Hz and "
+            f"{f[i + 1]:.17g} Hz: the second difference would divide by zero"
+        )
     w = ((t[1:-1] - t[:-2]) / (t[2:] - t[:-2]))[:, None]
     dev[1:-1] = np.abs(E[1:-1] - (prv + (nxt - prv) * w))
     dev[0] = np.take_along_axis(dev[1:2], inv[:1], axis=1)[0]
@@ -886,7 +930,10 @@ def _key(fc, x):
 
 
 def _drift_range(f, F, Cb, Ctot, sh, C_static, F_of):
-    """Drift range ``(delta_lo, delta_hi)``, the frequencies of its bounds, the crossings, notes."""
+    """Drift range ``(delta_lo, delta_hi)``, the frequencies of its bounds, the crossings, notes, and whether the
+    range is decided (False: a critical drift at ``delta = 0``, within ``DRIFT_ZERO``: a loop zero on the axis
+    at the nominal values, e.g. a zero of ``det`` at DC beyond the shunts' order; the winding cannot tell it
+    from a stable loop, so there is no verdict)."""
     notes = []
     N = Cb.size
     # limits: omega -> infinity (a zero through infinity) and omega -> 0 (a zero through the origin)
@@ -902,6 +949,11 @@ def _drift_range(f, F, Cb, Ctot, sh, C_static, F_of):
     def bounds(cs):
         lo, hi, flo, fhi = -math.inf, math.inf, math.nan, math.nan
         for fc, d in cs:
+            if math.isnan(d):  # a NaN compares False with everything: it would drop out silently
+                raise FloatingPointError(
+                    f"nyquist_check_multi (drift): the critical drift at {fc:.10g} Hz is NaN: a NaN cannot "
+                    "bound the drift range"
+                )
             if 0 < d < hi:
                 hi, fhi = d, fc
             elif lo < d < 0:
@@ -1029,10 +1081,17 @@ def _drift_range(f, F, Cb, Ctot, sh, C_static, F_of):
     ]
     allc = cands + extra
     lo, hi, flo, fhi = bounds(allc)
-    if any(d == 0.0 for _, d in allc):
-        notes.append("drift: a critical drift at delta = 0 (the loop is on the margin)")
     crossings = np.array(sorted(allc, key=lambda t: (t[0], t[1])), dtype=float).reshape(-1, 2)
-    return (lo, hi), (flo, fhi), crossings, notes
+    at_zero = [fc for fc, d in allc if abs(d) <= DRIFT_ZERO]
+    if at_zero:
+        notes.append(
+            "drift: a critical drift at delta = 0 (at "
+            + ", ".join(f"{fc:.6g}" for fc in sorted(set(at_zero)))
+            + " Hz; 0 = DC, inf = high-frequency limit): a loop zero on the j omega axis (or a zero of det F at "
+            "s = 0 beyond the shunts' order) at the nominal values; the loop is on the margin, not decided"
+        )
+        return None, None, crossings, notes, False
+    return (lo, hi), (flo, fhi), crossings, notes, True
 
 
 # ------------------------------------------------------------------------------------- decay-rate margin
@@ -1162,8 +1221,8 @@ def decay_margin_check(
         return np.linalg.det(d[:, :, None] * F)
 
     notes: list = []
-    f, H = refine_phase_grid(np.geomspace(f_min, f_max, n_points), H_of, max_refine, notes)
-    W, Z, status = winding_count(H, P, hidden, float(np.min(np.abs(H))), 0.0, notes)
+    f, H = refine_phase_grid(np.geomspace(f_min, f_max, n_points), H_of, max_refine, notes, "decay_margin_check")
+    W, Z, status = winding_count(H, P, hidden, float(np.min(np.abs(H))), 0.0, notes, f=f, check="decay_margin_check")
     if status == "marginal":  # tol 0: not reachable; kept for symmetry with the axis check
         status = "unconfirmed"
     return DecayMarginResult(status=status, sigma=sigma, n_zeros=Z, n_poles=P, winding=W, notes=tuple(notes))
