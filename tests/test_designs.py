@@ -4,6 +4,8 @@ Independent evidence: the blocked-loop verdict of shuntcircuit.stability (a diff
 roots and an MNA pencil), closed-form stability bounds, and the conjugate match (eff = 1 by definition).
 """
 
+import re
+
 import numpy as np
 import pytest
 
@@ -288,3 +290,61 @@ def test_robust_design_with_the_modal_plate_in_its_constraint_passes_the_modal_c
     assert designs.as_built_check(host, sh).stable
     with pytest.raises(ValueError, match="blocked capacitance"):
         designs.robust_design(host, modal_source=plate_source_matrix(PLATE, pats, f_cut=500.0, Cp=1e-7))
+
+
+def test_a_candidate_that_could_not_be_checked_is_reported_never_recommended_nor_printed_as_nan(monkeypatch):
+    # the "eq38 robust" candidate used to vanish behind a NaN (printed "-inf inf nan nan%", or rejected with
+    # "drift range +nan .. +nan"); a check that meets a NaN now raises, and the report says "not checked: why"
+    ser = designs.series_nc_design(designs.host_model(PLATE, PATCH, n_points=300))
+    monkeypatch.setattr(designs, "robust_design", lambda host, **kw: ser)  # a stable design, instantly
+
+    def nan_check(shunt):
+        raise FloatingPointError("nyquist_check_multi: H is not finite at 1234 Hz")
+
+    opts = SearchOptions(include=("series-nc", "eq38-robust"), verify_f_cut=400.0, clearance_steps=(0.002,))
+    rep = designs.recommend_design(PLATE, PATCH, search=opts, n_points=300, accept=nan_check)
+    names = {c.name: c for c in rep.candidates}
+    rob = names["eq38 robust as built"]
+    assert rob.shunt is not None and "1234 Hz" in rob.not_checked and not rob.recommendable
+    assert rep.recommended is not None and rep.recommended.name == "series NC + R"  # the same shunt, checked
+    text = rep.summary()
+    assert "not checked: the caller's check failed on a NaN" in text
+    assert re.search(r"\bnan\b", text) is None  # a float NaN prints as "nan"
+    assert rob.to_dict()["not_checked"] == rob.not_checked and rob.to_dict()["recommendable"] is False
+
+    # the search itself meets a NaN: no design, reported as not checked (not as "not built", not dropped)
+    def nan_search(host, **kw):
+        raise FloatingPointError("nyquist_check: H (normalised loop function) is not finite at 99 Hz")
+
+    monkeypatch.setattr(designs, "robust_design", nan_search)
+    rep = designs.recommend_design(PLATE, PATCH, search=opts, n_points=300)
+    rob = {c.name: c for c in rep.candidates}["eq38 robust as built"]
+    assert rob.shunt is None and rob.notes.startswith("not checked: the search could not verify")
+    line = next(x for x in rep.summary().splitlines() if x.startswith("eq38 robust as built"))
+    assert "99 Hz" in line and re.search(r"\b(nan|inf)\b", line) is None
+
+    # the as-built check of a candidate meets a NaN: the candidate stays, marked, and is not recommended
+    def nan_as_built(host, shunt, **kw):
+        raise FloatingPointError("nyquist_check: Y_s + Y_sh is not finite at 5 Hz")
+
+    monkeypatch.setattr(designs, "as_built_check", nan_as_built)
+    c = designs.evaluate(designs.host_model(PLATE, PATCH, n_points=300), ser, "series", f_cut=300.0)
+    assert c.stable and c.as_built is None and "5 Hz" in c.not_checked and not c.recommendable
+
+
+def test_a_small_stiff_plate_gets_a_proxy_model_with_its_fundamental():
+    # 0.4 x 0.3 x 3 mm aluminium: f_11 = (pi / 2) sqrt(D / rho h) (1 / Lx^2 + 1 / Ly^2) = 127 Hz (closed form),
+    # above the search's 100 Hz proxy cut-off, where the modal basis used to refuse to be built
+    import math
+
+    small = Plate(0.4, 0.3, 3e-3, 70e9, 0.33, 2700.0, 0.04)
+    D = 70e9 * 3e-3**3 / (12 * (1 - 0.33**2))
+    f11 = math.pi / 2 * math.sqrt(D / (2700.0 * 3e-3)) * (1 / 0.4**2 + 1 / 0.3**2)
+    assert f11 > designs.PROXY_FCUT
+    patch = Patch(PatchGeometry(0.1, 0.1, 0.0167), 0.2e-3)
+    h = designs.host_model(small, patch, (4000.0, 12000.0), n_points=50)
+    st = designs.stability_margin(h, designs.parallel_nc_design(h), f_cut=designs.PROXY_FCUT)
+    assert st["max_re"] < 0
+    model = h.loop_model(designs.PROXY_FCUT)
+    assert model.basis.n_plate == 1 and model.basis.omega[0] == pytest.approx(2 * math.pi * f11, rel=1e-12)
+    assert h.loop_model(400.0).basis.f_cut == 400.0  # above the fundamental: unchanged

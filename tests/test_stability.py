@@ -47,7 +47,7 @@ def test_series_rlc_on_cp_matches_quadratic(method):
     np.testing.assert_allclose(_nonzero(p), expected, rtol=1e-10)
     v = sa.assess(R(r) + L(l) + C(c), CP)
     assert v.stable and v.status == "stable"
-    assert v.margin == pytest.approx(-r / (2 * l), rel=1e-9)
+    assert v.max_real == pytest.approx(-r / (2 * l), rel=1e-9)
 
 
 @pytest.mark.parametrize("ratio, stable", [(0.98, True), (0.999, True), (1.001, False), (1.02, False)])
@@ -88,8 +88,8 @@ def test_lossless_lc_is_marginal_not_stable():
 def test_margin_requirement():
     sh = C(-0.5 * CP) | R(10e3)
     pole = -1 / (10e3 * 0.5 * CP)
-    assert sa.assess(sh, CP, margin=0.5 * abs(pole)).stable
-    v = sa.assess(sh, CP, margin=2 * abs(pole))
+    assert sa.assess(sh, CP, decay_margin=0.5 * abs(pole)).stable
+    v = sa.assess(sh, CP, decay_margin=2 * abs(pole))
     assert not v.stable and v.status == "marginal"
 
 
@@ -171,7 +171,7 @@ def test_verdict_is_frozen_and_jsonable():
     ev = sa.Verdict(
         False, "unconfirmed", -math.inf, 0.0, np.array([1 + 2j]), (), {"x": {"ran": True, "ratio": math.nan}}
     ).to_dict()
-    assert ev["margin"] == "-inf" and ev["poles"] == [[1.0, 2.0]] and ev["evidence"]["x"]["ratio"] is None
+    assert ev["max_real"] == "-inf" and ev["poles"] == [[1.0, 2.0]] and ev["evidence"]["x"]["ratio"] is None
 
 
 # --- NIC orientation with a finite-GBW op-amp ----------------------------------------------------------

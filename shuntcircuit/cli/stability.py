@@ -1,4 +1,4 @@
-"""``shuntcircuit stability NETLIST --cp VALUE [--subckt NAME] [--json] [--no-spice] [--margin RATE]``.
+"""``shuntcircuit stability NETLIST --cp VALUE [--subckt NAME] [--json] [--no-spice] [--decay-margin RATE]``.
 
 Reads the shunt subcircuit of a SPICE netlist (untrusted: whitelist-parsed, see
 :mod:`shuntcircuit.spice.reader`), puts it on a blocked patch of capacitance ``--cp`` (F, SI or SPICE
@@ -24,7 +24,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("netlist", help="SPICE netlist file holding the shunt subcircuit (.subckt NAME a b)")
     p.add_argument("--cp", required=True, help="patch capacitance, F (SI or SPICE notation, e.g. 90.86n)")
     p.add_argument("--subckt", default=None, help="subcircuit name (default: the only SHUNT_* one)")
-    p.add_argument("--margin", default="0", help="required decay rate, 1/s (default 0)")
+    p.add_argument("--decay-margin", default="0", help="required decay rate, 1/s (default 0)")
     p.add_argument("--json", action="store_true", help="print the verdict as JSON")
     p.add_argument("--no-spice", action="store_true", help="skip the ngspice .pz and transient checks")
     p.set_defaults(func=run)
@@ -41,14 +41,14 @@ def run(args) -> int:
         raise ValueError(f"netlist {str(path)!r} is larger than 2 MB: refused")
     try:
         cp = parse_value(args.cp, what="--cp")
-        margin = parse_value(args.margin, what="--margin")
+        margin = parse_value(args.decay_margin, what="--decay-margin")
     except NetlistError as exc:
         raise ValueError(str(exc)) from None
     if not cp > 0:
         raise ValueError(f"--cp must be > 0 F; got {args.cp!r}")
     text = path.read_text(encoding="utf-8", errors="strict")
     try:
-        verdict = assess_netlist(text, cp, subckt=args.subckt, spice=not args.no_spice, margin=margin)
+        verdict = assess_netlist(text, cp, subckt=args.subckt, spice=not args.no_spice, decay_margin=margin)
     except NetlistError as exc:
         raise ValueError(f"{path}: {exc}") from None
     drift = _drift_range(text, cp, args.subckt) if verdict.status == "stable" else None

@@ -247,7 +247,7 @@ def check_fits(config: DesignConfig, targets: Targets, fits, say=None):
         )
         say(
             f"  stability {name}: blocked loop {fitted[-1].verdict.status} "
-            f"(max Re(s) {fitted[-1].verdict.margin:+.3g} 1/s)"
+            f"(max Re(s) {fitted[-1].verdict.max_real:+.3g} 1/s)"
         )
     coupled = assess.assess(
         [r.oneport for r in fits],
@@ -256,7 +256,9 @@ def check_fits(config: DesignConfig, targets: Targets, fits, say=None):
         patches=targets.patches,
         coupled_kwargs=targets.patch_values(),
     )
-    say(f"  stability, all fitted shunts on the coupled plate: {coupled.status} (max Re(s) {coupled.margin:+.3g} 1/s)")
+    say(
+        f"  stability, all fitted shunts on the coupled plate: {coupled.status} (max Re(s) {coupled.max_real:+.3g} 1/s)"
+    )
     return tuple(fitted), coupled
 
 
@@ -487,10 +489,10 @@ def recommend_shunts(config: DesignConfig, targets: Targets, say=None) -> Recomm
         if ok:
             found = Recommendation(tuple(trial), reports, coupled, modal_check, decay, drifts, tuple(rejected))
             break
-        worst = max(coupled, key=lambda v: v.margin)
+        worst = max(coupled, key=lambda v: v.max_real)
         rejected.append(
             f"{pick[0].name} ({pick[0].fraction:.0%} of the Eq. (6) reduction): with all patches, "
-            f"coupled plate (ideal op-amps) max Re(s) {worst.margin:+.4g} 1/s; modal plate as "
+            f"coupled plate (ideal op-amps) max Re(s) {worst.max_real:+.4g} 1/s; modal plate as "
             f"built drift range {format_drift_range(modal_check.drift_range)}; blocked loop as built: "
             + ", ".join(t.realised_verdict.status for t in trial)
         )
@@ -723,7 +725,7 @@ def _write_patch_netlists(
                     if modal is None or modal.drift_range is None
                     else f" and {'({:+.2%}, {:+.2%})'.format(*modal.drift_range)} with all patches on the modal plate"
                 )
-                + f"; blocked-loop max Re(s) {rec.realised_verdict.margin:.4g} 1/s",
+                + f"; blocked-loop max Re(s) {rec.realised_verdict.max_real:.4g} 1/s",
             )
         )
     for key, choice, sub, note in jobs:

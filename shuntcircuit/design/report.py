@@ -62,7 +62,7 @@ def summary_text(result) -> str:
             if r.realised_verdict is not None:
                 out.append(
                     f"    built with NICs and single-pole op-amps: blocked loop {r.realised_verdict.status} "
-                    f"(max Re(s) {r.realised_verdict.margin:+.4g} 1/s)"
+                    f"(max Re(s) {r.realised_verdict.max_real:+.4g} 1/s)"
                 )
             if r.as_built is not None:
                 dr = format_drift_range(r.as_built.drift_range, percent=True)
@@ -82,11 +82,11 @@ def summary_text(result) -> str:
                 + ", ".join(f"{k} {x:.1%}" for k, x in d.spice_vs_target.items())
             )
     v = result.coupled_fitted
-    out.append(f"coupled plate, all patches with the fitted shunts: {v.status} (max Re(s) {v.margin:+.4g} 1/s)")
+    out.append(f"coupled plate, all patches with the fitted shunts: {v.status} (max Re(s) {v.max_real:+.4g} 1/s)")
     for d, v in zip(result.drifts, result.coupled_recommended, strict=False):
         out.append(
             f"coupled plate, all patches with the recommended shunts (ideal op-amps), Cp {d:+.0%}: "
-            f"{v.status} (max Re(s) {v.margin:+.4g} 1/s)"
+            f"{v.status} (max Re(s) {v.max_real:+.4g} 1/s)"
         )
     m = getattr(result, "modal_recommended", None)
     if m is not None:

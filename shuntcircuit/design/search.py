@@ -102,8 +102,9 @@ class HostModel:
         return self._models["nyquist"]
 
     def loop_model(self, f_cut: float) -> coupled.LoopModel:
-        """The coupled plate + patch model with modes up to ``f_cut`` (Hz), built once per host."""
-        key = float(f_cut)
+        """The coupled plate + patch model with modes up to ``f_cut`` (Hz, at least the fundamental: see
+        :func:`_model_f_cut`), built once per host."""
+        key = _model_f_cut(self.plate, f_cut)
         if key not in self._models:
             self._models[key] = coupled.LoopModel(
                 self.plate, [footprint(self.patch)], self.Cp, self.gamma, stiffness=self.K, f_cut=key
@@ -119,6 +120,16 @@ class HostModel:
     def Z_target(self) -> np.ndarray:
         """Eq. (22) target impedance ``1 / conj(Y_s)`` (ohm)."""
         return 1.0 / np.conj(self.Ys)
+
+
+def _model_f_cut(plate: Plate, f_cut: float) -> float:
+    """``f_cut`` (Hz), raised just above the plate's fundamental when it is below it: the cut-offs of the search
+    (:data:`PROXY_FCUT` = 100 Hz) are set for the benchmark, whose fundamental is 39 Hz; on a small stiff plate
+    (0.4 x 0.3 x 3 mm aluminium: 127 Hz) the modal basis would have no mode and refuses to be built. Unchanged
+    otherwise."""
+    f_cut = float(f_cut)
+    f11 = float(plate.natural_frequencies(1, 1))
+    return f_cut if f_cut >= f11 * (1.0 + 1e-9) else f11 * (1.0 + 1e-6)
 
 
 def host_model(
@@ -217,7 +228,12 @@ def stability_margin(
         model = host.loop_model(f_cut)
     else:
         model = coupled.LoopModel(
-            host.plate, [footprint(p) for p in pats], host.Cp, host.gamma, stiffness=host.K, f_cut=f_cut
+            host.plate,
+            [footprint(p) for p in pats],
+            host.Cp,
+            host.gamma,
+            stiffness=host.K,
+            f_cut=_model_f_cut(host.plate, f_cut),
         )
     try:
         realised, why = model.realise([(num, den)] * len(pats)), None  # once for the three scenarios
@@ -452,7 +468,8 @@ def modal_as_built_check(
     ``ideal``): the matrix argument principle
     of :func:`shuntcircuit.stability.nyquist_matrix.nyquist_check_multi`, with the exact range of a common drift of the
     blocked capacitances. ``source`` reuses a :func:`~shuntcircuit.stability.nyquist_matrix.plate_source_matrix`; other
-    keywords go to it. SI units."""
+    keywords go to it. A NaN in a check raises FloatingPointError (never a refusal); a loop the check cannot
+    decide makes :attr:`AsBuiltCheck.status` "unconfirmed". SI units."""
     from shuntcircuit.circuits import realise
     from shuntcircuit.stability.nyquist_matrix import nyquist_check_multi, plate_source_matrix
 
@@ -548,7 +565,8 @@ def evaluate(
 ) -> Candidate:
     """Figures of merit of ``shunt`` on ``host``: stability with ideal op-amps on the coupled model with modes
     up to ``f_cut``; ``as_built`` (True, or keywords of :func:`as_built_check`; False to skip) adds the
-    as-built argument-principle check."""
+    as-built argument-principle check. A check that meets a NaN or cannot decide leaves the candidate in the
+    report with :attr:`Candidate.not_checked` saying why (never recommended, never "unstable" for it)."""
     eff = efficiency(host, shunt)
     Z = shunt.impedance(host.f)
     rel = np.abs(Z - host.Z_target) / np.abs(host.Z_target)

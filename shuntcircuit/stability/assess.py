@@ -70,12 +70,16 @@ class UnstablePole:
 
 
 def classify(
-    poles, margin: float = 0.0, scale: float | None = None, semisimple_zeros: int = 1, n_neutral: int | None = None
+    poles,
+    decay_margin: float = 0.0,
+    scale: float | None = None,
+    semisimple_zeros: int = 1,
+    n_neutral: int | None = None,
 ) -> dict:
     """Split poles into neutral (s = 0), unstable, marginal; return status and margin.
 
-    ``margin`` (1/s, >= 0) is the required decay rate: stable iff every non-neutral pole has
-    ``Re <= -margin`` and lies strictly in the left half plane (beyond ``REL_TOL`` of its magnitude).
+    ``decay_margin`` (1/s, >= 0) is the required decay rate: stable iff every non-neutral pole has
+    ``Re <= -decay_margin`` and lies strictly in the left half plane (beyond ``REL_TOL`` of its magnitude).
 
     Neutral poles (s = 0: conserved charges or fluxes, neither growing nor decaying) are excluded from the
     margin. Their number is ``n_neutral`` when known structurally (exact zero roots of the characteristic
@@ -88,7 +92,7 @@ def classify(
     ----------
     poles : array_like of complex
         Natural frequencies, 1/s.
-    margin : float
+    decay_margin : float
         Required decay rate, 1/s (>= 0).
     scale : float, optional
         Magnitude scale (1/s) for the numerical zero test; default the median |s|.
@@ -126,7 +130,7 @@ def classify(
         status = "unstable"
     elif on_axis.size or n_zero > max(1, semisimple_zeros):
         status = "marginal"  # lossless oscillation, or a defective (ramp) pole at 0
-    elif max_re > -margin:
+    elif max_re > -decay_margin:
         status = "marginal"  # decays, but slower than the required margin
     else:
         status = "stable"
@@ -147,11 +151,11 @@ class Verdict:
     stable : bool
         True only if every check that was asked for ran and all agree the loop decays with the margin.
     status : str
-        ``"stable"``, ``"marginal"`` (on the imaginary axis or slower than the margin), ``"unstable"``,
+        ``"stable"``, ``"marginal"`` (on the imaginary axis or slower than ``decay_margin``), ``"unstable"``,
         ``"unconfirmed"`` (a check did not run, or two checks disagree).
-    margin : float
+    max_real : float
         Largest real part (1/s) of the poles, neutral s = 0 modes excluded (negative = decaying).
-    required_margin : float
+    decay_margin : float
         Required decay rate (1/s).
     poles : ndarray
         Poles used for the verdict (1/s): coupled ones if that check ran, else the blocked loop's.
@@ -165,8 +169,8 @@ class Verdict:
 
     stable: bool
     status: str
-    margin: float
-    required_margin: float
+    max_real: float
+    decay_margin: float
     poles: np.ndarray
     unstable: tuple
     evidence: Mapping = field(default_factory=dict)
@@ -185,8 +189,8 @@ class Verdict:
             {
                 "stable": self.stable,
                 "status": self.status,
-                "margin": self.margin,
-                "required_margin": self.required_margin,
+                "max_real": self.max_real,
+                "decay_margin": self.decay_margin,
                 "poles": self.poles,
                 "unstable": [
                     {"pole": u.pole, "frequency_hz": u.frequency, "growth_rate": u.growth_rate} for u in self.unstable
@@ -211,7 +215,7 @@ def assess(
     Cp: float,
     plate=None,
     patches=None,
-    margin: float = 0.0,
+    decay_margin: float = 0.0,
     *,
     spice: bool = False,
     coupled_kwargs: Mapping | None = None,
@@ -235,7 +239,7 @@ def assess(
         Blocked patch capacitance, F.
     plate, patches : optional
         Host plate and patches for the coupled check (both or neither).
-    margin : float
+    decay_margin : float
         Required decay rate, 1/s (>= 0).
     spice : bool
         Also run the ngspice checks.
@@ -254,10 +258,10 @@ def assess(
     TypeError
         If ``shunt`` is not a OnePort (or a non-empty sequence of them).
     ValueError
-        If ``Cp`` is not positive, ``margin`` is negative, or only one of ``plate``/``patches`` is given.
+        If ``Cp`` is not positive, ``decay_margin`` is negative, or only one of ``plate``/``patches`` is given.
     """
     Cp = v.positive("Cp", Cp, "F")
-    margin = v.nonnegative("margin", margin, "1/s")
+    decay_margin = v.nonnegative("decay_margin", decay_margin, "1/s")
     shunts = list(shunt) if isinstance(shunt, Sequence) else [shunt]
     if not shunts or not all(isinstance(s, OnePort) for s in shunts):
         raise TypeError("shunt must be a OnePort (or a non-empty sequence of OnePorts, one per patch)")
@@ -273,7 +277,7 @@ def assess(
     for i, sh in enumerate(shunts):
         tag = "blocked_loop" if len(shunts) == 1 else f"blocked_loop[{i}]"
         roots, cancelled, w0, k0 = _loop_poles_rational(sh, Cp)
-        cls = classify(roots, margin, n_neutral=k0)
+        cls = classify(roots, decay_margin, n_neutral=k0)
         ev = {
             "ran": True,
             "method": "roots of s Cp D + N (s scaled by w0), common factors removed",
@@ -294,7 +298,7 @@ def assess(
         try:
             br, n = oneport_branches(sh, Cp)
             mp, nul = mna_poles(br, n, return_nullity=True)
-            mcls = classify(mp, margin, semisimple_zeros=nul, n_neutral=nul)
+            mcls = classify(mp, decay_margin, semisimple_zeros=nul, n_neutral=nul)
             r_rest = roots[np.argsort(np.abs(roots), kind="stable")[k0:]]
             m_rest = mp[np.argsort(np.abs(mp), kind="stable")[nul:]]
             pairs, ur, um = _match(r_rest, m_rest, 1e-5, 1e-12 * w0)
@@ -358,8 +362,8 @@ def assess(
             evidence["coupled"] = {"ran": False, "reason": f"{type(exc).__name__}: {exc}"}
             statuses.append("unconfirmed")
             notes.append("coupled plate check asked for but failed")
-            return combine(statuses, margins, unstable_all, poles_used, evidence, notes, margin)
-        ccls = classify(cp, margin, semisimple_zeros=nul, n_neutral=nul)
+            return combine(statuses, margins, unstable_all, poles_used, evidence, notes, decay_margin)
+        ccls = classify(cp, decay_margin, semisimple_zeros=nul, n_neutral=nul)
         evidence["coupled"] = {
             "ran": True,
             "n_poles": int(cp.size),
@@ -374,10 +378,10 @@ def assess(
         unstable_all.extend(ccls["unstable"])
         poles_used = cp
 
-    return combine(statuses, margins, unstable_all, poles_used, evidence, notes, margin)
+    return combine(statuses, margins, unstable_all, poles_used, evidence, notes, decay_margin)
 
 
-def combine(statuses, margins, unstable_all, poles, evidence, notes, margin: float = 0.0) -> Verdict:
+def combine(statuses, margins, unstable_all, poles, evidence, notes, decay_margin: float = 0.0) -> Verdict:
     """Fold per-check statuses into one :class:`Verdict`.
 
     Any "unstable" wins, then "unconfirmed", then "marginal"; "stable" only if every check said so.
@@ -387,7 +391,7 @@ def combine(statuses, margins, unstable_all, poles, evidence, notes, margin: flo
     statuses : sequence of str
         One status of :data:`STATUSES` per check.
     margins : sequence of float
-        Largest real part (1/s) of each pole set; the verdict's margin is their maximum.
+        Largest real part (1/s) of each pole set; the verdict's ``max_real`` is their maximum.
     unstable_all : sequence of UnstablePole
         Unstable poles of every check (duplicates removed here).
     poles : array_like
@@ -396,7 +400,7 @@ def combine(statuses, margins, unstable_all, poles, evidence, notes, margin: flo
         One entry per check (``"ran"`` and its results).
     notes : sequence of str
         Remarks appended to the summary.
-    margin : float
+    decay_margin : float
         Required decay rate, 1/s.
 
     Returns
@@ -418,9 +422,9 @@ def combine(statuses, margins, unstable_all, poles, evidence, notes, margin: flo
             f"UNSTABLE: {len(unstable_all)} growing mode(s): {_fmt_unstable(unstable_all)}; max Re(s) = {worst:.4g} 1/s"
         )
     elif status == "stable":
-        summary = f"stable: max Re(s) = {worst:.4g} 1/s (required <= {-margin:.4g})"
+        summary = f"stable: max Re(s) = {worst:.4g} 1/s (required <= {0.0 - decay_margin:.4g})"
     elif status == "marginal":
-        summary = f"marginal (not asymptotically stable with margin {margin:g} 1/s): max Re(s) = {worst:.4g} 1/s"
+        summary = f"marginal (not asymptotically stable with margin {decay_margin:g} 1/s): max Re(s) = {worst:.4g} 1/s"
     else:
         summary = f"UNCONFIRMED (not reported stable): max Re(s) = {worst:.4g} 1/s"
     ran = [k for k, e in evidence.items() if isinstance(e, Mapping) and e.get("ran")]
@@ -433,7 +437,7 @@ def combine(statuses, margins, unstable_all, poles, evidence, notes, margin: flo
         status == "stable",
         status,
         worst,
-        margin,
+        decay_margin,
         poles_arr,
         tuple(unstable_all),
         types.MappingProxyType(evidence),
@@ -642,7 +646,9 @@ def transient(shunt: OnePort, Cp: float, tstop: float | None = None, tstep: floa
 # ---------------------------------------------------------------------------------------------------------
 # a netlist read back from disk
 # ---------------------------------------------------------------------------------------------------------
-def assess_netlist(text: str, Cp: float, subckt: str | None = None, spice: bool = True, margin: float = 0.0) -> Verdict:
+def assess_netlist(
+    text: str, Cp: float, subckt: str | None = None, spice: bool = True, decay_margin: float = 0.0
+) -> Verdict:
     """Stability verdict of the shunt in a netlist on a blocked patch of capacitance ``Cp`` (F).
 
     R/L/C networks (series/parallel reducible) go through :func:`assess` (rational + MNA + ngspice);
@@ -661,7 +667,7 @@ def assess_netlist(text: str, Cp: float, subckt: str | None = None, spice: bool 
         The subcircuit to check (default: the only ``SHUNT_*`` / two-terminal one).
     spice : bool
         Also run the ngspice checks.
-    margin : float
+    decay_margin : float
         Required decay rate, 1/s.
 
     Returns
@@ -686,14 +692,14 @@ def assess_netlist(text: str, Cp: float, subckt: str | None = None, spice: bool 
     except NotReducible as exc:
         reason = str(exc)
     else:
-        ver = assess(port, Cp, margin=margin, spice=spice)
+        ver = assess(port, Cp, decay_margin=decay_margin, spice=spice)
         ev = dict(ver.evidence)
         ev["netlist"] = {"ran": True, "subckt": top.name, "reduced_to": repr(port)}
         return Verdict(
             ver.stable,
             ver.status,
-            ver.margin,
-            ver.required_margin,
+            ver.max_real,
+            ver.decay_margin,
             ver.poles,
             ver.unstable,
             types.MappingProxyType(ev),
@@ -701,7 +707,7 @@ def assess_netlist(text: str, Cp: float, subckt: str | None = None, spice: bool 
         )
     br, n = netlist_branches(cards, Cp)
     poles, nul = mna_poles(br, n, return_nullity=True)
-    cls = classify(poles, margin, semisimple_zeros=nul, n_neutral=nul)
+    cls = classify(poles, decay_margin, semisimple_zeros=nul, n_neutral=nul)
     evidence: dict = {
         "netlist": {"ran": True, "subckt": top.name, "reduced_to": None, "why": reason},
         "blocked_loop_mna": {"ran": True, "poles": poles, "max_re": cls["max_re"], "status": cls["status"]},
@@ -719,7 +725,7 @@ def assess_netlist(text: str, Cp: float, subckt: str | None = None, spice: bool 
                 statuses.append(val["status"])
                 if val["status"] == "unconfirmed":
                     notes.append(f"{key} disagrees with the MNA poles")
-    return combine(statuses, [cls["max_re"]], list(cls["unstable"]), poles, evidence, notes, margin)
+    return combine(statuses, [cls["max_re"]], list(cls["unstable"]), poles, evidence, notes, decay_margin)
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -761,7 +767,7 @@ def choose_nic_orientation(
     GBW: float = 1e6,
     R1: float = 10e3,
     R2: float = 10e3,
-    margin: float = 0.0,
+    decay_margin: float = 0.0,
     max_nics: int = 8,
 ) -> OrientationChoice:
     """Try every port orientation of the shunt's NICs with a single-pole op-amp on the patch ``Cp`` (F).
@@ -784,7 +790,7 @@ def choose_nic_orientation(
         Single-pole op-amp model of new NICs (DC gain, gain-bandwidth product in Hz).
     R1, R2 : float
         NIC gain resistors of new NICs, ohm.
-    margin : float
+    decay_margin : float
         Required decay rate, 1/s.
     max_nics : int
         Upper bound on the number of NICs (the search tries ``2^N`` assignments).
@@ -829,8 +835,8 @@ def choose_nic_orientation(
     for combo in itertools.product(("scs", "ocs"), repeat=len(names)):
         assign = dict(zip(names, combo, strict=True))
         tree = build(assign)
-        ver = assess(tree, Cp, margin=margin)
-        rows.append((types.MappingProxyType(assign), ver.status, float(ver.margin), tree, ver))
+        ver = assess(tree, Cp, decay_margin=decay_margin)
+        rows.append((types.MappingProxyType(assign), ver.status, float(ver.max_real), tree, ver))
     order = {"stable": 0, "marginal": 1, "unconfirmed": 2, "unstable": 3}
     best = min(rows, key=lambda r: (order[r[1]], r[2]))
     rule_row = next(r for r in rows if dict(r[0]) == rule)
