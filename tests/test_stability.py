@@ -204,8 +204,8 @@ def test_nic_orientation_finite_gbw():
 # --- single-mode patch: Routh-Hurwitz boundaries vs state-space eigenvalues ---------------------------
 def _patch(k2=0.1, f=500.0, zeta=0.01, m=0.01):
     k = m * (2 * math.pi * f) ** 2
-    theta = math.sqrt(k2 * k * CP)  # theta^2 / (k C_S) = k2
-    return SingleModePatch(C_S=CP, theta=theta, m=m, c=2 * zeta * math.sqrt(k * m), k=k)
+    theta = math.sqrt(k2 * k * CP)  # theta^2 / (k Cp) = k2
+    return SingleModePatch(Cp=CP, theta=theta, m=m, c=2 * zeta * math.sqrt(k * m), k=k)
 
 
 def test_single_mode_capacitances():
@@ -226,7 +226,7 @@ def test_single_mode_parallel_nc_bounded_by_blocked(ratio, stable):
 
 @pytest.mark.parametrize("ratio, stable", [(1.05, False), (1.09, False), (1.11, True), (1.3, True)])
 def test_single_mode_series_nc_bounded_by_lowfreq(ratio, stable):
-    # C_lf = 1.1 C_S: |Cn| between C_S and C_lf passes the blocked test but fails on the host
+    # C_lf = 1.1 Cp: |Cn| between Cp and C_lf passes the blocked test but fails on the host
     patch = _patch()
     cn = -ratio * patch.capacitance_blocked
     eig = np.linalg.eigvals(st.series_nc_state_matrix(patch, cn, 200.0))
@@ -234,7 +234,7 @@ def test_single_mode_series_nc_bounded_by_lowfreq(ratio, stable):
     assert neutral.sum() == 1  # conserved charge Q + Cn V_n
     assert bool(eig[~neutral].real.max() < 0) == stable
     blocked_stable = sa.assess(C(cn) + R(200.0), patch.capacitance_blocked).stable
-    assert blocked_stable  # |Cn| > C_S always here
+    assert blocked_stable  # |Cn| > Cp always here
     poly = st.single_mode_poles(patch, C(cn) + R(200.0))
     np.testing.assert_allclose(_nonzero(poly), _nonzero(eig), rtol=1e-7)
 
@@ -247,7 +247,7 @@ def test_single_mode_routh_rules_random():
         rr = 10 ** rng.uniform(1, 5)
         cn = -rng.uniform(0.5, 1.8) * CP
         e_par = np.linalg.eigvals(st.parallel_nc_state_matrix(patch, cn, rr))
-        assert (e_par.real.max() < 0) == (patch.C_S + cn > 0)
+        assert (e_par.real.max() < 0) == (patch.Cp + cn > 0)
         e_ser = np.linalg.eigvals(st.series_nc_state_matrix(patch, cn, rr))
         e_ser = e_ser[np.abs(e_ser) > 1e-6 * np.abs(e_ser).max()]
         assert (e_ser.real.max() < 0) == (cn + patch.capacitance_lowfreq < 0)

@@ -400,11 +400,11 @@ def loop_poles(shunt: OnePort, Cp: float, method: str = "rational") -> np.ndarra
 # ---------------------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class SingleModePatch:
-    """Patch with one structural mode: ``m q'' + c q' + k q - theta V = 0``, charge ``Q = theta q + C_S V``.
+    """Patch with one structural mode: ``m q'' + c q' + k q - theta V = 0``, charge ``Q = theta q + Cp V``.
 
     Parameters
     ----------
-    C_S : float
+    Cp : float
         Blocked (clamped) capacitance, F (> 0).
     theta : float
         Electromechanical coupling, C/m (= N/V), finite.
@@ -423,14 +423,14 @@ class SingleModePatch:
         A value is non-finite or outside its range.
     """
 
-    C_S: float
+    Cp: float
     theta: float
     m: float
     c: float
     k: float
 
     def __post_init__(self):
-        object.__setattr__(self, "C_S", v.positive("C_S", self.C_S, "F"))
+        object.__setattr__(self, "Cp", v.positive("Cp", self.Cp, "F"))
         object.__setattr__(self, "theta", v.finite("theta", self.theta, "N/V"))
         object.__setattr__(self, "m", v.positive("m", self.m, "kg"))
         object.__setattr__(self, "c", v.nonnegative("c", self.c, "N s/m"))
@@ -438,16 +438,16 @@ class SingleModePatch:
 
     @property
     def capacitance_blocked(self) -> float:
-        """Clamped capacitance C_S (F): the high-frequency capacitance, above the mode."""
-        return self.C_S
+        """Clamped capacitance Cp (F): the high-frequency capacitance, above the mode."""
+        return self.Cp
 
     @property
     def capacitance_lowfreq(self) -> float:
-        """Static capacitance on this host, C_S + theta^2 / k (F): the bonded low-frequency capacitance."""
-        return self.C_S + self.theta**2 / self.k
+        """Static capacitance on this host, Cp + theta^2 / k (F): the bonded low-frequency capacitance."""
+        return self.Cp + self.theta**2 / self.k
 
     def admittance_polynomials(self) -> tuple[np.ndarray, np.ndarray]:
-        """Patch admittance ``Y_p = s C_S + s theta^2 / (m s^2 + c s + k)`` as (num, den).
+        """Patch admittance ``Y_p = s Cp + s theta^2 / (m s^2 + c s + k)`` as (num, den).
 
         Returns
         -------
@@ -455,7 +455,7 @@ class SingleModePatch:
             Coefficients (S for ``s`` in rad/s), highest power first.
         """
         mech = np.array([self.m, self.c, self.k])
-        num = padd(pmul([self.C_S, 0.0], mech), [self.theta**2, 0.0])
+        num = padd(pmul([self.Cp, 0.0], mech), [self.theta**2, 0.0])
         return num, mech
 
 
@@ -479,11 +479,11 @@ def parallel_nc_state_matrix(patch: SingleModePatch, Cn: float, R: float) -> np.
     Raises
     ------
     ValueError
-        ``C_S + Cn == 0`` (the loop has no state equation: a pole at infinity).
+        ``Cp + Cn == 0`` (the loop has no state equation: a pole at infinity).
     """
-    Cq = patch.C_S + Cn
+    Cq = patch.Cp + Cn
     if Cq == 0:
-        raise ValueError("C_S + Cn = 0: the parallel NC loop has no state equation (pole at infinity)")
+        raise ValueError("Cp + Cn = 0: the parallel NC loop has no state equation (pole at infinity)")
     m, c, k, th = patch.m, patch.c, patch.k, patch.theta
     return np.array([[0.0, 1.0, 0.0], [-k / m, -c / m, th / m], [0.0, -th / Cq, -1.0 / (R * Cq)]])
 
@@ -507,8 +507,8 @@ def series_nc_state_matrix(patch: SingleModePatch, Cn: float, R: float) -> np.nd
     ndarray, shape (4, 4)
         ``A`` of ``x' = A x`` (1/s).
     """
-    m, c, k, th, Cs = patch.m, patch.c, patch.k, patch.theta, patch.C_S
-    # V = (Q - th q)/C_S ; i = (V - V_n)/R ; Q' = -i ; V_n' = i / Cn ; m q'' = -c q' - k q + th V
+    m, c, k, th, Cs = patch.m, patch.c, patch.k, patch.theta, patch.Cp
+    # V = (Q - th q)/Cp ; i = (V - V_n)/R ; Q' = -i ; V_n' = i / Cn ; m q'' = -c q' - k q + th V
     A = np.zeros((4, 4))
     A[0, 1] = 1.0
     A[1, 0] = (-k - th**2 / Cs) / m
