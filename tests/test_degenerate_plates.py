@@ -237,10 +237,10 @@ def test_a_shunt_pole_on_the_axis_is_unconfirmed():
         assert any("pole on the j omega axis" in n and f"{f_pole:.6g}" in n for n in r.notes)
 
 
-def test_a_critical_drift_at_zero_is_unconfirmed(monkeypatch):
+def test_a_critical_drift_at_zero_is_unconfirmed():
     # a locus of Phi through 0 at the nominal values is a loop zero on the axis: the drift tracker reports it as
-    # undecided (no range), whatever the winding said. Forced here through the DC limit: the series shunt's
-    # c0 = -C_static exactly, with the Nyquist grid starting where H is still real (the winding alone misses it)
+    # undecided (no range), whatever the winding said. Forced here through the DC limit of the tracker itself:
+    # the series shunt's c0 = -C_static exactly (the double zero at s = 0 of the test above, closed form)
     src = nm.capacitor_source_matrix([CP])
     sd = [nm._shunt_data(R(100.0) + C(-CP), 0)]
 

@@ -53,6 +53,7 @@ __all__ = [
     "phase_steps",
     "merge_close",
     "F_RESOLUTION",
+    "DRIFT_ZERO",
 ]
 
 #: largest phase step (rad) between neighbouring frequencies after refinement
@@ -62,6 +63,9 @@ END_TOL = 0.35
 #: grid frequencies closer than this (relative) are one frequency: intervals are not split below it and
 #: points closer than it are merged (their logarithms may be equal in floating point)
 F_RESOLUTION = 1e-12
+#: a critical drift within this of 0 is at 0: a loop zero on the j omega axis at the nominal values, which the
+#: winding cannot tell from a stable loop ("unconfirmed", no drift range)
+DRIFT_ZERO = 1e-12
 
 
 def require_finite(check: str, quantity: str, values, f) -> np.ndarray:
@@ -77,8 +81,8 @@ def require_finite(check: str, quantity: str, values, f) -> np.ndarray:
         What ``values`` is (e.g. ``"H"``), for the message.
     values : array_like
         Shape ``(f.size, ...)``.
-    f : array_like
-        Frequencies, Hz.
+    f : array_like or None
+        Frequencies, Hz (None: the message gives the grid index).
 
     Returns
     -------
@@ -91,11 +95,11 @@ def require_finite(check: str, quantity: str, values, f) -> np.ndarray:
         A value is NaN or infinite.
     """
     x = np.asarray(values)
-    f = np.atleast_1d(np.asarray(f, dtype=float)).ravel()
+    f = np.zeros(0) if f is None else np.atleast_1d(np.asarray(f, dtype=float)).ravel()
     ok = np.isfinite(x).reshape(x.shape[0], -1).all(axis=1) if x.ndim else np.atleast_1d(np.isfinite(x))
     if not np.all(ok):
         i = int(np.flatnonzero(~ok)[0])
-        at = f"{f[i]:.10g} Hz" if f.size == ok.size else "a grid frequency"
+        at = f"{f[i]:.10g} Hz" if f.size == ok.size else f"grid point {i}"
         bad = x.reshape(x.shape[0], -1)[i] if x.ndim else np.atleast_1d(x)
         raise FloatingPointError(
             f"{check}: {quantity} is not finite at {at} ({int(np.sum(~ok))} of {ok.size} frequencies; first "
@@ -584,7 +588,7 @@ def winding_count(
         ``H`` or ``closeness`` is NaN (or infinite): never a verdict.
     """
     H = np.asarray(H)
-    require_finite(check, "H (normalised loop function)", H, np.full(H.shape[0], np.nan) if f is None else f)
+    require_finite(check, "H (normalised loop function)", H, f)
     if not math.isfinite(float(closeness)):
         raise FloatingPointError(
             f"{check}: the closeness of the loop to singular on the axis is {closeness!r}: a NaN or "
@@ -689,8 +693,8 @@ def nyquist_check(
     -----
     Degenerate loops the grid cannot decide are "unconfirmed" (with a note, and no drift range), never
     "stable": a shunt pole on the ``j omega`` axis, a phase jump of ``H`` inside an interval narrower than
-    ``F_RESOLUTION``, a critical drift at exactly ``delta = 0``. ``H`` exactly 0 at a grid point is a loop
-    zero on the axis: "marginal".
+    ``F_RESOLUTION``, a critical drift at ``delta = 0`` (within ``DRIFT_ZERO``). ``H`` exactly 0 at a grid point
+    is a loop zero on the axis: "marginal".
     """
     if not callable(source):
         raise TypeError(f"source must be a callable f -> Y_s (S); got {type(source).__name__}")
@@ -772,13 +776,13 @@ def nyquist_check(
                 f"nyquist_check: the critical drift at {cf[i]:.10g} Hz is {d[i]!r}: a NaN or infinity cannot "
                 "bound the drift range"
             )
-        if np.any(d == 0.0):
+        if np.any(np.abs(d) <= DRIFT_ZERO):
             # a real-axis crossing of Phi at 0 is a loop zero on the j omega axis at the nominal values (or the
             # DC limit at 0: a double zero of F at s = 0): the winding said "stable", the crossing says
             # "marginal"; the grid cannot tell which, so neither is reported
             notes.append(
                 "drift: a critical drift at delta = 0 (at "
-                + ", ".join(f"{x:.6g}" for x in cf[d == 0.0])
+                + ", ".join(f"{x:.6g}" for x in cf[np.abs(d) <= DRIFT_ZERO])
                 + " Hz): a loop zero on the j omega axis (or a double zero at s = 0) at the nominal values; "
                 "not decided"
             )

@@ -47,6 +47,7 @@ from shuntcircuit._poly import nonzero_roots
 from shuntcircuit.mechanics.modal_basis import ModalBasis, modal_basis, patch_geometries
 from shuntcircuit.mechanics.plate import Plate
 from shuntcircuit.stability.nyquist import (
+    DRIFT_ZERO,
     F_RESOLUTION,
     MAX_STEP,
     _axis_poles,
@@ -84,10 +85,9 @@ EIG_JUMP = 0.05
 EIG_FLOOR = 1e-9
 #: drift: a critical drift within this (times 1 + |delta|) of a DC or high-frequency limit value is that limit
 LIMIT_MERGE = 1e-8
-#: drift: a critical drift within this of 0 is at 0: a loop zero on the axis at the nominal values ("unconfirmed")
-DRIFT_ZERO = 1e-12
-#: drift tracking: frequency intervals are not split below this relative width (``nyquist.F_RESOLUTION``; the
-#: grids are built with no two points closer than that)
+# from nyquist: F_RESOLUTION (1e-12): frequency intervals are not split below this relative width, and the grids
+# are built with no two points closer than that; DRIFT_ZERO (1e-12): a critical drift this close to 0 is at 0
+# (a loop zero on the axis at the nominal values: "unconfirmed")
 #: drift tracking: refinement rounds (each bisects every interval that needs it)
 DRIFT_ROUNDS = 60
 #: relative half-widths (multiples of a resonance's damping ratio) of the extra grid points around each
