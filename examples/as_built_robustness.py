@@ -112,7 +112,7 @@ def main(argv=None) -> int:
             lo, hi = -np.inf, np.inf
             for gbw in (designs.DEFAULT_GBW / designs.GBW_SPREAD, designs.DEFAULT_GBW):
                 t = designs._eq38_as_built(v, A0=designs.DEFAULT_A0, GBW=gbw, R1=r1, R2=r2)
-                res = nyquist_check(src, t, 1e9, C_source=host.Cp)
+                res = nyquist_check(src, t, 1e9, Cp=host.Cp)
                 a, b = res.drift_range if res.stable else (0.0, 0.0)
                 lo, hi = max(lo, a), min(hi, b)
             lo_all.append(lo)

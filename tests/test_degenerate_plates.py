@@ -83,7 +83,7 @@ def test_the_degenerate_plate_has_coincident_grid_points(degenerate):
 @pytest.mark.parametrize("kind", ["parallel", "series"])
 def test_coincident_resonances_drift_range_matches_closed_form_and_state_space(degenerate, kind):
     model, Ys = degenerate
-    Cb = float(Ys.Cb[0])
+    Cb = float(Ys.Cp[0])
     c_lf = PATCH.capacitance_bonded(DEGENERATE)  # the static formula, not the modal basis
     if kind == "parallel":  # C_tot = 0.1 Cb: the high-frequency limit bounds the drift at -0.1
         shunt, n_neutral, expected = C(-0.9 * Cb) | R(1e4), 0, (0.9 - 1.0, math.inf)
@@ -160,7 +160,7 @@ def _nan_after(source, n_calls):
             Y[:] = np.nan
         return Y
 
-    return nm._FunctionSource(fn, source.Cb, getattr(source, "C_static", None))
+    return nm._FunctionSource(fn, source.Cp, getattr(source, "C_static", None))
 
 
 def test_nan_in_the_source_raises_instead_of_giving_a_verdict():
@@ -182,7 +182,7 @@ def test_nan_in_the_source_raises_instead_of_giving_a_verdict():
         return np.where(np.asarray(f) > 1e3, np.nan, out)
 
     with pytest.raises(FloatingPointError, match=r"nyquist_check: Y_s \+ Y_sh is not finite at [0-9.e+-]+ Hz"):
-        nyquist_check(nan_one_patch, C(-0.9 * CP) | R(1e3), 1e9, C_source=CP)
+        nyquist_check(nan_one_patch, C(-0.9 * CP) | R(1e3), 1e9, Cp=CP)
 
 
 def test_nan_in_a_winding_or_a_drift_bound_is_never_a_verdict():
@@ -216,7 +216,7 @@ def test_a_double_zero_at_dc_is_unconfirmed_in_both_checks():
     # R + C(-Cp) on Cp: F = s Cp + s Cn / (1 + s R Cn) = -s^2 R Cp^2 / (1 - s R Cp): a double zero at s = 0
     # (one conserved-charge zero, one more: marginal, not stable), closed form
     shunt = R(100.0) + C(-CP)
-    r1 = nyquist_check(capacitor_source(CP), shunt, 1e9, C_source=CP)
+    r1 = nyquist_check(capacitor_source(CP), shunt, 1e9, Cp=CP)
     rN = nm.nyquist_check_multi(nm.capacitor_source_matrix([CP]), shunt, 1e9)
     for r in (r1, rN):
         assert r.status == "unconfirmed" and not r.stable and r.notes
@@ -230,7 +230,7 @@ def test_a_shunt_pole_on_the_axis_is_unconfirmed():
     shunt = L(Ls) + C(Cs)
     f_pole = 1 / (2 * math.pi * math.sqrt(Ls * Cs))
     for r in (
-        nyquist_check(capacitor_source(CP), shunt, 1e9, C_source=CP),
+        nyquist_check(capacitor_source(CP), shunt, 1e9, Cp=CP),
         nm.nyquist_check_multi(nm.capacitor_source_matrix([CP]), shunt, 1e9),
     ):
         assert r.status == "unconfirmed" and r.drift_range is None

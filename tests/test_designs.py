@@ -197,14 +197,14 @@ def test_robust_design_is_stable_as_built_for_every_drift_and_op_amp(host, robus
             def drifted(f, d=delta):
                 return src(f) + 2j * np.pi * np.asarray(f) * d * host.Cp
 
-            assert nyquist_check(drifted, built, 1e9, C_source=host.Cp * (1 + delta)).status == "stable"
+            assert nyquist_check(drifted, built, 1e9, Cp=host.Cp * (1 + delta)).status == "stable"
         for bound in res.drift_range:
             if np.isfinite(bound) and abs(bound) < 0.5:
 
                 def outside(f, d=bound * 1.02):
                     return src(f) + 2j * np.pi * np.asarray(f) * d * host.Cp
 
-                r = nyquist_check(outside, built, 1e9, C_source=host.Cp * (1 + bound * 1.02))
+                r = nyquist_check(outside, built, 1e9, Cp=host.Cp * (1 + bound * 1.02))
                 assert r.n_rhp_zeros > 0
     # ideal op-amps on the coupled modal plate (state space, another model of the host) at Cp -5 %, 0, +5 %
     st = designs.stability_margin(host, robust, f_cut=400.0)

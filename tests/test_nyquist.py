@@ -36,7 +36,7 @@ EQ38_856 = dict(
 @pytest.mark.parametrize("ratio", [0.5, 0.9, 0.99, 1.01, 1.1, 2.0])
 def test_parallel_nc_on_capacitor_bound_is_cp(ratio):
     # F = s (Cp + Cn) + G: one zero at -G/(Cp + Cn), in the RHP iff |Cn| > Cp
-    r = nyquist_check(capacitor_source(CP), C(-ratio * CP) | R(1e3), 1e9, C_source=CP)
+    r = nyquist_check(capacitor_source(CP), C(-ratio * CP) | R(1e3), 1e9, Cp=CP)
     assert r.n_rhp_poles == 0
     assert r.n_rhp_zeros == (1 if ratio > 1 else 0)
     assert r.status == ("unstable" if ratio > 1 else "stable")
@@ -48,7 +48,7 @@ def test_series_nc_on_capacitor_bound_is_cp(ratio):
     # F = s [Cp (1 + s R Cn) + Cn] / (1 + s R Cn): zero at (Cp + Cn) / (R Cp |Cn|) (RHP iff |Cn| < Cp), and
     # the shunt's own pole at 1 / (R |Cn|) is always in the RHP (P = 1)
     Cn = -ratio * CP
-    r = nyquist_check(capacitor_source(CP), R(100.0) + C(Cn), 1e9, C_source=CP)
+    r = nyquist_check(capacitor_source(CP), R(100.0) + C(Cn), 1e9, Cp=CP)
     assert r.n_rhp_poles == 1
     z = -(CP + Cn) / (100.0 * CP * Cn)
     assert r.n_rhp_zeros == (1 if z > 0 else 0)
@@ -83,7 +83,7 @@ def test_single_mode_host_with_as_built_eq38_matches_polynomial_roots():
             )
             roots = np.roots(char)
             z_roots = int(np.sum(roots.real > 1e-6 * np.abs(roots).max()))
-            r = nyquist_check(Y, built, 1e9, C_source=Cb)
+            r = nyquist_check(Y, built, 1e9, Cp=Cb)
             assert not r.notes
             assert r.n_rhp_zeros == z_roots, (f_mode, c_mode, r.winding, roots[roots.real > 0])
             counts.append(z_roots)
@@ -111,23 +111,23 @@ def test_modal_plate_with_residual_mode_matches_state_space(benchmark_plate_patc
     poles = model.poles([built])
     n_growing = int(np.sum(poles.real > 1e-3))
     assert n_growing == 2
-    r = nyquist_check(Y, built, 1e8, C_source=Cb)
+    r = nyquist_check(Y, built, 1e8, Cp=Cb)
     assert r.n_rhp_zeros == n_growing and r.status == "unstable"
 
 
 def test_bad_inputs_and_unconfirmed_range():
     src = capacitor_source(CP)
     with pytest.raises(ValueError, match="f_max"):
-        nyquist_check(src, C(-0.5 * CP) | R(1e3), -1.0, C_source=CP)
+        nyquist_check(src, C(-0.5 * CP) | R(1e3), -1.0, Cp=CP)
     with pytest.raises(ValueError, match="f_min"):
-        nyquist_check(src, C(-0.5 * CP) | R(1e3), 10.0, C_source=CP, f_min=100.0)
+        nyquist_check(src, C(-0.5 * CP) | R(1e3), 10.0, Cp=CP, f_min=100.0)
     with pytest.raises(TypeError, match="source"):
-        nyquist_check(1.0, C(-0.5 * CP) | R(1e3), 1e6, C_source=CP)
-    with pytest.raises(ValueError, match="C_source"):
-        nyquist_check(src, C(-CP), 1e6, C_source=CP)
+        nyquist_check(1.0, C(-0.5 * CP) | R(1e3), 1e6, Cp=CP)
+    with pytest.raises(ValueError, match="Cp"):
+        nyquist_check(src, C(-CP), 1e6, Cp=CP)
     # a range that stops before the op-amps' poles is not resolved, never "stable"
     built = realise(eq38(**EQ38_856), A0=1e5, GBW=1e6)
-    r = nyquist_check(capacitor_source(124.63e-9), built, 1e4, C_source=124.63e-9)
+    r = nyquist_check(capacitor_source(124.63e-9), built, 1e4, Cp=124.63e-9)
     assert r.status == "unconfirmed" and not r.stable
 
 
@@ -137,7 +137,7 @@ def test_bad_inputs_and_unconfirmed_range():
 @pytest.mark.parametrize("ratio", [0.5, 0.9, 0.99])
 def test_drift_range_parallel_nc_on_capacitor_closed_form(ratio):
     # F(delta) = s (Cp (1 + delta) - ratio Cp) + G: stable iff delta > ratio - 1; no upper bound (DC path)
-    r = nyquist_check(capacitor_source(CP), C(-ratio * CP) | R(1e3), 1e9, C_source=CP)
+    r = nyquist_check(capacitor_source(CP), C(-ratio * CP) | R(1e3), 1e9, Cp=CP)
     lo, hi = r.drift_range
     assert lo == pytest.approx(ratio - 1.0, rel=1e-9, abs=1e-12)
     assert hi == math.inf
@@ -150,7 +150,7 @@ def test_an_unstable_loop_has_no_drift_range_and_says_so():
     # and the absent value is None, as in the N-patch check (never a pair of NaNs)
     from shuntcircuit.stability.nyquist import format_drift_range
 
-    r = nyquist_check(capacitor_source(CP), C(-1.05 * CP) | R(1e3), 1e9, C_source=CP)
+    r = nyquist_check(capacitor_source(CP), C(-1.05 * CP) | R(1e3), 1e9, Cp=CP)
     assert r.status == "unstable" and r.n_rhp_zeros == 1
     assert r.drift_range is None and r.drift_frequencies is None
     assert not r.stable_for(0.0)
@@ -162,7 +162,7 @@ def test_an_unstable_loop_has_no_drift_range_and_says_so():
 def test_drift_range_series_nc_on_capacitor_closed_form(ratio):
     # zero at (Cp (1 + delta) - ratio Cp) / (...): stable iff delta < ratio - 1; the high-frequency limit of
     # Phi is 1 (the series resistor), so the lower bound is delta = -1 (Cp -> 0)
-    r = nyquist_check(capacitor_source(CP), R(100.0) + C(-ratio * CP), 1e9, C_source=CP)
+    r = nyquist_check(capacitor_source(CP), R(100.0) + C(-ratio * CP), 1e9, Cp=CP)
     lo, hi = r.drift_range
     assert hi == pytest.approx(ratio - 1.0, rel=1e-6)
     assert lo == pytest.approx(-1.0, rel=1e-9)
@@ -185,7 +185,7 @@ def test_drift_range_single_mode_host_matches_polynomial_roots():
         roots = np.roots(char)
         return int(np.sum(roots.real > 1e-9 * np.abs(roots).max()))
 
-    r = nyquist_check(Y, built, 1e9, C_source=Cb)
+    r = nyquist_check(Y, built, 1e9, Cp=Cb)
     assert r.stable and growing(0.0) == 0
     lo, hi = r.drift_range
     assert -0.2 < lo < 0 < hi < 0.2  # both bounds finite: the test probes both sides
@@ -213,7 +213,7 @@ def test_tabulated_source_matches_direct_and_refuses_outside(benchmark_plate_pat
     f_hi = np.array([1e6, 4e6])
     ratio = tail(f_hi) / (2j * np.pi * f_hi * Cb) - 1
     assert ratio[1] == pytest.approx(ratio[0] / 2.0, rel=1e-12)  # (1 MHz / 4 MHz)^(1/2)
-    with pytest.raises(ValueError, match="C_source"):
+    with pytest.raises(ValueError, match="Cp"):
         tabulated_source(fg, src(fg), -1.0)
     with pytest.raises(ValueError, match="increasing"):
         tabulated_source(fg[::-1], src(fg)[::-1], Cb)
@@ -230,7 +230,7 @@ def test_drift_bound_of_the_as_built_blocked_loop_is_confirmed_by_ngspice_transi
     sh = eq38(Cn=-117.64148e-9, Co=-25.597008e-9, Lo1=3.9339795, Lo2=4.4770616e-3, Ro=6095.839)
     built = realise(sh, A0=1e5, GBW=1e6)
     Cp = 124.632e-9
-    r = nyquist_check(capacitor_source(Cp), built, 1e9, C_source=Cp)
+    r = nyquist_check(capacitor_source(Cp), built, 1e9, Cp=Cp)
     lo = r.drift_range[0]
     assert -0.2 < lo < 0 and 1e3 < r.drift_frequencies[0] < 1e5  # a finite-frequency crossing (a pair)
     inside = spice_checks.transient(built, Cp * (1 + 0.9 * lo))

@@ -118,9 +118,9 @@ def test_single_patch_source_matches_source_admittance(bench, damping):
     assert got.shape == (f.size, 1, 1)
     assert np.max(np.abs(got[:, 0, 0] - ref) / np.abs(ref)) < 1e-12
     # the limits: blocked capacitance at high frequency, the bonded one (independent static formula) at DC
-    assert Ys.Cb[0] == pytest.approx(patches[0].electromechanics(plate).capacitance_blocked, rel=1e-12)
+    assert Ys.Cp[0] == pytest.approx(patches[0].electromechanics(plate).capacitance_blocked, rel=1e-12)
     assert Ys.C_static[0, 0] == pytest.approx(patches[0].capacitance_bonded(plate), rel=1e-9)
-    assert Ys(1e9)[0, 0, 0].imag / (2 * np.pi * 1e9) == pytest.approx(Ys.Cb[0], rel=1e-6)
+    assert Ys(1e9)[0, 0, 0].imag / (2 * np.pi * 1e9) == pytest.approx(Ys.Cp[0], rel=1e-6)
     assert Ys(1e-4)[0, 0, 0].imag / (2 * np.pi * 1e-4) == pytest.approx(Ys.C_static[0, 0], rel=1e-9)
 
 
@@ -146,7 +146,7 @@ def test_det_vanishes_at_the_state_space_poles(bench):
     plate, patches = bench
     model = coupled.LoopModel(plate, patches[:3], f_cut=100.0)
     Ys = plate_source_matrix(plate, patches[:3], basis=model.basis)
-    Cb, c_lf = float(Ys.Cb[0]), _c_lf(bench)
+    Cb, c_lf = float(Ys.Cp[0]), _c_lf(bench)
     shunts = [C(-0.9 * Cb) | R(1e4), R(100.0) + C(-1.05 * c_lf), C(-0.8 * Cb) | R(3e3)]
     polys = [s.admittance_polynomials() for s in shunts]
     apsi = np.abs(model.basis.psi)
@@ -168,9 +168,9 @@ def test_det_vanishes_at_the_state_space_poles(bench):
 @pytest.mark.parametrize("case", ["parallel 0.9", "parallel 1.05", "series 1.05", "series 0.95", "eq38 ideal", "built"])
 def test_single_patch_agrees_with_nyquist_check(bench, models, built, case):
     _, Ys = models(1)
-    Cb = float(Ys.Cb[0])
+    Cb = float(Ys.Cp[0])
     shunt = built if case == "built" else _cases(bench, Cb, 1)[case][0]
-    r1 = nyquist_check(lambda f: Ys(f)[:, 0, 0], shunt, 1e8, C_source=Cb)
+    r1 = nyquist_check(lambda f: Ys(f)[:, 0, 0], shunt, 1e8, Cp=Cb)
     rm = nyquist_check_multi(Ys, [shunt], 1e8)
     assert not r1.notes and not rm.notes
     assert (rm.n_rhp_zeros, rm.n_rhp_poles, rm.status) == (r1.n_rhp_zeros, r1.n_rhp_poles, r1.status)
@@ -182,7 +182,7 @@ def test_single_patch_agrees_with_nyquist_check(bench, models, built, case):
 def test_counts_match_state_space_eigenvalues(bench, models, N):
     model, Ys = models(N)
     seen = set()
-    for name, shunts in _cases(bench, float(Ys.Cb[0]), N).items():
+    for name, shunts in _cases(bench, float(Ys.Cp[0]), N).items():
         r = nyquist_check_multi(Ys, shunts, 1e8, drift=False)
         expected = _growing(model, shunts)
         assert not r.notes, (name, r.notes)
@@ -238,7 +238,7 @@ def test_decoupled_patches_add_their_counts(built):
     r = nyquist_check_multi(diagonal_source_matrix(sources, [Cb] * 3), built, 1e9, drift=False)
     assert not r.notes
     assert r.n_rhp_zeros == sum(counts)
-    assert r.n_rhp_poles == 3 * nyquist_check(sources[0], built, 1e9, C_source=Cb).n_rhp_poles
+    assert r.n_rhp_poles == 3 * nyquist_check(sources[0], built, 1e9, Cp=Cb).n_rhp_poles
 
 
 def test_hidden_rhp_mode_is_unstable_whatever_z():
@@ -338,7 +338,7 @@ def test_drift_range_on_the_benchmark_against_state_space(bench, models, built, 
     # the loop at Cp (1 + delta) just inside the reported range has no growing pole, just outside some
     N = 3
     model, Ys = models(N)
-    shunts = [built] * N if case == "built" else _cases(bench, float(Ys.Cb[0]), N)[case]
+    shunts = [built] * N if case == "built" else _cases(bench, float(Ys.Cp[0]), N)[case]
     r = nyquist_check_multi(Ys, shunts, 1e8)
     assert r.status == "stable" and not r.notes
     lo, hi = r.drift_range
@@ -370,11 +370,11 @@ def test_bad_inputs_name_the_parameter(bench):
         nyquist_check_multi(src, sh, 1e6, max_refine=-1)
     with pytest.raises(ValueError, match="tol"):
         nyquist_check_multi(src, sh, 1e6, tol=0.0)
-    with pytest.raises(ValueError, match="C_source"):
-        nyquist_check_multi(src, sh, 1e6, C_source=[CP, -CP])
-    with pytest.raises(ValueError, match="C_source"):
-        nyquist_check_multi(src, sh, 1e6, C_source=[CP, CP, CP])
-    with pytest.raises(ValueError, match="C_source"):
+    with pytest.raises(ValueError, match="Cp"):
+        nyquist_check_multi(src, sh, 1e6, Cp=[CP, -CP])
+    with pytest.raises(ValueError, match="Cp"):
+        nyquist_check_multi(src, sh, 1e6, Cp=[CP, CP, CP])
+    with pytest.raises(ValueError, match="Cp"):
         nyquist_check_multi(lambda f: src(f), sh, 1e6)  # no Cb attribute to default to
     with pytest.raises(ValueError, match="shunts"):
         nyquist_check_multi(src, [sh, sh, sh], 1e6)
@@ -383,7 +383,7 @@ def test_bad_inputs_name_the_parameter(bench):
     with pytest.raises(ValueError, match=r"shunts\[1\]"):
         nyquist_check_multi(src, [sh, C(-CP)], 1e6)  # Cb + C_inf = 0: no capacitive limit
     with pytest.raises(ValueError, match="source_matrix"):
-        nyquist_check_multi(lambda f: np.zeros((f.size, 2)), sh, 1e6, C_source=CP)
+        nyquist_check_multi(lambda f: np.zeros((f.size, 2)), sh, 1e6, Cp=CP)
     with pytest.raises(ValueError, match="damping"):
         nyquist_check_multi(plate_source_matrix(plate, patches[:1], f_cut=100.0, damping="none"), sh, 1e6)
     with pytest.raises(ValueError, match="damping"):

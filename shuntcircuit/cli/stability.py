@@ -81,7 +81,7 @@ def _drift_range(text: str, cp: float, subckt):
 
     try:
         port = read_oneport(text, subckt)
-        r = nyquist_check(capacitor_source(cp), port, 1e9, C_source=cp)
+        r = nyquist_check(capacitor_source(cp), port, 1e9, Cp=cp)
     except (NetlistError, ValueError):
         return None
     return r.drift_range if r.stable else None

@@ -289,9 +289,11 @@ class _ModalChecks:
         from shuntcircuit.design.search import MODAL_FCUT
 
         chk = self([shunt] * len(self.patches))
+        verdict = "stable" if chk.stable else f"refused ({chk.status}"
+        verdict += "" if chk.stable else (": " + "; ".join(chk.undecided) + ")" if chk.undecided else ")")
         self.say(
             f"    Eq. (38) designed as built, all patches on the modal plate (modes to {MODAL_FCUT:g} Hz): "
-            f"{'stable' if chk.stable else 'refused'} for Cp drift {format_drift_range(chk.drift_range)}"
+            f"{verdict}; Cp drift range {format_drift_range(chk.drift_range)}"
         )
         return chk.stable
 
@@ -362,7 +364,10 @@ def _rejected_as_built(config: DesignConfig, reports) -> list[str]:
             continue
         seen.append(r)
         for c in r.candidates:
-            if c.stable and c.shunt is not None and not c.recommendable and c.as_built is not None:
+            if c.not_checked or c.shunt is None:  # could not be built or checked: say why, never drop it
+                why = c.not_checked or c.notes
+                out.append(f"{c.name}: {'not checked' if c.not_checked else 'not built'}: {why}")
+            elif c.stable and not c.recommendable and c.as_built is not None:
                 out.append(
                     f"{c.name} ({c.fraction:.0%} of the Eq. (6) reduction): stable with ideal op-amps "
                     f"but as built (single-pole op-amps, GBW x/ {config.stability.gbw_spread:g}) "
@@ -493,7 +498,9 @@ def recommend_shunts(config: DesignConfig, targets: Targets, say=None) -> Recomm
         rejected.append(
             f"{pick[0].name} ({pick[0].fraction:.0%} of the Eq. (6) reduction): with all patches, "
             f"coupled plate (ideal op-amps) max Re(s) {worst.max_real:+.4g} 1/s; modal plate as "
-            f"built drift range {format_drift_range(modal_check.drift_range)}; blocked loop as built: "
+            f"built {modal_check.status}, drift range {format_drift_range(modal_check.drift_range)}"
+            + ("".join(f" ({u})" for u in modal_check.undecided))
+            + "; blocked loop as built: "
             + ", ".join(t.realised_verdict.status for t in trial)
         )
     if found is None:

@@ -441,7 +441,7 @@ def as_built_check(
     res = []
     for a0, gbw in models:
         built = realise(shunt) if a0 is None else realise(shunt, A0=a0, GBW=gbw)
-        res.append(nyquist_check(src, built, 1e9, C_source=host.Cp))
+        res.append(nyquist_check(src, built, 1e9, Cp=host.Cp))
     nominal = realise(shunt, A0=A0, GBW=GBW)
     frac = _ratio_db(host, efficiency(host, nominal)) / host.eq6_db
     return AsBuiltCheck(models=models, results=tuple(res), drift=float(drift), margin=float(margin), fraction=frac)
@@ -476,7 +476,7 @@ def modal_as_built_check(
     if patches is None and source is None:
         raise ValueError("modal_as_built_check needs patches (or a source matrix); got patches=None")
     Ys = plate_source_matrix(plate, list(patches), f_cut=f_cut, **source_kwargs) if source is None else source
-    n = len(Ys.Cb)
+    n = len(Ys.Cp)
     shs = list(shunts) if isinstance(shunts, list | tuple) else [shunts] * n
     if len(shs) != n:
         raise ValueError(f"shunts must be one OnePort or one per patch ({n}); got {len(shs)}")
@@ -892,9 +892,6 @@ def robust_design(
     """
     from scipy.optimize import differential_evolution, minimize
 
-    from shuntcircuit.circuits import realise
-    from shuntcircuit.stability.nyquist import nyquist_check
-
     drift = v.nonnegative("drift", drift)
     margin = v.nonnegative("margin", margin)
     clearance = v.positive("clearance", clearance)
@@ -904,121 +901,154 @@ def robust_design(
     for name, val in (("popsize", popsize), ("maxiter", maxiter), ("polish_iter", polish_iter)):
         if val < 1:
             raise ValueError(f"{name} must be an integer >= 1; got {val}")
-    models = opamp_models(A0, GBW, spread)
-    nominal = (float(A0), float(GBW))
-    keys = tuple(EQ38_BOX)
-    w0 = 2.0 * math.pi * float(host.f[0])
-    unit = {
-        "Cn": host.Cp,
-        "Co": host.Cp,
-        "Ro": 1.0 / (w0 * host.Cp),
-        "Lo1": 1.0 / (w0**2 * host.Cp),
-        "Lo2": 1.0 / (w0**2 * host.Cp),
-    }
-    bounds = [(math.log(EQ38_BOX[k][0]), math.log(EQ38_BOX[k][1])) for k in keys]
-    src = host.nyquist_source()
-    fg = np.geomspace(*ROBUST_GRID[:2], int(ROBUST_GRID[2]))
-    sg = 2j * np.pi * fg
-    Ysg = src(fg)
-    lam = fm = sm = None
-    if modal_source is not None:
-        Cb = np.asarray(modal_source.Cb, dtype=float)
-        if not np.allclose(Cb, host.Cp, rtol=1e-9):
-            raise ValueError(
-                f"modal_source must hold patches with the host's blocked capacitance {host.Cp:.6g} F; got {Cb}"
-            )
-        zeta = max(float(getattr(modal_source, "zeta", 0.0)), 1e-4)
-        fm = np.geomspace(100.0, 5e4, int(math.log(500.0) / math.log1p(zeta / 3.0)) + 1)
-        sm = 2j * np.pi * fm
-        lam = np.linalg.eigvals(np.asarray(modal_source(fm))) / (sm[:, None] * host.Cp)
-
-    def build(x):
-        return eq38(**{k: EQ38_SIGNS[k] * unit[k] * math.exp(xi) for k, xi in zip(keys, x, strict=True)})
-
-    def built(sh, m):
-        return sh if m[0] is None else realise(sh, A0=m[0], GBW=m[1])  # ideal NICs: the same admittance
-
-    def built_fast(x, m):  # what realise() builds for these signs (checked in tests), 80 times faster
-        if m[0] is None:
-            return build(x)
-        return _eq38_as_built(
-            {k: EQ38_SIGNS[k] * unit[k] * math.exp(xi) for k, xi in zip(keys, x, strict=True)}, A0=m[0], GBW=m[1]
-        )
-
-    def cost(x):
-        with np.errstate(all="ignore"):  # extreme trial values overflow: penalised below, never a verdict
-            return _cost(x)
-
-    def _cost(x):
-        try:
-            trees = [built_fast(x, m) for m in models]
-            pen = 0.0
-            for t in trees:
-                Phi = (Ysg + t.admittance(fg)) / (sg * host.Cp)
-                if not np.all(np.isfinite(Phi)):
-                    return 10.0
-                # 1 GHz stands for infinity here (three decades above the op-amps); the verdict is exact
-                pen += _slab_violation(Phi, Phi[0], float(Phi[-1].real), drift, clearance)
-                if lam is not None:  # every eigenvalue branch of the modal plate
-                    Pm = lam + (t.admittance(fm) / (sm * host.Cp))[:, None]
-                    pen += float(np.sum(np.maximum(clearance - np.abs(Pm - np.clip(Pm.real, -drift, drift)), 0.0)))
-        except (ValueError, ZeroDivisionError, OverflowError, FloatingPointError):
-            return 10.0
-        if pen > 0.0:
-            return 2.0 + pen
-        val = -_ratio_db(host, efficiency(host, built_fast(x, nominal))) / host.eq6_db
-        feasible.append((val, np.array(x, dtype=float)))
-        return val
-
-    def verified(x):  # winding number (nominal stability) and the exact drift range, every model
-        sh = build(x)
-        return all(
-            nyquist_check(src, built(sh, m), 1e9, C_source=host.Cp, n_points=1500).stable_for(drift, margin)
-            for m in models
-        )
-
-    def verified_modal(x):  # the same with every patch on the modal plate (its winding is not in the penalty)
-        return modal_as_built_check(
-            host.plate, None, build(x), drift=drift, margin=margin, A0=A0, GBW=GBW, spread=spread, source=modal_source
-        ).stable
-
-    def best_verified():
-        feasible.sort(key=lambda e: e[0])
-        tries = 0
-        for k, (_, x) in enumerate(feasible[:50]):
-            if verified(x):
-                if modal_source is not None:
-                    if tries == MODAL_TRIES:
-                        return None
-                    tries += 1
-                    if not verified_modal(x):
-                        continue
-                del feasible[:k]
-                return x
-        return None
-
-    feasible: list = []  # slab-feasible points (cost, x); the answer is the best one that passes verified()
-
+    prob = _RobustProblem(host, drift, margin, clearance, (A0, GBW, spread), modal_source)
+    bounds = [(math.log(EQ38_BOX[k][0]), math.log(EQ38_BOX[k][1])) for k in prob.keys]
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    init = rng.uniform([b[0] for b in bounds], [b[1] for b in bounds], size=(popsize * len(keys), len(keys)))
+    init = rng.uniform([b[0] for b in bounds], [b[1] for b in bounds], size=(popsize * len(prob.keys), len(prob.keys)))
     if start is not None:
-        x_start = [math.log(min(max(abs(start[k]) / unit[k], EQ38_BOX[k][0]), EQ38_BOX[k][1])) for k in keys]
-        init[0] = x_start
+        init[0] = [math.log(min(max(abs(start[k]) / prob.unit[k], EQ38_BOX[k][0]), EQ38_BOX[k][1])) for k in prob.keys]
     # the verdicts (best_verified) run with numpy's warnings on: a NaN there raises FloatingPointError (the
     # checks refuse it), which propagates: a point that cannot be checked is an error, not a refused point
-    differential_evolution(cost, bounds, init=init, maxiter=maxiter, tol=1e-8, polish=False, rng=rng)
-    x = best_verified()
+    differential_evolution(prob.cost, bounds, init=init, maxiter=maxiter, tol=1e-8, polish=False, rng=rng)
+    x = prob.best_verified()
     if x is not None:
         x_de = x
-        feasible.clear()
-        cost(x)  # the verified point is a candidate of the polish too
-        minimize(cost, x, method="Nelder-Mead", options={"maxiter": polish_iter, "xatol": 1e-7, "fatol": 1e-8})
-        x = best_verified()
+        prob.feasible.clear()
+        prob.cost(x)  # the verified point is a candidate of the polish too
+        opts = {"maxiter": polish_iter, "xatol": 1e-7, "fatol": 1e-8}
+        minimize(prob.cost, x, method="Nelder-Mead", options=opts)
+        x = prob.best_verified()
         if x is None:  # more than 50 better points, none verified: keep the verified one
             x = x_de
     if x is None:
         raise RuntimeError("no Eq. (38) design is stable as built for every op-amp model and drift in the box")
-    return build(x)
+    return prob.build(x)
+
+
+class _RobustProblem:
+    """The search problem of :func:`robust_design`: the penalised cost over log-values in :data:`EQ38_BOX`
+    (slab clearance on the infinite plate and, with ``modal_source``, on every eigenvalue branch of the modal
+    plate) and the exact verification of the feasible points it collects."""
+
+    def __init__(self, host: HostModel, drift, margin, clearance, opamp, modal_source):
+        A0, GBW, spread = opamp
+        self.host, self.drift, self.margin, self.clearance = host, drift, margin, clearance
+        self.A0, self.GBW, self.spread = A0, GBW, spread
+        self.models = opamp_models(A0, GBW, spread)
+        self.nominal = (float(A0), float(GBW))
+        self.keys = tuple(EQ38_BOX)
+        w0 = 2.0 * math.pi * float(host.f[0])
+        Cp = host.Cp
+        self.unit = {"Cn": Cp, "Co": Cp, "Ro": 1.0 / (w0 * Cp), "Lo1": 1.0 / (w0**2 * Cp), "Lo2": 1.0 / (w0**2 * Cp)}
+        self.src = host.nyquist_source()
+        self.fg = np.geomspace(*ROBUST_GRID[:2], int(ROBUST_GRID[2]))
+        self.sg = 2j * np.pi * self.fg
+        self.Ysg = self.src(self.fg)
+        self.modal_source = modal_source
+        self.lam = self.fm = self.sm = None
+        if modal_source is not None:
+            Cb = np.asarray(modal_source.Cp, dtype=float)
+            if not np.allclose(Cb, Cp, rtol=1e-9):
+                raise ValueError(
+                    f"modal_source must hold patches with the host's blocked capacitance {Cp:.6g} F; got {Cb}"
+                )
+            zeta = max(float(getattr(modal_source, "zeta", 0.0)), 1e-4)
+            self.fm = np.geomspace(100.0, 5e4, int(math.log(500.0) / math.log1p(zeta / 3.0)) + 1)
+            self.sm = 2j * np.pi * self.fm
+            self.lam = np.linalg.eigvals(np.asarray(modal_source(self.fm))) / (self.sm[:, None] * Cp)
+        self.feasible: list = []  # slab-feasible points (cost, x); the answer is the best one that passes verified()
+
+    def values(self, x) -> dict:
+        return {k: EQ38_SIGNS[k] * self.unit[k] * math.exp(xi) for k, xi in zip(self.keys, x, strict=True)}
+
+    def build(self, x) -> OnePort:
+        return eq38(**self.values(x))
+
+    @staticmethod
+    def built(sh, m):
+        from shuntcircuit.circuits import realise
+
+        return sh if m[0] is None else realise(sh, A0=m[0], GBW=m[1])  # ideal NICs: the same admittance
+
+    def built_fast(self, x, m):  # what realise() builds for these signs (checked in tests), 80 times faster
+        if m[0] is None:
+            return self.build(x)
+        return _eq38_as_built(self.values(x), A0=m[0], GBW=m[1])
+
+    def cost(self, x) -> float:
+        with np.errstate(all="ignore"):  # extreme trial values overflow: penalised below, never a verdict
+            return self._cost(x)
+
+    def _penalty(self, t) -> float:
+        h = self.host
+        Phi = (self.Ysg + t.admittance(self.fg)) / (self.sg * h.Cp)
+        if not np.all(np.isfinite(Phi)):
+            return math.inf
+        # 1 GHz stands for infinity here (three decades above the op-amps); the verdict is exact
+        pen = _slab_violation(Phi, Phi[0], float(Phi[-1].real), self.drift, self.clearance)
+        if self.lam is not None:  # every eigenvalue branch of the modal plate
+            Pm = self.lam + (t.admittance(self.fm) / (self.sm * h.Cp))[:, None]
+            d = np.abs(Pm - np.clip(Pm.real, -self.drift, self.drift))
+            pen += float(np.sum(np.maximum(self.clearance - d, 0.0)))
+        return pen
+
+    def _cost(self, x) -> float:
+        try:
+            pen = 0.0
+            for m in self.models:
+                p = self._penalty(self.built_fast(x, m))
+                if math.isinf(p):
+                    return 10.0
+                pen += p
+        except (ValueError, ZeroDivisionError, OverflowError, FloatingPointError):
+            return 10.0
+        if pen > 0.0:
+            return 2.0 + pen
+        val = -_ratio_db(self.host, efficiency(self.host, self.built_fast(x, self.nominal))) / self.host.eq6_db
+        self.feasible.append((val, np.array(x, dtype=float)))
+        return val
+
+    def verified(self, x) -> bool:
+        """Winding number (nominal stability) and the exact drift range, every op-amp model."""
+        from shuntcircuit.stability.nyquist import nyquist_check
+
+        sh = self.build(x)
+        return all(
+            nyquist_check(self.src, self.built(sh, m), 1e9, Cp=self.host.Cp, n_points=1500).stable_for(
+                self.drift, self.margin
+            )
+            for m in self.models
+        )
+
+    def verified_modal(self, x) -> bool:
+        """The same with every patch on the modal plate (its winding is not in the penalty)."""
+        return modal_as_built_check(
+            self.host.plate,
+            None,
+            self.build(x),
+            drift=self.drift,
+            margin=self.margin,
+            A0=self.A0,
+            GBW=self.GBW,
+            spread=self.spread,
+            source=self.modal_source,
+        ).stable
+
+    def best_verified(self):
+        """The best feasible point that passes the exact checks (None if none of the best 50 does)."""
+        self.feasible.sort(key=lambda e: e[0])
+        tries = 0
+        for k, (_, x) in enumerate(self.feasible[:50]):
+            if self.verified(x):
+                if self.modal_source is not None:
+                    if tries == MODAL_TRIES:
+                        return None
+                    tries += 1
+                    if not self.verified_modal(x):
+                        continue
+                del self.feasible[:k]
+                return x
+        return None
 
 
 # ----------------------------------------------------------------------------------------- report

@@ -12,12 +12,12 @@ the roots of ``D``. On the D-contour (the ``j omega`` axis closed through the ri
 ``W`` counted counter-clockwise. ``H`` is ``F`` normalised so that it tends to 1 at infinity and is finite and
 non-zero at ``s = 0`` without adding RHP poles or zeros::
 
-    H(s) = F(s) (s + a)^(r - 1) / (C_tot s^r),     C_tot = C_source + lim Y_sh / s,
+    H(s) = F(s) (s + a)^(r - 1) / (C_tot s^r),     C_tot = Cp + lim Y_sh / s,
 
 ``r`` the order of ``F`` at ``s = 0`` (1 when ``Y_sh(0) = 0``: the conserved-charge zero of a series
 capacitor is excluded from the count, as in :func:`shuntcircuit.stability.assess.classify`; 0 for a shunt with DC
 conductance; -1 for a DC inductive path), ``a`` a positive frequency scale. Assumptions: the source has no
-DC path (``Y_s(0) = 0``: a piezoelectric patch or a capacitor), tends to ``s C_source`` at high frequency
+DC path (``Y_s(0) = 0``: a piezoelectric patch or a capacitor), tends to ``s Cp`` at high frequency
 (the blocked capacitance) and has no RHP poles (passive and causal: use an undamped or viscously damped
 mobility for rigour; the constant hysteretic loss factor is not causal and only perturbs ``H`` slightly
 near DC). See docs/stable_designs.md (the converged as-built check at its end).
@@ -406,12 +406,12 @@ def drift_crossings(
     return np.exp(0.5 * (a + b))[ok], x[ok]
 
 
-def tabulated_source(f, Y, C_source: float, *, tail_exponent: float | None = None) -> Callable:
+def tabulated_source(f, Y, Cp: float, *, tail_exponent: float | None = None) -> Callable:
     """A source admittance ``f -> Y_s`` (S) interpolated from samples ``Y`` at the frequencies ``f`` (Hz).
 
     For sweeps that evaluate many shunts on one host (design searches): the expensive source (e.g. the
-    infinite plate up to GHz) is computed once. The smooth ratio ``Y_s / (j 2 pi f C_source) - 1`` (the
-    plate's share relative to the blocked capacitance ``C_source``, F) is interpolated by cubic splines in
+    infinite plate up to GHz) is computed once. The smooth ratio ``Y_s / (j 2 pi f Cp) - 1`` (the
+    plate's share relative to the blocked capacitance ``Cp``, F) is interpolated by cubic splines in
     ``log f``; the capacitive part is exact. Frequencies outside ``[f[0], f[-1]]`` raise ``ValueError``.
     ``f`` must be strictly increasing and positive; use a grid dense enough for the resonances of ``Y``
     (a modal source needs its peaks resolved; the undamped infinite plate is smooth: 60 points per decade
@@ -420,7 +420,7 @@ def tabulated_source(f, Y, C_source: float, *, tail_exponent: float | None = Non
 
     ``tail_exponent = p`` continues the ratio above ``f[-1]`` as ``ratio(f[-1]) (f[-1] / f)^p`` instead of
     raising (the infinite plate's share decays like ``f^(-1/2)``, measured between 1 MHz and 1 GHz; the
-    Kirchhoff model is not valid there anyway, and its share is below 0.2 % of ``j omega C_source``).
+    Kirchhoff model is not valid there anyway, and its share is below 0.2 % of ``j omega Cp``).
 
     Parameters
     ----------
@@ -428,7 +428,7 @@ def tabulated_source(f, Y, C_source: float, *, tail_exponent: float | None = Non
         Sample frequencies, Hz (1-D, strictly increasing, > 0, at least 4).
     Y : array_like of complex
         Source admittance at ``f``, S (finite).
-    C_source : float
+    Cp : float
         Blocked capacitance of the source, F (> 0).
     tail_exponent : float, optional
         Decay exponent ``p`` (>= 0) of the share above ``f[-1]``.
@@ -441,19 +441,19 @@ def tabulated_source(f, Y, C_source: float, *, tail_exponent: float | None = Non
     Raises
     ------
     TypeError, ValueError
-        ``C_source`` not finite and > 0, shapes that differ or are too short, a grid that is not positive and
+        ``Cp`` not finite and > 0, shapes that differ or are too short, a grid that is not positive and
         strictly increasing, non-finite ``Y``, or a negative ``tail_exponent``.
     """
     from scipy.interpolate import CubicSpline
 
     f = np.asarray(f, dtype=float).ravel()
     Y = np.asarray(Y, dtype=complex).ravel()
-    C_source = v.positive("C_source", C_source, "F")
+    Cp = v.positive("Cp", Cp, "F")
     if f.size < 4 or f.shape != Y.shape:
         raise ValueError(f"f and Y must be 1-D of equal length >= 4; got {f.shape} and {Y.shape}")
     if not (np.all(f > 0) and np.all(np.diff(f) > 0) and np.all(np.isfinite(Y))):
         raise ValueError("f must be positive and strictly increasing, Y finite")
-    ratio = Y / (2j * np.pi * f * C_source) - 1.0
+    ratio = Y / (2j * np.pi * f * Cp) - 1.0
     lf = np.log(f)
     sr, si = CubicSpline(lf, ratio.real), CubicSpline(lf, ratio.imag)
     lo, hi = f[0], f[-1]
@@ -472,7 +472,7 @@ def tabulated_source(f, Y, C_source: float, *, tail_exponent: float | None = Non
         rq = sr(x) + 1j * si(x)
         if p is not None:
             rq = np.where(fq > hi, top * (hi / np.maximum(fq, hi)) ** p, rq)
-        return 2j * np.pi * fq * C_source * (1.0 + rq)
+        return 2j * np.pi * fq * Cp * (1.0 + rq)
 
     return Ys
 
@@ -637,7 +637,7 @@ def nyquist_check(
     shunt,
     f_max: float,
     *,
-    C_source: float,
+    Cp: float,
     f_min: float = 1e-3,
     n_points: int = 4000,
     max_refine: int = 12,
@@ -651,14 +651,14 @@ def nyquist_check(
     source : callable
         ``f -> Y_s(j 2 pi f)`` (S), vectorised over an array of frequencies in Hz (e.g.
         :func:`patch_source`, :func:`capacitor_source`, or a modal sum). Must have no DC path, no RHP poles,
-        and tend to ``j 2 pi f C_source``.
+        and tend to ``j 2 pi f Cp``.
     shunt : OnePort or (num, den)
         The shunt's admittance (polynomials in ``s``, rad/s), e.g. a :func:`shuntcircuit.circuits.realise`
         tree with single-pole op-amps.
     f_max : float
         Highest frequency of the grid, Hz; must be high enough that ``H`` is back near 1 (a few times above
         the op-amps' gain-bandwidth product for an as-built circuit); checked.
-    C_source : float
+    Cp : float
         High-frequency capacitance of the source (F), the patch's blocked capacitance.
     f_min : float
         Lowest frequency, Hz (``H`` must be near its real DC value there; checked).
@@ -670,7 +670,7 @@ def nyquist_check(
     tol : float
         ``|H|`` below this counts as passing through the origin ("marginal").
     C_drift : float or None
-        The capacitance whose relative drift ``drift_range`` reports (F; default ``C_source``).
+        The capacitance whose relative drift ``drift_range`` reports (F; default ``Cp``).
 
     Returns
     -------
@@ -682,9 +682,9 @@ def nyquist_check(
     TypeError
         ``source`` is not callable, or ``shunt`` is neither a OnePort nor ``(num, den)``.
     ValueError
-        ``f_min``/``f_max``/``C_source``/``C_drift`` not finite and > 0, ``f_min >= f_max``, ``n_points`` not an
+        ``f_min``/``f_max``/``Cp``/``C_drift`` not finite and > 0, ``f_min >= f_max``, ``n_points`` not an
         integer >= 100, invalid shunt polynomials, a shunt admittance improper by more than one degree, or
-        ``C_source`` plus the shunt's high-frequency capacitance equal to zero.
+        ``Cp`` plus the shunt's high-frequency capacitance equal to zero.
     FloatingPointError
         ``Y_s + Y_sh`` (hence ``H``), the winding or a critical drift is NaN or infinite at a grid frequency
         (the message names the quantity and the frequency): an error, never a verdict.
@@ -702,8 +702,8 @@ def nyquist_check(
     f_min = v.positive("f_min", f_min, "Hz")
     if not f_min < f_max:
         raise ValueError(f"f_min must be < f_max; got f_min={f_min!r} Hz, f_max={f_max!r} Hz")
-    C_source = v.positive("C_source", C_source, "F")
-    C_d = C_source if C_drift is None else v.positive("C_drift", C_drift, "F")
+    Cp = v.positive("Cp", Cp, "F")
+    C_d = Cp if C_drift is None else v.positive("C_drift", C_drift, "F")
     if isinstance(n_points, bool) or not isinstance(n_points, int | np.integer) or n_points < 100:
         raise ValueError(f"n_points must be an integer >= 100; got {n_points!r}")
     num, den = shunt_polynomials(shunt)
@@ -728,10 +728,10 @@ def nyquist_check(
         raise ValueError(
             "shunt admittance is improper by more than one degree (more than a capacitor at high frequency)"
         )
-    C_tot = C_source + c_sh
-    if abs(C_tot) <= 1e-12 * C_source:
+    C_tot = Cp + c_sh
+    if abs(C_tot) <= 1e-12 * Cp:
         raise ValueError(
-            f"C_source + the shunt's high-frequency capacitance is zero ({C_source:.6g} F + "
+            f"Cp + the shunt's high-frequency capacitance is zero ({Cp:.6g} F + "
             f"{c_sh:.6g} F): the loop has no capacitive limit; the check needs one"
         )
     m = kz - kp

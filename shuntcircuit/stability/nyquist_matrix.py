@@ -158,11 +158,6 @@ class PlateSourceMatrix:
         return self.basis.n_patches
 
     @property
-    def Cb(self) -> np.ndarray:
-        """High-frequency (blocked) capacitance of each patch, F: ``Y_s -> s diag(Cb)`` as ``s -> infinity``."""
-        return self.Cp
-
-    @property
     def C_static(self) -> np.ndarray:
         """Static (bonded) capacitance matrix ``lim Y_s / s`` at ``s -> 0`` (N x N, F), real symmetric."""
         N = self.n_patches
@@ -281,8 +276,8 @@ def plate_source_matrix(
     Returns
     -------
     PlateSourceMatrix
-        Callable ``f -> Y_s(j 2 pi f)``, shape ``(f.size, N, N)``, complex, S; its ``Cb`` are the blocked
-        capacitances that :func:`nyquist_check_multi` needs as ``C_source``.
+        Callable ``f -> Y_s(j 2 pi f)``, shape ``(f.size, N, N)``, complex, S; its ``Cp`` are the blocked
+        capacitances that :func:`nyquist_check_multi` needs as ``Cp``.
 
     Raises
     ------
@@ -323,13 +318,13 @@ def plate_source_matrix(
 
 
 class _FunctionSource:
-    """A source matrix ``f -> (nf, N, N)`` with its blocked capacitances ``Cb`` (F) and, when known, its static
+    """A source matrix ``f -> (nf, N, N)`` with its blocked capacitances ``Cp`` (F) and, when known, its static
     capacitance matrix ``C_static`` (F)."""
 
     def __init__(self, fn, Cb, C_static=None):
         self._fn = fn
-        self.Cb = v.readonly(Cb)
-        self.n_patches = self.Cb.size
+        self.Cp = v.readonly(Cb)
+        self.n_patches = self.Cp.size
         if C_static is not None:
             self.C_static = v.readonly(C_static)
 
@@ -349,7 +344,7 @@ def capacitor_source_matrix(C) -> Callable:
     Returns
     -------
     callable
-        ``f`` (Hz) -> ``Y_s`` (S, shape ``(f.size, N, N)``), with attributes ``Cb`` and ``C_static`` (F).
+        ``f`` (Hz) -> ``Y_s`` (S, shape ``(f.size, N, N)``), with attributes ``Cp`` and ``C_static`` (F).
 
     Raises
     ------
@@ -371,7 +366,7 @@ def capacitor_source_matrix(C) -> Callable:
     return _FunctionSource(fn, C, np.diag(C))
 
 
-def diagonal_source_matrix(sources: Sequence[Callable], C_blocked, C_static=None) -> Callable:
+def diagonal_source_matrix(sources: Sequence[Callable], Cp, C_static=None) -> Callable:
     """``Y_s = diag(Y_s,k)`` (S) from single-patch sources ``f -> Y_s,k`` (decoupled patches).
 
     Parameters
@@ -379,7 +374,7 @@ def diagonal_source_matrix(sources: Sequence[Callable], C_blocked, C_static=None
     sources : sequence of callable
         ``f -> Y_s,k`` (S), vectorised over frequencies in Hz (e.g.
         :func:`shuntcircuit.stability.nyquist.patch_source`).
-    C_blocked : float or array_like
+    Cp : float or array_like
         High-frequency capacitances, F, one per source (> 0).
     C_static : array_like, optional
         Static capacitances ``lim Y_s,k / s``, F, one per source (default: estimated by
@@ -388,7 +383,7 @@ def diagonal_source_matrix(sources: Sequence[Callable], C_blocked, C_static=None
     Returns
     -------
     callable
-        ``f`` (Hz) -> ``Y_s`` (S, shape ``(f.size, N, N)``), with attributes ``Cb`` (and ``C_static``).
+        ``f`` (Hz) -> ``Y_s`` (S, shape ``(f.size, N, N)``), with attributes ``Cp`` (and ``C_static``).
 
     Raises
     ------
@@ -401,11 +396,11 @@ def diagonal_source_matrix(sources: Sequence[Callable], C_blocked, C_static=None
     if not sources or not all(callable(s) for s in sources):
         raise TypeError("sources must be a non-empty sequence of callables f -> Y_s (S)")
     N = len(sources)
-    Cb = np.atleast_1d(np.asarray(C_blocked, dtype=float)).ravel()
+    Cb = np.atleast_1d(np.asarray(Cp, dtype=float)).ravel()
     if Cb.size != N:
-        raise ValueError(f"C_blocked must give one capacitance per source ({N}); got {Cb.size}")
+        raise ValueError(f"Cp must give one capacitance per source ({N}); got {Cb.size}")
     for c in Cb:
-        v.positive("C_blocked", c, "F")
+        v.positive("Cp", c, "F")
 
     def fn(f):
         out = np.zeros((f.size, N, N), dtype=complex)
@@ -629,7 +624,7 @@ def nyquist_check_multi(
     shunts,
     f_max: float,
     *,
-    C_source=None,
+    Cp=None,
     f_min: float = 1e-3,
     n_points: int = 4000,
     max_refine: int = 12,
@@ -644,15 +639,15 @@ def nyquist_check_multi(
         ``f -> Y_s(j 2 pi f)``, shape ``(f.size, N, N)``, complex, S, vectorised over frequencies in Hz (e.g.
         :func:`plate_source_matrix`, :func:`capacitor_source_matrix`, :func:`diagonal_source_matrix`). Must
         have no DC path (``Y_s(0) = 0``), no poles in ``Re s >= 0`` (passive, causal, damped) and tend to
-        ``j 2 pi f diag(C_source)``. Optional attributes used when present: ``Cb`` (default ``C_source``),
+        ``j 2 pi f diag(Cp)``. Optional attributes used when present: ``Cp`` (the default of the ``Cp`` argument),
         ``C_static`` (``lim Y_s/s`` at 0, N x N, F; the DC limit of the drift; estimated at ``f_min``
         otherwise), ``resonances`` (``(f0 Hz, relative half-width)``: the grid is made dense there).
     shunts : OnePort, (num, den), None/"open", or a sequence of them (one per patch)
         Shunt admittances, polynomials in ``s`` (rad/s, highest power first); one shunt is used on every patch.
     f_max : float
         Highest frequency of the grid, Hz (``H`` must be back near 1 there; checked).
-    C_source : float or sequence, optional
-        Blocked (high-frequency) capacitance of each patch, F (> 0); default ``source_matrix.Cb``.
+    Cp : float or sequence, optional
+        Blocked (high-frequency) capacitance of each patch, F (> 0); default ``source_matrix.Cp``.
     f_min : float
         Lowest frequency, Hz (``H`` must be near its real DC value there; checked).
     n_points : int
@@ -679,8 +674,8 @@ def nyquist_check_multi(
     ValueError
         Invalid grid parameters (``0 < f_min < f_max`` Hz, ``n_points >= 100``, ``max_refine >= 0``), ``tol``
         not > 0, an undamped plate source (``damping="none"``), a source of the wrong shape, a shunt count
-        other than one or N, invalid ``C_source``, or a shunt improper by more than one degree or whose
-        high-frequency capacitance cancels ``C_source``.
+        other than one or N, invalid ``Cp``, or a shunt improper by more than one degree or whose
+        high-frequency capacitance cancels ``Cp``.
     FloatingPointError
         ``Y_s + diag(Y_sh)``, the normalised determinant, an eigenvalue of ``Phi`` or a critical drift is NaN
         or infinite (the message names the quantity and the frequency): an error, never a verdict or a bound.
@@ -744,20 +739,20 @@ def nyquist_check_multi(
         return Y
 
     N = source(np.array([f_min])).shape[1]
-    if C_source is None:
-        C_source = getattr(source_matrix, "Cb", None)
-        if C_source is None:
+    if Cp is None:
+        Cp = getattr(source_matrix, "Cp", None)
+        if Cp is None:
             raise ValueError(
-                "C_source must be given (blocked capacitance per patch, F) when source_matrix has no "
-                "Cb attribute; got C_source=None"
+                "Cp must be given (blocked capacitance per patch, F) when source_matrix has no "
+                "Cb attribute; got Cp=None"
             )
-    Cb = np.atleast_1d(np.asarray(C_source, dtype=float)).ravel()
+    Cb = np.atleast_1d(np.asarray(Cp, dtype=float)).ravel()
     if Cb.size == 1:
         Cb = np.full(N, float(Cb[0]))
     if Cb.size != N:
-        raise ValueError(f"C_source must be one capacitance or one per patch ({N}); got {Cb.size} values")
+        raise ValueError(f"Cp must be one capacitance or one per patch ({N}); got {Cb.size} values")
     for c in Cb:
-        v.positive("C_source", c, "F")
+        v.positive("Cp", c, "F")
     sh = [_shunt_data(s, k) for k, s in enumerate(_shunt_list(shunts, N))]
 
     P = sum(s.n_rhp_poles for s in sh)
@@ -766,7 +761,7 @@ def nyquist_check_multi(
     for k in range(N):
         if abs(Ctot[k]) <= 1e-12 * Cb[k]:
             raise ValueError(
-                f"C_source + the high-frequency capacitance of shunts[{k}] is zero ({Cb[k]:.6g} F + "
+                f"Cp + the high-frequency capacitance of shunts[{k}] is zero ({Cb[k]:.6g} F + "
                 f"{sh[k].c_inf:.6g} F): the loop has no capacitive limit; the check needs one"
             )
     r = np.array([s.order for s in sh])
@@ -1155,7 +1150,7 @@ def decay_margin_check(
     Parameters
     ----------
     source_matrix : PlateSourceMatrix
-        The plate's source matrix (must provide ``at(s)``, ``Cb`` and ``slowest_decay``).
+        The plate's source matrix (must provide ``at(s)``, ``Cp`` and ``slowest_decay``).
     shunts : OnePort, (num, den), None/"open", or a sequence of them (one per patch)
         As :func:`nyquist_check_multi`.
     sigma : float
@@ -1195,7 +1190,7 @@ def decay_margin_check(
             f"{bound:.6g} 1/s (the check assumes no source pole right of -sigma); got {sigma!r} 1/s"
         )
     f_min, f_max, n_points, max_refine = _grid_params(f_min, f_max, n_points, max_refine)
-    Cb = np.asarray(source_matrix.Cb, dtype=float)
+    Cb = np.asarray(source_matrix.Cp, dtype=float)
     N = Cb.size
     sh = [_shunt_data(s, k) for k, s in enumerate(_shunt_list(shunts, N))]
     Ctot = Cb + np.array([s.c_inf for s in sh])
