@@ -36,6 +36,17 @@ class Band:
     """Frequency band (Hz): analysis grid ``f_min..f_max`` with ``points`` log-spaced points; fits start at
     ``fit_from`` ("mof2" = the frequency where MOF = 2, or a number in Hz).
 
+    Parameters
+    ----------
+    f_min : float
+        Lowest analysis frequency, Hz (> 0).
+    f_max : float
+        Highest analysis frequency, Hz (> ``f_min``).
+    points : int
+        Number of log-spaced grid points (integer >= 10).
+    fit_from : str or float
+        "mof2" or a start frequency in ``[f_min, f_max)``, Hz.
+
     Raises
     ------
     ConfigError
@@ -71,7 +82,22 @@ class Band:
 @dataclass(frozen=True)
 class FitOptions:
     """Eq. (38) fit: ``target`` mobility model ("infinite" plate or Monte Carlo "ensemble"), ``cn_margin``
-    (relative distance of Cn from -Cp, in [0, 1)) and the element ``signs`` ("free" or "paper")."""
+    (relative distance of Cn from -Cp, in [0, 1)) and the element ``signs`` ("free" or "paper").
+
+    Parameters
+    ----------
+    target : str
+        Mobility model of the target: "infinite" or "ensemble".
+    cn_margin : float
+        Relative distance of Cn from -Cp, in [0, 1) (dimensionless).
+    signs : str
+        Element signs of the fit: "free" or "paper".
+
+    Raises
+    ------
+    ConfigError
+        Naming the field (``fit.target`` ...), its value and the valid range.
+    """
 
     target: str = "infinite"
     cn_margin: float = 0.02
@@ -92,7 +118,22 @@ class FitOptions:
 @dataclass(frozen=True)
 class OpampOptions:
     """Op-amp model of the written netlists: "ideal" or "single-pole" with open-loop gain ``A0`` (> 1) and
-    gain-bandwidth ``GBW`` (Hz, > 0)."""
+    gain-bandwidth ``GBW`` (Hz, > 0).
+
+    Parameters
+    ----------
+    model : str
+        "ideal" or "single-pole".
+    A0 : float
+        Open-loop DC gain (dimensionless, > 1).
+    GBW : float
+        Gain-bandwidth product, Hz (> 0).
+
+    Raises
+    ------
+    ConfigError
+        Naming the field (``opamp.model`` ...), its value and the valid range.
+    """
 
     model: str = "ideal"
     A0: float = 1e5
@@ -116,7 +157,22 @@ class StabilityOptions:
     (a factor either way about ``opamp.GBW``, in [1, 100]) and ``drift_margin``, the extra relative drift
     every as-built check must cover (room for what is not modelled, e.g. component tolerances: about 1.2
     times the tolerance of the negative capacitors and NIC resistors; in [0, 0.1)). The TOML key of
-    ``drift_margin`` is ``margin``."""
+    ``drift_margin`` is ``margin``.
+
+    Parameters
+    ----------
+    drift : float
+        Relative drift of the blocked capacitance, in [0, 0.5) (dimensionless).
+    gbw_spread : float
+        Factor either way about the op-amps' GBW, in [1, 100] (dimensionless).
+    drift_margin : float
+        Extra relative drift every as-built check must cover, in [0, 0.1) (dimensionless).
+
+    Raises
+    ------
+    ConfigError
+        Naming the field (``stability.drift`` ...), its value and the valid range.
+    """
 
     drift: float = 0.05
     gbw_spread: float = 2.0
@@ -163,6 +219,11 @@ class SearchOptions:
     clearance_steps : tuple of float
         Extra relative drift (each >= 0, increasing) the robust search keeps beyond the drift margin, tried in
         turn until the caller's acceptance takes the design.
+
+    Raises
+    ------
+    ConfigError
+        Naming the field (``search.include`` ...), its value and the valid range.
     """
 
     include: tuple = ("eq38-unconstrained", "parallel-nc", "series-nc", "eq38-constrained", "eq38-robust")
@@ -213,7 +274,28 @@ class ExperimentOptions:
     """The virtual experiment (Fig. 15): ``n_members`` randomised plates (>= 1; aspect ratio scattered by
     ``+/-spread`` at constant area, ``spread`` in (0, 0.5)) drawn from ``seed`` (integer >= 0), modes up to
     ``f_cut`` Hz (None: ``cutoff_factor`` (>= 1) times the highest frequency) plus the residual modes, and the
-    ``energy`` compared ("total": kinetic + potential, the E of Eq. 6; or "kinetic")."""
+    ``energy`` compared ("total": kinetic + potential, the E of Eq. 6; or "kinetic").
+
+    Parameters
+    ----------
+    n_members : int
+        Number of randomised plates (>= 1).
+    seed : int
+        Random seed (>= 0).
+    spread : float
+        Relative scatter of the aspect ratio, in (0, 0.5) (dimensionless).
+    f_cut : float or None
+        Modal cut-off, Hz (> 0); None: ``cutoff_factor`` times the highest frequency.
+    cutoff_factor : float
+        Factor (>= 1) on the highest frequency giving the cut-off when ``f_cut`` is None.
+    energy : str
+        "total" (kinetic + potential) or "kinetic".
+
+    Raises
+    ------
+    ConfigError
+        Naming the field (``experiment.n_members`` ...), its value and the valid range.
+    """
 
     n_members: int = 20
     seed: int = 0
@@ -252,7 +334,22 @@ class ExperimentOptions:
 @dataclass(frozen=True)
 class EnsembleOptions:
     """Monte Carlo ensemble of finite plates: ``n`` members (>= 1), integer ``seed``, ``randomisation``
-    ("perturbation" of the plate or added point "masses")."""
+    ("perturbation" of the plate or added point "masses").
+
+    Parameters
+    ----------
+    n : int
+        Number of ensemble members (>= 1).
+    seed : int
+        Random seed (>= 0).
+    randomisation : str
+        "perturbation" or "masses".
+
+    Raises
+    ------
+    ConfigError
+        Naming the field (``ensemble.n`` ...), its value and the valid range.
+    """
 
     n: int = 50
     seed: int = 0
@@ -275,6 +372,18 @@ class EnsembleOptions:
 
 @dataclass(frozen=True)
 class PatchSpec:
+    """One ``[[patches]]`` entry of the configuration.
+
+    Attributes
+    ----------
+    name : str
+        Patch name (a valid netlist name, unique in the configuration).
+    geometry : PatchGeometry
+        Position and size on the plate, m.
+    thickness : float
+        Patch thickness, m.
+    """
+
     name: str
     geometry: PatchGeometry
     thickness: float
@@ -282,7 +391,33 @@ class PatchSpec:
 
 @dataclass(frozen=True)
 class DesignConfig:
-    """Everything ``shuntcircuit design`` needs. Build with :func:`load_config` or :func:`benchmark_config`."""
+    """Everything ``shuntcircuit design`` needs. Build with :func:`load_config` or :func:`benchmark_config`.
+
+    Attributes
+    ----------
+    name : str
+        Design name (used for output directories and netlists).
+    plate : Plate
+        The host plate (SI units).
+    material : PiezoMaterial
+        Piezoelectric material of the patches.
+    patches : tuple of PatchSpec
+        The patches, in config order.
+    band : Band
+        Frequency band, Hz.
+    fit : FitOptions
+        Eq. (38) fit options.
+    opamp : OpampOptions
+        Op-amp model of the written netlists and as-built checks.
+    ensemble : EnsembleOptions
+        Monte Carlo ensemble of the "ensemble" target.
+    source : str
+        Where the configuration came from (file path or a description).
+    stability : StabilityOptions
+        What a recommended design must survive.
+    search : SearchOptions
+        How the stable-design search works.
+    """
 
     name: str
     plate: Plate
@@ -297,7 +432,12 @@ class DesignConfig:
     search: SearchOptions = SearchOptions()
 
     def piezo_patches(self):
-        """The patches as :class:`shuntcircuit.transducer.piezo.Patch` objects, in config order."""
+        """The patches as :class:`shuntcircuit.transducer.piezo.Patch` objects, in config order.
+
+        Returns
+        -------
+        list of shuntcircuit.transducer.piezo.Patch
+        """
         from shuntcircuit.transducer.piezo import Patch
 
         return [Patch(geometry=p.geometry, material=self.material, thickness=p.thickness) for p in self.patches]
@@ -319,17 +459,46 @@ _TABLES = {
 
 
 def benchmark_path() -> Path:
-    """Path of the built-in benchmark TOML (the same text as ``examples/benchmark.toml``)."""
+    """Path of the built-in benchmark TOML (the same text as ``examples/benchmark.toml``).
+
+    Returns
+    -------
+    pathlib.Path
+    """
     return Path(str(resources.files("shuntcircuit") / "data" / "benchmark.toml"))
 
 
 def benchmark_config() -> DesignConfig:
-    """The built-in benchmark: 1.2 x 1.0 x 0.0015 m aluminium plate, six 50 mm PZT-5A patches (Fig. 10)."""
+    """The built-in benchmark: 1.2 x 1.0 x 0.0015 m aluminium plate, six 50 mm PZT-5A patches (Fig. 10).
+
+    Returns
+    -------
+    DesignConfig
+    """
     return load_config(benchmark_path(), _source="<built-in benchmark>")
 
 
 def load_config(path, _source: str | None = None) -> DesignConfig:
-    """Read and validate a design TOML file. Raises :class:`ConfigError` naming the offending key."""
+    """Read and validate a design TOML file. Raises :class:`ConfigError` naming the offending key.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The TOML file.
+    _source : str, optional
+        Overrides the ``source`` recorded in the result (default: ``path``).
+
+    Returns
+    -------
+    DesignConfig
+
+    Raises
+    ------
+    FileNotFoundError
+        When ``path`` does not exist.
+    ConfigError
+        When the file is not valid TOML or a table or key is unknown, missing or invalid.
+    """
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -343,7 +512,25 @@ def load_config(path, _source: str | None = None) -> DesignConfig:
 
 
 def config_from_dict(data: dict, source: str = "<dict>") -> DesignConfig:
-    """Validate a parsed TOML mapping (see :func:`load_config`)."""
+    """Validate a parsed TOML mapping (see :func:`load_config`).
+
+    Parameters
+    ----------
+    data : dict
+        The parsed TOML document.
+    source : str
+        Recorded as :attr:`DesignConfig.source`.
+
+    Returns
+    -------
+    DesignConfig
+
+    Raises
+    ------
+    ConfigError
+        When a table or key is unknown, missing or invalid (the message names it), patch names repeat, or
+        patches overlap or leave the plate.
+    """
     _no_unknown(data, _TABLES, "")
     design = _table(data, "design", required=False)
     _no_unknown(design, {"name"}, "design.")

@@ -15,6 +15,12 @@ COMMANDS = ("design", "netlist", "ac", "stability", "experiment")
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``shuntcircuit`` argument parser with every sub-command of :data:`COMMANDS` registered.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+    """
     parser = argparse.ArgumentParser(
         prog="shuntcircuit",
         description="Design, netlist and verify piezoelectric shunt circuits for non-deterministic plates.",
@@ -26,6 +32,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the ``shuntcircuit`` command line.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments without the program name; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        Exit status: the sub-command's status, or 2 for no sub-command or a bad input (ValueError, TypeError,
+        FileNotFoundError, RuntimeError are reported on stderr, not raised).
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):

@@ -6,6 +6,7 @@ import argparse
 
 
 def add_parser(subparsers) -> None:
+    """Register the ``ac`` sub-command (ngspice AC impedance sweep) on ``subparsers``."""
     p = subparsers.add_parser(
         "ac",
         help="AC impedance Z(f) of a two-terminal subcircuit with ngspice (CSV: f_Hz, re_ohm, im_ohm)",
@@ -24,6 +25,7 @@ def add_parser(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``shuntcircuit ac`` on the parsed ``args``; returns the exit status (ValueError on bad input)."""
     import io
 
     import numpy as np

@@ -6,6 +6,7 @@ import sys
 
 
 def add_parser(sub) -> None:
+    """Register the ``design`` sub-command (the whole design chain) on ``sub``."""
     p = sub.add_parser(
         "design",
         help="design, fit, netlist and verify the shunts of every patch (default: the built-in benchmark)",
@@ -26,6 +27,7 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
+    """Run ``shuntcircuit design`` on the parsed ``args``; returns 0, or 1 when a patch has no stable design."""
     from shuntcircuit.config import benchmark_config, load_config
     from shuntcircuit.design.pipeline import run_design
     from shuntcircuit.design.report import summary_text, write_figures, write_summary

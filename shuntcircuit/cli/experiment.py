@@ -6,6 +6,7 @@ import argparse
 
 
 def add_parser(subparsers) -> None:
+    """Register the ``experiment`` sub-command (virtual experiment, Fig. 15) on ``subparsers``."""
     p = subparsers.add_parser(
         "experiment",
         help="virtual experiment (Fig. 15): E0/Ec of randomised plates with shunted patches vs Eq. (6)",
@@ -32,6 +33,7 @@ def add_parser(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``shuntcircuit experiment`` on the parsed ``args``; returns the exit status (ValueError on bad input)."""
     from pathlib import Path
 
     import numpy as np

@@ -6,6 +6,7 @@ import argparse
 
 
 def add_parser(subparsers) -> None:
+    """Register the ``netlist`` sub-command (ngspice netlists of Eq. (38) shunts) on ``subparsers``."""
     p = subparsers.add_parser(
         "netlist",
         help="write ngspice netlists (.subckt SHUNT_<name> a b) of an Eq. (38) shunt or of the paper's Table 1",
@@ -35,6 +36,7 @@ def add_parser(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``shuntcircuit netlist`` on the parsed ``args``; returns the exit status (ValueError on bad input)."""
     from pathlib import Path
 
     from shuntcircuit.circuits import eq38

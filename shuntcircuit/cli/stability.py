@@ -16,6 +16,7 @@ EXIT = {"stable": 0, "unstable": 1, "marginal": 3, "unconfirmed": 3}
 
 
 def add_parser(subparsers) -> None:
+    """Register the ``stability`` sub-command (verdict of a shunt netlist) on ``subparsers``."""
     p = subparsers.add_parser(
         "stability",
         help="stability verdict of a shunt netlist on a blocked patch (exit 1 if unstable)",
@@ -31,6 +32,7 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
+    """Run ``shuntcircuit stability`` on the parsed ``args``; returns the exit status of :data:`EXIT`."""
     from shuntcircuit.spice.reader import NetlistError, parse_value
     from shuntcircuit.stability.assess import assess_netlist
 

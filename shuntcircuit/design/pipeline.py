@@ -38,6 +38,27 @@ class ShuntChoice:
     ``rms_relative_error``: against the Eq. (22) target; ``efficiency``: band mean of the absorbed-power
     efficiency (1 at the Eq. 22 optimum); ``fraction``: band-averaged E0/Ec in dB with all patches so shunted
     over the Eq. (6) value in dB.
+
+    Attributes
+    ----------
+    label : str
+        Name of the design.
+    oneport : OnePort
+        The shunt with ideal element values (F, ohm, H).
+    verdict : Verdict
+        Stability verdict of the blocked electrical loop.
+    rms_relative_error : float
+        RMS relative error against the Eq. (22) target over the fit band (dimensionless).
+    efficiency : float
+        Band mean of the absorbed-power efficiency (dimensionless).
+    fraction : float
+        Band-averaged E0/Ec in dB over the Eq. (6) value in dB (dimensionless).
+    realised : OnePort or None
+        The NIC realisation with the configured single-pole op-amp model.
+    realised_verdict : Verdict or None
+        Blocked-loop verdict of ``realised`` on the patch.
+    as_built : AsBuiltCheck or None
+        Argument-principle check over the op-amp models and the drift range.
     """
 
     label: str
@@ -52,12 +73,44 @@ class ShuntChoice:
 
     @property
     def stable(self) -> bool:
+        """Whether the blocked-loop :attr:`verdict` is stable.
+
+        Returns
+        -------
+        bool
+        """
         return bool(self.verdict.stable)
 
 
 @dataclass(frozen=True)
 class PatchDesign:
-    """Result for one patch: target, paper-style fit, verdicts, recommended stable shunt, netlists, ngspice."""
+    """Result for one patch: target, paper-style fit, verdicts, recommended stable shunt, netlists, ngspice.
+
+    Attributes
+    ----------
+    name : str
+        Patch name from the configuration.
+    patch : piezo.Patch
+        The patch.
+    Cp : float
+        Blocked capacitance on the plate, F.
+    Z_target : numpy.ndarray
+        Eq. (22) target impedance on :attr:`DesignResult.f`, ohm.
+    fit : FitResult
+        The Eq. (38) least-squares fit.
+    fitted : ShuntChoice
+        The fitted shunt with its evidence.
+    recommended : ShuntChoice or None
+        The recommended stable shunt; None when no design passed.
+    report : DesignReport or None
+        All candidates of the search, if searched.
+    netlists : dict
+        Netlist key -> path of the written file.
+    spice_vs_model : dict
+        Netlist key -> max ``|Z_spice - Z_model| / |Z_model|`` (dimensionless).
+    spice_vs_target : dict
+        Netlist key -> RMS ``|Z_spice - Z_target| / |Z_target|`` over the fit band (dimensionless).
+    """
 
     name: str
     patch: object
@@ -74,7 +127,37 @@ class PatchDesign:
 
 @dataclass(frozen=True)
 class DesignResult:
-    """Everything :func:`run_design` found; see :mod:`shuntcircuit.design.report` for tables, JSON and figures."""
+    """Everything :func:`run_design` found; see :mod:`shuntcircuit.design.report` for tables, JSON and figures.
+
+    Attributes
+    ----------
+    config : DesignConfig
+        The configuration run.
+    f : numpy.ndarray
+        Analysis frequency grid, Hz.
+    f_mof2 : float
+        Frequency at modal overlap factor 2, Hz.
+    fit_band : (float, float)
+        Fit band ``(f_lo, f_hi)``, Hz.
+    patches : tuple of PatchDesign
+        One per patch, in config order.
+    coupled_fitted : Verdict or None
+        Verdict of all fitted shunts on the coupled plate.
+    coupled_recommended : tuple of Verdict
+        Verdicts of all recommended shunts on the plate at ``Cp (1 + d)``, ``d`` in :attr:`drifts`.
+    timings : dict
+        Stage name -> wall time, s.
+    netlist_dir : pathlib.Path or None
+        Directory the netlists were written to; None when none were written.
+    rejected : tuple of str
+        Candidates stable with ideal op-amps that failed as built (or could not be checked), and why.
+    modal_recommended : AsBuiltCheck or None
+        As-built check of the recommended set with all patches on the modal plate.
+    drifts : tuple of float
+        Relative ``Cp`` drifts of :attr:`coupled_recommended` (dimensionless).
+    decay_recommended : DecayMarginResult or None
+        Decay-rate margin of the recommended set as built on the modal plate (nominal values).
+    """
 
     config: DesignConfig
     f: np.ndarray
@@ -94,6 +177,12 @@ class DesignResult:
 
     @property
     def fit_mask(self) -> np.ndarray:
+        """Points of :attr:`f` inside the fit band.
+
+        Returns
+        -------
+        numpy.ndarray of bool
+        """
         return (self.f >= self.fit_band[0]) & (self.f <= self.fit_band[1])
 
 
@@ -104,7 +193,23 @@ def _progress_default(msg: str) -> None:
 
 
 def fit_band_start(config: DesignConfig) -> float:
-    """Start (Hz) of the fit band: f(MOF = 2) or the configured frequency (warns below f(MOF = 2))."""
+    """Start (Hz) of the fit band: f(MOF = 2) or the configured frequency (warns below f(MOF = 2)).
+
+    Parameters
+    ----------
+    config : DesignConfig
+        Its ``band.fit_from`` ("mof2" or a frequency in Hz) and ``band.f_min`` (Hz) decide.
+
+    Returns
+    -------
+    float
+        Start of the fit band, Hz.
+
+    Warns
+    -----
+    BandBelowMOFWarning
+        When the configured start lies below f(MOF = 2).
+    """
     f_mof2 = config.plate.frequency_at_mof(2.0)
     if config.band.fit_from == "mof2":
         return max(f_mof2, config.band.f_min)
@@ -124,7 +229,25 @@ class Targets:
     """Stage 1: the analysis grid ``f`` (Hz), the fit band and, per patch, its electromechanics on the plate
     (:class:`~shuntcircuit.transducer.piezo.Electromechanics`: blocked capacitance, coupling, stiffness;
     computed once here and handed to every later stage) and the Eq. (22) target impedance ``Z_target`` (ohm)
-    on ``f``."""
+    on ``f``.
+
+    Attributes
+    ----------
+    f : numpy.ndarray
+        Analysis grid (logarithmic), Hz.
+    f_mof2 : float
+        Frequency at modal overlap factor 2, Hz.
+    band : (float, float)
+        Fit band ``(f_lo, f_hi)``, Hz.
+    names : tuple of str
+        Patch names, in config order.
+    patches : tuple of piezo.Patch
+        The patches.
+    electromechanics : tuple of Electromechanics
+        Per patch: blocked capacitance (F), coupling (N/V), stiffness (N/m).
+    Z_target : tuple of numpy.ndarray
+        Per patch, the Eq. (22) target impedance on ``f``, ohm.
+    """
 
     f: np.ndarray
     f_mof2: float
@@ -136,12 +259,29 @@ class Targets:
 
     @property
     def Cp(self) -> tuple[float, ...]:
-        """Blocked capacitance of each patch on the plate, F."""
+        """Blocked capacitance of each patch on the plate, F.
+
+        Returns
+        -------
+        tuple of float
+            One per patch, F.
+        """
         return tuple(em.capacitance_blocked for em in self.electromechanics)
 
     def patch_values(self, scale: float = 1.0) -> dict:
         """``Cp`` (times ``scale``, a drift), ``gamma`` and ``stiffness`` of every patch, as the coupled-plate
-        and search functions take them (so they do not recompute the electromechanics)."""
+        and search functions take them (so they do not recompute the electromechanics).
+
+        Parameters
+        ----------
+        scale : float
+            Factor on the blocked capacitances, ``1 + drift`` (dimensionless).
+
+        Returns
+        -------
+        dict
+            ``Cp`` (list, F), ``gamma`` (list, N/V) and ``stiffness`` (list, N/m).
+        """
         ems = self.electromechanics
         return {
             "Cp": [em.capacitance_blocked * scale for em in ems],
@@ -151,7 +291,12 @@ class Targets:
 
     @property
     def mask(self) -> np.ndarray:
-        """Points of ``f`` inside the fit band."""
+        """Points of ``f`` inside the fit band.
+
+        Returns
+        -------
+        numpy.ndarray of bool
+        """
         return (self.f >= self.band[0]) & (self.f <= self.band[1])
 
 
@@ -160,7 +305,25 @@ class Recommendation:
     """Stage 4: per patch the recommended :class:`ShuntChoice` (None when no design passed), the search
     reports, and the evidence with all patches on the plate: ``coupled`` (ideal op-amps, one verdict per
     drift of ``drifts``), ``modal`` (as built, exact drift range), ``decay`` (as built, decay-rate margin),
-    and why candidates were ``rejected``."""
+    and why candidates were ``rejected``.
+
+    Attributes
+    ----------
+    recommended : tuple of ShuntChoice or None
+        One per patch.
+    reports : tuple of DesignReport
+        The search reports, one per patch.
+    coupled : tuple of Verdict
+        All patches on the coupled plate with ideal op-amps, one per drift of ``drifts``.
+    modal : AsBuiltCheck or None
+        All patches on the modal plate as built (exact drift range).
+    decay : DecayMarginResult or None
+        Decay-rate margin as built on the modal plate.
+    drifts : tuple of float
+        Relative ``Cp`` drifts of ``coupled`` (dimensionless).
+    rejected : tuple of str
+        Rejected candidates and why.
+    """
 
     recommended: tuple
     reports: tuple
@@ -177,10 +340,16 @@ def compute_targets(config: DesignConfig) -> Targets:
     Parameters
     ----------
     config : DesignConfig
+        Plate, patches, band (Hz) and the target's mobility model (``fit.target``, ``ensemble``).
 
     Returns
     -------
     Targets
+
+    Warns
+    -----
+    BandBelowMOFWarning
+        When the configured fit band starts below f(MOF = 2) (:func:`fit_band_start`).
     """
     from shuntcircuit.transducer import target
 
@@ -213,6 +382,15 @@ def compute_targets(config: DesignConfig) -> Targets:
 def fit_targets(config: DesignConfig, targets: Targets, say=None) -> tuple:
     """Stage 2: the paper's method, an Eq. (38) least-squares fit to each target over the fit band.
 
+    Parameters
+    ----------
+    config : DesignConfig
+        Its ``fit`` options (``cn_margin``, ``signs``) set the fit.
+    targets : Targets
+        From :func:`compute_targets`.
+    say : callable, optional
+        Called with one progress line per step; None is silent.
+
     Returns
     -------
     tuple of shuntcircuit.circuits.fitting.FitResult
@@ -231,6 +409,17 @@ def fit_targets(config: DesignConfig, targets: Targets, say=None) -> tuple:
 
 def check_fits(config: DesignConfig, targets: Targets, fits, say=None):
     """Stage 3: verdicts of the fitted shunts, each in its blocked loop, then all on the coupled plate.
+
+    Parameters
+    ----------
+    config : DesignConfig
+        Its plate carries the patches for the coupled verdict.
+    targets : Targets
+        From :func:`compute_targets`.
+    fits : sequence of FitResult
+        From :func:`fit_targets`, one per patch.
+    say : callable, optional
+        Called with one progress line per step; None is silent.
 
     Returns
     -------
@@ -315,6 +504,17 @@ def search_designs(config: DesignConfig, targets: Targets, modal: _ModalChecks |
     (position-independent) infinite-plate one; one design for every patch is searched and accepted with all
     of them on the modal plate.
 
+    Parameters
+    ----------
+    config : DesignConfig
+        Plate and the ``stability``, ``opamp`` and ``search`` options.
+    targets : Targets
+        From :func:`compute_targets`.
+    modal : _ModalChecks, optional
+        The memoised modal-plate as-built check (built here when None).
+    say : callable, optional
+        Called with one progress line per step; None is silent.
+
     Returns
     -------
     tuple of shuntcircuit.design.search.DesignReport
@@ -390,8 +590,13 @@ def verify_designs(config: DesignConfig, targets: Targets, shunts, modal: _Modal
     config : DesignConfig
         Its ``stability`` and ``opamp`` options set the requirements.
     targets : Targets
+        From :func:`compute_targets`.
     shunts : sequence of (label, OnePort, as_built) per patch
         ``as_built``: the candidate's one-patch as-built check (kept as evidence), or None.
+    modal : _ModalChecks, optional
+        The memoised modal-plate as-built check (built here when None).
+    say : callable, optional
+        Called with one progress line per step; None is silent.
 
     Returns
     -------
@@ -472,6 +677,15 @@ def recommend_shunts(config: DesignConfig, targets: Targets, say=None) -> Recomm
     """Stage 4: search (:func:`search_designs`), then verify the ranked candidates as a set
     (:func:`verify_designs`); the first rank whose set passes every check is recommended.
 
+    Parameters
+    ----------
+    config : DesignConfig
+        Plate and the ``stability``, ``opamp`` and ``search`` options.
+    targets : Targets
+        From :func:`compute_targets`.
+    say : callable, optional
+        Called with one progress line per step; None is silent.
+
     Returns
     -------
     Recommendation
@@ -519,6 +733,15 @@ def recommend_shunts(config: DesignConfig, targets: Targets, say=None) -> Recomm
 
 def compare_with_ngspice(targets: Targets, netlists, say=None) -> tuple[list[dict], list[dict]]:
     """Stage 6: AC sweep of every written netlist in ngspice against its symbolic model and the target.
+
+    Parameters
+    ----------
+    targets : Targets
+        The grid ``f`` (Hz), the fit band and the targets (ohm).
+    netlists : sequence of dict
+        Per patch, netlist key -> ``(path, subckt name, OnePort)``.
+    say : callable, optional
+        Called with one progress line per step; None is silent.
 
     Returns
     -------

@@ -18,7 +18,19 @@ _UNITS = {"Ro": ("kohm", 1e-3), "Lo1": ("H", 1.0), "Co": ("nF", 1e9), "Lo2": ("H
 
 
 def component_table(result) -> str:
-    """Table 1 analogue: Eq. (38) component values per patch, fit error and stability."""
+    """Table 1 analogue: Eq. (38) component values per patch, fit error and stability.
+
+    Parameters
+    ----------
+    result : DesignResult
+        From :func:`shuntcircuit.design.pipeline.run_design`.
+
+    Returns
+    -------
+    str
+        Plain-text table: Ro (kohm), Lo1 and Lo2 (H), Co and Cn (nF) per patch, the fit's RMS relative error,
+        its blocked-loop verdict and the recommended design.
+    """
     names = [d.name for d in result.patches]
     w = 11
     lines = [f"{'':<14}" + "".join(f"{n:>{w}}" for n in names)]
@@ -37,6 +49,18 @@ def component_table(result) -> str:
 
 
 def summary_text(result) -> str:
+    """Human-readable summary of a design job: plate, band, the component table and, per patch, the fit's and the
+    recommended design's figures of merit and stability evidence.
+
+    Parameters
+    ----------
+    result : DesignResult
+        From :func:`shuntcircuit.design.pipeline.run_design`.
+
+    Returns
+    -------
+    str
+    """
     cfg = result.config
     out = [
         f"shuntcircuit design '{cfg.name}' ({cfg.source})",
@@ -114,7 +138,18 @@ def _values(oneport) -> str:
 
 
 def summary_dict(result) -> dict:
-    """JSON-ready summary for scripts."""
+    """JSON-ready summary for scripts.
+
+    Parameters
+    ----------
+    result : DesignResult
+        From :func:`shuntcircuit.design.pipeline.run_design`.
+
+    Returns
+    -------
+    dict
+        Numbers in SI units (frequencies in Hz, capacitances in F, impedances in ohm).
+    """
 
     def cand(c):
         if c is None:
@@ -178,7 +213,20 @@ def summary_dict(result) -> dict:
 
 
 def write_summary(result, out_dir) -> dict[str, Path]:
-    """Write ``summary.txt`` and ``summary.json`` into ``out_dir`` (atomically)."""
+    """Write ``summary.txt`` and ``summary.json`` into ``out_dir`` (atomically).
+
+    Parameters
+    ----------
+    result : DesignResult
+        From :func:`shuntcircuit.design.pipeline.run_design`.
+    out_dir : str or pathlib.Path
+        Output directory (created when missing).
+
+    Returns
+    -------
+    dict of str to pathlib.Path
+        File name -> written path.
+    """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = {
@@ -192,7 +240,22 @@ def write_summary(result, out_dir) -> dict[str, Path]:
 
 def write_figures(result, out_dir, ensemble: bool = True) -> dict[str, Path]:
     """Figures 3, 8 and 11 analogues as PNG in ``out_dir``, and the recommended shunt against the drift
-    criterion (``drift_<patch>.png``)."""
+    criterion (``drift_<patch>.png``).
+
+    Parameters
+    ----------
+    result : DesignResult
+        From :func:`shuntcircuit.design.pipeline.run_design`.
+    out_dir : str or pathlib.Path
+        Output directory (created when missing).
+    ensemble : bool
+        Also compute the Monte Carlo mobility ensemble and draw the Fig. 8 analogue.
+
+    Returns
+    -------
+    dict of str to pathlib.Path
+        File name -> written path.
+    """
     import matplotlib
 
     matplotlib.use("Agg")

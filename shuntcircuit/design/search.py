@@ -73,6 +73,29 @@ class HostModel:
     ``f``: band grid (Hz, linear, MOF >= 2 up to ``f_max``); ``Ys``: Norton source admittance (S) on it;
     ``x = N / (2 pi MOF)``; ``Cp`` the bending-blocked capacitance (F), ``gamma`` (N/V), ``K`` (N/m), ``C_LF``
     the bonded low-frequency capacitance (F), ``n_patches`` the N of Eq. (6).
+
+    Attributes
+    ----------
+    plate : Plate
+        The host plate.
+    patch : object
+        The patch (a ``piezo.Patch`` or a footprint).
+    f : numpy.ndarray
+        Band grid, Hz (linear).
+    Ys : numpy.ndarray
+        Norton source admittance ``j omega C_b + Y_bar`` on ``f``, S.
+    x : numpy.ndarray
+        ``N / (2 pi MOF)`` on ``f`` (dimensionless).
+    Cp : float
+        Bending-blocked capacitance, F.
+    gamma : float
+        Electromechanical coupling, N/V.
+    K : float
+        Patch stiffness, N/m.
+    C_LF : float
+        Bonded low-frequency capacitance, F.
+    n_patches : int
+        The N of Eq. (6).
     """
 
     plate: Plate
@@ -91,7 +114,13 @@ class HostModel:
         """``f -> Y_s`` (S) of the *undamped* (causal, radiation-only) infinite plate for the argument
         principle (:mod:`shuntcircuit.stability.nyquist`), tabulated once per host from 1e-4 Hz to 1 MHz (800 log
         points, interpolation error < 3e-5 of the plate's share below 100 kHz) and continued as ``f^(-1/2)``
-        above 1 MHz, where the plate's share is below 0.2 % of ``j omega C_b``."""
+        above 1 MHz, where the plate's share is below 0.2 % of ``j omega C_b``.
+
+        Returns
+        -------
+        callable
+            The tabulated source ``Y_s(f)`` (f in Hz, Y_s in S), memoised on the host.
+        """
         if "nyquist" not in self._models:
             from shuntcircuit.stability.nyquist import tabulated_source
 
@@ -103,7 +132,18 @@ class HostModel:
 
     def loop_model(self, f_cut: float) -> coupled.LoopModel:
         """The coupled plate + patch model with modes up to ``f_cut`` (Hz, at least the fundamental: see
-        :func:`_model_f_cut`), built once per host."""
+        :func:`_model_f_cut`), built once per host.
+
+        Parameters
+        ----------
+        f_cut : float
+            Modal cut-off, Hz; raised just above the plate's fundamental when it is below it.
+
+        Returns
+        -------
+        shuntcircuit.stability.coupled.LoopModel
+            The coupled model, memoised per effective cut-off.
+        """
         key = _model_f_cut(self.plate, f_cut)
         if key not in self._models:
             self._models[key] = coupled.LoopModel(
@@ -113,12 +153,24 @@ class HostModel:
 
     @property
     def eq6_db(self) -> float:
-        """Band average of Eq. (6) in dB."""
+        """Band average of Eq. (6) in dB.
+
+        Returns
+        -------
+        float
+            ``mean(10 log10(1 + x))`` over the band grid, dB.
+        """
         return float(np.mean(10.0 * np.log10(1.0 + self.x)))
 
     @property
     def Z_target(self) -> np.ndarray:
-        """Eq. (22) target impedance ``1 / conj(Y_s)`` (ohm)."""
+        """Eq. (22) target impedance ``1 / conj(Y_s)`` (ohm).
+
+        Returns
+        -------
+        numpy.ndarray
+            Complex target impedance on :attr:`f`, ohm.
+        """
         return 1.0 / np.conj(self.Ys)
 
 
@@ -145,7 +197,38 @@ def host_model(
     stiffness=None,
 ) -> HostModel:
     """Build the :class:`HostModel` of ``patch`` (a ``piezo.Patch``, or a footprint with ``Cp``/``gamma``)
-    on ``plate`` over ``f_band = (f_lo, f_hi)`` Hz (default ``(f(MOF=2), 3000)``)."""
+    on ``plate`` over ``f_band = (f_lo, f_hi)`` Hz (default ``(f(MOF=2), 3000)``).
+
+    Parameters
+    ----------
+    plate : Plate
+        The host plate.
+    patch : piezo.Patch or footprint
+        The patch; a bare footprint needs ``Cp`` and ``gamma``.
+    f_band : (float, float), optional
+        Band ``(f_lo, f_hi)``, Hz; default ``(f(MOF=2), 3000)``.
+    n_patches : int
+        N of Eq. (6), >= 1.
+    n_points : int
+        Number of points of the linear band grid, >= 8.
+    model : str
+        Electromechanical model of :func:`~shuntcircuit.transducer.piezo.patch_parameters` (e.g. "spring").
+    Cp : float, optional
+        Blocked capacitance, F (default: from the patch and the model).
+    gamma : float, optional
+        Electromechanical coupling, N/V (default: from the patch and the model).
+    stiffness : float, optional
+        Patch stiffness, N/m (default: from the patch and the model).
+
+    Returns
+    -------
+    HostModel
+
+    Raises
+    ------
+    ValueError
+        When a band edge is not positive, ``f_lo >= f_hi``, ``n_points < 8`` or ``n_patches < 1``.
+    """
     if f_band is None:
         f_band = (plate.frequency_at_mof(2.0), 3000.0)
     lo, hi = (v.positive("f_band[0]", f_band[0], "Hz"), v.positive("f_band[1]", f_band[1], "Hz"))
@@ -179,7 +262,19 @@ def host_model(
 
 
 def efficiency(host: HostModel, shunt: OnePort) -> np.ndarray:
-    """Absorbed-power efficiency ``4 Re(Y_s) Re(Y_sh) / |Y_s + Y_sh|^2`` on the host's band grid."""
+    """Absorbed-power efficiency ``4 Re(Y_s) Re(Y_sh) / |Y_s + Y_sh|^2`` on the host's band grid.
+
+    Parameters
+    ----------
+    host : HostModel
+    shunt : OnePort
+        The shunt (ideal values or realised).
+
+    Returns
+    -------
+    numpy.ndarray
+        Efficiency on ``host.f`` (dimensionless; 1 at the conjugate match, negative when the shunt feeds power).
+    """
     return absorbed_power_efficiency(host.Ys, shunt.admittance(host.f))
 
 
@@ -191,7 +286,21 @@ PLATE_SHARE = 0.4
 def required_damping(host: HostModel, zeta_min: float = DEFAULT_ZETA_MIN) -> tuple[float, float]:
     """``(zeta, rate)``: the minimum damping ratio and decay rate (1/s) a stable design must give every
     closed-loop pole: ``zeta_min`` and ``DEFAULT_MARGIN``, capped at ``PLATE_SHARE`` of the plate's own
-    ``eta / 2`` and ``(eta / 2) Omega_11``."""
+    ``eta / 2`` and ``(eta / 2) Omega_11``.
+
+    Parameters
+    ----------
+    host : HostModel
+    zeta_min : float
+        Requested minimum damping ratio ``-Re(s)/|s|`` (dimensionless).
+
+    Returns
+    -------
+    zeta : float
+        Required minimum damping ratio (dimensionless).
+    rate : float
+        Required decay rate ``-Re(s)``, 1/s.
+    """
     z_plate = 0.5 * host.plate.eta
     w11 = 2.0 * math.pi * float(host.plate.natural_frequencies(1, 1))
     return min(float(zeta_min), PLATE_SHARE * z_plate), min(DEFAULT_MARGIN, PLATE_SHARE * z_plate * w11)
@@ -218,6 +327,32 @@ def stability_margin(
     at s = 0 excluded -- one per shunt with ``Y_sh(0) = 0``), ``max_re`` (1/s, worst real part of the other
     poles), per-scenario values, and ``neutral`` (number of zero poles excluded per scenario). Any other pole
     at s = 0 counts with damping ratio 0 (marginal). Raises FloatingPointError when a pole is NaN.
+
+    Parameters
+    ----------
+    host : HostModel
+    shunt : OnePort
+        The shunt on every patch (ideal op-amps).
+    drift : float
+        Relative drift of the blocked capacitance (dimensionless).
+    f_cut : float
+        Modal cut-off of the coupled model, Hz.
+    n_patches : int
+        Not used by the computation (the patches are ``patches``, or the host's one patch).
+    patches : sequence, optional
+        Patches on the plate, each carrying ``shunt``; default the host's one patch.
+
+    Returns
+    -------
+    dict
+        ``min_damping_ratio``, ``max_re`` (1/s), ``scenarios`` (per ``Cp`` scale: the same two values, or
+        ``error`` when the loop has no state-space form: then worst values ``-inf`` / ``inf``), ``neutral`` and
+        ``f_cut`` (Hz).
+
+    Raises
+    ------
+    FloatingPointError
+        When a closed-loop pole is not finite.
     """
     pats = [host.patch] if patches is None else list(patches)
     num, den = shunt.admittance_polynomials()
@@ -286,7 +421,27 @@ NC_MARGIN = 0.003
 
 def opamp_models(A0: float = DEFAULT_A0, GBW: float = DEFAULT_GBW, spread: float = GBW_SPREAD) -> tuple:
     """The op-amp models of the as-built checks: ideal ``(None, None)`` and single-pole ``(A0, GBW / spread)``,
-    ``(A0, GBW)``, ``(A0, GBW * spread)`` (GBW in Hz). ``spread = 1`` keeps ideal and nominal only."""
+    ``(A0, GBW)``, ``(A0, GBW * spread)`` (GBW in Hz). ``spread = 1`` keeps ideal and nominal only.
+
+    Parameters
+    ----------
+    A0 : float
+        Open-loop DC gain (dimensionless, > 0).
+    GBW : float
+        Gain-bandwidth product, Hz (> 0).
+    spread : float
+        Factor (>= 1) by which the GBW is spread either way.
+
+    Returns
+    -------
+    tuple of (float or None, float or None)
+        ``(A0, GBW)`` pairs, the ideal model ``(None, None)`` first.
+
+    Raises
+    ------
+    ValueError
+        When ``A0`` or ``GBW`` is not positive or ``spread < 1``.
+    """
     A0 = v.positive("A0", A0)
     GBW = v.positive("GBW", GBW, "Hz")
     spread = float(spread)
@@ -312,7 +467,30 @@ class AsBuiltCheck:
     A result holding a NaN (winding, drift bound, or the frequency of a finite bound) is refused at
     construction with FloatingPointError: a NaN is an error, never a reason to reject a design. A result the
     check could not decide ("unconfirmed") makes :attr:`status` "unconfirmed" (:attr:`undecided` says why),
-    not "unstable"."""
+    not "unstable".
+
+    Attributes
+    ----------
+    models : tuple
+        The op-amp models ``(A0, GBW)`` (GBW in Hz; ``(None, None)`` for ideal) of :func:`opamp_models`.
+    results : tuple
+        One argument-principle result per model (same order).
+    drift : float
+        Required relative drift of ``Cp`` (dimensionless).
+    margin : float
+        Extra relative drift the range must cover beyond ``drift`` (dimensionless).
+    fraction : float or None
+        Band-averaged dB reduction over the Eq. (6) value with the nominal single-pole op-amps.
+    host : str
+        Description of the host the check ran on.
+
+    Raises
+    ------
+    ValueError
+        When ``models`` and ``results`` differ in length.
+    FloatingPointError
+        When a result holds a NaN winding, drift bound, or frequency of a finite bound.
+    """
 
     models: tuple
     results: tuple
@@ -348,13 +526,25 @@ class AsBuiltCheck:
     @property
     def drift_range(self) -> tuple | None:
         """The drift range common to every op-amp model; None when the loop is not stable (or undecided) for
-        one of them."""
+        one of them.
+
+        Returns
+        -------
+        (float, float) or None
+            ``(lo, hi)`` relative drifts of ``Cp`` (dimensionless).
+        """
         if not all(r.stable and r.drift_range is not None for r in self.results):
             return None
         return (max(r.drift_range[0] for r in self.results), min(r.drift_range[1] for r in self.results))
 
     @property
     def stable(self) -> bool:
+        """Whether :attr:`drift_range` covers ``[-(drift + margin), drift + margin]`` (strictly).
+
+        Returns
+        -------
+        bool
+        """
         if self.drift_range is None:
             return False
         lo, hi = self.drift_range
@@ -363,7 +553,12 @@ class AsBuiltCheck:
 
     @property
     def undecided(self) -> tuple:
-        """Why the check could not decide: one ``"op-amp <model>: <notes>"`` per "unconfirmed" result."""
+        """Why the check could not decide: one ``"op-amp <model>: <notes>"`` per "unconfirmed" result.
+
+        Returns
+        -------
+        tuple of str
+        """
         return tuple(
             f"op-amp {_opamp_text(m)}: " + ("; ".join(r.notes) or "unconfirmed")
             for m, r in zip(self.models, self.results, strict=True)
@@ -373,7 +568,12 @@ class AsBuiltCheck:
     @property
     def status(self) -> str:
         """ "stable" (:attr:`stable`), "unstable" (a model unstable, or a drift in the interval that is not
-        stable), "marginal" (a loop zero on the axis) or "unconfirmed" (a model the check could not decide)."""
+        stable), "marginal" (a loop zero on the axis) or "unconfirmed" (a model the check could not decide).
+
+        Returns
+        -------
+        str
+        """
         st = [r.status for r in self.results]
         if "unstable" in st:
             return "unstable"
@@ -384,6 +584,16 @@ class AsBuiltCheck:
         return "stable" if self.stable else "unstable"
 
     def to_dict(self) -> dict:
+        """JSON-ready summary of the check.
+
+        Returns
+        -------
+        dict
+            ``host``, ``stable``, ``status``, ``undecided``, ``drift``, ``margin``, ``drift_range``,
+            ``fraction_of_eq6`` and per model ``opamp`` (GBW in Hz), ``status``, ``drift_range``,
+            ``drift_limits_hz`` (Hz) and ``notes``.
+        """
+
         def op(m):
             return "ideal" if m[0] is None else {"A0": m[0], "GBW_Hz": m[1]}
 
@@ -432,7 +642,36 @@ def as_built_check(
 ) -> AsBuiltCheck:
     """Check ``shunt`` (ideal values) as built with each op-amp model of :func:`opamp_models` ``(A0, GBW,
     spread)`` on the host's undamped infinite plate; see :class:`AsBuiltCheck`. ``fraction`` is computed
-    with the nominal ``(A0, GBW)`` realisation."""
+    with the nominal ``(A0, GBW)`` realisation.
+
+    Parameters
+    ----------
+    host : HostModel
+    shunt : OnePort
+        The shunt with ideal element values.
+    drift : float
+        Required relative drift of ``Cp`` (dimensionless).
+    margin : float
+        Extra relative drift the range must cover beyond ``drift`` (dimensionless).
+    A0 : float
+        Op-amp open-loop DC gain (dimensionless).
+    GBW : float
+        Op-amp gain-bandwidth product, Hz.
+    spread : float
+        GBW spread factor (>= 1) of :func:`opamp_models`.
+
+    Returns
+    -------
+    AsBuiltCheck
+
+    Raises
+    ------
+    ValueError
+        On invalid op-amp parameters (:func:`opamp_models`) or a shunt that cannot be realised or checked
+        (e.g. no capacitive high-frequency limit).
+    FloatingPointError
+        When a result holds a NaN (see :class:`AsBuiltCheck`).
+    """
     from shuntcircuit.circuits import realise
     from shuntcircuit.stability.nyquist import nyquist_check
 
@@ -469,7 +708,46 @@ def modal_as_built_check(
     of :func:`shuntcircuit.stability.nyquist_matrix.nyquist_check_multi`, with the exact range of a common drift of the
     blocked capacitances. ``source`` reuses a :func:`~shuntcircuit.stability.nyquist_matrix.plate_source_matrix`; other
     keywords go to it. A NaN in a check raises FloatingPointError (never a refusal); a loop the check cannot
-    decide makes :attr:`AsBuiltCheck.status` "unconfirmed". SI units."""
+    decide makes :attr:`AsBuiltCheck.status` "unconfirmed". SI units.
+
+    Parameters
+    ----------
+    plate : Plate
+        The host plate.
+    patches : sequence or None
+        The patches; None when ``source`` is given.
+    shunts : OnePort or sequence of OnePort
+        One shunt for all patches, or one per patch (ideal values).
+    drift : float
+        Required relative drift of the blocked capacitances (dimensionless).
+    margin : float
+        Extra relative drift the range must cover beyond ``drift`` (dimensionless).
+    A0 : float
+        Op-amp open-loop DC gain (dimensionless).
+    GBW : float
+        Op-amp gain-bandwidth product, Hz.
+    spread : float
+        GBW spread factor (>= 1) of :func:`opamp_models`.
+    f_cut : float
+        Modal cut-off of the source matrix, Hz (ignored when ``source`` is given).
+    ideal : bool
+        Also check with ideal op-amps.
+    source : PlateSourceMatrix, optional
+        A precomputed source matrix of the patches on the plate.
+    **source_kwargs
+        Passed to :func:`~shuntcircuit.stability.nyquist_matrix.plate_source_matrix`.
+
+    Returns
+    -------
+    AsBuiltCheck
+
+    Raises
+    ------
+    ValueError
+        When neither ``patches`` nor ``source`` is given, or ``shunts`` is neither one OnePort nor one per patch.
+    FloatingPointError
+        When a check meets a NaN.
+    """
     from shuntcircuit.circuits import realise
     from shuntcircuit.stability.nyquist_matrix import nyquist_check_multi, plate_source_matrix
 
@@ -506,6 +784,35 @@ class Candidate:
     ``not_checked``: why a check the recommendation needs could not be run or could not decide (a NaN, an
     "unconfirmed" verdict); such a candidate is reported, never recommended, and never counted as rejected
     by a check.
+
+    Attributes
+    ----------
+    name : str
+        Label of the design.
+    shunt : OnePort or None
+        The design (ideal values); None when no design was built.
+    stable : bool
+        Coupled-plate verdict with ideal op-amps (see above).
+    min_damping_ratio : float
+        Worst closed-loop damping ratio ``-Re(s)/|s|`` (dimensionless; NaN when not checked).
+    max_re : float
+        Worst closed-loop real part, 1/s.
+    fit_error : float
+        RMS relative error against the Eq. (22) target (dimensionless).
+    efficiency : float
+        Band mean of the absorbed-power efficiency (dimensionless).
+    ratio_db : float
+        Band-averaged ``E0/Ec``, dB.
+    eq6_db : float
+        Band-averaged Eq. (6) value, dB.
+    notes : str
+        Free-text notes (origin, checks not possible).
+    stability : dict
+        Output of :func:`stability_margin`.
+    as_built : AsBuiltCheck or None
+        As-built check, or None when skipped or not possible.
+    not_checked : str
+        Why a needed check could not run or decide; empty when all ran.
     """
 
     name: str
@@ -524,16 +831,35 @@ class Candidate:
 
     @property
     def fraction(self) -> float:
+        """``ratio_db / eq6_db``: the share of the Eq. (6) reduction (in dB) reached.
+
+        Returns
+        -------
+        float
+        """
         return self.ratio_db / self.eq6_db
 
     @property
     def recommendable(self) -> bool:
         """Stable with ideal op-amps on the coupled modal plate (``stable``) *and* as built over the op-amp
         models and the whole drift interval (``as_built``, argument principle on the infinite plate), and no
-        check left undone (``not_checked``)."""
+        check left undone (``not_checked``).
+
+        Returns
+        -------
+        bool
+        """
         return bool(self.stable and self.as_built is not None and self.as_built.stable and not self.not_checked)
 
     def to_dict(self) -> dict:
+        """JSON-ready summary of the candidate.
+
+        Returns
+        -------
+        dict
+            The fields (element values in SI units under ``values``), ``fraction_of_eq6``, the as-built check as a
+            dict and ``recommendable``.
+        """
         return {
             "name": self.name,
             "values": None if self.shunt is None else self.shunt.values(),
@@ -566,7 +892,30 @@ def evaluate(
     """Figures of merit of ``shunt`` on ``host``: stability with ideal op-amps on the coupled model with modes
     up to ``f_cut``; ``as_built`` (True, or keywords of :func:`as_built_check`; False to skip) adds the
     as-built argument-principle check. A check that meets a NaN or cannot decide leaves the candidate in the
-    report with :attr:`Candidate.not_checked` saying why (never recommended, never "unstable" for it)."""
+    report with :attr:`Candidate.not_checked` saying why (never recommended, never "unstable" for it).
+
+    Parameters
+    ----------
+    host : HostModel
+    shunt : OnePort
+        The design (ideal values).
+    name : str
+        Label of the candidate.
+    drift : float
+        Relative drift of ``Cp`` the design must survive (dimensionless).
+    zeta_min : float
+        Requested minimum closed-loop damping ratio (dimensionless; capped by :func:`required_damping`).
+    f_cut : float
+        Modal cut-off of the coupled model, Hz.
+    notes : str
+        Notes carried into the candidate.
+    as_built : bool or dict
+        True, keywords of :func:`as_built_check`, or False to skip the as-built check.
+
+    Returns
+    -------
+    Candidate
+    """
     eff = efficiency(host, shunt)
     Z = shunt.impedance(host.f)
     rel = np.abs(Z - host.Z_target) / np.abs(host.Z_target)
@@ -676,7 +1025,23 @@ def _grid_best(host, make, grid):
 def parallel_nc_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, nc_margin: float = NC_MARGIN, **_) -> OnePort:
     """Parallel ``C(-a Cp) | R``: stable for any ``R > 0`` iff ``a < 1`` (blocked-capacitance bound:
     ``s (Cp - a Cp) + Y_bar + 1/R`` is positive real), so ``a = 1 - drift - nc_margin`` keeps the bound
-    under the drift; ``R`` is the best of a log grid for the band-averaged dB reduction."""
+    under the drift; ``R`` is the best of a log grid for the band-averaged dB reduction.
+
+    Parameters
+    ----------
+    host : HostModel
+    drift : float
+        Relative drift of ``Cp`` (dimensionless).
+    nc_margin : float
+        Extra relative distance from the bound (dimensionless).
+    **_
+        Ignored (so that every builder takes the same keywords).
+
+    Returns
+    -------
+    OnePort
+        ``Cn | R`` with ``Cn`` in F and ``R`` in ohm.
+    """
     a = 1.0 - drift - nc_margin
     G0 = float(np.mean(host.Ys.real))
     grid = np.geomspace(0.02 / G0, 50.0 / G0, 400)
@@ -685,7 +1050,23 @@ def parallel_nc_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, nc_marg
 
 def series_nc_design(host: HostModel, *, drift: float = DEFAULT_DRIFT, nc_margin: float = NC_MARGIN, **_) -> OnePort:
     """Series ``R + C(-b C_LF)``: stable iff ``b > 1`` (bonded low-frequency capacitance bound, Routh-
-    Hurwitz), so ``|Cn| = C_LF + (drift + nc_margin) Cp``; ``R`` from a log grid."""
+    Hurwitz), so ``|Cn| = C_LF + (drift + nc_margin) Cp``; ``R`` from a log grid.
+
+    Parameters
+    ----------
+    host : HostModel
+    drift : float
+        Relative drift of ``Cp`` (dimensionless).
+    nc_margin : float
+        Extra relative distance from the bound, in units of ``Cp`` (dimensionless).
+    **_
+        Ignored (so that every builder takes the same keywords).
+
+    Returns
+    -------
+    OnePort
+        ``R + Cn`` with ``R`` in ohm and ``Cn`` in F.
+    """
     Cn = -(host.C_LF + (drift + nc_margin) * host.Cp)
     w = 2.0 * math.pi * float(np.mean(host.f))
     R0 = float(np.mean(host.Ys.real)) / (w * host.C_LF) ** 2
@@ -698,7 +1079,28 @@ def dual_nc_design(
 ) -> OnePort:
     """Dual negative capacitance ``C(-a Cp) | R(R1) | (R(R2) + C(-C2))`` with ``a < 1 - drift``: the series
     branch adds negative capacitance at low frequency and fades into a resistor at high frequency, to track
-    ``Im(Y_s)/omega``, which falls from the bonded towards the blocked capacitance across the band."""
+    ``Im(Y_s)/omega``, which falls from the bonded towards the blocked capacitance across the band.
+
+    Parameters
+    ----------
+    host : HostModel
+    drift : float
+        Relative drift of ``Cp`` (dimensionless).
+    zeta_min : float
+        Requested minimum closed-loop damping ratio (dimensionless).
+    max_nfev : int
+        Function-evaluation limit of each least-squares run.
+
+    Returns
+    -------
+    OnePort
+        ``Cn | R1 | (R2 + C2)`` (F, ohm).
+
+    Raises
+    ------
+    RuntimeError
+        When no stable design is found.
+    """
     a_max = (1.0 - drift) * (1.0 - 1e-3)
     par = parallel_nc_design(host, drift=drift)
     R1 = par.values()["R"]
@@ -738,6 +1140,32 @@ def eq38_constrained_design(
     on such a host). The negative capacitance then falls from about ``|Cn| + |Co|`` at low frequency to
     ``|Cn|`` above the branch's corner, tracking ``Im(Y_s)/omega``. The drift is reached by continuation
     (``continuation`` steps from 0), each step starting from the previous optimum. ``start`` adds a start.
+
+    Parameters
+    ----------
+    host : HostModel
+    start : dict, optional
+        Eq. (38) values ``Ro`` (ohm), ``Lo1``, ``Lo2`` (H), ``Co``, ``Cn`` (F) of an extra start.
+    drift : float
+        Relative drift of ``Cp`` (dimensionless).
+    zeta_min : float
+        Requested minimum closed-loop damping ratio (dimensionless).
+    max_nfev : int
+        Function-evaluation limit of each least-squares run.
+    continuation : int
+        Number of drift steps from 0 to ``drift`` (<= 1: the full drift at once).
+    proxy_f_cut : float
+        Modal cut-off of the proxy coupled model, Hz.
+
+    Returns
+    -------
+    OnePort
+        The Eq. (38) one-port (F, ohm, H).
+
+    Raises
+    ------
+    RuntimeError
+        When no start leads to a stable design.
     """
     keys = ("Ro", "Lo1", "Co", "Lo2")
 
@@ -889,6 +1317,49 @@ def robust_design(
     Returns the ideal-valued Eq. (38) one-port; :func:`as_built_check` verifies it. Raises RuntimeError
     when no feasible point is found, FloatingPointError when a verification meets a NaN (an error, not a
     refusal). SI units (F, ohm, H, Hz).
+
+    Parameters
+    ----------
+    host : HostModel
+    drift : float
+        Relative drift of ``Cp`` the design must survive (dimensionless, >= 0).
+    margin : float
+        Extra relative drift the verified range must cover beyond ``drift`` (dimensionless, >= 0).
+    clearance : float
+        Distance kept from the segment ``[-drift, drift]`` in the search (dimensionless, > 0, >= ``margin``).
+    A0 : float
+        Op-amp open-loop DC gain (dimensionless).
+    GBW : float
+        Op-amp gain-bandwidth product, Hz.
+    spread : float
+        GBW spread factor (>= 1) of :func:`opamp_models`.
+    start : dict, optional
+        Eq. (38) values ``Cn``, ``Co`` (F), ``Ro`` (ohm), ``Lo1``, ``Lo2`` (H) joining the initial population.
+    seed : int or numpy.random.Generator
+        Random seed or generator of the search.
+    popsize : int
+        Population size multiplier of the differential evolution (>= 1).
+    maxiter : int
+        Generations of the differential evolution (>= 1).
+    polish_iter : int
+        Iteration limit of the Nelder-Mead polish (>= 1).
+    modal_source : PlateSourceMatrix, optional
+        Source matrix of the patches on the modal plate (blocked capacitance equal to ``host.Cp``).
+
+    Returns
+    -------
+    OnePort
+        The ideal-valued Eq. (38) one-port (F, ohm, H).
+
+    Raises
+    ------
+    ValueError
+        When ``drift`` or ``margin`` is negative, ``clearance`` is not positive or below ``margin``, an
+        iteration count is below 1, or ``modal_source`` holds another blocked capacitance.
+    RuntimeError
+        When no feasible point is found.
+    FloatingPointError
+        When a verification meets a NaN.
     """
     from scipy.optimize import differential_evolution, minimize
 
@@ -1056,7 +1527,19 @@ class _RobustProblem:
 
 @dataclass(frozen=True)
 class DesignReport:
-    """Candidates (stable and unstable), the recommended one (best stable, or None) and the goal check."""
+    """Candidates (stable and unstable), the recommended one (best stable, or None) and the goal check.
+
+    Attributes
+    ----------
+    candidates : tuple of Candidate
+        Every candidate, in the order built.
+    recommended : Candidate or None
+        The recommended candidate; None when none is recommendable.
+    host : HostModel
+        The host the candidates were evaluated on.
+    goal : float
+        Fraction of the Eq. (6) reduction (dB, band-averaged) the recommended design should reach.
+    """
 
     candidates: tuple
     recommended: Candidate | None
@@ -1065,9 +1548,21 @@ class DesignReport:
 
     @property
     def goal_met(self) -> bool:
+        """Whether a design is recommended and reaches :attr:`goal` of the Eq. (6) reduction.
+
+        Returns
+        -------
+        bool
+        """
         return self.recommended is not None and self.recommended.fraction >= self.goal
 
     def summary(self) -> str:
+        """Plain-text table of the candidates and the recommendation (undefined figures of merit print as "--").
+
+        Returns
+        -------
+        str
+        """
         lines = [
             f"band {self.host.f[0]:.1f}-{self.host.f[-1]:.0f} Hz, N = {self.host.n_patches}, "
             f"Eq. (6) band-averaged {self.host.eq6_db:.3f} dB",
@@ -1109,6 +1604,14 @@ class DesignReport:
         return "\n".join(lines)
 
     def to_dict(self) -> dict:
+        """JSON-ready summary of the report.
+
+        Returns
+        -------
+        dict
+            ``candidates`` (:meth:`Candidate.to_dict`), ``recommended`` (name or None), ``goal``, ``goal_met``,
+            ``eq6_db`` (dB) and ``band_hz`` (Hz).
+        """
         return {
             "candidates": [c.to_dict() for c in self.candidates],
             "recommended": None if self.recommended is None else self.recommended.name,
@@ -1173,6 +1676,11 @@ def recommend_design(
         The recommended design is the best :attr:`Candidate.recommendable` one (stable with ideal op-amps
         on the coupled plate and as built for every op-amp model over the whole drift interval); within one
         percentage point of the best, the one with the fewest elements.
+
+    Raises
+    ------
+    ValueError
+        On an invalid band or host parameters (:func:`host_model`).
     """
     drift, margin, seed = stability.drift, stability.drift_margin, search.seed
     A0, GBW, spread = opamp.A0, opamp.GBW, stability.gbw_spread

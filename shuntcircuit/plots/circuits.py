@@ -29,6 +29,12 @@ def plot_impedance(f, curves, *, reference: str | None = None, title: str | None
     Returns
     -------
     matplotlib.figure.Figure
+
+    Raises
+    ------
+    ValueError
+        When ``curves`` is empty, a curve's shape differs from that of ``f``, or ``reference`` is not a label of
+        ``curves``.
     """
     import matplotlib.pyplot as plt
 

@@ -26,12 +26,27 @@ def plot_experiment(
     ----------
     results : ExperimentResult or sequence of them
         E.g. the ideal conjugate shunt and realisable shunts on the same ensemble.
+    ax : matplotlib Axes, optional
+        Where to draw; default a new figure.
     db : bool
         Ratio in dB (default) or linear.
+    mof_line : float or None
+        Modal overlap factor at which to draw the vertical line (dimensionless); None draws none.
+    xscale : str
+        Scale of the frequency axis ("log" or "linear").
+    title : str, optional
+        Axes title; default a description of the ensemble.
+    show_members : bool
+        Draw the first result's ensemble members.
 
     Returns
     -------
     matplotlib.figure.Figure
+
+    Raises
+    ------
+    ValueError
+        When ``results`` is empty.
     """
     import matplotlib.pyplot as plt
 

@@ -34,14 +34,37 @@ def plot_fit(
 
     Parameters
     ----------
+    result : FitResult, sequence of FitResult, or array_like
+        The fit(s), or the frequencies (Hz) of the array form.
+    Z_target : array_like, optional
+        Target impedance, ohm: required in the array form; with ``f``, the target on that grid.
+    Z_fit : array_like, optional
+        Fitted impedance, ohm (array form only).
+    band : (float, float), optional
+        Fitted band ``(fmin, fmax)``, Hz; default the fit's band (or the whole grid in the array form).
+    f : array_like, optional
+        Frequencies (Hz) at which to re-evaluate the fitted circuit(s).
     ax : pair of matplotlib Axes, optional
         Where to draw; default a new figure with two panels.
     xscale : str
         ``"log"`` (default) or ``"linear"`` frequency axis.
+    title : str, optional
+        Figure title.
+    label : str
+        Legend label of the fitted circuit.
+    target_label : str
+        Legend label of the target.
 
     Returns
     -------
     matplotlib.figure.Figure
+
+    Raises
+    ------
+    TypeError
+        In the array form, when ``Z_target`` or ``Z_fit`` is missing.
+    ValueError
+        In the array form, when ``f``, ``Z_target`` and ``Z_fit`` differ in shape.
     """
     import matplotlib.pyplot as plt
 

@@ -58,5 +58,20 @@ def plot_fig8(ensemble, *, title: str | None = None, fig=None, re_scale: str = "
 
 
 def save_figure(fig, path, dpi: int = 150) -> Path:
-    """Write ``fig`` to ``path`` atomically (:func:`shuntcircuit.plots._common.save_figure`; default 150 dpi)."""
+    """Write ``fig`` to ``path`` atomically (:func:`shuntcircuit.plots._common.save_figure`; default 150 dpi).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure to save.
+    path : str or pathlib.Path
+        Destination file; the format follows its suffix.
+    dpi : int
+        Resolution, dots per inch.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     return _common.save_figure(fig, path, dpi=dpi)

@@ -18,12 +18,21 @@ def plot_drift_criterion(curves, drift: float, *, ax=None, title: str | None = N
         Complex ``Phi`` samples along increasing frequency (:func:`shuntcircuit.stability.nyquist.drift_curve`).
     drift : float
         Relative Cp drift the design must survive (the segment's half length).
+    ax : matplotlib Axes, optional
+        Where to draw; default a new figure.
+    title : str, optional
+        Axes title.
     window : float
         Half width of the square view around the origin (``Phi`` is dimensionless).
 
     Returns
     -------
     matplotlib.figure.Figure
+
+    Raises
+    ------
+    ValueError
+        When ``curves`` is empty or ``drift`` lies outside ``[0, window)``.
     """
     import matplotlib.pyplot as plt
 

@@ -29,10 +29,13 @@ def plot_energy_ratio(
     N : sequence of int
         Numbers of controllers (default 1, 2, 4, 6 as in the paper).
     ax : matplotlib Axes, optional
+        Where to draw; default a new figure.
     db : bool
         ``10 log10(E0/Ec)`` in dB (default) or the plain ratio.
     mof_line : float or None
         Draw a dashed vertical line at this MOF (default 2, where the non-deterministic range starts).
+    title : str or None
+        Axes title (None: no title).
 
     Returns
     -------
