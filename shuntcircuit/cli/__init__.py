@@ -42,8 +42,9 @@ def main(argv: list[str] | None = None) -> int:
     Returns
     -------
     int
-        Exit status: the sub-command's status, or 2 for no sub-command or a bad input (ValueError, TypeError,
-        FileNotFoundError, RuntimeError are reported on stderr, not raised).
+        Exit status: the sub-command's status, 2 for no sub-command or a bad input (ValueError, TypeError,
+        RuntimeError and any OSError, e.g. a missing file or a directory given for a file, are reported on
+        stderr in one line, not raised), 130 when interrupted (Ctrl-C).
     """
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -52,9 +53,23 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
-    except (ValueError, TypeError, FileNotFoundError, RuntimeError) as exc:
+    except KeyboardInterrupt:
+        print(f"shuntcircuit {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except OSError as exc:
+        print(f"shuntcircuit {args.command}: error: {_os_message(exc)}", file=sys.stderr)
+        return 2
+    except (ValueError, TypeError, RuntimeError) as exc:
         print(f"shuntcircuit {args.command}: error: {exc}", file=sys.stderr)
         return 2
+
+
+def _os_message(exc: OSError) -> str:
+    """One line for an OSError: ``'<path>': <reason>`` when the error names a path, else its text."""
+    if exc.strerror and exc.filename is not None:
+        target = f" -> {str(exc.filename2)!r}" if exc.filename2 is not None else ""
+        return f"{str(exc.filename)!r}{target}: {exc.strerror}"
+    return str(exc)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import argparse
 
+# most frequencies of one sweep (the sweep time grows with the count: 2e6 points took over a minute)
+MAX_POINTS = 200_000
+
 
 def add_parser(subparsers) -> None:
     """Register the ``ac`` sub-command (ngspice AC impedance sweep) on ``subparsers``."""
@@ -17,7 +20,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--subckt", help="subcircuit name (default: the only SHUNT_* subcircuit in the file)")
     p.add_argument("--fmin", default="10", help="lowest frequency, Hz (default 10)")
     p.add_argument("--fmax", default="10k", help="highest frequency, Hz (default 10k)")
-    p.add_argument("--points", type=int, default=301, help="number of frequencies (default 301)")
+    p.add_argument("--points", type=int, default=301, help=f"number of frequencies, 2..{MAX_POINTS} (default 301)")
     p.add_argument("--spacing", choices=("log", "lin"), default="log")
     p.add_argument("--runner", choices=("pyspice", "batch"), default="pyspice")
     p.add_argument("--csv", metavar="PATH", help="write the CSV here (atomically) instead of stdout")
@@ -31,14 +34,18 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from shuntcircuit._io import write_text_atomic
+    from shuntcircuit.cli._checks import in_range, input_file, output_file, positive
     from shuntcircuit.spice.reader import parse_value, read_netlist_checked
     from shuntcircuit.spice.runner import ac_impedance
 
-    fmin, fmax = parse_value(args.fmin, "fmin"), parse_value(args.fmax, "fmax")
-    if not 0 < fmin < fmax:
-        raise ValueError(f"need 0 < fmin < fmax (Hz); got fmin={fmin!r}, fmax={fmax!r}")
-    if args.points < 2:
-        raise ValueError(f"--points must be >= 2; got {args.points}")
+    fmin = positive(parse_value(args.fmin, "--fmin"), "--fmin", "Hz")
+    fmax = positive(parse_value(args.fmax, "--fmax"), "--fmax", "Hz")
+    if not fmin < fmax:
+        raise ValueError(f"need --fmin < --fmax (Hz); got --fmin {fmin!r}, --fmax {fmax!r}")
+    in_range(args.points, "--points", 2, MAX_POINTS, "one ngspice sweep; split a longer one")
+    input_file(args.netlist, "netlist")
+    if args.csv:
+        output_file(args.csv, "--csv")
     subckt = args.subckt
     if subckt is None:
         subs = read_netlist_checked(args.netlist)

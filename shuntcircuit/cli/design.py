@@ -27,12 +27,21 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    """Run ``shuntcircuit design`` on the parsed ``args``; returns 0, or 1 when a patch has no stable design."""
+    """Run ``shuntcircuit design`` on the parsed ``args``; returns 0, or 1 when a patch has no stable design.
+
+    The config and every output directory are checked before the design starts.
+    """
+    from pathlib import Path
+
+    from shuntcircuit.cli._checks import input_file, output_dir
     from shuntcircuit.config import benchmark_config, load_config
     from shuntcircuit.design.pipeline import run_design
     from shuntcircuit.design.report import summary_text, write_figures, write_summary
 
-    cfg = load_config(args.config) if args.config else benchmark_config()
+    cfg = load_config(input_file(args.config, "config")) if args.config else benchmark_config()
+    output_dir(args.out, "--out")
+    output_dir(args.netlists, "--netlists")
+    output_dir(Path(args.netlists) / cfg.name, "--netlists")
     progress = None if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
     result = run_design(cfg, netlist_dir=args.netlists, spice=not args.no_spice, progress=progress)
     paths = write_summary(result, args.out)

@@ -4,6 +4,12 @@ from __future__ import annotations
 
 import argparse
 
+# bounds on the Monte Carlo, checked before it starts (time and memory grow with members x frequencies;
+# the default run is 20 members x 1500 frequencies)
+MAX_MEMBERS = 1000
+MAX_FREQUENCIES = 100_000
+MAX_WORK = 2_000_000
+
 
 def add_parser(subparsers) -> None:
     """Register the ``experiment`` sub-command (virtual experiment, Fig. 15) on ``subparsers``."""
@@ -17,8 +23,10 @@ def add_parser(subparsers) -> None:
         "fit); compared with Eq. (6). Writes fig15_experiment.png and experiment.json to --out.",
     )
     p.add_argument("config", nargs="?", help="design TOML (default: the built-in benchmark)")
-    p.add_argument("--n-members", type=int, default=20, help="ensemble size (default 20, as Fig. 15)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument(
+        "--n-members", type=int, default=20, help=f"ensemble size, 1..{MAX_MEMBERS} (default 20, as Fig. 15)"
+    )
+    p.add_argument("--seed", type=int, default=0, help="random seed, >= 0 (default 0)")
     p.add_argument("--out", default="build/experiment", help="output directory (default build/experiment)")
     p.add_argument("--fmax", type=float, default=None, help="highest frequency, Hz (default: the config band)")
     p.add_argument("--df", type=float, default=2.0, help="frequency step, Hz (default 2)")
@@ -39,19 +47,34 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from shuntcircuit._io import write_json_atomic
+    from shuntcircuit.cli._checks import in_range, input_file, output_dir, positive
     from shuntcircuit.config import ExperimentOptions, benchmark_config, load_config
     from shuntcircuit.experiment import energy_ratio_experiment
 
-    if args.n_members < 1:
-        raise ValueError(f"--n-members must be >= 1; got {args.n_members}")
-    if not args.df > 0:
-        raise ValueError(f"--df must be > 0 Hz; got {args.df}")
-    cfg = load_config(args.config) if args.config else benchmark_config()
+    in_range(args.n_members, "--n-members", 1, MAX_MEMBERS, "time and memory grow with the ensemble")
+    in_range(args.seed, "--seed", 0, 2**63 - 1)
+    df = positive(args.df, "--df", "Hz")
+    if args.fmax is not None:
+        positive(args.fmax, "--fmax", "Hz")
+    if args.netlists is not None and not Path(args.netlists).is_dir():
+        raise ValueError(f"--netlists {args.netlists!r} is not a directory (give the design job's D/<design name>/)")
+    output_dir(args.out, "--out")
+    cfg = load_config(input_file(args.config, "config")) if args.config else benchmark_config()
     opts = ExperimentOptions(n_members=args.n_members, seed=args.seed)
     plate = cfg.plate
     patches = cfg.piezo_patches()
-    fmax = float(args.fmax or cfg.band.f_max)
-    f = np.arange(max(10.0, args.df), fmax + 0.5 * args.df, args.df)
+    fmax = float(cfg.band.f_max if args.fmax is None else args.fmax)
+    f0 = max(10.0, df)
+    if not fmax > f0:
+        raise ValueError(f"--fmax must be above the first frequency max(10 Hz, --df) = {f0:g} Hz; got {fmax:g} Hz")
+    n_f = int((fmax - f0) / df) + 1
+    if n_f > MAX_FREQUENCIES or n_f * args.n_members > MAX_WORK:
+        raise ValueError(
+            f"--fmax {fmax:g} Hz with --df {df:g} Hz gives {n_f} frequencies x {args.n_members} members = "
+            f"{n_f * args.n_members} evaluations; the limits are {MAX_FREQUENCIES} frequencies and {MAX_WORK} "
+            "evaluations (raise --df, lower --fmax or --n-members)"
+        )
+    f = np.arange(f0, fmax + 0.5 * df, df)
     print(
         f"{cfg.name}: {len(patches)} patches, MOF = 2 at {plate.frequency_at_mof(2.0):.1f} Hz, "
         f"{args.n_members} members, {f.size} frequencies up to {fmax:g} Hz"

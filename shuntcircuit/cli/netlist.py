@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import argparse
 
+# options besides the element values; the last ones set the NIC realisation, the op-amp ones its op-amps
+OPAMP_SETTINGS = ("A0", "GBW", "rails", "ilim")
+SETTINGS = ("name", "out", "form", "opamp", "R1", "R2", *OPAMP_SETTINGS)
+
 
 def add_parser(subparsers) -> None:
     """Register the ``netlist`` sub-command (ngspice netlists of Eq. (38) shunts) on ``subparsers``."""
@@ -18,18 +22,18 @@ def add_parser(subparsers) -> None:
     p.add_argument("--table1", metavar="DIR", help="write P1..P6.cir (nic, ideal op-amps) and P<k>_passive.cir")
     for key, unit in (("Ro", "ohm"), ("Lo1", "H"), ("Co", "F"), ("Lo2", "H"), ("Cn", "F")):
         p.add_argument(f"--{key}", metavar="VALUE", help=f"{key} in {unit}")
-    p.add_argument("--name", default="SHUNT1", help="subcircuit name suffix: .subckt SHUNT_<name> (default SHUNT1)")
+    p.add_argument("--name", default=None, help="subcircuit name suffix: .subckt SHUNT_<name> (default SHUNT1)")
     p.add_argument(
         "--out",
         metavar="PATH",
         help="output netlist file (with --form both: the nic file; the passive one gets a _passive suffix)",
     )
-    p.add_argument("--form", choices=("nic", "passive", "both"), default="nic")
-    p.add_argument("--opamp", choices=("ideal", "single-pole"), default="ideal")
+    p.add_argument("--form", choices=("nic", "passive", "both"), default=None, help="default nic")
+    p.add_argument("--opamp", choices=("ideal", "single-pole"), default=None, help="NIC op-amps (default ideal)")
     p.add_argument("--A0", metavar="VALUE", help="single-pole op-amp DC gain")
     p.add_argument("--GBW", metavar="VALUE", help="single-pole op-amp gain-bandwidth product, Hz")
-    p.add_argument("--R1", metavar="VALUE", default="10k", help="NIC resistor R1, ohm (default 10k)")
-    p.add_argument("--R2", metavar="VALUE", default="10k", help="NIC resistor R2, ohm (default 10k)")
+    p.add_argument("--R1", metavar="VALUE", default=None, help="NIC resistor R1, ohm (default 10k)")
+    p.add_argument("--R2", metavar="VALUE", default=None, help="NIC resistor R2, ohm (default 10k)")
     p.add_argument("--rails", nargs=2, metavar=("VNEG", "VPOS"), help="op-amp output rails, V (single-pole)")
     p.add_argument("--ilim", metavar="VALUE", help="op-amp output current limit, A (single-pole)")
     p.set_defaults(func=run)
@@ -40,14 +44,19 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from shuntcircuit.circuits import eq38
+    from shuntcircuit.cli._checks import output_dir, output_file
     from shuntcircuit.spice.reader import parse_value
     from shuntcircuit.spice.writer import write_netlist, write_table1
 
     keys = ("Ro", "Lo1", "Co", "Lo2", "Cn")
     given = {k: getattr(args, k) for k in keys if getattr(args, k) is not None}
     if args.table1:
-        if given or args.out:
-            raise ValueError("--table1 writes the paper's values; do not combine it with element values or --out")
+        extra = [f"--{k}" for k in (*keys, *SETTINGS) if getattr(args, k) is not None]
+        if extra:
+            raise ValueError(
+                f"--table1 writes the paper's six circuits as they are; it takes none of {', '.join(extra)}"
+            )
+        output_dir(args.table1, "--table1")
         for path in write_table1(args.table1):
             print(path)
         return 0
@@ -58,8 +67,11 @@ def run(args: argparse.Namespace) -> int:
         )
     if not args.out:
         raise ValueError("--out PATH is required with element values")
+    form, opamp, name = args.form or "nic", args.opamp or "ideal", args.name or "SHUNT1"
+    _refuse_ignored(args, form, opamp)
+    output_file(args.out, "--out")
     op = eq38(**{k: parse_value(given[k], k) for k in keys})
-    kw = dict(R1=parse_value(args.R1, "R1"), R2=parse_value(args.R2, "R2"))
+    kw = dict(R1=parse_value(args.R1 or "10k", "R1"), R2=parse_value(args.R2 or "10k", "R2"))
     if args.A0 is not None:
         kw["A0"] = parse_value(args.A0, "A0")
     if args.GBW is not None:
@@ -70,10 +82,31 @@ def run(args: argparse.Namespace) -> int:
         kw["ilim"] = parse_value(args.ilim, "ilim")
     generator = "shuntcircuit netlist (command line values)"
     out = Path(args.out)
-    if args.form in ("nic", "both"):
-        print(write_netlist(op, out, args.name, form="nic", opamp=args.opamp, generator=generator, **kw))
-    if args.form in ("passive", "both"):
-        ppath = out if args.form == "passive" else out.with_name(out.stem + "_passive" + out.suffix)
-        pname = args.name if args.form == "passive" else f"{args.name}_passive"
+    if form in ("nic", "both"):
+        print(write_netlist(op, out, name, form="nic", opamp=opamp, generator=generator, **kw))
+    if form in ("passive", "both"):
+        ppath = out if form == "passive" else out.with_name(out.stem + "_passive" + out.suffix)
+        pname = name if form == "passive" else f"{name}_passive"
         print(write_netlist(op, ppath, pname, form="passive", generator=generator))
     return 0
+
+
+def _refuse_ignored(args: argparse.Namespace, form: str, opamp: str) -> None:
+    """Refuse options that would be silently ignored: op-amp settings with ideal op-amps, NIC settings with the
+    passive form.
+
+    Raises
+    ------
+    ValueError
+        Naming the ignored options and what they need.
+    """
+    if form == "passive":
+        extra = [f"--{k}" for k in SETTINGS[3:] if getattr(args, k) is not None]
+        if extra:
+            raise ValueError(
+                f"{', '.join(extra)} set the NIC realisation; --form passive has none (use --form nic or both)"
+            )
+    elif opamp == "ideal":
+        extra = [f"--{k}" for k in OPAMP_SETTINGS if getattr(args, k) is not None]
+        if extra:
+            raise ValueError(f"{', '.join(extra)} apply only with --opamp single-pole (the op-amps are ideal)")

@@ -205,15 +205,30 @@ def fit_band_start(config: DesignConfig) -> float:
     float
         Start of the fit band, Hz.
 
+    Raises
+    ------
+    ValueError
+        When the fit band would be empty: its start (f(MOF = 2) or ``band.fit_from``) is not below
+        ``band.f_max``.
+
     Warns
     -----
     BandBelowMOFWarning
         When the configured start lies below f(MOF = 2).
     """
     f_mof2 = config.plate.frequency_at_mof(2.0)
+    f_max = config.band.f_max
     if config.band.fit_from == "mof2":
-        return max(f_mof2, config.band.f_min)
+        f0 = max(f_mof2, config.band.f_min)
+        if not f0 < f_max:
+            raise ValueError(
+                f"f(MOF=2) = {f_mof2:.1f} Hz is above band.f_max = {f_max:g} Hz: the fit band is empty; raise "
+                "band.f_max or the plate's damping eta, or set band.fit_from"
+            )
+        return f0
     f0 = float(config.band.fit_from)
+    if not f0 < f_max:
+        raise ValueError(f"band.fit_from = {f0:g} Hz is not below band.f_max = {f_max:g} Hz: the fit band is empty")
     if f0 < f_mof2:
         warnings.warn(
             f"band.fit_from = {f0:g} Hz is below f(MOF=2) = {f_mof2:.1f} Hz: the plate is not yet "
@@ -353,6 +368,7 @@ def compute_targets(config: DesignConfig) -> Targets:
     """
     from shuntcircuit.transducer import target
 
+    band = (fit_band_start(config), config.band.f_max)  # first: refuses an empty fit band before any work
     plate = config.plate
     f = np.geomspace(config.band.f_min, config.band.f_max, config.band.points)
     patches = tuple(config.piezo_patches())
@@ -371,7 +387,7 @@ def compute_targets(config: DesignConfig) -> Targets:
     return Targets(
         f,
         plate.frequency_at_mof(2.0),
-        (fit_band_start(config), config.band.f_max),
+        band,
         tuple(s.name for s in config.patches),
         patches,
         ems,
@@ -911,6 +927,29 @@ def _drift_text(choice) -> str:
     return f"({lo:+.2%}, {hi:+.2%})"
 
 
+def netlist_generator(config: DesignConfig) -> str:
+    """The generator line of the design's netlist headers, ``shuntcircuit design (<config source>)``.
+
+    The source (a path may hold any character) is made one line of printable ASCII, as netlist comments must
+    be: non-ASCII characters become ``\\xXX``/``\\uXXXX`` escapes, control characters ``?``, and a long
+    path keeps its last 300 characters.
+
+    Parameters
+    ----------
+    config : DesignConfig
+        Its ``source`` is named.
+
+    Returns
+    -------
+    str
+    """
+    src = str(config.source).encode("ascii", "backslashreplace").decode("ascii")
+    src = "".join(ch if 32 <= ord(ch) < 127 else "?" for ch in src)
+    if len(src) > 300:
+        src = "..." + src[-297:]
+    return f"shuntcircuit design ({src})"
+
+
 def _write_patch_netlists(
     out_dir: Path,
     name: str,
@@ -929,7 +968,7 @@ def _write_patch_netlists(
 
     out = {}
     opamp = config.opamp.model
-    gen = f"shuntcircuit design ({config.source})"
+    gen = netlist_generator(config)
     ok = fitted.stable and coupled_fitted.stable
     status = (
         "STABLE"
