@@ -642,13 +642,19 @@ def config_from_dict(data: dict, source: str = "<dict>") -> DesignConfig:
 
 # ---------------------------------------------------------------------------------------------------------
 def _material(t: dict):
+    """``[material]``: a library preset (``preset``, default ``"PZT5A"``) plus optional field overrides.
+
+    Overriding any numeric field relabels the material ``"<preset name> (modified: <fields>)"`` and notes the
+    change in its ``source``, unless ``name`` / ``source`` are given explicitly.
+    """
     from shuntcircuit.transducer import piezo
 
-    presets = {"PZT5A": piezo.PZT5A}
     preset = t.get("preset", "PZT5A")
-    if preset not in presets:
-        raise ConfigError(f"material.preset must be one of {sorted(presets)}; got {preset!r}")
-    base = presets[preset]
+    try:
+        base = piezo.material_by_name(preset)
+    except ValueError:
+        raise ConfigError(f"material.preset must be one of {sorted(piezo.MATERIALS)}; got {preset!r}") from None
+    labels = {"name", "source"}
     fields = {f.name for f in dataclasses.fields(base)}
     overrides = {k: v for k, v in t.items() if k != "preset"}
     unknown = set(overrides) - fields
@@ -658,8 +664,15 @@ def _material(t: dict):
     if not overrides:
         return base
     for k, v in overrides.items():
-        if not isinstance(v, str) and (isinstance(v, bool) or not isinstance(v, int | float)):
+        if k in labels:
+            if not isinstance(v, str):
+                raise ConfigError(f"material.{k} must be a string; got {v!r}")
+        elif isinstance(v, bool) or not isinstance(v, int | float):
             raise ConfigError(f"material.{k} must be a number; got {v!r}")
+    changed = sorted(set(overrides) - labels)
+    if changed:
+        overrides.setdefault("name", f"{base.name} (modified: {', '.join(changed)})")
+        overrides.setdefault("source", f"{base.source}; modified in the config: {', '.join(changed)}")
     try:
         return dataclasses.replace(base, **overrides)
     except (ValueError, TypeError) as exc:

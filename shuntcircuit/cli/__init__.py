@@ -8,7 +8,14 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
+
+# One BLAS thread unless the user says otherwise: the job's dense linear algebra is small, and on a shared
+# 2-core machine a second BLAS thread costs about 30 % more CPU for no wall-time gain (measured on the
+# benchmark design job). Set before numpy is first imported (the commands import it lazily).
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
 # sub-command modules, in the order they appear in --help
 COMMANDS = ("design", "netlist", "ac", "stability", "experiment")

@@ -29,28 +29,44 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     """Run ``shuntcircuit design`` on the parsed ``args``; returns 0, or 1 when a patch has no stable design.
 
-    The config and every output directory are checked before the design starts.
+    The config and every output directory are checked before the design starts. The run's outputs are one
+    set: ``summary.json`` lists them (``manifest``), and after the run succeeded the files of the previous run
+    in the same folders that it did not write again (and any shuntcircuit-written ``*.cir`` in
+    ``NETLISTS/<design name>/`` it did not write) are removed; files shuntcircuit did not write are kept.
     """
     from pathlib import Path
 
     from shuntcircuit.cli._checks import input_file, output_dir
     from shuntcircuit.config import benchmark_config, load_config
     from shuntcircuit.design.pipeline import run_design
-    from shuntcircuit.design.report import summary_text, write_figures, write_summary
+    from shuntcircuit.design.report import (
+        read_manifest,
+        remove_stale_outputs,
+        summary_text,
+        write_figures,
+        write_summary,
+    )
 
     cfg = load_config(input_file(args.config, "config")) if args.config else benchmark_config()
     output_dir(args.out, "--out")
     output_dir(args.netlists, "--netlists")
     output_dir(Path(args.netlists) / cfg.name, "--netlists")
     progress = None if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
+    previous = read_manifest(args.out)  # the set of files the last run in --out wrote, before anything changes
     result = run_design(cfg, netlist_dir=args.netlists, spice=not args.no_spice, progress=progress)
-    paths = write_summary(result, args.out)
+    figures = {}
     if not args.no_figures:
         if progress:
             progress("[design] drawing figures")
-        paths.update(write_figures(result, args.out))
+        figures = write_figures(result, args.out)
+    paths = write_summary(result, args.out, files=figures.values())  # summary.json last, with the manifest
+    paths.update(figures)
+    # the run succeeded: the outputs of the previous run it did not write again go, so the folders hold one set
+    removed = remove_stale_outputs(previous, read_manifest(args.out))
     print(summary_text(result))
     print(f"\nwritten: {result.netlist_dir}/ (netlists), " + ", ".join(str(p) for p in paths.values()))
+    if removed:
+        print("removed (outputs of an earlier run, not written by this one): " + ", ".join(str(p) for p in removed))
     unstable = [d.name for d in result.patches if d.recommended is None]
     if unstable:
         print(f"\nNO STABLE DESIGN for: {', '.join(unstable)}", file=sys.stderr)

@@ -29,6 +29,11 @@ class BandBelowMOFWarning(UserWarning):
     """The fit band starts below f(MOF = 2), where the plate is not yet non-deterministic."""
 
 
+class SuspectResultWarning(UserWarning):
+    """A result the job computed but whose model or fit is suspect (e.g. a patch near a plate edge, where
+    the infinite-plate target is poor); the text is also kept in :attr:`DesignResult.remarks`."""
+
+
 @dataclass(frozen=True)
 class ShuntChoice:
     """One shunt for one patch with its evidence and figures of merit over the fit band.
@@ -157,6 +162,10 @@ class DesignResult:
         Relative ``Cp`` drifts of :attr:`coupled_recommended` (dimensionless).
     decay_recommended : DecayMarginResult or None
         Decay-rate margin of the recommended set as built on the modal plate (nominal values).
+    remarks : tuple of str
+        Why a result is suspect: patches near a plate edge (:func:`edge_remarks`), fitted elements the
+        target does not determine (:func:`fit_remarks`), a low fraction of the Eq. (6) reduction
+        (:func:`low_fraction_remark`).
     """
 
     config: DesignConfig
@@ -174,6 +183,7 @@ class DesignResult:
     decay_recommended: object | None = (
         None  # stability.nyquist_matrix.DecayMarginResult: as built, modal plate, nominal
     )
+    remarks: tuple[str, ...] = ()  # why a result is suspect (edge proximity, degenerate fit, low fraction)
 
     @property
     def fit_mask(self) -> np.ndarray:
@@ -478,6 +488,7 @@ class _ModalChecks:
         self.config, self.patches, self.say = config, list(patches), say
         self.source = plate_source_matrix(config.plate, self.patches, f_cut=MODAL_FCUT)
         self._memo: dict = {}
+        self.refusals: list[str] = []  # why accept() refused, one line per refused design
 
     def __call__(self, shunts):
         from shuntcircuit.design.search import modal_as_built_check
@@ -500,6 +511,8 @@ class _ModalChecks:
             f"    Eq. (38) designed as built, all patches on the modal plate (modes to {MODAL_FCUT:g} Hz): "
             f"{verdict}; Cp drift range {format_drift_range(chk.drift_range)}"
         )
+        if not chk.stable:
+            self.refusals.append(_modal_failure(chk))
         return chk.stable
 
 
@@ -571,21 +584,24 @@ def search_designs(config: DesignConfig, targets: Targets, modal: _ModalChecks |
     return tuple(reports)
 
 
-def _rejected_as_built(config: DesignConfig, reports) -> list[str]:
-    """Candidates stable with ideal op-amps that fail as built, and why (each report once)."""
+def _rejected_as_built(config: DesignConfig, reports, names=None) -> list[str]:
+    """Candidates stable with ideal op-amps that fail as built, and why (each report once), each entry
+    starting with the patch(es) whose search it is (a shared search names them all, e.g. ``"P1-P6"``)."""
     out: list[str] = []
     seen: list = []
+    names = list(names) if names is not None else [f"patch {i + 1}" for i in range(len(reports))]
     for r in reports:
         if any(r is q for q in seen):
             continue
         seen.append(r)
+        who = _names_text(n for n, q in zip(names, reports, strict=True) if q is r)
         for c in r.candidates:
             if c.not_checked or c.shunt is None:  # could not be built or checked: say why, never drop it
                 why = c.not_checked or c.notes
-                out.append(f"{c.name}: {'not checked' if c.not_checked else 'not built'}: {why}")
+                out.append(f"{who}: {c.name}: {'not checked' if c.not_checked else 'not built'}: {why}")
             elif c.stable and not c.recommendable and c.as_built is not None:
                 out.append(
-                    f"{c.name} ({c.fraction:.0%} of the Eq. (6) reduction): stable with ideal op-amps "
+                    f"{who}: {c.name} ({c.fraction:.0%} of the Eq. (6) reduction): stable with ideal op-amps "
                     f"but as built (single-pole op-amps, GBW x/ {config.stability.gbw_spread:g}) "
                     f"stable only for Cp drift {format_drift_range(c.as_built.drift_range)}, "
                     f"not +/-{c.as_built.drift:.0%}"
@@ -689,6 +705,45 @@ def verify_designs(config: DesignConfig, targets: Targets, shunts, modal: _Modal
     return ok, tuple(trial), coupled, modal_check, decay
 
 
+def _set_rejection(targets: Targets, pick, trial, drifts, coupled, modal_check, decay) -> str:
+    """Why a set of candidates failed with all patches: which patch's loop, which drift, which bound."""
+    labels = list(dict.fromkeys(c.name for c in pick))
+    head = (
+        f"{_names_text(targets.names)}: {' / '.join(labels)} ({pick[0].fraction:.0%} of the Eq. (6) reduction), "
+        "with all patches: "
+    )
+    failed = []
+    for d, v in zip(drifts, coupled, strict=True):
+        if not v.stable:
+            failed.append(
+                f"coupled plate (ideal op-amps) {v.status} at Cp drift {d:+.0%} (max Re(s) {v.max_real:+.4g} 1/s)"
+            )
+    bad = [n for n, t in zip(targets.names, trial, strict=True) if not t.stable]
+    if bad:
+        failed.append(f"blocked loop (ideal op-amps) not stable for {_names_text(bad)}")
+    bad = [n for n, t in zip(targets.names, trial, strict=True) if not t.realised_verdict.stable]
+    if bad:
+        failed.append(
+            f"blocked loop as built not stable for {_names_text(bad)} ("
+            + ", ".join(t.realised_verdict.status for t in trial if not t.realised_verdict.stable)
+            + ")"
+        )
+    if not modal_check.stable:
+        failed.append(_modal_failure(modal_check))
+    if decay is not None and not decay.stable:
+        failed.append(f"as built, a loop mode decays slower than {decay.sigma:.3g} 1/s")
+    worst = max(coupled, key=lambda v: v.max_real)
+    tail = (
+        f" [coupled plate max Re(s) {worst.max_real:+.4g} 1/s; modal plate as built {modal_check.status}, "
+        f"drift range {format_drift_range(modal_check.drift_range)}"
+        + "".join(f" ({u})" for u in modal_check.undecided)
+        + "; blocked loop as built: "
+        + ", ".join(t.realised_verdict.status for t in trial)
+        + "]"
+    )
+    return head + ("failed: " + "; ".join(failed) if failed else "failed") + tail
+
+
 def recommend_shunts(config: DesignConfig, targets: Targets, say=None) -> Recommendation:
     """Stage 4: search (:func:`search_designs`), then verify the ranked candidates as a set
     (:func:`verify_designs`); the first rank whose set passes every check is recommended.
@@ -710,7 +765,13 @@ def recommend_shunts(config: DesignConfig, targets: Targets, say=None) -> Recomm
     modal = _ModalChecks(config, targets.patches, say)
     reports = search_designs(config, targets, modal, say)
     drifts = (0.0, -config.stability.drift, config.stability.drift)
-    rejected = _rejected_as_built(config, reports)
+    rejected = _rejected_as_built(config, reports, targets.names)
+    if modal.refusals:  # the all-patches check inside the shared search: say which check and bound failed
+        every = _names_text(targets.names)
+        rejected.append(
+            f"{every}: the all-patches check refused {len(modal.refusals)} Eq. (38) designed-as-built "
+            "design(s) of the shared search: " + " | ".join(dict.fromkeys(modal.refusals))
+        )
     # candidates stable with ideal op-amps on the one-patch coupled plate and as built, best first
     ranked = [sorted((c for c in r.candidates if c.recommendable), key=lambda c: -c.fraction) for r in reports]
     found = None
@@ -724,15 +785,7 @@ def recommend_shunts(config: DesignConfig, targets: Targets, say=None) -> Recomm
         if ok:
             found = Recommendation(tuple(trial), reports, coupled, modal_check, decay, drifts, tuple(rejected))
             break
-        worst = max(coupled, key=lambda v: v.max_real)
-        rejected.append(
-            f"{pick[0].name} ({pick[0].fraction:.0%} of the Eq. (6) reduction): with all patches, "
-            f"coupled plate (ideal op-amps) max Re(s) {worst.max_real:+.4g} 1/s; modal plate as "
-            f"built {modal_check.status}, drift range {format_drift_range(modal_check.drift_range)}"
-            + ("".join(f" ({u})" for u in modal_check.undecided))
-            + "; blocked loop as built: "
-            + ", ".join(t.realised_verdict.status for t in trial)
-        )
+        rejected.append(_set_rejection(targets, pick, trial, drifts, coupled, modal_check, decay))
     if found is None:
         found = Recommendation((None,) * len(reports), reports, drifts=drifts, rejected=tuple(rejected))
     for name, r in zip(targets.names, found.recommended, strict=True):
@@ -792,6 +845,185 @@ def _quiet(_msg: str) -> None:
     return None
 
 
+def _names_text(names) -> str:
+    """Patch names for a message: ``"P1"``, ``"P1, P3"``, or a run of three or more in config order
+    ``"P1-P6"``."""
+    names = list(names)
+    if len(names) >= 3:
+        return f"{names[0]}-{names[-1]}"
+    return ", ".join(names)
+
+
+def _report_names(names, reports) -> list[str]:
+    """Per report (each once, in order of first use): the names of the patches that share it."""
+    out: list[str] = []
+    seen: list = []
+    for r in reports:
+        if any(r is q for q in seen):
+            continue
+        seen.append(r)
+        out.append(_names_text(n for n, q in zip(names, reports, strict=True) if q is r))
+    return out
+
+
+def edge_remarks(config: DesignConfig, targets: Targets) -> list[str]:
+    """Patches closer to a plate edge than one bending wavelength at the fit band's lowest frequency.
+
+    There the infinite-plate mobility (the paper's target, ``fit.target = "infinite"``) misses the
+    reflections from the edge; ``fit.target = "ensemble"`` uses the finite plates.
+
+    Parameters
+    ----------
+    config : DesignConfig
+        Plate and ``fit.target``.
+    targets : Targets
+        From :func:`compute_targets` (patches and fit band, Hz).
+
+    Returns
+    -------
+    list of str
+        One remark per patch nearer than a wavelength (distance in mm and in wavelengths).
+
+    Warns
+    -----
+    SuspectResultWarning
+        Once per such patch, with the remark.
+    """
+    plate = config.plate
+    f_lo = targets.band[0]
+    lam = 2 * np.pi / float(plate.wavenumber(f_lo, damped=False))
+    out = []
+    for name, p in zip(targets.names, targets.patches, strict=True):
+        g = p.geometry
+        dist = min(g.x1, plate.Lx - g.x2, g.y1, plate.Ly - g.y2)
+        if dist >= lam:
+            continue
+        text = (
+            f"{name} is {dist * 1e3:.1f} mm from a plate edge, {dist / lam:.2f} bending wavelengths at the fit "
+            f"band's lowest frequency {f_lo:.1f} Hz (wavelength {lam * 1e3:.0f} mm): "
+            + (
+                "the infinite-plate target is poor there (fit.target = \"ensemble\" uses the finite plates)"
+                if config.fit.target == "infinite"
+                else "the infinite-plate figures of merit (Eq. 6 fraction, efficiency) are poor there"
+            )
+        )
+        warnings.warn(text, SuspectResultWarning, stacklevel=3)
+        out.append(text)
+    return out
+
+
+_UNITS = {"R": "ohm", "L": "H", "C": "F"}
+
+
+def fit_remarks(names, fits) -> list[str]:
+    """Fitted elements the target does not determine (a degenerate fit: the element went towards an open
+    or a short), per patch, with their values.
+
+    Parameters
+    ----------
+    names : sequence of str
+        Patch names.
+    fits : sequence of FitResult
+        One per patch (its ``undetermined``, ``tidied`` and ``values``).
+
+    Returns
+    -------
+    list of str
+    """
+    out = []
+    for name, fit in zip(names, fits, strict=True):
+        und = tuple(getattr(fit, "undetermined", ()) or ())
+        if not und:
+            continue
+        values = fit.values
+        tidied = set(getattr(fit, "tidied", ()) or ())
+        parts = []
+        for el in und:
+            val = values.get(el)
+            unit = _UNITS.get(el[:1], "")
+            parts.append(
+                (f"{el} = {val:.3g} {unit}".rstrip() if val is not None else el)
+                + (" (tidied)" if el in tidied else "")
+            )
+        out.append(
+            f"{name}: degenerate Eq. (38) fit: the target does not determine {', '.join(parts)} "
+            "(the element only tends to an open or a short; its value is arbitrary)"
+        )
+    return out
+
+
+LOW_FRACTION = 0.5  # below this fraction of the Eq. (6) reduction a design gets a remark on why
+
+
+def low_fraction_remark(fraction: float, band, f_mof2: float, who: str = "the design") -> str | None:
+    """Why a design reaches less than :data:`LOW_FRACTION` of the Eq. (6) reduction, or None.
+
+    Parameters
+    ----------
+    fraction : float
+        Band-averaged dB reduction over the Eq. (6) value (dimensionless).
+    band : (float, float)
+        Fit band, Hz.
+    f_mof2 : float
+        Frequency at modal overlap factor 2, Hz.
+    who : str
+        What the fraction belongs to (e.g. ``"P1-P6 recommended design"``).
+
+    Returns
+    -------
+    str or None
+        None at or above :data:`LOW_FRACTION` (or for a non-finite fraction).
+    """
+    if not np.isfinite(fraction) or fraction >= LOW_FRACTION:
+        return None
+    lo, hi = float(band[0]), float(band[1])
+    head = f"{who} reaches {fraction:.0%} of the Eq. (6) reduction, below half of it"
+    pos = (f_mof2 - lo) / (hi - lo)
+    if pos >= 2 / 3:
+        return (
+            f"{head}: f(MOF = 2) = {f_mof2:.1f} Hz lies in the top third of the fit band {lo:.1f}-{hi:.0f} Hz, "
+            "so most of the band is modal (not yet non-deterministic), where Eq. (6) and the target do not hold"
+        )
+    if hi / lo < 2:
+        return (
+            f"{head}: the fit band {lo:.1f}-{hi:.0f} Hz is narrow (less than an octave), so its average is "
+            "dominated by the MOF = 2 end, where Eq. (6) asks for the most"
+        )
+    return head
+
+
+def _fraction_remarks(targets: Targets, fitted, recommended) -> list[str]:
+    """:func:`low_fraction_remark` per patch (recommended design, or the fit with none), grouped."""
+    groups: dict = {}
+    for name, fc, rc in zip(targets.names, fitted, recommended, strict=True):
+        choice, what = (rc, "recommended design") if rc is not None else (fc, "Eq. (38) fit (no recommendation)")
+        key = (what, choice.label, round(float(choice.fraction), 4))
+        groups.setdefault(key, []).append(name)
+    out = []
+    for (what, label, frac), names in groups.items():
+        text = low_fraction_remark(frac, targets.band, targets.f_mof2, f"{_names_text(names)} {what} ({label})")
+        if text is not None:
+            out.append(text)
+    return out
+
+
+def _modal_failure(chk) -> str:
+    """Which part of an all-patches modal-plate as-built check failed: the drift bound or the models."""
+    need = chk.drift + chk.margin
+    where = f"as built, {getattr(chk, 'host', 'modal plate')}"
+    dr = chk.drift_range
+    if dr is None:
+        why = "; ".join(chk.undecided) if chk.undecided else "not stable for every op-amp model at nominal Cp"
+        return f"{where}: {chk.status} ({why})"
+    lo, hi = dr
+    bounds = []
+    if not lo < -need:
+        bounds.append(f"lower drift bound {lo:+.2%} does not reach -{need:.2%}")
+    if not hi > need:
+        bounds.append(f"upper drift bound {hi:+.2%} does not reach +{need:.2%}")
+    return f"{where}: drift range {format_drift_range(dr)}" + (f": {', '.join(bounds)}" if bounds else "")
+
+
 def run_design(
     config: DesignConfig,
     netlist_dir: str | Path | None = None,
@@ -837,8 +1069,14 @@ def run_design(
         f"fit band {targets.band[0]:.1f}-{targets.band[1]:.0f} Hz; {len(targets.patches)} patches"
     )
     say(f"  targets: Eq. (22) from the {config.fit.target}-plate Y_L; Cp = {targets.Cp[0] * 1e9:.2f} nF")
+    remarks = edge_remarks(config, targets)
+    for text in remarks:
+        say(f"  remark: {text}")
     lap("targets")
     fits = fit_targets(config, targets, say)
+    for text in fit_remarks(targets.names, fits):
+        say(f"  remark: {text}")
+        remarks.append(text)
     lap("fits")
     fitted, coupled_fitted = check_fits(config, targets, fits, say)
     lap("stability")
@@ -848,6 +1086,9 @@ def run_design(
         rec = Recommendation(
             (None,) * len(fits), (None,) * len(fits), drifts=(0.0, -config.stability.drift, config.stability.drift)
         )
+    for text in _fraction_remarks(targets, fitted, rec.recommended):
+        say(f"  remark: {text}")
+        remarks.append(text)
     lap("recommend")
     netlists: list[dict] = [{} for _ in fits]
     out_dir = None
@@ -895,6 +1136,7 @@ def run_design(
         rec.modal,
         rec.drifts,
         rec.decay,
+        tuple(remarks),
     )
 
 

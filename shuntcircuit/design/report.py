@@ -6,11 +6,14 @@ This is the one place (with the examples) where computation meets plotting: the 
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import re
 from pathlib import Path
 
 import numpy as np
 
+from shuntcircuit import __version__
 from shuntcircuit._io import jsonable, write_text_atomic
 from shuntcircuit.stability.nyquist import format_drift_range
 
@@ -29,7 +32,7 @@ def component_table(result) -> str:
     -------
     str
         Plain-text table: Ro (kohm), Lo1 and Lo2 (H), Co and Cn (nF) per patch, the fit's RMS relative error,
-        its blocked-loop verdict and the recommended design.
+        its blocked-loop verdict and, one line per patch, the recommended design's full label.
     """
     names = [d.name for d in result.patches]
     w = 11
@@ -39,12 +42,10 @@ def component_table(result) -> str:
         lines.append(f"{key + ' (' + unit + ')':<14}" + "".join(f"{x:>{w}.4g}" for x in row))
     lines.append(f"{'fit RMS err':<14}" + "".join(f"{d.fit.rms_relative_error:>{w}.2%}" for d in result.patches))
     lines.append(f"{'fit verdict':<14}" + "".join(f"{d.fitted.verdict.status:>{w}}" for d in result.patches))
-    lines.append(
-        f"{'recommended':<14}"
-        + "".join(
-            f"{(d.recommended.label.split(' +')[0][: w - 1] if d.recommended else 'NONE'):>{w}}" for d in result.patches
-        )
-    )
+    # the recommended design's full label, one line per patch (a label is longer than a column)
+    for d in result.patches:
+        label = d.recommended.label if d.recommended is not None else "NONE (no design passed every check)"
+        lines.append(f"{'recommended':<14}{d.name + ':':<{w}}{label}")
     return "\n".join(lines)
 
 
@@ -127,28 +128,119 @@ def summary_text(result) -> str:
             f"{'yes' if dm.stable else 'NO'} (shifted argument principle)"
         )
     for why in result.rejected:
-        out.append(f"rejected: {why}")
+        out.append(f"rejected: {_percent_ranges(why)}")
     out.append("")
     out.append("timings (s): " + ", ".join(f"{k} {v:.2f}" for k, v in result.timings.items()))
     return "\n".join(out)
+
+
+_FRACTION_RANGE = re.compile(r"([+-]\d+\.\d{4}) \.\. ([+-]\d+\.\d{4})")
+
+
+def _percent_ranges(text: str) -> str:
+    """Drift ranges written as fractions (``-0.0544 .. +0.0545``, as the pipeline's messages have them) in
+    percent (``-5.44% .. +5.45%``), the unit of every drift in the human-readable summary."""
+    return _FRACTION_RANGE.sub(lambda m: format_drift_range((float(m[1]), float(m[2])), percent=True), text)
 
 
 def _values(oneport) -> str:
     return "(" + ", ".join(f"{k} = {x:.4g}" for k, x in oneport.values().items()) + ")"
 
 
-def summary_dict(result) -> dict:
+UNITS = {
+    "frequency (keys *_hz, f_*, band)": "Hz",
+    "capacitance (Cp, Co, Cn, values)": "F",
+    "resistance, impedance (Ro)": "ohm",
+    "inductance (Lo1, Lo2)": "H",
+    "length (Lx, Ly, h, x, y, a, b, thickness)": "m",
+    "Young's modulus E": "Pa",
+    "density rho": "kg/m^3",
+    "rates, real parts of poles (max_real, sigma_per_s, decay_margin)": "1/s",
+    "time (timings_s)": "s",
+    "drift (every key holding 'drift': drift, drift_range, cp_drift, drift_margin; also margin)": (
+        "relative change of Cp as a fraction (0.05 = +5 %), never percent"
+    ),
+    "errors, efficiencies, fractions (rms_*, *_rel_error, efficiency, fraction_*)": "fraction (dimensionless)",
+    "gains (A0)": "V/V",
+    "GBW": "Hz",
+}
+"""The ``units`` block of ``summary.json``: one unit per quantity kind (drifts are fractions everywhere in
+the JSON; only the human-readable ``summary.txt`` shows them in percent)."""
+
+BUILTIN_SOURCE = "<built-in benchmark>"
+
+
+def absolute_source(source) -> str:
+    """``source`` of a configuration as recorded: a file path made absolute; a description (``<...>``, e.g.
+    the built-in benchmark) as it is."""
+    src = str(source)
+    if src.startswith("<"):
+        return src
+    return str(Path(src).resolve())
+
+
+def _asdict(obj) -> dict:
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return dataclasses.asdict(obj)
+    return {k: v for k, v in vars(obj).items() if not k.startswith("_")}
+
+
+def design_inputs(cfg) -> dict:
+    """The inputs of a design job: plate, material, patches, band and every options block (SI units).
+
+    Parameters
+    ----------
+    cfg : DesignConfig
+
+    Returns
+    -------
+    dict
+        ``plate`` (Lx, Ly, h in m, E in Pa, nu, rho in kg/m^3, eta), ``material`` (all its fields, with its
+        ``name``), ``patches`` (name, x, y, a, b, thickness in m), ``band`` (Hz), ``fit``, ``opamp``,
+        ``stability``, ``search`` and ``ensemble`` options.
+    """
+    pl = cfg.plate
+    material = _asdict(cfg.material)
+    material.setdefault("name", getattr(cfg.material, "name", None))
+    return {
+        "plate": {k: getattr(pl, k) for k in ("Lx", "Ly", "h", "E", "nu", "rho", "eta")},
+        "material": material,
+        "patches": [
+            {
+                "name": p.name,
+                "x": p.geometry.x,
+                "y": p.geometry.y,
+                "a": p.geometry.a,
+                "b": p.geometry.b,
+                "thickness": p.thickness,
+            }
+            for p in cfg.patches
+        ],
+        "band": _asdict(cfg.band),
+        "fit": _asdict(cfg.fit),
+        "opamp": _asdict(cfg.opamp),
+        "stability": _asdict(cfg.stability),
+        "search": _asdict(cfg.search),
+        "ensemble": _asdict(cfg.ensemble),
+    }
+
+
+def summary_dict(result, manifest: dict | None = None) -> dict:
     """JSON-ready summary for scripts.
 
     Parameters
     ----------
     result : DesignResult
         From :func:`shuntcircuit.design.pipeline.run_design`.
+    manifest : dict, optional
+        The files of this run (:func:`make_manifest`), recorded under ``manifest``.
 
     Returns
     -------
     dict
-        Numbers in SI units (frequencies in Hz, capacitances in F, impedances in ohm).
+        ``design``, ``source`` (absolute path, or ``<built-in benchmark>``), ``version``, ``units`` (one unit
+        per quantity kind, :data:`UNITS`: SI units; every drift a fraction, never percent), ``inputs``
+        (:func:`design_inputs`), ``manifest`` and the results.
     """
 
     def cand(c):
@@ -170,7 +262,11 @@ def summary_dict(result) -> dict:
     return jsonable(
         {
             "design": cfg.name,
-            "source": cfg.source,
+            "source": absolute_source(cfg.source),
+            "version": __version__,
+            "units": UNITS,
+            "inputs": design_inputs(cfg),
+            "manifest": manifest,
             "f_mof2_hz": result.f_mof2,
             "fit_band_hz": list(result.fit_band),
             "patches": [
@@ -212,8 +308,9 @@ def summary_dict(result) -> dict:
     )
 
 
-def write_summary(result, out_dir) -> dict[str, Path]:
-    """Write ``summary.txt`` and ``summary.json`` into ``out_dir`` (atomically).
+def write_summary(result, out_dir, files=(), netlist_dir=None) -> dict[str, Path]:
+    """Write ``summary.txt`` and ``summary.json`` into ``out_dir`` (atomically), ``summary.json`` last and
+    with the run's manifest (:func:`make_manifest`): these two, ``files`` and the design's netlists.
 
     Parameters
     ----------
@@ -221,6 +318,11 @@ def write_summary(result, out_dir) -> dict[str, Path]:
         From :func:`shuntcircuit.design.pipeline.run_design`.
     out_dir : str or pathlib.Path
         Output directory (created when missing).
+    files : iterable of path
+        The other files this run wrote into ``out_dir`` (the figures of :func:`write_figures`).
+    netlist_dir : path, optional
+        The folder holding the design's netlists (default ``result.netlist_dir``; give it when they were
+        copied elsewhere).
 
     Returns
     -------
@@ -229,13 +331,143 @@ def write_summary(result, out_dir) -> dict[str, Path]:
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    paths = {
-        "summary.txt": write_text_atomic(out_dir / "summary.txt", summary_text(result) + "\n"),
-        "summary.json": write_text_atomic(
-            out_dir / "summary.json", json.dumps(summary_dict(result), indent=2, sort_keys=True) + "\n"
-        ),
-    }
+    netlist_dir = result.netlist_dir if netlist_dir is None else Path(netlist_dir)
+    netlists = [Path(p).name for d in result.patches for p in d.netlists.values()]
+    manifest = make_manifest(out_dir, [*files, "summary.txt", "summary.json"], netlist_dir, netlists)
+    paths = {"summary.txt": write_text_atomic(out_dir / "summary.txt", summary_text(result) + "\n")}
+    paths["summary.json"] = write_text_atomic(
+        out_dir / "summary.json", json.dumps(summary_dict(result, manifest), indent=2, sort_keys=True) + "\n"
+    )
     return paths
+
+
+# ---------------------------------------------------------------------------------------------------------
+# the outputs of one run as a set: a manifest in summary.json, and the files of the previous run it
+# does not write again removed after it succeeded
+
+GENERATED_HEADER = "* generated by shuntcircuit"
+"""Netlists written by shuntcircuit carry this line in their header (:func:`shuntcircuit.spice.writer`)."""
+
+_OUT_PATTERNS = ("summary.txt", "summary.json", "*.png")  # what write_summary and write_figures write
+
+
+def make_manifest(out_dir, out_files, netlist_dir=None, netlist_files=()) -> dict:
+    """The files of one design run: ``out`` relative to ``out_dir`` (summaries, figures) and ``netlists``
+    relative to ``netlist_dir`` (``<netlists>/<design name>/``), with both folders as absolute paths.
+
+    Parameters
+    ----------
+    out_dir : path
+    out_files : iterable of path
+        Files in ``out_dir`` (absolute, or relative to it).
+    netlist_dir : path, optional
+    netlist_files : iterable of path
+        Files in ``netlist_dir`` (absolute, or relative to it).
+
+    Returns
+    -------
+    dict
+        ``out_dir``, ``out`` (sorted names), ``netlist_dir`` (None without netlists), ``netlists``.
+    """
+    out_dir = Path(out_dir).resolve()
+
+    def rel(folder, p):
+        p = Path(p)
+        return (p.resolve().relative_to(folder) if p.is_absolute() else p).as_posix()
+
+    nd = None if netlist_dir is None else Path(netlist_dir).resolve()
+    return {
+        "out_dir": str(out_dir),
+        "out": sorted({rel(out_dir, p) for p in out_files}),
+        "netlist_dir": None if nd is None else str(nd),
+        "netlists": [] if nd is None else sorted({rel(nd, p) for p in netlist_files}),
+    }
+
+
+def read_manifest(out_dir) -> dict | None:
+    """The manifest recorded in ``out_dir/summary.json`` by an earlier run; None when there is none (no file,
+    not JSON, or written before manifests existed)."""
+    try:
+        data = json.loads((Path(out_dir) / "summary.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    m = data.get("manifest") if isinstance(data, dict) else None
+    return m if isinstance(m, dict) else None
+
+
+def is_generated_netlist(path) -> bool:
+    """Whether ``path`` is a netlist written by shuntcircuit: the ``* generated by shuntcircuit`` header line
+    among its first lines."""
+    try:
+        with open(path, encoding="ascii", errors="replace") as fh:
+            head = [fh.readline() for _ in range(8)]
+    except OSError:
+        return False
+    return any(line.startswith(GENERATED_HEADER) for line in head)
+
+
+def _inside(folder: Path, name) -> Path | None:
+    """``folder/name`` when ``name`` is a plain relative path to a regular file (no symlink) inside ``folder``."""
+    if not isinstance(name, str) or not name:
+        return None
+    rel = Path(name)
+    if rel.is_absolute() or ".." in rel.parts:
+        return None
+    p = folder / rel
+    if p.is_symlink() or not p.is_file():
+        return None
+    try:
+        p.resolve().relative_to(folder.resolve())
+    except ValueError:
+        return None
+    return p
+
+
+def remove_stale_outputs(previous: dict | None, current: dict) -> list[Path]:
+    """After a run succeeded: remove the files of the previous run of the same job that this run did not
+    write, so that every output folder holds one run's set (no old recommended netlist beside a new
+    NOT-STABLE fit, no figure of a patch that is gone).
+
+    Removed: in ``current["out_dir"]``, the summaries and figures ``previous["out"]`` lists that
+    ``current["out"]`` does not; in ``current["netlist_dir"]``, every ``*.cir`` written by shuntcircuit (its
+    ``* generated by shuntcircuit`` header) that ``current["netlists"]`` does not list. A file shuntcircuit did
+    not write (a netlist without the header, any other file) is never touched.
+
+    Parameters
+    ----------
+    previous : dict or None
+        :func:`read_manifest` of the output folder before the run (None: nothing listed).
+    current : dict
+        The manifest of this run (:func:`read_manifest` after it, or :func:`make_manifest`).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The removed files.
+    """
+    removed: list[Path] = []
+    out_dir = Path(current["out_dir"])
+    keep = set(current.get("out") or ())
+    for name in (previous or {}).get("out") or ():
+        if name in keep or not any(Path(str(name)).match(pat) for pat in _OUT_PATTERNS):
+            continue
+        p = _inside(out_dir, name)
+        if p is not None:
+            p.unlink()
+            removed.append(p)
+    if current.get("netlist_dir"):
+        nd = Path(current["netlist_dir"])
+        keep = set(current.get("netlists") or ())
+        stale = {p.name for p in nd.glob("*.cir")} if nd.is_dir() else set()
+        prev = previous or {}
+        if prev.get("netlist_dir") and Path(prev["netlist_dir"]).resolve() == nd.resolve():
+            stale |= {str(n) for n in prev.get("netlists") or ()}
+        for name in sorted(stale - keep):
+            p = _inside(nd, name)
+            if p is not None and p.suffix == ".cir" and is_generated_netlist(p):
+                p.unlink()
+                removed.append(p)
+    return removed
 
 
 def write_figures(result, out_dir, ensemble: bool = True) -> dict[str, Path]:
@@ -262,7 +494,6 @@ def write_figures(result, out_dir, ensemble: bool = True) -> dict[str, Path]:
     import matplotlib.pyplot as plt
 
     from shuntcircuit.mechanics.mobility import line_moment_mobility_ensemble
-    from shuntcircuit.plots import fitting as pfit
     from shuntcircuit.plots import mobility as pmob
     from shuntcircuit.plots import target as ptar
 
@@ -283,13 +514,7 @@ def write_figures(result, out_dir, ensemble: bool = True) -> dict[str, Path]:
         paths["fig8_mobility.png"] = _save(fig, out_dir / "fig8_mobility.png", plt)
 
     for d in result.patches:
-        fig = pfit.plot_fit(
-            result.f,
-            d.Z_target,
-            d.fit.oneport.impedance(result.f),
-            band=result.fit_band,
-            title=f"{d.name}: Eq. (22) target vs Eq. (38) fit",
-        )
+        fig = fit_figure(result, d)
         paths[f"fig11_fit_{d.name}.png"] = _save(fig, out_dir / f"fig11_fit_{d.name}.png", plt)
 
     d = next((d for d in result.patches if d.recommended is not None and d.report is not None), None)
@@ -315,6 +540,50 @@ def write_figures(result, out_dir, ensemble: bool = True) -> dict[str, Path]:
         )
         paths[f"drift_{d.name}.png"] = _save(fig, out_dir / f"drift_{d.name}.png", plt)
     return paths
+
+
+def fit_figure(result, d):
+    """The Fig. 11 analogue of one patch: the Eq. (22) target and the Eq. (38) fit (the paper's method) and,
+    beside them, the recommended stable design (dash-dotted) when there is one.
+
+    Parameters
+    ----------
+    result : DesignResult
+    d : PatchDesign
+        One of ``result.patches``.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Two panels, real and imaginary part of the impedance (ohm) against frequency (Hz).
+    """
+    from shuntcircuit.plots import fitting as pfit
+
+    rec = d.recommended
+    fig = pfit.plot_fit(
+        result.f,
+        d.Z_target,
+        d.fit.oneport.impedance(result.f),
+        band=result.fit_band,
+        title=f"{d.name}: Eq. (22) target vs Eq. (38) fit"
+        + (f" and the recommended {rec.label}" if rec is not None else " (no recommended design)"),
+        label="Eq. (38) fit" + ("" if d.fitted.stable else " (NOT stable)"),
+    )
+    if rec is not None:
+        Z = rec.oneport.impedance(result.f)
+        axes = [a for a in fig.axes if a.get_lines()][:2]
+        for ax, part in zip(axes, (np.real, np.imag), strict=False):
+            ax.plot(
+                result.f,
+                part(Z),
+                "-.",
+                color="tab:green",
+                lw=1.4,
+                label=f"recommended: {rec.label} (RMS rel. err. {100 * rec.rms_relative_error:.2g} %)",
+            )
+        if axes:
+            axes[0].legend(fontsize="small")
+    return fig
 
 
 def _save(fig, path: Path, plt) -> Path:

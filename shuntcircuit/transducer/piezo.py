@@ -83,7 +83,9 @@ class PiezoMaterial:
         Informational: a thin bonded patch is not 3-D clamped (its thickness is free), see
         :meth:`Patch.capacitance`.
     name : str
-        Label.
+        Label (not compared: two materials with the same data are equal whatever their labels).
+    source : str
+        Where the numbers come from (not compared), e.g. the data sheet or table.
 
     Raises
     ------
@@ -104,9 +106,13 @@ class PiezoMaterial:
     nu: float | None = None
     eps33S: float | None = None
     name: str = field(default="custom", compare=False)
+    source: str = field(default="user-supplied", compare=False)
 
     def __post_init__(self):
         set_ = object.__setattr__
+        for label in ("name", "source"):
+            if not isinstance(getattr(self, label), str):
+                raise TypeError(f"{label} must be a str; got {type(getattr(self, label)).__name__}")
         set_(self, "d31", v.nonzero("d31", self.d31, "m/V"))
         set_(self, "s11E", v.positive("s11E", self.s11E, "m^2/N"))
         set_(self, "eps33T", v.positive("eps33T", self.eps33T, "F/m"))
@@ -145,6 +151,29 @@ class PiezoMaterial:
                     f"clamping lowers the permittivity); got eps33S={eS!r}"
                 )
             set_(self, "eps33S", eS)
+
+    def to_dict(self) -> dict:
+        """JSON-ready record of the material: label, source, input data (SI) and the derived couplings.
+
+        Returns
+        -------
+        dict
+            ``name``, ``source``, ``d31`` (m/V), ``s11E``, ``s12E`` (m^2/N), ``eps33T``, ``eps33S`` (F/m or
+            None), ``density`` (kg/m^3), ``eps33T_rel`` (``eps33T / eps0``), ``k31``, ``kp``.
+        """
+        return {
+            "name": self.name,
+            "source": self.source,
+            "d31": self.d31,
+            "s11E": self.s11E,
+            "s12E": self.s12E,
+            "eps33T": self.eps33T,
+            "eps33S": self.eps33S,
+            "density": self.density,
+            "eps33T_rel": self.eps33T / EPS0,
+            "k31": self.k31,
+            "kp": self.kp,
+        }
 
     @property
     def E(self) -> float:
@@ -224,8 +253,85 @@ class PiezoMaterial:
 #: Derived: k31 = 0.344, kp = 0.604, E = 61.0 GPa, nu = 0.35 (Table E.2 of Erturk & Inman lists the beam
 #: values c11 = 61.0 GPa, e31 = -10.4 C/m^2, eps33 = 13.3 nF/m, which the tests reproduce).
 PZT5A = PiezoMaterial(
-    d31=-171e-12, s11E=16.4e-12, s12E=-5.74e-12, eps33T=1700 * EPS0, density=7750.0, eps33S=830 * EPS0, name="PZT-5A"
+    d31=-171e-12,
+    s11E=16.4e-12,
+    s12E=-5.74e-12,
+    eps33T=1700 * EPS0,
+    density=7750.0,
+    eps33S=830 * EPS0,
+    name="PZT-5A",
+    source=(
+        "A. Erturk, D. J. Inman, Piezoelectric Energy Harvesting (Wiley, 2011), Appendix E, Table E.1 "
+        "(Morgan Electro Ceramics / Vernitron data, the classic Berlincourt values); eps33S = 830 eps0 from "
+        "D. A. Berlincourt, D. R. Curran, H. Jaffe, Physical Acoustics I-A (1964), informational"
+    ),
 )
+
+#: PZT-5H (Navy Type VI) typical data: s11E = 16.5, s12E = -4.78 pm^2/N, d31 = -274 pm/V, eps33T = 3400 eps0,
+#: eps33S = 1470 eps0 (informational), density 7500 kg/m^3: the Clevite values of D. A. Berlincourt, D. R. Curran,
+#: H. Jaffe, "Piezoelectric and piezomagnetic materials and their function in transducers", Physical Acoustics
+#: Vol. I-A (Academic Press, 1964), which Erturk & Inman's Table E.1 also lists for PZT-5H (not re-checked).
+#: Entered from the standard tabulation (no copy of the table was re-read when this entry was added).
+#: Derived: k31 = 0.39, kp = 0.65, E = 60.6 GPa, nu = 0.29 (data sheets: k31 = 0.39, kp = 0.65).
+PZT5H = PiezoMaterial(
+    d31=-274e-12,
+    s11E=16.5e-12,
+    s12E=-4.78e-12,
+    eps33T=3400 * EPS0,
+    density=7500.0,
+    eps33S=1470 * EPS0,
+    name="PZT-5H",
+    source=(
+        "D. A. Berlincourt, D. R. Curran, H. Jaffe, Physical Acoustics I-A (Academic Press, 1964), Clevite PZT-5H "
+        "(also listed in Erturk & Inman 2011, Table E.1); eps33S informational"
+    ),
+)
+
+#: PZT-4 (Navy Type I, "hard") typical data: s11E = 12.3, s12E = -4.05 pm^2/N, d31 = -123 pm/V,
+#: eps33T = 1300 eps0, eps33S = 635 eps0 (informational), density 7500 kg/m^3: the Clevite values of
+#: Berlincourt, Curran & Jaffe, Physical Acoustics Vol. I-A (1964), also the Vernitron/Morgan PZT-4 sheet values.
+#: Entered from the standard tabulation (no copy of the table was re-read when this entry was added).
+#: Derived: k31 = 0.33, kp = 0.56, E = 81.3 GPa, nu = 0.33 (data sheets quote k31 = 0.33, kp = 0.58: the
+#: tabulated constants are rounded and come from resonance measurements of differently shaped samples, so they
+#: do not reproduce the quoted kp exactly).
+PZT4 = PiezoMaterial(
+    d31=-123e-12,
+    s11E=12.3e-12,
+    s12E=-4.05e-12,
+    eps33T=1300 * EPS0,
+    density=7500.0,
+    eps33S=635 * EPS0,
+    name="PZT-4",
+    source=(
+        "D. A. Berlincourt, D. R. Curran, H. Jaffe, Physical Acoustics I-A (Academic Press, 1964), Clevite PZT-4; "
+        "eps33S informational"
+    ),
+)
+
+#: The material library: config preset name -> material (``[material] preset = "PZT5H"``).
+MATERIALS: dict[str, PiezoMaterial] = {"PZT5A": PZT5A, "PZT5H": PZT5H, "PZT4": PZT4}
+
+
+def material_by_name(name: str) -> PiezoMaterial:
+    """The library material called ``name`` (a key of :data:`MATERIALS`, e.g. ``"PZT5H"``).
+
+    Parameters
+    ----------
+    name : str
+        Preset name, exactly as in :data:`MATERIALS`.
+
+    Returns
+    -------
+    PiezoMaterial
+
+    Raises
+    ------
+    ValueError
+        ``name`` is not a key of :data:`MATERIALS`; the message lists the valid names.
+    """
+    if isinstance(name, str) and name in MATERIALS:
+        return MATERIALS[name]
+    raise ValueError(f"unknown material {name!r}; valid names: {sorted(MATERIALS)}")
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,132 @@
+"""Suspect results are flagged, not silent: a patch near a plate edge, a degenerate fit, rejected lines that
+name their patch(es), the all-patches check that says what failed, and a low fraction of the Eq. (6) reduction.
+
+Expected values are computed here independently of the code under test (the bending wavelength from D, rho
+and h by hand; the patch footprint from the configuration's numbers)."""
+
+import math
+import tomllib
+import warnings
+
+import pytest
+
+from shuntcircuit.config import benchmark_path, config_from_dict
+from shuntcircuit.design.pipeline import (
+    SuspectResultWarning,
+    fit_remarks,
+    low_fraction_remark,
+    run_design,
+)
+
+
+def _config(patches):
+    data = tomllib.loads(benchmark_path().read_text())
+    data["patches"] = patches
+    return config_from_dict(data)
+
+
+def _run(cfg):
+    lines = []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = run_design(cfg, netlist_dir=None, spice=False, recommend=False, progress=lines.append)
+    return res, [w for w in caught if issubclass(w.category, SuspectResultWarning)], lines
+
+
+def _wavelength(plate_data, f):
+    """Bending wavelength, m, by hand: k = (rho h w^2 / D)^(1/4), D = E h^3 / (12 (1 - nu^2))."""
+    E, nu, rho, h = (plate_data[k] for k in ("E", "nu", "rho", "h"))
+    D = E * h**3 / (12 * (1 - nu**2))
+    w = 2 * math.pi * f
+    return 2 * math.pi / (rho * h * w**2 / D) ** 0.25
+
+
+def test_patch_near_edge_warns_with_distance_in_mm_and_wavelengths():
+    data = tomllib.loads(benchmark_path().read_text())
+    a = data["patch_defaults"]["a"]
+    x = 0.005 + a / 2  # footprint 5 mm from the edge x = 0
+    res, caught, lines = _run(_config([{"name": "EDGE", "x": x, "y": 0.5}]))
+    lam = _wavelength(data["plate"], res.fit_band[0])
+    assert 0.005 < lam  # the case is one: 5 mm is well inside a wavelength at the band start
+    assert len(caught) == 1
+    text = str(caught[0].message)
+    assert "EDGE" in text and "5.0 mm" in text
+    assert f"{0.005 / lam:.2f} bending wavelengths" in text
+    assert "infinite-plate target is poor" in text and "ensemble" in text
+    assert text in res.remarks
+    assert any(text in line for line in lines)  # printed through say() too
+
+
+def test_centred_patch_does_not_warn():
+    data = tomllib.loads(benchmark_path().read_text())
+    Lx, Ly = data["plate"]["Lx"], data["plate"]["Ly"]
+    res, caught, _ = _run(_config([{"name": "MID", "x": Lx / 2, "y": Ly / 2}]))
+    assert min(Lx, Ly) / 2 - data["patch_defaults"]["a"] / 2 > _wavelength(data["plate"], res.fit_band[0])
+    assert caught == []
+    assert not any("plate edge" in r for r in res.remarks)
+
+
+def test_benchmark_undetermined_element_is_remarked(benchmark_design):
+    fit = benchmark_design.patches[0].fit
+    assert "Lo1" in fit.undetermined  # the benchmark's degenerate element
+    value = fit.values["Lo1"]
+    remarks = [r for r in benchmark_design.remarks if "degenerate" in r]
+    assert remarks, benchmark_design.remarks
+    first = next(r for r in remarks if r.startswith(f"{benchmark_design.patches[0].name}:"))
+    assert "Lo1" in first and f"{value:.3g} H" in first
+
+
+def test_fit_remarks_on_a_stub():
+    class Stub:
+        undetermined = ("Lo1", "Ro")
+        tidied = ("Lo1",)
+        values = {"Lo1": 1.6e13, "Ro": 50.0, "Co": 1e-9}
+
+    class Clean:
+        undetermined = ()
+        tidied = ()
+        values = {"Lo1": 1e-3}
+
+    (text,) = fit_remarks(["P7", "P8"], [Stub(), Clean()])
+    assert text.startswith("P7:") and "Lo1 = 1.6e+13 H (tidied)" in text and "Ro = 50 ohm" in text
+    assert "Co" not in text
+
+
+def test_benchmark_rejected_entries_name_their_patches(benchmark_design):
+    names = [p.name for p in benchmark_design.patches]
+    assert benchmark_design.rejected
+    span = f"{names[0]}-{names[-1]}"  # the six identical patches share one search
+    for entry in benchmark_design.rejected:
+        head = entry.split(":", 1)[0]
+        assert head == span or head in names or all(n.strip() in names for n in head.split(",")), entry
+
+
+@pytest.mark.parametrize(
+    ("fraction", "band", "f_mof2", "expect"),
+    [
+        (0.8, (195.0, 3000.0), 195.0, None),  # above half: nothing to say
+        (0.5, (195.0, 3000.0), 195.0, None),  # exactly half: not below
+        (0.15, (100.0, 400.0), 320.0, "top third"),  # (320 - 100) / 300 = 0.73
+        (0.15, (100.0, 400.0), 500.0, "top third"),  # the whole band below MOF = 2
+        (0.15, (195.0, 300.0), 195.0, "narrow"),  # 300 / 195 < 2
+        (0.15, (195.0, 3000.0), 195.0, "below half of the Eq. (6) reduction"),
+        (0.15, (100.0, 400.0), 290.0, "below half of the Eq. (6) reduction"),  # (290 - 100) / 300 = 0.63
+    ],
+)
+def test_low_fraction_rule(fraction, band, f_mof2, expect):
+    text = low_fraction_remark(fraction, band, f_mof2, "P1 design")
+    if expect is None:
+        assert text is None
+        return
+    assert text.startswith("P1 design reaches 15% of the Eq. (6) reduction")
+    assert expect in text
+    if expect == "below half of the Eq. (6) reduction":
+        assert "top third" not in text and "narrow" not in text
+
+
+def test_benchmark_low_fraction_remark(benchmark_design):
+    for p in benchmark_design.patches:
+        choice = p.recommended or p.fitted
+        low = [r for r in benchmark_design.remarks if "of the Eq. (6) reduction, below half" in r]
+        if choice.fraction < 0.5:
+            assert any(p.name in r.split(" ", 1)[0] or "-" in r.split(" ", 1)[0] for r in low)
