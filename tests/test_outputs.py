@@ -94,8 +94,15 @@ def test_drifts_are_fractions_in_json_and_percent_in_text(benchmark_design):
     assert data["patches"][0]["recommended"]["as_built"]["drift_range"] == pytest.approx([lo, hi])
     assert data["inputs"]["stability"]["drift"] == pytest.approx(r.config.stability.drift)
     assert [c["cp_drift"] for c in data["coupled_recommended"]] == pytest.approx(list(r.drifts))
-    drifts = [v for k, v in _walk(data) if "drift" in k and isinstance(v, int | float) and not isinstance(v, bool)]
-    assert drifts and all(abs(x) < 1 for x in drifts)  # fractions: a percent drift would be >= 1
+    drifts = [
+        (k, v)
+        for k, v in _walk(data)
+        if "drift" in k and not k.endswith("_hz") and isinstance(v, int | float) and not isinstance(v, bool)
+    ]
+    # fractions: a drift of Cp is not below -1 (Cp >= 0); the same drift in percent (-5.9) would not be
+    assert any(v < 0 for _, v in drifts) and all(v >= -1 for _, v in drifts), [kv for kv in drifts if kv[1] < -1]
+    # and the N-patch check's range is its own (fraction) range
+    assert data["modal_recommended"]["drift_range"] == pytest.approx(list(r.modal_recommended.drift_range))
     text = summary_text(r)
     assert f"{lo:+.2%} .. {hi:+.2%}" in text
     import re
@@ -173,3 +180,13 @@ def test_fig11_shows_the_recommended_design_beside_the_fit(benchmark_design):
     finally:
         plt.close(base)
         plt.close(fig)
+
+
+def test_summary_names_the_material_and_carries_the_remarks(benchmark_design):
+    from shuntcircuit.design.report import summary_dict, summary_text
+
+    text = summary_text(benchmark_design)
+    assert "material PZT-5A (" in text
+    data = summary_dict(benchmark_design)
+    assert data["remarks"] == list(benchmark_design.remarks) and data["remarks"]  # the benchmark fit's Lo1
+    assert any("Lo1" in r for r in data["remarks"]) and all("remark: " in text for _ in data["remarks"])

@@ -72,7 +72,9 @@ def test_benchmark_undetermined_element_is_remarked(benchmark_design):
     value = fit.values["Lo1"]
     remarks = [r for r in benchmark_design.remarks if "degenerate" in r]
     assert remarks, benchmark_design.remarks
-    first = next(r for r in remarks if r.startswith(f"{benchmark_design.patches[0].name}:"))
+    names = [p.name for p in benchmark_design.patches]
+    heads = {names[0], f"{names[0]}-{names[-1]}"}  # one remark per distinct fit: identical patches grouped
+    first = next(r for r in remarks if r.split(":", 1)[0] in heads or r.split(":", 1)[0].startswith(names[0] + ","))
     assert "Lo1" in first and f"{value:.3g} H" in first
 
 
@@ -88,8 +90,11 @@ def test_fit_remarks_on_a_stub():
         values = {"Lo1": 1e-3}
 
     (text,) = fit_remarks(["P7", "P8"], [Stub(), Clean()])
-    assert text.startswith("P7:") and "Lo1 = 1.6e+13 H (tidied)" in text and "Ro = 50 ohm" in text
+    assert text.startswith("P7:") and "Lo1 = 1.6e+13 H (tidied" in text and "Ro = 50 ohm" in text
     assert "Co" not in text
+    # identical degenerate fits (identical patches) give one remark naming them all
+    (text,) = fit_remarks(["P1", "P2", "P3"], [Stub(), Stub(), Stub()])
+    assert text.startswith("P1-P3: degenerate") and "Lo1 = 1.6e+13 H" in text
 
 
 def test_benchmark_rejected_entries_name_their_patches(benchmark_design):
@@ -118,15 +123,30 @@ def test_low_fraction_rule(fraction, band, f_mof2, expect):
     if expect is None:
         assert text is None
         return
-    assert text.startswith("P1 design reaches 15% of the Eq. (6) reduction")
+    assert text.startswith("P1 design reaches 15%, below half of the Eq. (6) reduction")
     assert expect in text
-    if expect == "below half of the Eq. (6) reduction":
+    if expect == "below half of the Eq. (6) reduction":  # no cause claimed when none applies
         assert "top third" not in text and "narrow" not in text
 
 
 def test_benchmark_low_fraction_remark(benchmark_design):
+    names = [p.name for p in benchmark_design.patches]
+    low = [r for r in benchmark_design.remarks if "below half of the Eq. (6) reduction" in r]
     for p in benchmark_design.patches:
         choice = p.recommended or p.fitted
-        low = [r for r in benchmark_design.remarks if "of the Eq. (6) reduction, below half" in r]
-        if choice.fraction < 0.5:
-            assert any(p.name in r.split(" ", 1)[0] or "-" in r.split(" ", 1)[0] for r in low)
+        named = [r for r in low if r.startswith(p.name + " ") or r.startswith(f"{names[0]}-{names[-1]} ")]
+        assert bool(named) == (choice.fraction < 0.5), (p.name, choice.fraction, low)
+
+
+def test_modal_failure_names_the_failing_drift_bound():
+    from types import SimpleNamespace
+
+    from shuntcircuit.design.pipeline import _modal_failure
+
+    host = "modal plate, 6 patches, modes to 20000 Hz"
+    lo_bad = SimpleNamespace(drift=0.05, margin=0.002, drift_range=(-0.0315, 0.08), status="stable", undecided=())
+    text = _modal_failure(SimpleNamespace(**vars(lo_bad), host=host))
+    assert host in text and "lower drift bound -3.15% does not reach -5.20%" in text and "upper" not in text
+    none = SimpleNamespace(drift=0.05, margin=0.002, drift_range=None, status="unconfirmed", host=host)
+    text = _modal_failure(SimpleNamespace(**vars(none), undecided=("op-amp ideal: winding not an integer",)))
+    assert "unconfirmed" in text and "winding not an integer" in text

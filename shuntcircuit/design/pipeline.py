@@ -902,7 +902,7 @@ def edge_remarks(config: DesignConfig, targets: Targets) -> list[str]:
             f"{name} is {dist * 1e3:.1f} mm from a plate edge, {dist / lam:.2f} bending wavelengths at the fit "
             f"band's lowest frequency {f_lo:.1f} Hz (wavelength {lam * 1e3:.0f} mm): "
             + (
-                "the infinite-plate target is poor there (fit.target = \"ensemble\" uses the finite plates)"
+                'the infinite-plate target is poor there (fit.target = "ensemble" uses the finite plates)'
                 if config.fit.target == "infinite"
                 else "the infinite-plate figures of merit (Eq. 6 fraction, efficiency) are poor there"
             )
@@ -929,8 +929,9 @@ def fit_remarks(names, fits) -> list[str]:
     Returns
     -------
     list of str
+        One remark per distinct degenerate fit, naming its patch(es) (``"P1-P6: ..."``).
     """
-    out = []
+    groups: dict = {}  # identical remarks (identical patches) once, naming every patch
     for name, fit in zip(names, fits, strict=True):
         und = tuple(getattr(fit, "undetermined", ()) or ())
         if not und:
@@ -943,13 +944,14 @@ def fit_remarks(names, fits) -> list[str]:
             unit = _UNITS.get(el[:1], "")
             parts.append(
                 (f"{el} = {val:.3g} {unit}".rstrip() if val is not None else el)
-                + (" (tidied)" if el in tidied else "")
+                + (" (tidied: moved back from its extreme value)" if el in tidied else "")
             )
-        out.append(
-            f"{name}: degenerate Eq. (38) fit: the target does not determine {', '.join(parts)} "
+        body = (
+            f"degenerate Eq. (38) fit: the target does not determine {', '.join(parts)} "
             "(the element only tends to an open or a short; its value is arbitrary)"
         )
-    return out
+        groups.setdefault(body, []).append(name)
+    return [f"{_names_text(who)}: {body}" for body, who in groups.items()]
 
 
 LOW_FRACTION = 0.5  # below this fraction of the Eq. (6) reduction a design gets a remark on why
@@ -977,7 +979,7 @@ def low_fraction_remark(fraction: float, band, f_mof2: float, who: str = "the de
     if not np.isfinite(fraction) or fraction >= LOW_FRACTION:
         return None
     lo, hi = float(band[0]), float(band[1])
-    head = f"{who} reaches {fraction:.0%} of the Eq. (6) reduction, below half of it"
+    head = f"{who} reaches {fraction:.0%}, below half of the Eq. (6) reduction"
     pos = (f_mof2 - lo) / (hi - lo)
     if pos >= 2 / 3:
         return (

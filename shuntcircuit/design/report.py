@@ -65,6 +65,7 @@ def summary_text(result) -> str:
     cfg = result.config
     out = [
         f"shuntcircuit design '{cfg.name}' ({cfg.source})",
+        f"material {cfg.material.name} ({cfg.material.source})",
         f"plate {cfg.plate.Lx} x {cfg.plate.Ly} x {cfg.plate.h} m, eta {cfg.plate.eta}; "
         f"f(MOF=2) = {result.f_mof2:.1f} Hz; fit band {result.fit_band[0]:.1f}-{result.fit_band[1]:.0f} Hz",
         "",
@@ -129,6 +130,8 @@ def summary_text(result) -> str:
         )
     for why in result.rejected:
         out.append(f"rejected: {_percent_ranges(why)}")
+    for remark in result.remarks:
+        out.append(f"remark: {_percent_ranges(remark)}")
     out.append("")
     out.append("timings (s): " + ", ".join(f"{k} {v:.2f}" for k, v in result.timings.items()))
     return "\n".join(out)
@@ -303,6 +306,7 @@ def summary_dict(result, manifest: dict | None = None) -> dict:
                 for d, v in zip(result.drifts, result.coupled_recommended, strict=False)
             ],
             "rejected": list(result.rejected),
+            "remarks": list(result.remarks),
             "timings_s": result.timings,
         }
     )
