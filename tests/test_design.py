@@ -181,8 +181,12 @@ def test_band_below_mof2_warns_but_runs():
     d = tomllib.loads(benchmark_path().read_text())
     d["band"]["fit_from"] = 100.0
     d["patches"] = d["patches"][:1]
-    with pytest.warns(BandBelowMOFWarning, match="below f\\(MOF=2\\)"):
-        res = run_design(config_from_dict(d), netlist_dir=None, recommend=False, progress=None)
+    from shuntcircuit.design.pipeline import SuspectResultWarning
+
+    # at 100 Hz the bending wavelength (383 mm) exceeds P1's 275 mm from the edge: that is flagged too
+    with pytest.warns(SuspectResultWarning, match="P1 is 275.0 mm from a plate edge"):
+        with pytest.warns(BandBelowMOFWarning, match="below f\\(MOF=2\\)"):
+            res = run_design(config_from_dict(d), netlist_dir=None, recommend=False, progress=None)
     assert res.fit_band[0] == 100.0
 
 
