@@ -150,3 +150,15 @@ def test_modal_failure_names_the_failing_drift_bound():
     none = SimpleNamespace(drift=0.05, margin=0.002, drift_range=None, status="unconfirmed", host=host)
     text = _modal_failure(SimpleNamespace(**vars(none), undecided=("op-amp ideal: winding not an integer",)))
     assert "unconfirmed" in text and "winding not an integer" in text
+
+
+def test_a_candidate_that_was_not_built_is_named_once_with_its_reason(benchmark_design):
+    from types import SimpleNamespace
+
+    from shuntcircuit.design import search
+    from shuntcircuit.design.pipeline import _rejected_as_built
+
+    host = benchmark_design.patches[0].report.host
+    failed = search._failed(host, "eq38 robust as built", "no Eq. (38) design is stable as built")
+    lines = _rejected_as_built(benchmark_design.config, [SimpleNamespace(candidates=(failed,))], names=["P1"])
+    assert lines == ["P1: eq38 robust as built: not built: no Eq. (38) design is stable as built"]

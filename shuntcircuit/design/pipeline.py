@@ -597,8 +597,11 @@ def _rejected_as_built(config: DesignConfig, reports, names=None) -> list[str]:
         who = _names_text(n for n, q in zip(names, reports, strict=True) if q is r)
         for c in r.candidates:
             if c.not_checked or c.shunt is None:  # could not be built or checked: say why, never drop it
-                why = c.not_checked or c.notes
-                out.append(f"{who}: {c.name}: {'not checked' if c.not_checked else 'not built'}: {why}")
+                if c.not_checked:
+                    why = f"not checked: {c.not_checked}"
+                else:  # the search's own note already says "not built: ..."
+                    why = c.notes if c.notes.startswith("not built") else f"not built: {c.notes}"
+                out.append(f"{who}: {c.name}: {why}")
             elif c.stable and not c.recommendable and c.as_built is not None:
                 out.append(
                     f"{who}: {c.name} ({c.fraction:.0%} of the Eq. (6) reduction): stable with ideal op-amps "
