@@ -190,3 +190,19 @@ def test_summary_names_the_material_and_carries_the_remarks(benchmark_design):
     data = summary_dict(benchmark_design)
     assert data["remarks"] == list(benchmark_design.remarks) and data["remarks"]  # the benchmark fit's Lo1
     assert any("Lo1" in r for r in data["remarks"]) and all("remark: " in text for _ in data["remarks"])
+
+
+def test_verbose_stage_timings_wall_and_cpu(benchmark_design):
+    from shuntcircuit.cli import build_parser
+    from shuntcircuit.design.report import timing_table
+
+    res = benchmark_design
+    assert set(res.cpu_timings) == set(res.timings) and "recommend" in res.timings
+    assert all(c >= 0 for c in res.cpu_timings.values())
+    # the stages add up to the whole job, in wall and in CPU time
+    parts = [k for k in res.timings if k != "total"]
+    assert sum(res.timings[k] for k in parts) == pytest.approx(res.timings["total"], rel=1e-3)
+    assert sum(res.cpu_timings[k] for k in parts) == pytest.approx(res.cpu_timings["total"], rel=1e-3, abs=1e-3)
+    table = timing_table(res).splitlines()
+    assert table[0].split() == ["stage", "wall", "(s)", "CPU", "(s)", "CPU/wall"] and len(table) == len(res.timings) + 1
+    assert build_parser().parse_args(["design", "--verbose"]).verbose

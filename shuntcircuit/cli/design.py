@@ -23,6 +23,9 @@ def add_parser(sub) -> None:
     p.add_argument("--no-spice", action="store_true", help="skip the ngspice AC verification")
     p.add_argument("--no-figures", action="store_true", help="do not draw the PNG figures")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.add_argument(
+        "--verbose", action="store_true", help="print the wall and CPU time of every stage (stderr) at the end"
+    )
     p.set_defaults(func=run)
 
 
@@ -43,6 +46,7 @@ def run(args) -> int:
         read_manifest,
         remove_stale_outputs,
         summary_text,
+        timing_table,
         write_figures,
         write_summary,
     )
@@ -64,6 +68,8 @@ def run(args) -> int:
     # the run succeeded: the outputs of the previous run it did not write again go, so the folders hold one set
     removed = remove_stale_outputs(previous, read_manifest(args.out))
     print(summary_text(result))
+    if args.verbose:
+        print("\nstage timings:\n" + timing_table(result), file=sys.stderr)
     print(f"\nwritten: {result.netlist_dir}/ (netlists), " + ", ".join(str(p) for p in paths.values()))
     if removed:
         print("removed (outputs of an earlier run, not written by this one): " + ", ".join(str(p) for p in removed))

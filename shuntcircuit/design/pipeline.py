@@ -166,6 +166,9 @@ class DesignResult:
         Why a result is suspect: patches near a plate edge (:func:`edge_remarks`), fitted elements the
         target does not determine (:func:`fit_remarks`), a low fraction of the Eq. (6) reduction
         (:func:`low_fraction_remark`).
+    cpu_timings : dict
+        Stage name -> CPU time of this process, s (as :attr:`timings`; CPU well above wall means several
+        threads, well below means the machine was busy with other work).
     """
 
     config: DesignConfig
@@ -184,6 +187,7 @@ class DesignResult:
         None  # stability.nyquist_matrix.DecayMarginResult: as built, modal plate, nominal
     )
     remarks: tuple[str, ...] = ()  # why a result is suspect (edge proximity, degenerate fit, low fraction)
+    cpu_timings: dict = field(default_factory=dict)  # CPU seconds of this process per stage (as ``timings``)
 
     @property
     def fit_mask(self) -> np.ndarray:
@@ -1059,13 +1063,14 @@ def run_design(
     """
     say = progress or _quiet
     timings: dict[str, float] = {}
-    t_all = time.perf_counter()
-    t0 = [t_all]
+    cpu: dict[str, float] = {}
+    t_all, c_all = time.perf_counter(), time.process_time()
+    t0 = [t_all, c_all]
 
     def lap(name):
-        now = time.perf_counter()
-        timings[name] = now - t0[0]
-        t0[0] = now
+        now, cnow = time.perf_counter(), time.process_time()
+        timings[name], cpu[name] = now - t0[0], cnow - t0[1]
+        t0[0], t0[1] = now, cnow
 
     plate = config.plate
     targets = compute_targets(config)
@@ -1126,7 +1131,7 @@ def run_design(
             strict=True,
         )
     )
-    timings["total"] = time.perf_counter() - t_all
+    timings["total"], cpu["total"] = time.perf_counter() - t_all, time.process_time() - c_all
     return DesignResult(
         config,
         targets.f,
@@ -1142,6 +1147,7 @@ def run_design(
         rec.drifts,
         rec.decay,
         tuple(remarks),
+        cpu,
     )
 
 

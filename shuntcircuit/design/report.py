@@ -49,6 +49,28 @@ def component_table(result) -> str:
     return "\n".join(lines)
 
 
+def timing_table(result) -> str:
+    """Per-stage wall and CPU time of a design job, for ``shuntcircuit design --verbose``.
+
+    Parameters
+    ----------
+    result : DesignResult
+        From :func:`shuntcircuit.design.pipeline.run_design`.
+
+    Returns
+    -------
+    str
+        One line per stage: wall time (s), CPU time of this process (s) and their ratio. A ratio well
+        below 1 says the machine was busy with other work; above 1, that several threads ran.
+    """
+    lines = [f"{'stage':<12}{'wall (s)':>10}{'CPU (s)':>10}{'CPU/wall':>10}"]
+    for name, wall in result.timings.items():
+        cpu = result.cpu_timings.get(name, float("nan"))
+        ratio = cpu / wall if wall > 0 else float("nan")
+        lines.append(f"{name:<12}{wall:>10.3f}{cpu:>10.3f}{ratio:>10.2f}")
+    return "\n".join(lines)
+
+
 def summary_text(result) -> str:
     """Human-readable summary of a design job: plate, band, the component table and, per patch, the fit's and the
     recommended design's figures of merit and stability evidence.
