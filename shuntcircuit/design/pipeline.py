@@ -394,9 +394,14 @@ def compute_targets(config: DesignConfig) -> Targets:
             "randomisation": config.ensemble.randomisation,
         }
     ems = tuple(p.electromechanics(plate) for p in patches)  # the model target.* uses by default
+    # Eq. (22) from the electromechanics just computed: conj(Z_bar || Z_Cb) with Y_bar = gamma^2 Y_L,eff
     Zt = tuple(
-        target.optimal_shunt_impedance(plate, p, f, mobility=config.fit.target, mobility_options=mob_opts)
-        for p in patches
+        target.conjugate_target(
+            f,
+            em.admittance(f, target.line_moment_mobility(plate, p, f, config.fit.target, mobility_options=mob_opts)),
+            em.capacitance_blocked,
+        )
+        for p, em in zip(patches, ems, strict=True)
     )
     return Targets(
         f,
@@ -1164,7 +1169,9 @@ def _choice(label, oneport, verdict, config: DesignConfig, targets: Targets, pat
     # band averages of power and dB on a linear grid: every hertz of the band counts the same
     plate = config.plate
     f = np.linspace(targets.band[0], targets.band[1], BAND_POINTS)
-    eff = target.shunt_efficiency(plate, patch, f, oneport)
+    em = targets.electromechanics[targets.patches.index(patch)]
+    Ys = em.source_admittance(f, target.line_moment_mobility(plate, patch, f))
+    eff = target.absorbed_power_efficiency(Ys, 1.0 / oneport.impedance(f))
     x = len(targets.patches) / (2 * np.pi * plate.modal_overlap(f))
     # an active shunt can feed power (eff < 0): clip before the log
     got = np.mean(10 * np.log10(np.maximum(1 + eff * x, 1e-6)))
