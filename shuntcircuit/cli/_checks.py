@@ -6,7 +6,6 @@ dispatcher in :mod:`shuntcircuit.cli` reports it on one line (exit status 2).
 
 from __future__ import annotations
 
-import math
 import os
 import tempfile
 from pathlib import Path
@@ -100,33 +99,6 @@ def output_file(path, option: str) -> Path:
         raise ValueError(f"{option} {str(p)!r} is a directory; give a file name")
     output_dir(p.parent, f"{option} {str(p)!r}: directory")
     return p
-
-
-def positive(value, option: str, unit: str = "") -> float:
-    """Check that ``value`` is a finite number > 0.
-
-    Parameters
-    ----------
-    value : float
-        The value of the option.
-    option : str
-        The option, for the message.
-    unit : str
-        Unit of the value, for the message.
-
-    Returns
-    -------
-    float
-
-    Raises
-    ------
-    ValueError
-        ``value`` is not finite or not > 0.
-    """
-    v = float(value)
-    if not (math.isfinite(v) and v > 0):
-        raise ValueError(f"{option} must be a finite number > 0{' ' + unit if unit else ''}; got {value!r}")
-    return v
 
 
 def in_range(value: int, option: str, lo: int, hi: int, why: str = "") -> int:

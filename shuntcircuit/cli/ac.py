@@ -33,13 +33,14 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
+    from shuntcircuit import _validation as v
     from shuntcircuit._io import write_text_atomic
-    from shuntcircuit.cli._checks import in_range, input_file, output_file, positive
+    from shuntcircuit.cli._checks import in_range, input_file, output_file
     from shuntcircuit.spice.reader import parse_value, read_netlist_checked
     from shuntcircuit.spice.runner import ac_impedance
 
-    fmin = positive(parse_value(args.fmin, "--fmin"), "--fmin", "Hz")
-    fmax = positive(parse_value(args.fmax, "--fmax"), "--fmax", "Hz")
+    fmin = v.positive("--fmin", parse_value(args.fmin, "--fmin"), "Hz")
+    fmax = v.positive("--fmax", parse_value(args.fmax, "--fmax"), "Hz")
     if not fmin < fmax:
         raise ValueError(f"need --fmin < --fmax (Hz); got --fmin {fmin!r}, --fmax {fmax!r}")
     in_range(args.points, "--points", 2, MAX_POINTS, "one ngspice sweep; split a longer one")

@@ -46,16 +46,17 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
+    from shuntcircuit import _validation as v
     from shuntcircuit._io import write_json_atomic
-    from shuntcircuit.cli._checks import in_range, input_file, output_dir, positive
+    from shuntcircuit.cli._checks import in_range, input_file, output_dir
     from shuntcircuit.config import ExperimentOptions, benchmark_config, load_config
     from shuntcircuit.experiment import energy_ratio_experiment
 
     in_range(args.n_members, "--n-members", 1, MAX_MEMBERS, "time and memory grow with the ensemble")
     in_range(args.seed, "--seed", 0, 2**63 - 1)
-    df = positive(args.df, "--df", "Hz")
+    df = v.positive("--df", args.df, "Hz")
     if args.fmax is not None:
-        positive(args.fmax, "--fmax", "Hz")
+        v.positive("--fmax", args.fmax, "Hz")
     if args.netlists is not None and not Path(args.netlists).is_dir():
         raise ValueError(f"--netlists {args.netlists!r} is not a directory (give the design job's D/<design name>/)")
     output_dir(args.out, "--out")
