@@ -11,9 +11,13 @@ and the state the schedule selects there carries every patch:
 
 Usage::
 
-    python examples/compensation_check.py [--n-members 8] [--seed 0]
+    python examples/compensation_check.py [--n-members 8] [--seed 0] [--modal] [--states K] [--sensor-error K]
+    python examples/compensation_check.py --modal --states 12 --sensor-error 1 --design-only
 
-Prints one line per drift (takes about two minutes on two cores).
+Prints one line per drift (takes about two minutes on two cores). ``--design-only``: the design (with
+``--modal``: all patches on the modal plate in its search) and every state's check with all patches on the
+modal plate, as the design job makes them, without the virtual experiment (about a minute): the rows of the
+sensor/states table in docs/compensation.md.
 """
 
 from __future__ import annotations
@@ -50,15 +54,21 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="seed of the plate ensemble (>= 0)")
     ap.add_argument("--modal", action="store_true", help="design with all patches on the modal plate in the search")
     ap.add_argument("--states", type=int, default=None, help="trim states (default: the config's)")
+    ap.add_argument("--sensor-error", type=float, default=None, help="sensor error at the patch, K (default: config)")
+    ap.add_argument("--design-only", action="store_true", help="the design and its modal state checks only")
     args = ap.parse_args(argv)
     if args.n_members < 1 or args.seed < 0:
         ap.error(f"--n-members must be >= 1 and --seed >= 0; got {args.n_members}, {args.seed}")
+    if args.states is not None and args.states < 1:
+        ap.error(f"--states must be >= 1; got {args.states}")
+    if args.sensor_error is not None and not args.sensor_error >= 0:
+        ap.error(f"--sensor-error must be >= 0 K; got {args.sensor_error}")
+
+    import dataclasses
 
     cfg = benchmark_config()
-    if args.states is not None:
-        import dataclasses
-
-        cfg = dataclasses.replace(cfg, compensation=dataclasses.replace(cfg.compensation, states=args.states))
+    change = {k: val for k, val in (("states", args.states), ("sensor_error", args.sensor_error)) if val is not None}
+    cfg = dataclasses.replace(cfg, compensation=dataclasses.replace(cfg.compensation, **change))
     tg = compute_targets(cfg)
     dh = cm.DriftingHost.from_targets(cfg, tg, 0)
     f_cut = modal_cutoff(cfg.opamp.GBW * cfg.stability.gbw_spread)
@@ -68,9 +78,19 @@ def main(argv=None) -> int:
     res = cm.compensate(dh, cfg.compensation, st)
     plan = cm.schedule_plan(len(res.shunts), cfg.compensation.drift, 0.0, cfg.compensation.steps)
     print(
-        f"{res.name}: worst {res.worst:.1%}, nominal {res.nominal:.1%}, residual {res.design_drift:.2%} "
+        f"{res.name}, sensor +/-{cfg.compensation.sensor_error:g} K: worst {res.worst:.2%} "
+        f"(at {res.worst_drift:+.2%}), nominal {res.nominal:.2%}, residual {res.design_drift:.2%} "
         f"({time.perf_counter() - t0:.0f} s)"
     )
+    if args.design_only:
+        checks = cm.modal_state_checks(res, dh, cfg.compensation, st, src0, tg.patches)
+        bad = [k for k, _, c in checks if not c.stable]
+        print(
+            f"every state with all {len(tg.patches)} patches on the modal plate over its cell: "
+            + ("stable" if not bad else f"NOT stable (states {bad})")
+            + f"; schedule {'safe' if res.stable else 'NOT safe'}"
+        )
+        return 0
     fixed = _recommended()
     n = len(tg.patches)
     f = np.arange(10.0, cfg.band.f_max + 1.0, 2.0)

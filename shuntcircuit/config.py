@@ -212,12 +212,13 @@ class StabilityOptions:
     cp_uncertainty : float
         Relative uncertainty of the blocked capacitance itself (e.g. the stated accuracy of a measured
         ``C_blocked``), in [0, 0.3): the checks cover every drift of the true value, i.e. the relative range
-        :attr:`required_drift` of the value given (dimensionless).
+        :attr:`required_drift` of the value given (dimensionless). TOML: ``[uncertainty] capacitance``; there
+        its default is :data:`MEASURED_CB_ACCURACY` when a patch gives a measured ``C_blocked``, else 0.
     model_variants : bool
         Hold every check across the electromechanical model variants
         (:data:`shuntcircuit.transducer.piezo.MODEL_VARIANTS`: moment arm, membrane term), each calibrated to the
         measured capacitances where the config gives them (fully measured patches leave almost no spread);
-        default True. False: the default model only.
+        default True. False: the default model only. TOML: ``[uncertainty] model_variants``.
 
     Raises
     ------
@@ -260,13 +261,19 @@ class StabilityOptions:
         )
         _check(
             _is_number(self.cp_uncertainty) and 0 <= self.cp_uncertainty < 0.3,
-            f"stability.cp_uncertainty must lie in [0, 0.3) (relative Cp uncertainty); got {self.cp_uncertainty}",
+            "uncertainty.capacitance (StabilityOptions.cp_uncertainty) must lie in [0, 0.3) (relative Cp "
+            f"uncertainty); got {self.cp_uncertainty}",
         )
         _check(
             isinstance(self.model_variants, bool),
-            f"stability.model_variants must be true or false; got {self.model_variants!r}",
+            "uncertainty.model_variants (StabilityOptions.model_variants) must be true or false; got "
+            f"{self.model_variants!r}",
         )
 
+
+#: relative accuracy assumed for a measured blocked capacitance when ``[uncertainty] capacitance`` is not given:
+#: an impedance-analyser reading at the top of the band minus the model's small plate part (docs/piezo.md, 1-2 %)
+MEASURED_CB_ACCURACY = 0.02
 
 _CANDIDATES = ("eq38-unconstrained", "parallel-nc", "series-nc", "dual-nc", "eq38-constrained", "eq38-robust")
 
@@ -501,6 +508,66 @@ class ExcitationOptions:
         )
 
 
+#: the netlist of each patch the co-simulation reads: <patch><suffix>.cir (as ``shuntcircuit cosim --variant``)
+COSIM_VARIANTS = {"recommended": "", "build": "_build", "passive": "_passive"}
+
+
+@dataclass(frozen=True)
+class CosimOptions:
+    """The whole-system ngspice co-simulation the design job runs on its own netlists (``[cosim]``;
+    docs/system.md): the modal plate (modes to the band top plus the residual), every patch and its shunt
+    netlist in one deck, the AC patch voltages under a point force against the Python model.
+
+    Parameters
+    ----------
+    after_design : bool
+        Run it at the end of ``shuntcircuit design`` (default False: it adds about half a minute on the
+        benchmark with the netlists for building).
+    variant : {"recommended", "build", "passive"}
+        Which netlist of each patch: ``<name>.cir`` (ideal op-amps), ``<name>_build.cir`` (catalogue op-amps as
+        built, default) or ``<name>_passive.cir``.
+    points : int
+        AC frequencies, log-spaced over the config's band, in [2, 2000].
+    transient : float
+        Simulated seconds of a transient under seeded random forces at ``[excitation] velocity_rms`` (0: none;
+        at most 10 s; the cost grows about linearly, docs/system.md).
+    seed : int
+        Seed of the transient's forces (>= 0).
+
+    Raises
+    ------
+    ConfigError
+        Naming the field (``cosim.points`` ...), its value and the valid range.
+    """
+
+    after_design: bool = False
+    variant: str = "build"
+    points: int = 40
+    transient: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self):
+        _check(
+            isinstance(self.after_design, bool), f"cosim.after_design must be true or false; got {self.after_design!r}"
+        )
+        _check(
+            self.variant in COSIM_VARIANTS,
+            f"cosim.variant must be one of {', '.join(map(repr, COSIM_VARIANTS))}; got {self.variant!r}",
+        )
+        _check(
+            isinstance(self.points, int) and not isinstance(self.points, bool) and 2 <= self.points <= 2000,
+            f"cosim.points must be an integer in [2, 2000]; got {self.points!r}",
+        )
+        _check(
+            _is_number(self.transient) and 0 <= self.transient <= 10,
+            f"cosim.transient must lie in [0, 10] s (0: no transient); got {self.transient!r}",
+        )
+        _check(
+            isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0,
+            f"cosim.seed must be an integer >= 0; got {self.seed!r}",
+        )
+
+
 @dataclass(frozen=True)
 class ExperimentOptions:
     """The virtual experiment (Fig. 15): ``n_members`` randomised plates (>= 1; aspect ratio scattered by
@@ -623,8 +690,12 @@ class CompensationOptions:
     state_choices : tuple of int
         Scheduled, ``states=None``: the ``K`` tried, in increasing order (each >= 1).
     sensor_error : float
-        Scheduled: the temperature sensor's error bound, K (>= 0; default 1 K, e.g. a class-A Pt100 is
-        +/-0.2 K at 25 degC (IEC 60751), a +/-0.5 K digital sensor, plus its thermal contact to the patch).
+        Scheduled: the temperature sensor's error bound at the patch, K (>= 0; default 1 K, e.g. a class-A Pt100
+        is +/-0.2 K at 25 degC (IEC 60751), a +/-0.5 K digital sensor, plus its thermal contact to the patch; a
+        TI TMP117 is +/-0.1 K maximum from -20 to 50 degC, datasheet SNOSD82).
+    sensor : str
+        Scheduled: the sensor part the bill of materials names (free ASCII text, at most 120 characters; empty:
+        none named).
     temperature_step : float
         Scheduled: the largest temperature change between two updates of the state, K (>= 0; default 0.1 K,
         e.g. 1 K/min with an update every 6 s).
@@ -653,6 +724,7 @@ class CompensationOptions:
     states: int | None = None
     state_choices: tuple = (2, 3, 4, 6)
     sensor_error: float = 1.0
+    sensor: str = ""
     temperature_step: float = 0.1
     steps: int = 256
     mismatch: float = 0.01
@@ -674,6 +746,10 @@ class CompensationOptions:
             raise ValueError(f"state_choices must be strictly increasing; got {choices!r}")
         object.__setattr__(self, "state_choices", choices)
         object.__setattr__(self, "sensor_error", _v.nonnegative("sensor_error", self.sensor_error, "K"))
+        if not (isinstance(self.sensor, str) and self.sensor.isascii() and self.sensor.isprintable()) or len(
+            self.sensor
+        ) > 120:
+            raise ValueError(f"sensor must be printable ASCII text of at most 120 characters; got {self.sensor!r}")
         object.__setattr__(self, "temperature_step", _v.nonnegative("temperature_step", self.temperature_step, "K"))
         object.__setattr__(self, "steps", _v.integer_at_least("steps", self.steps, 2))
         kmax = self.states if self.states is not None else max(choices)
@@ -760,6 +836,8 @@ class DesignConfig:
         The vibration level the shunts must handle.
     compensation : CompensationOptions
         The drift compensation the job designs beside the fixed shunt (``[compensation]``; docs/compensation.md).
+    cosim : CosimOptions
+        The whole-system ngspice co-simulation the job may run on its netlists (``[cosim]``; docs/system.md).
     """
 
     name: str
@@ -776,6 +854,7 @@ class DesignConfig:
     hardware: HardwareOptions = HardwareOptions()
     excitation: ExcitationOptions = ExcitationOptions()
     compensation: CompensationOptions = CompensationOptions(option="fixed")
+    cosim: CosimOptions = CosimOptions()
 
     def piezo_patches(self):
         """The patches as :class:`shuntcircuit.transducer.piezo.Patch` objects, in config order.
@@ -800,10 +879,12 @@ _TABLES = {
     "opamp",
     "ensemble",
     "stability",
+    "uncertainty",
     "search",
     "hardware",
     "excitation",
     "compensation",
+    "cosim",
 }
 
 
@@ -990,7 +1071,16 @@ def config_from_dict(data: dict, source: str = "<dict>") -> DesignConfig:
         },
     )
     st_t = _table(data, "stability", required=False)
-    _no_unknown(st_t, {"drift", "gbw_spread", "margin", "cp_uncertainty", "model_variants"}, "stability.")
+    for key, new in (("cp_uncertainty", "capacitance"), ("model_variants", "model_variants")):
+        if key in st_t:
+            raise ConfigError(f"stability.{key} has moved: write it as uncertainty.{new} (table [uncertainty])")
+    _no_unknown(st_t, {"drift", "gbw_spread", "margin"}, "stability.")
+    # what is not known about the capacitances the stability bounds depend on: without a stated value, the
+    # expected accuracy of a measured blocked capacitance when one is given (docs/piezo.md), else none (the
+    # model variants carry the model's own spread)
+    un_t = _table(data, "uncertainty", required=False)
+    _no_unknown(un_t, {"capacitance", "model_variants"}, "uncertainty.")
+    measured_cb = any(p.C_blocked is not None for p in patches)
     stab = _build(
         "stability",
         StabilityOptions,
@@ -998,8 +1088,10 @@ def config_from_dict(data: dict, source: str = "<dict>") -> DesignConfig:
             "drift": _number(st_t, "drift", "stability.", StabilityOptions.drift),
             "gbw_spread": _number(st_t, "gbw_spread", "stability.", StabilityOptions.gbw_spread),
             "drift_margin": _number(st_t, "margin", "stability.", StabilityOptions.drift_margin),
-            "cp_uncertainty": _number(st_t, "cp_uncertainty", "stability.", StabilityOptions.cp_uncertainty),
-            "model_variants": st_t.get("model_variants", StabilityOptions.model_variants),
+            "cp_uncertainty": _number(
+                un_t, "capacitance", "uncertainty.", MEASURED_CB_ACCURACY if measured_cb else 0.0
+            ),
+            "model_variants": un_t.get("model_variants", StabilityOptions.model_variants),
         },
     )
 
@@ -1010,6 +1102,7 @@ def config_from_dict(data: dict, source: str = "<dict>") -> DesignConfig:
     if "state_choices" in comp_t and isinstance(comp_t["state_choices"], list):
         comp_t["state_choices"] = tuple(comp_t["state_choices"])
     compensation = _build("compensation", CompensationOptions, {"option": "fixed", **comp_t})
+    cosim = _build("cosim", CosimOptions, dict(_options_table(data, "cosim", CosimOptions)))
     return DesignConfig(
         name,
         plate,
@@ -1025,6 +1118,7 @@ def config_from_dict(data: dict, source: str = "<dict>") -> DesignConfig:
         hardware,
         excitation,
         compensation,
+        cosim,
     )
 
 

@@ -112,3 +112,26 @@ def test_options_validate_where_they_are_made():
     cfg = config_from_dict(d)
     assert cfg.search.include == ("parallel-nc", "series-nc") and cfg.search.seed == 3
     assert benchmark_config().search == SearchOptions()  # the optional table has the documented defaults
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "match"),
+    [
+        ("variant", "fast", r"cosim.variant must be one of 'recommended', 'build', 'passive'; got 'fast'"),
+        ("points", 1, r"cosim.points must be an integer in \[2, 2000\]; got 1"),
+        ("transient", 11.0, r"cosim.transient must lie in \[0, 10\] s"),
+        ("after_design", "yes", r"cosim.after_design must be true or false; got 'yes'"),
+        ("speed", 1, r"unknown key\(s\) \['cosim.speed'\]"),
+    ],
+)
+def test_cosim_table_is_validated(key, value, match):
+    import tomllib
+
+    from shuntcircuit.cli.cosim import VARIANTS
+    from shuntcircuit.config import COSIM_VARIANTS, benchmark_path, config_from_dict
+
+    assert VARIANTS is COSIM_VARIANTS  # the CLI and the config read the same table
+    d = tomllib.loads(benchmark_path().read_text())
+    d.setdefault("cosim", {})[key] = value
+    with pytest.raises(ConfigError, match=match):
+        config_from_dict(d)

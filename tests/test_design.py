@@ -223,7 +223,8 @@ def test_stability_requirements_come_from_the_config():
         hardware=HardwareOptions(leak_resistance=(1e7, 1e7)),
     )
     targets = compute_targets(cfg)
-    ok, choices, coupled, m, decay = verify_designs(cfg, targets, shunts)
+    ok, choices, coupled, m, decay, decay_v = verify_designs(cfg, targets, shunts)
+    assert decay_v == {}  # model_variants off: no variant is checked
     assert ok and len(coupled) == 3 and all(v.stable for v in coupled)
     assert m.drift == 0.03 and m.stable and m.margin == 0.004
     assert sorted({g for _, g in m.models}) == pytest.approx([1e6 / 1.5, 1e6, 1.5e6])
@@ -233,8 +234,8 @@ def test_stability_requirements_come_from_the_config():
     assert decay is not None and decay.stable
     # one op-amp model (no spread) is enough to show the wider requirement fails
     wide = dataclasses.replace(cfg, stability=StabilityOptions(drift=0.08, gbw_spread=1.0, model_variants=False))
-    ok, _, coupled, m, decay = verify_designs(wide, targets, shunts)
-    assert not ok and not m.stable and m.drift == 0.08 and decay is None
+    ok, _, coupled, m, decay, decay_v = verify_designs(wide, targets, shunts)
+    assert not ok and not m.stable and m.drift == 0.08 and decay is None and decay_v == {}
     assert hi < 0.08  # why: the exact drift range of this design ends before +8 %
 
 

@@ -336,6 +336,14 @@ def test_model_variants_and_band_averages_are_reported(benchmark_design):
         assert set(b.variants) == {n for n, _ in hw.MODEL_VARIANTS[1:]} and b.stable
         for n, c in b.variants.items():
             assert c.drift_range[0] < -need and c.drift_range[1] > need, (d.name, n, c.drift_range)
+        # the tolerance Monte Carlo's draws cycle over all four models
+        assert b.monte_carlo_models == tuple(n for n, _ in hw.MODEL_VARIANTS)
+        # the trim procedure says what measuring the bonded patch would remove (the benchmark has model values)
+        assert all(t.procedure.endswith(hw.uncertainty_step(())) for t in b.trims) and b.trims
+    # the decay-rate margin (modal plate, as built) holds under every other variant too
+    dv = benchmark_design.decay_variants
+    assert set(dv) == {n for n, _ in hw.MODEL_VARIANTS[1:]} and all(dm.stable for dm in dv.values())
+    assert all(dm.sigma == benchmark_design.decay_recommended.sigma for dm in dv.values())
     ba = benchmark_design.band_averages["P1"]
     assert ba.headline == "linear" and ba.fraction("log") < ba.headline_fraction
     assert abs(ba.headline_fraction - benchmark_design.patches[0].recommended.fraction) < 3e-3
@@ -439,8 +447,11 @@ def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_rec
     comp = benchmark_design.compensation
     assert list(comp) == [d.name for d in benchmark_design.patches]
     fixed, sched, table = comp["P1"]
-    assert sched.option == "scheduled" and len(sched.shunts) == 8 == len(sched.gains)
+    K = cfg.compensation.states
+    assert sched.option == "scheduled" and len(sched.shunts) == K == len(sched.gains)
     assert sched.stable and sched.schedule.safe and sched.worst > fixed.worst + 0.2
+    # the goal: >= 90 % of the Eq. (6) reduction at the worst point of +/-5 %
+    assert sched.worst >= cfg.compensation.goal == 0.9
     # every state with all six patches on the modal plate (the one-patch design alone oscillates there)
     assert sched.evidence[0].startswith("all patches on the modal plate, every state over its cell: stable")
     assert fixed.stable and fixed.nominal == pytest.approx(benchmark_design.patches[0].recommended.fraction, abs=0.02)
@@ -459,6 +470,32 @@ def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_rec
     )
     tree = realise(benchmark_design.patches[0].recommended.oneport, A0=cfg.opamp.A0, GBW=cfg.opamp.GBW)
     assert _ratio_db(host, efficiency(host, tree)) / host.eq6_db == pytest.approx(fixed.worst, rel=1e-6)
+
+    # the scheduled worst case by the same second route: equal cells of 2 D / K, each selection widened by the
+    # drift over sensor error + update step (4e-3/K, linear); at the reported worst drift the states whose
+    # widened selection holds it, each state realised at unit NIC gain with its scaled elements (the job scales
+    # R2: the same ideal impedance, single-pole dynamics within 2e-3 of the fraction)
+    def frac(delta, shunt):
+        h = host_model(
+            cfg.plate,
+            t.patches[0],
+            t.band,
+            n_patches=6,
+            Cp=em.capacitance_blocked * (1 + delta),
+            gamma=em.gamma * math.sqrt(1 + delta),
+            stiffness=em.stiffness,
+        )
+        return _ratio_db(h, efficiency(h, realise(shunt, A0=cfg.opamp.A0, GBW=cfg.opamp.GBW))) / h.eq6_db
+
+    D, o = 0.05, cfg.compensation
+    step = 4e-3 * (o.sensor_error + o.temperature_step)
+    cells = [(-D + 2 * D * k / K - step, -D + 2 * D * (k + 1) / K + step) for k in range(K)]
+    dw = sched.worst_drift
+    holding = [k for k, (a, b) in enumerate(cells) if a - 1e-9 <= dw <= b + 1e-9]
+    assert holding
+    assert min(frac(dw, sched.shunts[k]) for k in holding) == pytest.approx(sched.worst, abs=2e-3)
+    for delta, k in ((-D, 0), (D, K - 1)):  # the range's ends, each with the state selected there
+        assert frac(delta, sched.shunts[k]) >= 0.9
     assert "P1 scheduled" in summary_text(benchmark_design)
     assert summary_dict(benchmark_design)["compensation"]["P1"]["compensated"]["worst"] == sched.worst
     # the code table the controller writes, in the files and the bill of materials: states contiguous in
@@ -469,7 +506,7 @@ def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_rec
     from shuntcircuit.design.bom import read_bom_csv
 
     steps = cfg.compensation.steps
-    assert len(table) == 8 and table[0].code == 0 and table[-1].code == steps - 1
+    assert len(table) == K and table[0].code == 0 and table[-1].code == steps - 1
     assert table[0].temperature[0] == pytest.approx(12.5, abs=1e-6) and table[-1].temperature[1] == pytest.approx(37.5)
     for a, b in zip(table, table[1:], strict=False):
         assert b.temperature[0] == pytest.approx(a.temperature[1], abs=1e-9) and b.code > a.code
@@ -484,4 +521,35 @@ def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_rec
     assert [int(x["code"]) for x in rows] == [r.code for r in table]
     bom = read_bom_csv(d0.build_files["bom"])
     pots = [ln for ln in bom if ln.kind == "digital-potentiometer"]
-    assert {ln.fixed_part for ln in pots} == set(table[0].R2) and any(ln.kind == "temperature-sensor" for ln in bom)
+    assert {ln.fixed_part for ln in pots} == set(table[0].R2)
+    (sensor,) = [ln for ln in bom if ln.kind == "temperature-sensor"]
+    assert sensor.note.startswith(cfg.compensation.sensor) and "error <= 0.25 K" in sensor.note
+
+
+def test_monte_carlo_draws_cycle_over_the_models():
+    # draw k is checked under model k mod 4; a check that fails under one model of four fails exactly a quarter
+    from shuntcircuit.circuits.oneport import C, R
+    from shuntcircuit.design.bom import tolerance_monte_carlo
+
+    seen = []
+
+    def check(host, tree):
+        seen.append(host)
+        return host != "c"
+
+    res = tolerance_monte_carlo(R(1e3) | C(1e-9), hw._CyclingCheck("abcd", check), None, n=40, rng=3)
+    assert res.yield_fraction == pytest.approx(0.75, abs=1e-15)
+    assert seen == list("abcd") * 10
+    assert not res.passes[2] and res.passes[3]
+
+
+def test_trim_procedure_says_which_measurement_removes_which_uncertainty():
+    none = hw.uncertainty_step(())
+    assert "model's C_blocked and C_lowfreq" in none
+    assert "C_blocked (impedance analyser" in none and "membrane-term spread: the lower drift bound" in none
+    assert "C_lowfreq (quasi-static charge" in none and "moment-arm spread" in none
+    one = hw.uncertainty_step(("C_blocked",), 0.02)
+    assert one.startswith("the design stands on the measured C_blocked and the model's C_lowfreq")
+    assert "+/-2.0% on the blocked capacitance" in one and "membrane-term" not in one and "moment-arm" in one
+    both = hw.uncertainty_step(("C_lowfreq", "C_blocked"), 0.02)
+    assert "measured C_blocked and C_lowfreq" in both and "spread" not in both

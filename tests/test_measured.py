@@ -74,14 +74,27 @@ def test_cp_uncertainty_widens_the_drift_every_check_covers():
     # the true value within +/-2 % of the given one, then +/-5 % drift: (1.05)(1.02) - 1 on the upper side
     assert StabilityOptions(drift=0.05, cp_uncertainty=0.02).required_drift == pytest.approx(0.071, rel=1e-12)
     d = _data()
-    d["stability"]["cp_uncertainty"] = 0.02
+    assert config_from_dict(d).stability.cp_uncertainty == 0.0  # model values: the variants carry the spread
+    d.setdefault("uncertainty", {})["capacitance"] = 0.02
     cfg = config_from_dict(d)
     assert cfg.stability.cp_uncertainty == 0.02
     from shuntcircuit.design.pipeline import _as_built_options
 
     assert _as_built_options(cfg)["drift"] == pytest.approx(0.071, rel=1e-12)
-    d["stability"]["cp_uncertainty"] = 0.5
-    with pytest.raises(ConfigError, match=r"stability.cp_uncertainty must lie in \[0, 0.3\)"):
+    d["uncertainty"]["capacitance"] = 0.5
+    with pytest.raises(ConfigError, match=r"uncertainty.capacitance .* must lie in \[0, 0.3\)"):
+        config_from_dict(d)
+    # unset with a measured blocked capacitance: its stated accuracy; stated: what is stated
+    from shuntcircuit.config import MEASURED_CB_ACCURACY
+
+    del d["uncertainty"]["capacitance"]
+    d["patches"][0]["C_blocked"] = 121.0e-9
+    assert config_from_dict(d).stability.cp_uncertainty == MEASURED_CB_ACCURACY == 0.02
+    d["uncertainty"]["capacitance"] = 0.005
+    assert config_from_dict(d).stability.cp_uncertainty == 0.005
+    # the old place is refused with where the key lives now
+    d["stability"]["cp_uncertainty"] = 0.01
+    with pytest.raises(ConfigError, match=r"stability.cp_uncertainty has moved: write it as uncertainty.capacitance"):
         config_from_dict(d)
 
 
@@ -105,10 +118,10 @@ def test_model_variants_are_calibrated_to_measured_capacitances():
         assert ems[0].static_capacitance(G) == pytest.approx(140.0e-9, rel=1e-12)
     assert t_plate.h == 1.5e-3
     # switched off: no variants; a non-boolean is refused, naming the key
-    d["stability"]["model_variants"] = False
+    d.setdefault("uncertainty", {})["model_variants"] = False
     assert compute_targets(config_from_dict(d)).variants == ()
-    d["stability"]["model_variants"] = "yes"
-    with pytest.raises(ConfigError, match=r"stability.model_variants must be true or false; got 'yes'"):
+    d["uncertainty"]["model_variants"] = "yes"
+    with pytest.raises(ConfigError, match=r"uncertainty.model_variants .* must be true or false; got 'yes'"):
         config_from_dict(d)
 
 
@@ -125,7 +138,8 @@ def test_built_modal_variants_switch_is_validated():
 def test_compensation_table_is_read_and_validated():
     d = _data()
     c = config_from_dict(d).compensation
-    assert (c.option, c.states, c.sensor_error, c.steps) == ("scheduled", 8, 1.0, 256)  # the benchmark's table
+    assert (c.option, c.states, c.sensor_error, c.steps) == ("scheduled", 10, 0.25, 256)  # the benchmark's table
+    assert c.sensor.startswith("TI TMP117")
     del d["compensation"]
     assert config_from_dict(d).compensation.option == "fixed"  # no table: no compensation
     d["compensation"] = {"option": "adaptive"}
@@ -133,6 +147,9 @@ def test_compensation_table_is_read_and_validated():
         config_from_dict(d)
     d["compensation"] = {"option": "scheduled", "state_choices": [2, 4]}
     assert config_from_dict(d).compensation.state_choices == (2, 4)
+    d["compensation"] = {"sensor": "\u00b10.1 K"}
+    with pytest.raises(ConfigError, match="sensor must be printable ASCII text"):
+        config_from_dict(d)
     d["compensation"] = {"sensor_error": -1.0}
     with pytest.raises(ConfigError, match="sensor_error"):
         config_from_dict(d)

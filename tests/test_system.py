@@ -414,3 +414,39 @@ def test_cli_cosim_rain_ensemble(tmp_path, capsys):
     assert "--shunts" in capsys.readouterr().err
     assert main(["cosim", "--members", "0", "--out", str(out)]) == 2
     assert "--members" in capsys.readouterr().err
+
+
+def test_design_job_runs_the_cosim_on_its_netlists_and_removes_it_when_switched_off(tmp_path):
+    # `shuntcircuit design` with [cosim] after_design: the job's netlists for building (here the committed ones)
+    # in one deck; ngspice agrees with Python; the files join the run's manifest, so a later run without the
+    # switch removes them (no stale output beside new output)
+    import argparse
+    import dataclasses
+    import json
+    import types
+
+    from shuntcircuit.cli.design import _cosim
+    from shuntcircuit.config import CosimOptions
+    from shuntcircuit.design.report import make_manifest, remove_stale_outputs
+
+    cfg = benchmark_config()
+    assert not cfg.cosim.after_design or cfg.cosim.variant == "build"
+    cfg = dataclasses.replace(cfg, cosim=CosimOptions(after_design=True, variant="build", points=4))
+    result = types.SimpleNamespace(
+        netlist_dir=BENCH, patches=[types.SimpleNamespace(recommended=object()) for _ in cfg.patches]
+    )
+    args = argparse.Namespace(no_spice=False, config=None, out=str(tmp_path))
+    files, line = _cosim(cfg, args, result, None)
+    assert sorted(p.name for p in files) == ["cosim.json", "system.cir"]
+    data = json.loads((tmp_path / "cosim" / "cosim.json").read_text())
+    assert data["shunts"] == [f"{BENCH}/{p.name}_build.cir" for p in cfg.patches]
+    assert data["ac"]["max_relative_difference"] < 1e-6 and "largest relative difference" in line
+    first = make_manifest(tmp_path, [*files, "summary.txt"])
+    assert "cosim/cosim.json" in first["out"]
+    # switched off, or not possible: nothing runs, and the next run's manifest drops the files
+    assert _cosim(dataclasses.replace(cfg, cosim=CosimOptions()), args, result, None) == ([], "")
+    no_spice = argparse.Namespace(no_spice=True, config=None, out=str(tmp_path))
+    assert "not run (--no-spice)" in _cosim(cfg, no_spice, result, None)[1]
+    removed = remove_stale_outputs(first, make_manifest(tmp_path, ["summary.txt"]))
+    assert sorted(p.name for p in removed) == ["cosim.json", "system.cir"]
+    assert not (tmp_path / "cosim" / "cosim.json").exists()

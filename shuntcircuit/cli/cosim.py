@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from shuntcircuit.config import COSIM_VARIANTS
+
 # bounds checked before anything runs (the AC time grows with modes x sweeps, the transient with its length)
 MAX_POINTS = 2000
 MAX_F_CUT = 20_000.0
@@ -13,7 +15,7 @@ MAX_MEMBERS = 20
 MAX_RAIN_FORCES = 400
 #: batches of the transient statistics
 N_SEGMENTS = 8
-VARIANTS = {"recommended": "", "build": "_build", "passive": "_passive"}
+VARIANTS = COSIM_VARIANTS  # one table: the config's [cosim] variant uses it too
 
 
 def add_parser(subparsers) -> None:
@@ -116,6 +118,46 @@ def _pairs(a):
 
 def run(args: argparse.Namespace) -> int:
     """Run ``shuntcircuit cosim`` on the parsed ``args``; returns the exit status (ValueError on bad input)."""
+    _run(args)
+    return 0
+
+
+def after_design(config: str | None, shunts, out, options, stream=None) -> list:
+    """The co-simulation ``shuntcircuit design`` runs on its own netlists (``[cosim] after_design``): the same
+    run as ``shuntcircuit cosim CONFIG --shunts SHUNTS --out OUT --variant V --ac --points N [--transient T]``.
+
+    Parameters
+    ----------
+    config : str or None
+        The design's config path (None: the built-in benchmark).
+    shunts : path-like
+        The directory the design wrote its netlists to.
+    out : path-like
+        Output directory of the co-simulation.
+    options : shuntcircuit.config.CosimOptions
+    stream : file-like, optional
+        Where its report lines go (default: standard error, so the design's summary stays on standard output).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files it wrote.
+    """
+    import contextlib
+    import sys
+
+    parser = argparse.ArgumentParser(prog="shuntcircuit")
+    add_parser(parser.add_subparsers())
+    argv = ["cosim", *([str(config)] if config else []), "--shunts", str(shunts), "--out", str(out)]
+    argv += ["--variant", options.variant, "--ac", "--points", str(options.points), "--seed", str(options.seed)]
+    if options.transient:
+        argv += ["--transient", repr(float(options.transient))]
+    with contextlib.redirect_stdout(stream or sys.stderr):
+        return _run(parser.parse_args(argv))
+
+
+def _run(args: argparse.Namespace) -> list:
+    """The co-simulation of ``args``; returns the paths it wrote."""
     from pathlib import Path
 
     import numpy as np
@@ -210,6 +252,7 @@ def run(args: argparse.Namespace) -> int:
         plate, patches, files, basis=deck_basis, forces=[force], noopac=args.noopac, drive_residual=drive
     )
     write_text_atomic(out / "system.cir", sd.text)
+    written = [out / "system.cir"]
     print(f"{cfg.name}: {len(patches)} patches, {Ys.basis.n_plate}+{Ys.basis.n_residual} modes to {f_cut:g} Hz")
     if do_ac:
         result["frequencies_Hz"] = f.tolist()
@@ -272,7 +315,7 @@ def run(args: argparse.Namespace) -> int:
         result["transient"]["band_kinetic_energy"] = _transient_statistics(
             S, plate, patches, files, deck_basis, force, (t, w), tr, cfg, f_cut, force_rms, dt, drive
         )
-        _rails_figure(out / "opamp_rails.png", tr, sd_t, result)
+        written += _rails_figure(out / "opamp_rails.png", tr, sd_t, result)
         verdict = "GROWING" if tr.growing else ("LATCHED" if tr.latched else "bounded")
         print(
             f"transient {T:g} s, force rms {force_rms:.4g} N"
@@ -294,10 +337,11 @@ def run(args: argparse.Namespace) -> int:
                 else ""
             )
         )
-        _energy_figure(out / "band_energy.png", f, e, result)
-    print(write_json_atomic(out / "cosim.json", result))
+        written += _energy_figure(out / "band_energy.png", f, e, result)
+    written.append(write_json_atomic(out / "cosim.json", result))
+    print(written[-1])
     print(out / "system.cir")
-    return 0
+    return written
 
 
 def _forced(Ys, phi, Ysh, f):
@@ -516,8 +560,10 @@ def _energy_figure(path, f, e, result):
     from shuntcircuit.plots.system import plot_band_energy, save_figure
 
     fig = plot_band_energy(f, e["E0_ngspice"], e["Ec_ngspice"], e["E0_python"], e["Ec_python"])
-    result.setdefault("figures", []).append(str(save_figure(fig, path, dpi=100)))  # a small PNG (~100 kB)
+    saved = save_figure(fig, path, dpi=100)  # a small PNG (~100 kB)
+    result.setdefault("figures", []).append(str(saved))
     plt.close(fig)
+    return [saved]
 
 
 def _rails_figure(path, tr, sd, result):
@@ -528,11 +574,13 @@ def _rails_figure(path, tr, sd, result):
             rails.append(r[j])
             labels.append(f"patch {k + 1} op-amp {j + 1}")
     if not outs:
-        return
+        return []
     import matplotlib.pyplot as plt
 
     from shuntcircuit.plots.system import plot_opamp_rails, save_figure
 
     fig = plot_opamp_rails(tr.t, outs, rails, labels)
-    result.setdefault("figures", []).append(str(save_figure(fig, path)))
+    saved = save_figure(fig, path)
+    result.setdefault("figures", []).append(str(saved))
     plt.close(fig)
+    return [saved]

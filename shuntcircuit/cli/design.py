@@ -63,11 +63,16 @@ def run(args) -> int:
         if progress:
             progress("[design] drawing figures")
         figures = write_figures(result, args.out)
-    paths = write_summary(result, args.out, files=figures.values())  # summary.json last, with the manifest
+    cosim_files, cosim_line = _cosim(cfg, args, result, progress)
+    # summary.json last, with the manifest
+    paths = write_summary(result, args.out, files=[*figures.values(), *cosim_files])
     paths.update(figures)
+    paths.update({f"cosim/{p.name}": p for p in cosim_files})
     # the run succeeded: the outputs of the previous run it did not write again go, so the folders hold one set
     removed = remove_stale_outputs(previous, read_manifest(args.out))
     print(summary_text(result))
+    if cosim_line:
+        print(cosim_line)
     if args.verbose:
         print("\nstage timings:\n" + timing_table(result), file=sys.stderr)
     print(f"\nwritten: {result.netlist_dir}/ (netlists), " + ", ".join(str(p) for p in paths.values()))
@@ -78,3 +83,38 @@ def run(args) -> int:
         print(f"\nNO STABLE DESIGN for: {', '.join(unstable)}", file=sys.stderr)
         return 1
     return 0
+
+
+def _cosim(cfg, args, result, progress) -> tuple[list, str]:
+    """``[cosim] after_design``: the whole system in ngspice on the netlists this run wrote (``--out``/cosim);
+    returns the files written and a line for the summary (nothing when switched off or not possible)."""
+    import json
+    from pathlib import Path
+
+    opts = cfg.cosim
+    if not opts.after_design:
+        return [], ""
+    why = None
+    if args.no_spice:
+        why = "--no-spice"
+    elif any(d.recommended is None for d in result.patches):
+        why = "a patch has no recommended design"
+    if why is not None:
+        return [], f"co-simulation ([cosim] after_design): not run ({why})"
+    from shuntcircuit.cli.cosim import after_design
+
+    if progress:
+        progress(f"[design] co-simulation: the whole system in ngspice ({opts.variant} netlists)")
+    files = after_design(args.config, result.netlist_dir, Path(args.out) / "cosim", opts)
+    data = json.loads(next(p for p in files if p.name == "cosim.json").read_text())
+    ac = data.get("ac", {})
+    line = (
+        f"co-simulation ([cosim], {opts.variant} netlists, modes to {data['f_cut_Hz']:g} Hz, {opts.points} AC "
+        f"frequencies): patch voltages under a 1 N point force, ngspice vs Python, largest relative difference "
+        f"{ac.get('max_relative_difference', float('nan')):.3g} (median {ac.get('median_relative_difference', 0):.3g})"
+    )
+    tr = data.get("transient")
+    if tr is not None:
+        verdict = "GROWING" if tr["growing"] else ("LATCHED" if tr["latched"] else "bounded")
+        line += f"; transient {tr['seconds']:g} s at the [excitation] level: {verdict}"
+    return files, line

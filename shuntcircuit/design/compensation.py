@@ -1538,7 +1538,9 @@ def schedule_csv_text(rows, circuit: str) -> str:
     return "\n".join(out) + "\n"
 
 
-def schedule_bom_lines(rows, circuit: str, sensor_error: float, steps: int, table_file: str = "") -> tuple:
+def schedule_bom_lines(
+    rows, circuit: str, sensor_error: float, steps: int, table_file: str = "", sensor: str = ""
+) -> tuple:
     """The parts a scheduled compensation adds to the bill of materials: one digital potentiometer per NIC gain
     resistor (rheostat in series with a fixed part that is the state-0 value less the span) and the temperature
     sensor at the patch.
@@ -1554,6 +1556,8 @@ def schedule_bom_lines(rows, circuit: str, sensor_error: float, steps: int, tabl
         Potentiometer positions.
     table_file : str
         Name of the code table's file (named in the sensor's note).
+    sensor : str
+        The sensor part (first in its line's note; empty: not named).
 
     Returns
     -------
@@ -1588,7 +1592,8 @@ def schedule_bom_lines(rows, circuit: str, sensor_error: float, steps: int, tabl
             designator="TS1",
             kind="temperature-sensor",
             note=(
-                f"at the patch (thermal contact), error <= {sensor_error:g} K; the controller selects the state "
+                (f"{sensor}; " if sensor else "")
+                + f"at the patch (thermal contact), error <= {sensor_error:g} K; the controller selects the state "
                 f"from the code table{f' ({table_file})' if table_file else ''} and writes the code to every "
                 "potentiometer"
             ),

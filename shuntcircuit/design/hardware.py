@@ -14,8 +14,9 @@ checks *that* circuit (docs/hardware.md):
    drift range on the infinite plate (one patch) and with all patches on the modal plate, the blocked loop.
 4. **Signal swing** at ``[excitation]`` (:mod:`shuntcircuit.design.headroom`): patch voltage, op-amp output
    voltages and currents, headroom, the largest level before clipping; the part ratings of the BOM.
-5. **Tolerance Monte Carlo** (seeded): the share of draws that pass the as-built check with the trims set,
-   and the spread of the % of the Eq. (6) reduction.
+5. **Tolerance Monte Carlo** (seeded): the share of draws that pass the as-built check with the trims set
+   (the draws cycle over the default electromechanical model and the model variants, so the yield covers the
+   model spread and the tolerances together), and the spread of the % of the Eq. (6) reduction (default model).
 6. **Inductors**: the largest series resistance and the lowest self-resonance each inductor may have with
    the design still stable over the drift range and within one percentage point of its reduction.
 
@@ -49,6 +50,7 @@ __all__ = [
     "BuiltShunt",
     "build_shunts",
     "MODEL_VARIANTS",
+    "uncertainty_step",
     "variant_checks",
 ]
 
@@ -164,6 +166,55 @@ def nic_trims(tree: OnePort, options: bom_mod.BomOptions, spread: float | None =
             )
         )
     return tuple(out)
+
+
+def uncertainty_step(measured, cp_uncertainty: float = 0.0) -> str:
+    """The step of the trim procedure that says which measurement of the bonded patch removes which uncertainty of
+    the design (docs/piezo.md, "Measured capacitances").
+
+    ``C_blocked`` (impedance analyser at the top of the band or above, minus the model's small plate part) removes
+    the membrane-term spread: the high-frequency bound of a parallel negative capacitance, the lower drift bound.
+    ``C_lowfreq`` (quasi-static charge measurement well below the first plate mode) removes the moment-arm spread:
+    the coupling, the upper drift bound and the DC end. The NIC trims themselves remove the reference capacitors'
+    and ``R1``'s tolerance.
+
+    Parameters
+    ----------
+    measured : iterable of str
+        The capacitances given as measured (``"C_blocked"``, ``"C_lowfreq"``).
+    cp_uncertainty : float
+        Relative uncertainty of the blocked capacitance the design holds.
+
+    Returns
+    -------
+    str
+    """
+    measured = set(measured)
+    what = {
+        "C_blocked": "C_blocked (impedance analyser at the top of the band or above, minus the model's plate part; "
+        "removes the membrane-term spread: the lower drift bound)",
+        "C_lowfreq": "C_lowfreq (quasi-static charge measurement below the first plate mode; removes the moment-arm "
+        "spread: the upper drift bound and the DC end)",
+    }
+    todo = [what[k] for k in ("C_blocked", "C_lowfreq") if k not in measured]
+    done = [k for k in ("C_blocked", "C_lowfreq") if k in measured]
+    held = f"the design holds +/-{cp_uncertainty:.1%} on the blocked capacitance" if cp_uncertainty else ""
+    if not todo:
+        return (
+            "the design stands on the measured C_blocked and C_lowfreq"
+            + (f" ({held})" if held else "")
+            + "; re-measure both if the patch is re-bonded or replaced, and rerun the design"
+        )
+    return (
+        ("the design stands on the measured " + " and ".join(done) + " and " if done else "the design stands on ")
+        + "the model's "
+        + " and ".join(k for k in ("C_blocked", "C_lowfreq") if k not in measured)
+        + " (it holds across the model variants"
+        + (f" and {held}" if held else "")
+        + "); to remove that spread, measure on the bonded patch (shunt disconnected) "
+        + " and ".join(todo)
+        + ", give them in [[patches]] and rerun the design: the trim targets follow"
+    )
 
 
 def _series_steps(series: str) -> list[float]:
@@ -419,9 +470,14 @@ class BuiltShunt:
     headroom : object
         :class:`shuntcircuit.design.headroom.PatchHeadroom` at the stated level (or None).
     monte_carlo : object
-        :class:`shuntcircuit.design.bom.MonteCarloResult` (or None).
+        :class:`shuntcircuit.design.bom.MonteCarloResult` (or None). Draw ``k`` is checked under model
+        ``monte_carlo_models[k mod len(monte_carlo_models)]``.
     inductors : tuple of InductorSpec
     notes : tuple of str
+    variants : dict
+        Model variant name -> the one-patch check as built under it.
+    monte_carlo_models : tuple of str
+        The electromechanical models the Monte Carlo's draws cycle over (the default model first).
     """
 
     name: str
@@ -438,6 +494,7 @@ class BuiltShunt:
     inductors: tuple = ()
     notes: tuple = ()
     variants: dict = dataclasses.field(default_factory=dict)
+    monte_carlo_models: tuple = ()
 
     @property
     def clips(self) -> bool:
@@ -474,6 +531,7 @@ class BuiltShunt:
                 ],
                 "bom": bom_mod.bom_to_dict(self.bom),
                 "monte_carlo": None if self.monte_carlo is None else self.monte_carlo.to_dict(),
+                "monte_carlo_models": list(self.monte_carlo_models),
                 "inductors": [i.to_dict() for i in self.inductors],
                 "notes": list(self.notes),
             }
@@ -522,23 +580,43 @@ def built_modal_check(source, trees, models, leaks, drift: float, margin: float)
     )
 
 
-def _one_patch_checks(i, bt, host, targets, models, leaks, drift, margin, options, hardware, fraction, currents):
-    """The one-patch as-built check, the fraction, the tolerance Monte Carlo and the inductor limits of a built
-    tree (see :func:`build_shunts`)."""
+class _CyclingCheck:
+    """``check(tree)`` of the tolerance Monte Carlo: draw ``k`` is checked on host ``k mod len(hosts)`` (the default
+    model first, then the model variants), so the draws cover the electromechanical model spread together with the
+    parts' tolerances at the cost of one check per draw. The Monte Carlo calls it once per draw, in draw order."""
+
+    def __init__(self, hosts, check):
+        self.hosts, self.check, self.k = tuple(hosts), check, 0
+
+    def __call__(self, tree) -> bool:
+        host = self.hosts[self.k % len(self.hosts)]
+        self.k += 1
+        return self.check(host, tree)
+
+
+def _one_patch_checks(
+    i, bt, host, targets, models, leaks, drift, margin, options, hardware, fraction, currents, variant_hosts=()
+):
+    """The one-patch as-built check, the fraction, the tolerance Monte Carlo (its draws cycling over the default
+    model and ``variant_hosts``) and the inductor limits of a built tree (see :func:`build_shunts`)."""
     chk = built_check(host, bt, models, leaks, drift, margin)
     frac = float(fraction(i, bt))
     nominal = models[2] if len(models) > 2 else models[-1]
 
-    def quick(t, _rng=None):
+    def quick_on(h, t, _rng=None):
         t = compensate(t, targets, options.trim_resolution, _rng)
-        return built_check(host, t, (nominal,), leaks, drift, margin, n_points=1500).stable
+        return built_check(h, t, (nominal,), leaks, drift, margin, n_points=1500).stable
+
+    def quick(t, _rng=None):
+        return quick_on(host, t, _rng)
 
     mc = None
     if hardware.tolerance_draws:
         rng_trim = np.random.default_rng(hardware.seed + 1 + i)
+        cycling = _CyclingCheck((host, *(h for _, h in variant_hosts)), lambda h, t: quick_on(h, t, _rng=rng_trim))
         mc = bom_mod.tolerance_monte_carlo(
             bt,
-            lambda t: quick(t, _rng=rng_trim),
+            cycling,
             lambda t: float(fraction(i, compensate(t, targets))),
             options,
             n=hardware.tolerance_draws,
@@ -565,6 +643,8 @@ def build_shunts(
     values: dict | None = None,
     variant_hosts=None,
     variant_values=(),
+    measured=None,
+    cp_uncertainty: float = 0.0,
     say=None,
 ):
     """Stage 5: each recommended shunt as it would be built (module docstring), checked as built.
@@ -598,6 +678,11 @@ def build_shunts(
     variant_values : sequence of (str, dict)
         The other model variants' patch values (as ``values``): all built shunts on the modal plate under each
         (the same basis, so the modal sum is shared).
+    measured : sequence of tuple of str, optional
+        Per patch, the capacitances the config gives as measured (``PatchSpec.measured``); the trim procedure
+        says which measurement of the bonded patch removes which uncertainty (:func:`uncertainty_step`).
+    cp_uncertainty : float
+        The blocked capacitance's relative uncertainty the design holds (``[uncertainty] capacitance``).
     say : callable, optional
         Progress lines.
 
@@ -636,6 +721,13 @@ def build_shunts(
         built.append(bt)
         trims_all.append(nic_trims(bt, options))
         targets_all.append(targets)
+    if measured is not None:
+        trims_all = [
+            tuple(
+                dataclasses.replace(t, procedure=t.procedure + "; " + uncertainty_step(m, cp_uncertainty)) for t in ts
+            )
+            for ts, m in zip(trims_all, measured, strict=True)
+        ]
     # signal swing at the stated level, all built shunts on the plate at once
     level = ExcitationLevel.velocity(excitation.velocity_rms, band, excitation.crest_factor)
     try:
@@ -699,7 +791,7 @@ def build_shunts(
             vh = () if variant_hosts is None else tuple(variant_hosts[i])
             memo[key] = (
                 *_one_patch_checks(
-                    i, bt, host, targets, models, leaks, drift, margin, options, hardware, fraction, currents
+                    i, bt, host, targets, models, leaks, drift, margin, options, hardware, fraction, currents, vh
                 ),
                 {n: built_check(h, bt, models, leaks, drift, margin) for n, h in vh},
             )
@@ -725,6 +817,7 @@ def build_shunts(
             inductors,
             tuple(notes),
             vchecks,
+            (piezo.MODEL_VARIANTS[0][0], *vchecks) if mc is not None else (),
         )
         out.append(res)
         say(

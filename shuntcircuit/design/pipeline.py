@@ -207,6 +207,7 @@ class DesignResult:
     compensation: dict = field(default_factory=dict)  # patch -> (fixed, compensated) CompensationResult
     band_averages: dict = field(default_factory=dict)  # patch -> bands.BandAverages of its recommended shunt
     built_modal: object | None = None  # search.AsBuiltCheck: all built shunts on the modal plate
+    decay_variants: dict = field(default_factory=dict)  # model variant -> DecayMarginResult (as decay_recommended)
 
     @property
     def fit_mask(self) -> np.ndarray:
@@ -383,6 +384,8 @@ class Recommendation:
         Rejected candidates and why.
     modal_variants : dict
         Model variant name -> the ``modal`` check under it (each variant's own blocked capacitances).
+    decay_variants : dict
+        Model variant name -> the ``decay`` margin under it.
     """
 
     recommended: tuple
@@ -394,6 +397,7 @@ class Recommendation:
     rejected: tuple[str, ...] = ()
     source: object | None = None  # the modal plate's source matrix of all patches (as the checks used it)
     modal_variants: dict = field(default_factory=dict)
+    decay_variants: dict = field(default_factory=dict)
 
 
 def _values(ems, scale: float = 1.0) -> dict:
@@ -865,6 +869,9 @@ def verify_designs(config: DesignConfig, targets: Targets, shunts, modal: _Modal
     modal_check : AsBuiltCheck
     decay : DecayMarginResult or None
         None when the modal check already failed.
+    decay_variants : dict
+        Model variant name -> the decay-rate margin under it (the slowest leak's, or the first failing one); up to
+        the first variant that fails, empty when an earlier check failed.
     """
     from shuntcircuit.circuits import realise
     from shuntcircuit.circuits.topologies import with_leak
@@ -918,6 +925,17 @@ def verify_designs(config: DesignConfig, targets: Targets, shunts, modal: _Modal
             )
             if not decay.stable:
                 break
+    # the same margin under every other model variant (their sources share the basis), up to the first failure
+    decay_variants = {}
+    if decay is not None and decay.stable and all(c.stable for c in spread.values()):
+        for name, src in modal.variant_sources.items():
+            for r_leak in leak:
+                d = decay_margin_check(src, [with_leak(t.realised, r_leak) for t in trial], sigma, 1e9, n_points=2000)
+                decay_variants[name] = d
+                if not d.stable:
+                    break
+            if not decay_variants[name].stable:
+                break
     ok = (
         all(v.stable for v in coupled)
         and all(t.stable and t.realised_verdict.stable for t in trial)
@@ -925,6 +943,8 @@ def verify_designs(config: DesignConfig, targets: Targets, shunts, modal: _Modal
         and all(c.stable for c in spread.values())
         and decay is not None
         and decay.stable
+        and len(decay_variants) == len(modal.variant_sources)
+        and all(d.stable for d in decay_variants.values())
     )
     say(
         f"  all patches on the coupled plate (ideal op-amps), {trial[0].label} ({trial[0].fraction:.0%} of "
@@ -940,13 +960,16 @@ def verify_designs(config: DesignConfig, targets: Targets, shunts, modal: _Modal
         )
         + "".join(
             f"; model variant {n}: {c.status}, drift range {format_drift_range(c.drift_range)}"
+            + ("" if n not in decay_variants else f", decay margin {'yes' if decay_variants[n].stable else 'NO'}")
             for n, c in spread.items()
         )
     )
-    return ok, tuple(trial), coupled, modal_check, decay
+    return ok, tuple(trial), coupled, modal_check, decay, decay_variants
 
 
-def _set_rejection(targets: Targets, pick, trial, drifts, coupled, modal_check, decay, modal=None) -> str:
+def _set_rejection(
+    targets: Targets, pick, trial, drifts, coupled, modal_check, decay, modal=None, decay_variants=None
+) -> str:
     """Why a set of candidates failed with all patches: which patch's loop, which drift, which bound."""
     labels = list(dict.fromkeys(c.name for c in pick))
     head = (
@@ -980,6 +1003,9 @@ def _set_rejection(targets: Targets, pick, trial, drifts, coupled, modal_check, 
                 failed.append(f"model variant {n}: " + _modal_failure(c))
     if decay is not None and not decay.stable:
         failed.append(f"as built, a loop mode decays slower than {decay.sigma:.3g} 1/s")
+    for n, d in (decay_variants or {}).items():
+        if not d.stable:
+            failed.append(f"model variant {n}: as built, a loop mode decays slower than {d.sigma:.3g} 1/s")
     worst = max(coupled, key=lambda v: v.max_real)
     tail = (
         f" [coupled plate max Re(s) {worst.max_real:+.4g} 1/s; modal plate as built {modal_check.status}, "
@@ -1027,14 +1053,14 @@ def recommend_shunts(config: DesignConfig, targets: Targets, say=None) -> Recomm
         if any(not r for r in ranked):
             break
         pick = [r[min(k, len(r) - 1)] for r in ranked]
-        ok, trial, coupled, modal_check, decay = verify_designs(
+        ok, trial, coupled, modal_check, decay, decay_v = verify_designs(
             config, targets, [(c.name, c.shunt, c.as_built) for c in pick], modal, say
         )
         if ok:
             found = Recommendation(tuple(trial), reports, coupled, modal_check, decay, drifts, tuple(rejected))
-            found = replace(found, modal_variants=modal.spread([t.oneport for t in trial]))
+            found = replace(found, modal_variants=modal.spread([t.oneport for t in trial]), decay_variants=decay_v)
             break
-        rejected.append(_set_rejection(targets, pick, trial, drifts, coupled, modal_check, decay, modal))
+        rejected.append(_set_rejection(targets, pick, trial, drifts, coupled, modal_check, decay, modal, decay_v))
     if found is None:
         found = Recommendation((None,) * len(reports), reports, drifts=drifts, rejected=tuple(rejected))
     found = replace(found, source=modal.source)
@@ -1091,6 +1117,8 @@ def build_stage(config: DesignConfig, targets: Targets, rec: Recommendation, say
         variant_hosts=[r.variant_hosts for r in rec.reports],
         variant_values=targets.variant_values() if config.hardware.built_modal_variants else (),
         fraction=fraction,
+        measured=[next((s.measured for s in config.patches if s.name == n), ()) for n in targets.names],
+        cp_uncertainty=config.stability.cp_uncertainty,
         say=say or _quiet,
     )
 
@@ -1239,7 +1267,12 @@ def _write_build_files(out_dir: Path, b, config: DesignConfig, Cp: float, modal,
 
         comp = config.compensation
         lines += schedule_bom_lines(
-            schedule, f"{b.name}_build", comp.sensor_error, comp.steps, table_file=f"{b.name}_schedule.csv"
+            schedule,
+            f"{b.name}_build",
+            comp.sensor_error,
+            comp.steps,
+            table_file=f"{b.name}_schedule.csv",
+            sensor=comp.sensor,
         )
         files["schedule"] = Path(
             write_text_atomic(out_dir / f"{b.name}_schedule.csv", schedule_csv_text(schedule, f"{b.name}_build"))
@@ -1712,6 +1745,7 @@ def run_design(
         variants=variants,
         modal_variants=dict(rec.modal_variants) if recommend else {},
         band_averages=averages,
+        decay_variants=dict(rec.decay_variants) if recommend else {},
     )
 
 

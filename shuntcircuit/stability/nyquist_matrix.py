@@ -136,7 +136,7 @@ class PlateSourceMatrix:
         The damping model.
     """
 
-    def __init__(self, basis: ModalBasis, Cp, gamma, stiffness, zeta: float, damping: str, chunk: int = 256):
+    def __init__(self, basis: ModalBasis, Cp, gamma, stiffness, zeta: float, damping: str, chunk: int = 16):
         self.basis = basis
         self.Cp = v.readonly(np.asarray(Cp, dtype=float))
         self.gamma = v.readonly(np.asarray(gamma, dtype=float))
@@ -150,7 +150,13 @@ class PlateSourceMatrix:
         self._omega = basis.omega[keep]  # modes with psi = 0 on every patch do not contribute
         p = psi[keep]
         N = basis.n_patches
-        self._O = (p[:, :, None] * p[:, None, :]).reshape(p.shape[0], N * N) / basis.mass
+        # the symmetric psi_i psi_i^T / M_i by its upper triangle: the modal sum as two real matrix products
+        iu = np.triu_indices(N)
+        self._Ou = np.ascontiguousarray((p[:, :, None] * p[:, None, :])[:, iu[0], iu[1]] / basis.mass)
+        full = np.zeros((N, N), dtype=int)
+        full[iu] = np.arange(iu[0].size)
+        full.T[iu] = np.arange(iu[0].size)
+        self._full = full.ravel()
 
     @property
     def n_patches(self) -> int:
@@ -217,10 +223,18 @@ class PlateSourceMatrix:
                 memo.clear()
                 new = np.array(list(dict.fromkeys(k[1] for k in keys)), dtype=complex)
             Om, z = self._omega, self.zeta
+            Om2, tz = Om * Om, 2.0 * z * Om
             for i0 in range(0, new.size, self._chunk):
                 ss = new[i0 : i0 + self._chunk]
-                a = 1.0 / (ss[:, None] ** 2 + 2.0 * z * Om[None, :] * ss[:, None] + Om[None, :] ** 2)
-                for x, Sx in zip(ss.tolist(), (a @ self._O).reshape(-1, N, N), strict=True):
+                # 1 / (s^2 + 2 zeta Omega s + Omega^2) in real arithmetic (small blocks stay in cache)
+                sr, si = ss.real[:, None], ss.imag[:, None]
+                dr = Om2 + sr * (sr + tz) - si * si
+                di = si * (2.0 * sr + tz)
+                inv = 1.0 / (dr * dr + di * di)
+                dr *= inv
+                di *= -inv
+                S = (dr @ self._Ou + 1j * (di @ self._Ou))[:, self._full]
+                for x, Sx in zip(ss.tolist(), S.reshape(-1, N, N), strict=True):
                     memo[(z, x)] = Sx
         return np.array([memo[k] for k in keys]).reshape(s.size, N, N)
 
