@@ -746,9 +746,10 @@ class CompensationOptions:
             raise ValueError(f"state_choices must be strictly increasing; got {choices!r}")
         object.__setattr__(self, "state_choices", choices)
         object.__setattr__(self, "sensor_error", _v.nonnegative("sensor_error", self.sensor_error, "K"))
-        if not (isinstance(self.sensor, str) and self.sensor.isascii() and self.sensor.isprintable()) or len(
-            self.sensor
-        ) > 120:
+        if (
+            not (isinstance(self.sensor, str) and self.sensor.isascii() and self.sensor.isprintable())
+            or len(self.sensor) > 120
+        ):
             raise ValueError(f"sensor must be printable ASCII text of at most 120 characters; got {self.sensor!r}")
         object.__setattr__(self, "temperature_step", _v.nonnegative("temperature_step", self.temperature_step, "K"))
         object.__setattr__(self, "steps", _v.integer_at_least("steps", self.steps, 2))
