@@ -343,7 +343,7 @@ def _built_lines(d, cfg) -> list[str]:
         mc = b.monte_carlo
         models = b.monte_carlo_models or ("the default model",)
         cycled = (
-            f"draws cycling over {len(models)} electromechanical models ({', '.join(models)})"
+            f"draws cycling over {len(models)} electromechanical models: {' | '.join(models)}"
             if len(models) > 1
             else "the default model"
         )
