@@ -453,7 +453,9 @@ def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_rec
     # the goal: >= 90 % of the Eq. (6) reduction at the worst point of +/-5 %
     assert sched.worst >= cfg.compensation.goal == 0.9
     # every state with all six patches on the modal plate (the one-patch design alone oscillates there)
-    assert sched.evidence[0].startswith("all patches on the modal plate, every state over its cell: stable")
+    assert any(
+        e.startswith("all patches on the modal plate, every state over its cell: stable") for e in sched.evidence
+    )
     assert fixed.stable and fixed.nominal == pytest.approx(benchmark_design.patches[0].recommended.fraction, abs=0.02)
     t = compute_targets(cfg)
     em = t.electromechanics[0]
@@ -522,6 +524,35 @@ def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_rec
     bom = read_bom_csv(d0.build_files["bom"])
     pots = [ln for ln in bom if ln.kind == "digital-potentiometer"]
     assert {ln.fixed_part for ln in pots} == set(table[0].R2)
+    # the states as built (TL072 figures, standard values, trimmed, each code scaling R2) under all four models,
+    # and their tolerance Monte Carlo over states and models: safe, every draw passes
+    assert [s.model for s in sched.built_states] == [n for n, _ in hw.MODEL_VARIANTS]
+    assert all(s.safe for s in sched.built_states)
+    assert sched.built_monte_carlo.n == cfg.hardware.tolerance_draws and sched.built_monte_carlo.yield_fraction == 1
+    assert summary_dict(benchmark_design)["compensation"]["P1"]["compensated"]["built_states"][hw.MODEL_VARIANTS[0][0]][
+        "schedule_safe"
+    ]
+    # the check can fail: the same states with their codes in reverse order (each state's gain matched to the
+    # other end of the range) are not safe
+    import dataclasses
+
+    from shuntcircuit.circuits.opamps import opamp_by_name
+    from shuntcircuit.design import compensation as cm
+    from shuntcircuit.design.search import opamp_models
+
+    part = opamp_by_name(cfg.opamp.part)
+    rev = dataclasses.replace(sched, gains=tuple(reversed(sched.gains)))
+    dh = cm.DriftingHost.from_targets(cfg, t, 0)
+    (bad,) = cm.built_state_checks(
+        rev,
+        dh,
+        cfg.compensation,
+        d0.built.built,
+        [("default", benchmark_design.patches[0].report.host)],
+        models=opamp_models(part.A0, part.GBW, cfg.stability.gbw_spread)[:2],
+        leaks=cfg.hardware.leak_values,
+    )
+    assert not bad.safe and bad.schedule.messages and not all(bad.schedule.covered)
     (sensor,) = [ln for ln in bom if ln.kind == "temperature-sensor"]
     assert sensor.note.startswith(cfg.compensation.sensor) and "error <= 0.25 K" in sensor.note
 

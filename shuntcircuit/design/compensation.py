@@ -54,6 +54,9 @@ __all__ = [
     "SchedulePlan",
     "CompensationResult",
     "scale_nic_gains",
+    "BuiltStates",
+    "built_state_checks",
+    "built_state_monte_carlo",
     "realised_state",
     "fraction_of_eq6",
     "schedule_plan",
@@ -804,6 +807,12 @@ class CompensationResult:
         Scheduled only.
     design_seconds, check_seconds : float
         Wall time of ``robust_design`` and of the checks, s.
+    built_states : tuple of BuiltStates
+        Scheduled, after the build stage: the states as built under each electromechanical model
+        (:func:`built_state_checks`; empty when not checked).
+    built_monte_carlo : MonteCarloResult or None
+        Scheduled, after the build stage: the tolerance Monte Carlo of the states as built
+        (:func:`built_state_monte_carlo`).
     """
 
     name: str
@@ -822,6 +831,8 @@ class CompensationResult:
     schedule: codrift.TrimScheduleResult | None = None
     design_seconds: float = 0.0
     check_seconds: float = 0.0
+    built_states: tuple = ()
+    built_monte_carlo: object = None
 
     def values(self) -> list:
         """The ideal element values of each state's shunt: ``[{name: value}, ...]`` (F, ohm, H)."""
@@ -845,6 +856,17 @@ class CompensationResult:
             "schedule_safe": None if self.schedule is None else self.schedule.safe,
             "design_seconds": self.design_seconds,
             "check_seconds": self.check_seconds,
+            "built_states": {
+                b.model: {"schedule_safe": b.safe, "state_ranges": [None if r is None else list(r) for r in b.ranges()]}
+                for b in self.built_states
+            },
+            "built_monte_carlo": None
+            if self.built_monte_carlo is None
+            else {
+                "n": self.built_monte_carlo.n,
+                "seed": self.built_monte_carlo.seed,
+                "yield": self.built_monte_carlo.yield_fraction,
+            },
         }
 
 
@@ -1315,6 +1337,179 @@ def modal_state_checks(
         )
         out.append((k, need, chk))
     return tuple(out)
+
+
+@dataclass(frozen=True)
+class BuiltStates:
+    """The trim states of a scheduled compensation as built, under one electromechanical model.
+
+    Attributes
+    ----------
+    model : str
+        The electromechanical model (:data:`shuntcircuit.transducer.piezo.MODEL_VARIANTS` name).
+    checks : tuple of tuple of CodriftResult
+        Per state, one exact source-scaled result per op-amp model and leak (about the state's centre).
+    schedule : TrimScheduleResult
+        The schedule judged on these intervals (coverage with the sensor step plus margin, overlaps).
+    """
+
+    model: str
+    checks: tuple
+    schedule: codrift.TrimScheduleResult
+
+    @property
+    def safe(self) -> bool:
+        """Whether the schedule is safe as built under this model."""
+        return bool(self.schedule.safe)
+
+    def ranges(self) -> list:
+        """Per state the drift interval common to its op-amp models and leaks (None: a check failed)."""
+        return [common_range(cs) for cs in self.checks]
+
+
+def built_state_checks(
+    result: CompensationResult,
+    dh: DriftingHost,
+    options: CompensationOptions,
+    built: OnePort,
+    hosts: Sequence,
+    *,
+    models: Sequence,
+    leaks: Sequence = (math.inf,),
+    margin: float = 0.0,
+) -> tuple:
+    """Every trim state of a scheduled result *as built* (catalogue op-amp, standard values, trimmed NIC gains,
+    each state's code scaling the trimmed ``R2`` of both NICs) on one patch of the infinite plate, under each
+    electromechanical model: the exact source-scaled interval of the whole-patch drift about the state's centre
+    (:func:`source_scaling_check`, every op-amp model and leak), and the schedule judged on them
+    (:func:`~shuntcircuit.stability.codrift.check_trim_schedule`, step plus ``margin``).
+
+    Parameters
+    ----------
+    result : CompensationResult
+        A scheduled result.
+    dh : DriftingHost
+        Its drifting patch (for the sensor step).
+    options : CompensationOptions
+    built : OnePort
+        The built circuit of the nominal state (:attr:`shuntcircuit.design.hardware.BuiltShunt.built`).
+    hosts : sequence of (str, HostModel)
+        The patch under each electromechanical model (the default first).
+    models : sequence of (A0, GBW)
+        Op-amp models of the built circuit's checks (``(None, None)``: ideal; GBW in Hz).
+    leaks : sequence of float
+        Leak resistances across the patch, ohm.
+    margin : float
+        Extra drift each state must cover (>= 0).
+
+    Returns
+    -------
+    tuple of BuiltStates
+        One per host.
+    """
+    from shuntcircuit.design.hardware import with_opamp
+
+    if result.option != "scheduled":
+        raise ValueError(f"built_state_checks needs a scheduled result; got option {result.option!r}")
+    margin = v.nonnegative("margin", margin)
+    plan = schedule_plan(len(result.gains), options.drift, _schedule_step(dh, options), options.steps)
+    out = []
+    for name, host in hosts:
+        src = host.nyquist_source()
+        checks, states = [], []
+        for k, (c, (a, b), g) in enumerate(zip(plan.centres, plan.selections, result.gains, strict=True)):
+            tree = scale_nic_gains(built, g)
+            res = tuple(
+                source_scaling_check(src, with_leak(with_opamp(tree, *m), r), 1e9, Cp=host.Cp, centre=c)
+                for m in models
+                for r in leaks
+            )
+            checks.append(res)
+            rng = common_range(res)
+            stable = rng if rng is not None and rng[0] < rng[1] else None
+            states.append(codrift.TrimState(label=f"{k} (gain {g:.5f})", stable=stable, selected=(a, b)))
+        required = (plan.selections[0][0], plan.selections[-1][1])
+        out.append(BuiltStates(name, tuple(checks), codrift.check_trim_schedule(states, plan.step + margin, required)))
+    return tuple(out)
+
+
+def built_state_monte_carlo(
+    result: CompensationResult,
+    dh: DriftingHost,
+    options: CompensationOptions,
+    built,
+    hosts: Sequence,
+    *,
+    model: tuple,
+    leaks: Sequence = (math.inf,),
+    margin: float = 0.0,
+    bom_options=None,
+    n: int = 40,
+    rng=0,
+):
+    """Tolerance Monte Carlo of the trim states as built: each draw (parts within tolerance, NIC gains re-trimmed
+    at assembly within the trim resolution, the state's code then scaling ``R2``) is checked as one state under
+    one electromechanical model, draw ``j`` as state ``j mod K`` under ``hosts[(j // K) mod len(hosts)]``: 40
+    draws with ten states and four models check every pair once. A draw passes when its exact source-scaled
+    interval (nominal op-amp model, every leak) covers the state's selection widened by the sensor step plus
+    ``margin``.
+
+    Parameters
+    ----------
+    result : CompensationResult
+        A scheduled result.
+    dh : DriftingHost
+    options : CompensationOptions
+    built : BuiltShunt
+        The nominal built circuit with its trims (:class:`shuntcircuit.design.hardware.BuiltShunt`).
+    hosts : sequence of (str, HostModel)
+        The patch under each electromechanical model.
+    model : (float, float)
+        The op-amp's nominal single-pole model ``(A0, GBW)`` (GBW in Hz).
+    leaks : sequence of float
+        Leak resistances, ohm.
+    margin : float
+        Extra drift each state must cover (>= 0).
+    bom_options : BomOptions, optional
+        Series, tolerances and trim resolution.
+    n : int
+        Draws (>= 1).
+    rng : int or numpy.random.Generator
+        Seed of the parts' draws (the trim errors use ``seed + 1``).
+
+    Returns
+    -------
+    MonteCarloResult
+    """
+    from shuntcircuit.design import bom as bom_mod
+    from shuntcircuit.design.hardware import compensate, trim_targets, with_opamp
+
+    if result.option != "scheduled":
+        raise ValueError(f"built_state_monte_carlo needs a scheduled result; got option {result.option!r}")
+    opts = bom_mod.BomOptions() if bom_options is None else bom_options
+    plan = schedule_plan(len(result.gains), options.drift, _schedule_step(dh, options), options.steps)
+    K = len(result.gains)
+    targets = trim_targets(built.built, built.trims)
+    gen_trim = np.random.default_rng((rng if isinstance(rng, int) else 0) + 1)
+    sources = [(h.nyquist_source(), h.Cp) for _, h in hosts]
+    count = [0]
+
+    def check(tree) -> bool:
+        j = count[0]
+        count[0] += 1
+        k, (src, Cp) = j % K, sources[(j // K) % len(sources)]
+        a, b = plan.selections[k]
+        need = (a - plan.step - margin, b + plan.step + margin)
+        t = with_opamp(
+            scale_nic_gains(compensate(tree, targets, opts.trim_resolution, gen_trim), result.gains[k]), *model
+        )
+        for r in leaks:
+            chk = source_scaling_check(src, with_leak(t, r), 1e9, Cp=Cp, centre=plan.centres[k], n_points=1500)
+            if not (chk.stable and chk.drift_range[0] < need[0] and chk.drift_range[1] > need[1]):
+                return False
+        return True
+
+    return bom_mod.tolerance_monte_carlo(built.built, check, None, opts, n=n, rng=rng)
 
 
 def _ideal_state(shunt: OnePort, gain: float) -> OnePort:

@@ -1177,6 +1177,8 @@ def compensation_stage(config: DesignConfig, targets: Targets, rec: Recommendati
                     )
                 )
                 comp = replace(comp, stable=comp.stable and not bad, evidence=(line, *comp.evidence))
+            if comp is not None and comp.option == "scheduled" and built is not None and built[i] is not None:
+                comp = _built_states(config, comp, dh, report, built[i], i)
             memo[key] = (fixed, comp)
             say(
                 f"  drift as a whole (temperature), {name}'s recommended fixed shunt over +/-{opts.drift:.0%}: "
@@ -1197,6 +1199,72 @@ def compensation_stage(config: DesignConfig, targets: Targets, rec: Recommendati
             table = cm.schedule_table(comp, dh, {t.designator: t.target for t in b.trims}, opts.steps)
         out[name] = (fixed, comp, table)
     return out
+
+
+def _built_states(config: DesignConfig, comp, dh, report, b, i: int):
+    """A scheduled compensation's states as built (``b``: the patch's built circuit): every state under every
+    electromechanical model, every op-amp model and leak, and the tolerance Monte Carlo over states and models;
+    a state that fails as built makes the result not stable."""
+    from shuntcircuit.circuits.opamps import opamp_by_name
+    from shuntcircuit.design import compensation as cm
+    from shuntcircuit.design.bom import BomOptions
+    from shuntcircuit.design.search import opamp_models
+    from shuntcircuit.transducer.piezo import MODEL_VARIANTS
+
+    opts, hw = config.compensation, config.hardware
+    part = opamp_by_name(config.opamp.part)
+    hosts = [(MODEL_VARIANTS[0][0], report.host), *report.variant_hosts]
+    leaks, margin = hw.leak_values, config.stability.drift_margin
+    states = cm.built_state_checks(
+        comp,
+        dh,
+        opts,
+        b.built,
+        hosts,
+        models=opamp_models(part.A0, part.GBW, config.stability.gbw_spread),
+        leaks=leaks,
+        margin=margin,
+    )
+    mc = None
+    if hw.tolerance_draws:
+        mc = cm.built_state_monte_carlo(
+            comp,
+            dh,
+            opts,
+            b,
+            hosts,
+            model=(part.A0, part.GBW),
+            leaks=leaks,
+            margin=margin,
+            bom_options=BomOptions(resistor_series=hw.resistor_series, capacitor_series=hw.capacitor_series),
+            n=hw.tolerance_draws,
+            rng=hw.seed + i,
+        )
+    bad = [s.model for s in states if not s.safe]
+    line = (
+        f"as built ({part.name}, standard values, trimmed NIC gains, each state's code scaling R2; one patch, "
+        f"{len(states)} electromechanical models, op-amp GBW x/ {config.stability.gbw_spread:g}, leak "
+        f"{min(leaks):.3g}..{max(leaks):.3g} ohm): schedule "
+        + ("safe under every model" if not bad else f"NOT safe under {', '.join(bad)}")
+        + "; "
+        + "; ".join(
+            f"{s.model}: least room beyond the widened cells {min(min(m) for m in s.schedule.margins):+.2%}"
+            for s in states
+        )
+        + (
+            ""
+            if mc is None
+            else f"; tolerance Monte Carlo ({mc.n} draws over the states and models, seed {mc.seed}): yield "
+            f"{mc.yield_fraction:.0%}"
+        )
+    )
+    return replace(
+        comp,
+        stable=comp.stable and not bad,
+        evidence=(line, *comp.evidence),
+        built_states=states,
+        built_monte_carlo=mc,
+    )
 
 
 def _cp_origin(config: DesignConfig, name: str) -> str:
