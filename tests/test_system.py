@@ -450,3 +450,40 @@ def test_design_job_runs_the_cosim_on_its_netlists_and_removes_it_when_switched_
     removed = remove_stale_outputs(first, make_manifest(tmp_path, ["summary.txt"]))
     assert sorted(p.name for p in removed) == ["cosim.json", "system.cir"]
     assert not (tmp_path / "cosim" / "cosim.json").exists()
+
+
+def test_scheduled_states_as_built_in_the_time_domain():
+    # the drift compensation's states as the controller sets them (netlists for building, TL072 macro-model, the
+    # code table's R2), all six patches at +5 % drift in one deck: the state selected there stays bounded, the
+    # coldest state (its gain matched to -4.5 %) latches its op-amps against the rails, as its exact one-patch
+    # range (about -5.7 .. -3.4 % as built) says it must
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "compensation_transient.py"
+    spec = importlib.util.spec_from_file_location("compensation_transient", path)
+    ex = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ex)
+    from shuntcircuit.design.pipeline import compute_targets
+
+    cfg = benchmark_config()
+    tg = compute_targets(cfg)
+    rows = ex.read_schedule(Path(BENCH) / "P1_schedule.csv")
+    assert len(rows) == cfg.compensation.states and ex.state_at(rows, 0.05) is rows[-1]
+    text = (Path(BENCH) / "P1_build.cir").read_text()
+    out = ex.state_netlist_text(text, rows[0], "P1_build")
+    from shuntcircuit.spice.reader import parse_value
+
+    cards = {ln.split()[0]: ln.split()[3] for ln in out.splitlines() if ln.startswith("R2_U")}
+    assert {k: parse_value(x) for k, x in cards.items()} == pytest.approx(rows[0].R2, rel=1e-12)
+    assert ".subckt SHUNT_P1_build_S0 a b" in out and ".subckt SHUNT_P1_build a b" not in out
+    with pytest.raises(ValueError, match="no subcircuit 'SHUNT_P2_build'"):
+        ex.state_netlist_text(text, rows[0], "P2_build")
+    runs = {}
+    for label, pick in (("selected", ex.state_at), ("coldest", lambda r, _d: r[0])):
+        with __import__("tempfile").TemporaryDirectory() as work:
+            runs[label] = ex.run(cfg, tg, Path(BENCH), 0.05, pick, 0.04, 300.0, 0, Path(work))
+    (st_sel, tr_sel), (st_cold, tr_cold) = runs["selected"], runs["coldest"]
+    assert set(st_sel) == {rows[-1].state} and set(st_cold) == {0}
+    assert tr_sel.ngspice_ok and not tr_sel.growing and not tr_sel.latched and tr_sel.max_abs_voltage < 13.0
+    assert tr_cold.growing or tr_cold.latched

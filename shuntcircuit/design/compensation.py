@@ -78,6 +78,7 @@ __all__ = [
     "modal_state_checks",
     "schedule_csv_text",
     "schedule_bom_lines",
+    "state_netlist_text",
 ]
 
 #: the compensation options (defined with the config's options: :data:`shuntcircuit.config.COMPENSATION_OPTIONS`)
@@ -1795,3 +1796,50 @@ def schedule_bom_lines(
         )
     )
     return tuple(lines)
+
+
+def state_netlist_text(build_text: str, row: ScheduleRow, circuit: str) -> str:
+    """The netlist for building of one trim state: ``build_text`` (``<patch>_build.cir``, the state of gain 1) with
+    each NIC gain resistor at the value the controller sets (``row.R2``: the fixed part plus the potentiometer at
+    the state's code, wiper resistance included in the fixed part) and its subcircuits renamed
+    ``SHUNT_<circuit>_S<state>`` (unique when several states share one deck).
+
+    Parameters
+    ----------
+    build_text : str
+        The netlist for building, as the design job writes it.
+    row : ScheduleRow
+        The state (:func:`schedule_table`).
+    circuit : str
+        Its subcircuit name without ``SHUNT_`` (e.g. ``"P1_build"``).
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    ValueError
+        ``build_text`` has no subcircuit ``SHUNT_<circuit>`` or no element card for a resistor of ``row.R2``.
+    """
+    import re
+
+    from shuntcircuit.spice.writer import format_value
+
+    name = f"SHUNT_{circuit}"
+    if not re.search(rf"^\.subckt {re.escape(name)} ", build_text, re.M):
+        raise ValueError(f"build_text has no subcircuit {name!r} (a netlist for building of {circuit!r})")
+    text = build_text
+    for designator, value in row.R2.items():
+        pat = re.compile(rf"^({re.escape(designator)} \S+ \S+ )\S+$", re.M)
+        if len(pat.findall(text)) != 1:
+            raise ValueError(f"build_text has no single element card for {designator!r} (a NIC gain resistor)")
+        text = pat.sub(lambda m, val=value: m.group(1) + format_value(float(val)), text)
+    text = re.sub(rf"\b{re.escape(name)}\b", f"{name}_S{row.state}", text)
+    head = (
+        f"* trim state {row.state} of the scheduled compensation: {row.temperature[0]:.3f} .. "
+        f"{row.temperature[1]:.3f} degC, gain {row.gain:.6f}, potentiometer code {row.code}; "
+        + ", ".join(f"{d} = {format_value(float(val))} ohm" for d, val in row.R2.items())
+        + "\n"
+    )
+    return head + text

@@ -1,0 +1,132 @@
+"""The scheduled compensation as built, in the time domain: the whole system in ngspice at the two ends and the
+middle of the drift range, each patch with the state the controller selects there.
+
+For each drift ``delta`` of -5 %, 0 and +5 % (the patch drifting as a whole: ``C_b`` and ``gamma^2`` by
+``1 + delta``) the six patches get the netlist for building (TL072 macro-model: rails, slew, current limit, bias,
+offset) of the state selected at ``delta``, with both NIC gain resistors at that state's values from the code table
+(``netlists/benchmark/P*_schedule.csv``; :func:`shuntcircuit.design.compensation.state_netlist_text`), and the
+system deck (modal plate with the plate modes below ``--reduce`` Hz kept and the others lumped into residual modes,
+docs/system.md) runs a transient under seeded random point forces at the config's ``[excitation]`` level. A last
+run puts the coldest state on the patch at +5 %, 9.5 % from where its gain matches: far outside its stable range,
+it must grow (what the transient can see).
+
+Usage::
+
+    python examples/compensation_transient.py [--seconds 0.05] [--reduce 500] [--seed 0] [--netlists DIR]
+
+Prints one line per run (about 15 s each at the defaults on two cores).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import tempfile
+from pathlib import Path
+
+from shuntcircuit.config import benchmark_config
+from shuntcircuit.design.compensation import DriftingHost, ScheduleRow, state_netlist_text
+from shuntcircuit.design.pipeline import compute_targets
+from shuntcircuit.spice import system as S
+from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
+
+
+def read_schedule(path) -> list[ScheduleRow]:
+    """The code table the design job writes (``<patch>_schedule.csv``) as ScheduleRow objects."""
+    rows = []
+    with open(path, newline="", encoding="ascii") as fh:
+        for r in csv.DictReader(fh):
+            R2 = {k[: -len("_ohm")]: float(val) for k, val in r.items() if k.startswith("R2_") and k.endswith("_ohm")}
+            rows.append(
+                ScheduleRow(
+                    int(r["state"]),
+                    (float(r["from_degC"]), float(r["to_degC"])),
+                    (float(r["drift_from"]), float(r["drift_to"])),
+                    float(r["gain"]),
+                    int(r["code"]),
+                    R2,
+                )
+            )
+    return rows
+
+
+def state_at(rows, delta: float) -> ScheduleRow:
+    """The state whose drift cell holds ``delta`` (the ends belong to the first and last)."""
+    for r in rows:
+        if r.drift[0] - 1e-12 <= delta <= r.drift[1] + 1e-12:
+            return r
+    raise ValueError(f"no state of the schedule holds drift {delta!r}")
+
+
+def run(cfg, tg, netlists: Path, delta: float, pick, seconds: float, reduce_hz: float, seed: int, work: Path):
+    """One transient: every patch with state ``pick(rows, delta)``; returns (states, TransientResult)."""
+    files, states = [], []
+    for p in cfg.patches:
+        rows = read_schedule(netlists / f"{p.name}_schedule.csv")
+        row = pick(rows, delta)
+        text = state_netlist_text(
+            (netlists / f"{p.name}_build.cir").read_text(encoding="ascii"), row, f"{p.name}_build"
+        )
+        path = work / f"{p.name}_state{row.state}.cir"
+        path.write_text(text, encoding="ascii")
+        files.append(path)
+        states.append(row.state)
+    vals = tg.patch_values()
+    q = 1.0 + delta  # the whole patch: C_b and gamma^2 by 1 + delta, the edge stiffness unchanged
+    Cp, gamma = [c * q for c in vals["Cp"]], [g * math.sqrt(q) for g in vals["gamma"]]
+    patches = list(tg.patches)
+    src = plate_source_matrix(cfg.plate, patches, f_cut=cfg.band.f_max, Cp=Cp, gamma=gamma, stiffness=vals["stiffness"])
+    basis = S.reduce_basis(src.basis, f_lo=0.0, f_hi=reduce_hz)
+    force = (0.37 * cfg.plate.Lx, 0.61 * cfg.plate.Ly)
+    dt = 2e-5
+    f_mof2 = 2.0 / float(cfg.plate.modal_overlap(1.0))
+    rms = S.force_rms_for_velocity(cfg.plate, [force], cfg.excitation.velocity_rms, (f_mof2, cfg.band.f_max), dt)
+    sig = S.random_forces(1, seconds, dt, rms, seed)
+    sd = S.build_system(
+        cfg.plate,
+        patches,
+        [str(f) for f in files],
+        basis=basis,
+        Cp=Cp,
+        gamma=gamma,
+        stiffness=vals["stiffness"],
+        forces=[force],
+        force_signals=sig,
+    )
+    return states, S.transient(sd, seconds, dt)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=0.05, help="simulated time per run, s (0 < T <= 1)")
+    ap.add_argument("--reduce", type=float, default=500.0, help="plate modes kept in the deck up to this, Hz")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the random forces (>= 0)")
+    ap.add_argument("--netlists", default="netlists/benchmark", help="the design job's netlists and code tables")
+    args = ap.parse_args(argv)
+    if not 0 < args.seconds <= 1 or not args.reduce > 0 or args.seed < 0:
+        ap.error(f"need 0 < --seconds <= 1, --reduce > 0, --seed >= 0; got {args.seconds}, {args.reduce}, {args.seed}")
+    netlists = Path(args.netlists)
+    if not (netlists / "P1_schedule.csv").is_file():
+        ap.error(f"--netlists {args.netlists!r} holds no P1_schedule.csv (run `shuntcircuit design` first)")
+    cfg = benchmark_config()
+    tg = compute_targets(cfg)
+    D = cfg.compensation.drift
+    dh = DriftingHost.from_targets(cfg, tg, 0)
+    with tempfile.TemporaryDirectory() as work:
+        cases = [(d, state_at, "selected") for d in (-D, 0.0, D)]
+        cases.append((D, lambda rows, _d: rows[0], "the coldest state (wrong)"))
+        for delta, pick, what in cases:
+            states, tr = run(cfg, tg, netlists, delta, pick, args.seconds, args.reduce, args.seed, Path(work))
+            verdict = "GROWING" if tr.growing else ("LATCHED" if tr.latched else "bounded")
+            clip = max((c for cs in tr.clipping for c in cs if c == c), default=0.0)
+            print(
+                f"drift {delta:+.1%} ({dh.temperature_at(delta):.1f} degC), {what} state {states[0]}: {verdict}; "
+                f"growth ratio {tr.growth_ratio:.3g}, largest |v| {tr.max_abs_voltage:.3g} V, "
+                f"largest clipping fraction {clip:.2%} ({tr.wall_time:.1f} s)"
+            )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
