@@ -482,7 +482,7 @@ def test_scheduled_states_as_built_in_the_time_domain():
     runs = {}
     for label, pick in (("selected", ex.state_at), ("coldest", lambda r, _d: r[0])):
         with __import__("tempfile").TemporaryDirectory() as work:
-            runs[label] = ex.run(cfg, tg, Path(BENCH), 0.05, pick, 0.04, 300.0, 0, Path(work))
+            runs[label] = ex.run(cfg, tg, Path(BENCH), 0.05, pick, 0.03, 250.0, 0, Path(work))
     (st_sel, tr_sel), (st_cold, tr_cold) = runs["selected"], runs["coldest"]
     assert set(st_sel) == {rows[-1].state} and set(st_cold) == {0}
     assert tr_sel.ngspice_ok and not tr_sel.growing and not tr_sel.latched and tr_sel.max_abs_voltage < 13.0
