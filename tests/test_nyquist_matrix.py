@@ -487,3 +487,24 @@ def test_sources_on_one_basis_share_the_modal_sum_and_equal_fresh_ones(bench):
     np.testing.assert_allclose(b(f), fresh(f), rtol=1e-13, atol=0)
     np.testing.assert_array_equal(a(f), Ya)
     assert not np.allclose(b(f), Ya)
+
+
+def test_modal_sum_with_its_far_from_resonance_series_equals_the_plain_sum():
+    # the source matrix sums modes far above and below |s| by convergent series (error bound 1.4e-12 of that
+    # part): against the plain sum over every mode, on the imaginary axis from 1 mHz to 1 GHz (all modes in the
+    # low or the high series at the ends, both and the term-by-term window in between) and on a shifted axis
+    from shuntcircuit.config import benchmark_config
+    from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
+
+    cfg = benchmark_config()
+    patches = cfg.piezo_patches()[:3]
+    src = plate_source_matrix(cfg.plate, patches, f_cut=2e4)
+    b, z = src.basis, src.zeta
+    s = np.concatenate([2j * np.pi * np.geomspace(1e-3, 1e9, 700), -0.3 + 2j * np.pi * np.geomspace(0.1, 1e7, 300)])
+    a = 1.0 / (s[:, None] ** 2 + 2.0 * z * b.omega[None, :] * s[:, None] + b.omega[None, :] ** 2)
+    ref = np.einsum("fi,ij,ik->fjk", a, b.psi, b.psi) / b.mass
+    S = src._compliance(s)
+    rel = np.abs(S - ref).max(axis=(1, 2)) / np.abs(ref).max(axis=(1, 2))
+    assert rel.max() < 1e-12
+    # the ends are summed by the series alone: no mode within a factor 10 of |s|
+    assert b.omega.min() > 10 * abs(s[0]) and b.omega.max() < abs(s[699]) / 10

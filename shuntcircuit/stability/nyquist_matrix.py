@@ -98,6 +98,13 @@ _HINT_OFFSETS = np.array([-6.0, -4.0, -3.0, -2.0, -1.5, -1.0, -0.5, 0.0, 0.5, 1.
 # ------------------------------------------------------------------------------------ source matrices
 
 
+#: the modal sum of :class:`PlateSourceMatrix`: modes beyond this factor of ``|s|`` either way are summed by their
+#: series, to this order, in blocks of this many modes (error bound in ``PlateSourceMatrix._compliance``)
+_SERIES_RATIO = 10.0
+_SERIES_ORDER = 12
+_SERIES_BLOCK = 64
+
+
 class PlateSourceMatrix:
     """``Y_s(s)`` (N x N, S) of patches on a modal plate; build it with :func:`plate_source_matrix`.
 
@@ -147,12 +154,14 @@ class PlateSourceMatrix:
         psi = basis.psi
         apsi = np.abs(psi)
         keep = np.any(apsi > 1e-12 * float(apsi.max()), axis=1) if apsi.size else np.zeros(0, bool)
-        self._omega = basis.omega[keep]  # modes with psi = 0 on every patch do not contribute
-        p = psi[keep]
+        order = np.argsort(basis.omega[keep], kind="stable")  # by frequency: the modal sum is split by it
+        self._omega = basis.omega[keep][order]  # modes with psi = 0 on every patch do not contribute
+        p = psi[keep][order]
         N = basis.n_patches
         # the symmetric psi_i psi_i^T / M_i by its upper triangle: the modal sum as two real matrix products
         iu = np.triu_indices(N)
         self._Ou = np.ascontiguousarray((p[:, :, None] * p[:, None, :])[:, iu[0], iu[1]] / basis.mass)
+        self._moments = None  # block sums of the series far from resonance (_moment_tables)
         full = np.zeros((N, N), dtype=int)
         full[iu] = np.arange(iu[0].size)
         full.T[iu] = np.arange(iu[0].size)
@@ -209,11 +218,42 @@ class PlateSourceMatrix:
         Y[:, idx, idx] += s[:, None] * self.Cp[None, :]
         return Y
 
+    def _moment_tables(self):
+        """Block sums for the modal sum far from resonance: ``head[b, m] = sum_{i < bB} O_i Omega_i^m`` and
+        ``tail[b, m] = sum_{i >= bB} O_i Omega_i^-(m + 2)`` (modes sorted by frequency, ``B =``
+        :data:`_SERIES_BLOCK`), ``m = 0 ..`` :data:`_SERIES_ORDER`; they depend on the basis only (shared by the
+        sources on it)."""
+        if self._moments is None:
+            self._moments = self.basis.__dict__.get("_series_moments")
+        if self._moments is None:
+            Om, Ou = self._omega, self._Ou
+            n, B = Om.size, _SERIES_BLOCK
+            starts = np.arange(0, n, B)
+            m = np.arange(_SERIES_ORDER + 1)
+            K = Ou.shape[1]
+            head = np.zeros((starts.size + 1, m.size, K))
+            tail = np.zeros((starts.size + 1, m.size, K))
+            if n:
+                lo = np.add.reduceat(Ou[:, None, :] * (Om[:, None] ** m)[:, :, None], starts, axis=0)
+                hi = np.add.reduceat(Ou[:, None, :] * (Om[:, None] ** -(m + 2.0))[:, :, None], starts, axis=0)
+                head[1:] = np.cumsum(lo, axis=0)
+                tail[:-1] = np.cumsum(hi[::-1], axis=0)[::-1]
+            self._moments = (head, tail)
+            self.basis.__dict__["_series_moments"] = self._moments
+        return self._moments
+
     def _compliance(self, s: np.ndarray) -> np.ndarray:
         """The plate's rotation compliance matrix ``sum_i psi_i psi_i^T / (M (s^2 + 2 zeta Omega_i s +
         Omega_i^2))`` at ``s`` (rad/s), shape (s.size, N, N): the costly modal sum, which depends on the basis and
         ``zeta`` only, so it is memoised on the basis and shared by sources that differ in the patches' values
-        (the model variants of one design job)."""
+        (the model variants of one design job).
+
+        Modes within a factor :data:`_SERIES_RATIO` of ``|s|`` (snapped outwards to blocks of
+        :data:`_SERIES_BLOCK`) are summed term by term; those further above and below by the convergent series
+        ``1 / (Omega^2 + 2 zeta Omega s + s^2) = sum_m c_m s^m / Omega^(m + 2)`` (``Omega > R |s|``) and ``sum_m
+        c_m Omega^m / s^(m + 2)`` (``Omega < |s| / R``), ``c_0 = 1``, ``c_1 = -2 zeta``, ``c_m = -2 zeta c_(m-1) -
+        c_(m-2)`` (``|c_m| <= m + 1``), to order :data:`_SERIES_ORDER`: a relative error below ``(P + 2)
+        R^-(P + 1)``, 1.4e-12, of the part so summed."""
         N = self.n_patches
         memo = self.basis.__dict__.setdefault("_compliance_memo", {})
         keys = [(self.zeta, complex(x)) for x in s.tolist()]
@@ -222,19 +262,37 @@ class PlateSourceMatrix:
             if len(memo) + new.size > 200_000:  # about 0.2 GB for six patches
                 memo.clear()
                 new = np.array(list(dict.fromkeys(k[1] for k in keys)), dtype=complex)
-            Om, z = self._omega, self.zeta
-            Om2, tz = Om * Om, 2.0 * z * Om
+            Om, z, Ou = self._omega, self.zeta, self._Ou
+            n, B, R = Om.size, _SERIES_BLOCK, _SERIES_RATIO
+            head, tail = self._moment_tables()
+            c = np.zeros(_SERIES_ORDER + 1)
+            c[0] = 1.0
+            if c.size > 1:
+                c[1] = -2.0 * z
+            for m in range(2, c.size):
+                c[m] = -2.0 * z * c[m - 1] - c[m - 2]
+            mpow = np.arange(c.size)
+            new = new[np.argsort(np.abs(new), kind="stable")]  # neighbours in |s| share a window of modes
             for i0 in range(0, new.size, self._chunk):
                 ss = new[i0 : i0 + self._chunk]
-                # 1 / (s^2 + 2 zeta Omega s + Omega^2) in real arithmetic (small blocks stay in cache)
+                a = np.abs(ss)
+                b_lo = int(np.searchsorted(Om, a.min() / R)) // B
+                b_hi = min(-(-int(np.searchsorted(Om, a.max() * R, side="right")) // B), head.shape[0] - 1)
+                j_lo, j_hi = b_lo * B, min(b_hi * B, n)
+                # term by term near resonance, in real arithmetic (small blocks stay in cache)
+                w = Om[j_lo:j_hi]
                 sr, si = ss.real[:, None], ss.imag[:, None]
-                dr = Om2 + sr * (sr + tz) - si * si
-                di = si * (2.0 * sr + tz)
+                dr = w * w + sr * (sr + 2.0 * z * w) - si * si
+                di = si * (2.0 * sr + 2.0 * z * w)
                 inv = 1.0 / (dr * dr + di * di)
                 dr *= inv
                 di *= -inv
-                S = (dr @ self._Ou + 1j * (di @ self._Ou))[:, self._full]
-                for x, Sx in zip(ss.tolist(), S.reshape(-1, N, N), strict=True):
+                S = dr @ Ou[j_lo:j_hi] + 1j * (di @ Ou[j_lo:j_hi])
+                if j_hi < n:  # modes far above |s|
+                    S += (c * ss[:, None] ** mpow) @ tail[b_hi]
+                if j_lo > 0:  # modes far below |s|
+                    S += (c * ss[:, None] ** -(mpow + 2.0)) @ head[b_lo]
+                for x, Sx in zip(ss.tolist(), S[:, self._full].reshape(-1, N, N), strict=True):
                     memo[(z, x)] = Sx
         return np.array([memo[k] for k in keys]).reshape(s.size, N, N)
 
