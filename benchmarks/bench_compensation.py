@@ -6,6 +6,10 @@ options (single-pole op-amps A0 1e5, GBW 1 MHz x/ 2 and ideal, leak 1e7 ohm .. i
 ``robust_design`` (differential evolution, ``--popsize``/``--maxiter``). Run with one BLAS thread::
 
     OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python benchmarks/bench_compensation.py
+    OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python benchmarks/bench_compensation.py --modal --sensor-error 0.25
+
+``--modal``: every row designed with all six patches on the modal plate in its search (the design job's way,
+``AsBuiltSettings.modal_source``), and each scheduled row's states checked there (``modal_state_checks``).
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ def main() -> None:
     ap.add_argument("--sensor-error", type=float, default=1.0, help="temperature sensor error, K")
     ap.add_argument("--mismatch", type=float, default=0.01, help="tracking: static residual after the trim")
     ap.add_argument("--tc-mismatch", type=float, default=0.1, help="tracking: drift-coefficient mismatch")
+    ap.add_argument("--modal", action="store_true", help="all six patches on the modal plate in every search")
     args = ap.parse_args()
 
     from shuntcircuit.config import benchmark_config
@@ -34,8 +39,16 @@ def main() -> None:
 
     t0, c0 = time.perf_counter(), time.process_time()
     config = benchmark_config()
-    dh = cm.DriftingHost.from_targets(config, compute_targets(config))
-    st = cm.AsBuiltSettings.from_config(config, popsize=args.popsize, maxiter=args.maxiter)
+    tg = compute_targets(config)
+    dh = cm.DriftingHost.from_targets(config, tg)
+    src = None
+    if args.modal:
+        from shuntcircuit.design.search import modal_cutoff
+        from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
+
+        f_cut = modal_cutoff(config.opamp.GBW * config.stability.gbw_spread)
+        src = plate_source_matrix(config.plate, list(tg.patches), f_cut=f_cut, **tg.patch_values())
+    st = cm.AsBuiltSettings.from_config(config, popsize=args.popsize, maxiter=args.maxiter, modal_source=src)
     opts = cm.CompensationOptions(
         sensor_error=args.sensor_error,
         mismatch=args.mismatch,
@@ -49,6 +62,18 @@ def main() -> None:
         f"{dh.temperature_at(opts.drift):.2f} degC; C_LF / C_b = {dh.host().C_LF / dh.host().Cp:.4f}"
     )
     rows = cm.frontier(dh, opts, st, say=print)
+    if src is not None:  # the scheduled states with all six patches on the modal plate, over their cells
+        import dataclasses
+
+        checked = []
+        for r in rows:
+            if r.option == "scheduled":
+                so = dataclasses.replace(opts, option="scheduled", states=len(r.gains))
+                bad = [k for k, _, c in cm.modal_state_checks(r, dh, so, st, src, tg.patches) if not c.stable]
+                line = "six patches on the modal plate, every state: " + ("stable" if not bad else f"NOT {bad}")
+                r = dataclasses.replace(r, stable=r.stable and not bad, evidence=(line, *r.evidence))
+            checked.append(r)
+        rows = checked
     for r in rows:
         print(
             f"\n== {r.name}: worst {100 * r.worst:.1f} % at {100 * r.worst_drift:+.2f} %, nominal "

@@ -2,9 +2,10 @@
 middle of the drift range, each patch with the state the controller selects there.
 
 For each drift ``delta`` of -5 %, 0 and +5 % (the patch drifting as a whole: ``C_b`` and ``gamma^2`` by
-``1 + delta``) the six patches get the netlist for building (TL072 macro-model: rails, slew, current limit, bias,
-offset) of the state selected at ``delta``, with both NIC gain resistors at that state's values from the code table
-(``netlists/benchmark/P*_schedule.csv``; :func:`shuntcircuit.design.compensation.state_netlist_text`), and the
+``1 + delta``) the six patches get the scheduled design's netlist for building (``P*_scheduled_build.cir``: TL072
+macro-model with rails, slew, current limit, bias, offset) of the state selected at ``delta``, with both NIC gain
+resistors at that state's values from the code table (``netlists/benchmark/P*_schedule.csv``;
+:func:`shuntcircuit.design.compensation.state_netlist_text`), and the
 system deck (modal plate with the plate modes below ``--reduce`` Hz kept and the others lumped into residual modes,
 docs/system.md) runs a transient under seeded random point forces at the config's ``[excitation]`` level. A last
 run puts the coldest state on the patch at +5 %, 9.5 % from where its gain matches: far outside its stable range,
@@ -65,9 +66,8 @@ def run(cfg, tg, netlists: Path, delta: float, pick, seconds: float, reduce_hz: 
     for p in cfg.patches:
         rows = read_schedule(netlists / f"{p.name}_schedule.csv")
         row = pick(rows, delta)
-        text = state_netlist_text(
-            (netlists / f"{p.name}_build.cir").read_text(encoding="ascii"), row, f"{p.name}_build"
-        )
+        build = (netlists / f"{p.name}_scheduled_build.cir").read_text(encoding="ascii")
+        text = state_netlist_text(build, row, f"{p.name}_scheduled_build")
         path = work / f"{p.name}_state{row.state}.cir"
         path.write_text(text, encoding="ascii")
         files.append(path)

@@ -401,7 +401,8 @@ class HardwareOptions:
         (``Z_in = -Zn R1 / R2``); below 1 it buys headroom with a larger reference capacitor.
     built_modal_variants : bool
         Also check all built shunts on the modal plate under every electromechanical model variant (default
-        False: about 35 s more on the benchmark; the one-patch built check always runs under every variant).
+        False: about 9 s more on the benchmark, which passes it (docs/hardware.md); the one-patch built check
+        always runs under every variant).
 
     Raises
     ------
@@ -712,6 +713,11 @@ class CompensationOptions:
         Fraction of the Eq. (6) reduction the worst case must reach (0 < goal <= 1; default 0.9).
     n_eval : int
         Drift points at which each state (or the whole range) is evaluated, edges included (>= 2).
+    modal_variants : bool
+        Scheduled: also check every state with all patches on the modal plate under each other electromechanical
+        model variant (default False: on the benchmark about 12 s per variant for ten states; without it the
+        search verifies the design on the modal plate under every variant, and the states as built are checked
+        under every variant on one patch).
 
     Raises
     ------
@@ -731,6 +737,7 @@ class CompensationOptions:
     tc_mismatch: float = 0.1
     goal: float = 0.9
     n_eval: int = 5
+    modal_variants: bool = False
 
     def __post_init__(self):
         if self.option not in COMPENSATION_OPTIONS:
@@ -769,6 +776,8 @@ class CompensationOptions:
             raise ValueError(f"goal must be in (0, 1]; got {g!r}")
         object.__setattr__(self, "goal", g)
         object.__setattr__(self, "n_eval", _v.integer_at_least("n_eval", self.n_eval, 2))
+        if not isinstance(self.modal_variants, bool):
+            raise ValueError(f"modal_variants must be true or false; got {self.modal_variants!r}")
 
 
 @dataclass(frozen=True)

@@ -246,8 +246,11 @@ def test_the_stability_cli_confirms_every_netlist_the_job_writes(full, capsys):
     import shlex
 
     paths = sorted(Path(full.netlist_dir).glob("*.cir"))
-    assert len(paths) == 30  # per patch: fit, fit passive, recommended, recommended passive, for building (TL072)
-    assert sum(p.name.endswith("_build.cir") for p in paths) == 6
+    # per patch: fit, fit passive, recommended, recommended passive, for building (TL072), and the scheduled
+    # compensation's circuit for building (at unit gain)
+    assert len(paths) == 36
+    assert sum(p.name.endswith("_build.cir") for p in paths) == 12
+    assert sum(p.name.endswith("_scheduled_build.cir") for p in paths) == 6
     for path in paths:
         check = [ln for ln in path.read_text().splitlines() if ln.startswith("* check: shuntcircuit stability ")]
         assert len(check) == 1, path.name

@@ -118,6 +118,10 @@ class AsBuiltSettings:
     modal_source : PlateSourceMatrix or None
         All patches on the modal plate (blocked capacitances of the nominal patch): each ``robust_design`` keeps
         its clearance there too and verifies its answer on it; None: the infinite plate only.
+    variants : tuple of (str, HostModel, PlateSourceMatrix or None)
+        Other electromechanical models of the patch at no drift (name, host, and all patches on the modal plate
+        under it, or None): each ``robust_design`` keeps its clearance and verifies under each too
+        (``search.robust_design(variants=)``); empty: the default model only.
 
     Raises
     ------
@@ -137,6 +141,7 @@ class AsBuiltSettings:
     maxiter: int = 40
     seed: int = 0
     modal_source: object = None
+    variants: tuple = ()
 
     def __post_init__(self):
         object.__setattr__(self, "A0", v.positive("A0", self.A0))
@@ -814,6 +819,13 @@ class CompensationResult:
     built_monte_carlo : MonteCarloResult or None
         Scheduled, after the build stage: the tolerance Monte Carlo of the states as built
         (:func:`built_state_monte_carlo`).
+    nominal_shunt : OnePort or None
+        The ideal-valued design at unit NIC gain (what is built; the states scale its NIC gains).
+    built : BuiltShunt or None
+        The design job's circuit of ``nominal_shunt`` as built (:class:`shuntcircuit.design.hardware.BuiltShunt`:
+        catalogue op-amp, standard values, trims, swing), when it was built.
+    built_modal : AsBuiltCheck or None
+        All patches' built ``nominal_shunt`` circuits on the modal plate (the job's build-stage check).
     """
 
     name: str
@@ -834,6 +846,9 @@ class CompensationResult:
     check_seconds: float = 0.0
     built_states: tuple = ()
     built_monte_carlo: object = None
+    nominal_shunt: object = None
+    built: object = None
+    built_modal: object = None
 
     def values(self) -> list:
         """The ideal element values of each state's shunt: ``[{name: value}, ...]`` (F, ohm, H)."""
@@ -861,6 +876,17 @@ class CompensationResult:
                 b.model: {"schedule_safe": b.safe, "state_ranges": [None if r is None else list(r) for r in b.ranges()]}
                 for b in self.built_states
             },
+            "nominal_values": None
+            if self.nominal_shunt is None
+            else {e.name: e.value for e in self.nominal_shunt.named().elements()},
+            "as_built": None
+            if self.built is None
+            else {
+                "stable_one_patch": self.built.stable,
+                "fraction_of_eq6": self.built.fraction,
+                "clips_at_stated_level": self.built.clips,
+                "modal_check": None if self.built_modal is None else self.built_modal.to_dict(),
+            },
             "built_monte_carlo": None
             if self.built_monte_carlo is None
             else {
@@ -886,6 +912,7 @@ def _design(host: search.HostModel, drift: float, st: AsBuiltSettings) -> tuple[
         maxiter=st.maxiter,
         seed=st.seed,
         modal_source=st.modal_source,
+        variants=st.variants,
     )
     return sh, time.perf_counter() - t
 
@@ -1032,7 +1059,7 @@ def evaluate_fixed(
     )
 
 
-def _result(name, option, fr, ddrift, ok, needs, shunts, gains, ev, checks, schedule, td, tc, nominal=None):
+def _result(name, option, fr, ddrift, ok, needs, shunts, gains, ev, checks, schedule, td, tc, nominal=None, base=None):
     i = int(np.argmin([x[1] for x in fr]))
     nom = nominal if nominal is not None else dict(fr).get(0.0, math.nan)
     return CompensationResult(
@@ -1052,6 +1079,7 @@ def _result(name, option, fr, ddrift, ok, needs, shunts, gains, ev, checks, sche
         schedule=schedule,
         design_seconds=float(td),
         check_seconds=float(tc),
+        nominal_shunt=shunts[0] if base is None else base,
     )
 
 
@@ -1264,6 +1292,7 @@ def scheduled_design(
         t_design,
         time.perf_counter() - t,
         nominal=nominal,
+        base=sh,
     )
 
 
@@ -1283,6 +1312,7 @@ def modal_state_checks(
     settings: AsBuiltSettings,
     source,
     patches,
+    values: dict | None = None,
 ) -> tuple:
     """Every trim state of a scheduled result with all patches on the modal plate, at the patch values of the drift
     its gain matches (``C_b``, ``gamma^2`` by ``g_k``): the exact range of a further common drift of the blocked
@@ -1302,6 +1332,11 @@ def modal_state_checks(
         All patches on the modal plate (its basis is reused for every state).
     patches : sequence of piezo.Patch
         The patches of ``source``.
+    values : dict, optional
+        ``Cp`` (F), ``gamma`` (N/V), ``stiffness`` (N/m) per patch at no drift under another electromechanical
+        model (e.g. ``Targets.variant_values()``): the whole patch then drifts from these (``C_b``, ``gamma^2`` by
+        ``g_k``, the stiffness unchanged, as the temperature model moves any variant); default: the drifting
+        host's model.
 
     Returns
     -------
@@ -1321,8 +1356,15 @@ def modal_state_checks(
         c = g - 1.0
         lo, hi = max(-D, a - plan.step), min(D, b + plan.step)
         need = max((1 + hi) / (1 + c) - 1, 1 - (1 + lo) / (1 + c))
-        em = dh.electromechanics_at(c)
-        vals = {"Cp": [em.capacitance_blocked] * n, "gamma": [em.gamma] * n, "stiffness": [em.stiffness] * n}
+        if values is None:
+            em = dh.electromechanics_at(c)
+            vals = {"Cp": [em.capacitance_blocked] * n, "gamma": [em.gamma] * n, "stiffness": [em.stiffness] * n}
+        else:
+            vals = {
+                "Cp": [x * g for x in values["Cp"]],
+                "gamma": [x * math.sqrt(g) for x in values["gamma"]],
+                "stiffness": list(values["stiffness"]),
+            }
         src = plate_source_matrix(dh.plate, list(patches), f_cut=None, basis=source.basis, **vals)
         chk = search.modal_as_built_check(
             dh.plate,

@@ -1076,7 +1076,7 @@ def recommend_shunts(config: DesignConfig, targets: Targets, say=None) -> Recomm
     return found
 
 
-def build_stage(config: DesignConfig, targets: Targets, rec: Recommendation, say=None) -> tuple:
+def build_stage(config: DesignConfig, targets: Targets, rec: Recommendation, say=None, shunts=None) -> tuple:
     """Stage 5: the recommended shunts as built (:func:`shuntcircuit.design.hardware.build_shunts`).
 
     Parameters
@@ -1085,6 +1085,8 @@ def build_stage(config: DesignConfig, targets: Targets, rec: Recommendation, say
     targets : Targets
     rec : Recommendation
     say : callable, optional
+    shunts : sequence of OnePort, optional
+        Ideal-valued shunts to build instead of the recommended ones (one per patch; e.g. a compensated design).
 
     Returns
     -------
@@ -1103,7 +1105,7 @@ def build_stage(config: DesignConfig, targets: Targets, rec: Recommendation, say
 
     return build_shunts(
         targets.names,
-        [r.oneport for r in rec.recommended],
+        [r.oneport for r in rec.recommended] if shunts is None else list(shunts),
         [r.host for r in rec.reports],
         plate=config.plate,
         patches=targets.patches,
@@ -1136,8 +1138,10 @@ def compensation_stage(config: DesignConfig, targets: Targets, rec: Recommendati
     rec : Recommendation
     say : callable, optional
     built : sequence of BuiltShunt, optional
-        The recommended shunts as built: a scheduled compensation's code table gives their NIC gain resistors'
-        values per state.
+        The recommended shunts as built (None, or one None: the compensated design is not built either). A
+        scheduled design is built by the same stage 5 (:func:`build_stage`), its states checked as built
+        (:func:`~shuntcircuit.design.compensation.built_state_checks`, the tolerance Monte Carlo), and its code
+        table gives its NIC gain resistors' values per state.
 
     Returns
     -------
@@ -1148,20 +1152,32 @@ def compensation_stage(config: DesignConfig, targets: Targets, rec: Recommendati
         share the results; empty when nothing is recommended.
     """
     from shuntcircuit.design import compensation as cm
+    from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
 
     say = say or _quiet
     if any(r is None for r in rec.recommended):
         return {}
     # the compensated design keeps its clearance with all patches on the modal plate too (one patch on the
-    # infinite plate is not enough: the states of such a design can be unstable with six patches)
+    # infinite plate is not enough: the states of such a design can be unstable with six patches), and under
+    # every electromechanical model variant (designed for the default model alone, its states are unstable on
+    # the modal plate under the strain-clamped variants, whose blocked capacitance is 4 % lower)
     st = cm.AsBuiltSettings.from_config(config, modal_source=rec.source)
     opts = config.compensation
+    variant_sources = (
+        {
+            name: plate_source_matrix(config.plate, list(targets.patches), f_cut=None, basis=rec.source.basis, **vals)
+            for name, vals in targets.variant_values()
+        }
+        if rec.source is not None
+        else {}
+    )
     memo: dict = {}
     out = {}
     for i, (name, r, report) in enumerate(zip(targets.names, rec.recommended, rec.reports, strict=True)):
         key = (id(report), repr(r.oneport))
         dh = cm.DriftingHost.from_targets(config, targets, i)
         if key not in memo:
+            st = replace(st, variants=tuple((n, h, variant_sources.get(n)) for n, h in report.variant_hosts))
             fixed = cm.evaluate_fixed(dh, r.oneport, replace(opts, option="fixed"), st)
             comp = None if opts.option == "fixed" else cm.compensate(dh, opts, st)
             if comp is not None and comp.option == "scheduled" and rec.source is not None:
@@ -1176,9 +1192,23 @@ def compensation_stage(config: DesignConfig, targets: Targets, rec: Recommendati
                         f"{k}: {format_drift_range(c.drift_range, percent=True)} (needs +/-{d:.2%})" for k, d, c in mchk
                     )
                 )
-                comp = replace(comp, stable=comp.stable and not bad, evidence=(line, *comp.evidence))
-            if comp is not None and comp.option == "scheduled" and built is not None and built[i] is not None:
-                comp = _built_states(config, comp, dh, report, built[i], i)
+                lines = [line]
+                if opts.modal_variants and config.stability.model_variants:  # the same under every other variant
+                    for vname, vals in targets.variant_values():
+                        vchk = cm.modal_state_checks(comp, dh, opts, st, rec.source, targets.patches, values=vals)
+                        vbad = [k for k, _, c in vchk if not c.stable]
+                        bad += vbad
+                        lines.append(
+                            f"the same under the model variant {vname}: "
+                            + ("stable" if not vbad else f"NOT stable (states {', '.join(map(str, vbad))})")
+                            + "; least room "
+                            + (
+                                "--"
+                                if vbad
+                                else f"{min(min(-c.drift_range[0] - d, c.drift_range[1] - d) for _, d, c in vchk):+.2%}"
+                            )
+                        )
+                comp = replace(comp, stable=comp.stable and not bad, evidence=(*lines, *comp.evidence))
             memo[key] = (fixed, comp)
             say(
                 f"  drift as a whole (temperature), {name}'s recommended fixed shunt over +/-{opts.drift:.0%}: "
@@ -1191,14 +1221,45 @@ def compensation_stage(config: DesignConfig, targets: Targets, rec: Recommendati
                     f"{comp.nominal:.1%}, {'stable' if comp.stable else 'NOT stable'}"
                 )
             )
-        fixed, comp = memo[key]
-        table = ()
-        b = None if built is None else built[i]
-        if comp is not None and comp.option == "scheduled" and b is not None and b.trims:
-            # each NIC gain resistor as set on the built circuit (its trim target), scaled per state
-            table = cm.schedule_table(comp, dh, {t.designator: t.target for t in b.trims}, opts.steps)
-        out[name] = (fixed, comp, table)
-    return out
+        out[name] = memo[key]
+    comps = [out[n][1] for n in targets.names]
+    if any(c is None or c.option != "scheduled" for c in comps) or built is None or any(b is None for b in built):
+        return {n: (*out[n], ()) for n in targets.names}
+    # what is built is the compensated design at unit gain (its states scale the NIC gains): the same stage 5
+    # as the fixed shunt (catalogue op-amp, standard values, trims, swing, every patch on the modal plate)
+    # its checks cover what a state must hold, the design drift (the residual times C_LF / C_b, so that the
+    # fixed-coupling criterion of stage 5 covers the whole patch's drift), not the whole range
+    say(f"  the {comps[0].name} design as built (each state holds +/-{max(c.design_drift for c in comps):.2%}):")
+    # (its tolerance Monte Carlo is the states' one, below; the model variants on one patch there too)
+    cfg_states = replace(
+        config,
+        stability=replace(config.stability, drift=max(c.design_drift for c in comps)),
+        hardware=replace(config.hardware, tolerance_draws=0, built_modal_variants=False),
+    )
+    cbuilt, cmodal, cmodal_v = build_stage(cfg_states, targets, rec, say, shunts=[c.nominal_shunt for c in comps])
+    modal_ok = (cmodal is None or cmodal.stable) and all(c.stable for c in cmodal_v.values())
+    result, done = {}, {}
+    for i, (name, report) in enumerate(zip(targets.names, rec.reports, strict=True)):
+        fixed, comp = out[name]
+        b = cbuilt[i]
+        key = (id(comp), repr(b.built))
+        dh = cm.DriftingHost.from_targets(config, targets, i)
+        if key not in done:  # patches with the same design and built circuit share the states' checks
+            done[key] = _built_states(config, comp, dh, report, b, i)
+        c = done[key]
+        ok = b.stable and modal_ok and not b.clips
+        line = (
+            f"the circuit as built ({b.part}, standard values, trims; {name}_scheduled_build.cir): one patch "
+            f"{b.check.status}, all patches on the modal plate {'stable' if modal_ok else 'NOT stable'}"
+            + ("" if cmodal is None else f" ({format_drift_range(cmodal.drift_range, percent=True)})")
+            + f", {b.fraction:.1%} of the Eq. (6) reduction at unit gain"
+            + ("; clips at the stated level" if b.clips else "")
+        )
+        c = replace(c, stable=c.stable and ok, evidence=(line, *c.evidence), built=b, built_modal=cmodal)
+        # each NIC gain resistor as set on this patch's built circuit (its trim target), scaled per state
+        table = cm.schedule_table(c, dh, {t.designator: t.target for t in b.trims}, opts.steps) if b.trims else ()
+        result[name] = (fixed, c, table)
+    return result
 
 
 def _built_states(config: DesignConfig, comp, dh, report, b, i: int):
@@ -1273,14 +1334,19 @@ def _cp_origin(config: DesignConfig, name: str) -> str:
     return "measured" if spec is not None and spec.C_blocked is not None else "model"
 
 
-def _write_build_files(out_dir: Path, b, config: DesignConfig, Cp: float, modal, schedule=()) -> dict:
-    """The netlist for building (``<patch>_build.cir``) and the bill of materials (``<patch>_bom.csv``); with a
-    scheduled compensation (``schedule``: its code table) the code table (``<patch>_schedule.csv``) and its parts in
-    the bill of materials."""
+def _write_build_files(
+    out_dir: Path, b, config: DesignConfig, Cp: float, modal, schedule=(), stem=None, valid: bool = True
+) -> dict:
+    """The netlist for building (``<stem>_build.cir``, ``stem`` default the patch name) and the bill of materials
+    (``<stem>_bom.csv``); with a scheduled compensation (``schedule``: its code table) the code table
+    (``<patch>_schedule.csv``) and its parts in the bill of materials. Keys: ``build``, ``bom``, ``schedule``,
+    prefixed ``scheduled_`` for the scheduled design's (``stem`` given); ``valid`` False marks the netlist DO NOT
+    BUILD whatever its own checks say (e.g. a schedule that is not safe)."""
+    stem = b.name if stem is None else stem
     from shuntcircuit.design.bom import write_bom_csv
     from shuntcircuit.spice.writer import format_value, write_netlist
 
-    ok = b.stable and (modal is None or modal.stable) and not b.clips
+    ok = valid and b.stable and (modal is None or modal.stable) and not b.clips
     rng = "none" if b.check.drift_range is None else "({:+.2%}, {:+.2%})".format(*b.check.drift_range)
     mrng = "none" if modal is None or modal.drift_range is None else "({:+.2%}, {:+.2%})".format(*modal.drift_range)
     lo, hi = min(config.hardware.leak_values), max(config.hardware.leak_values)
@@ -1289,6 +1355,7 @@ def _write_build_files(out_dir: Path, b, config: DesignConfig, Cp: float, modal,
         f"For building: {verdict}. {b.part} +/-{b.supply:g} V, {config.hardware.resistor_series}/"
         f"{config.hardware.capacitor_series} values, R2 trimmed ({b.name}_bom.csv); leak {lo:.3g}..{hi:.3g} ohm; "
         f"stable for Cp drift {rng} (one patch) and {mrng} (all patches, modal plate); {b.fraction:.0%} of Eq. (6)"
+        + ("" if not schedule else " at unit gain")
         + ("" if b.headroom is None else f"; headroom {b.headroom.headroom:.2f} at {b.headroom.excitation.describe()}")
     )
     if len(note) > 300:  # the long form of the level: keep the header line within the writer's limit
@@ -1298,7 +1365,7 @@ def _write_build_files(out_dir: Path, b, config: DesignConfig, Cp: float, modal,
     if schedule:
         add = f"; scheduled compensation: NIC R2 per temperature state in {b.name}_schedule.csv (these are gain 1)"
         note += add if len(note) + len(add) <= 390 else f"; R2 per state: {b.name}_schedule.csv"
-    sub = f"{b.name}_build"
+    sub = f"{stem}_build"
     files = {}
     model = {"opamp": "catalogue", "part": b.part}
     check = (
@@ -1336,17 +1403,18 @@ def _write_build_files(out_dir: Path, b, config: DesignConfig, Cp: float, modal,
         comp = config.compensation
         lines += schedule_bom_lines(
             schedule,
-            f"{b.name}_build",
+            sub,
             comp.sensor_error,
             comp.steps,
             table_file=f"{b.name}_schedule.csv",
             sensor=comp.sensor,
         )
         files["schedule"] = Path(
-            write_text_atomic(out_dir / f"{b.name}_schedule.csv", schedule_csv_text(schedule, f"{b.name}_build"))
+            write_text_atomic(out_dir / f"{b.name}_schedule.csv", schedule_csv_text(schedule, sub))
         )
-    bom = write_bom_csv(lines, out_dir / f"{b.name}_bom.csv")
-    return {"build": Path(path), "bom": Path(bom), **files}
+    bom = write_bom_csv(lines, out_dir / f"{stem}_bom.csv")
+    files = {"build": Path(path), "bom": Path(bom), **files}
+    return files if stem == b.name else {("scheduled_" + k if k != "schedule" else k): p for k, p in files.items()}
 
 
 def _compare_build_netlists(targets: Targets, built, files, say=None) -> list:
@@ -1757,11 +1825,18 @@ def run_design(
     build_files: list[dict] = [{} for _ in fits]
     if netlist_dir is not None:
         build_files = [
-            _write_build_files(out_dir, b, config, Cp, built_modal, compensated.get(b.name, (None, None, ()))[2])
-            if b is not None
-            else {}
+            _write_build_files(out_dir, b, config, Cp, built_modal) if b is not None else {}
             for b, Cp in zip(built, targets.Cp, strict=True)
         ]
+        for files, name, Cp in zip(build_files, targets.names, targets.Cp, strict=True):
+            _, c, table = compensated.get(name, (None, None, ()))
+            if c is not None and c.built is not None and table:
+                # the scheduled design as built: its netlist (unit gain), BOM with the trim parts, code table
+                files.update(
+                    _write_build_files(
+                        out_dir, c.built, config, Cp, c.built_modal, table, stem=f"{name}_scheduled", valid=c.stable
+                    )
+                )
     lap("netlists")
     agreement, vs_target = ([{} for _ in fits], [{} for _ in fits])
     build_agreement: list = [None for _ in fits]
