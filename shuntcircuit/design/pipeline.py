@@ -1353,7 +1353,7 @@ def _write_build_files(
     verdict = "STABLE AS BUILT" if ok else "NOT STABLE AS BUILT OR CLIPS - DO NOT BUILD"
     note = (
         f"For building: {verdict}. {b.part} +/-{b.supply:g} V, {config.hardware.resistor_series}/"
-        f"{config.hardware.capacitor_series} values, R2 trimmed ({b.name}_bom.csv); leak {lo:.3g}..{hi:.3g} ohm; "
+        f"{config.hardware.capacitor_series} values, R2 trimmed ({stem}_bom.csv); leak {lo:.3g}..{hi:.3g} ohm; "
         f"stable for Cp drift {rng} (one patch) and {mrng} (all patches, modal plate); {b.fraction:.0%} of Eq. (6)"
         + ("" if not schedule else " at unit gain")
         + ("" if b.headroom is None else f"; headroom {b.headroom.headroom:.2f} at {b.headroom.excitation.describe()}")
