@@ -223,3 +223,35 @@ def test_bad_calls_raise(drifting):
         cm.source_scaling_check(capacitor_source(CP), C(-0.5 * CP), 1e8, Cp=CP, centre=-1.0)
     with pytest.raises(ValueError, match="states"):
         cm.scheduled_design(drifting, cm.CompensationOptions(), cm.AsBuiltSettings())
+
+
+def test_modal_state_checks_under_given_patch_values_scale_them_as_the_drifting_host():
+    # a state's modal check at the values of another model scales them as the temperature model scales the
+    # default one: given the default's own values it is the same check; given the strain-clamped variant's
+    # (blocked capacitance 4 % lower) the range moves
+    import re
+    from pathlib import Path
+
+    from shuntcircuit.design.pipeline import compute_targets
+    from shuntcircuit.design.search import modal_cutoff
+    from shuntcircuit.spice.reader import parse_value
+    from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
+
+    cfg = benchmark_config()
+    tg = compute_targets(cfg)
+    dh = cm.DriftingHost.from_targets(cfg, tg, 0)
+    text = (Path(__file__).resolve().parents[1] / "netlists" / "benchmark" / "P1.cir").read_text()
+    line = re.search(r"^\* element values \(SI: ohm, H, F\): (.*)$", text, re.M).group(1)
+    sh = eq38(**{a.strip(): parse_value(b.strip()) for a, b in (p.split("=") for p in line.split(","))})
+    gain = 1.02  # one state, its gain matched to +2 %
+    res = cm.CompensationResult("one state", "scheduled", 0.0, 0.0, 0.0, 0.0, True, "", (sh,), (gain,), (), ())
+    opts = cm.CompensationOptions(option="scheduled", states=1, drift=0.01, sensor_error=0.0, temperature_step=0.0)
+    st = cm.AsBuiltSettings.from_config(cfg)
+    src = plate_source_matrix(cfg.plate, list(tg.patches), f_cut=modal_cutoff(2e6), **tg.patch_values())
+    ((_, need, a),) = cm.modal_state_checks(res, dh, opts, st, src, tg.patches)
+    ((_, _, b),) = cm.modal_state_checks(res, dh, opts, st, src, tg.patches, values=tg.patch_values())
+    assert need == pytest.approx(1 - 0.99 / 1.02, rel=1e-12)  # the cell [-1 %, +1 %] about the gain's +2 %
+    assert a.drift_range == pytest.approx(b.drift_range, rel=1e-9, abs=1e-12)
+    vals = dict(tg.variant_values())["mid-plane arm, no membrane"]
+    ((_, _, c),) = cm.modal_state_checks(res, dh, opts, st, src, tg.patches, values=vals)
+    assert abs(c.drift_range[0] - a.drift_range[0]) > 1e-3

@@ -147,6 +147,10 @@ def test_compensation_table_is_read_and_validated():
         config_from_dict(d)
     d["compensation"] = {"option": "scheduled", "state_choices": [2, 4]}
     assert config_from_dict(d).compensation.state_choices == (2, 4)
+    assert c.modal_variants is False  # the benchmark's: the states under the variants on one patch only
+    d["compensation"] = {"modal_variants": "yes"}
+    with pytest.raises(ConfigError, match="modal_variants must be true or false"):
+        config_from_dict(d)
     d["compensation"] = {"sensor": "\u00b10.1 K"}
     with pytest.raises(ConfigError, match="sensor must be printable ASCII text"):
         config_from_dict(d)
