@@ -43,7 +43,7 @@ def grid_config(cfg, n: int):
 
 
 def growth(cfg, counts) -> None:
-    print(f"\n{'patches':>8}{'full job (s)':>14}{'no search (s)':>15}{'search (s)':>12}")
+    print(f"\n{'patches':>8}{'full job (s)':>14}{'no search (s)':>15}{'search (s)':>12}  recommended")
     for n in counts:
         c = grid_config(cfg, n)
         t = time.perf_counter()
@@ -52,7 +52,8 @@ def growth(cfg, counts) -> None:
         t = time.perf_counter()
         run_design(c, netlist_dir=None, spice=False, recommend=False, progress=None)
         t_plain = time.perf_counter() - t
-        print(f"{n:>8}{t_full:>14.2f}{t_plain:>15.2f}{full.timings['recommend']:>12.2f}")
+        ok = all(d.recommended is not None for d in full.patches)  # without it the later stages do not run
+        print(f"{n:>8}{t_full:>14.2f}{t_plain:>15.2f}{full.timings['recommend']:>12.2f}  {'yes' if ok else 'NO'}")
 
 
 def main(argv=None) -> None:
