@@ -713,6 +713,11 @@ class CompensationOptions:
         Fraction of the Eq. (6) reduction the worst case must reach (0 < goal <= 1; default 0.9).
     n_eval : int
         Drift points at which each state (or the whole range) is evaluated, edges included (>= 2).
+    cp_uncertainty : float
+        Relative uncertainty of the blocked capacitance, in [0, 0.3): widens the residual every option must hold
+        (a state's gain matches a drift off by up to ``(1 + drift) cp_uncertainty``; the fixed shunt's required
+        range becomes ``(1 + drift)(1 + cp_uncertainty) - 1``). The config loader sets it from
+        ``[uncertainty] capacitance``; not a ``[compensation]`` key.
     modal_variants : bool
         Scheduled: also check every state with all patches on the modal plate under each other electromechanical
         model variant (default False: on the benchmark about 12 s per variant for ten states; without it the
@@ -738,6 +743,7 @@ class CompensationOptions:
     goal: float = 0.9
     n_eval: int = 5
     modal_variants: bool = False
+    cp_uncertainty: float = 0.0
 
     def __post_init__(self):
         if self.option not in COMPENSATION_OPTIONS:
@@ -778,6 +784,10 @@ class CompensationOptions:
         object.__setattr__(self, "n_eval", _v.integer_at_least("n_eval", self.n_eval, 2))
         if not isinstance(self.modal_variants, bool):
             raise ValueError(f"modal_variants must be true or false; got {self.modal_variants!r}")
+        u = _v.nonnegative("cp_uncertainty", self.cp_uncertainty)
+        if not u < 0.3:
+            raise ValueError(f"cp_uncertainty must be in [0, 0.3); got {u!r}")
+        object.__setattr__(self, "cp_uncertainty", u)
 
 
 @dataclass(frozen=True)
@@ -1109,9 +1119,15 @@ def config_from_dict(data: dict, source: str = "<dict>") -> DesignConfig:
     hardware = _build("hardware", HardwareOptions, dict(_options_table(data, "hardware", HardwareOptions)))
     excitation = _build("excitation", ExcitationOptions, dict(_options_table(data, "excitation", ExcitationOptions)))
     comp_t = dict(_options_table(data, "compensation", CompensationOptions))
+    if "cp_uncertainty" in comp_t:
+        raise ConfigError(
+            "compensation.cp_uncertainty is not a [compensation] key: write it as uncertainty.capacitance"
+        )
     if "state_choices" in comp_t and isinstance(comp_t["state_choices"], list):
         comp_t["state_choices"] = tuple(comp_t["state_choices"])
-    compensation = _build("compensation", CompensationOptions, {"option": "fixed", **comp_t})
+    compensation = _build(
+        "compensation", CompensationOptions, {"option": "fixed", **comp_t, "cp_uncertainty": stab.cp_uncertainty}
+    )
     cosim = _build("cosim", CosimOptions, dict(_options_table(data, "cosim", CosimOptions)))
     return DesignConfig(
         name,

@@ -255,3 +255,18 @@ def test_modal_state_checks_under_given_patch_values_scale_them_as_the_drifting_
     vals = dict(tg.variant_values())["mid-plane arm, no membrane"]
     ((_, _, c),) = cm.modal_state_checks(res, dh, opts, st, src, tg.patches, values=vals)
     assert abs(c.drift_range[0] - a.drift_range[0]) > 1e-3
+
+
+def test_capacitance_uncertainty_widens_every_residual(drifting):
+    # an uncertain blocked capacitance (config [uncertainty] capacitance) moves the point a state's gain matches:
+    # the schedule's step, the tracking residual and the fixed shunt's required range grow by closed forms
+    base = cm.CompensationOptions(option="scheduled", states=8)
+    unc = cm.CompensationOptions(option="scheduled", states=8, cp_uncertainty=0.01)
+    assert cm._schedule_step(drifting, unc) - cm._schedule_step(drifting, base) == pytest.approx(1.05 * 0.01)
+    plan0 = cm.schedule_plan(8, 0.05, cm._schedule_step(drifting, base))
+    plan1 = cm.schedule_plan(8, 0.05, cm._schedule_step(drifting, unc))
+    # residual = max_k ((1 + b_k + step) / g_k - 1, 1 - (1 + a_k - step) / g_k): the step enters divided by a gain
+    assert 1.05 * 0.01 / max(plan1.gains) - 1e-12 <= plan1.residual - plan0.residual <= 1.05 * 0.01 / min(plan1.gains)
+    assert cm.tracking_residual(unc) - cm.tracking_residual(base) == pytest.approx(0.0105)
+    with pytest.raises(ValueError, match=r"cp_uncertainty must be in \[0, 0.3\)"):
+        cm.CompensationOptions(cp_uncertainty=0.3)

@@ -148,6 +148,13 @@ def test_compensation_table_is_read_and_validated():
     d["compensation"] = {"option": "scheduled", "state_choices": [2, 4]}
     assert config_from_dict(d).compensation.state_choices == (2, 4)
     assert c.modal_variants is False  # the benchmark's: the states under the variants on one patch only
+    assert c.cp_uncertainty == 0.0  # from [uncertainty] capacitance, unset on the benchmark
+    d2 = _data()
+    d2.setdefault("uncertainty", {})["capacitance"] = 0.01
+    assert config_from_dict(d2).compensation.cp_uncertainty == 0.01
+    d2["compensation"]["cp_uncertainty"] = 0.01
+    with pytest.raises(ConfigError, match="not a \\[compensation\\] key: write it as uncertainty.capacitance"):
+        config_from_dict(d2)
     d["compensation"] = {"modal_variants": "yes"}
     with pytest.raises(ConfigError, match="modal_variants must be true or false"):
         config_from_dict(d)

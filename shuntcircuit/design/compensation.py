@@ -1029,7 +1029,7 @@ def evaluate_fixed(
 
     exact = _exact(dh, tree_of, st)
     rng = common_range(exact)
-    need = D + st.margin
+    need = (1.0 + D) * (1.0 + options.cp_uncertainty) - 1.0 + st.margin  # the drift of an uncertain C_b
     ok = rng is not None and rng[0] < -need and rng[1] > need
     fixed_cp = search.as_built_check(
         host0, sh, drift=D, margin=st.margin, A0=st.A0, GBW=st.GBW, spread=st.spread, leak=st.leak
@@ -1084,7 +1084,8 @@ def _result(name, option, fr, ddrift, ok, needs, shunts, gains, ev, checks, sche
 
 
 def tracking_residual(options: CompensationOptions) -> float:
-    """The residual drift of the tracking option: ``mismatch + tc_mismatch drift`` (dimensionless).
+    """The residual drift of the tracking option: ``mismatch + tc_mismatch drift + (1 + drift) cp_uncertainty``
+    (dimensionless).
 
     Parameters
     ----------
@@ -1094,7 +1095,7 @@ def tracking_residual(options: CompensationOptions) -> float:
     -------
     float
     """
-    return options.mismatch + options.tc_mismatch * options.drift
+    return options.mismatch + options.tc_mismatch * options.drift + (1.0 + options.drift) * options.cp_uncertainty
 
 
 def tracking_shunt(tree: OnePort, delta: float, mu: float, tau: float) -> OnePort:
@@ -1297,12 +1298,15 @@ def scheduled_design(
 
 
 def _schedule_step(dh: DriftingHost, options: CompensationOptions) -> float:
-    """Largest drift change over ``sensor_error + temperature_step`` K (at five drifts over the range)."""
+    """Largest drift change over ``sensor_error + temperature_step`` K (at five drifts over the range), plus the
+    blocked capacitance's own uncertainty ``cp_uncertainty`` (a state's gain then matches a drift off by up to
+    ``(1 + drift) cp_uncertainty`` from the true one)."""
     D = options.drift
     dT = options.sensor_error + options.temperature_step
+    u = (1.0 + D) * options.cp_uncertainty
     if not dT:
-        return 0.0
-    return max(max(abs(dh.drift_after(e, dT) - e), abs(dh.drift_after(e, -dT) - e)) for e in _grid(-D, D, 5))
+        return u
+    return u + max(max(abs(dh.drift_after(e, dT) - e), abs(dh.drift_after(e, -dT) - e)) for e in _grid(-D, D, 5))
 
 
 def modal_state_checks(
