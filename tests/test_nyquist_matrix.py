@@ -508,3 +508,9 @@ def test_modal_sum_with_its_far_from_resonance_series_equals_the_plain_sum():
     assert rel.max() < 1e-12
     # the ends are summed by the series alone: no mode within a factor 10 of |s|
     assert b.omega.min() > 10 * abs(s[0]) and b.omega.max() < abs(s[699]) / 10
+    # overdamped modes (zeta >= 1: the series' coefficients are no longer bounded) are summed term by term
+    over = plate_source_matrix(cfg.plate, patches, basis=b, zeta=6.0)  # |c_m| ~ 11.9^m: the series would diverge
+    a = 1.0 / (s[:, None] ** 2 + 12.0 * b.omega[None, :] * s[:, None] + b.omega[None, :] ** 2)
+    ref = np.einsum("fi,ij,ik->fjk", a, b.psi, b.psi) / b.mass
+    rel = np.abs(over._compliance(s) - ref).max(axis=(1, 2)) / np.abs(ref).max(axis=(1, 2))
+    assert rel.max() < 1e-12

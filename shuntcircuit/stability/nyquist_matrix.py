@@ -278,6 +278,8 @@ class PlateSourceMatrix:
                 a = np.abs(ss)
                 b_lo = int(np.searchsorted(Om, a.min() / R)) // B
                 b_hi = min(-(-int(np.searchsorted(Om, a.max() * R, side="right")) // B), head.shape[0] - 1)
+                if z >= 1.0:  # overdamped: |c_m| no longer bounded by m + 1, so every mode term by term
+                    b_lo, b_hi = 0, head.shape[0] - 1
                 j_lo, j_hi = b_lo * B, min(b_hi * B, n)
                 # term by term near resonance, in real arithmetic (small blocks stay in cache)
                 w = Om[j_lo:j_hi]
