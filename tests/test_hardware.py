@@ -465,22 +465,7 @@ def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_rec
     em = t.electromechanics[0]
     d = fixed.worst_drift
     assert abs(d) <= 0.05
-    host = host_model(
-        cfg.plate,
-        t.patches[0],
-        t.band,
-        n_patches=6,
-        Cp=em.capacitance_blocked * (1 + d),
-        gamma=em.gamma * math.sqrt(1 + d),
-        stiffness=em.stiffness,
-    )
-    tree = realise(benchmark_design.patches[0].recommended.oneport, A0=cfg.opamp.A0, GBW=cfg.opamp.GBW)
-    assert _ratio_db(host, efficiency(host, tree)) / host.eq6_db == pytest.approx(fixed.worst, rel=1e-6)
 
-    # the scheduled worst case by the same second route: equal cells of 2 D / K, each selection widened by the
-    # drift over sensor error + update step (4e-3/K, linear); at the reported worst drift the states whose
-    # widened selection holds it, each state realised at unit NIC gain with its scaled elements (the job scales
-    # R2: the same ideal impedance, single-pole dynamics within 2e-3 of the fraction)
     def frac(delta, shunt):
         h = host_model(
             cfg.plate,
@@ -492,6 +477,12 @@ def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_rec
             stiffness=em.stiffness,
         )
         return _ratio_db(h, efficiency(h, realise(shunt, A0=cfg.opamp.A0, GBW=cfg.opamp.GBW))) / h.eq6_db
+
+    assert frac(d, benchmark_design.patches[0].recommended.oneport) == pytest.approx(fixed.worst, rel=1e-6)
+    # the scheduled worst case by the same second route: equal cells of 2 D / K, each selection widened by the
+    # drift over sensor error + update step (4e-3/K, linear); at the reported worst drift the states whose
+    # widened selection holds it, each state realised at unit NIC gain with its scaled elements (the job scales
+    # R2: the same ideal impedance, single-pole dynamics within 2e-3 of the fraction)
 
     D, o = 0.05, cfg.compensation
     step = 4e-3 * (o.sensor_error + o.temperature_step)
@@ -574,7 +565,7 @@ def test_monte_carlo_draws_cycle_over_the_models():
         seen.append(host)
         return host != "c"
 
-    res = tolerance_monte_carlo(R(1e3) | C(1e-9), hw._CyclingCheck("abcd", check), None, n=40, rng=3)
+    res = tolerance_monte_carlo(R(1e3) | C(1e-9), hw.CyclingCheck("abcd", check), None, n=40, rng=3)
     assert res.yield_fraction == pytest.approx(0.75, abs=1e-15)
     assert seen == list("abcd") * 10
     assert not res.passes[2] and res.passes[3]

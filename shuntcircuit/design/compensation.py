@@ -760,13 +760,30 @@ def state_checks(
     schedule : TrimScheduleResult
     """
     margin = v.nonnegative("margin", margin)
+    return _schedule_checks(
+        source,
+        Cp,
+        plan,
+        plan.gains,
+        lambda g, m: realised_state(shunt, m, g, R1=R1, R2=R2),
+        models,
+        leaks,
+        margin,
+        f_max,
+    )
+
+
+def _schedule_checks(source, Cp, plan, gains, tree_of, models, leaks, margin, f_max) -> tuple:
+    """Each state's exact source-scaled interval about its centre, common to every op-amp model and leak
+    (``tree_of(gain, model)``: the state's tree), and the schedule judged on them (step plus ``margin``)."""
     checks, states = [], []
-    for k, (c, (a, b), g) in enumerate(zip(plan.centres, plan.selections, plan.gains, strict=True)):
-        res = []
-        for m in models:
-            tree = realised_state(shunt, m, g, R1=R1, R2=R2)
-            res.extend(source_scaling_check(source, with_leak(tree, r), f_max, Cp=Cp, centre=c) for r in leaks)
-        checks.append(tuple(res))
+    for k, (c, (a, b), g) in enumerate(zip(plan.centres, plan.selections, gains, strict=True)):
+        res = tuple(
+            source_scaling_check(source, with_leak(tree_of(g, m), r), f_max, Cp=Cp, centre=c)
+            for m in models
+            for r in leaks
+        )
+        checks.append(res)
         rng = common_range(res)
         glob = rng if rng is not None and rng[0] < rng[1] else None
         states.append(codrift.TrimState(label=f"{k} (gain {g:.5f})", stable=glob, selected=(a, b)))
@@ -1460,23 +1477,16 @@ def built_state_checks(
         raise ValueError(f"built_state_checks needs a scheduled result; got option {result.option!r}")
     margin = v.nonnegative("margin", margin)
     plan = schedule_plan(len(result.gains), options.drift, _schedule_step(dh, options), options.steps)
+
+    def tree_of(g, m):
+        return with_opamp(scale_nic_gains(built, g), *m)
+
     out = []
     for name, host in hosts:
-        src = host.nyquist_source()
-        checks, states = [], []
-        for k, (c, (a, b), g) in enumerate(zip(plan.centres, plan.selections, result.gains, strict=True)):
-            tree = scale_nic_gains(built, g)
-            res = tuple(
-                source_scaling_check(src, with_leak(with_opamp(tree, *m), r), 1e9, Cp=host.Cp, centre=c)
-                for m in models
-                for r in leaks
-            )
-            checks.append(res)
-            rng = common_range(res)
-            stable = rng if rng is not None and rng[0] < rng[1] else None
-            states.append(codrift.TrimState(label=f"{k} (gain {g:.5f})", stable=stable, selected=(a, b)))
-        required = (plan.selections[0][0], plan.selections[-1][1])
-        out.append(BuiltStates(name, tuple(checks), codrift.check_trim_schedule(states, plan.step + margin, required)))
+        checks, sched = _schedule_checks(
+            host.nyquist_source(), host.Cp, plan, result.gains, tree_of, models, leaks, margin, 1e9
+        )
+        out.append(BuiltStates(name, checks, sched))
     return tuple(out)
 
 
@@ -1529,7 +1539,7 @@ def built_state_monte_carlo(
     MonteCarloResult
     """
     from shuntcircuit.design import bom as bom_mod
-    from shuntcircuit.design.hardware import compensate, trim_targets, with_opamp
+    from shuntcircuit.design.hardware import CyclingCheck, compensate, trim_targets, with_opamp
 
     if result.option != "scheduled":
         raise ValueError(f"built_state_monte_carlo needs a scheduled result; got option {result.option!r}")
@@ -1538,13 +1548,11 @@ def built_state_monte_carlo(
     K = len(result.gains)
     targets = trim_targets(built.built, built.trims)
     gen_trim = np.random.default_rng((rng if isinstance(rng, int) else 0) + 1)
-    sources = [(h.nyquist_source(), h.Cp) for _, h in hosts]
-    count = [0]
+    # draw j: state j mod K under host (j // K) mod len(hosts), i.e. the (host, state) pairs in turn
+    pairs = [(k, h.nyquist_source(), h.Cp) for _, h in hosts for k in range(K)]
 
-    def check(tree) -> bool:
-        j = count[0]
-        count[0] += 1
-        k, (src, Cp) = j % K, sources[(j // K) % len(sources)]
+    def check(pair, tree) -> bool:
+        k, src, Cp = pair
         a, b = plan.selections[k]
         need = (a - plan.step - margin, b + plan.step + margin)
         t = with_opamp(
@@ -1556,7 +1564,7 @@ def built_state_monte_carlo(
                 return False
         return True
 
-    return bom_mod.tolerance_monte_carlo(built.built, check, None, opts, n=n, rng=rng)
+    return bom_mod.tolerance_monte_carlo(built.built, CyclingCheck(pairs, check), None, opts, n=n, rng=rng)
 
 
 def _ideal_state(shunt: OnePort, gain: float) -> OnePort:
@@ -1868,20 +1876,9 @@ def state_netlist_text(build_text: str, row: ScheduleRow, circuit: str) -> str:
     ValueError
         ``build_text`` has no subcircuit ``SHUNT_<circuit>`` or no element card for a resistor of ``row.R2``.
     """
-    import re
+    from shuntcircuit.spice.writer import format_value, with_element_values
 
-    from shuntcircuit.spice.writer import format_value
-
-    name = f"SHUNT_{circuit}"
-    if not re.search(rf"^\.subckt {re.escape(name)} ", build_text, re.M):
-        raise ValueError(f"build_text has no subcircuit {name!r} (a netlist for building of {circuit!r})")
-    text = build_text
-    for designator, value in row.R2.items():
-        pat = re.compile(rf"^({re.escape(designator)} \S+ \S+ )\S+$", re.M)
-        if len(pat.findall(text)) != 1:
-            raise ValueError(f"build_text has no single element card for {designator!r} (a NIC gain resistor)")
-        text = pat.sub(lambda m, val=value: m.group(1) + format_value(float(val)), text)
-    text = re.sub(rf"\b{re.escape(name)}\b", f"{name}_S{row.state}", text)
+    text = with_element_values(build_text, f"SHUNT_{circuit}", row.R2, rename=f"SHUNT_{circuit}_S{row.state}")
     head = (
         f"* trim state {row.state} of the scheduled compensation: {row.temperature[0]:.3f} .. "
         f"{row.temperature[1]:.3f} degC, gain {row.gain:.6f}, potentiometer code {row.code}; "

@@ -51,6 +51,7 @@ __all__ = [
     "build_shunts",
     "MODEL_VARIANTS",
     "uncertainty_step",
+    "CyclingCheck",
     "variant_checks",
 ]
 
@@ -580,10 +581,11 @@ def built_modal_check(source, trees, models, leaks, drift: float, margin: float)
     )
 
 
-class _CyclingCheck:
-    """``check(tree)`` of the tolerance Monte Carlo: draw ``k`` is checked on host ``k mod len(hosts)`` (the default
-    model first, then the model variants), so the draws cover the electromechanical model spread together with the
-    parts' tolerances at the cost of one check per draw. The Monte Carlo calls it once per draw, in draw order."""
+class CyclingCheck:
+    """``check(tree)`` of the tolerance Monte Carlo: draw ``k`` is checked as ``check(hosts[k mod len(hosts)],
+    tree)`` (e.g. the default model first, then the model variants), so the draws cover the electromechanical model
+    spread together with the parts' tolerances at the cost of one check per draw. The Monte Carlo calls it once per
+    draw, in draw order."""
 
     def __init__(self, hosts, check):
         self.hosts, self.check, self.k = tuple(hosts), check, 0
@@ -613,7 +615,7 @@ def _one_patch_checks(
     mc = None
     if hardware.tolerance_draws:
         rng_trim = np.random.default_rng(hardware.seed + 1 + i)
-        cycling = _CyclingCheck((host, *(h for _, h in variant_hosts)), lambda h, t: quick_on(h, t, _rng=rng_trim))
+        cycling = CyclingCheck((host, *(h for _, h in variant_hosts)), lambda h, t: quick_on(h, t, _rng=rng_trim))
         mc = bom_mod.tolerance_monte_carlo(
             bt,
             cycling,

@@ -396,6 +396,7 @@ class Recommendation:
     drifts: tuple = ()
     rejected: tuple[str, ...] = ()
     source: object | None = None  # the modal plate's source matrix of all patches (as the checks used it)
+    variant_sources: dict = field(default_factory=dict)  # the same under every other model variant (its basis)
     modal_variants: dict = field(default_factory=dict)
     decay_variants: dict = field(default_factory=dict)
 
@@ -1063,7 +1064,7 @@ def recommend_shunts(config: DesignConfig, targets: Targets, say=None) -> Recomm
         rejected.append(_set_rejection(targets, pick, trial, drifts, coupled, modal_check, decay, modal, decay_v))
     if found is None:
         found = Recommendation((None,) * len(reports), reports, drifts=drifts, rejected=tuple(rejected))
-    found = replace(found, source=modal.source)
+    found = replace(found, source=modal.source, variant_sources=dict(modal.variant_sources))
     for name, r in zip(targets.names, found.recommended, strict=True):
         say(
             f"  recommended {name}: "
@@ -1152,7 +1153,6 @@ def compensation_stage(config: DesignConfig, targets: Targets, rec: Recommendati
         share the results; empty when nothing is recommended.
     """
     from shuntcircuit.design import compensation as cm
-    from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
 
     say = say or _quiet
     if any(r is None for r in rec.recommended):
@@ -1163,14 +1163,7 @@ def compensation_stage(config: DesignConfig, targets: Targets, rec: Recommendati
     # the modal plate under the strain-clamped variants, whose blocked capacitance is 4 % lower)
     st = cm.AsBuiltSettings.from_config(config, modal_source=rec.source)
     opts = config.compensation
-    variant_sources = (
-        {
-            name: plate_source_matrix(config.plate, list(targets.patches), f_cut=None, basis=rec.source.basis, **vals)
-            for name, vals in targets.variant_values()
-        }
-        if rec.source is not None
-        else {}
-    )
+    variant_sources = rec.variant_sources  # the search's, on its basis: computed once
     memo: dict = {}
     out = {}
     for i, (name, r, report) in enumerate(zip(targets.names, rec.recommended, rec.reports, strict=True)):
