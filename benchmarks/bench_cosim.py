@@ -11,6 +11,8 @@ Targets of the benchmark (6 patches, modes to 2x the band top = 6 kHz plus the r
 AC at 400 frequencies < 20 s, transient of 1 s < 2 min on 2 cores.
 Run: python benchmarks/bench_cosim.py [--f-cut 500 1000 2000 6000] [--patches 1 3 6] [--tran 0.01]
      python benchmarks/bench_cosim.py --reduce 3000 3300 --f-lo 150 [--drive] [--no-spice]  (deck reduction)
+     python benchmarks/bench_cosim.py --rain-tran 0.2 --f-hi 300 500 1000  (rain-on-the-roof transient cost)
+     python benchmarks/bench_cosim.py --tables 5000 10000 20000  (sampled sources: PWL against filesource)
 """
 
 from __future__ import annotations
@@ -53,12 +55,66 @@ def case(plate, patches, f_cut, tran, shunted=True):
             else:
                 t_sh = time.perf_counter() - t0
         if tran > 0:
-            dt = 2e-5
+            dt = 2e-5  # one random force (the rain transient: --rain-tran)
             t, w = S.random_forces(1, tran, dt, 1.0, seed=0)
             files = [f"netlists/benchmark/{n}_build.cir" for n in names]
             sd_tr = S.build_system(plate, patches, files, basis=sd.basis, forces=[(0.37, 0.61)], force_signals=(t, w))
             t_tr = S.transient(sd_tr, tran, dt, timeout=3600.0).wall_time
     return sd, t_write, t_ac, t_sh, t_no, t_tr
+
+
+# ------------------------------------------------------------------------------------------ rain transient
+
+
+def rain_transient(plate, patches, f_his, T, timeout):
+    """Wall time of a rain-on-the-roof transient (independent modal forces on every retained plate mode, the
+    default sample step) with the TL072 shunts as built, on decks reduced to plate modes below each f_hi."""
+    from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
+
+    full = plate_source_matrix(plate, patches, f_cut=3000.0).basis
+    files = [f"netlists/benchmark/P{k + 1}_build.cir" for k in range(len(patches))]
+    print(f"\nrain transient {T:g} s, TL072 shunts, 6 patches, plate modes below f_hi (the rest lumped)")
+    print("| f_hi (Hz) | modes | sample step (s) | steps | wall (s) | wall per simulated s (s) |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    for f_hi in f_his:
+        b = S.reduce_basis(full, f_lo=0.0, f_hi=f_hi)
+        dt = S.sample_step(b)
+        t, w = S.random_forces(b.n_plate, T, dt, 0.2, seed=0)
+        sd = S.build_system(plate, patches, files, basis=b, modal_signals=(t, w))
+        tr = S.transient(sd, T, dt, timeout=timeout)
+        print(
+            f"| {f_hi:g} | {b.n_plate}+{b.n_residual} | {dt:g} | {tr.n_steps} | {tr.wall_time:.1f} | "
+            f"{tr.wall_time / T:.0f} |",
+            flush=True,
+        )
+
+
+def sampled_sources(ns, k=20, dt=1e-4, timeout=600.0):
+    """ngspice run time of ``k`` sampled sources of n samples each driving RC loads: PWL sources (searched
+    from the start of their table at every evaluation) against the XSPICE filesource tables the system deck
+    uses, side by side in one run."""
+    from shuntcircuit.spice.runner import run_batch
+    from shuntcircuit.spice.writer import format_samples
+
+    print(f"\n{k} sampled sources into RC loads, sample step {dt:g} s")
+    print("| samples | PWL (s) | filesource (s) | ratio |")
+    print("| --- | --- | --- | --- |")
+    for n in ns:
+        t = np.arange(n) * dt
+        w = np.random.default_rng(0).normal(size=(k, n))
+        loads = [ln for j in range(k) for ln in (f"R{j} a{j} b{j} 1k", f"C{j} b{j} 0 1u")]
+        pwl = ["pwl sources"]
+        for j in range(k):
+            pairs = [f"{a} {b}" for a, b in zip(format_samples(t), format_samples(w[j]), strict=True)]
+            pwl += [f"V{j} a{j} 0 dc 0 pwl("] + ["+ " + " ".join(pairs[i : i + 8]) for i in range(0, n, 8)] + ["+ )"]
+        lines, tables = S._signal_sources(t, [(f"a{j}", w[j]) for j in range(k)])
+        cmd = [f"tran {dt} {(n - 1) * dt} 0 {dt} uic"]
+        times = []
+        for deck, files in ((pwl + loads, None), (["filesource tables"] + lines + loads, dict(tables))):
+            t0 = time.perf_counter()
+            run_batch("\n".join(deck) + "\n.end\n", cmd, ["v(a0)"], timeout=timeout, files=files)
+            times.append(time.perf_counter() - t0)
+        print(f"| {n} | {times[0]:.2f} | {times[1]:.2f} | {times[0] / times[1]:.0f} |", flush=True)
 
 
 # ------------------------------------------------------------------------------------------ deck reduction
@@ -234,9 +290,18 @@ def main():
     ap.add_argument(
         "--tran-options", type=float, default=None, metavar="SECONDS", help="time ngspice transient options"
     )
+    ap.add_argument("--rain-tran", type=float, default=None, metavar="SECONDS", help="time rain-on-the-roof transients")
+    ap.add_argument("--f-hi", type=float, nargs="+", default=[300.0, 500.0, 1000.0], help="with --rain-tran, Hz")
+    ap.add_argument("--tables", type=int, nargs="+", default=None, metavar="N", help="time PWL against filesource")
     args = ap.parse_args()
     cfg = benchmark_config()
     plate, patches = cfg.plate, cfg.piezo_patches()
+    if args.tables is not None:
+        sampled_sources(args.tables, timeout=args.timeout)
+        return
+    if args.rain_tran is not None:
+        rain_transient(plate, patches, args.f_hi, args.rain_tran, args.timeout)
+        return
     if args.tran_options is not None:
         transient_options(plate, patches, max(args.f_cut), args.tran_options, args.timeout)
         return

@@ -197,6 +197,13 @@ def test_transient_table1_grows_build_stays_bounded(bench):
     assert rb.max_abs_voltage < 13.5
     assert all(c == 0.0 for cl in rb.clipping for c in cl)
     assert rb.t[-1] == pytest.approx(T)
+    # rain on the roof (independent modal forces): Table 1 grows here too
+    tq, wq = S.random_forces(sd_t1.basis.n_plate, T, dt, 0.3, seed=0)
+    sd_q = S.build_system(
+        plate, patches, [f"{TABLE1}/P{k}.cir" for k in range(1, 7)], f_cut=300.0, modal_signals=(tq, wq)
+    )
+    rq = S.transient(sd_q, T, dt)
+    assert rq.growing and rq.max_abs_voltage > 1e6
 
 
 def test_random_forces_are_seeded():
@@ -227,6 +234,26 @@ def test_cli_cosim_writes_deck_and_json(tmp_path, capsys):
     assert "--reduce" in capsys.readouterr().err
     assert main(["cosim", "--band", "300", "100", "--out", str(out)]) == 2
     assert "--band" in capsys.readouterr().err
+
+
+def test_cli_cosim_rain_transient(tmp_path, capsys):
+    """The CLI's transient under rain on the roof: Table 1 grows and is reported so; bad combinations refused."""
+    import json
+
+    from shuntcircuit.cli import main
+
+    out = tmp_path / "tr"
+    args = ["cosim", "--shunts", TABLE1, "--transient", "0.02", "--f-cut", "600", "--reduce", "0", "300"]
+    assert main(args + ["--out", str(out)]) == 0
+    tr = json.loads((out / "cosim.json").read_text())["transient"]
+    assert tr["growing"] and tr["excitation"].startswith("rain on the roof")
+    assert tr["band_kinetic_energy"]["computed"] is False and tr["wall_time_open_s"] is None
+    # the default sample step: 1/20 of the period of the deck's top mode (below 300 Hz) or less
+    assert tr["dt_from"].startswith("spice.system.sample_step") and tr["dt_s"] * 20 * 300.0 <= 1.0
+    assert tr["excitation_level"]["velocity_rms_m_s"] == pytest.approx(1e-3)
+    assert "GROWING" in capsys.readouterr().out
+    assert main(args + ["--drive-residual", "--out", str(out)]) == 2
+    assert "--excitation point" in capsys.readouterr().err
 
 
 def test_rain_points_are_white_for_the_retained_modes(bench):
@@ -377,6 +404,127 @@ def test_transient_band_energy_and_reduction_match_ac(bench, tmp_path):
     assert pred[0] / pred[1] - 1.0 > 3.0 * r_err  # the shunt's effect is resolved, not noise
 
 
+def test_signal_tables_reach_ngspice_exactly():
+    """The XSPICE filesource tables against numpy's linear interpolation of the same samples, at ngspice's own
+    time points: 40 waveforms (three tables: rows longer than ~500 characters came back as garbage) to the
+    run's end (the code model drops to 0 over a table's last interval)."""
+    from shuntcircuit.spice.runner import run_batch
+
+    n, dt, K = 300, 1e-4, 40
+    t = np.arange(n) * dt
+    w = np.random.default_rng(3).normal(size=(K, n))
+    lines, tables = S._signal_sources(t, [(f"a{k}", w[k]) for k in range(K)])
+    assert len(tables) == math.ceil(K / S.TABLE_COLUMNS)
+    assert max(len(r) for _, tab in tables for r in tab.splitlines()) < 400
+    deck = ["filesource tables"] + lines
+    for k in range(K):
+        deck += [f"R{k} a{k} b{k} 1k", f"C{k} b{k} 0 1u"]
+    deck.append(".end")
+    pl = run_batch(
+        "\n".join(deck) + "\n",
+        [f"tran {dt} {(n - 1) * dt} 0 {dt} uic"],
+        ["time"] + [f"v(a{k})" for k in range(K)],
+        files=dict(tables),
+    )[0]
+    tt = np.real(pl.vectors["time"])
+    assert tt[-1] == pytest.approx((n - 1) * dt)
+    err = max(float(np.max(np.abs(np.real(pl.vectors[f"v(a{k})"]) - np.interp(tt, t, w[k])))) for k in range(K))
+    assert err < 1e-9  # 12 significant digits
+    with pytest.raises(ValueError, match="plain data file name"):
+        run_batch("x\n.end\n", ["op"], ["v(a)"], files={"../x.txt": ""})
+
+
+def test_modal_drive_is_rain_on_the_roof(bench, tmp_path):
+    """Independent modal forces of variance Lx Ly / 4 against the grid of uncorrelated point forces (two decks,
+    two ngspice routes) and the Python kernel, open and with an R-L shunt on every patch."""
+    from shuntcircuit.cli.cosim import rain_python
+
+    plate, patches = bench
+    path, _ = _rl_shunt(tmp_path / "RL.cir")
+    basis = S.build_system(plate, patches, f_cut=120.0).basis
+    f = np.linspace(40.0, 120.0, 9)
+    pts, wgt = S.rain_points(basis)
+    for sh in (S.OPEN, path):
+        sd_q = S.build_system(plate, patches, sh, basis=basis, modal_drive=True)
+        assert sd_q.modal_drive and sd_q.text.count("\nVQ") == basis.n_plate
+        rq = S.ac_rain(sd_q, f, plate.Lx * plate.Ly / 4.0)
+        rg = S.ac_rain(S.build_system(plate, patches, sh, basis=basis, forces=pts), f, wgt)
+        Y = (
+            np.full((f.size, 6), 1.0 / S.OPEN_LEAK, complex)
+            if sh == S.OPEN
+            else np.stack([_netlist_admittance(path, f)] * 6, axis=1)
+        )
+        py = rain_python(basis, f, sd_q.Cp, sd_q.gamma, sd_q.stiffness, [Y])[0]
+        for name in ("kinetic", "potential", "voltage_power"):
+            a, b, c = getattr(rq, name), getattr(rg, name), py[name]
+            assert np.max(np.abs(a / b - 1)) < 1e-6, name
+            assert np.max(np.abs(a / c - 1)) < 1e-6, name
+    with pytest.raises(ValueError, match="drive_residual"):
+        S.build_system(plate, patches, basis=S.reduce_basis(basis, f_hi=80.0), modal_drive=True, drive_residual=True)
+    with pytest.raises(ValueError, match="modal_signals"):
+        S.build_system(plate, patches, basis=basis, modal_signals=([0.0, 1e-3], np.zeros((2, 2))))
+
+
+def test_modal_level_against_the_rain_grid(bench):
+    """The modal force level of a band-rms velocity against the point-force level on the rain grid: the grid's
+    sum_j phi_i(x_j)^2 is (P_x + 1)(P_y + 1) / 4 for every mode it resolves (discrete orthogonality), so the two
+    sample levels differ by exactly that factor's square root."""
+    from shuntcircuit.mechanics.modal_basis import mode_indices
+
+    plate, _ = bench
+    fc = 150.0
+    m, n = mode_indices(plate, fc)
+    px, py = int(m.max()), int(n.max())
+    x = np.arange(1, px + 1) * plate.Lx / (px + 1)
+    y = np.arange(1, py + 1) * plate.Ly / (py + 1)
+    grid = np.stack(np.meshgrid(x, y, indexing="ij"), axis=-1).reshape(-1, 2)
+    s_q = S.modal_rms_for_velocity(plate, 1e-3, (50.0, 120.0), 2e-4, f_cut=fc)
+    s_f = S.force_rms_for_velocity(plate, grid, 1e-3, (50.0, 120.0), 2e-4, f_cut=fc)
+    assert s_q / s_f == pytest.approx(math.sqrt((px + 1) * (py + 1) / 4.0), rel=1e-12)
+    # the default sample step: the largest 1, 2 or 5 x 10^k at or below 1/20 of the top mode's period
+    b = S.build_system(plate, bench[1], f_cut=fc).basis
+    raw = 2 * math.pi / (20.0 * float(b.omega[: b.n_plate].max()))
+    dt = S.sample_step(b)
+    k = math.floor(math.log10(dt))
+    lead = round(dt / 10.0**k, 9)
+    assert lead in (1.0, 2.0, 5.0) and dt <= raw
+    assert {1.0: 2.0, 2.0: 5.0, 5.0: 10.0}[lead] * 10.0**k > raw
+
+
+def test_rain_transient_band_energy_and_reduction(bench, tmp_path):
+    """Rain on the roof in the time domain by independent modal forces: the band kinetic energy, open and with
+    an R-L shunt on every patch, against the Python kernel's rain on the same basis (int G(f) 2 E_kin(f) df),
+    and the paired reduction against the predicted one."""
+    from shuntcircuit.cli.cosim import rain_python
+
+    plate, patches = bench
+    path, _ = _rl_shunt(tmp_path / "RL80.cir", R=2.0e3, L=31.7)  # tuned near 80 Hz
+    basis = S.build_system(plate, patches, f_cut=150.0, residual=False).basis
+    T, dt = 1.0, 2e-4
+    t, w = S.random_forces(basis.n_plate, T, dt, 1.0, seed=5)
+    bands, pred = [], []
+    for sh in (S.OPEN, path):
+        sd = S.build_system(plate, patches, sh, basis=basis, modal_signals=(t, w))
+        tr = S.transient(sd, T, dt, velocities=True)
+        assert tr.ngspice_ok and not tr.growing
+        bp = S.band_power(tr.t, tr.velocities, 60.0, 120.0, dt=dt, t_settle=0.2, n_segments=8)
+        ff = np.linspace(bp.f_lo, bp.f_hi, 200)
+        Y = (
+            np.full((ff.size, 6), 1.0 / S.OPEN_LEAK, complex)
+            if sh == S.OPEN
+            else np.stack([_netlist_admittance(path, ff)] * 6, axis=1)
+        )
+        kin = rain_python(basis, ff, sd.Cp, sd.gamma, sd.stiffness, [Y])[0]["kinetic"] / (plate.Lx * plate.Ly / 4)
+        pred.append(np.trapezoid(S.pwl_force_psd(ff, dt, 1.0) * 2.0 * kin, ff))
+        e, de = 0.5 * basis.mass * bp.mean, 0.5 * basis.mass * bp.stderr
+        assert abs(e - pred[-1]) < 3.0 * de and de < 0.15 * e
+        bands.append(bp)
+    ratio = bands[0].segments / bands[1].segments
+    r_mean, r_err = ratio.mean(), ratio.std(ddof=1) / math.sqrt(ratio.size)
+    assert abs(r_mean - pred[0] / pred[1]) < 3.0 * r_err
+    assert pred[0] / pred[1] - 1.0 > 3.0 * r_err
+
+
 def test_transient_options_and_pwl_psd(bench):
     # the PSD of linearly joined white samples integrates to the time-averaged variance 2/3 rms^2
     f = np.linspace(0.0, 200.0 / 1e-3, 400001)
@@ -387,12 +535,14 @@ def test_transient_options_and_pwl_psd(bench):
     for bad, match in (({"method": "euler"}, "method"), ({"trtol": -1}, "trtol"), ({"gmin": 1e-12}, "not one of")):
         with pytest.raises(ValueError, match=match):
             S.transient(sd, 0.01, 1e-4, options=bad)
-    tr = S.transient(sd, 0.01, 1e-4, options={"method": "gear", "reltol": 1e-4})
+    tr = S.transient(sd, 0.01, 1e-4, max_step=1e-5, options={"method": "gear", "reltol": 1e-4})
     assert tr.ngspice_ok and tr.options == (("method", "gear"), ("reltol", "100u"))
-    # gear and trap integrate the same equations: the patch voltage agrees to the truncation tolerance
-    ref = S.transient(sd, 0.01, 1e-4)
+    # gear and trap integrate the same equations: the patch voltage agrees to the truncation tolerance. The
+    # table source sets no breakpoints, so on this one-mode deck the default steps (~2 per sample) cross the
+    # samples' corners: 2.5 % from a tight reference with the sample step as largest step, 0.2 % with 1/10 of it
+    ref = S.transient(sd, 0.01, 1e-4, max_step=1e-5)
     v_ref = np.interp(tr.t, ref.t, ref.voltages[:, 0])
-    assert np.sqrt(np.mean((tr.voltages[:, 0] - v_ref) ** 2) / np.mean(v_ref**2)) < 0.02  # seen 2.2e-3
+    assert np.sqrt(np.mean((tr.voltages[:, 0] - v_ref) ** 2) / np.mean(v_ref**2)) < 0.01  # seen ~2e-3
 
 
 def test_cli_cosim_rain_ensemble(tmp_path, capsys):

@@ -11,10 +11,12 @@ MAX_POINTS = 2000
 MAX_F_CUT = 20_000.0
 MAX_TRANSIENT = 10.0
 MAX_MEMBERS = 20
-#: rain on the roof is one sweep per point force; the grid grows with the modes (lower --f-cut)
+#: rain on the roof is one sweep per modal force (per grid force with --drive-residual); lower --f-cut for fewer
 MAX_RAIN_FORCES = 400
 #: batches of the transient statistics
 N_SEGMENTS = 8
+#: transient excitations (--excitation)
+EXCITATIONS = ("rain", "point")
 VARIANTS = COSIM_VARIANTS  # one table: the config's [cosim] variant uses it too
 
 
@@ -26,9 +28,10 @@ def add_parser(subparsers) -> None:
         description="Write the whole system (modal plate, N patches, shunt netlists) as one ngspice deck "
         "(system.cir) and run it. --ac: without --shunts the patch short-circuit admittance matrix, with "
         "--shunts the patch voltages under a 1 N point force, each beside the Python modal model on the same "
-        "basis (cosim.json). --transient T: T seconds under seeded random point forces with the shunts "
-        "(growth, op-amp clipping; with the ports open too, and the band kinetic energy of both runs with a "
-        "batch-means error against the AC prediction). --rain: the virtual experiment's ensemble E0/Ec from "
+        "basis (cosim.json). --transient T: T seconds with the shunts under seeded rain on the roof (independent "
+        "random modal forces on every retained plate mode; --excitation point: one random point force) "
+        "(growth, op-amp clipping; with the ports open too, side by side, and the band kinetic energy of both "
+        "runs with a batch-means error against the prediction). --rain: the virtual experiment's ensemble E0/Ec from "
         "ngspice AC (uncorrelated point forces on a grid that is exact rain on the roof for the retained "
         "modes) against the Python kernel. Figures: band_energy.png, opamp_rails.png. Shunts are read from "
         "DIR/<patch name><suffix>.cir and screened first.",
@@ -53,8 +56,16 @@ def add_parser(subparsers) -> None:
         "--force-rms",
         type=float,
         default=None,
-        help="rms of each transient force sample, N (default: the level at which the bare plate has the config's "
-        "[excitation] velocity_rms over the MOF > 2 band, spice.system.force_rms_for_velocity)",
+        help="rms of each transient force sample (modal force under rain, point force with --excitation point), "
+        "N (default: the level at which the bare plate has the config's [excitation] velocity_rms over the "
+        "MOF > 2 band, spice.system.modal_rms_for_velocity / force_rms_for_velocity)",
+    )
+    p.add_argument(
+        "--excitation",
+        choices=EXCITATIONS,
+        default="rain",
+        help="transient excitation: rain (rain on the roof: independent seeded white modal forces of equal rms on "
+        "every retained plate mode, exact for them; default) or point (one random force at --force)",
     )
     p.add_argument(
         "--noopac",
@@ -62,7 +73,13 @@ def add_parser(subparsers) -> None:
         help="AC without operating point (ngspice orders the AC matrix: accurate with 1e9-gain ideal op-amps, "
         "but the ordering time grows ~modes^3)",
     )
-    p.add_argument("--dt", type=float, default=2e-5, help="transient sample and largest step, s (default 20 us)")
+    p.add_argument(
+        "--dt",
+        type=float,
+        default=None,
+        help="transient force sample step and largest time step, s (default: spice.system.sample_step, 1/20 of "
+        "the period of the deck's highest retained plate mode, rounded down to 1, 2 or 5 x 10^k)",
+    )
     p.add_argument(
         "--rain",
         action="store_true",
@@ -91,7 +108,8 @@ def add_parser(subparsers) -> None:
         nargs=2,
         default=None,
         metavar=("F_MIN", "F_MAX"),
-        help="AC and rain frequencies, Hz (default: the config's [band] f_min..f_max)",
+        help="AC and rain frequencies and the transient statistics' band, Hz (default: the config's [band] "
+        "f_min..f_max)",
     )
     p.set_defaults(func=run)
 
@@ -182,9 +200,10 @@ def _run(args: argparse.Namespace) -> list:
             raise ValueError(f"--transient must be in (0, {MAX_TRANSIENT:g}] s; got {T!r}")
         if args.shunts is None:
             raise ValueError("--transient needs --shunts DIR (the shunts are what the transient tests)")
-        dt = v.positive("--dt", args.dt, "s")
-        if not dt < T:
-            raise ValueError(f"--dt must be below --transient {T!r} s; got {dt!r} s")
+        if args.dt is not None:
+            dt = v.positive("--dt", args.dt, "s")
+            if not dt < T:
+                raise ValueError(f"--dt must be below --transient {T!r} s; got {dt!r} s")
     if args.force_rms is not None:
         v.positive("--force-rms", args.force_rms, "N")
     if args.drive_residual and args.reduce is None:
@@ -209,16 +228,12 @@ def _run(args: argparse.Namespace) -> list:
     f_cut = float(cfg.band.f_max if args.f_cut is None else args.f_cut)
     force = tuple(args.force) if args.force is not None else (0.37 * plate.Lx, 0.61 * plate.Ly)
     force_rms, level = args.force_rms, None
-    if args.transient is not None and force_rms is None:
-        f_mof2 = 2.0 / float(plate.modal_overlap(1.0))  # the modal overlap grows linearly with frequency
-        if not f_mof2 < float(cfg.band.f_max):
-            raise ValueError(
-                f"--transient without --force-rms: f(MOF=2) = {f_mof2:.4g} Hz is not below band.f_max = "
-                f"{cfg.band.f_max:g} Hz, so the config's excitation band is empty; give --force-rms N"
-            )
-        vel = float(cfg.excitation.velocity_rms)
-        force_rms = S.force_rms_for_velocity(plate, [force], vel, (f_mof2, float(cfg.band.f_max)), dt)
-        level = {"velocity_rms_m_s": vel, "band_Hz": [f_mof2, float(cfg.band.f_max)], "bare_plate": True}
+    f_mof2 = 2.0 / float(plate.modal_overlap(1.0))  # the modal overlap grows linearly with frequency
+    if args.transient is not None and force_rms is None and not f_mof2 < float(cfg.band.f_max):
+        raise ValueError(
+            f"--transient without --force-rms: f(MOF=2) = {f_mof2:.4g} Hz is not below band.f_max = "
+            f"{cfg.band.f_max:g} Hz, so the config's excitation band is empty; give --force-rms N"
+        )
     Ys = plate_source_matrix(plate, patches, f_cut=f_cut)
     f_band = (float(cfg.band.f_min), float(cfg.band.f_max)) if args.band is None else (b_lo, b_hi)
     f = np.geomspace(*f_band, args.points)
@@ -243,9 +258,28 @@ def _run(args: argparse.Namespace) -> list:
             "residual": deck_basis.n_residual,
             "residual_driven_by_forces": drive,
         }
+    rain_t = args.excitation == "rain"
+    if args.transient is not None:
+        if rain_t and drive:
+            raise ValueError(
+                "--drive-residual with --transient needs --excitation point (the modal rain drives the retained "
+                "plate modes only, as the Python model)"
+            )
+        if args.dt is None:
+            dt = S.sample_step(deck_basis)
+            if not dt < T:
+                raise ValueError(f"--transient {T!r} s is not above the sample step {dt!r} s; give --dt")
+        if force_rms is None:
+            vel, band = float(cfg.excitation.velocity_rms), (f_mof2, float(cfg.band.f_max))
+            force_rms = (
+                S.modal_rms_for_velocity(plate, vel, band, dt)
+                if rain_t
+                else S.force_rms_for_velocity(plate, [force], vel, band, dt)
+            )
+            level = {"velocity_rms_m_s": vel, "band_Hz": list(band), "bare_plate": True}
     if args.rain:
         # one sweep per grid force: refuse a grid that is too large before anything runs (nominal plate's grid)
-        n_grid = S.rain_points(deck_basis, residual=drive)[0].shape[0]
+        n_grid = _rain_sources(S, deck_basis, drive)
         if n_grid > MAX_RAIN_FORCES:
             raise ValueError(_too_many_forces(n_grid, f_cut, args.reduce))
     sd = S.build_system(
@@ -288,41 +322,26 @@ def _run(args: argparse.Namespace) -> list:
             + ("" if args.reduce is None else "; Python on the full basis: the reduction's error")
         )
     if args.transient is not None:
-        t, w = S.random_forces(1, T, dt, force_rms, args.seed)
-        sd_t = S.build_system(
-            plate, patches, files, basis=deck_basis, forces=[force], force_signals=(t, w), drive_residual=drive
-        )
-        tr = S.transient(sd_t, T, dt, velocities=True)
-        result["transient"] = {
-            "seconds": T,
-            "dt_s": dt,
-            "seed": args.seed,
-            "force_rms_N": force_rms,
-            "force_rms_from": "--force-rms"
-            if level is None
-            else "excitation.velocity_rms: the bare plate's spatial band-rms velocity (no patches, plate modes to "
-            "2 x the band top, viscous damping) under this force",
-            "excitation_level": level,
-            "ngspice_finished": tr.ngspice_ok,
-            "growth_ratio": tr.growth_ratio,
-            "growing": tr.growing,
-            "latched": tr.latched,
-            "max_abs_voltage_V": tr.max_abs_voltage,
-            "clipping_fraction": [list(c) for c in tr.clipping],
-            "patch_voltage_rms_V": np.sqrt(np.mean(tr.voltages**2, axis=0)).tolist() if tr.growing is False else None,
-            "wall_time_s": tr.wall_time,
-        }
-        result["transient"]["band_kinetic_energy"] = _transient_statistics(
-            S, plate, patches, files, deck_basis, force, (t, w), tr, cfg, f_cut, force_rms, dt, drive
-        )
+        result["transient"] = _transient(S, cfg, plate, patches, files, deck_basis, force, T, dt, force_rms, args)
+        tr, sd_t = result["transient"].pop("_run")
+        if level is not None:
+            result["transient"]["excitation_level"] = level
         written += _rails_figure(out / "opamp_rails.png", tr, sd_t, result)
         verdict = "GROWING" if tr.growing else ("LATCHED" if tr.latched else "bounded")
+        what = f"{deck_basis.n_plate} modal forces" if rain_t else "point force"
         print(
-            f"transient {T:g} s, force rms {force_rms:.4g} N"
+            f"transient {T:g} s (dt {dt:g} s), {what} of rms {force_rms:.4g} N"
             + ("" if level is None else f" (bare plate {1e3 * level['velocity_rms_m_s']:.4g} mm/s rms)")
             + f": {verdict} (growth ratio {tr.growth_ratio:.3g}, max |v| {tr.max_abs_voltage:.3g} V, "
             f"{tr.wall_time:.1f} s)"
         )
+        st = result["transient"]["band_kinetic_energy"]
+        if st["computed"]:
+            print(
+                f"band {st['open']['band_Hz'][0]:.4g}-{st['open']['band_Hz'][1]:.4g} Hz: energy reduction "
+                f"{st['reduction_db']:.3f} +/- {st['reduction_db_stderr']:.3f} dB from the time series, "
+                f"{st['reduction_db_ac']:.3f} dB predicted ({st['prediction']})"
+            )
     if args.rain:
         result["ensemble"] = _ensemble(S, plate, patches, files, f, f_cut, args.members, args.reduce, drive)
         e = result["ensemble"]
@@ -359,7 +378,7 @@ def _forced(Ys, phi, Ysh, f):
 
 def _too_many_forces(n: int, f_cut: float, reduce) -> str:
     where = f"--f-cut {f_cut:g} Hz" if reduce is None else f"--reduce {reduce[0]:g} {reduce[1]:g} Hz"
-    return f"--rain with {where} needs {n} point forces (one sweep each; at most {MAX_RAIN_FORCES}); lower " + (
+    return f"--rain with {where} needs {n} rain sources (one sweep each; at most {MAX_RAIN_FORCES}); lower " + (
         "--f-cut, or keep fewer modes in the deck with --reduce" if reduce is None else "F_HI"
     )
 
@@ -432,6 +451,11 @@ def rain_python(basis, f, Cp, gamma, Kp, Ysh_list, drive: bool = False):
     return out
 
 
+def _rain_sources(S, basis, drive: bool) -> int:
+    """Sweeps of an AC rain run: one per retained plate mode, or per grid force when the residual is driven."""
+    return int(S.rain_points(basis, residual=True)[0].shape[0]) if drive else int(basis.n_plate)
+
+
 def _ensemble(S, plate, patches, files, f, f_cut, n_members, reduce=None, drive=False):
     """E0/Ec of ``n_members`` randomised plates (the virtual experiment's ensemble) from ngspice AC and Python.
 
@@ -454,10 +478,18 @@ def _ensemble(S, plate, patches, files, f, f_cut, n_members, reduce=None, drive=
     for m in members:
         basis = modal_basis(m, geoms, f_cut)
         deck_basis = basis if reduce is None else S.reduce_basis(basis, f_lo=reduce[0], f_hi=reduce[1])
-        pts, wgt = S.rain_points(deck_basis, residual=drive)
-        if pts.shape[0] > MAX_RAIN_FORCES:
-            raise ValueError(_too_many_forces(pts.shape[0], f_cut, reduce))
-        kw = dict(basis=deck_basis, Cp=Cp, gamma=g, stiffness=K, forces=pts, drive_residual=drive)
+        n_src = _rain_sources(S, deck_basis, drive)
+        if n_src > MAX_RAIN_FORCES:
+            raise ValueError(_too_many_forces(n_src, f_cut, reduce))
+        kw = dict(basis=deck_basis, Cp=Cp, gamma=g, stiffness=K)
+        if drive:
+            # the residual modes' generalised forces come from the lumped modes' points: the grid
+            pts, wgt = S.rain_points(deck_basis, residual=True)
+            kw.update(forces=pts, drive_residual=True)
+        else:
+            # independent modal forces: the same rain for the retained modes, one source per mode, no couplings
+            wgt = m.Lx * m.Ly / 4.0
+            kw.update(modal_drive=True)
         sd0 = S.build_system(m, geoms, S.OPEN, **kw)
         r0 = S.ac_rain(sd0, f, wgt)
         r1 = S.ac_rain(S.build_system(m, geoms, files, **kw), f, wgt)
@@ -468,7 +500,7 @@ def _ensemble(S, plate, patches, files, f, f_cut, n_members, reduce=None, drive=
         if reduce is not None:
             q0, q1 = rain_python(deck_basis, f, Cp, g, K, [Y0, Ysh], drive)
             py_same.append((q0["total"], q1["total"]))
-        n_forces.append(int(pts.shape[0]))
+        n_forces.append(n_src)
     ng, py = np.array(ng), np.array(py)
     rel = float(np.max(np.abs(ng / py - 1)))
 
@@ -481,7 +513,10 @@ def _ensemble(S, plate, patches, files, f, f_cut, n_members, reduce=None, drive=
         "members": n_members,
         "ensemble_seed": ex.seed,
         "ensemble_spread": ex.spread,
-        "point_forces_per_member": n_forces,
+        "rain_sources": "point forces on the grid of rain_points (drive_residual)"
+        if drive
+        else "independent modal forces of variance Lx Ly / 4, one per retained plate mode",
+        "sources_per_member": n_forces,
         "E0_ngspice": ng[:, 0],
         "Ec_ngspice": ng[:, 1],
         "E0_python": py[:, 0],
@@ -498,26 +533,107 @@ def _ensemble(S, plate, patches, files, f, f_cut, n_members, reduce=None, drive=
     return out
 
 
-def _transient_statistics(S, plate, patches, files, basis, force, signals, tr, cfg, f_cut, rms, dt, drive=False):
-    """Band kinetic energy of the shunted run and of the same forces with the ports open, each with its
-    batch-means error and the AC prediction; the reduction E_open / E_shunted paired over the segments."""
+def _transient(S, cfg, plate, patches, files, basis, force, T, dt, rms, args) -> dict:
+    """The transient with the shunts and, when the run is long enough for band statistics, the same forces with
+    the ports open, side by side (two ngspice processes); returns the JSON entry, the shunted run under ``_run``."""
+    import math
+    from concurrent.futures import ThreadPoolExecutor
+
+    import numpy as np
+
+    rain = args.excitation == "rain"
+    drive = bool(args.drive_residual)
+    n_src = basis.n_plate if rain else 1
+    t, w = S.random_forces(n_src, T, dt, rms, args.seed)
+    if rain:
+        kw = dict(basis=basis, modal_signals=(t, w))
+    else:
+        kw = dict(basis=basis, forces=[force], force_signals=(t, w), drive_residual=drive)
+    sd = S.build_system(plate, patches, files, **kw)
+    band = _stat_band(cfg, T, dt, basis, args.band)
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        job = pool.submit(S.transient, sd, T, dt, velocities=True)
+        job_open = None
+        if band["ok"]:
+            job_open = pool.submit(S.transient, S.build_system(plate, patches, S.OPEN, **kw), T, dt, velocities=True)
+        tr = job.result()
+        tr_open = None if job_open is None else job_open.result()
+    out = {
+        "seconds": T,
+        "dt_s": dt,
+        "dt_from": "--dt" if args.dt is not None else "spice.system.sample_step (1/20 of the top mode's period)",
+        "seed": args.seed,
+        "excitation": "rain on the roof: independent white modal forces of equal sample rms on the "
+        f"{basis.n_plate} retained plate modes (exact rain on the roof for them; residual modes not driven)"
+        if rain
+        else f"one random point force at {list(force)} m",
+        "force_rms_N": rms,
+        "force_rms_is": "each modal force sample" if rain else "each point force sample",
+        "force_rms_from": "--force-rms"
+        if args.force_rms is not None
+        else "excitation.velocity_rms: the bare plate's spatial band-rms velocity (no patches, plate modes to "
+        "2 x the band top, viscous damping) under this excitation",
+        "ngspice_finished": tr.ngspice_ok,
+        "growth_ratio": tr.growth_ratio if math.isfinite(tr.growth_ratio) else None,
+        "growing": tr.growing,
+        "latched": tr.latched,
+        "max_abs_voltage_V": tr.max_abs_voltage if math.isfinite(tr.max_abs_voltage) else None,
+        "clipping_fraction": [list(c) for c in tr.clipping],
+        "patch_voltage_rms_V": np.sqrt(np.mean(tr.voltages**2, axis=0)).tolist() if tr.growing is False else None,
+        "wall_time_s": tr.wall_time,
+        "wall_time_open_s": None if tr_open is None else tr_open.wall_time,
+    }
+    if tr.growing or not band["ok"]:
+        why = "the run grows" if tr.growing else band["why"]
+        out["band_kinetic_energy"] = {"computed": False, "reason": why}
+    else:
+
+        def predict(shunts, ff):
+            """Band kinetic energy per unit force-sample variance (J/N^2 per Hz of the force PSD)."""
+            if rain:
+                # the Python model on the deck's basis (agrees with the deck's AC to ~1e-6, tests): rain of unit
+                # intensity is modal force variance Lx Ly / 4
+                Ysh = (
+                    np.full((ff.size, len(patches)), 1.0 / S.OPEN_LEAK, complex)
+                    if shunts == S.OPEN
+                    else np.stack([_netlist_admittance(x, ff) for x in shunts], axis=1)
+                )
+                r = rain_python(basis, ff, sd.Cp, sd.gamma, sd.stiffness, [Ysh])[0]
+                return r["kinetic"] / (plate.Lx * plate.Ly / 4.0)
+            return S.ac_rain(S.build_system(plate, patches, shunts, **kw), ff, 1.0).kinetic
+
+        out["band_kinetic_energy"] = _transient_statistics(S, plate, basis, tr, tr_open, band, predict, files, rms, dt)
+        out["band_kinetic_energy"]["prediction"] = (
+            "Python modal model on the deck's basis, shunts as their netlists' small-signal admittance"
+            if rain
+            else "ngspice AC of the same deck"
+        )
+    out["_run"] = (tr, sd)
+    return out
+
+
+def _stat_band(cfg, T: float, dt: float, basis, band=None) -> dict:
+    """The band of the transient statistics (``band``, else the config's) and whether the run is long enough."""
+    t_settle = 0.2 * T
+    seg = (T - t_settle) / N_SEGMENTS
+    lo, hi = (float(cfg.band.f_min), float(cfg.band.f_max)) if band is None else (float(band[0]), float(band[1]))
+    f_lo = max(lo, 4.0 / seg)
+    # the deck's own modes bound the band (with --reduce they stop at F_HI: above it nothing resonates)
+    f_hi = min(hi, float(basis.f_cut), 0.25 / dt)
+    # fewer than ~5 frequency bins of the segments in the band: the window's edges dominate the estimate
+    ok = bool(f_hi - f_lo >= 5.0 / seg)
+    why = None if ok else f"the run is too short for 5 bins of {1 / seg:.3g} Hz in the band"
+    return {"ok": ok, "why": why, "t_settle": t_settle, "segment": seg, "f_lo": f_lo, "f_hi": f_hi}
+
+
+def _transient_statistics(S, plate, basis, tr, tr_open, band, predict, files, rms, dt):
+    """Band kinetic energy of the shunted run and of the open one, each with its batch-means error and the
+    prediction; the reduction E_open / E_shunted paired over the segments."""
     import math
 
     import numpy as np
 
-    T = float(tr.t[-1])
-    t_settle = 0.2 * T
-    seg = (T - t_settle) / N_SEGMENTS
-    f_lo = max(float(cfg.band.f_min), 4.0 / seg)
-    # the deck's own modes bound the band (with --reduce they stop at F_HI: above it nothing resonates)
-    f_hi = min(float(cfg.band.f_max), float(f_cut), float(basis.f_cut), 0.25 / dt)
-    if tr.growing or not f_hi - f_lo >= 5.0 / seg:
-        # fewer than ~5 frequency bins of the segments in the band: the window's edges dominate the estimate
-        why = "the run grows" if tr.growing else f"the run is too short for 5 bins of {1 / seg:.3g} Hz in the band"
-        return {"computed": False, "reason": why}
-    kw = dict(basis=basis, forces=[force], drive_residual=drive)
-    sd_open = S.build_system(plate, patches, S.OPEN, force_signals=signals, **kw)
-    tr_open = S.transient(sd_open, T, dt, velocities=True)
+    f_lo, f_hi, t_settle, seg = band["f_lo"], band["f_hi"], band["t_settle"], band["segment"]
     # batch means need segments longer than the band's modal decay time 1/(zeta omega) (largest at f_lo): shorter
     # segments are correlated and the standard errors come out too small (seen: two seeds 4.5 sigma apart at 20 ms
     # segments against a 45 ms decay time)
@@ -535,9 +651,7 @@ def _transient_statistics(S, plate, patches, files, basis, force, signals, tr, c
         n = basis.n_plate
         bp = S.band_power(run.t, run.velocities[:, :n], f_lo, f_hi, dt=dt, t_settle=t_settle, n_segments=N_SEGMENTS)
         ff = np.linspace(bp.f_lo, bp.f_hi, 800)
-        sd_ac = S.build_system(plate, patches, shunts, **kw)
-        r = S.ac_rain(sd_ac, ff, 1.0)
-        pred = float(np.trapezoid(S.pwl_force_psd(ff, dt, rms) * 2.0 * r.kinetic, ff))
+        pred = float(np.trapezoid(S.pwl_force_psd(ff, dt, rms) * 2.0 * predict(shunts, ff), ff))
         bands[name] = bp
         out[name] = {
             "band_Hz": [bp.f_lo, bp.f_hi],

@@ -31,6 +31,7 @@ from __future__ import annotations
 import logging
 import math
 import os
+import re
 import shutil
 import subprocess
 import tempfile
@@ -453,7 +454,7 @@ def ngspice_executable() -> str:
     return exe
 
 
-def run_batch(deck: str, commands: list[str], vectors: list[str], timeout: float = 120.0) -> list[RawPlot]:
+def run_batch(deck: str, commands: list[str], vectors: list[str], timeout: float = 120.0, files=None) -> list[RawPlot]:
     """Run ``deck`` (text, ending with ``.end``) with ``ngspice -b``: each command, then ``write`` ``vectors``.
 
     Returns the plots read back from the binary rawfile, one per command. The deck is written to a private
@@ -469,6 +470,9 @@ def run_batch(deck: str, commands: list[str], vectors: list[str], timeout: float
         Vectors to write after each command (e.g. ``["time", "v(a)"]``).
     timeout : float
         Seconds allowed for the run.
+    files : mapping of str to str, optional
+        Data files the deck reads by relative name (e.g. an XSPICE ``filesource`` table), written as ASCII
+        beside it in the run's directory. Names: letters, digits, ``_ . -``, not ``deck.cir`` or ``out.raw``.
 
     Returns
     -------
@@ -478,7 +482,7 @@ def run_batch(deck: str, commands: list[str], vectors: list[str], timeout: float
     Raises
     ------
     ValueError
-        ``deck`` does not end with ``.end``.
+        ``deck`` does not end with ``.end``; a bad data file name.
     SpiceError
         ngspice is missing, cannot be started, times out, exits non-zero, writes no rawfile or the wrong
         number of plots (the message carries ngspice's output).
@@ -492,9 +496,15 @@ def run_batch(deck: str, commands: list[str], vectors: list[str], timeout: float
         ctl.append(cmd)
         ctl.append("write out.raw " + " ".join(vectors))
     ctl += ["quit", ".endc", ".end"]
+    data = dict(files or {})
+    for name in data:
+        if not isinstance(name, str) or not _DATA_NAME.fullmatch(name) or name in ("deck.cir", "out.raw"):
+            raise ValueError(f"files: {name!r} is not a plain data file name (letters, digits, _ . -)")
     with tempfile.TemporaryDirectory(prefix="shuntcircuit-ngspice-") as tmp:
         deck_path = Path(tmp) / "deck.cir"
         deck_path.write_text(body + "\n" + "\n".join(ctl) + "\n", encoding="ascii")
+        for name, text in data.items():
+            (Path(tmp) / name).write_text(text, encoding="ascii")
         proc = _ngspice_batch(exe, tmp, deck_path.name, timeout)
         raw = Path(tmp) / "out.raw"
         msg = (proc.stderr or "") + (proc.stdout or "")
@@ -509,6 +519,9 @@ def run_batch(deck: str, commands: list[str], vectors: list[str], timeout: float
             f"ngspice -b wrote {len(plots)} plots for {len(commands)} commands:\n" + _errors(msg.splitlines())
         )
     return plots
+
+
+_DATA_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}")
 
 
 def _ngspice_batch(exe: str, tmp: str, deck_name: str, timeout: float) -> subprocess.CompletedProcess:

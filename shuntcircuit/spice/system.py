@@ -71,7 +71,7 @@ from shuntcircuit.mechanics.modal_basis import (
 from shuntcircuit.mechanics.plate import Plate
 from shuntcircuit.spice.reader import NetlistError, check_netlist_text, parse_netlist, pick_subckt
 from shuntcircuit.spice.runner import SpiceError, run_batch, sweep_plan
-from shuntcircuit.spice.writer import check_comment, format_value
+from shuntcircuit.spice.writer import check_comment, format_samples, format_value
 from shuntcircuit.transducer.piezo import patch_parameters
 
 __all__ = [
@@ -90,10 +90,12 @@ __all__ = [
     "reduce_basis",
     "ReducedBasis",
     "random_forces",
+    "sample_step",
     "TransientResult",
     "transient",
     "pwl_force_psd",
     "force_rms_for_velocity",
+    "modal_rms_for_velocity",
     "BandPower",
     "band_power",
 ]
@@ -110,6 +112,9 @@ CLIP_FRACTION = 0.98
 FAN = 32
 #: a shunt entry that leaves the port open (a leak resistor ``open_leak`` to ground keeps its DC node defined)
 OPEN = "open"
+#: waveforms per XSPICE filesource table (``signals<g>.txt`` beside the deck; :attr:`SystemDeck.files`): rows of
+#: 17 numbers of <= 19 characters stay below the code model's ~500-character row limit
+TABLE_COLUMNS = 16
 #: default leak across an open port, ohm (``1 / (omega Cp R)`` ~ 1e-7 at 20 Hz for 100 nF)
 OPEN_LEAK = 1e12
 
@@ -285,6 +290,12 @@ class SystemDeck:
         Number of element cards written for the plate and patches (shunts not counted).
     drive_residual : bool
         The point forces drive the residual modes too (:func:`point_mode_shapes` with ``residual=True``).
+    modal_drive : bool
+        Every retained plate mode ``i`` has its own modal force source ``VQ<i>`` (1 V = 1 N of generalised
+        force) in its branch: AC magnitude 0 (set per sweep by :func:`ac_rain`) or a sampled waveform.
+    files : tuple of (str, str)
+        Data files the deck reads by relative name, as ``(name, text)``: the waveform tables
+        ``signals<g>.txt`` of a transient deck (XSPICE ``filesource``). Keep them beside the deck.
     """
 
     text: str
@@ -300,6 +311,8 @@ class SystemDeck:
     n_elements: int
     open_leak: float = OPEN_LEAK
     drive_residual: bool = False
+    modal_drive: bool = False
+    files: tuple = ()
 
     @property
     def n_patches(self) -> int:
@@ -379,13 +392,36 @@ def _forces(plate: Plate, forces) -> np.ndarray:
     return f
 
 
-def _pwl(name: str, node: str, t: np.ndarray, w: np.ndarray) -> list[str]:
-    pairs = [f"{format_value(float(a))} {format_value(float(b))}" for a, b in zip(t, w, strict=True)]
-    lines = [f"{name} {node} 0 dc 0 pwl("]
-    for i in range(0, len(pairs), 8):
-        lines.append("+ " + " ".join(pairs[i : i + 8]))
-    lines.append("+ )")
-    return lines
+def _signal_sources(t: np.ndarray, signals: list) -> tuple[list[str], tuple]:
+    """XSPICE ``filesource`` devices driving every ``(node, waveform)`` of ``signals`` against ground, and their
+    tables ``(name, text)``, :data:`TABLE_COLUMNS` waveforms per table.
+
+    ngspice's PWL source searches its table from the start at every evaluation and every accepted step, so a
+    transient of n samples costs ~n^2 (37 s for 20 sources of 10 000 samples, 150 s for 20 000); the code model
+    keeps its place in the table (0.7 s and 2.8 s). It sets no breakpoints: the largest time step (the sample
+    step by default) keeps the steps on the samples' scale. Two limits of ngspice 39's code model, measured:
+    it reads rows of up to ~500 characters (longer rows come back as garbage: hence a few columns per table), and
+    its output falls to 0 over the last interval of the table (hence one more row, the last values held).
+    """
+    # one more row, the last values held, so that the run's end lies inside the table
+    tt = np.append(t, 2 * t[-1] - t[-2])
+    lines = []
+    tables = []
+    for g, c0 in enumerate(range(0, len(signals), TABLE_COLUMNS), start=1):
+        part = signals[c0 : c0 + TABLE_COLUMNS]
+        k = len(part)
+        W = np.stack([np.append(np.asarray(w, dtype=float), float(w[-1])) for _, w in part])
+        name = f"signals{g}.txt"
+        nodes = " ".join(n for n, _ in part)
+        lines.append(f"* waveform table {name}: time (s) then {k} columns (N), linear between rows")
+        lines.append(f"ASIG{g} %v([{nodes}]) sigtable{g}")
+        lines.append(f'.model sigtable{g} filesource (file="{name}" timeoffset=0 timescale=1')
+        lines.append("+ timerelative=false amplstep=false")
+        lines.append(f"+ amploffset=[{' '.join(['0'] * k)}] amplscale=[{' '.join(['1'] * k)}])")
+        cells = np.array(format_samples(np.vstack([tt[None, :], W]).T.ravel(), "signals"), dtype=object)
+        table = "\n".join(" ".join(r) for r in cells.reshape(tt.size, k + 1).tolist()) + "\n"
+        tables.append((name, table))
+    return lines, tuple(tables)
 
 
 def build_system(
@@ -403,6 +439,8 @@ def build_system(
     zeta: float | None = None,
     forces=None,
     force_signals=None,
+    modal_drive: bool = False,
+    modal_signals=None,
     noopac: bool = False,
     open_leak: float = OPEN_LEAK,
     pivrel: bool = False,
@@ -436,7 +474,17 @@ def build_system(
         ``f<j>`` (1 V = 1 N): AC magnitude 1 without ``force_signals``.
     force_signals : (t, w), optional
         Transient force waveforms: ``t`` (s, shape (n_t,), increasing from 0) and ``w`` (N, shape
-        (n_forces, n_t)), written as PWL sources (e.g. from :func:`random_forces`).
+        (n_forces, n_t)), joined linearly (e.g. from :func:`random_forces`): one XSPICE ``filesource`` reads
+        them from the tables ``signals<g>.txt`` (:attr:`SystemDeck.files`) onto the nodes ``f<j>``.
+    modal_drive : bool
+        A modal force source ``VQ<i>`` in the branch of every retained plate mode (default False). In AC each
+        is off (magnitude 0) until :func:`ac_rain` switches it on; independent modal forces of equal variance
+        ``Lx Ly / 4`` per unit intensity are exactly rain on the roof for the retained modes (the grid of
+        :func:`rain_points` without its ~modes x forces couplings). Not with ``drive_residual``.
+    modal_signals : (t, W), optional
+        Transient modal forces (implies ``modal_drive``): ``t`` (s, shape (n_t,), increasing from 0) and ``W``
+        (N, shape (n_plate, n_t)), one column of the table per retained plate mode (e.g. :func:`random_forces` with
+        ``n_forces = basis.n_plate``: rain on the roof of modal force rms ``W.std()``).
     noopac : bool
         Add ``.options noopac`` (default False): a linear deck's AC then skips the operating point and
         ngspice orders the AC matrix itself. With 1e9-gain ideal op-amps (the design job's ``P*.cir``)
@@ -492,6 +540,23 @@ def build_system(
             )
         if t_sig[0] != 0.0 or not np.all(np.diff(t_sig) > 0) or not np.all(np.isfinite(w_sig)):
             raise ValueError("force_signals: t must start at 0 s and increase strictly; w must be finite (N)")
+    modal_drive = bool(modal_drive) or modal_signals is not None
+    if modal_drive and drive_residual:
+        raise ValueError(
+            "modal_drive (or modal_signals) drives the retained plate modes only; drive_residual needs the point "
+            "forces of rain_points(basis, residual=True) instead"
+        )
+    if modal_signals is not None and force_signals is not None:
+        raise ValueError("give force_signals or modal_signals, not both (one waveform table per deck)")
+    if modal_signals is not None:
+        t_q, w_q = (np.asarray(a, dtype=float) for a in modal_signals)
+        if t_q.ndim != 1 or w_q.shape != (basis.n_plate, t_q.size) or t_q.size < 2:
+            raise ValueError(
+                f"modal_signals must be (t, W) with t of shape (n_t >= 2,) and W of shape "
+                f"(n_plate={basis.n_plate}, n_t); got t {t_q.shape}, W {w_q.shape}"
+            )
+        if t_q[0] != 0.0 or not np.all(np.diff(t_q) > 0) or not np.all(np.isfinite(w_q)):
+            raise ValueError("modal_signals: t must start at 0 s and increase strictly; W must be finite (N)")
     sh = _shunt_list(shunts, N)
     shunt_lines, sub_names = _embed(sh)
 
@@ -511,9 +576,15 @@ def build_system(
         f"* modes: {basis.n_plate} plate (to {basis.f_cut:.6g} Hz) + {basis.n_residual} residual; "
         f"M = {M!r} kg; viscous zeta = {z!r}",
         f"* patches: {N}; port p<k> (V), line moment m<k> (1 ohm summing node); forces: {F.shape[0]} at f<j>"
-        + ("; the forces drive the residual modes (lumped modes' couplings)" if drive_residual else ""),
+        + ("; the forces drive the residual modes (lumped modes' couplings)" if drive_residual else "")
+        + ("; modal force source VQ<i> in every plate mode's branch" if modal_drive else ""),
         f"* groups of {FAN} modes: port-current sums w<k>_<g>, moment sums z<k>_<g>, buffers b<k>_<g>, bf<j>_<g>",
-        "* features: SPICE3 R L C V E F G X and PWL sources"
+        "* features: SPICE3 R L C V E F G X"
+        + (
+            "; XSPICE filesource (analog code model) reading the waveform tables signals<g>.txt"
+            if force_signals is not None or modal_signals is not None
+            else ""
+        )
         + "; the shunt files' own cards (catalogue op-amps: ngspice B sources)",
     ]
     opts = [o for o, on in (("noopac", noopac), ("pivrel=1", pivrel)) if on]
@@ -562,18 +633,19 @@ def build_system(
                     gain = -K_a[k] * psi[i, k] / kmod[i]
                     lines.append(f"GK{k + 1}_{i + 1} 0 {zn} c{i + 1} s{i + 1} {fmt(float(gain))}")
                     n_el += 1
+    signals = []  # (node, waveform) of the table source
     for j in range(F.shape[0]):
         if force_signals is None:
             lines.append(f"VF{j + 1} f{j + 1} 0 dc 0 ac 1")
+            n_el += 1
         else:
-            lines += _pwl(f"VF{j + 1}", f"f{j + 1}", t_sig, w_sig[j])
-        n_el += 1
+            signals.append((f"f{j + 1}", w_sig[j]))
         for c in range(1, len(groups) + 1):
             lines.append(f"EBF{j + 1}_{c} bf{j + 1}_{c} 0 f{j + 1} 0 1")
             n_el += 1
     for i in range(basis.n_modes):
         kind = "plate" if i < basis.n_plate else "residual"
-        lines.append(f"* mode {i + 1} ({kind}): f = {Om[i] / (2 * math.pi)!r} Hz")
+        lines.append(f"* mode {i + 1} ({kind}): f = {float(Om[i]) / (2 * math.pi)!r} Hz")
         prev = "0"
         c = int(group_of[i]) + 1
         src = [(f"b{k + 1}_{c}", psi[i, k]) for k in range(N)]
@@ -585,11 +657,24 @@ def build_system(
             lines.append(f"E{i + 1}_{t + 1} {node} {prev} {ctl} 0 {fmt(float(gain))}")
             prev = node
             n_el += 1
+        if modal_drive and i < basis.n_plate:
+            if modal_signals is None:
+                lines.append(f"VQ{i + 1} q{i + 1} {prev} dc 0 ac 0")
+            else:
+                lines.append(f"EQ{i + 1} q{i + 1} {prev} fq{i + 1} 0 1")
+                signals.append((f"fq{i + 1}", w_q[i]))
+            prev = f"q{i + 1}"
+            n_el += 1
         lines.append(f"LU{i + 1} {prev} r{i + 1} {fmt(float(M))}")
         lines.append(f"RU{i + 1} r{i + 1} c{i + 1} {fmt(float(2.0 * z * Om[i] * M))}")
         lines.append(f"CU{i + 1} c{i + 1} s{i + 1} {fmt(float(1.0 / kmod[i]))}")
         lines.append(f"VU{i + 1} s{i + 1} 0 dc 0")
         n_el += 4
+    files = ()
+    if signals:
+        src, files = _signal_sources(t_sig if force_signals is not None else t_q, signals)
+        lines += src
+        n_el += len(files)
     lines += shunt_lines
     lines.append(".end")
     op_nodes, op_rails = [], []
@@ -619,6 +704,8 @@ def build_system(
         n_elements=n_el,
         open_leak=open_leak,
         drive_residual=drive_residual,
+        modal_drive=modal_drive,
+        files=files,
     )
 
 
@@ -904,12 +991,14 @@ def ac_rain(sd: SystemDeck, f, weight: float = 1.0, timeout: float = 600.0) -> R
     One ngspice run: one sweep per force (its AC magnitude 1, the others 0), powers summed times ``weight``.
     With the points and weight of :func:`rain_points` this is the rain-on-the-roof response per unit rain
     intensity of the Python model (:func:`shuntcircuit.stability.coupled.responses_on_basis`, viscous
-    damping) on the same basis.
+    damping) on the same basis. A deck built with ``modal_drive`` is swept over its modal force sources
+    ``VQ<i>`` instead (its point forces, if any, stay off): with ``weight = Lx Ly / 4`` the same rain on the
+    roof, in one sweep per retained mode and without the grid's couplings.
 
     Parameters
     ----------
     sd : SystemDeck
-        A deck with at least one force.
+        A deck with at least one force, or built with ``modal_drive``.
     f : float or array_like
         Frequencies, Hz (> 0, distinct).
     weight : float
@@ -928,15 +1017,19 @@ def ac_rain(sd: SystemDeck, f, weight: float = 1.0, timeout: float = 600.0) -> R
     SpiceError
         ngspice failed.
     """
-    n_f = sd.forces.shape[0]
+    src, n_f = ("vq", sd.basis.n_plate) if sd.modal_drive else ("vf", sd.forces.shape[0])
     if n_f == 0:
-        raise ValueError("ac_rain needs a deck with forces (build it with forces=rain_points(basis)[0])")
+        raise ValueError(
+            "ac_rain needs a deck with forces (build it with forces=rain_points(basis)[0]) or modal_drive=True"
+        )
     weight = v.positive("weight", weight)
     N, nm = sd.n_patches, sd.basis.n_modes
     # every force off in the text, then two alters per sweep: ngspice's alter costs grow with the deck, and
     # n_f alters per sweep made 36 sweeps cost 5 s instead of 0.3 s
     text = re.sub(r"^(VF\d+ f\d+ 0 dc 0) ac 1$", r"\1 ac 0", sd.text, flags=re.M)
-    setups = [([f"alter @vf{col}[acmag]=0"] if col else []) + [f"alter @vf{col + 1}[acmag]=1"] for col in range(n_f)]
+    setups = [
+        ([f"alter @{src}{col}[acmag]=0"] if col else []) + [f"alter @{src}{col + 1}[acmag]=1"] for col in range(n_f)
+    ]
     vec = [f"v(p{k + 1})" for k in range(N)] + [f"i(vu{i + 1})" for i in range(nm)]
     runs = _ac_runs(text, f, setups, vec, timeout)
     fv = v.frequency(f).ravel()
@@ -1098,6 +1191,35 @@ def _low_modes(s0: np.ndarray, s1: np.ndarray, mass: float, lam_max: float) -> t
 # ------------------------------------------------------------------------------------------ transient
 
 
+#: force samples per period of the deck's highest retained plate mode (:func:`sample_step`)
+SAMPLES_PER_PERIOD = 20
+
+
+def sample_step(basis: ModalBasis) -> float:
+    """Default force sample step (s) of a transient on ``basis``: 1/:data:`SAMPLES_PER_PERIOD` of the period of
+    its highest retained plate mode, rounded down to 1, 2 or 5 x 10^k.
+
+    The linearly joined samples then hold the force spectrum within 2 % of flat up to that mode (their exact
+    shape, :func:`pwl_force_psd`, enters every prediction); the sample step is also the largest time step, so
+    the run time is about inversely proportional to it, and ngspice's own truncation-error control refines
+    the step further where the response needs it.
+
+    Parameters
+    ----------
+    basis : ModalBasis
+        The deck's basis.
+
+    Returns
+    -------
+    float
+        The step, s.
+    """
+    f_top = float(np.max(basis.omega[: basis.n_plate])) / (2 * math.pi) if basis.n_plate else float(basis.f_cut)
+    raw = 1.0 / (SAMPLES_PER_PERIOD * f_top)
+    k = math.floor(math.log10(raw))
+    return max(c * 10.0**k for c in (1.0, 2.0, 5.0) if c * 10.0**k <= raw * (1 + 1e-12))
+
+
 def random_forces(n_forces: int, t_stop: float, dt: float, rms: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """Independent Gaussian force samples (rain on the roof at points), for PWL sources.
 
@@ -1244,7 +1366,7 @@ def transient(
     Parameters
     ----------
     sd : SystemDeck
-        The deck (its PWL forces drive it).
+        The deck (its sampled forces drive it).
     t_stop : float
         Simulated time, s (> 0).
     t_step : float
@@ -1252,8 +1374,8 @@ def transient(
     timeout : float
         Seconds allowed for the ngspice run.
     max_step : float, optional
-        Largest time step, s (> 0; default ``t_step``). ngspice also stops at every PWL breakpoint (each
-        force sample), so a value above the sample step changes nothing.
+        Largest time step, s (> 0; default ``t_step``; the waveform table sets no breakpoints, so keep it at
+        or below the sample step).
     options : mapping, optional
         ngspice ``.options`` for the run: ``reltol``, ``abstol``, ``vntol``, ``chgtol``, ``trtol``, ``maxord``
         (numbers > 0) and ``method`` ("trap" or "gear"). Costs and accuracy: ``docs/system.md``.
@@ -1298,7 +1420,7 @@ def transient(
     t0 = time.perf_counter()
     ok = True
     try:
-        pl = run_batch(deck, [cmd], vec, timeout=timeout)[0]
+        pl = run_batch(deck, [cmd], vec, timeout=timeout, files=dict(sd.files))[0]
     except SpiceError as exc:
         raise SpiceError(f"transient of the system deck ({t_stop!r} s) failed: {exc}") from exc
     wall = time.perf_counter() - t0
@@ -1439,6 +1561,46 @@ def force_rms_for_velocity(
     """
     if not isinstance(plate, Plate):
         raise TypeError(f"plate must be a Plate; got {type(plate).__name__}")
+    F = _forces(plate, forces)
+    if F.shape[0] == 0:
+        raise ValueError("forces must hold at least one point (x, y), m")
+    return _level(plate, F, velocity_rms, band, dt, f_cut, zeta, df)
+
+
+def modal_rms_for_velocity(
+    plate: Plate,
+    velocity_rms: float,
+    band,
+    dt: float,
+    *,
+    f_cut: float | None = None,
+    zeta: float | None = None,
+    df: float = 1.0,
+) -> float:
+    """The rms (N) of independent modal force samples (``modal_signals``) that gives the bare plate a band-rms
+    velocity: rain on the roof at the level of ``[excitation] velocity_rms``.
+
+    As :func:`force_rms_for_velocity` with ``sum_j phi_i(x_j)^2`` replaced by 1: every plate mode receives its
+    own uncorrelated force of sample rms ``sigma``, so ``<v^2> = (sigma^2 / 4) int_band g(f) sum_i |omega /
+    Delta_i(omega)|^2 df``. Same parameters (no ``forces``), same closed form, no ngspice.
+
+    Returns
+    -------
+    float
+        ``sigma``, N.
+
+    Raises
+    ------
+    TypeError, ValueError
+        As :func:`force_rms_for_velocity`.
+    """
+    return _level(plate, None, velocity_rms, band, dt, f_cut, zeta, df)
+
+
+def _level(plate, F, velocity_rms, band, dt, f_cut, zeta, df) -> float:
+    """Sample rms of the forces at ``F`` (None: one per plate mode) for a bare-plate band-rms velocity."""
+    if not isinstance(plate, Plate):
+        raise TypeError(f"plate must be a Plate; got {type(plate).__name__}")
     vel = v.positive("velocity_rms", velocity_rms, "m/s")
     if not isinstance(band, tuple | list) or len(band) != 2:
         raise ValueError(f"band must be a pair (f_lo, f_hi) in Hz; got {band!r}")
@@ -1449,15 +1611,13 @@ def force_rms_for_velocity(
     df = v.positive("df", df, "Hz")
     z = plate.eta / 2.0 if zeta is None else v.nonnegative("zeta", zeta)
     fc = 2.0 * hi if f_cut is None else v.positive("f_cut", f_cut, "Hz")
-    F = _forces(plate, forces)
-    if F.shape[0] == 0:
-        raise ValueError("forces must hold at least one point (x, y), m")
     m, n = mode_indices(plate, fc)
     if m.size == 0:
         raise ValueError(f"f_cut = {fc!r} Hz is below the first natural frequency of the plate")
     Om = 2 * math.pi * plate.natural_frequencies(m, n)
     M = plate.mass_per_area * plate.area / 4.0
-    phi2 = np.sum(_sines(plate, m, n, F) ** 2, axis=1)  # sum over the forces of phi_i(x_j)^2
+    # sum over the forces of phi_i(x_j)^2; 1 per mode for independent modal forces
+    phi2 = np.ones(m.size) if F is None else np.sum(_sines(plate, m, n, F) ** 2, axis=1)
     f = np.linspace(lo, hi, max(int(math.ceil((hi - lo) / df)), 2) + 1)
     w = 2 * math.pi * f
     dyn = M * (Om[None, :] ** 2 - w[:, None] ** 2 + 2j * z * Om[None, :] * w[:, None])

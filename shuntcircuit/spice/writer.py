@@ -73,6 +73,8 @@ from dataclasses import dataclass
 from decimal import Decimal
 from pathlib import Path
 
+import numpy as np
+
 from shuntcircuit import __version__
 from shuntcircuit import _validation as v
 from shuntcircuit._io import write_text_atomic
@@ -135,6 +137,38 @@ def format_value(x, name: str = "value") -> str:
     mant = d.scaleb(-exp3).normalize()
     text = format(mant, "f")
     return text + _SUFFIX[exp3]
+
+
+#: significant digits of sampled waveforms (:func:`format_samples`): 1e-12 relative, far below any sample's meaning
+SAMPLE_DIGITS = 12
+
+
+def format_samples(x, name: str = "samples") -> list[str]:
+    """Many finite floats in plain exponent notation to :data:`SAMPLE_DIGITS` significant digits.
+
+    For sampled waveforms (PWL tables of ~1e6 values), where :func:`format_value`'s exact suffix form costs
+    ~3 us per value; read back by :func:`shuntcircuit.spice.reader.parse_value` to 1e-12 relative.
+
+    Parameters
+    ----------
+    x : array_like
+        The values (finite).
+    name : str
+        Name of the values in the error message.
+
+    Returns
+    -------
+    list of str
+
+    Raises
+    ------
+    ValueError
+        A value is not finite.
+    """
+    a = np.asarray(x, dtype=float).ravel()
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be finite; got {a[~np.isfinite(a)][0]!r}")
+    return [f"{u:.{SAMPLE_DIGITS}g}" for u in a.tolist()]
 
 
 def check_comment(text, what: str = "comment") -> str:
@@ -1295,6 +1329,8 @@ def with_element_values(text: str, subckt: str, values: dict, rename: str | None
 
 
 __all__ = [
+    "format_samples",
+    "SAMPLE_DIGITS",
     "IDEAL_GAIN",
     "R_LEAK",
     "PAPER_TABLE1",
