@@ -434,6 +434,54 @@ def test_netlist_for_building_swing_agrees_with_the_prediction_and_clips_where_p
     assert peak[1] < 0.99 * swing < peak[2], (peak, swing)  # soft rails: within 1 % of the rail is clipping
 
 
+def test_compensation_fractions_under_the_other_model_variants_are_recomputed(benchmark_design):
+    """The job's fractions are the default model's; the same circuits with the patch following each other model
+    variant (its own electromechanics drifting as a whole, its own Eq. 6), recomputed by the second route of the
+    test below: the host rebuilt from the variant's C_b, gamma and K at each drift."""
+    import math
+
+    from shuntcircuit.circuits import realise
+    from shuntcircuit.design.pipeline import compute_targets
+    from shuntcircuit.design.report import summary_dict, summary_text
+    from shuntcircuit.design.search import _ratio_db, efficiency, host_model
+
+    cfg = benchmark_design.config
+    fixed, sched, _ = benchmark_design.compensation["P1"]
+    t = compute_targets(cfg)
+    names = [n for n, _ in t.variants]
+    assert [n for n, _, _ in sched.variant_worst] == names == [n for n, _, _ in fixed.variant_worst]
+    K, D, o = cfg.compensation.states, cfg.compensation.drift, cfg.compensation
+    step = 4e-3 * (o.sensor_error + o.temperature_step)
+    cells = [(-D + 2 * D * k / K - step, -D + 2 * D * (k + 1) / K + step) for k in range(K)]
+    for (name, ems), (_, w_s, d_s), (_, w_f, d_f) in zip(
+        t.variants, sched.variant_worst, fixed.variant_worst, strict=True
+    ):
+        em = ems[0]
+
+        def frac(delta, shunt, em=em):
+            h = host_model(
+                cfg.plate,
+                t.patches[0],
+                t.band,
+                n_patches=6,
+                Cp=em.capacitance_blocked * (1 + delta),
+                gamma=em.gamma * math.sqrt(1 + delta),
+                stiffness=em.stiffness,
+            )
+            return _ratio_db(h, efficiency(h, realise(shunt, A0=cfg.opamp.A0, GBW=cfg.opamp.GBW))) / h.eq6_db
+
+        assert abs(d_f) <= D and frac(d_f, benchmark_design.patches[0].recommended.oneport) == pytest.approx(
+            w_f, rel=1e-6
+        )
+        holding = [k for k, (a, b) in enumerate(cells) if a - 1e-9 <= d_s <= b + 1e-9]
+        assert holding and min(frac(d_s, sched.shunts[k]) for k in holding) == pytest.approx(w_s, abs=2e-3), name
+        # the variants' worst lies below the default model's on the benchmark (docs/compensation.md: 67-80 %)
+        assert w_s < sched.worst
+    assert "if the patch follows another model variant" in summary_text(benchmark_design)
+    js = summary_dict(benchmark_design)["compensation"]["P1"]["compensated"]["worst_if_the_patch_follows"]
+    assert set(js) == set(names) and all(0 < x["worst"] < 1 for x in js.values())
+
+
 def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_recomputed(benchmark_design):
     # the job's drift-as-a-whole stage: the scheduled compensation of the benchmark config beats the fixed shunt's
     # worst case over +/-5 % by far, stable with a safe schedule; the fixed shunt's worst case is

@@ -66,6 +66,7 @@ __all__ = [
     "tracking_shunt",
     "state_checks",
     "fixed_design",
+    "with_variant_fractions",
     "evaluate_fixed",
     "tracking_residual",
     "tracking_design",
@@ -843,6 +844,13 @@ class CompensationResult:
         catalogue op-amp, standard values, trims, swing), when it was built.
     built_modal : AsBuiltCheck or None
         All patches' built ``nominal_shunt`` circuits on the modal plate (the job's build-stage check).
+    points : tuple of (float, tuple of OnePort)
+        What ``fractions`` were evaluated on: each drift with the realised tree(s) whose least fraction is
+        reported there (the state's; tracking: its mismatch corners).
+    variant_worst : tuple of (str, float, float)
+        ``(model variant, worst, where)``: the worst fraction over the same points when the patch follows another
+        electromechanical model (:func:`with_variant_fractions`: its own electromechanics drifting through the same
+        temperature model, its own Eq. 6); empty until computed.
     """
 
     name: str
@@ -866,6 +874,8 @@ class CompensationResult:
     nominal_shunt: object = None
     built: object = None
     built_modal: object = None
+    points: tuple = ()
+    variant_worst: tuple = ()
 
     def values(self) -> list:
         """The ideal element values of each state's shunt: ``[{name: value}, ...]`` (F, ohm, H)."""
@@ -885,6 +895,7 @@ class CompensationResult:
             "gains": list(self.gains),
             "values": self.values(),
             "fractions": [list(x) for x in self.fractions],
+            "worst_if_the_patch_follows": {name: {"worst": w, "worst_drift": d} for name, w, d in self.variant_worst},
             "evidence": list(self.evidence),
             "schedule_safe": None if self.schedule is None else self.schedule.safe,
             "design_seconds": self.design_seconds,
@@ -932,6 +943,49 @@ def _design(host: search.HostModel, drift: float, st: AsBuiltSettings) -> tuple[
         variants=st.variants,
     )
     return sh, time.perf_counter() - t
+
+
+def _fractions(dh: DriftingHost, points) -> tuple:
+    """``(delta, least fraction of Eq. 6 of the trees at delta)`` for every point, on the patch ``dh``."""
+    return tuple((d, min(fraction_of_eq6(dh.host(d), t) for t in trees)) for d, trees in points)
+
+
+def with_variant_fractions(result: CompensationResult, dh: DriftingHost, variants) -> CompensationResult:
+    """``result`` with :attr:`~CompensationResult.variant_worst`: its worst fraction of the Eq. (6) reduction,
+    over the drifts and trees it was evaluated on, when the patch follows each of ``variants`` instead of the
+    model ``dh`` carries.
+
+    The design holds (stays stable under) the model variants; its fractions are the default model's. A variant
+    as the real patch drifts through the same temperature model from its own electromechanics, and its Eq. (6)
+    is its own. On the benchmark the job's scheduled design reaches 88.5 % under the default model and 67-80 %
+    under the others (docs/compensation.md).
+
+    Parameters
+    ----------
+    result : CompensationResult
+        With :attr:`~CompensationResult.points` (any option).
+    dh : DriftingHost
+        The patch under the default model.
+    variants : sequence of (str, Electromechanics)
+        Name and the patch's electromechanics at ``T0`` under each other model.
+
+    Returns
+    -------
+    CompensationResult
+
+    Raises
+    ------
+    ValueError
+        ``result`` has no evaluated points.
+    """
+    if not result.points:
+        raise ValueError(f"{result.name}: no evaluated points (a result made before they were kept)")
+    out = []
+    for name, em in variants:
+        fr = _fractions(dataclasses.replace(dh, electromechanics=em), result.points)
+        d, w = min(fr, key=lambda x: x[1])
+        out.append((str(name), float(w), float(d)))
+    return dataclasses.replace(result, variant_worst=tuple(out))
 
 
 def _grid(lo: float, hi: float, n: int) -> np.ndarray:
@@ -1058,7 +1112,8 @@ def evaluate_fixed(
         _scaling_note(dh, D),
     )
     nominal_tree = tree_of(st.nominal)
-    fr = tuple((float(d), fraction_of_eq6(dh.host(d), nominal_tree)) for d in _grid(-D, D, 2 * options.n_eval + 1))
+    pts = tuple((float(d), (nominal_tree,)) for d in _grid(-D, D, 2 * options.n_eval + 1))
+    fr = _fractions(dh, pts)
     return _result(
         "fixed",
         "fixed",
@@ -1073,10 +1128,13 @@ def evaluate_fixed(
         None,
         t_design,
         time.perf_counter() - t,
+        points=pts,
     )
 
 
-def _result(name, option, fr, ddrift, ok, needs, shunts, gains, ev, checks, schedule, td, tc, nominal=None, base=None):
+def _result(
+    name, option, fr, ddrift, ok, needs, shunts, gains, ev, checks, schedule, td, tc, nominal=None, base=None, points=()
+):
     i = int(np.argmin([x[1] for x in fr]))
     nom = nominal if nominal is not None else dict(fr).get(0.0, math.nan)
     return CompensationResult(
@@ -1097,6 +1155,7 @@ def _result(name, option, fr, ddrift, ok, needs, shunts, gains, ev, checks, sche
         design_seconds=float(td),
         check_seconds=float(tc),
         nominal_shunt=shunts[0] if base is None else base,
+        points=tuple(points),
     )
 
 
@@ -1194,10 +1253,11 @@ def tracking_design(
     )
     ev.append(_scaling_note(dh, D))
     nominal_tree = trees[st.nominal]
-    fr = []
-    for d in _grid(-D, D, 2 * options.n_eval + 1):
-        h = dh.host(d)
-        fr.append((float(d), min(fraction_of_eq6(h, tracking_shunt(nominal_tree, d, m_, tau)) for m_, tau in corners)))
+    pts = tuple(
+        (float(d), tuple(tracking_shunt(nominal_tree, d, m_, tau) for m_, tau in corners))
+        for d in _grid(-D, D, 2 * options.n_eval + 1)
+    )
+    fr = _fractions(dh, pts)
     nominal = fraction_of_eq6(host0, nominal_tree)
     needs = (
         f"reference capacitors of Cn and Co cut from the patch's ceramic lot, at the patch's temperature, trimmed "
@@ -1219,6 +1279,7 @@ def tracking_design(
         t_design,
         time.perf_counter() - t,
         nominal=nominal,
+        points=pts,
     )
 
 
@@ -1279,11 +1340,12 @@ def scheduled_design(
         + ("safe" if sched.safe else "NOT safe: " + "; ".join(sched.messages))
     )
     ev.append(_scaling_note(dh, D))
-    fr = []
+    pts = []
     for (a, b), g in zip(plan.selections, plan.gains, strict=True):
         tree = realised_state(sh, st.nominal, g, R1=st.R1, R2=st.R2)
         lo, hi = max(-D, a - plan.step), min(D, b + plan.step)
-        fr.extend((float(d), fraction_of_eq6(dh.host(d), tree)) for d in _grid(lo, hi, options.n_eval))
+        pts.extend((float(d), (tree,)) for d in _grid(lo, hi, options.n_eval))
+    fr = _fractions(dh, pts)
     nominal = fraction_of_eq6(host0, realised_state(sh, st.nominal, R1=st.R1, R2=st.R2))
     if K == 1:
         needs = f"one state: nothing beyond the fixed circuit (residual +/-{100 * plan.residual:.2f} %)"
@@ -1311,6 +1373,7 @@ def scheduled_design(
         time.perf_counter() - t,
         nominal=nominal,
         base=sh,
+        points=pts,
     )
 
 

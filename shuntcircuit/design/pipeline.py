@@ -1173,6 +1173,11 @@ def compensation_stage(config: DesignConfig, targets: Targets, rec: Recommendati
             st = replace(st, variants=tuple((n, h, variant_sources.get(n)) for n, h in report.variant_hosts))
             fixed = cm.evaluate_fixed(dh, r.oneport, replace(opts, option="fixed"), st)
             comp = None if opts.option == "fixed" else cm.compensate(dh, opts, st)
+            # the fractions are the default model's; the same circuits if the patch follows another variant
+            vem = tuple((vname, ems[i]) for vname, ems in targets.variants)
+            if vem:
+                fixed = cm.with_variant_fractions(fixed, dh, vem)
+                comp = None if comp is None else cm.with_variant_fractions(comp, dh, vem)
             if comp is not None and comp.option == "scheduled" and rec.source is not None:
                 # every state with all patches on the modal plate, over its cell widened by the sensor step
                 mchk = cm.modal_state_checks(comp, dh, opts, st, rec.source, targets.patches)
@@ -1213,6 +1218,15 @@ def compensation_stage(config: DesignConfig, targets: Targets, rec: Recommendati
                     else f"; {comp.name}: worst {comp.worst:.1%} (at {comp.worst_drift:+.2%}), nominal "
                     f"{comp.nominal:.1%}, {'stable' if comp.stable else 'NOT stable'}"
                 )
+                + " (default model"
+                + "".join(
+                    f"; if the patch follows another model variant: fixed {min(w for _, w, _ in r.variant_worst):.1%}"
+                    if r is fixed
+                    else f", {r.name} {min(w for _, w, _ in r.variant_worst):.1%} at worst"
+                    for r in (fixed, comp)
+                    if r is not None and r.variant_worst
+                )
+                + ")"
             )
         out[name] = memo[key]
     comps = [out[n][1] for n in targets.names]

@@ -185,9 +185,14 @@ def summary_text(result) -> str:
                     continue
                 out.append(
                     f"  {name} {r.name}: worst {r.worst:.1%} of the Eq. (6) reduction (at drift {r.worst_drift:+.2%}), "
-                    f"nominal {r.nominal:.1%}; {'stable' if r.stable else 'NOT stable'} ({'; '.join(r.evidence[:1])})"
-                    + ("" if r.option == "fixed" else f"; needs: {r.needs}")
+                    f"nominal {r.nominal:.1%} (default model); {'stable' if r.stable else 'NOT stable'} "
+                    f"({'; '.join(r.evidence[:1])})" + ("" if r.option == "fixed" else f"; needs: {r.needs}")
                 )
+                if r.variant_worst:
+                    out.append(
+                        "    the same circuit if the patch follows another model variant (its own Eq. 6): worst "
+                        + ", ".join(f"{w:.1%} (at {d:+.2%}) under {n}" for n, w, d in r.variant_worst)
+                    )
         out.append("")
     modal_v = getattr(result, "modal_variants", None) or {}
     for name, (vals, chk) in (getattr(result, "variants", None) or {}).items():
