@@ -530,8 +530,13 @@ class CosimOptions:
     points : int
         AC frequencies, log-spaced over the config's band, in [2, 2000].
     transient : float
-        Simulated seconds of a transient under seeded random forces at ``[excitation] velocity_rms`` (0: none;
-        at most 10 s; the cost grows about linearly, docs/system.md).
+        Simulated seconds of a transient under seeded rain on the roof at ``[excitation] velocity_rms`` (0:
+        none; at most 10 s; the cost grows about linearly, docs/system.md), run as a second command on a reduced
+        deck (``transient_f_hi``) into ``<out>/transient/``.
+    transient_f_hi : float
+        Hz: the transient's deck keeps the plate modes below it and lumps the rest into residual modes
+        (``shuntcircuit cosim --reduce 0 F``; default 500 Hz: ~1 min per simulated second on the benchmark; the
+        cost grows ~x5 per doubling); in (0, 20000].
     seed : int
         Seed of the transient's forces (>= 0).
 
@@ -545,6 +550,7 @@ class CosimOptions:
     variant: str = "build"
     points: int = 40
     transient: float = 0.0
+    transient_f_hi: float = 500.0
     seed: int = 0
 
     def __post_init__(self):
@@ -562,6 +568,10 @@ class CosimOptions:
         _check(
             _is_number(self.transient) and 0 <= self.transient <= 10,
             f"cosim.transient must lie in [0, 10] s (0: no transient); got {self.transient!r}",
+        )
+        _check(
+            _is_number(self.transient_f_hi) and 0 < self.transient_f_hi <= 20_000,
+            f"cosim.transient_f_hi must lie in (0, 20000] Hz; got {self.transient_f_hi!r}",
         )
         _check(
             isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0,

@@ -600,6 +600,23 @@ def test_design_job_runs_the_cosim_on_its_netlists_and_removes_it_when_switched_
     removed = remove_stale_outputs(first, make_manifest(tmp_path, ["summary.txt"]))
     assert sorted(p.name for p in removed) == ["cosim.json", "system.cir"]
     assert not (tmp_path / "cosim" / "cosim.json").exists()
+    # with a transient: a second command on the reduced deck, into cosim/transient/, reported on the same line
+    cfg_t = dataclasses.replace(
+        cfg, cosim=CosimOptions(after_design=True, points=2, transient=0.02, transient_f_hi=300)
+    )
+    files, line = _cosim(cfg_t, args, result, None)
+    assert sorted(str(p.relative_to(tmp_path)) for p in files) == [
+        "cosim/cosim.json",
+        "cosim/system.cir",
+        "cosim/transient/cosim.json",
+        "cosim/transient/opamp_rails.png",
+        "cosim/transient/system.cir",
+    ]
+    tr = json.loads((tmp_path / "cosim" / "transient" / "cosim.json").read_text())
+    assert tr["reduced_modes"]["f_hi_Hz"] == 300 and tr["transient"]["excitation"].startswith("rain on the roof")
+    assert "transient 0.02 s of rain on the roof" in line and "plate modes to 300 Hz" in line
+    with pytest.raises(Exception, match="transient_f_hi"):
+        CosimOptions(transient_f_hi=0.0)
 
 
 def test_scheduled_states_as_built_in_the_time_domain():

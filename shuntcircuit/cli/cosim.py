@@ -142,7 +142,9 @@ def run(args: argparse.Namespace) -> int:
 
 def after_design(config: str | None, shunts, out, options, stream=None) -> list:
     """The co-simulation ``shuntcircuit design`` runs on its own netlists (``[cosim] after_design``): the same
-    run as ``shuntcircuit cosim CONFIG --shunts SHUNTS --out OUT --variant V --ac --points N [--transient T]``.
+    run as ``shuntcircuit cosim CONFIG --shunts SHUNTS --out OUT --variant V --ac --points N`` and, with a
+    transient, ``shuntcircuit cosim CONFIG --shunts SHUNTS --out OUT/transient --variant V --transient T --reduce 0
+    F_HI --seed S`` (the AC on the full basis, the transient on the reduced deck it can afford).
 
     Parameters
     ----------
@@ -163,15 +165,23 @@ def after_design(config: str | None, shunts, out, options, stream=None) -> list:
     """
     import contextlib
     import sys
+    from pathlib import Path
 
     parser = argparse.ArgumentParser(prog="shuntcircuit")
     add_parser(parser.add_subparsers())
-    argv = ["cosim", *([str(config)] if config else []), "--shunts", str(shunts), "--out", str(out)]
-    argv += ["--variant", options.variant, "--ac", "--points", str(options.points), "--seed", str(options.seed)]
+    base = ["cosim", *([str(config)] if config else []), "--shunts", str(shunts), "--variant", options.variant]
+    runs = [base + ["--out", str(out), "--ac", "--points", str(options.points)]]
     if options.transient:
-        argv += ["--transient", repr(float(options.transient))]
+        runs.append(
+            base
+            + ["--out", str(Path(out) / "transient"), "--transient", repr(float(options.transient))]
+            + ["--reduce", "0", repr(float(options.transient_f_hi)), "--seed", str(options.seed)]
+        )
+    written = []
     with contextlib.redirect_stdout(stream or sys.stderr):
-        return _run(parser.parse_args(argv))
+        for argv in runs:
+            written += _run(parser.parse_args(argv))
+    return written
 
 
 def _run(args: argparse.Namespace) -> list:

@@ -106,15 +106,27 @@ def _cosim(cfg, args, result, progress) -> tuple[list, str]:
     if progress:
         progress(f"[design] co-simulation: the whole system in ngspice ({opts.variant} netlists)")
     files = after_design(args.config, result.netlist_dir, Path(args.out) / "cosim", opts)
-    data = json.loads(next(p for p in files if p.name == "cosim.json").read_text())
+    jsons = [p for p in files if p.name == "cosim.json"]
+    data = json.loads(jsons[0].read_text())  # the AC run's (the transient's, if any, is the second)
     ac = data.get("ac", {})
     line = (
         f"co-simulation ([cosim], {opts.variant} netlists, modes to {data['f_cut_Hz']:g} Hz, {opts.points} AC "
         f"frequencies): patch voltages under a 1 N point force, ngspice vs Python, largest relative difference "
         f"{ac.get('max_relative_difference', float('nan')):.3g} (median {ac.get('median_relative_difference', 0):.3g})"
     )
-    tr = data.get("transient")
-    if tr is not None:
+    if len(jsons) > 1:
+        td = json.loads(jsons[1].read_text())
+        tr = td["transient"]
         verdict = "GROWING" if tr["growing"] else ("LATCHED" if tr["latched"] else "bounded")
-        line += f"; transient {tr['seconds']:g} s at the [excitation] level: {verdict}"
+        line += (
+            f"; transient {tr['seconds']:g} s of rain on the roof at the [excitation] level, plate modes to "
+            f"{td['reduced_modes']['f_hi_Hz']:g} Hz: {verdict}"
+        )
+        st = tr.get("band_kinetic_energy", {})
+        if st.get("computed"):
+            line += (
+                f", energy reduction {st['reduction_db']:.3f} +/- {st['reduction_db_stderr']:.3f} dB against "
+                f"{st['reduction_db_ac']:.3f} dB predicted ({st['open']['band_Hz'][0]:.4g}-"
+                f"{st['open']['band_Hz'][1]:.4g} Hz)"
+            )
     return files, line
