@@ -7,7 +7,9 @@ macro-model with rails, slew, current limit, bias, offset) of the state selected
 resistors at that state's values from the code table (``netlists/benchmark/P*_schedule.csv``;
 :func:`shuntcircuit.design.compensation.state_netlist_text`), and the
 system deck (modal plate with the plate modes below ``--reduce`` Hz kept and the others lumped into residual modes,
-docs/system.md) runs a transient under seeded random point forces at the config's ``[excitation]`` level. A last
+docs/system.md) runs a transient under seeded rain on the roof (independent modal forces on every retained plate
+mode, sampled at ``sample_step``, band-passed to the MOF > 2 band over which the level is defined; ``--white``: up
+to the sample rate) at the config's ``[excitation]`` level. A last
 run puts the coldest state on the patch at +5 %, 9.5 % from where its gain matches: far outside its stable range,
 it must grow (what the transient can see).
 
@@ -15,7 +17,7 @@ Usage::
 
     python examples/compensation_transient.py [--seconds 0.05] [--reduce 500] [--seed 0] [--netlists DIR]
 
-Prints one line per run (about 15 s each at the defaults on two cores).
+Prints one line per run (a few seconds each at the defaults; about a minute per simulated second at 500 Hz).
 """
 
 from __future__ import annotations
@@ -60,8 +62,11 @@ def state_at(rows, delta: float) -> ScheduleRow:
     raise ValueError(f"no state of the schedule holds drift {delta!r}")
 
 
-def run(cfg, tg, netlists: Path, delta: float, pick, seconds: float, reduce_hz: float, seed: int, work: Path):
-    """One transient: every patch with state ``pick(rows, delta)``; returns (states, TransientResult)."""
+def run(
+    cfg, tg, netlists: Path, delta: float, pick, seconds: float, reduce_hz: float, seed: int, work: Path, white=False
+):
+    """One transient: every patch with state ``pick(rows, delta)``; returns (states, TransientResult). The forces
+    drive the MOF > 2 band (the band of the level) unless ``white``."""
     files, states = [], []
     for p in cfg.patches:
         rows = read_schedule(netlists / f"{p.name}_schedule.csv")
@@ -78,11 +83,11 @@ def run(cfg, tg, netlists: Path, delta: float, pick, seconds: float, reduce_hz: 
     patches = list(tg.patches)
     src = plate_source_matrix(cfg.plate, patches, f_cut=cfg.band.f_max, Cp=Cp, gamma=gamma, stiffness=vals["stiffness"])
     basis = S.reduce_basis(src.basis, f_lo=0.0, f_hi=reduce_hz)
-    force = (0.37 * cfg.plate.Lx, 0.61 * cfg.plate.Ly)
-    dt = 2e-5
+    dt = S.sample_step(basis)
     f_mof2 = 2.0 / float(cfg.plate.modal_overlap(1.0))
-    rms = S.force_rms_for_velocity(cfg.plate, [force], cfg.excitation.velocity_rms, (f_mof2, cfg.band.f_max), dt)
-    sig = S.random_forces(1, seconds, dt, rms, seed)
+    rms = S.modal_rms_for_velocity(cfg.plate, cfg.excitation.velocity_rms, (f_mof2, cfg.band.f_max), dt)
+    band = None if white else (f_mof2, float(cfg.band.f_max))
+    sig = S.random_forces(basis.n_plate, seconds, dt, rms, seed, band=band)
     sd = S.build_system(
         cfg.plate,
         patches,
@@ -91,21 +96,21 @@ def run(cfg, tg, netlists: Path, delta: float, pick, seconds: float, reduce_hz: 
         Cp=Cp,
         gamma=gamma,
         stiffness=vals["stiffness"],
-        forces=[force],
-        force_signals=sig,
+        modal_signals=sig,
     )
     return states, S.transient(sd, seconds, dt)
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seconds", type=float, default=0.05, help="simulated time per run, s (0 < T <= 1)")
+    ap.add_argument("--seconds", type=float, default=0.05, help="simulated time per run, s (0 < T <= 2)")
     ap.add_argument("--reduce", type=float, default=500.0, help="plate modes kept in the deck up to this, Hz")
     ap.add_argument("--seed", type=int, default=0, help="seed of the random forces (>= 0)")
     ap.add_argument("--netlists", default="netlists/benchmark", help="the design job's netlists and code tables")
+    ap.add_argument("--white", action="store_true", help="forces white up to the sample rate (default: MOF > 2 band)")
     args = ap.parse_args(argv)
-    if not 0 < args.seconds <= 1 or not args.reduce > 0 or args.seed < 0:
-        ap.error(f"need 0 < --seconds <= 1, --reduce > 0, --seed >= 0; got {args.seconds}, {args.reduce}, {args.seed}")
+    if not 0 < args.seconds <= 2 or not args.reduce > 0 or args.seed < 0:
+        ap.error(f"need 0 < --seconds <= 2, --reduce > 0, --seed >= 0; got {args.seconds}, {args.reduce}, {args.seed}")
     netlists = Path(args.netlists)
     if not (netlists / "P1_schedule.csv").is_file():
         ap.error(f"--netlists {args.netlists!r} holds no P1_schedule.csv (run `shuntcircuit design` first)")
@@ -117,7 +122,9 @@ def main(argv=None) -> int:
         cases = [(d, state_at, "selected") for d in (-D, 0.0, D)]
         cases.append((D, lambda rows, _d: rows[0], "the coldest state (wrong)"))
         for delta, pick, what in cases:
-            states, tr = run(cfg, tg, netlists, delta, pick, args.seconds, args.reduce, args.seed, Path(work))
+            states, tr = run(
+                cfg, tg, netlists, delta, pick, args.seconds, args.reduce, args.seed, Path(work), white=args.white
+            )
             verdict = "GROWING" if tr.growing else ("LATCHED" if tr.latched else "bounded")
             clip = max((c for cs in tr.clipping for c in cs if c == c), default=0.0)
             print(

@@ -206,6 +206,26 @@ def test_transient_table1_grows_build_stays_bounded(bench):
     assert rq.growing and rq.max_abs_voltage > 1e6
 
 
+def test_band_passed_forces():
+    """Band-passed samples: their variance is the white samples' times the band's share of 0 .. 1/(2 dt) (white
+    samples have a flat discrete spectrum), nothing outside the band, and the in-band spectrum unchanged."""
+    dt, T, rms = 1e-4, 2.0, 0.5
+    t, w = S.random_forces(4, T, dt, rms, seed=3, band=(200.0, 700.0))
+    _, w0 = S.random_forces(4, T, dt, rms, seed=3)
+    share = (700.0 - 200.0) / (0.5 / dt)
+    assert np.var(w) == pytest.approx(rms**2 * share, rel=0.03)  # 4 x 20 000 samples: ~1 % statistical error
+    f = np.fft.rfftfreq(t.size, dt)
+    W, W0 = np.fft.rfft(w, axis=1), np.fft.rfft(w0, axis=1)
+    out = (f < 190.0) | (f > 710.0)
+    inside = (f > 210.0) & (f < 690.0)
+    # the first sample set to 0 after the filter (start at rest) leaks its value, a few rms, into every bin
+    assert np.max(np.abs(W[:, out])) < 5 * rms
+    assert np.max(np.abs(W[:, inside] - W0[:, inside])) < 5 * rms
+    assert np.sqrt(np.mean(np.abs(W0[:, inside]) ** 2)) > 50 * rms  # against the bins' size, ~rms sqrt(n_t / 2)
+    with pytest.raises(ValueError, match="band"):
+        S.random_forces(1, 0.1, 1e-3, 1.0, seed=0, band=(300.0, 100.0))
+
+
 def test_random_forces_are_seeded():
     t, w = S.random_forces(3, 0.01, 1e-4, 2.0, seed=7)
     t2, w2 = S.random_forces(3, 0.01, 1e-4, 2.0, seed=7)

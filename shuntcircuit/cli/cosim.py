@@ -74,6 +74,12 @@ def add_parser(subparsers) -> None:
         "but the ordering time grows ~modes^3)",
     )
     p.add_argument(
+        "--white",
+        action="store_true",
+        help="transient forces white up to the sample rate (default: band-passed to the excitation band, "
+        "f(MOF=2) .. band.f_max, over which [excitation] velocity_rms is defined)",
+    )
+    p.add_argument(
         "--dt",
         type=float,
         default=None,
@@ -554,13 +560,15 @@ def _transient(S, cfg, plate, patches, files, basis, force, T, dt, rms, args) ->
     rain = args.excitation == "rain"
     drive = bool(args.drive_residual)
     n_src = basis.n_plate if rain else 1
-    t, w = S.random_forces(n_src, T, dt, rms, args.seed)
+    # the excitation level is defined over the MOF > 2 band: the forces drive that band only (unless --white)
+    f_band = None if args.white else (2.0 / float(plate.modal_overlap(1.0)), float(cfg.band.f_max))
+    t, w = S.random_forces(n_src, T, dt, rms, args.seed, band=f_band)
     if rain:
         kw = dict(basis=basis, modal_signals=(t, w))
     else:
         kw = dict(basis=basis, forces=[force], force_signals=(t, w), drive_residual=drive)
     sd = S.build_system(plate, patches, files, **kw)
-    band = _stat_band(cfg, T, dt, basis, args.band)
+    band = _stat_band(cfg, T, dt, basis, args.band, f_band)
     with ThreadPoolExecutor(max_workers=2) as pool:
         job = pool.submit(S.transient, sd, T, dt, velocities=True)
         job_open = None
@@ -578,6 +586,11 @@ def _transient(S, cfg, plate, patches, files, basis, force, T, dt, rms, args) ->
         if rain
         else f"one random point force at {list(force)} m",
         "force_rms_N": rms,
+        "force_band_Hz": None if f_band is None else list(f_band),
+        "force_band": "white samples up to the sample rate (--white)"
+        if f_band is None
+        else "band-passed to the excitation band (ideal filter on the record's DFT; force_rms_N is the white "
+        "samples' rms before it, so the in-band spectrum is pwl_force_psd)",
         "force_rms_is": "each modal force sample" if rain else "each point force sample",
         "force_rms_from": "--force-rms"
         if args.force_rms is not None
@@ -612,7 +625,9 @@ def _transient(S, cfg, plate, patches, files, basis, force, T, dt, rms, args) ->
                 return r["kinetic"] / (plate.Lx * plate.Ly / 4.0)
             return S.ac_rain(S.build_system(plate, patches, shunts, **kw), ff, 1.0).kinetic
 
-        out["band_kinetic_energy"] = _transient_statistics(S, plate, basis, tr, tr_open, band, predict, files, rms, dt)
+        out["band_kinetic_energy"] = _transient_statistics(
+            S, plate, basis, tr, tr_open, band, predict, files, rms, dt, f_band
+        )
         out["band_kinetic_energy"]["prediction"] = (
             "Python modal model on the deck's basis, shunts as their netlists' small-signal admittance"
             if rain
@@ -622,21 +637,24 @@ def _transient(S, cfg, plate, patches, files, basis, force, T, dt, rms, args) ->
     return out
 
 
-def _stat_band(cfg, T: float, dt: float, basis, band=None) -> dict:
-    """The band of the transient statistics (``band``, else the config's) and whether the run is long enough."""
+def _stat_band(cfg, T: float, dt: float, basis, band=None, force_band=None) -> dict:
+    """The band of the transient statistics (``band``, else the config's) and whether the run is long enough;
+    inside ``force_band`` (the forces' band) by two bins of the segments, clear of the filter's edges."""
     t_settle = 0.2 * T
     seg = (T - t_settle) / N_SEGMENTS
     lo, hi = (float(cfg.band.f_min), float(cfg.band.f_max)) if band is None else (float(band[0]), float(band[1]))
     f_lo = max(lo, 4.0 / seg)
     # the deck's own modes bound the band (with --reduce they stop at F_HI: above it nothing resonates)
     f_hi = min(hi, float(basis.f_cut), 0.25 / dt)
+    if force_band is not None:
+        f_lo, f_hi = max(f_lo, force_band[0] + 2.0 / seg), min(f_hi, force_band[1] - 2.0 / seg)
     # fewer than ~5 frequency bins of the segments in the band: the window's edges dominate the estimate
     ok = bool(f_hi - f_lo >= 5.0 / seg)
     why = None if ok else f"the run is too short for 5 bins of {1 / seg:.3g} Hz in the band"
     return {"ok": ok, "why": why, "t_settle": t_settle, "segment": seg, "f_lo": f_lo, "f_hi": f_hi}
 
 
-def _transient_statistics(S, plate, basis, tr, tr_open, band, predict, files, rms, dt):
+def _transient_statistics(S, plate, basis, tr, tr_open, band, predict, files, rms, dt, force_band=None):
     """Band kinetic energy of the shunted run and of the open one, each with its batch-means error and the
     prediction; the reduction E_open / E_shunted paired over the segments."""
     import math
@@ -661,7 +679,10 @@ def _transient_statistics(S, plate, basis, tr, tr_open, band, predict, files, rm
         n = basis.n_plate
         bp = S.band_power(run.t, run.velocities[:, :n], f_lo, f_hi, dt=dt, t_settle=t_settle, n_segments=N_SEGMENTS)
         ff = np.linspace(bp.f_lo, bp.f_hi, 800)
-        pred = float(np.trapezoid(S.pwl_force_psd(ff, dt, rms) * 2.0 * predict(shunts, ff), ff))
+        psd = S.pwl_force_psd(ff, dt, rms)
+        if force_band is not None:  # the forces' spectrum ends at their band (the bins' half-widths may cross it)
+            psd = psd * ((ff >= force_band[0]) & (ff <= force_band[1]))
+        pred = float(np.trapezoid(psd * 2.0 * predict(shunts, ff), ff))
         bands[name] = bp
         out[name] = {
             "band_Hz": [bp.f_lo, bp.f_hi],

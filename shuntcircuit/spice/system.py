@@ -1220,11 +1220,16 @@ def sample_step(basis: ModalBasis) -> float:
     return max(c * 10.0**k for c in (1.0, 2.0, 5.0) if c * 10.0**k <= raw * (1 + 1e-12))
 
 
-def random_forces(n_forces: int, t_stop: float, dt: float, rms: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """Independent Gaussian force samples (rain on the roof at points), for PWL sources.
+def random_forces(
+    n_forces: int, t_stop: float, dt: float, rms: float, seed: int, band=None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Independent Gaussian force samples (rain on the roof at points, or modal forces), joined linearly.
 
-    White samples at step ``dt`` joined linearly (PWL): a band-limited noise with its spectrum rolling off
-    above ``~1/(2 dt)``.
+    White samples at step ``dt`` joined linearly: a noise with its spectrum rolling off above ``~1/(2 dt)``
+    (:func:`pwl_force_psd`). With ``band`` the samples are band-passed (an ideal filter on the whole record's
+    discrete Fourier transform): the spectrum inside ``band`` is that of the white samples, outside it none, so an
+    excitation level defined over a band (``[excitation] velocity_rms`` over the MOF > 2 band) drives nothing
+    below or above it (the plate's lowest modes, whose decay times are seconds, stay quiet).
 
     Parameters
     ----------
@@ -1238,6 +1243,9 @@ def random_forces(n_forces: int, t_stop: float, dt: float, rms: float, seed: int
         Standard deviation of each sample, N (> 0).
     seed : int
         Seed of :func:`numpy.random.default_rng` (>= 0).
+    band : (float, float), optional
+        ``(f_lo, f_hi)``, Hz (``0 <= f_lo < f_hi``): keep only these frequencies; ``rms`` is then that of the
+        white samples before the filter (their in-band spectrum).
 
     Returns
     -------
@@ -1260,9 +1268,19 @@ def random_forces(n_forces: int, t_stop: float, dt: float, rms: float, seed: int
     rms = v.positive("rms", rms, "N")
     if isinstance(seed, bool) or int(seed) != seed or seed < 0:
         raise ValueError(f"seed must be an integer >= 0; got {seed!r}")
+    if band is not None:
+        if not isinstance(band, tuple | list) or len(band) != 2:
+            raise ValueError(f"band must be a pair (f_lo, f_hi) in Hz; got {band!r}")
+        b_lo, b_hi = v.nonnegative("band[0]", band[0], "Hz"), v.positive("band[1]", band[1], "Hz")
+        if not b_lo < b_hi:
+            raise ValueError(f"band must satisfy f_lo < f_hi (Hz); got {band!r}")
     n_t = int(math.floor(t_stop / dt + 1e-9)) + 1
     t = np.arange(n_t) * dt
     w = np.random.default_rng(int(seed)).normal(0.0, rms, size=(int(n_forces), n_t))
+    if band is not None:
+        f = np.fft.rfftfreq(n_t, dt)
+        keep = (f >= b_lo) & (f <= b_hi)
+        w = np.fft.irfft(np.fft.rfft(w, axis=1) * keep[None, :], n=n_t, axis=1)
     w[:, 0] = 0.0
     return t, w
 
