@@ -15,9 +15,13 @@ not) and for the variant-aware design the job makes. One patch on the infinite p
 the onset is read to the potentiometer's resolution plus the sensor error, and the schedule is checked at both
 ends of that reading error.
 
+``--identified``: instead, the best the schedule can do if the patch's model is known: for each variant, the
+scheduled design made for that variant alone (its electromechanics, all six patches on the modal plate with its
+values in the search and in every state's check), its worst and nominal fraction of that variant's Eq. (6).
+
 Usage::
 
-    python examples/compensation_calibration.py [--states K]
+    python examples/compensation_calibration.py [--states K] [--identified]
 
 Takes about five minutes on two cores (two designs, then four variants x a few dozen exact checks).
 """
@@ -115,6 +119,7 @@ def evaluate(cfg, st, src0, patches, vals, dh_true, res, plan, ratio, opts) -> d
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--states", type=int, default=None, help="trim states (default: the config's)")
+    ap.add_argument("--identified", action="store_true", help="design for each variant as if it were known")
     args = ap.parse_args(argv)
     cfg = benchmark_config()
     if args.states is not None:
@@ -129,6 +134,20 @@ def main(argv=None) -> int:
     for (name, ems), (_, vals) in zip(tg.variants, tg.variant_values(), strict=True):
         truth.append((name, dataclasses.replace(dh, electromechanics=ems[0]), vals))
     st0 = cm.AsBuiltSettings.from_config(cfg, modal_source=src0)
+    if args.identified:
+        for name, dh_true, vals in truth:
+            src = plate_source_matrix(cfg.plate, list(tg.patches), f_cut=None, basis=src0.basis, **vals)
+            r = cm.compensate(dh_true, opts, cm.AsBuiltSettings.from_config(cfg, modal_source=src))
+            chk = cm.modal_state_checks(r, dh_true, opts, st0, src, tg.patches, values=vals)
+            bad = [k for k, _, c in chk if not c.stable]
+            print(
+                f"{name} known: {r.name}, worst {r.worst:.2%} (at {r.worst_drift:+.2%}), nominal {r.nominal:.2%}; "
+                f"schedule {'safe' if r.stable else 'NOT safe'}; every state on the modal plate: "
+                + ("stable" if not bad else f"NOT stable {bad}")
+                + f" ({time.perf_counter() - t0:.0f} s)",
+                flush=True,
+            )
+        return 0
     vsrc = {n: plate_source_matrix(cfg.plate, list(tg.patches), f_cut=None, basis=src0.basis, **v) for n, _, v in truth}
     st_var = dataclasses.replace(st0, variants=tuple((n, d.host(0.0), vsrc[n]) for n, d, _ in truth[1:]))
     designs = {}
