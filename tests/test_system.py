@@ -274,6 +274,9 @@ def test_cli_cosim_rain_transient(tmp_path, capsys):
     assert "GROWING" in capsys.readouterr().out
     assert main(args + ["--drive-residual", "--out", str(out)]) == 2
     assert "--excitation point" in capsys.readouterr().err
+    # the full 3 kHz basis for 10 s: refused before anything runs (hundreds of millions of samples)
+    assert main(["cosim", "--shunts", TABLE1, "--transient", "10", "--out", str(out)]) == 2
+    assert "force samples" in capsys.readouterr().err
 
 
 def test_rain_points_are_white_for_the_retained_modes(bench):

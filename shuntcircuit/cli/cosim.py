@@ -15,6 +15,9 @@ MAX_MEMBERS = 20
 MAX_RAIN_FORCES = 400
 #: batches of the transient statistics
 N_SEGMENTS = 8
+#: force samples of a transient (sources x samples): 2e7 doubles are 160 MB, their tables ~400 MB of text, and
+#: the ngspice run would take hours (about a minute per 1.2e6 on the 500 Hz deck)
+MAX_FORCE_SAMPLES = 20_000_000
 #: transient excitations (--excitation)
 EXCITATIONS = ("rain", "point")
 VARIANTS = COSIM_VARIANTS  # one table: the config's [cosim] variant uses it too
@@ -285,6 +288,13 @@ def _run(args: argparse.Namespace) -> list:
             dt = S.sample_step(deck_basis)
             if not dt < T:
                 raise ValueError(f"--transient {T!r} s is not above the sample step {dt!r} s; give --dt")
+        n_samples = (deck_basis.n_plate if rain_t else 1) * (int(T / dt) + 1)
+        if n_samples > MAX_FORCE_SAMPLES:
+            raise ValueError(
+                f"--transient {T:g} s at a {dt:g} s sample step on {deck_basis.n_plate} plate modes needs "
+                f"{n_samples:.3g} force samples (at most {MAX_FORCE_SAMPLES:.0e}); shorten --transient or keep fewer "
+                "modes in the deck (--reduce 0 500: ~1 min per simulated second)"
+            )
         if force_rms is None:
             vel, band = float(cfg.excitation.velocity_rms), (f_mof2, float(cfg.band.f_max))
             force_rms = (
