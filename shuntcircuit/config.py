@@ -600,6 +600,10 @@ class ExperimentOptions:
         Factor (>= 1) on the highest frequency giving the cut-off when ``f_cut`` is None.
     energy : str
         "total" (kinetic + potential) or "kinetic".
+    damping : str
+        "hysteretic" (the loss factor ``eta`` on every modal stiffness, the paper's; default) or "viscous"
+        (``zeta = eta / 2`` per mode, the same loss at each resonance: the time-domain model of the whole-system
+        ngspice deck, docs/system.md).
 
     Raises
     ------
@@ -613,6 +617,7 @@ class ExperimentOptions:
     f_cut: float | None = None
     cutoff_factor: float = 2.0
     energy: str = "total"
+    damping: str = "hysteretic"
 
     def __post_init__(self):
         _check(
@@ -638,6 +643,10 @@ class ExperimentOptions:
         _check(
             self.energy in ("total", "kinetic"),
             f"experiment.energy must be one of ['total', 'kinetic']; got {self.energy!r}",
+        )
+        _check(
+            self.damping in ("hysteretic", "viscous"),
+            f"experiment.damping must be one of ['hysteretic', 'viscous']; got {self.damping!r}",
         )
 
 

@@ -199,7 +199,8 @@ def energy_ratio_experiment(
     options : shuntcircuit.config.ExperimentOptions
         Ensemble size, seed and spread (:func:`shuntcircuit.mechanics.plate.randomised_plates`), modal
         cut-off (``f_cut`` Hz, default ``cutoff_factor * max(f)``, plus the residual modes) and the energy
-        compared ("total": kinetic + potential of the plate modes, the E of Eq. 6; or "kinetic").
+        compared ("total": kinetic + potential of the plate modes, the E of Eq. 6; or "kinetic"); the modal
+        ``damping`` ("hysteretic", the paper's, or "viscous", the ngspice deck's).
     seed : int or numpy.random.Generator, optional
         Overrides ``options.seed`` (a Generator continues its own stream).
     members : sequence of Plate, optional
@@ -243,7 +244,7 @@ def energy_ratio_experiment(
     Y0 = np.zeros_like(Ysh)
     for p in plates:
         basis = modal_basis(p, geoms, fc, True)
-        r_open, r_sh = responses_on_basis(basis, f, Cp_a, gamma_a, K_a, [Y0, Ysh])
+        r_open, r_sh = responses_on_basis(basis, f, Cp_a, gamma_a, K_a, [Y0, Ysh], damping=options.damping)
         pick = (lambda r: r.kinetic) if energy == "kinetic" else (lambda r: r.total)
         E0.append(pick(r_open))
         Ec.append(pick(r_sh))

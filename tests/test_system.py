@@ -335,6 +335,36 @@ def test_rain_on_the_roof_ensemble_energy_ratio(bench, tmp_path):
     assert db == pytest.approx(np.mean(10 * np.log10(ratios_py.mean(axis=0))), abs=1e-6)
     # not trivially 1 = 1: the shunt changes the energy, and differently on the two members
     assert np.max(np.abs(ratios - 1)) > 0.03 and np.max(np.abs(ratios[0] / ratios[1] - 1)) > 0.03
+    # through the experiment's own API with viscous damping (its open ports have no leak: 4e-8 at 30 Hz)
+    from shuntcircuit.config import ConfigError, ExperimentOptions
+    from shuntcircuit.experiment import energy_ratio_experiment
+
+    ex = energy_ratio_experiment(
+        plate,
+        geoms,
+        z,
+        f,
+        options=ExperimentOptions(f_cut=100.0, damping="viscous"),
+        members=randomised_plates(plate, 2, seed=3, spread=0.1),
+        Cp=Cp,
+        gamma=g,
+        stiffness=K,
+    )
+    assert np.max(np.abs(ex.members / ratios - 1)) < 1e-6
+    hyst = energy_ratio_experiment(
+        plate,
+        geoms,
+        z,
+        f,
+        options=ExperimentOptions(f_cut=100.0),
+        members=randomised_plates(plate, 2, seed=3, spread=0.1),
+        Cp=Cp,
+        gamma=g,
+        stiffness=K,
+    )
+    assert np.max(np.abs(hyst.members / ratios - 1)) > 1e-4  # the paper's hysteretic loss is another model
+    with pytest.raises(ConfigError, match="experiment.damping"):
+        ExperimentOptions(damping="coulomb")
 
 
 def test_reduced_basis_keeps_static_compliance_and_deck_equals_python(bench):
