@@ -74,16 +74,23 @@ def rain_transient(plate, patches, f_his, T, timeout):
     full = plate_source_matrix(plate, patches, f_cut=3000.0).basis
     files = [f"netlists/benchmark/P{k + 1}_build.cir" for k in range(len(patches))]
     print(f"\nrain transient {T:g} s, TL072 shunts, 6 patches, plate modes below f_hi (the rest lumped)")
-    print("| f_hi (Hz) | modes | sample step (s) | steps | wall (s) | wall per simulated s (s) |")
-    print("| --- | --- | --- | --- | --- | --- |")
+    print(
+        "| f_hi (Hz) | modes | sample step (s) | deck of 1 s written (s) | steps | wall (s) "
+        "| wall per simulated s (s) |"
+    )
+    print("| --- | --- | --- | --- | --- | --- | --- |")
     for f_hi in f_his:
         b = S.reduce_basis(full, f_lo=0.0, f_hi=f_hi)
         dt = S.sample_step(b)
-        t, w = S.random_forces(b.n_plate, T, dt, 0.2, seed=0)
+        t0 = time.perf_counter()  # the deck target is for 1 s of forces: draw, filter and write them
+        t1, w1 = S.random_forces(b.n_plate, 1.0, dt, 0.2, seed=0, band=(194.6, 3000.0))
+        S.build_system(plate, patches, files, basis=b, modal_signals=(t1, w1))
+        t_write = time.perf_counter() - t0
+        t, w = S.random_forces(b.n_plate, T, dt, 0.2, seed=0, band=(194.6, 3000.0))
         sd = S.build_system(plate, patches, files, basis=b, modal_signals=(t, w))
         tr = S.transient(sd, T, dt, timeout=timeout)
         print(
-            f"| {f_hi:g} | {b.n_plate}+{b.n_residual} | {dt:g} | {tr.n_steps} | {tr.wall_time:.1f} | "
+            f"| {f_hi:g} | {b.n_plate}+{b.n_residual} | {dt:g} | {t_write:.2f} | {tr.n_steps} | {tr.wall_time:.1f} | "
             f"{tr.wall_time / T:.0f} |",
             flush=True,
         )

@@ -434,16 +434,34 @@ def test_netlist_for_building_swing_agrees_with_the_prediction_and_clips_where_p
     assert peak[1] < 0.99 * swing < peak[2], (peak, swing)  # soft rails: within 1 % of the rail is clipping
 
 
+def _whole_patch_fraction(cfg, targets, em, delta, shunt):
+    """The second route of the compensation tests: one patch's fraction of the Eq. (6) reduction with the host
+    rebuilt from the electromechanics ``em`` drifted as a whole (C_b and gamma^2 by 1 + delta: constant k31), the
+    shunt realised on the config's single-pole op-amp."""
+    import math
+
+    from shuntcircuit.circuits import realise
+    from shuntcircuit.design.search import _ratio_db, efficiency, host_model
+
+    h = host_model(
+        cfg.plate,
+        targets.patches[0],
+        targets.band,
+        n_patches=6,
+        Cp=em.capacitance_blocked * (1 + delta),
+        gamma=em.gamma * math.sqrt(1 + delta),
+        stiffness=em.stiffness,
+    )
+    return _ratio_db(h, efficiency(h, realise(shunt, A0=cfg.opamp.A0, GBW=cfg.opamp.GBW))) / h.eq6_db
+
+
 def test_compensation_fractions_under_the_other_model_variants_are_recomputed(benchmark_design):
     """The job's fractions are the default model's; the same circuits with the patch following each other model
     variant (its own electromechanics drifting as a whole, its own Eq. 6), recomputed by the second route of the
     test below: the host rebuilt from the variant's C_b, gamma and K at each drift."""
-    import math
 
-    from shuntcircuit.circuits import realise
     from shuntcircuit.design.pipeline import compute_targets
     from shuntcircuit.design.report import summary_dict, summary_text
-    from shuntcircuit.design.search import _ratio_db, efficiency, host_model
 
     cfg = benchmark_design.config
     fixed, sched, _ = benchmark_design.compensation["P1"]
@@ -456,19 +474,9 @@ def test_compensation_fractions_under_the_other_model_variants_are_recomputed(be
     for (name, ems), (_, w_s, d_s), (_, w_f, d_f) in zip(
         t.variants, sched.variant_worst, fixed.variant_worst, strict=True
     ):
-        em = ems[0]
 
-        def frac(delta, shunt, em=em):
-            h = host_model(
-                cfg.plate,
-                t.patches[0],
-                t.band,
-                n_patches=6,
-                Cp=em.capacitance_blocked * (1 + delta),
-                gamma=em.gamma * math.sqrt(1 + delta),
-                stiffness=em.stiffness,
-            )
-            return _ratio_db(h, efficiency(h, realise(shunt, A0=cfg.opamp.A0, GBW=cfg.opamp.GBW))) / h.eq6_db
+        def frac(delta, shunt, em=ems[0]):
+            return _whole_patch_fraction(cfg, t, em, delta, shunt)
 
         assert abs(d_f) <= D and frac(d_f, benchmark_design.patches[0].recommended.oneport) == pytest.approx(
             w_f, rel=1e-6
@@ -486,12 +494,9 @@ def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_rec
     # the job's drift-as-a-whole stage: the scheduled compensation of the benchmark config beats the fixed shunt's
     # worst case over +/-5 % by far, stable with a safe schedule; the fixed shunt's worst case is
     # recomputed here by a second route (the host with C_b and gamma^2 scaled by 1 + delta: constant k31)
-    import math
 
-    from shuntcircuit.circuits import realise
     from shuntcircuit.design.pipeline import compute_targets
     from shuntcircuit.design.report import summary_dict, summary_text
-    from shuntcircuit.design.search import _ratio_db, efficiency, host_model
 
     cfg = benchmark_design.config
     comp = benchmark_design.compensation
@@ -515,16 +520,7 @@ def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_rec
     assert abs(d) <= 0.05
 
     def frac(delta, shunt):
-        h = host_model(
-            cfg.plate,
-            t.patches[0],
-            t.band,
-            n_patches=6,
-            Cp=em.capacitance_blocked * (1 + delta),
-            gamma=em.gamma * math.sqrt(1 + delta),
-            stiffness=em.stiffness,
-        )
-        return _ratio_db(h, efficiency(h, realise(shunt, A0=cfg.opamp.A0, GBW=cfg.opamp.GBW))) / h.eq6_db
+        return _whole_patch_fraction(cfg, t, em, delta, shunt)
 
     assert frac(d, benchmark_design.patches[0].recommended.oneport) == pytest.approx(fixed.worst, rel=1e-6)
     # the scheduled worst case by the same second route: equal cells of 2 D / K, each selection widened by the

@@ -40,6 +40,14 @@ def _netlist_admittance(path, f):
     return mna.mna_solve(G, C, b, f)[:, src]
 
 
+def _port_shunts(shunt, f, n=6):
+    """Shunt admittance (S) of each of ``n`` ports, shape (f.size, n): the open ports' leak (as the deck has it) or
+    the netlist's, on every port."""
+    if shunt == S.OPEN:
+        return np.full((np.size(f), n), 1.0 / S.OPEN_LEAK, complex)
+    return np.stack([_netlist_admittance(shunt, f)] * n, axis=1)
+
+
 def _forced_voltages(Ys, phi, Ysh, f):
     """Python: (Y_s + diag Y_sh) V = s Gamma Psi^T (Delta + Psi K Psi^T)^-1 Phi F, F = 1 N."""
     b = Ys.basis
@@ -502,11 +510,7 @@ def test_modal_drive_is_rain_on_the_roof(bench, tmp_path):
         assert sd_q.modal_drive and sd_q.text.count("\nVQ") == basis.n_plate
         rq = S.ac_rain(sd_q, f, plate.Lx * plate.Ly / 4.0)
         rg = S.ac_rain(S.build_system(plate, patches, sh, basis=basis, forces=pts), f, wgt)
-        Y = (
-            np.full((f.size, 6), 1.0 / S.OPEN_LEAK, complex)
-            if sh == S.OPEN
-            else np.stack([_netlist_admittance(path, f)] * 6, axis=1)
-        )
+        Y = _port_shunts(sh, f)
         py = rain_python(basis, f, sd_q.Cp, sd_q.gamma, sd_q.stiffness, [Y])[0]
         for name in ("kinetic", "potential", "voltage_power"):
             a, b, c = getattr(rq, name), getattr(rg, name), py[name]
@@ -558,15 +562,14 @@ def test_rain_transient_band_energy_and_reduction(bench, tmp_path):
     bands, pred = [], []
     for sh in (S.OPEN, path):
         sd = S.build_system(plate, patches, sh, basis=basis, modal_signals=(t, w))
+        # the deck names the feature it needs beyond SPICE3 and carries its tables
+        assert "XSPICE filesource" in "\n".join(ln for ln in sd.text.splitlines() if ln.startswith("* features"))
+        assert len(sd.files) == math.ceil(basis.n_plate / S.TABLE_COLUMNS) and sd.text.count("\nEQ") == basis.n_plate
         tr = S.transient(sd, T, dt, velocities=True)
         assert tr.ngspice_ok and not tr.growing
         bp = S.band_power(tr.t, tr.velocities, 60.0, 120.0, dt=dt, t_settle=0.2, n_segments=8)
         ff = np.linspace(bp.f_lo, bp.f_hi, 200)
-        Y = (
-            np.full((ff.size, 6), 1.0 / S.OPEN_LEAK, complex)
-            if sh == S.OPEN
-            else np.stack([_netlist_admittance(path, ff)] * 6, axis=1)
-        )
+        Y = _port_shunts(sh, ff)
         kin = rain_python(basis, ff, sd.Cp, sd.gamma, sd.stiffness, [Y])[0]["kinetic"] / (plate.Lx * plate.Ly / 4)
         pred.append(np.trapezoid(S.pwl_force_psd(ff, dt, 1.0) * 2.0 * kin, ff))
         e, de = 0.5 * basis.mass * bp.mean, 0.5 * basis.mass * bp.stderr

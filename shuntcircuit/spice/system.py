@@ -42,10 +42,15 @@ on the grid of :func:`rain_points` this is exactly the spatially white excitatio
 retained modes. :func:`reduce_basis` keeps only the plate modes in a frequency window and lumps the others
 into residual modes (fewer branches; its accuracy is measured in ``docs/system.md``). :func:`band_power` and
 :func:`pwl_force_psd` turn a transient under :func:`random_forces` into band energies with batch-means errors
-comparable with AC; :func:`force_rms_for_velocity` gives the force level of a band-rms plate velocity.
+comparable with AC; :func:`force_rms_for_velocity` gives the force level of a band-rms plate velocity. With
+``modal_drive`` / ``modal_signals`` every retained plate mode has its own force source instead: independent
+modal forces of equal variance are rain on the roof for those modes (AC: one sweep per mode; transient: seeded
+samples, optionally band-passed, at the level of :func:`modal_rms_for_velocity`).
 
 Deck: plain SPICE3 elements (R, L, C, V, E, F, G, X and the shunts' own cards; the catalogue op-amp
-macro-models bring ngspice B sources) and optionally ``.options noopac``; the analyses are added by
+macro-models bring ngspice B sources), optionally ``.options noopac``, and in a transient deck the XSPICE
+``filesource`` code model reading the sampled forces from tables beside the deck (:attr:`SystemDeck.files`:
+ngspice's PWL source costs ~samples^2); the analyses are added by
 :func:`shuntcircuit.spice.runner.run_batch`. Derivation and costs: ``docs/system.md``. SI units.
 """
 
