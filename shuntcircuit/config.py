@@ -275,7 +275,7 @@ class StabilityOptions:
 #: an impedance-analyser reading at the top of the band minus the model's small plate part (docs/piezo.md, 1-2 %)
 MEASURED_CB_ACCURACY = 0.02
 
-_CANDIDATES = ("eq38-unconstrained", "parallel-nc", "series-nc", "dual-nc", "eq38-constrained", "eq38-robust")
+_CANDIDATES = ("parallel-nc", "series-nc", "eq38-constrained", "eq38-robust")
 
 
 @dataclass(frozen=True)
@@ -285,9 +285,9 @@ class SearchOptions:
     Parameters
     ----------
     include : tuple of str
-        Candidate families to build, from ``"eq38-unconstrained"`` (the paper's fit), ``"parallel-nc"``,
-        ``"series-nc"``, ``"dual-nc"``, ``"eq38-constrained"`` (poles constrained, ideal op-amps) and
-        ``"eq38-robust"`` (designed as built).
+        Candidate families to build, from ``"parallel-nc"``, ``"series-nc"``, ``"eq38-constrained"`` (poles
+        constrained, ideal op-amps, started from the job's Eq. (38) fit) and ``"eq38-robust"`` (designed as
+        built).
     zeta_min : float
         Minimum damping ratio -Re(s)/|s| of every closed-loop pole, in [0, 1).
     verify_f_cut : float
@@ -308,7 +308,7 @@ class SearchOptions:
         Naming the field (``search.include`` ...), its value and the valid range.
     """
 
-    include: tuple = ("eq38-unconstrained", "parallel-nc", "series-nc", "eq38-constrained", "eq38-robust")
+    include: tuple = ("parallel-nc", "series-nc", "eq38-constrained", "eq38-robust")
     zeta_min: float = 0.005
     verify_f_cut: float = 1500.0
     max_nfev: int | None = None
@@ -742,6 +742,9 @@ class CompensationOptions:
         model variant (default False: on the benchmark about 12 s per variant for ten states; without it the
         search verifies the design on the modal plate under every variant, and the states as built are checked
         under every variant on one patch).
+    enabled : bool
+        Design the compensation ``option`` in the design job (default False: the job checks the fixed shunt
+        over the whole-patch drift only; ``shuntcircuit compensate`` sets it).
 
     Raises
     ------
@@ -763,8 +766,11 @@ class CompensationOptions:
     n_eval: int = 5
     modal_variants: bool = False
     cp_uncertainty: float = 0.0
+    enabled: bool = False
 
     def __post_init__(self):
+        if not isinstance(self.enabled, bool):
+            raise ValueError(f"enabled must be true or false; got {self.enabled!r}")
         if self.option not in COMPENSATION_OPTIONS:
             raise ValueError(f"option must be one of {', '.join(map(repr, COMPENSATION_OPTIONS))}; got {self.option!r}")
         object.__setattr__(self, "drift", _v.in_open_interval("drift", self.drift, 0.0, 0.5))

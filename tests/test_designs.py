@@ -71,10 +71,12 @@ def test_parallel_nc_outside_its_bound_is_flagged_unstable(host):
 
 
 def test_paper_style_eq38_fit_is_reported_unstable_and_never_recommended():
-    opts = SearchOptions(include=("eq38-unconstrained", "parallel-nc", "series-nc"), verify_f_cut=400.0)
+    from shuntcircuit.circuits.fitting import default_cn, fit_eq38
+
+    opts = SearchOptions(include=("parallel-nc", "series-nc"), verify_f_cut=400.0)
     rep = designs.recommend_design(PLATE, PATCH, search=opts, n_points=300)
-    names = {c.name: c for c in rep.candidates}
-    paper = names["eq38 fit (paper, Cn=-1.02Cp)"]
+    fit = fit_eq38(rep.host.f, rep.host.Z_target, default_cn(rep.host.Cp))
+    paper = designs.evaluate(rep.host, fit.oneport, "eq38 fit (paper)", f_cut=400.0)
     assert paper.fraction > 0.9  # close to the target ...
     assert not paper.stable  # ... but it oscillates on the host
     assert rep.recommended is not None and rep.recommended.stable
@@ -153,11 +155,11 @@ def test_cheap_proxy_verdict_agrees_with_the_full_model_on_the_candidates(benchm
             assert proxy.stable == c.stable, c.name
         verdicts.add(c.stable)
     assert verdicts == {True, False}  # both kinds of verdict were exercised
-    names = {c.name: c for c in rep.candidates}
+    names = {c.name: c for c in full}
     # without a DC path the series NC keeps a pole at s = 0; with one against a 10 Mohm leak its lowest plate
     # modes grow: never stable (docs/hardware.md)
     assert not names["series NC + R"].stable and names["parallel NC + R"].stable
-    assert not names["eq38 fit (paper, Cn=-1.02Cp)"].stable
+    assert not names["eq38 fit (paper)"].stable
     # with real op-amps the pole-constrained Eq. (38) design loses its drift robustness; the one designed as
     # built keeps it and is recommended (docs/stable_designs.md)
     assert not names["eq38 constrained"].recommendable

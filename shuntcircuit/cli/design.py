@@ -13,23 +13,33 @@ def add_parser(sub) -> None:
         description="Plate and MOF band -> line-moment mobility -> Eq. (22) targets -> Eq. (38) fits -> stability "
         "verdicts (and stable alternatives) -> netlists -> ngspice AC check -> summary and figures.",
     )
+    add_arguments(p)
+    p.set_defaults(func=run)
+
+
+def add_arguments(p, default_out: str = "build/design") -> None:
+    """The arguments ``design`` and ``compensate`` share."""
     p.add_argument("config", nargs="?", help="design TOML (default: the built-in benchmark, examples/benchmark.toml)")
     p.add_argument(
-        "--out", default="build/design", help="directory for summary.txt/json and figures (default: build/design)"
+        "--out", default=default_out, help=f"directory for summary.txt/json and figures (default: {default_out})"
     )
     p.add_argument(
         "--netlists", default="netlists", help="netlists are written to NETLISTS/<design name>/ (default: netlists)"
     )
     p.add_argument("--no-spice", action="store_true", help="skip the ngspice AC verification")
+    p.add_argument(
+        "--cosim",
+        action="store_true",
+        help="then run the whole system in ngspice on the written netlists ([cosim] options; docs/system.md)",
+    )
     p.add_argument("--no-figures", action="store_true", help="do not draw the PNG figures")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.add_argument(
         "--verbose", action="store_true", help="print the wall and CPU time of every stage (stderr) at the end"
     )
-    p.set_defaults(func=run)
 
 
-def run(args) -> int:
+def run(args, compensate: bool = False) -> int:
     """Run ``shuntcircuit design`` on the parsed ``args``; returns 0, or 1 when a patch has no stable design.
 
     The config and every output directory are checked before the design starts. The run's outputs are one
@@ -37,6 +47,7 @@ def run(args) -> int:
     in the same folders that it did not write again (and any shuntcircuit-written ``*.cir`` in
     ``NETLISTS/<design name>/`` it did not write) are removed; files shuntcircuit did not write are kept.
     """
+    from dataclasses import replace
     from pathlib import Path
 
     from shuntcircuit.cli._checks import input_file, output_dir
@@ -52,6 +63,12 @@ def run(args) -> int:
     )
 
     cfg = load_config(input_file(args.config, "config")) if args.config else benchmark_config()
+    if compensate:
+        if cfg.compensation.option == "fixed":
+            raise ValueError(
+                "compensation.option is 'fixed': nothing to compensate; set [compensation] option = \"scheduled\""
+            )
+        cfg = replace(cfg, compensation=replace(cfg.compensation, enabled=True))
     output_dir(args.out, "--out")
     output_dir(args.netlists, "--netlists")
     output_dir(Path(args.netlists) / cfg.name, "--netlists")
@@ -73,6 +90,8 @@ def run(args) -> int:
     print(summary_text(result))
     if cosim_line:
         print(cosim_line)
+    if compensate:
+        print(f"compensation stage: {result.timings.get('compensation', 0.0):.1f} s wall")
     if args.verbose:
         print("\nstage timings:\n" + timing_table(result), file=sys.stderr)
     print(f"\nwritten: {result.netlist_dir}/ (netlists), " + ", ".join(str(p) for p in paths.values()))
@@ -92,7 +111,7 @@ def _cosim(cfg, args, result, progress) -> tuple[list, str]:
     from pathlib import Path
 
     opts = cfg.cosim
-    if not opts.after_design:
+    if not (opts.after_design or args.cosim):
         return [], ""
     why = None
     if args.no_spice:
@@ -100,7 +119,7 @@ def _cosim(cfg, args, result, progress) -> tuple[list, str]:
     elif any(d.recommended is None for d in result.patches):
         why = "a patch has no recommended design"
     if why is not None:
-        return [], f"co-simulation ([cosim] after_design): not run ({why})"
+        return [], f"co-simulation: not run ({why})"
     from shuntcircuit.cli.cosim import after_design
 
     if progress:

@@ -735,7 +735,9 @@ def _as_built_options(config: DesignConfig) -> dict:
     }
 
 
-def search_designs(config: DesignConfig, targets: Targets, modal: _ModalChecks | None = None, say=None) -> tuple:
+def search_designs(
+    config: DesignConfig, targets: Targets, modal: _ModalChecks | None = None, say=None, fits=None
+) -> tuple:
     """Stage 4a: the candidate search (:func:`shuntcircuit.design.search.recommend_design`) per patch.
 
     Patches with the same size, thickness and material share one search when the target is the
@@ -752,6 +754,8 @@ def search_designs(config: DesignConfig, targets: Targets, modal: _ModalChecks |
         The memoised modal-plate as-built check (built here when None).
     say : callable, optional
         Called with one progress line per step; None is silent.
+    fits : sequence of FitResult, optional
+        The job's Eq. (38) fits (:func:`fit_targets`), the constrained search's start; None fits again.
 
     Returns
     -------
@@ -792,6 +796,7 @@ def search_designs(config: DesignConfig, targets: Targets, modal: _ModalChecks |
                 accept=modal.accept if one else None,
                 modal_source=modal.source if one else None,
                 modal_check=modal.stable_default if one else None,
+                eq38_start=None if fits is None else dict(fits[i].values),
                 variants=[
                     (
                         vname,
@@ -1019,7 +1024,7 @@ def _set_rejection(
     return head + ("failed: " + "; ".join(failed) if failed else "failed") + tail
 
 
-def recommend_shunts(config: DesignConfig, targets: Targets, say=None) -> Recommendation:
+def recommend_shunts(config: DesignConfig, targets: Targets, say=None, fits=None) -> Recommendation:
     """Stage 4: search (:func:`search_designs`), then verify the ranked candidates as a set
     (:func:`verify_designs`); the first rank whose set passes every check is recommended.
 
@@ -1038,7 +1043,7 @@ def recommend_shunts(config: DesignConfig, targets: Targets, say=None) -> Recomm
     """
     say = say or _quiet
     modal = _ModalChecks(config, targets.patches, say, targets.patch_values(), targets.names, targets.variant_values())
-    reports = search_designs(config, targets, modal, say)
+    reports = search_designs(config, targets, modal, say, fits)
     drifts = (0.0, -config.stability.required_drift, config.stability.required_drift)
     rejected = _rejected_as_built(config, reports, targets.names)
     if modal.refusals:  # the all-patches check inside the shared search: say which check and bound failed
@@ -1733,7 +1738,7 @@ def run_design(
     fitted, coupled_fitted = check_fits(config, targets, fits, say)
     lap("stability")
     if recommend:
-        rec = recommend_shunts(config, targets, say)
+        rec = recommend_shunts(config, targets, say, fits)
     else:
         rec = Recommendation(
             (None,) * len(fits),
@@ -1767,7 +1772,11 @@ def run_design(
         rec = replace(rec, recommended=(None,) * len(rec.recommended))
         say("  recommended: NONE (the recommended set failed as built: " + ", ".join(b.name for b in failed) + ")")
     lap("build")
-    compensated = compensation_stage(config, targets, rec, say, built) if recommend else {}
+    # the compensation is designed on request; the fixed shunt's whole-patch drift is always checked
+    comp_config = config if config.compensation.enabled else replace(
+        config, compensation=replace(config.compensation, option="fixed")
+    )
+    compensated = compensation_stage(comp_config, targets, rec, say, built) if recommend else {}
     lap("compensation")
     variants = {}
     if recommend and rec.recommended[0] is not None:

@@ -46,7 +46,6 @@ __all__ = [
     "evaluate",
     "parallel_nc_design",
     "series_nc_design",
-    "dual_nc_design",
     "eq38_constrained_design",
     "robust_design",
     "recommend_design",
@@ -1221,52 +1220,6 @@ def series_nc_design(
     return _grid_best(host, lambda r: R(float(r), "R") + (C(Cn, "Cn") | R(-(float(r) + rdc), "Rn")), grid)
 
 
-def dual_nc_design(
-    host: HostModel, *, drift: float = DEFAULT_DRIFT, zeta_min: float = DEFAULT_ZETA_MIN, max_nfev: int = 60
-) -> OnePort:
-    """Dual negative capacitance ``C(-a Cp) | R(R1) | (R(R2) + C(-C2))`` with ``a < 1 - drift``: the series
-    branch adds negative capacitance at low frequency and fades into a resistor at high frequency, to track
-    ``Im(Y_s)/omega``, which falls from the bonded towards the blocked capacitance across the band.
-
-    Parameters
-    ----------
-    host : HostModel
-    drift : float
-        Relative drift of ``Cp`` (dimensionless).
-    zeta_min : float
-        Requested minimum closed-loop damping ratio (dimensionless).
-    max_nfev : int
-        Function-evaluation limit of each least-squares run.
-
-    Returns
-    -------
-    OnePort
-        ``Cn | R1 | (R2 + C2)`` (F, ohm).
-
-    Raises
-    ------
-    RuntimeError
-        When no stable design is found.
-    """
-    a_max = (1.0 - drift) * (1.0 - 1e-3)
-    par = parallel_nc_design(host, drift=drift)
-    R1 = par.values()["R"]
-
-    def build(x):
-        a = a_max / (1.0 + math.exp(-x[0]))
-        return (
-            C(-a * host.Cp, "Cn")
-            | R(math.exp(x[1]), "R1")
-            | (R(math.exp(x[2]), "R2") + C(-math.exp(x[3]) * host.Cp, "C2"))
-        )
-
-    starts = [[6.0, math.log(R1), math.log(r2), math.log(c2)] for r2 in (1e3, 1e4) for c2 in (0.02, 0.05)]
-    out = _optimise(host, build, starts, drift=drift, zeta_min=zeta_min, max_nfev=max_nfev)
-    if out is None:
-        raise RuntimeError("no stable dual negative-capacitance design found")
-    return out[0]
-
-
 def eq38_constrained_design(
     host: HostModel,
     start: dict | None = None,
@@ -1939,15 +1892,11 @@ def recommend_design(
         )
 
     start = eq38_start
-    if "eq38-unconstrained" in include:
+    if start is None and "eq38-constrained" in include:  # a caller without the job's own fit
         from shuntcircuit.circuits.fitting import default_cn, fit_eq38
 
-        fit = fit_eq38(
-            host.f[:: max(1, host.f.size // 200)], host.Z_target[:: max(1, host.f.size // 200)], default_cn(host.Cp)
-        )
-        add("eq38 fit (paper, Cn=-1.02Cp)", fit.oneport, "unconstrained least-squares fit (fitting.fit_eq38)")
-        if start is None:
-            start = dict(fit.values)
+        step = max(1, host.f.size // 200)
+        start = dict(fit_eq38(host.f[::step], host.Z_target[::step], default_cn(host.Cp)).values)
     builders = {
         "parallel-nc": ("parallel NC + R", parallel_nc_design, "Behrens et al. 2003 family; bound: blocked Cp"),
         "series-nc": (
@@ -1955,17 +1904,16 @@ def recommend_design(
             series_nc_design,
             f"bound: bonded low-frequency capacitance; DC path: net -{rdc:.3g} ohm across the patch",
         ),
-        "dual-nc": ("dual NC", dual_nc_design, "-C1 | R1 | (R2 + -C2)"),
     }
     for key, (name, fn, notes) in builders.items():
         if key in include:
             try:
-                nc = {} if key == "dual-nc" else {"nc_margin": max(NC_MARGIN, margin + 0.001)}
+                nc = {"nc_margin": max(NC_MARGIN, margin + 0.001)}
                 if key == "parallel-nc":
                     nc["cp_floor"] = min([host.Cp] + [h.Cp for _, h, _ in vhosts])
                 if key == "series-nc":
                     nc["dc_resistance"] = rdc
-                add(name, fn(host, **kw, **nc, **(it if key == "dual-nc" else {})), notes)
+                add(name, fn(host, **kw, **nc), notes)
             except RuntimeError as exc:
                 cands.append(_failed(host, name, str(exc)))
     if "eq38-constrained" in include:
