@@ -43,7 +43,7 @@ def main() -> None:
     dh = cm.DriftingHost.from_targets(config, tg)
     src = None
     if args.modal:
-        from shuntcircuit.design.search import modal_cutoff
+        from shuntcircuit.stability.as_built import modal_cutoff
         from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
 
         f_cut = modal_cutoff(config.opamp.GBW * config.stability.gbw_spread)

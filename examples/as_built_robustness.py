@@ -24,10 +24,12 @@ from pathlib import Path
 import numpy as np
 
 from shuntcircuit.config import benchmark_config
-from shuntcircuit.design import search as designs
+from shuntcircuit.design.host import host_model
 from shuntcircuit.design.pipeline import compute_targets, recommend_shunts
+from shuntcircuit.design.robust import _eq38_as_built
 from shuntcircuit.mechanics.plate import randomised_plates
 from shuntcircuit.spice.reader import read_oneport
+from shuntcircuit.stability.as_built import DEFAULT_A0, DEFAULT_GBW, GBW_SPREAD, MODAL_FCUT, modal_as_built_check
 from shuntcircuit.stability.nyquist import nyquist_check
 
 
@@ -39,7 +41,7 @@ def recommended(cfg, netlists=None):
     if netlists is not None:
         path = Path(netlists) / "P1_passive.cir"
         shunt = read_oneport(path.read_text(encoding="ascii"), "SHUNT_P1")
-        host = designs.host_model(
+        host = host_model(
             cfg.plate, patches[0], (cfg.plate.frequency_at_mof(2.0), cfg.band.f_max), n_patches=len(patches)
         )
         return host, shunt
@@ -76,13 +78,13 @@ def main(argv=None) -> int:
     print("recommended:", {k: float(f"{x:.5g}") for k, x in sh.values().items()})
 
     print(
-        f"\n1. plate scatter: {args.members} randomised plates, six patches, modes to {designs.MODAL_FCUT:g} Hz, "
+        f"\n1. plate scatter: {args.members} randomised plates, six patches, modes to {MODAL_FCUT:g} Hz, "
         "single-pole op-amps GBW 0.5, 1, 2 MHz"
     )
     patches = cfg.piezo_patches()
     lows, highs = [], []
     for i, pl in enumerate(randomised_plates(cfg.plate, args.members, seed=args.seed)):
-        chk = designs.modal_as_built_check(pl, patches, sh)
+        chk = modal_as_built_check(pl, patches, sh)
         lo, hi = chk.drift_range if chk.drift_range is not None else (np.nan, np.nan)  # nan: no stable range
         lows.append(lo)
         highs.append(hi)
@@ -110,8 +112,8 @@ def main(argv=None) -> int:
             v = {k: x * (1 + rng.uniform(-tol, tol)) for k, x in vals.items()}
             r1, r2 = 10e3 * (1 + rng.uniform(-tol, tol, 2))
             lo, hi = -np.inf, np.inf
-            for gbw in (designs.DEFAULT_GBW / designs.GBW_SPREAD, designs.DEFAULT_GBW):
-                t = designs._eq38_as_built(v, A0=designs.DEFAULT_A0, GBW=gbw, R1=r1, R2=r2)
+            for gbw in (DEFAULT_GBW / GBW_SPREAD, DEFAULT_GBW):
+                t = _eq38_as_built(v, A0=DEFAULT_A0, GBW=gbw, R1=r1, R2=r2)
                 res = nyquist_check(src, t, 1e9, Cp=host.Cp)
                 a, b = res.drift_range if res.stable else (0.0, 0.0)
                 lo, hi = max(lo, a), min(hi, b)

@@ -32,9 +32,9 @@ from shuntcircuit.circuits.topologies import eq38
 from shuntcircuit.config import ExperimentOptions, benchmark_config
 from shuntcircuit.design import compensation as cm
 from shuntcircuit.design.pipeline import compute_targets
-from shuntcircuit.design.search import modal_as_built_check, modal_cutoff
 from shuntcircuit.experiment import energy_ratio_experiment
 from shuntcircuit.spice.reader import parse_value
+from shuntcircuit.stability.as_built import modal_as_built_check, modal_cutoff
 from shuntcircuit.stability.nyquist import format_drift_range
 from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
 

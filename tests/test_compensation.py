@@ -15,7 +15,7 @@ from shuntcircuit.circuits.oneport import C, R
 from shuntcircuit.circuits.topologies import eq38
 from shuntcircuit.config import benchmark_config
 from shuntcircuit.design import compensation as cm
-from shuntcircuit.design import search
+from shuntcircuit.design.host import as_built_check
 from shuntcircuit.stability.nyquist import capacitor_source
 from shuntcircuit.transducer.temperature import TEMPERATURE_MODELS
 
@@ -175,7 +175,7 @@ def test_drifting_host_follows_the_constant_k31_closed_form(drifting):
 def test_fraction_agrees_with_the_as_built_check(drifting):
     host = drifting.host(0.0)
     sh = eq38(Cn=-108.2e-9, Rn=-3.33e6, Ro=2.32e3, Lo1=1.84, Co=-40.4e-9, Lo2=0.102)
-    chk = search.as_built_check(host, sh, A0=1e5, GBW=1e6, spread=1.0)
+    chk = as_built_check(host, sh, A0=1e5, GBW=1e6, spread=1.0)
     assert cm.fraction_of_eq6(host, cm.realised_state(sh, (1e5, 1e6))) == pytest.approx(chk.fraction, rel=1e-12)
 
 
@@ -233,8 +233,8 @@ def test_modal_state_checks_under_given_patch_values_scale_them_as_the_drifting_
     from pathlib import Path
 
     from shuntcircuit.design.pipeline import compute_targets
-    from shuntcircuit.design.search import modal_cutoff
     from shuntcircuit.spice.reader import parse_value
+    from shuntcircuit.stability.as_built import modal_cutoff
     from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
 
     cfg = benchmark_config()

@@ -195,7 +195,7 @@ def test_nan_in_a_winding_or_a_drift_bound_is_never_a_verdict():
     with pytest.raises(FloatingPointError, match="NaN"):
         format_drift_range((math.nan, math.nan))
     # AsBuiltCheck refuses a result with a NaN bound (it used to print "drift range +nan .. +nan")
-    from shuntcircuit.design.search import AsBuiltCheck
+    from shuntcircuit.stability.as_built import AsBuiltCheck
 
     good = nm.nyquist_check_multi(nm.capacitor_source_matrix([CP]), C(-0.9 * CP) | R(1e3), 1e9)
     assert AsBuiltCheck(models=((None, None),), results=(good,), drift=0.05, margin=0.002).stable

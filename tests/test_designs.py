@@ -1,4 +1,4 @@
-"""Stable shunt designs (shuntcircuit.design.search): bounds, robustness to Cp drift, honest ranking.
+"""Stable shunt designs (shuntcircuit.design.selection): bounds, robustness to Cp drift, honest ranking.
 
 Independent evidence: the blocked-loop verdict of shuntcircuit.stability (a different computation: rational
 roots and an MNA pencil), closed-form stability bounds, and the conjugate match (eff = 1 by definition).
@@ -13,10 +13,23 @@ import pytest
 from shuntcircuit.circuits import C, R
 from shuntcircuit.circuits.topologies import with_leak
 from shuntcircuit.config import SearchOptions
-from shuntcircuit.design import search as designs
+from shuntcircuit.design import candidates, selection
+from shuntcircuit.design.candidates import evaluate, parallel_nc_design, series_nc_design
+from shuntcircuit.design.host import (
+    DEFAULT_MARGIN,
+    PROXY_FCUT,
+    as_built_check,
+    efficiency,
+    host_model,
+    required_damping,
+    stability_margin,
+)
+from shuntcircuit.design.robust import _eq38_as_built, robust_design
+from shuntcircuit.design.selection import recommend_design
 from shuntcircuit.mechanics.plate import PatchGeometry, Plate
 from shuntcircuit.stability import coupled
 from shuntcircuit.stability import loop as stability
+from shuntcircuit.stability.as_built import DEFAULT_A0, DEFAULT_GBW, DRIFT_MARGIN, modal_as_built_check
 from shuntcircuit.transducer.piezo import Patch
 
 PLATE = Plate(1.2, 1.0, 1.5e-3, 70e9, 0.33, 2700.0, 0.04)
@@ -25,7 +38,7 @@ PATCH = Patch(PatchGeometry(0.3, 0.33, 0.05), 0.2e-3)
 
 @pytest.fixture(scope="module")
 def host():
-    return designs.host_model(PLATE, PATCH, n_points=300)
+    return host_model(PLATE, PATCH, n_points=300)
 
 
 def test_host_model_matches_the_target_module(host):
@@ -41,20 +54,20 @@ def test_efficiency_is_one_for_the_conjugate_and_below_for_a_resistor(host):
         def admittance(self, f):
             return np.conj(host.Ys)
 
-    np.testing.assert_allclose(designs.efficiency(host, Conj()), 1.0, rtol=1e-12)
-    eff = designs.efficiency(host, R(1e4))
+    np.testing.assert_allclose(efficiency(host, Conj()), 1.0, rtol=1e-12)
+    eff = efficiency(host, R(1e4))
     assert np.all((eff > 0) & (eff < 1))
 
 
 def test_nc_designs_respect_their_bounds_and_are_robustly_stable(host):
-    par = designs.parallel_nc_design(host)
-    ser = designs.series_nc_design(host)
+    par = parallel_nc_design(host)
+    ser = series_nc_design(host)
     assert abs(par.values()["Cn"]) < 0.95 * host.Cp  # parallel bound: blocked Cp, with the -5 % drift
     assert abs(ser.values()["Cn"]) > host.C_LF + 0.05 * host.Cp  # series bound: bonded LF capacitance, +5 %
-    st = designs.stability_margin(host, par, f_cut=300.0, leak=(math.inf, 1e7))
+    st = stability_margin(host, par, f_cut=300.0, leak=(math.inf, 1e7))
     assert st["max_re"] < 0 and st["min_damping_ratio"] > 0.005
     # the series NC has no DC path: its conserved charge is a pole at s = 0, damping ratio 0 (never stable)
-    st = designs.stability_margin(host, ser, f_cut=300.0)
+    st = stability_margin(host, ser, f_cut=300.0)
     assert st["min_damping_ratio"] == 0.0 and st["max_re"] == 0.0
     for sh in (par, ser):
         # independent: the blocked loop (s Cp + Y_sh) by the stability module, at Cp and Cp +/- 5 %
@@ -66,7 +79,7 @@ def test_nc_designs_respect_their_bounds_and_are_robustly_stable(host):
 
 def test_parallel_nc_outside_its_bound_is_flagged_unstable(host):
     bad = C(-1.01 * host.Cp) | R(1e4)
-    c = designs.evaluate(host, bad, "too much NC", f_cut=300.0)
+    c = evaluate(host, bad, "too much NC", f_cut=300.0)
     assert not c.stable and c.max_re > 0
 
 
@@ -74,9 +87,9 @@ def test_paper_style_eq38_fit_is_reported_unstable_and_never_recommended():
     from shuntcircuit.circuits.fitting import default_cn, fit_eq38
 
     opts = SearchOptions(include=("parallel-nc", "series-nc"), verify_f_cut=400.0)
-    rep = designs.recommend_design(PLATE, PATCH, search=opts, n_points=300)
+    rep = recommend_design(PLATE, PATCH, search=opts, n_points=300)
     fit = fit_eq38(rep.host.f, rep.host.Z_target, default_cn(rep.host.Cp))
-    paper = designs.evaluate(rep.host, fit.oneport, "eq38 fit (paper)", f_cut=400.0)
+    paper = evaluate(rep.host, fit.oneport, "eq38 fit (paper)", f_cut=400.0)
     assert paper.fraction > 0.9  # close to the target ...
     assert not paper.stable  # ... but it oscillates on the host
     assert rep.recommended is not None and rep.recommended.stable
@@ -93,7 +106,7 @@ def test_paper_style_eq38_fit_is_reported_unstable_and_never_recommended():
 
 def test_recommended_design_survives_cp_drift_on_the_six_patch_plate():
     opts = SearchOptions(include=("parallel-nc", "series-nc"), verify_f_cut=400.0)
-    rep = designs.recommend_design(PLATE, PATCH, search=opts, n_points=300)
+    rep = recommend_design(PLATE, PATCH, search=opts, n_points=300)
     rec = rep.recommended
     assert rec is not None
     patches = [Patch(PatchGeometry(x, y, 0.05), 0.2e-3) for y in (0.33, 0.67) for x in (0.3, 0.6, 0.9)]
@@ -142,11 +155,11 @@ def test_cheap_proxy_verdict_agrees_with_the_full_model_on_the_candidates(benchm
     extra = {"parallel NC outside": C(-1.01 * host.Cp) | R(1e4), "series NC inside": R(100.0) + C(-0.99 * host.C_LF)}
     leak = benchmark_design.config.hardware.leak_values
     full = [c for c in rep.candidates if c.shunt is not None]  # verdicts of the full model (evaluate)
-    full += [designs.evaluate(host, sh, name, leak=leak) for name, sh in extra.items()]
+    full += [evaluate(host, sh, name, leak=leak) for name, sh in extra.items()]
     assert len(full) == 7
     verdicts = set()
     for c in full:
-        proxy = designs.evaluate(host, c.shunt, c.name, f_cut=designs.PROXY_FCUT, leak=leak)
+        proxy = evaluate(host, c.shunt, c.name, f_cut=PROXY_FCUT, leak=leak)
         # the proxy never rejects what the full model accepts (it cannot make the search miss a design); with a
         # DC path it can be optimistic (the constrained Eq. 38: stable on the proxy, not on the full model),
         # which the final verdict, always the full model's, catches
@@ -184,7 +197,7 @@ def test_fast_eq38_builder_is_what_realise_builds():
             "Lo2": 10 ** rng.uniform(-4, 0),
         }
         ref = realise(eq38(**vals), A0=1e5, GBW=1e6)
-        fast = designs._eq38_as_built(vals, A0=1e5, GBW=1e6)
+        fast = _eq38_as_built(vals, A0=1e5, GBW=1e6)
         assert repr(fast) == repr(ref)
         np.testing.assert_allclose(fast.admittance(f), ref.admittance(f), rtol=1e-12)
 
@@ -203,19 +216,17 @@ def one_patch_plate(host):
 
 @pytest.fixture(scope="module")
 def robust(host, one_patch_plate):
-    return designs.robust_design(
-        host, popsize=6, maxiter=25, dc_resistance=1e7 / 3, leak=LEAK, modal_source=one_patch_plate
-    )
+    return robust_design(host, popsize=6, maxiter=25, dc_resistance=1e7 / 3, leak=LEAK, modal_source=one_patch_plate)
 
 
 def test_robust_design_is_stable_as_built_for_every_drift_and_op_amp(host, robust):
     from shuntcircuit.circuits import realise
     from shuntcircuit.stability.nyquist import nyquist_check
 
-    chk = designs.as_built_check(host, robust, leak=LEAK)
+    chk = as_built_check(host, robust, leak=LEAK)
     assert chk.stable and set(chk.leaks) == set(LEAK)
     lo, hi = chk.drift_range
-    assert lo < -0.05 - designs.DRIFT_MARGIN and hi > 0.05 + designs.DRIFT_MARGIN
+    assert lo < -0.05 - DRIFT_MARGIN and hi > 0.05 + DRIFT_MARGIN
     # independent of the crossing formula: the winding number of the drifted loop itself (source capacitance
     # scaled), inside the interval for every op-amp model, and just outside the reported bound
     src = host.nyquist_source()
@@ -236,16 +247,16 @@ def test_robust_design_is_stable_as_built_for_every_drift_and_op_amp(host, robus
                 r = nyquist_check(outside, built, 1e9, Cp=host.Cp * (1 + bound * 1.02))
                 assert r.n_rhp_zeros > 0
     # ideal op-amps on the coupled modal plate (state space, another model of the host) at Cp -5 %, 0, +5 %
-    st = designs.stability_margin(host, robust, f_cut=400.0, leak=LEAK)
-    assert st["max_re"] < -designs.DEFAULT_MARGIN
+    st = stability_margin(host, robust, f_cut=400.0, leak=LEAK)
+    assert st["max_re"] < -DEFAULT_MARGIN
 
 
 def test_robust_design_beats_the_nc_shunts_and_is_reproducible(host, robust, one_patch_plate):
-    rob = designs.evaluate(host, robust, "robust", f_cut=300.0, leak=LEAK)
-    par = designs.evaluate(host, designs.parallel_nc_design(host), "parallel", f_cut=300.0, leak=LEAK)
+    rob = evaluate(host, robust, "robust", f_cut=300.0, leak=LEAK)
+    par = evaluate(host, parallel_nc_design(host), "parallel", f_cut=300.0, leak=LEAK)
     assert rob.recommendable and par.recommendable
     assert rob.as_built.fraction > par.as_built.fraction + 0.15
-    again = designs.robust_design(
+    again = robust_design(
         host,
         popsize=6,
         maxiter=25,
@@ -256,9 +267,9 @@ def test_robust_design_beats_the_nc_shunts_and_is_reproducible(host, robust, one
     )
     assert again.values() == robust.values()  # same seed, same design
     with pytest.raises(ValueError, match="clearance"):
-        designs.robust_design(host, clearance=0.001, margin=0.002)
+        robust_design(host, clearance=0.001, margin=0.002)
     with pytest.raises(ValueError, match="popsize must be an integer >= 1; got 0"):
-        designs.robust_design(host, popsize=0)
+        robust_design(host, popsize=0)
 
 
 def test_modal_as_built_check_agrees_with_the_state_space_on_two_patches():
@@ -269,12 +280,12 @@ def test_modal_as_built_check_agrees_with_the_state_space_on_two_patches():
     patches = [PATCH, Patch(PatchGeometry(0.9, 0.67, 0.05), 0.2e-3)]
     em = PATCH.electromechanics(PLATE)
     sh = R(100.0) + C(-1.02 * PATCH.capacitance_bonded(PLATE))  # series NC: the DC bound is the upper drift
-    chk = designs.modal_as_built_check(PLATE, patches, sh, f_cut=400.0, spread=1.0)
+    chk = modal_as_built_check(PLATE, patches, sh, f_cut=400.0, spread=1.0)
     assert len(chk.results) == 1
     lo, hi = chk.drift_range
     assert 0.0 < hi < 0.1
     model = coupled.LoopModel(PLATE, patches, f_cut=400.0)
-    built = realise(sh, A0=designs.DEFAULT_A0, GBW=designs.DEFAULT_GBW)
+    built = realise(sh, A0=DEFAULT_A0, GBW=DEFAULT_GBW)
     real = model.realise([built, built])
 
     def growing(delta):
@@ -306,12 +317,12 @@ def test_required_damping_never_exceeds_the_plates_own():
     # closed form: the bare plate's fundamental decays at (eta/2) Omega_11; requirements are capped at 40 %
     import math
 
-    assert designs.required_damping(designs.host_model(PLATE, PATCH, n_points=50)) == (0.005, 0.1)
+    assert required_damping(host_model(PLATE, PATCH, n_points=50)) == (0.005, 0.1)
     light = Plate(1.2, 1.0, 1.5e-3, 70e9, 0.33, 2700.0, 0.004)
-    h = designs.host_model(light, PATCH, (light.frequency_at_mof(2.0), 3000.0), n_points=50)
+    h = host_model(light, PATCH, (light.frequency_at_mof(2.0), 3000.0), n_points=50)
     D = 70e9 * 1.5e-3**3 / (12 * (1 - 0.33**2))
     w11 = math.pi**2 * math.sqrt(D / (2700.0 * 1.5e-3)) * (1 / 1.2**2 + 1)
-    z, m = designs.required_damping(h)
+    z, m = required_damping(h)
     assert z == pytest.approx(0.4 * 0.002) and m == pytest.approx(0.4 * 0.002 * w11)
 
 
@@ -321,25 +332,25 @@ def test_robust_design_with_the_modal_plate_in_its_constraint_passes_the_modal_c
 
     pats = [PATCH, Patch(PatchGeometry(0.9, 0.67, 0.05), 0.2e-3)]
     Ys = plate_source_matrix(PLATE, pats, f_cut=3000.0)
-    sh = designs.robust_design(host, popsize=6, maxiter=15, modal_source=Ys)
-    chk = designs.modal_as_built_check(PLATE, None, sh, source=Ys)
+    sh = robust_design(host, popsize=6, maxiter=15, modal_source=Ys)
+    chk = modal_as_built_check(PLATE, None, sh, source=Ys)
     assert chk.stable and "2 patches" in chk.host
-    assert designs.as_built_check(host, sh).stable
+    assert as_built_check(host, sh).stable
     with pytest.raises(ValueError, match="blocked capacitance"):
-        designs.robust_design(host, modal_source=plate_source_matrix(PLATE, pats, f_cut=500.0, Cp=1e-7))
+        robust_design(host, modal_source=plate_source_matrix(PLATE, pats, f_cut=500.0, Cp=1e-7))
 
 
 def test_a_candidate_that_could_not_be_checked_is_reported_never_recommended_nor_printed_as_nan(monkeypatch):
     # the "eq38 robust" candidate used to vanish behind a NaN (printed "-inf inf nan nan%", or rejected with
     # "drift range +nan .. +nan"); a check that meets a NaN now raises, and the report says "not checked: why"
-    ser = designs.parallel_nc_design(designs.host_model(PLATE, PATCH, n_points=300))
-    monkeypatch.setattr(designs, "robust_design", lambda host, **kw: ser)  # a stable design, instantly
+    ser = parallel_nc_design(host_model(PLATE, PATCH, n_points=300))
+    monkeypatch.setattr(selection, "robust_design", lambda host, **kw: ser)  # a stable design, instantly
 
     def nan_check(shunt):
         raise FloatingPointError("nyquist_check_multi: H is not finite at 1234 Hz")
 
     opts = SearchOptions(include=("parallel-nc", "eq38-robust"), verify_f_cut=400.0, clearance_steps=(0.002,))
-    rep = designs.recommend_design(PLATE, PATCH, search=opts, n_points=300, accept=nan_check)
+    rep = recommend_design(PLATE, PATCH, search=opts, n_points=300, accept=nan_check)
     names = {c.name: c for c in rep.candidates}
     rob = names["eq38 robust as built"]
     assert rob.shunt is not None and "1234 Hz" in rob.not_checked and not rob.recommendable
@@ -353,8 +364,8 @@ def test_a_candidate_that_could_not_be_checked_is_reported_never_recommended_nor
     def nan_search(host, **kw):
         raise FloatingPointError("nyquist_check: H (normalised loop function) is not finite at 99 Hz")
 
-    monkeypatch.setattr(designs, "robust_design", nan_search)
-    rep = designs.recommend_design(PLATE, PATCH, search=opts, n_points=300)
+    monkeypatch.setattr(selection, "robust_design", nan_search)
+    rep = recommend_design(PLATE, PATCH, search=opts, n_points=300)
     rob = {c.name: c for c in rep.candidates}["eq38 robust as built"]
     assert rob.shunt is None and rob.notes.startswith("not checked: the search could not verify")
     line = next(x for x in rep.summary().splitlines() if x.startswith("eq38 robust as built"))
@@ -364,8 +375,8 @@ def test_a_candidate_that_could_not_be_checked_is_reported_never_recommended_nor
     def nan_as_built(host, shunt, **kw):
         raise FloatingPointError("nyquist_check: Y_s + Y_sh is not finite at 5 Hz")
 
-    monkeypatch.setattr(designs, "as_built_check", nan_as_built)
-    c = designs.evaluate(designs.host_model(PLATE, PATCH, n_points=300), ser, "series", f_cut=300.0)
+    monkeypatch.setattr(candidates, "as_built_check", nan_as_built)
+    c = evaluate(host_model(PLATE, PATCH, n_points=300), ser, "series", f_cut=300.0)
     assert c.stable and c.as_built is None and "5 Hz" in c.not_checked and not c.recommendable
 
 
@@ -377,11 +388,11 @@ def test_a_small_stiff_plate_gets_a_proxy_model_with_its_fundamental():
     small = Plate(0.4, 0.3, 3e-3, 70e9, 0.33, 2700.0, 0.04)
     D = 70e9 * 3e-3**3 / (12 * (1 - 0.33**2))
     f11 = math.pi / 2 * math.sqrt(D / (2700.0 * 3e-3)) * (1 / 0.4**2 + 1 / 0.3**2)
-    assert f11 > designs.PROXY_FCUT
+    assert f11 > PROXY_FCUT
     patch = Patch(PatchGeometry(0.1, 0.1, 0.0167), 0.2e-3)
-    h = designs.host_model(small, patch, (4000.0, 12000.0), n_points=50)
-    st = designs.stability_margin(h, designs.parallel_nc_design(h), f_cut=designs.PROXY_FCUT)
+    h = host_model(small, patch, (4000.0, 12000.0), n_points=50)
+    st = stability_margin(h, parallel_nc_design(h), f_cut=PROXY_FCUT)
     assert st["max_re"] < 0
-    model = h.loop_model(designs.PROXY_FCUT)
+    model = h.loop_model(PROXY_FCUT)
     assert model.basis.n_plate == 1 and model.basis.omega[0] == pytest.approx(2 * math.pi * f11, rel=1e-12)
     assert h.loop_model(400.0).basis.f_cut == 400.0  # above the fundamental: unchanged

@@ -289,7 +289,7 @@ def test_model_variants_and_band_averages_are_reported(benchmark_design):
     # required drift under every variant, one patch on the infinite plate and all six on the modal plate, each
     # range relative to that variant's own blocked capacitance
     from shuntcircuit.design.report import summary_dict, summary_text
-    from shuntcircuit.design.search import modal_cutoff
+    from shuntcircuit.stability.as_built import modal_cutoff
 
     cfg = benchmark_design.config
     need = cfg.stability.required_drift + cfg.stability.drift_margin
@@ -358,7 +358,7 @@ def test_the_all_patches_check_names_the_patch_that_fails():
     # leak end, and the rejection names P3 alone (the others pass alone)
     from shuntcircuit.config import benchmark_config
     from shuntcircuit.design import pipeline as pl
-    from shuntcircuit.design.search import AsBuiltCheck
+    from shuntcircuit.stability.as_built import AsBuiltCheck
     from shuntcircuit.stability.nyquist_matrix import nyquist_check_multi, plate_source_matrix
 
     cfg = benchmark_config()
@@ -441,7 +441,7 @@ def _whole_patch_fraction(cfg, targets, em, delta, shunt):
     import math
 
     from shuntcircuit.circuits import realise
-    from shuntcircuit.design.search import _ratio_db, efficiency, host_model
+    from shuntcircuit.design.host import _ratio_db, efficiency, host_model
 
     h = host_model(
         cfg.plate,
@@ -579,7 +579,7 @@ def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_rec
 
     from shuntcircuit.circuits.opamps import opamp_by_name
     from shuntcircuit.design import compensation as cm
-    from shuntcircuit.design.search import opamp_models
+    from shuntcircuit.stability.as_built import opamp_models
 
     part = opamp_by_name(cfg.opamp.part)
     rev = dataclasses.replace(sched, gains=tuple(reversed(sched.gains)))

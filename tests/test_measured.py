@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from shuntcircuit.config import ConfigError, benchmark_path, config_from_dict
+from shuntcircuit.design.host import host_model
 from shuntcircuit.design.pipeline import _cp_origin, compute_targets
-from shuntcircuit.design.search import host_model
 
 
 def _data():

@@ -155,10 +155,10 @@ def test_modal_failure_names_the_failing_drift_bound():
 def test_a_candidate_that_was_not_built_is_named_once_with_its_reason(benchmark_design):
     from types import SimpleNamespace
 
-    from shuntcircuit.design import search
+    from shuntcircuit.design.candidates import _failed
     from shuntcircuit.design.pipeline import _rejected_as_built
 
     host = benchmark_design.patches[0].report.host
-    failed = search._failed(host, "eq38 robust as built", "no Eq. (38) design is stable as built")
+    failed = _failed(host, "eq38 robust as built", "no Eq. (38) design is stable as built")
     lines = _rejected_as_built(benchmark_design.config, [SimpleNamespace(candidates=(failed,))], names=["P1"])
     assert lines == ["P1: eq38 robust as built: not built: no Eq. (38) design is stable as built"]

@@ -6,7 +6,7 @@ and the price is the match: on the benchmark 82.5 % of the Eq. (6) reduction at 
 drift (one patch of the infinite plate; docs/compensation.md). Compensation shrinks the drift the shunt itself
 must hold (its *residual*):
 
-* ``"fixed"``: the shunt of :func:`shuntcircuit.design.search.robust_design` at the full drift (reference);
+* ``"fixed"``: the shunt of :func:`shuntcircuit.design.robust.robust_design` at the full drift (reference);
 * ``"tracking"``: the NICs' reference capacitors (``Cn``, ``Co``) are pieces of the patch's ceramic at the
   patch's temperature, trimmed at assembly; they follow ``(1 + tau delta)(1 + mu)`` with a static residual
   ``mu`` (``mismatch``) and a temperature-coefficient ratio ``tau = 1 +/- tc_mismatch``; residual
@@ -17,7 +17,7 @@ must hold (its *residual*):
   ``1 + c_k``, so that ``Cn``, ``Co`` (and the DC path ``Rn``, by ``1 / (1 + c_k)``) follow the patch at the
   state's centre drift ``c_k``; residual half the state spacing plus the sensor's drift error.
 
-Every design is made by :func:`~shuntcircuit.design.search.robust_design` at its residual (one patch, infinite
+Every design is made by :func:`~shuntcircuit.design.robust.robust_design` at its residual (one patch, infinite
 plate, default electromechanical model, the job's as-built options: :class:`AsBuiltSettings`) and verified as
 built (every op-amp model and leak) over the whole drift range with the patch model of the temperature model:
 ``C_b`` and ``gamma`` of the drifted patch (:class:`DriftingHost`). Fractions are of the Eq. (6) reduction in dB,
@@ -39,9 +39,11 @@ from shuntcircuit.circuits.nic import NIC
 from shuntcircuit.circuits.oneport import OnePort, Parallel, Series
 from shuntcircuit.circuits.topologies import with_leak
 from shuntcircuit.config import COMPENSATION_OPTIONS, CompensationOptions
-from shuntcircuit.design import search
+from shuntcircuit.design.host import HostModel, as_built_check, efficiency, host_model
+from shuntcircuit.design.robust import robust_design
 from shuntcircuit.mechanics.plate import Plate
 from shuntcircuit.stability import codrift
+from shuntcircuit.stability.as_built import modal_as_built_check, opamp_models
 from shuntcircuit.stability.nyquist import nyquist_check
 from shuntcircuit.transducer.piezo import Electromechanics, Patch
 from shuntcircuit.transducer.temperature import TemperatureModel, material_at
@@ -122,7 +124,7 @@ class AsBuiltSettings:
     variants : tuple of (str, HostModel, PlateSourceMatrix or None)
         Other electromechanical models of the patch at no drift (name, host, and all patches on the modal plate
         under it, or None): each ``robust_design`` keeps its clearance and verifies under each too
-        (``search.robust_design(variants=)``); empty: the default model only.
+        (``robust_design(variants=)``); empty: the default model only.
 
     Raises
     ------
@@ -197,8 +199,8 @@ class AsBuiltSettings:
 
     @property
     def models(self) -> tuple:
-        """The op-amp models ``(A0, GBW)`` of :func:`shuntcircuit.design.search.opamp_models`, ideal first."""
-        return search.opamp_models(self.A0, self.GBW, self.spread)
+        """The op-amp models ``(A0, GBW)`` of :func:`shuntcircuit.stability.as_built.opamp_models`, ideal first."""
+        return opamp_models(self.A0, self.GBW, self.spread)
 
     @property
     def nominal(self) -> tuple:
@@ -414,8 +416,8 @@ class DriftingHost:
         Y0 = self.host(0.0).Ys
         return max(float(np.max(np.abs(self.host(d).Ys / ((1.0 + d) * Y0) - 1.0))) for d in deltas)
 
-    def host(self, delta: float = 0.0) -> search.HostModel:
-        """The :class:`~shuntcircuit.design.search.HostModel` at the drift ``delta`` (memoised).
+    def host(self, delta: float = 0.0) -> HostModel:
+        """The :class:`~shuntcircuit.design.host.HostModel` at the drift ``delta`` (memoised).
 
         Parameters
         ----------
@@ -429,7 +431,7 @@ class DriftingHost:
         key = ("host", round(delta, 12))
         if key not in self._memo:
             em = self.electromechanics_at(delta)
-            self._memo[key] = search.host_model(
+            self._memo[key] = host_model(
                 self.plate,
                 self.patch,
                 self.band,
@@ -509,7 +511,7 @@ def realised_state(shunt: OnePort, model: tuple, gain: float = 1.0, *, R1: float
     return tree if gain == 1.0 else scale_nic_gains(tree, gain)
 
 
-def fraction_of_eq6(host: search.HostModel, shunt: OnePort) -> float:
+def fraction_of_eq6(host: HostModel, shunt: OnePort) -> float:
     """Band-averaged dB reduction ``10 log10(1 + eff x)`` of ``shunt`` on ``host`` over the Eq. (6) value.
 
     Parameters
@@ -523,7 +525,7 @@ def fraction_of_eq6(host: search.HostModel, shunt: OnePort) -> float:
     float
         Dimensionless (1: the Eq. 6 reduction).
     """
-    eff = search.efficiency(host, shunt)
+    eff = efficiency(host, shunt)
     db = float(np.mean(10.0 * np.log10(np.maximum(1.0 + eff * host.x, 1e-6))))
     return db / host.eq6_db
 
@@ -925,9 +927,9 @@ class CompensationResult:
         }
 
 
-def _design(host: search.HostModel, drift: float, st: AsBuiltSettings) -> tuple[OnePort, float]:
+def _design(host: HostModel, drift: float, st: AsBuiltSettings) -> tuple[OnePort, float]:
     t = time.perf_counter()
-    sh = search.robust_design(
+    sh = robust_design(
         host,
         drift=drift,
         margin=st.margin,
@@ -1040,7 +1042,7 @@ def fixed_design(dh: DriftingHost, options: CompensationOptions, settings: AsBui
     """The fixed reference: ``robust_design`` at the full drift (times ``C_LF / C_b``), verified over it.
 
     Evidence: the exact source-scaled drift range (:func:`source_scaling_check`; every op-amp model and leak) must
-    cover ``drift + margin``; the fixed-coupling range of :func:`shuntcircuit.design.search.as_built_check` is
+    cover ``drift + margin``; the fixed-coupling range of :func:`shuntcircuit.design.host.as_built_check` is
     reported beside it.
 
     Parameters
@@ -1102,13 +1104,13 @@ def evaluate_fixed(
     rng = common_range(exact)
     need = (1.0 + D) * (1.0 + options.cp_uncertainty) - 1.0 + st.margin  # the drift of an uncertain C_b
     ok = rng is not None and rng[0] < -need and rng[1] > need
-    fixed_cp = search.as_built_check(
+    fixed_cp = as_built_check(
         host0, sh, drift=D, margin=st.margin, A0=st.A0, GBW=st.GBW, spread=st.spread, leak=st.leak
     )
     ev = (
         f"source-scaled drift range as built (every op-amp model and leak): {_range_text(rng)} "
         f"(needs +/-{100 * need:.2f} %)",
-        f"fixed-coupling drift range (search.as_built_check): {_range_text(fixed_cp.drift_range)}",
+        f"fixed-coupling drift range (as_built_check): {_range_text(fixed_cp.drift_range)}",
         _scaling_note(dh, D),
     )
     nominal_tree = tree_of(st.nominal)
@@ -1400,7 +1402,7 @@ def modal_state_checks(
 ) -> tuple:
     """Every trim state of a scheduled result with all patches on the modal plate, at the patch values of the drift
     its gain matches (``C_b``, ``gamma^2`` by ``g_k``): the exact range of a further common drift of the blocked
-    capacitances there (:func:`shuntcircuit.design.search.modal_as_built_check`, every op-amp model and leak) must
+    capacitances there (:func:`shuntcircuit.stability.as_built.modal_as_built_check`, every op-amp model and leak) must
     cover the state's selection widened by the sensor step, about that point. (A further drift moves ``C_b``
     alone, the coupling fixed: over the cell's width, a few per cent, the difference to a drift of the whole patch
     is ``(C_LF - C_b) / C_b`` of the drift.)
@@ -1450,7 +1452,7 @@ def modal_state_checks(
                 "stiffness": list(values["stiffness"]),
             }
         src = plate_source_matrix(dh.plate, list(patches), f_cut=None, basis=source.basis, **vals)
-        chk = search.modal_as_built_check(
+        chk = modal_as_built_check(
             dh.plate,
             None,
             result.shunts[k],

@@ -465,7 +465,7 @@ class BuiltShunt:
     trims : tuple of Trim
     bom : tuple of BomLine
     check : object
-        The as-built check of ``built`` on the infinite plate (:class:`shuntcircuit.design.search.AsBuiltCheck`).
+        The as-built check of ``built`` on the infinite plate (:class:`shuntcircuit.stability.as_built.AsBuiltCheck`).
     fraction : float
         % of the Eq. (6) reduction of ``built`` with the part's nominal single-pole model (fraction).
     headroom : object
@@ -541,15 +541,15 @@ class BuiltShunt:
 
 def _check_models(part, spread: float) -> tuple:
     """The op-amp models of the built circuit's checks: ideal and the part's single pole, GBW x/ ``spread``."""
-    from shuntcircuit.design.search import opamp_models
+    from shuntcircuit.stability.as_built import opamp_models
 
     return opamp_models(part.A0, part.GBW, spread)
 
 
 def built_check(host, tree: OnePort, models, leaks, drift: float, margin: float, n_points: int = 4000):
     """The argument-principle check of a built tree on the host's infinite plate (one patch), every op-amp
-    model and leak; an :class:`~shuntcircuit.design.search.AsBuiltCheck`."""
-    from shuntcircuit.design.search import check_over
+    model and leak; an :class:`~shuntcircuit.stability.as_built.AsBuiltCheck`."""
+    from shuntcircuit.stability.as_built import check_over
     from shuntcircuit.stability.nyquist import nyquist_check
 
     src = host.nyquist_source()
@@ -566,8 +566,8 @@ def built_check(host, tree: OnePort, models, leaks, drift: float, margin: float,
 
 def built_modal_check(source, trees, models, leaks, drift: float, margin: float):
     """All built trees on the modal plate (:func:`~shuntcircuit.stability.nyquist_matrix.nyquist_check_multi`),
-    every op-amp model but the ideal one, and every leak; an :class:`~shuntcircuit.design.search.AsBuiltCheck`."""
-    from shuntcircuit.design.search import check_over
+    every op-amp model but the ideal one, and every leak; an :class:`~shuntcircuit.stability.as_built.AsBuiltCheck`."""
+    from shuntcircuit.stability.as_built import check_over
     from shuntcircuit.stability.nyquist_matrix import nyquist_check_multi
 
     return check_over(
@@ -700,7 +700,7 @@ def build_shunts(
     from shuntcircuit.circuits import realise
     from shuntcircuit.circuits.opamps import opamp_by_name
     from shuntcircuit.design.headroom import ExcitationLevel, patch_headroom
-    from shuntcircuit.design.search import MODAL_FCUT
+    from shuntcircuit.stability.as_built import MODAL_FCUT
     from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
 
     say = say or (lambda _m: None)
@@ -859,7 +859,7 @@ def variant_checks(
     known=None,
 ):
     """The shunt (ideal values) on one patch of the infinite plate under each electromechanical model of
-    ``values``: one :func:`~shuntcircuit.design.search.as_built_check` per variant (ideal and single-pole
+    ``values``: one :func:`~shuntcircuit.design.host.as_built_check` per variant (ideal and single-pole
     op-amps ``(A0, GBW)`` x/ ``spread``, every leak), each drift range relative to that variant's own blocked
     capacitance, and the fraction of the Eq. (6) reduction under that model.
 
@@ -887,7 +887,7 @@ def variant_checks(
     n_patches : int
         N of Eq. (6).
     known : dict, optional
-        Variant name -> an :class:`~shuntcircuit.design.search.AsBuiltCheck` already made with the same
+        Variant name -> an :class:`~shuntcircuit.stability.as_built.AsBuiltCheck` already made with the same
         arguments (e.g. by the search): reused, not redone.
 
     Returns
@@ -895,7 +895,7 @@ def variant_checks(
     dict
         Variant name -> ``(values, AsBuiltCheck)``.
     """
-    from shuntcircuit.design.search import as_built_check, host_model
+    from shuntcircuit.design.host import as_built_check, host_model
 
     out = {}
     for name, vals in values:

@@ -133,7 +133,7 @@ class PatchDesign:
     fit: object
     fitted: ShuntChoice
     recommended: ShuntChoice | None
-    report: object | None = None  # shuntcircuit.design.search.DesignReport (all candidates), if searched
+    report: object | None = None  # shuntcircuit.design.selection.DesignReport (all candidates), if searched
     netlists: dict = field(default_factory=dict)
     spice_vs_model: dict = field(default_factory=dict)  # key -> max |Z_spice - Z_model| / |Z_model|
     spice_vs_target: dict = field(default_factory=dict)  # key -> RMS |Z_spice - Z_target| / |Z_target|, fit band
@@ -603,7 +603,7 @@ class _ModalChecks:
     :meth:`accept` needs every one."""
 
     def __init__(self, config: DesignConfig, patches, say, values: dict | None = None, names=None, variants=()):
-        from shuntcircuit.design.search import modal_cutoff
+        from shuntcircuit.stability.as_built import modal_cutoff
         from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
 
         self.config, self.patches, self.say = config, list(patches), say
@@ -620,7 +620,7 @@ class _ModalChecks:
         self.refusals: list[str] = []  # why accept() refused, one line per refused design
 
     def __call__(self, shunts, variant: str | None = None):
-        from shuntcircuit.design.search import modal_as_built_check
+        from shuntcircuit.stability.as_built import modal_as_built_check
 
         key = (variant, repr([repr(sh) for sh in shunts]))
         if key not in self._memo:
@@ -738,7 +738,7 @@ def _as_built_options(config: DesignConfig) -> dict:
 def search_designs(
     config: DesignConfig, targets: Targets, modal: _ModalChecks | None = None, say=None, fits=None
 ) -> tuple:
-    """Stage 4a: the candidate search (:func:`shuntcircuit.design.search.recommend_design`) per patch.
+    """Stage 4a: the candidate search (:func:`shuntcircuit.design.selection.recommend_design`) per patch.
 
     Patches with the same size, thickness and material share one search when the target is the
     (position-independent) infinite-plate one; one design for every patch is searched and accepted with all
@@ -759,10 +759,10 @@ def search_designs(
 
     Returns
     -------
-    tuple of shuntcircuit.design.search.DesignReport
+    tuple of shuntcircuit.design.selection.DesignReport
         One per patch (shared searches are the same object).
     """
-    from shuntcircuit.design.search import recommend_design
+    from shuntcircuit.design.selection import recommend_design
 
     say = say or _quiet
     modal = modal or _ModalChecks(
@@ -881,7 +881,7 @@ def verify_designs(config: DesignConfig, targets: Targets, shunts, modal: _Modal
     """
     from shuntcircuit.circuits import realise
     from shuntcircuit.circuits.topologies import with_leak
-    from shuntcircuit.design.search import DEFAULT_MARGIN, PLATE_SHARE
+    from shuntcircuit.design.host import DEFAULT_MARGIN, PLATE_SHARE
     from shuntcircuit.stability import assess
     from shuntcircuit.stability.nyquist_matrix import decay_margin_check
 
@@ -1281,7 +1281,7 @@ def _built_states(config: DesignConfig, comp, dh, report, b, i: int):
     from shuntcircuit.circuits.opamps import opamp_by_name
     from shuntcircuit.design import compensation as cm
     from shuntcircuit.design.bom import BomOptions
-    from shuntcircuit.design.search import opamp_models
+    from shuntcircuit.stability.as_built import opamp_models
     from shuntcircuit.transducer.piezo import MODEL_VARIANTS
 
     opts, hw = config.compensation, config.hardware
@@ -1773,8 +1773,10 @@ def run_design(
         say("  recommended: NONE (the recommended set failed as built: " + ", ".join(b.name for b in failed) + ")")
     lap("build")
     # the compensation is designed on request; the fixed shunt's whole-patch drift is always checked
-    comp_config = config if config.compensation.enabled else replace(
-        config, compensation=replace(config.compensation, option="fixed")
+    comp_config = (
+        config
+        if config.compensation.enabled
+        else replace(config, compensation=replace(config.compensation, option="fixed"))
     )
     compensated = compensation_stage(comp_config, targets, rec, say, built) if recommend else {}
     lap("compensation")
@@ -1909,7 +1911,7 @@ def run_design(
 
 
 # ---------------------------------------------------------------------------------------------------------
-BAND_POINTS = 600  # linear grid for band averages (as shuntcircuit.design.search), so both report the same numbers
+BAND_POINTS = 600  # linear grid for band averages (as shuntcircuit.design.selection), so both report the same numbers
 
 
 def _choice(label, oneport, verdict, config: DesignConfig, targets: Targets, patch, Zt) -> ShuntChoice:

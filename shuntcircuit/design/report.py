@@ -714,8 +714,8 @@ def write_figures(result, out_dir, ensemble: bool = True) -> dict[str, Path]:
     d = next((d for d in result.patches if d.recommended is not None and d.report is not None), None)
     if d is not None:  # the recommended shunt as built against the drift criterion (first such patch)
         from shuntcircuit.circuits import realise
-        from shuntcircuit.design.search import opamp_models
         from shuntcircuit.plots import stability as pstab
+        from shuntcircuit.stability.as_built import opamp_models
         from shuntcircuit.stability.nyquist import drift_curve
 
         host = d.report.host

@@ -1,0 +1,370 @@
+"""Eq. (38) designed as built: a global search over the five values whose cost keeps a clearance from the
+stability slab for every op-amp model, leak and electromechanical model variant (infinite plate and, given a
+modal source, every eigenvalue branch of the modal plate), then the exact argument-principle verification of
+the best feasible points. SI units. See ``docs/stable_designs.md``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from shuntcircuit import _validation as v
+from shuntcircuit.circuits.oneport import C, OnePort, R
+from shuntcircuit.circuits.topologies import NO_LEAK, eq38, with_leak
+from shuntcircuit.design.host import HostModel, _ratio_db, efficiency
+from shuntcircuit.stability.as_built import (
+    DEFAULT_A0,
+    DEFAULT_DRIFT,
+    DEFAULT_GBW,
+    DRIFT_MARGIN,
+    GBW_SPREAD,
+    _realised,
+    modal_as_built_check,
+    opamp_models,
+)
+
+#: Eq. (38) search box of :func:`robust_design` (absolute values; signs Cn < 0, Co < 0, the rest > 0), in
+#: units of the host: capacitances in Cp, Ro in 1 / (omega_lo Cp), inductances in 1 / (omega_lo^2 Cp)
+EQ38_BOX = {"Cn": (0.80, 0.995), "Ro": (0.01, 10.0), "Lo1": (1e-3, 10.0), "Co": (0.008, 0.5), "Lo2": (1e-6, 1.0)}
+
+
+EQ38_SIGNS = {"Cn": -1.0, "Ro": 1.0, "Lo1": 1.0, "Co": -1.0, "Lo2": 1.0}
+
+
+#: grid (Hz) of the slab clearance inside the search (the verdict uses the adaptive Nyquist grid)
+ROBUST_GRID = (1e-2, 1e9, 1500)
+
+
+#: candidates of the search verified on the modal plate before giving up (each ~2 s with 12 000 modes)
+MODAL_TRIES = 4
+
+
+def _eq38_as_built(vals: dict, A0: float, GBW: float, R1: float = 10e3, R2: float = 10e3) -> OnePort:
+    """Eq. (38) with ``Cn < 0``, ``Co < 0`` (and ``Rn < 0`` when in ``vals``) realised as
+    :func:`shuntcircuit.circuits.realise` does it (Fig. 13: NIC U1 on ``|Co|`` last in the series branch,
+    open-circuit stable; NIC U2 on ``|Cn|`` (``| |Rn|``), short-circuit stable), single-pole op-amps
+    ``(A0, GBW)``, without realise's tree search (for inner loops)."""
+    from shuntcircuit.circuits.nic import NIC
+    from shuntcircuit.circuits.oneport import L
+
+    branch = (
+        (R(vals["Ro"], "Ro") | L(vals["Lo1"], "Lo1"))
+        + L(vals["Lo2"], "Lo2")
+        + NIC(C(-vals["Co"], "Co"), R1=R1, R2=R2, name="U1", A0=A0, GBW=GBW, orientation="ocs")
+    )
+    zn = C(-vals["Cn"], "Cn") if vals.get("Rn") is None else C(-vals["Cn"], "Cn") | R(-vals["Rn"], "Rn")
+    return branch | NIC(zn, R1=R1, R2=R2, name="U2", A0=A0, GBW=GBW, orientation="scs")
+
+
+def _slab_violation(Phi: np.ndarray, phi_0: complex, phi_inf: float, D: float, eps: float) -> float:
+    """How far ``Phi = (Y_s + Y_sh) / (j omega Cp)`` comes into the forbidden set: the real segment
+    ``[-D, D]`` widened by ``eps`` (a loop zero crosses the ``j omega`` axis at drift ``delta`` exactly where
+    ``Phi = -delta``), plus the DC and high-frequency limits. Zero when the drift range covers
+    ``[-D - eps, D + eps]`` on the grid; continuous in the shunt's values (a penalty for the search)."""
+    d = np.abs(Phi - np.clip(Phi.real, -D, D))
+    out = float(np.sum(np.maximum(eps - d, 0.0)))
+    out += max(0.0, D + eps - phi_inf)
+    if abs(phi_0.imag) < 1e-3:  # a real DC limit (charge-conserving shunt)
+        out += max(0.0, D + eps - abs(phi_0.real))
+    return out
+
+
+def robust_design(
+    host: HostModel,
+    *,
+    drift: float = DEFAULT_DRIFT,
+    margin: float = DRIFT_MARGIN,
+    clearance: float = 0.004,
+    A0: float = DEFAULT_A0,
+    GBW: float = DEFAULT_GBW,
+    spread: float = GBW_SPREAD,
+    start: dict | None = None,
+    seed=0,
+    popsize: int = 8,
+    maxiter: int = 40,
+    polish_iter: int = 600,
+    modal_source=None,
+    dc_resistance: float | None = None,
+    leak=NO_LEAK,
+    variants=(),
+    modal_check=None,
+) -> OnePort:
+    """Eq. (38) designed *as built*: the best band-averaged dB reduction with NICs on single-pole op-amps
+    ``(A0, GBW)`` subject to stability for every op-amp model of :func:`opamp_models` ``(A0, GBW, spread)``
+    (ideal, GBW / spread, GBW, GBW * spread) and every drift of ``Cp`` in ``[-drift, drift]``.
+
+    The constraint is the exact crossing criterion of :func:`shuntcircuit.stability.nyquist.drift_crossings` on the
+    host's undamped infinite plate: the curve ``Phi = (Y_s + Y_sh) / (j omega Cp)`` keeps a distance
+    ``clearance`` from the real segment ``[-drift, drift]`` (and the DC and high-frequency limits lie
+    outside it by ``clearance``), so that no loop zero reaches the ``j omega`` axis for any drift in the
+    interval; nominal stability (winding number) is checked by :func:`~shuntcircuit.stability.nyquist.nyquist_check`
+    for every model at every feasible point, with the drift range covering ``drift + margin``. Search:
+    differential evolution (``scipy``; reproducible: ``seed`` is an int or a ``numpy.random.Generator``) over
+    log-values in :data:`EQ38_BOX`, then Nelder-Mead from the best point; ``start`` (Eq. 38 values, e.g.
+    the pole-constrained design) joins the initial population.
+
+    ``modal_source`` (a :func:`shuntcircuit.stability.nyquist_matrix.plate_source_matrix` of patches with the host's
+    blocked capacitance, all to carry this shunt) adds the same clearance on the modal plate: with one shunt
+    ``Y_sh`` on every patch, the drift crossings are where an eigenvalue of ``Y_s / (j omega Cp)`` plus
+    ``Y_sh / (j omega Cp)`` is real, so the eigenvalues of the source matrix are computed once on a grid that
+    resolves the plate's resonances (ratio ``1 + zeta/3`` from half the first plate mode, at most 100 Hz, to
+    50 kHz) and each eigenvalue branch is held off the segment.
+    :func:`modal_as_built_check` verifies the answer exactly.
+
+    Returns the ideal-valued Eq. (38) one-port; :func:`as_built_check` verifies it. Raises RuntimeError
+    when no feasible point is found, FloatingPointError when a verification meets a NaN (an error, not a
+    refusal). SI units (F, ohm, H, Hz).
+
+    Parameters
+    ----------
+    host : HostModel
+    drift : float
+        Relative drift of ``Cp`` the design must survive (dimensionless, >= 0).
+    margin : float
+        Extra relative drift the verified range must cover beyond ``drift`` (dimensionless, >= 0).
+    clearance : float
+        Distance kept from the segment ``[-drift, drift]`` in the search (dimensionless, > 0, >= ``margin``).
+    A0 : float
+        Op-amp open-loop DC gain (dimensionless).
+    GBW : float
+        Op-amp gain-bandwidth product, Hz.
+    spread : float
+        GBW spread factor (>= 1) of :func:`opamp_models`.
+    start : dict, optional
+        Eq. (38) values ``Cn``, ``Co`` (F), ``Ro`` (ohm), ``Lo1``, ``Lo2`` (H) joining the initial population.
+    seed : int or numpy.random.Generator
+        Random seed or generator of the search.
+    popsize : int
+        Population size multiplier of the differential evolution (>= 1).
+    maxiter : int
+        Generations of the differential evolution (>= 1).
+    polish_iter : int
+        Iteration limit of the Nelder-Mead polish (>= 1).
+    modal_source : PlateSourceMatrix, optional
+        Source matrix of the patches on the modal plate (blocked capacitance equal to ``host.Cp``).
+    dc_resistance : float, optional
+        Magnitude (ohm, > 0) of the DC path ``Rn = -dc_resistance`` across the terminals
+        (:func:`~shuntcircuit.circuits.topologies.eq38`); None: the paper's circuit, no DC path.
+    leak : sequence of float
+        Leakage resistances across the patch (ohm, ``inf``: none) at which every verification runs (the
+        search's penalty, a band criterion, runs without leak: a leak of >= 1e7 ohm moves the band's loop
+        zeros by less than the clearance; the verdicts are exact).
+    variants : sequence of (str, HostModel, PlateSourceMatrix or None)
+        Other electromechanical models of the same patch (name, host, and the modal source matrix of all
+        patches under it, or None): the penalty and the verification hold on each too, the drift relative to
+        each one's own blocked capacitance. The objective stays the one of ``host``.
+    modal_check : callable, optional
+        ``modal_check(shunt) -> bool``: the exact all-patches modal-plate verdict under the host's model (e.g. a
+        caller's memoised check, so that its acceptance does not redo it); default
+        :func:`modal_as_built_check` on ``modal_source``.
+
+    Returns
+    -------
+    OnePort
+        The ideal-valued Eq. (38) one-port (F, ohm, H).
+
+    Raises
+    ------
+    ValueError
+        When ``drift`` or ``margin`` is negative, ``clearance`` is not positive or below ``margin``, an
+        iteration count is below 1, or ``modal_source`` holds another blocked capacitance.
+    RuntimeError
+        When no feasible point is found.
+    FloatingPointError
+        When a verification meets a NaN.
+    """
+    from scipy.optimize import differential_evolution, minimize
+
+    drift = v.nonnegative("drift", drift)
+    margin = v.nonnegative("margin", margin)
+    clearance = v.positive("clearance", clearance)
+    if not clearance >= margin:
+        raise ValueError(f"clearance must be >= margin; got clearance={clearance!r}, margin={margin!r}")
+    popsize, maxiter, polish_iter = (int(x) for x in (popsize, maxiter, polish_iter))
+    for name, val in (("popsize", popsize), ("maxiter", maxiter), ("polish_iter", polish_iter)):
+        if val < 1:
+            raise ValueError(f"{name} must be an integer >= 1; got {val}")
+    Rn = None if dc_resistance is None else -v.positive("dc_resistance", dc_resistance, "ohm")
+    prob = _RobustProblem(
+        host, drift, margin, clearance, (A0, GBW, spread), modal_source, Rn=Rn, leak=tuple(leak), variants=variants
+    )
+    prob.modal_check = modal_check
+    bounds = [(math.log(EQ38_BOX[k][0]), math.log(EQ38_BOX[k][1])) for k in prob.keys]
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    init = rng.uniform([b[0] for b in bounds], [b[1] for b in bounds], size=(popsize * len(prob.keys), len(prob.keys)))
+    if start is not None:
+        init[0] = [math.log(min(max(abs(start[k]) / prob.unit[k], EQ38_BOX[k][0]), EQ38_BOX[k][1])) for k in prob.keys]
+    # the verdicts (best_verified) run with numpy's warnings on: a NaN there raises FloatingPointError (the
+    # checks refuse it), which propagates: a point that cannot be checked is an error, not a refused point
+    differential_evolution(prob.cost, bounds, init=init, maxiter=maxiter, tol=1e-8, polish=False, rng=rng)
+    # the modal-plate check (seconds) runs on the polished answer first; the DE points are its fallback
+    de_feasible = list(prob.feasible)
+    x = prob.best_verified(modal=False)
+    if x is not None:
+        x_de = x
+        prob.feasible.clear()
+        prob.cost(x)  # the verified point is a candidate of the polish too
+        opts = {"maxiter": polish_iter, "xatol": 1e-7, "fatol": 1e-8}
+        minimize(prob.cost, x, method="Nelder-Mead", options=opts)
+        x = prob.best_verified()
+        if x is None and prob.modal_source is not None:  # none of the polish passed: the DE's best that does
+            prob.feasible[:] = de_feasible
+            x = prob.best_verified()
+        elif x is None:  # more than 50 better points, none verified: keep the verified one
+            x = x_de
+    if x is None:
+        raise RuntimeError("no Eq. (38) design is stable as built for every op-amp model and drift in the box")
+    return prob.build(x)
+
+
+class _RobustProblem:
+    """The search problem of :func:`robust_design`: the penalised cost over log-values in :data:`EQ38_BOX`
+    (slab clearance on the infinite plate and, with ``modal_source``, on every eigenvalue branch of the modal
+    plate) and the exact verification of the feasible points it collects."""
+
+    def __init__(
+        self, host: HostModel, drift, margin, clearance, opamp, modal_source, Rn=None, leak=NO_LEAK, variants=()
+    ):
+        A0, GBW, spread = opamp
+        self.Rn, self.leak = Rn, tuple(leak)
+        self.host, self.drift, self.margin, self.clearance = host, drift, margin, clearance
+        self.A0, self.GBW, self.spread = A0, GBW, spread
+        self.models = opamp_models(A0, GBW, spread)
+        self.nominal = (float(A0), float(GBW))
+        self.keys = tuple(EQ38_BOX)
+        w0 = 2.0 * math.pi * float(host.f[0])
+        Cp = host.Cp
+        self.unit = {"Cn": Cp, "Co": Cp, "Ro": 1.0 / (w0 * Cp), "Lo1": 1.0 / (w0**2 * Cp), "Lo2": 1.0 / (w0**2 * Cp)}
+        self.fg = np.geomspace(*ROBUST_GRID[:2], int(ROBUST_GRID[2]))
+        self.sg = 2j * np.pi * self.fg
+        self.modal_source = modal_source
+        self.fm = self.sm = None
+        if modal_source is not None:
+            zeta = max(float(getattr(modal_source, "zeta", 0.0)), 1e-4)
+            # from below the first plate mode: with a DC path the net DC conductance acts on the lowest modes
+            f_lo = min(100.0, 0.5 * float(host.plate.natural_frequencies(1, 1)))
+            self.fm = np.geomspace(f_lo, 5e4, int(math.log(5e4 / f_lo) / math.log1p(zeta / 3.0)) + 1)
+            self.sm = 2j * np.pi * self.fm
+        # the host and every model variant: (name, host, source on fg, Cp, modal eigenvalues on fm or None)
+        self.hosts = [self._prepared("default", host, modal_source)]
+        self.hosts += [self._prepared(name, h, ms) for name, h, ms in variants]
+        self.variants = [(name, h, ms) for name, h, ms in variants]
+        self.feasible: list = []  # slab-feasible points (cost, x); the answer is the best one that passes verified()
+
+    def _prepared(self, name, host, modal_source):
+        Cp = host.Cp
+        lam = None
+        if modal_source is not None:
+            if self.fm is None:
+                raise ValueError(f"model variant {name}: a modal source needs the default model's modal source too")
+            Cb = np.asarray(modal_source.Cp, dtype=float)
+            if not np.allclose(Cb, Cp, rtol=1e-9):
+                raise ValueError(
+                    f"modal_source must hold patches with the host's blocked capacitance {Cp:.6g} F; got {Cb}"
+                )
+            lam = np.linalg.eigvals(np.asarray(modal_source(self.fm))) / (self.sm[:, None] * Cp)
+        return (name, host, host.nyquist_source()(self.fg), Cp, lam)
+
+    def values(self, x) -> dict:
+        vals = {k: EQ38_SIGNS[k] * self.unit[k] * math.exp(xi) for k, xi in zip(self.keys, x, strict=True)}
+        return vals if self.Rn is None else {**vals, "Rn": self.Rn}
+
+    def build(self, x) -> OnePort:
+        return eq38(**self.values(x))
+
+    @staticmethod
+    def built(sh, m):
+        return sh if m[0] is None else _realised(sh, m)  # ideal NICs: the same admittance
+
+    def built_fast(self, x, m):  # what realise() builds for these signs (checked in tests), 80 times faster
+        if m[0] is None:
+            return self.build(x)
+        return _eq38_as_built(self.values(x), A0=m[0], GBW=m[1])
+
+    def cost(self, x) -> float:
+        with np.errstate(all="ignore"):  # extreme trial values overflow: penalised below, never a verdict
+            return self._cost(x)
+
+    def _penalty(self, t) -> float:
+        Yt = t.admittance(self.fg)
+        Ytm = None if self.fm is None else t.admittance(self.fm)
+        pen = 0.0
+        for _, _, Ysg, Cp, lam in self.hosts:
+            Phi = (Ysg + Yt) / (self.sg * Cp)
+            if not np.all(np.isfinite(Phi)):
+                return math.inf
+            # 1 GHz stands for infinity here (three decades above the op-amps); the verdict is exact
+            pen += _slab_violation(Phi, Phi[0], float(Phi[-1].real), self.drift, self.clearance)
+            if lam is not None:  # every eigenvalue branch of the modal plate
+                Pm = lam + (Ytm / (self.sm * Cp))[:, None]
+                d = np.abs(Pm - np.clip(Pm.real, -self.drift, self.drift))
+                pen += float(np.sum(np.maximum(self.clearance - d, 0.0)))
+        return pen
+
+    def _cost(self, x) -> float:
+        try:
+            pen = 0.0
+            for m in self.models:
+                p = self._penalty(self.built_fast(x, m))
+                if math.isinf(p):
+                    return 10.0
+                pen += p
+        except (ValueError, ZeroDivisionError, OverflowError, FloatingPointError):
+            return 10.0
+        if pen > 0.0:
+            return 2.0 + pen
+        val = -_ratio_db(self.host, efficiency(self.host, self.built_fast(x, self.nominal))) / self.host.eq6_db
+        self.feasible.append((val, np.array(x, dtype=float)))
+        return val
+
+    def verified(self, x) -> bool:
+        """Winding number (nominal stability) and the exact drift range, every op-amp model and leak, on the
+        host and every model variant."""
+        from shuntcircuit.stability.nyquist import nyquist_check
+
+        sh = self.build(x)
+        return all(
+            nyquist_check(
+                h.nyquist_source(), with_leak(self.built(sh, m), r_leak), 1e9, Cp=h.Cp, n_points=1500
+            ).stable_for(self.drift, self.margin)
+            for _, h, _, _, _ in self.hosts
+            for m in self.models
+            for r_leak in self.leak
+        )
+
+    def verified_modal(self, x) -> bool:
+        """The same with every patch on the modal plate (its winding is not in the penalty), the host's model
+        (the variants' modal checks are the caller's ``accept``: they cost seconds each)."""
+        if getattr(self, "modal_check", None) is not None:
+            return bool(self.modal_check(self.build(x)))
+        return modal_as_built_check(
+            self.host.plate,
+            None,
+            self.build(x),
+            drift=self.drift,
+            margin=self.margin,
+            A0=self.A0,
+            GBW=self.GBW,
+            spread=self.spread,
+            source=self.modal_source,
+            leak=self.leak,
+        ).stable
+
+    def best_verified(self, modal: bool = True):
+        """The best feasible point that passes the exact checks (None if none of the best 50 does); ``modal``:
+        the modal-plate check too (when there is a modal source)."""
+        self.feasible.sort(key=lambda e: e[0])
+        tries = 0
+        for k, (_, x) in enumerate(self.feasible[:50]):
+            if self.verified(x):
+                if modal and self.modal_source is not None:
+                    if tries == MODAL_TRIES:
+                        return None
+                    tries += 1
+                    if not self.verified_modal(x):
+                        continue
+                del self.feasible[:k]
+                return x
+        return None
