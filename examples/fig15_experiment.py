@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from shuntcircuit.config import ExperimentOptions
-from shuntcircuit.experiment import energy_ratio_experiment
+from shuntcircuit.experiment.virtual import energy_ratio_experiment
 from shuntcircuit.mechanics.plate import PatchGeometry, Plate
 from shuntcircuit.transducer import piezo
 

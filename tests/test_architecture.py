@@ -153,9 +153,19 @@ def test_the_checks_catch_a_cycle_and_an_upward_import():
 
 def test_the_folder_list_is_the_stage_list():
     subpackages = sorted(p.name for p in PKG.iterdir() if (p / "__init__.py").exists())
-    assert subpackages == ["circuits", "cli", "design", "mechanics", "plots", "spice", "stability", "transducer"]
+    assert subpackages == [
+        "circuits",
+        "cli",
+        "design",
+        "experiment",
+        "mechanics",
+        "plots",
+        "spice",
+        "stability",
+        "transducer",
+    ]
     flat = sorted(p.stem for p in PKG.glob("*.py"))
-    assert flat == ["__init__", "__main__", "_io", "_poly", "_validation", "config", "experiment"]
+    assert flat == ["__init__", "__main__", "_io", "_poly", "_validation", "config"]
 
 
 def test_importing_any_computation_module_pulls_no_heavy_dependency():

@@ -1,4 +1,4 @@
-"""Band averaging (design.bands): IEC 61260-1 third-octave bands, the linear- and log-frequency means
+"""Band averaging (transducer.bands): IEC 61260-1 third-octave bands, the linear- and log-frequency means
 against closed-form integrals, the Eq. (6) ratio, and the benchmark's headline against the pipeline's.
 
 Expected values: band edges typed by hand from the IEC base-10 formula; means of analytic integrands in
@@ -17,9 +17,9 @@ from scipy.special import spence
 
 from shuntcircuit.circuits.topologies import eq38
 from shuntcircuit.config import benchmark_config
-from shuntcircuit.design import bands
 from shuntcircuit.mechanics.plate import Plate
 from shuntcircuit.spice.reader import parse_value
+from shuntcircuit.transducer import bands
 
 PLATE = Plate(1.2, 1.0, 1.5e-3, 70e9, 0.33, 2700.0, 0.04)
 P1_CIR = Path(__file__).resolve().parents[1] / "netlists" / "benchmark" / "P1.cir"

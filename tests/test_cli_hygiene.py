@@ -137,7 +137,7 @@ def test_ctrl_c_exits_130_with_one_line(monkeypatch, capsys):
     ],
 )
 def test_experiment_refuses_bad_options(argv, words, tmp_path, capsys, monkeypatch):
-    import shuntcircuit.experiment as experiment
+    import shuntcircuit.experiment.virtual as experiment
 
     def boom(*a, **k):
         raise AssertionError("the experiment started")

@@ -10,9 +10,9 @@ import math
 import numpy as np
 import pytest
 
-from shuntcircuit import experiment
 from shuntcircuit.circuits import R
 from shuntcircuit.config import ExperimentOptions
+from shuntcircuit.experiment import virtual as experiment
 from shuntcircuit.mechanics.mobility.infinite import line_moment_mobility_infinite
 from shuntcircuit.mechanics.modal_basis import modal_basis
 from shuntcircuit.mechanics.plate import PatchGeometry, Plate, modal_density_simply_supported, randomised_plates

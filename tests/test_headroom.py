@@ -1,4 +1,4 @@
-"""Signal swing and headroom (design.headroom): conventions, the two patch-voltage models against each other,
+"""Signal swing and headroom (experiment.headroom): conventions, the two patch-voltage models against each other,
 and the benchmark's recommended P1 shunt in an ngspice transient with saturating op-amps (real ngspice)."""
 
 import json
@@ -12,7 +12,7 @@ import pytest
 from shuntcircuit.circuits import C, L, R
 from shuntcircuit.circuits.topologies import eq38
 from shuntcircuit.config import benchmark_config
-from shuntcircuit.design.headroom import (
+from shuntcircuit.experiment.headroom import (
     ExcitationLevel,
     OpampLimits,
     band_grid,

@@ -345,7 +345,7 @@ def test_rain_on_the_roof_ensemble_energy_ratio(bench, tmp_path):
     assert np.max(np.abs(ratios - 1)) > 0.03 and np.max(np.abs(ratios[0] / ratios[1] - 1)) > 0.03
     # through the experiment's own API with viscous damping (its open ports have no leak: 4e-8 at 30 Hz)
     from shuntcircuit.config import ConfigError, ExperimentOptions
-    from shuntcircuit.experiment import energy_ratio_experiment
+    from shuntcircuit.experiment.virtual import energy_ratio_experiment
 
     ex = energy_ratio_experiment(
         plate,

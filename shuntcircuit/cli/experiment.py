@@ -50,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
     from shuntcircuit._io import write_json_atomic
     from shuntcircuit.cli._checks import in_range, input_file, output_dir
     from shuntcircuit.config import ExperimentOptions, benchmark_config, load_config
-    from shuntcircuit.experiment import energy_ratio_experiment
+    from shuntcircuit.experiment.virtual import energy_ratio_experiment
 
     in_range(args.n_members, "--n-members", 1, MAX_MEMBERS, "time and memory grow with the ensemble")
     in_range(args.seed, "--seed", 0, 2**63 - 1)
@@ -121,7 +121,7 @@ def _netlist_runs(cfg, patches, f, folder, args, summary) -> list:
     NICs on the config's op-amps, as built) and its paper-method fit, read back from the passive netlists."""
     from shuntcircuit.circuits import realise
     from shuntcircuit.config import ExperimentOptions
-    from shuntcircuit.experiment import energy_ratio_experiment
+    from shuntcircuit.experiment.virtual import energy_ratio_experiment
     from shuntcircuit.spice.reader import read_oneport
     from shuntcircuit.stability.assess import assess
 

@@ -12,7 +12,7 @@ checks *that* circuit (docs/hardware.md):
    capacitor and of ``R1`` (:func:`nic_trims`, :func:`compensate`).
 3. **Checks of the built circuit** at every leak of ``[hardware] leak_resistance`` and op-amp model: the
    drift range on the infinite plate (one patch) and with all patches on the modal plate, the blocked loop.
-4. **Signal swing** at ``[excitation]`` (:mod:`shuntcircuit.design.headroom`): patch voltage, op-amp output
+4. **Signal swing** at ``[excitation]`` (:mod:`shuntcircuit.experiment.headroom`): patch voltage, op-amp output
    voltages and currents, headroom, the largest level before clipping; the part ratings of the BOM.
 5. **Tolerance Monte Carlo** (seeded): the share of draws that pass the as-built check with the trims set
    (the draws cycle over the default electromechanical model and the model variants, so the yield covers the
@@ -469,7 +469,7 @@ class BuiltShunt:
     fraction : float
         % of the Eq. (6) reduction of ``built`` with the part's nominal single-pole model (fraction).
     headroom : object
-        :class:`shuntcircuit.design.headroom.PatchHeadroom` at the stated level (or None).
+        :class:`shuntcircuit.experiment.headroom.PatchHeadroom` at the stated level (or None).
     monte_carlo : object
         :class:`shuntcircuit.design.bom.MonteCarloResult` (or None). Draw ``k`` is checked under model
         ``monte_carlo_models[k mod len(monte_carlo_models)]``.
@@ -699,7 +699,7 @@ def build_shunts(
     """
     from shuntcircuit.circuits import realise
     from shuntcircuit.circuits.opamps import opamp_by_name
-    from shuntcircuit.design.headroom import ExcitationLevel, patch_headroom
+    from shuntcircuit.experiment.headroom import ExcitationLevel, patch_headroom
     from shuntcircuit.stability.as_built import MODAL_FCUT
     from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
 

@@ -1816,7 +1816,7 @@ def run_design(
             )
     averages = {}
     if recommend:
-        from shuntcircuit.design import bands
+        from shuntcircuit.transducer import bands
 
         for name, r, p, em in zip(
             targets.names, rec.recommended, targets.patches, targets.electromechanics, strict=True

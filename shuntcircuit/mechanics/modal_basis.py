@@ -2,7 +2,7 @@
 
 The modal basis shared by the coupled plate model (:mod:`shuntcircuit.stability.coupled`), the N-patch
 argument principle (:mod:`shuntcircuit.stability.nyquist_matrix`) and the virtual experiment
-(:mod:`shuntcircuit.experiment`); the finite-plate mobility (:mod:`.mobility.modal`) enumerates its modes
+(:mod:`shuntcircuit.experiment.virtual`); the finite-plate mobility (:mod:`.mobility.modal`) enumerates its modes
 with :func:`mode_indices` too. Derivation in ``docs/coupled.md``. SI units (m, kg, s, Hz, rad/s).
 
 Mode shapes ``phi_mn = sin(m pi x / Lx) sin(n pi y / Ly)`` with the same modal mass ``M = rho h Lx Ly / 4``

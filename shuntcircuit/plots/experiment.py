@@ -17,7 +17,7 @@ def plot_experiment(
     title: str | None = None,
     show_members: bool = True,
 ):
-    """Plot one or more :class:`shuntcircuit.experiment.ExperimentResult` against frequency (Hz).
+    """Plot one or more :class:`shuntcircuit.experiment.virtual.ExperimentResult` against frequency (Hz).
 
     The first result's members are drawn grey (thin), every result's ensemble mean solid (black for the
     first), Eq. (6) dashed, and a vertical dotted line where MOF = ``mof_line`` (default 2), as in Fig. 15.

@@ -3,7 +3,7 @@
 Derivation, sign conventions and assumptions in ``docs/coupled.md``. SI units (m, kg, s, F, V, A, N); time
 convention ``exp(j omega t)``. The modal basis (plate modes and residual modes) is
 :mod:`shuntcircuit.mechanics.modal_basis`, the patch parameters :func:`shuntcircuit.transducer.piezo.patch_parameters`;
-the virtual experiment built on :func:`responses_on_basis` is :mod:`shuntcircuit.experiment`.
+the virtual experiment built on :func:`responses_on_basis` is :mod:`shuntcircuit.experiment.virtual`.
 
 Model (simply supported Kirchhoff plate; patch mass neglected as in the paper, patch stiffness kept -- unlike
 the paper's Eq. 18, which neglects both)::

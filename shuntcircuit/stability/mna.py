@@ -5,7 +5,7 @@ terminals ``a`` (node 1) and ``b`` (ground); modified nodal analysis gives, per 
 every op-amp's output voltage (its ``out`` pin relative to its ``ref`` pin, the reference its rails are
 given against) and output current (delivered by the ``out`` pin into the circuit, returning through ``ref``),
 and the terminal current (the input admittance). Multiplied by the patch voltage they give the signal
-swing inside the shunt (:mod:`shuntcircuit.design.headroom`).
+swing inside the shunt (:mod:`shuntcircuit.experiment.headroom`).
 
 The network is the branch list of :func:`shuntcircuit.stability.loop.oneport_branches` (the netlist writer's
 walk, :func:`shuntcircuit.spice.writer.circuit_parts`), so it is the circuit the ngspice decks describe; node
