@@ -35,7 +35,7 @@ def main() -> None:
 
     from shuntcircuit.config import benchmark_config
     from shuntcircuit.design import compensation as cm
-    from shuntcircuit.design.pipeline import compute_targets
+    from shuntcircuit.design.targets import compute_targets
 
     t0, c0 = time.perf_counter(), time.process_time()
     config = benchmark_config()

@@ -22,7 +22,7 @@ import time
 import numpy as np
 
 from shuntcircuit.config import PatchSpec, benchmark_config
-from shuntcircuit.design.pipeline import run_design
+from shuntcircuit.design.job import run_design
 from shuntcircuit.mechanics.mobility import line_moment_mobility_ensemble, line_moment_mobility_infinite
 from shuntcircuit.mechanics.plate import PatchGeometry
 

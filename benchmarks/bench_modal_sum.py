@@ -24,7 +24,7 @@ def main() -> None:
     import numpy as np
 
     from shuntcircuit.config import benchmark_config
-    from shuntcircuit.design.pipeline import compute_targets
+    from shuntcircuit.design.targets import compute_targets
     from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
 
     cfg = benchmark_config()

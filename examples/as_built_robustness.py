@@ -25,8 +25,9 @@ import numpy as np
 
 from shuntcircuit.config import benchmark_config
 from shuntcircuit.design.host import host_model
-from shuntcircuit.design.pipeline import compute_targets, recommend_shunts
 from shuntcircuit.design.robust import _eq38_as_built
+from shuntcircuit.design.targets import compute_targets
+from shuntcircuit.design.verify import recommend_shunts
 from shuntcircuit.mechanics.plate import randomised_plates
 from shuntcircuit.spice.reader import read_oneport
 from shuntcircuit.stability.as_built import DEFAULT_A0, DEFAULT_GBW, GBW_SPREAD, MODAL_FCUT, modal_as_built_check
@@ -36,7 +37,7 @@ from shuntcircuit.stability.nyquist import nyquist_check
 def recommended(cfg, netlists=None):
     """The design job's recommendation for patch P1 and its host model: read from the netlists the job wrote
     (``netlists``: the folder with ``P1_passive.cir``), or found by running the job's search and verification
-    stages (:func:`shuntcircuit.design.pipeline.recommend_shunts`)."""
+    stages (:func:`shuntcircuit.design.verify.recommend_shunts`)."""
     patches = cfg.piezo_patches()
     if netlists is not None:
         path = Path(netlists) / "P1_passive.cir"

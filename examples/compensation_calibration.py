@@ -35,7 +35,7 @@ import time
 
 from shuntcircuit.config import benchmark_config
 from shuntcircuit.design import compensation as cm
-from shuntcircuit.design.pipeline import compute_targets
+from shuntcircuit.design.targets import compute_targets
 from shuntcircuit.stability.as_built import modal_as_built_check, modal_cutoff
 from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
 

@@ -31,7 +31,7 @@ from shuntcircuit.circuits import realise
 from shuntcircuit.circuits.topologies import eq38
 from shuntcircuit.config import ExperimentOptions, benchmark_config
 from shuntcircuit.design import compensation as cm
-from shuntcircuit.design.pipeline import compute_targets
+from shuntcircuit.design.targets import compute_targets
 from shuntcircuit.experiment.virtual import energy_ratio_experiment
 from shuntcircuit.spice.reader import parse_value
 from shuntcircuit.stability.as_built import modal_as_built_check, modal_cutoff

@@ -30,7 +30,7 @@ from pathlib import Path
 
 from shuntcircuit.config import benchmark_config
 from shuntcircuit.design.compensation import DriftingHost, ScheduleRow, state_netlist_text
-from shuntcircuit.design.pipeline import compute_targets
+from shuntcircuit.design.targets import compute_targets
 from shuntcircuit.spice import system as S
 from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
 

@@ -157,7 +157,7 @@ def _p1_recommended():
 
 
 def test_benchmark_headline_is_the_linear_mean_and_the_log_mean_is_lower():
-    from shuntcircuit.design.pipeline import BAND_POINTS, _choice, compute_targets
+    from shuntcircuit.design.targets import BAND_POINTS, _choice, compute_targets
 
     cfg = benchmark_config()
     targets = compute_targets(cfg)

@@ -23,7 +23,7 @@ def _err(capsys) -> str:
 @pytest.fixture
 def no_design(monkeypatch):
     """Fail the test if the design chain starts: every check must come before it."""
-    import shuntcircuit.design.pipeline as pipeline
+    import shuntcircuit.design.job as pipeline
 
     def boom(*a, **k):
         raise AssertionError("the design started before the inputs were checked")
@@ -76,7 +76,7 @@ def test_netlist_out_that_is_a_directory_is_refused(tmp_path, capsys):
 
 # non-ASCII config paths
 def test_config_in_a_non_ascii_directory_loads_and_names_itself_in_ascii(tmp_path):
-    from shuntcircuit.design.pipeline import netlist_generator
+    from shuntcircuit.design.files import netlist_generator
     from shuntcircuit.spice.writer import check_comment
 
     d = tmp_path / "konfiguration-\u00fc\u00df-\u8a2d\u8a08"
@@ -205,7 +205,7 @@ def test_netlist_single_pole_options_still_work(tmp_path, capsys):
 
 # an empty fit band is named with what to change
 def test_fmof2_above_fmax_is_explained():
-    from shuntcircuit.design.pipeline import compute_targets, fit_band_start
+    from shuntcircuit.design.targets import compute_targets, fit_band_start
 
     cfg = benchmark_config()
     f_mof2 = cfg.plate.frequency_at_mof(2.0)

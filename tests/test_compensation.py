@@ -232,7 +232,7 @@ def test_modal_state_checks_under_given_patch_values_scale_them_as_the_drifting_
     import re
     from pathlib import Path
 
-    from shuntcircuit.design.pipeline import compute_targets
+    from shuntcircuit.design.targets import compute_targets
     from shuntcircuit.spice.reader import parse_value
     from shuntcircuit.stability.as_built import modal_cutoff
     from shuntcircuit.stability.nyquist_matrix import plate_source_matrix

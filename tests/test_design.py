@@ -13,8 +13,9 @@ import pytest
 
 from shuntcircuit.cli import main
 from shuntcircuit.config import benchmark_config, config_from_dict
-from shuntcircuit.design.pipeline import BandBelowMOFWarning, run_design
+from shuntcircuit.design.job import run_design
 from shuntcircuit.design.report import summary_dict, summary_text, write_summary
+from shuntcircuit.design.results import BandBelowMOFWarning
 from shuntcircuit.spice.reader import parse_value
 from shuntcircuit.spice.runner import ac_impedance
 from shuntcircuit.transducer import target
@@ -181,7 +182,7 @@ def test_band_below_mof2_warns_but_runs():
     d = tomllib.loads(benchmark_path().read_text())
     d["band"]["fit_from"] = 100.0
     d["patches"] = d["patches"][:1]
-    from shuntcircuit.design.pipeline import SuspectResultWarning
+    from shuntcircuit.design.results import SuspectResultWarning
 
     # at 100 Hz the bending wavelength (383 mm) exceeds P1's 275 mm from the edge: that is flagged too
     with pytest.warns(SuspectResultWarning, match="P1 is 275.0 mm from a plate edge"):
@@ -204,7 +205,8 @@ def test_stability_requirements_come_from_the_config():
 
     from shuntcircuit.circuits.topologies import eq38
     from shuntcircuit.config import HardwareOptions, StabilityOptions
-    from shuntcircuit.design.pipeline import compute_targets, verify_designs
+    from shuntcircuit.design.targets import compute_targets
+    from shuntcircuit.design.verify import verify_designs
     from shuntcircuit.spice.reader import parse_value
 
     # the recommended shunts as committed (test_committed_benchmark_netlists_are_current keeps them the job's):

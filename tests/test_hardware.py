@@ -226,7 +226,7 @@ def test_a_vendor_model_goes_into_the_netlist_for_building(benchmark_design, tmp
 
     from test_opamps import VENDOR
 
-    from shuntcircuit.design.pipeline import _write_build_files
+    from shuntcircuit.design.files import _write_build_files
     from shuntcircuit.spice.runner import run_batch
 
     lib = tmp_path / "vendor.lib"
@@ -357,13 +357,14 @@ def test_the_all_patches_check_names_the_patch_that_fails():
     # five patches with the DC-path design, P3 with the charge-conserving one: the all-patches check fails at the
     # leak end, and the rejection names P3 alone (the others pass alone)
     from shuntcircuit.config import benchmark_config
-    from shuntcircuit.design import pipeline as pl
+    from shuntcircuit.design.targets import compute_targets
+    from shuntcircuit.design.verify import _ModalChecks
     from shuntcircuit.stability.as_built import AsBuiltCheck
     from shuntcircuit.stability.nyquist_matrix import nyquist_check_multi, plate_source_matrix
 
     cfg = benchmark_config()
-    t = pl.compute_targets(cfg)
-    m = pl._ModalChecks.__new__(pl._ModalChecks)
+    t = compute_targets(cfg)
+    m = _ModalChecks.__new__(_ModalChecks)
     # a cheaper modal plate (modes to 3 kHz + residual): the leak instability is a low-frequency one
     m.source = plate_source_matrix(cfg.plate, list(t.patches), f_cut=3000.0, **t.patch_values())
     good = eq38(  # the benchmark's recommended design (netlists/benchmark/P1.cir)
@@ -460,8 +461,8 @@ def test_compensation_fractions_under_the_other_model_variants_are_recomputed(be
     variant (its own electromechanics drifting as a whole, its own Eq. 6), recomputed by the second route of the
     test below: the host rebuilt from the variant's C_b, gamma and K at each drift."""
 
-    from shuntcircuit.design.pipeline import compute_targets
     from shuntcircuit.design.report import summary_dict, summary_text
+    from shuntcircuit.design.targets import compute_targets
 
     cfg = benchmark_design.config
     fixed, sched, _ = benchmark_design.compensation["P1"]
@@ -495,8 +496,8 @@ def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_rec
     # worst case over +/-5 % by far, stable with a safe schedule; the fixed shunt's worst case is
     # recomputed here by a second route (the host with C_b and gamma^2 scaled by 1 + delta: constant k31)
 
-    from shuntcircuit.design.pipeline import compute_targets
     from shuntcircuit.design.report import summary_dict, summary_text
+    from shuntcircuit.design.targets import compute_targets
 
     cfg = benchmark_design.config
     comp = benchmark_design.compensation

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from shuntcircuit.config import ConfigError, benchmark_path, config_from_dict
+from shuntcircuit.design.files import _cp_origin
 from shuntcircuit.design.host import host_model
-from shuntcircuit.design.pipeline import _cp_origin, compute_targets
+from shuntcircuit.design.targets import compute_targets
 
 
 def _data():
@@ -78,7 +79,7 @@ def test_cp_uncertainty_widens_the_drift_every_check_covers():
     d.setdefault("uncertainty", {})["capacitance"] = 0.02
     cfg = config_from_dict(d)
     assert cfg.stability.cp_uncertainty == 0.02
-    from shuntcircuit.design.pipeline import _as_built_options
+    from shuntcircuit.design.verify import _as_built_options
 
     assert _as_built_options(cfg)["drift"] == pytest.approx(0.071, rel=1e-12)
     d["uncertainty"]["capacitance"] = 0.5

@@ -11,12 +11,9 @@ import warnings
 import pytest
 
 from shuntcircuit.config import benchmark_path, config_from_dict
-from shuntcircuit.design.pipeline import (
-    SuspectResultWarning,
-    fit_remarks,
-    low_fraction_remark,
-    run_design,
-)
+from shuntcircuit.design.job import run_design
+from shuntcircuit.design.remarks import fit_remarks, low_fraction_remark
+from shuntcircuit.design.results import SuspectResultWarning
 
 
 def _config(patches):
@@ -141,7 +138,7 @@ def test_benchmark_low_fraction_remark(benchmark_design):
 def test_modal_failure_names_the_failing_drift_bound():
     from types import SimpleNamespace
 
-    from shuntcircuit.design.pipeline import _modal_failure
+    from shuntcircuit.design.verify import _modal_failure
 
     host = "modal plate, 6 patches, modes to 20000 Hz"
     lo_bad = SimpleNamespace(drift=0.05, margin=0.002, drift_range=(-0.0315, 0.08), status="stable", undecided=())
@@ -156,7 +153,7 @@ def test_a_candidate_that_was_not_built_is_named_once_with_its_reason(benchmark_
     from types import SimpleNamespace
 
     from shuntcircuit.design.candidates import _failed
-    from shuntcircuit.design.pipeline import _rejected_as_built
+    from shuntcircuit.design.verify import _rejected_as_built
 
     host = benchmark_design.patches[0].report.host
     failed = _failed(host, "eq38 robust as built", "no Eq. (38) design is stable as built")

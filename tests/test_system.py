@@ -687,7 +687,7 @@ def test_scheduled_states_as_built_in_the_time_domain():
     spec = importlib.util.spec_from_file_location("compensation_transient", path)
     ex = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(ex)
-    from shuntcircuit.design.pipeline import compute_targets
+    from shuntcircuit.design.targets import compute_targets
 
     cfg = benchmark_config()
     tg = compute_targets(cfg)

@@ -52,7 +52,7 @@ def run(args, compensate: bool = False) -> int:
 
     from shuntcircuit.cli._checks import input_file, output_dir
     from shuntcircuit.config import benchmark_config, load_config
-    from shuntcircuit.design.pipeline import run_design
+    from shuntcircuit.design.job import run_design
     from shuntcircuit.design.report import (
         read_manifest,
         remove_stale_outputs,

@@ -1,7 +1,13 @@
 """Stage 7, design: from a configuration to recommended, verified shunts and the files a user builds from.
 
-* :mod:`.search` -- the host model, the candidate shunts, the as-built robust search and checks,
-  the recommendation;
-* :mod:`.pipeline` -- the main job (:func:`~.pipeline.run_design`) as a sequence of stages;
-* :mod:`.report` -- summary table, JSON and figures.
+The job (:func:`~.job.run_design`) runs its stages in order, each in its own module:
+
+* :mod:`.targets` -- each patch on its plate, its Eq. (22) target, the Eq. (38) fit and its verdicts;
+* :mod:`.host`, :mod:`.candidates`, :mod:`.robust`, :mod:`.selection` -- one patch's candidate families, the
+  family designed as built, and their ranking;
+* :mod:`.verify` -- the ranked candidates verified as the set that would be built;
+* :mod:`.build`, :mod:`.hardware`, :mod:`.bom` -- the circuits as built, their parts and trims, the whole-patch
+  drift and its compensation (:mod:`.compensation`);
+* :mod:`.files`, :mod:`.report` -- netlists, bill of materials, summary, JSON and figures;
+* :mod:`.results` -- the typed results.
 """

@@ -277,13 +277,13 @@ class DriftingHost:
 
     @classmethod
     def from_targets(cls, config, tg, index: int = 0, temperature: TemperatureModel | None = None) -> DriftingHost:
-        """The design job's patch ``index``, from its :class:`shuntcircuit.design.pipeline.Targets` (the
+        """The design job's patch ``index``, from its :class:`shuntcircuit.design.targets.Targets` (the
         electromechanics it computed, measured capacitances included; not recomputed).
 
         Parameters
         ----------
         config : shuntcircuit.config.DesignConfig
-        tg : shuntcircuit.design.pipeline.Targets
+        tg : shuntcircuit.design.targets.Targets
         index : int
             Patch index (>= 0).
         temperature : TemperatureModel, optional

@@ -1,4 +1,4 @@
-"""Turn a :class:`shuntcircuit.design.pipeline.DesignResult` into a Table-1-like text table, a JSON summary and figures.
+"""Turn a :class:`shuntcircuit.design.results.DesignResult` into a Table-1-like text table, a JSON summary and figures.
 
 This is the one place (with the examples) where computation meets plotting: the figures come from
 :mod:`shuntcircuit.plots`, imported only inside :func:`write_figures`.
@@ -26,7 +26,7 @@ def component_table(result) -> str:
     Parameters
     ----------
     result : DesignResult
-        From :func:`shuntcircuit.design.pipeline.run_design`.
+        From :func:`shuntcircuit.design.job.run_design`.
 
     Returns
     -------
@@ -55,7 +55,7 @@ def timing_table(result) -> str:
     Parameters
     ----------
     result : DesignResult
-        From :func:`shuntcircuit.design.pipeline.run_design`.
+        From :func:`shuntcircuit.design.job.run_design`.
 
     Returns
     -------
@@ -78,7 +78,7 @@ def summary_text(result) -> str:
     Parameters
     ----------
     result : DesignResult
-        From :func:`shuntcircuit.design.pipeline.run_design`.
+        From :func:`shuntcircuit.design.job.run_design`.
 
     Returns
     -------
@@ -376,7 +376,7 @@ def summary_dict(result, manifest: dict | None = None) -> dict:
     Parameters
     ----------
     result : DesignResult
-        From :func:`shuntcircuit.design.pipeline.run_design`.
+        From :func:`shuntcircuit.design.job.run_design`.
     manifest : dict, optional
         The files of this run (:func:`make_manifest`), recorded under ``manifest``.
 
@@ -503,7 +503,7 @@ def write_summary(result, out_dir, files=(), netlist_dir=None) -> dict[str, Path
     Parameters
     ----------
     result : DesignResult
-        From :func:`shuntcircuit.design.pipeline.run_design`.
+        From :func:`shuntcircuit.design.job.run_design`.
     out_dir : str or pathlib.Path
         Output directory (created when missing).
     files : iterable of path
@@ -671,7 +671,7 @@ def write_figures(result, out_dir, ensemble: bool = True) -> dict[str, Path]:
     Parameters
     ----------
     result : DesignResult
-        From :func:`shuntcircuit.design.pipeline.run_design`.
+        From :func:`shuntcircuit.design.job.run_design`.
     out_dir : str or pathlib.Path
         Output directory (created when missing).
     ensemble : bool

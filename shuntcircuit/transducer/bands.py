@@ -59,7 +59,7 @@ __all__ = [
 
 #: the band means, in the order reported
 CONVENTIONS = ("linear", "log")
-#: the convention of the headline "% of the Eq. (6) reduction" (search.efficiency / pipeline._choice)
+#: the convention of the headline "% of the Eq. (6) reduction" (host.efficiency / targets._choice)
 HEADLINE_CONVENTION = "linear"
 #: what the headline is, in words
 HEADLINE_TEXT = "linear-frequency mean of the dB reduction from f(MOF=2) to f_max"
@@ -680,7 +680,7 @@ def band_averages(
 
 
 def shunt_efficiency(plate: Plate, patch, shunt, electromechanics=None, mobility="infinite") -> Callable:
-    """``f -> eff``: the absorbed-power efficiency of ``shunt`` on ``patch`` (as ``pipeline._choice`` uses).
+    """``f -> eff``: the absorbed-power efficiency of ``shunt`` on ``patch`` (as ``targets._choice`` uses).
 
     ``eff = 4 Re(Y_s) Re(Y_sh) / |Y_s + Y_sh|^2`` with the Norton source ``Y_s`` of
     :meth:`shuntcircuit.transducer.piezo.Electromechanics.source_admittance` on the line-moment mobility of

@@ -1,0 +1,271 @@
+"""Stages 5-6 of the design job: the recommended shunts as built (catalogue op-amp, standard values, trims,
+swing at the stated level) and the whole-patch drift, with the compensation designed beside the fixed shunt
+when asked. SI units throughout.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from shuntcircuit.config import DesignConfig
+from shuntcircuit.design.results import Recommendation, _quiet
+from shuntcircuit.design.targets import Targets, _choice
+from shuntcircuit.stability.nyquist import format_drift_range
+from shuntcircuit.transducer.piezo import MODEL_VARIANTS
+
+
+def build_stage(config: DesignConfig, targets: Targets, rec: Recommendation, say=None, shunts=None) -> tuple:
+    """Stage 5: the recommended shunts as built (:func:`shuntcircuit.design.hardware.build_shunts`).
+
+    Parameters
+    ----------
+    config : DesignConfig
+    targets : Targets
+    rec : Recommendation
+    say : callable, optional
+    shunts : sequence of OnePort, optional
+        Ideal-valued shunts to build instead of the recommended ones (one per patch; e.g. a compensated design).
+
+    Returns
+    -------
+    built : tuple of BuiltShunt or None
+    modal : AsBuiltCheck or None
+    modal_variants : dict
+        Model variant name -> the all-patches check of the built shunts under it.
+    """
+    from shuntcircuit.design.hardware import build_shunts
+
+    if any(r is None for r in rec.recommended):
+        return (None,) * len(rec.recommended), None, {}
+
+    def fraction(i, tree):
+        return _choice("", tree, None, config, targets, targets.patches[i], targets.Z_target[i]).fraction
+
+    return build_shunts(
+        targets.names,
+        [r.oneport for r in rec.recommended] if shunts is None else list(shunts),
+        [r.host for r in rec.reports],
+        plate=config.plate,
+        patches=targets.patches,
+        band=targets.band,
+        opamp=config.opamp,
+        stability=config.stability,
+        hardware=config.hardware,
+        excitation=config.excitation,
+        modal_source=rec.source,
+        values=targets.patch_values(),
+        variant_hosts=[r.variant_hosts for r in rec.reports],
+        variant_values=targets.variant_values() if config.hardware.built_modal_variants else (),
+        fraction=fraction,
+        measured=[next((s.measured for s in config.patches if s.name == n), ()) for n in targets.names],
+        cp_uncertainty=config.stability.cp_uncertainty,
+        say=say or _quiet,
+    )
+
+
+def compensation_stage(config: DesignConfig, targets: Targets, rec: Recommendation, say=None, built=None) -> dict:
+    """Stage 6: the patch drifting as a whole with temperature (``C_b`` and ``gamma^2`` by ``1 + delta``,
+    :mod:`shuntcircuit.transducer.temperature`): the recommended fixed shunt over the whole drift range (its
+    worst-case fraction and exact source-scaled stable range), and the configured compensation
+    (``[compensation] option``) designed and checked beside it (:mod:`shuntcircuit.design.compensation`).
+
+    Parameters
+    ----------
+    config : DesignConfig
+    targets : Targets
+    rec : Recommendation
+    say : callable, optional
+    built : sequence of BuiltShunt, optional
+        The recommended shunts as built (None, or one None: the compensated design is not built either). A
+        scheduled design is built by the same stage 5 (:func:`build_stage`), its states checked as built
+        (:func:`~shuntcircuit.design.compensation.built_state_checks`, the tolerance Monte Carlo), and its code
+        table gives its NIC gain resistors' values per state.
+
+    Returns
+    -------
+    dict
+        Patch name -> ``(fixed, compensated, table)``: :class:`~shuntcircuit.design.compensation.CompensationResult`
+        (``compensated`` None for ``option = "fixed"``) and the scheduled code table
+        (:func:`~shuntcircuit.design.compensation.schedule_table`, empty otherwise); patches of one shared search
+        share the results; empty when nothing is recommended.
+    """
+    from shuntcircuit.design import compensation as cm
+
+    say = say or _quiet
+    if any(r is None for r in rec.recommended):
+        return {}
+    # the compensated design keeps its clearance with all patches on the modal plate too (one patch on the
+    # infinite plate is not enough: the states of such a design can be unstable with six patches), and under
+    # every electromechanical model variant (designed for the default model alone, its states are unstable on
+    # the modal plate under the strain-clamped variants, whose blocked capacitance is 4 % lower)
+    st = cm.AsBuiltSettings.from_config(config, modal_source=rec.source)
+    opts = config.compensation
+    variant_sources = rec.variant_sources  # the search's, on its basis: computed once
+    memo: dict = {}
+    out = {}
+    for i, (name, r, report) in enumerate(zip(targets.names, rec.recommended, rec.reports, strict=True)):
+        key = (id(report), repr(r.oneport))
+        dh = cm.DriftingHost.from_targets(config, targets, i)
+        if key not in memo:
+            st = replace(st, variants=tuple((n, h, variant_sources.get(n)) for n, h in report.variant_hosts))
+            fixed = cm.evaluate_fixed(dh, r.oneport, replace(opts, option="fixed"), st)
+            comp = None if opts.option == "fixed" else cm.compensate(dh, opts, st)
+            # the fractions are the default model's; the same circuits if the patch follows another variant
+            vem = tuple((vname, ems[i]) for vname, ems in targets.variants)
+            if vem:
+                fixed = cm.with_variant_fractions(fixed, dh, vem)
+                comp = None if comp is None else cm.with_variant_fractions(comp, dh, vem)
+            if comp is not None and comp.option == "scheduled" and rec.source is not None:
+                # every state with all patches on the modal plate, over its cell widened by the sensor step
+                mchk = cm.modal_state_checks(comp, dh, opts, st, rec.source, targets.patches)
+                bad = [k for k, _, c in mchk if not c.stable]
+                line = (
+                    "all patches on the modal plate, every state over its cell: "
+                    + ("stable" if not bad else f"NOT stable (states {', '.join(map(str, bad))})")
+                    + "; "
+                    + ", ".join(
+                        f"{k}: {format_drift_range(c.drift_range, percent=True)} (needs +/-{d:.2%})" for k, d, c in mchk
+                    )
+                )
+                lines = [line]
+                if opts.modal_variants and config.stability.model_variants:  # the same under every other variant
+                    for vname, vals in targets.variant_values():
+                        vchk = cm.modal_state_checks(comp, dh, opts, st, rec.source, targets.patches, values=vals)
+                        vbad = [k for k, _, c in vchk if not c.stable]
+                        bad += vbad
+                        lines.append(
+                            f"the same under the model variant {vname}: "
+                            + ("stable" if not vbad else f"NOT stable (states {', '.join(map(str, vbad))})")
+                            + "; least room "
+                            + (
+                                "--"
+                                if vbad
+                                else f"{min(min(-c.drift_range[0] - d, c.drift_range[1] - d) for _, d, c in vchk):+.2%}"
+                            )
+                        )
+                comp = replace(comp, stable=comp.stable and not bad, evidence=(*lines, *comp.evidence))
+            memo[key] = (fixed, comp)
+            say(
+                f"  drift as a whole (temperature), {name}'s recommended fixed shunt over +/-{opts.drift:.0%}: "
+                f"worst {fixed.worst:.1%} of the Eq. (6) reduction (at {fixed.worst_drift:+.2%}), nominal "
+                f"{fixed.nominal:.1%}, {'stable' if fixed.stable else 'NOT stable'}"
+                + (
+                    ""
+                    if comp is None
+                    else f"; {comp.name}: worst {comp.worst:.1%} (at {comp.worst_drift:+.2%}), nominal "
+                    f"{comp.nominal:.1%}, {'stable' if comp.stable else 'NOT stable'}"
+                )
+                + " (default model"
+                + "".join(
+                    f"; if the patch follows another model variant: fixed {min(w for _, w, _ in r.variant_worst):.1%}"
+                    if r is fixed
+                    else f", {r.name} {min(w for _, w, _ in r.variant_worst):.1%} at worst"
+                    for r in (fixed, comp)
+                    if r is not None and r.variant_worst
+                )
+                + ")"
+            )
+        out[name] = memo[key]
+    comps = [out[n][1] for n in targets.names]
+    if any(c is None or c.option != "scheduled" for c in comps) or built is None or any(b is None for b in built):
+        return {n: (*out[n], ()) for n in targets.names}
+    # what is built is the compensated design at unit gain (its states scale the NIC gains): the same stage 5
+    # as the fixed shunt (catalogue op-amp, standard values, trims, swing, every patch on the modal plate)
+    # its checks cover what a state must hold, the design drift (the residual times C_LF / C_b, so that the
+    # fixed-coupling criterion of stage 5 covers the whole patch's drift), not the whole range
+    say(f"  the {comps[0].name} design as built (each state holds +/-{max(c.design_drift for c in comps):.2%}):")
+    # (its tolerance Monte Carlo is the states' one, below; the model variants on one patch there too)
+    cfg_states = replace(
+        config,
+        stability=replace(config.stability, drift=max(c.design_drift for c in comps)),
+        hardware=replace(config.hardware, tolerance_draws=0, built_modal_variants=False),
+    )
+    cbuilt, cmodal, cmodal_v = build_stage(cfg_states, targets, rec, say, shunts=[c.nominal_shunt for c in comps])
+    modal_ok = (cmodal is None or cmodal.stable) and all(c.stable for c in cmodal_v.values())
+    result, done = {}, {}
+    for i, (name, report) in enumerate(zip(targets.names, rec.reports, strict=True)):
+        fixed, comp = out[name]
+        b = cbuilt[i]
+        key = (id(comp), repr(b.built))
+        dh = cm.DriftingHost.from_targets(config, targets, i)
+        if key not in done:  # patches with the same design and built circuit share the states' checks
+            done[key] = _built_states(config, comp, dh, report, b, i)
+        c = done[key]
+        ok = b.stable and modal_ok and not b.clips
+        line = (
+            f"the circuit as built ({b.part}, standard values, trims; {name}_scheduled_build.cir): one patch "
+            f"{b.check.status}, all patches on the modal plate {'stable' if modal_ok else 'NOT stable'}"
+            + ("" if cmodal is None else f" ({format_drift_range(cmodal.drift_range, percent=True)})")
+            + f", {b.fraction:.1%} of the Eq. (6) reduction at unit gain"
+            + ("; clips at the stated level" if b.clips else "")
+        )
+        c = replace(c, stable=c.stable and ok, evidence=(line, *c.evidence), built=b, built_modal=cmodal)
+        # each NIC gain resistor as set on this patch's built circuit (its trim target), scaled per state
+        table = cm.schedule_table(c, dh, {t.designator: t.target for t in b.trims}, opts.steps) if b.trims else ()
+        result[name] = (fixed, c, table)
+    return result
+
+
+def _built_states(config: DesignConfig, comp, dh, report, b, i: int):
+    """A scheduled compensation's states as built (``b``: the patch's built circuit): every state under every
+    electromechanical model, every op-amp model and leak, and the tolerance Monte Carlo over states and models;
+    a state that fails as built makes the result not stable."""
+    from shuntcircuit.circuits.opamps import opamp_by_name
+    from shuntcircuit.design import compensation as cm
+    from shuntcircuit.design.bom import BomOptions
+    from shuntcircuit.stability.as_built import opamp_models
+
+    opts, hw = config.compensation, config.hardware
+    part = opamp_by_name(config.opamp.part)
+    hosts = [(MODEL_VARIANTS[0][0], report.host), *report.variant_hosts]
+    leaks, margin = hw.leak_values, config.stability.drift_margin
+    states = cm.built_state_checks(
+        comp,
+        dh,
+        opts,
+        b.built,
+        hosts,
+        models=opamp_models(part.A0, part.GBW, config.stability.gbw_spread),
+        leaks=leaks,
+        margin=margin,
+    )
+    mc = None
+    if hw.tolerance_draws:
+        mc = cm.built_state_monte_carlo(
+            comp,
+            dh,
+            opts,
+            b,
+            hosts,
+            model=(part.A0, part.GBW),
+            leaks=leaks,
+            margin=margin,
+            bom_options=BomOptions(resistor_series=hw.resistor_series, capacitor_series=hw.capacitor_series),
+            n=hw.tolerance_draws,
+            rng=hw.seed + i,
+        )
+    bad = [s.model for s in states if not s.safe]
+    line = (
+        f"as built ({part.name}, standard values, trimmed NIC gains, each state's code scaling R2; one patch, "
+        f"{len(states)} electromechanical models, op-amp GBW x/ {config.stability.gbw_spread:g}, leak "
+        f"{min(leaks):.3g}..{max(leaks):.3g} ohm): schedule "
+        + ("safe under every model" if not bad else f"NOT safe under {', '.join(bad)}")
+        + "; "
+        + "; ".join(
+            f"{s.model}: least room beyond the widened cells {min(min(m) for m in s.schedule.margins):+.2%}"
+            for s in states
+        )
+        + (
+            ""
+            if mc is None
+            else f"; tolerance Monte Carlo ({mc.n} draws over the states and models, seed {mc.seed}): yield "
+            f"{mc.yield_fraction:.0%}"
+        )
+    )
+    return replace(
+        comp,
+        stable=comp.stable and not bad,
+        evidence=(line, *comp.evidence),
+        built_states=states,
+        built_monte_carlo=mc,
+    )

@@ -1,0 +1,263 @@
+"""The files of the design job: the netlists per patch (fit, recommended, as built), the bill of materials,
+and their ngspice AC check against the symbolic model. SI units throughout.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from shuntcircuit.config import DesignConfig
+from shuntcircuit.design.results import ShuntChoice, _quiet
+from shuntcircuit.design.targets import Targets
+
+
+def _cp_origin(config: DesignConfig, name: str) -> str:
+    """``"measured"`` when the config gives the patch's blocked capacitance, else ``"model"``."""
+    spec = next((p for p in config.patches if p.name == name), None)
+    return "measured" if spec is not None and spec.C_blocked is not None else "model"
+
+
+def _write_build_files(
+    out_dir: Path, b, config: DesignConfig, Cp: float, modal, schedule=(), stem=None, valid: bool = True
+) -> dict:
+    """The netlist for building (``<stem>_build.cir``, ``stem`` default the patch name) and the bill of materials
+    (``<stem>_bom.csv``); with a scheduled compensation (``schedule``: its code table) the code table
+    (``<patch>_schedule.csv``) and its parts in the bill of materials. Keys: ``build``, ``bom``, ``schedule``,
+    prefixed ``scheduled_`` for the scheduled design's (``stem`` given); ``valid`` False marks the netlist DO NOT
+    BUILD whatever its own checks say (e.g. a schedule that is not safe)."""
+    stem = b.name if stem is None else stem
+    from shuntcircuit.design.bom import write_bom_csv
+    from shuntcircuit.spice.writer import format_value, write_netlist
+
+    ok = valid and b.stable and (modal is None or modal.stable) and not b.clips
+    rng = "none" if b.check.drift_range is None else "({:+.2%}, {:+.2%})".format(*b.check.drift_range)
+    mrng = "none" if modal is None or modal.drift_range is None else "({:+.2%}, {:+.2%})".format(*modal.drift_range)
+    lo, hi = min(config.hardware.leak_values), max(config.hardware.leak_values)
+    verdict = "STABLE AS BUILT" if ok else "NOT STABLE AS BUILT OR CLIPS - DO NOT BUILD"
+    note = (
+        f"For building: {verdict}. {b.part} +/-{b.supply:g} V, {config.hardware.resistor_series}/"
+        f"{config.hardware.capacitor_series} values, R2 trimmed ({stem}_bom.csv); leak {lo:.3g}..{hi:.3g} ohm; "
+        f"stable for Cp drift {rng} (one patch) and {mrng} (all patches, modal plate); {b.fraction:.0%} of Eq. (6)"
+        + ("" if not schedule else " at unit gain")
+        + ("" if b.headroom is None else f"; headroom {b.headroom.headroom:.2f} at {b.headroom.excitation.describe()}")
+    )
+    if len(note) > 300:  # the long form of the level: keep the header line within the writer's limit
+        note = note.split("; headroom")[0] + (
+            "" if b.headroom is None else f"; headroom {b.headroom.headroom:.2f} at the stated level"
+        )
+    if schedule:
+        add = f"; scheduled compensation: NIC R2 per temperature state in {b.name}_schedule.csv (these are gain 1)"
+        note += add if len(note) + len(add) <= 390 else f"; R2 per state: {b.name}_schedule.csv"
+    sub = f"{stem}_build"
+    files = {}
+    model = {"opamp": "catalogue", "part": b.part}
+    check = (
+        f"shuntcircuit stability {sub}.cir --cp {format_value(Cp)} (Cp = {format_value(Cp)}F, the patch's "
+        f"blocked capacitance on the plate, {_cp_origin(config, b.name)})"
+    )
+    if config.opamp.model_file is not None:
+        from shuntcircuit._io import write_text_atomic
+        from shuntcircuit.spice.reader import read_opamp_library
+
+        lib = read_opamp_library(config.opamp.model_file, config.opamp.subckt)
+        libname = f"opamp_{lib.subckt}.lib"
+        files["opamp_library"] = Path(write_text_atomic(out_dir / libname, lib.text))
+        model = {"opamp": "vendor", "part": lib}
+        note += (
+            f"; op-amps: the vendor model {lib.subckt} ({libname}, .include it first; checked with {b.part} figures)"
+        )
+        check = f"ngspice with {libname} included (the stability CLI reads the catalogue macro-model only)"
+    path = write_netlist(
+        b.built,
+        out_dir / f"{sub}.cir",
+        sub,
+        form="tree",
+        supply=b.supply,
+        generator=netlist_generator(config),
+        note=note,
+        check=check,
+        **model,
+    )
+    lines = tuple(b.bom)
+    if schedule:
+        from shuntcircuit._io import write_text_atomic
+        from shuntcircuit.design.compensation import schedule_bom_lines, schedule_csv_text
+
+        comp = config.compensation
+        lines += schedule_bom_lines(
+            schedule,
+            sub,
+            comp.sensor_error,
+            comp.steps,
+            table_file=f"{b.name}_schedule.csv",
+            sensor=comp.sensor,
+        )
+        files["schedule"] = Path(
+            write_text_atomic(out_dir / f"{b.name}_schedule.csv", schedule_csv_text(schedule, sub))
+        )
+    bom = write_bom_csv(lines, out_dir / f"{stem}_bom.csv")
+    files = {"build": Path(path), "bom": Path(bom), **files}
+    return files if stem == b.name else {("scheduled_" + k if k != "schedule" else k): p for k, p in files.items()}
+
+
+def _compare_build_netlists(targets: Targets, built, files, say=None) -> list:
+    """ngspice AC of each netlist for building (macro-model) against its built tree (single-pole model)."""
+    from shuntcircuit.spice.runner import ac_impedance
+
+    say = say or _quiet
+    out: list = []
+    m = targets.mask
+    for b, fl in zip(built, files, strict=True):
+        if b is None or "build" not in fl or "opamp_library" in fl:  # a vendor model needs its library included
+            out.append(None)
+            continue
+        Zs = ac_impedance(fl["build"], f"SHUNT_{b.name}_build", targets.f[m])
+        Zm = b.built.impedance(targets.f[m])
+        out.append(float(np.max(np.abs(Zs - Zm) / np.abs(Zm))))
+        say(
+            f"  ngspice {b.name}_build ({b.part} macro-model) vs the built tree, fit band: max rel. error {out[-1]:.1e}"
+        )
+    return out
+
+
+def compare_with_ngspice(targets: Targets, netlists, say=None) -> tuple[list[dict], list[dict]]:
+    """Stage 6: AC sweep of every written netlist in ngspice against its symbolic model and the target.
+
+    Parameters
+    ----------
+    targets : Targets
+        The grid ``f`` (Hz), the fit band and the targets (ohm).
+    netlists : sequence of dict
+        Per patch, netlist key -> ``(path, subckt name, OnePort)``.
+    say : callable, optional
+        Called with one progress line per step; None is silent.
+
+    Returns
+    -------
+    agreement : list of dict
+        Per patch, netlist key -> max ``|Z_spice - Z_model| / |Z_model|`` on ``targets.f``.
+    vs_target : list of dict
+        Per patch, netlist key -> RMS ``|Z_spice - Z_target| / |Z_target|`` over the fit band.
+    """
+    from shuntcircuit.spice.runner import ac_impedance
+
+    say = say or _quiet
+    m = targets.mask
+    agreement: list[dict] = [{} for _ in netlists]
+    vs_target: list[dict] = [{} for _ in netlists]
+    for i, name in enumerate(targets.names):
+        for key, (path, subckt, oneport) in netlists[i].items():
+            Zs = ac_impedance(path, subckt, targets.f)
+            Zm = oneport.impedance(targets.f)
+            agreement[i][key] = float(np.max(np.abs(Zs - Zm) / np.abs(Zm)))
+            Zt = targets.Z_target[i][m]
+            vs_target[i][key] = float(np.sqrt(np.mean(np.abs(Zs[m] - Zt) ** 2 / np.abs(Zt) ** 2)))
+        if agreement[i]:
+            say(
+                f"  ngspice {name}: {len(agreement[i])} netlists, max |Z_spice - Z_model| / |Z_model| = "
+                f"{max(agreement[i].values()):.1e}; RMS |Z_spice - Z_target| / |Z_target| over the band: "
+                + ", ".join(f"{k} {x:.1%}" for k, x in vs_target[i].items())
+            )
+    return agreement, vs_target
+
+
+def _drift_text(choice) -> str:
+    if choice.as_built is None:
+        return "(not checked)"
+    if choice.as_built.drift_range is None:
+        return "(none: not stable)"
+    lo, hi = choice.as_built.drift_range
+    return f"({lo:+.2%}, {hi:+.2%})"
+
+
+def netlist_generator(config: DesignConfig) -> str:
+    """The generator line of the design's netlist headers, ``shuntcircuit design (<config source>)``.
+
+    The source (a path may hold any character) is made one line of printable ASCII, as netlist comments must
+    be: non-ASCII characters become ``\\xXX``/``\\uXXXX`` escapes, control characters ``?``, and a long
+    path keeps its last 300 characters.
+
+    Parameters
+    ----------
+    config : DesignConfig
+        Its ``source`` is named.
+
+    Returns
+    -------
+    str
+    """
+    src = str(config.source).encode("ascii", "backslashreplace").decode("ascii")
+    src = "".join(ch if 32 <= ord(ch) < 127 else "?" for ch in src)
+    if len(src) > 300:
+        src = "..." + src[-297:]
+    return f"shuntcircuit design ({src})"
+
+
+def _write_patch_netlists(
+    out_dir: Path,
+    name: str,
+    fitted: ShuntChoice,
+    rec: ShuntChoice | None,
+    coupled_fitted,
+    config: DesignConfig,
+    Cp: float,
+    modal=None,
+) -> dict:
+    """Write the fitted design (labelled when unstable) and the recommended one; each note ends with the
+    patch's blocked capacitance and the command that checks the file on it.
+
+    Returns key -> (path, subckt name, one-port)."""
+    from shuntcircuit.spice.writer import format_value, write_netlist
+
+    out = {}
+    opamp = config.opamp.model
+    gen = netlist_generator(config)
+    ok = fitted.stable and coupled_fitted.stable
+    status = (
+        "STABLE"
+        if ok
+        else f"NOT STABLE (blocked loop: {fitted.verdict.status}, coupled plate: "
+        f"{coupled_fitted.status}) - FOR STUDY ONLY, DO NOT BUILD"
+    )
+    jobs = [("fit", fitted, f"{name}_fit", f"Eq. (38) least-squares fit (paper method). Stability: {status}")]
+    d = 100 * config.stability.required_drift
+    if rec is not None:
+        jobs.append(
+            (
+                "recommended",
+                rec,
+                name,
+                f"Recommended stable design: {rec.label}; ideal op-amps, all patches on the coupled plate: stable at "
+                f"Cp -{d:g}/0/+{d:g} %, leak {min(config.hardware.leak_values):.3g} ohm..none; as built (NICs, ideal "
+                f"and single-pole op-amps A0 {config.opamp.A0:g}, GBW {config.opamp.GBW:g} Hz x/ "
+                f"{config.stability.gbw_spread:g}, same leaks): stable for Cp drift {_drift_text(rec)} (one patch)"
+                + (
+                    ""
+                    if modal is None or modal.drift_range is None
+                    else f" and {'({:+.2%}, {:+.2%})'.format(*modal.drift_range)} (all patches, modal plate)"
+                )
+                + f"; blocked-loop max Re(s) {rec.realised_verdict.max_real:.4g} 1/s",
+            )
+        )
+    for key, choice, sub, note in jobs:
+        if len(note) > 390:  # a header line holds at most 400 characters: drop the least needed clause
+            note = note.rsplit("; blocked-loop", 1)[0]
+        for form in ("nic", "passive"):
+            suffix = "" if form == "nic" else "_passive"
+            kw = {"A0": config.opamp.A0, "GBW": config.opamp.GBW} if (form == "nic" and opamp == "single-pole") else {}
+            path = write_netlist(
+                choice.oneport,
+                out_dir / f"{sub}{suffix}.cir",
+                sub,
+                form=form,
+                opamp=opamp if form == "nic" else "ideal",
+                generator=gen,
+                note=note,
+                check=f"shuntcircuit stability {sub}{suffix}.cir --cp {format_value(Cp)} (Cp = {format_value(Cp)}F, "
+                f"the patch's blocked capacitance on the plate, {_cp_origin(config, name)})",
+                **kw,
+            )
+            out[f"{key}_{form}"] = (path, f"SHUNT_{sub}", choice.oneport)
+    return out

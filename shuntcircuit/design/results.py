@@ -1,0 +1,261 @@
+"""The typed results of the design job: one :class:`PatchDesign` per patch inside one :class:`DesignResult`,
+the per-patch :class:`ShuntChoice` with its evidence, and the warnings the job raises. SI units throughout.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from shuntcircuit.config import DesignConfig
+
+
+class BandBelowMOFWarning(UserWarning):
+    """The fit band starts below f(MOF = 2), where the plate is not yet non-deterministic."""
+
+
+class SuspectResultWarning(UserWarning):
+    """A result the job computed but whose model or fit is suspect (e.g. a patch near a plate edge, where
+    the infinite-plate target is poor); the text is also kept in :attr:`DesignResult.remarks`."""
+
+
+@dataclass(frozen=True)
+class ShuntChoice:
+    """One shunt for one patch with its evidence and figures of merit over the fit band.
+
+    ``verdict``: :class:`shuntcircuit.stability.assess.Verdict` of the blocked electrical loop (the plate-coupled
+    verdict of the whole plate is :attr:`DesignResult.coupled_fitted` / ``coupled_recommended``);
+    ``rms_relative_error``: against the Eq. (22) target; ``efficiency``: band mean of the absorbed-power
+    efficiency (1 at the Eq. 22 optimum); ``fraction``: band-averaged E0/Ec in dB with all patches so shunted
+    over the Eq. (6) value in dB.
+
+    Attributes
+    ----------
+    label : str
+        Name of the design.
+    oneport : OnePort
+        The shunt with ideal element values (F, ohm, H).
+    verdict : Verdict
+        Stability verdict of the blocked electrical loop.
+    rms_relative_error : float
+        RMS relative error against the Eq. (22) target over the fit band (dimensionless).
+    efficiency : float
+        Band mean of the absorbed-power efficiency (dimensionless).
+    fraction : float
+        Band-averaged E0/Ec in dB over the Eq. (6) value in dB (dimensionless).
+    realised : OnePort or None
+        The NIC realisation with the configured single-pole op-amp model.
+    realised_verdict : Verdict or None
+        Blocked-loop verdict of ``realised`` on the patch.
+    as_built : AsBuiltCheck or None
+        Argument-principle check over the op-amp models and the drift range.
+    """
+
+    label: str
+    oneport: object
+    verdict: object
+    rms_relative_error: float
+    efficiency: float
+    fraction: float
+    realised: object | None = None  # the NIC realisation with the single-pole op-amp model (config opamp)
+    realised_verdict: object | None = None  # blocked loop of ``realised`` on the patch
+    as_built: object | None = None  # designs.AsBuiltCheck: argument principle, op-amp models, drift range
+
+    @property
+    def stable(self) -> bool:
+        """Whether the blocked-loop :attr:`verdict` is stable.
+
+        Returns
+        -------
+        bool
+        """
+        return bool(self.verdict.stable)
+
+
+@dataclass(frozen=True)
+class PatchDesign:
+    """Result for one patch: target, paper-style fit, verdicts, recommended stable shunt, netlists, ngspice.
+
+    Attributes
+    ----------
+    name : str
+        Patch name from the configuration.
+    patch : piezo.Patch
+        The patch.
+    Cp : float
+        Blocked capacitance on the plate, F.
+    Z_target : numpy.ndarray
+        Eq. (22) target impedance on :attr:`DesignResult.f`, ohm.
+    fit : FitResult
+        The Eq. (38) least-squares fit.
+    fitted : ShuntChoice
+        The fitted shunt with its evidence.
+    recommended : ShuntChoice or None
+        The recommended stable shunt; None when no design passed.
+    report : DesignReport or None
+        All candidates of the search, if searched.
+    netlists : dict
+        Netlist key -> path of the written file.
+    spice_vs_model : dict
+        Netlist key -> max ``|Z_spice - Z_model| / |Z_model|`` (dimensionless).
+    spice_vs_target : dict
+        Netlist key -> RMS ``|Z_spice - Z_target| / |Z_target|`` over the fit band (dimensionless).
+    built : BuiltShunt or None
+        The recommended shunt as it would be built (:mod:`shuntcircuit.design.hardware`).
+    build_files : dict
+        ``"build"`` -> the netlist for building (catalogue op-amp macro-model, standard values, trims set),
+        ``"bom"`` -> the bill of materials (CSV).
+    spice_build_vs_model : float or None
+        Max ``|Z_spice - Z_model| / |Z_model|`` of the netlist for building (two-pole macro-model in ngspice)
+        against the built tree with the part's single-pole model, over the fit band (dimensionless).
+    """
+
+    name: str
+    patch: object
+    Cp: float
+    Z_target: np.ndarray
+    fit: object
+    fitted: ShuntChoice
+    recommended: ShuntChoice | None
+    report: object | None = None  # shuntcircuit.design.selection.DesignReport (all candidates), if searched
+    netlists: dict = field(default_factory=dict)
+    spice_vs_model: dict = field(default_factory=dict)  # key -> max |Z_spice - Z_model| / |Z_model|
+    spice_vs_target: dict = field(default_factory=dict)  # key -> RMS |Z_spice - Z_target| / |Z_target|, fit band
+    built: object | None = None
+    build_files: dict = field(default_factory=dict)
+    spice_build_vs_model: float | None = None
+
+
+@dataclass(frozen=True)
+class DesignResult:
+    """Everything :func:`run_design` found; see :mod:`shuntcircuit.design.report` for tables, JSON and figures.
+
+    Attributes
+    ----------
+    config : DesignConfig
+        The configuration run.
+    f : numpy.ndarray
+        Analysis frequency grid, Hz.
+    f_mof2 : float
+        Frequency at modal overlap factor 2, Hz.
+    fit_band : (float, float)
+        Fit band ``(f_lo, f_hi)``, Hz.
+    patches : tuple of PatchDesign
+        One per patch, in config order.
+    coupled_fitted : Verdict or None
+        Verdict of all fitted shunts on the coupled plate.
+    coupled_recommended : tuple of Verdict
+        Verdicts of all recommended shunts on the plate at ``Cp (1 + d)``, ``d`` in :attr:`drifts`.
+    timings : dict
+        Stage name -> wall time, s.
+    netlist_dir : pathlib.Path or None
+        Directory the netlists were written to; None when none were written.
+    rejected : tuple of str
+        Candidates stable with ideal op-amps that failed as built (or could not be checked), and why.
+    modal_recommended : AsBuiltCheck or None
+        As-built check of the recommended set with all patches on the modal plate.
+    drifts : tuple of float
+        Relative ``Cp`` drifts of :attr:`coupled_recommended` (dimensionless).
+    decay_recommended : DecayMarginResult or None
+        Decay-rate margin of the recommended set as built on the modal plate (nominal values).
+    remarks : tuple of str
+        Why a result is suspect: patches near a plate edge (:func:`edge_remarks`), fitted elements the
+        target does not determine (:func:`fit_remarks`), a low fraction of the Eq. (6) reduction
+        (:func:`low_fraction_remark`).
+    cpu_timings : dict
+        Stage name -> CPU time of this process, s (as :attr:`timings`; CPU well above wall means several
+        threads, well below means the machine was busy with other work).
+    """
+
+    config: DesignConfig
+    f: np.ndarray
+    f_mof2: float
+    fit_band: tuple[float, float]
+    patches: tuple[PatchDesign, ...]
+    coupled_fitted: object | None
+    coupled_recommended: tuple = ()  # verdicts of all patches on the plate at Cp (1 + d), d in drifts
+    timings: dict = field(default_factory=dict)
+    netlist_dir: Path | None = None
+    rejected: tuple[str, ...] = ()  # stable-with-ideal-op-amps candidates that failed as built, and why
+    modal_recommended: object | None = None  # designs.AsBuiltCheck: all patches on the modal plate, as built
+    drifts: tuple = (0.0, -0.05, 0.05)  # the relative Cp drifts of coupled_recommended (config [stability] drift)
+    decay_recommended: object | None = (
+        None  # stability.nyquist_matrix.DecayMarginResult: as built, modal plate, nominal
+    )
+    remarks: tuple[str, ...] = ()  # why a result is suspect (edge proximity, degenerate fit, low fraction)
+    cpu_timings: dict = field(default_factory=dict)  # CPU seconds of this process per stage (as ``timings``)
+    built: tuple = ()  # hardware.BuiltShunt per patch: the circuit as built (part, standard values, trims, BOM)
+    variants: dict = field(default_factory=dict)  # model variant -> (values, AsBuiltCheck), first patch
+    modal_variants: dict = field(default_factory=dict)  # model variant -> AsBuiltCheck, all patches, modal plate
+    built_modal_variants: dict = field(default_factory=dict)  # the same for the built circuits
+    compensation: dict = field(default_factory=dict)  # patch -> (fixed, compensated) CompensationResult
+    band_averages: dict = field(default_factory=dict)  # patch -> bands.BandAverages of its recommended shunt
+    built_modal: object | None = None  # search.AsBuiltCheck: all built shunts on the modal plate
+    decay_variants: dict = field(default_factory=dict)  # model variant -> DecayMarginResult (as decay_recommended)
+
+    @property
+    def fit_mask(self) -> np.ndarray:
+        """Points of :attr:`f` inside the fit band.
+
+        Returns
+        -------
+        numpy.ndarray of bool
+        """
+        return (self.f >= self.fit_band[0]) & (self.f <= self.fit_band[1])
+
+
+@dataclass(frozen=True)
+class Recommendation:
+    """Stage 4: per patch the recommended :class:`ShuntChoice` (None when no design passed), the search
+    reports, and the evidence with all patches on the plate: ``coupled`` (ideal op-amps, one verdict per
+    drift of ``drifts``), ``modal`` (as built, exact drift range), ``decay`` (as built, decay-rate margin),
+    and why candidates were ``rejected``.
+
+    Attributes
+    ----------
+    recommended : tuple of ShuntChoice or None
+        One per patch.
+    reports : tuple of DesignReport
+        The search reports, one per patch.
+    coupled : tuple of Verdict
+        All patches on the coupled plate with ideal op-amps, one per drift of ``drifts``.
+    modal : AsBuiltCheck or None
+        All patches on the modal plate as built (exact drift range).
+    decay : DecayMarginResult or None
+        Decay-rate margin as built on the modal plate.
+    drifts : tuple of float
+        Relative ``Cp`` drifts of ``coupled`` (dimensionless).
+    rejected : tuple of str
+        Rejected candidates and why.
+    modal_variants : dict
+        Model variant name -> the ``modal`` check under it (each variant's own blocked capacitances).
+    decay_variants : dict
+        Model variant name -> the ``decay`` margin under it.
+    """
+
+    recommended: tuple
+    reports: tuple
+    coupled: tuple = ()
+    modal: object | None = None
+    decay: object | None = None
+    drifts: tuple = ()
+    rejected: tuple[str, ...] = ()
+    source: object | None = None  # the modal plate's source matrix of all patches (as the checks used it)
+    variant_sources: dict = field(default_factory=dict)  # the same under every other model variant (its basis)
+    modal_variants: dict = field(default_factory=dict)
+    decay_variants: dict = field(default_factory=dict)
+
+
+def _quiet(_msg: str) -> None:
+    return None
+
+
+def _names_text(names) -> str:
+    """Patch names for a message: ``"P1"``, ``"P1, P3"``, or a run of three or more in config order
+    ``"P1-P6"``."""
+    names = list(names)
+    if len(names) >= 3:
+        return f"{names[0]}-{names[-1]}"
+    return ", ".join(names)

@@ -1,0 +1,365 @@
+"""Stages 1-3 of the design job: each patch on its plate (electromechanics computed once, measured
+capacitances applied, model variants), its Eq. (22) target, the paper's Eq. (38) fit and its stability verdicts.
+SI units throughout.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from shuntcircuit.config import DesignConfig
+from shuntcircuit.design.results import BandBelowMOFWarning, ShuntChoice, _quiet
+from shuntcircuit.transducer.piezo import MODEL_VARIANTS
+
+
+def fit_band_start(config: DesignConfig) -> float:
+    """Start (Hz) of the fit band: f(MOF = 2) or the configured frequency (warns below f(MOF = 2)).
+
+    Parameters
+    ----------
+    config : DesignConfig
+        Its ``band.fit_from`` ("mof2" or a frequency in Hz) and ``band.f_min`` (Hz) decide.
+
+    Returns
+    -------
+    float
+        Start of the fit band, Hz.
+
+    Raises
+    ------
+    ValueError
+        When the fit band would be empty: its start (f(MOF = 2) or ``band.fit_from``) is not below
+        ``band.f_max``.
+
+    Warns
+    -----
+    BandBelowMOFWarning
+        When the configured start lies below f(MOF = 2).
+    """
+    f_mof2 = config.plate.frequency_at_mof(2.0)
+    f_max = config.band.f_max
+    if config.band.fit_from == "mof2":
+        f0 = max(f_mof2, config.band.f_min)
+        if not f0 < f_max:
+            raise ValueError(
+                f"f(MOF=2) = {f_mof2:.1f} Hz is above band.f_max = {f_max:g} Hz: the fit band is empty; raise "
+                "band.f_max or the plate's damping eta, or set band.fit_from"
+            )
+        return f0
+    f0 = float(config.band.fit_from)
+    if not f0 < f_max:
+        raise ValueError(f"band.fit_from = {f0:g} Hz is not below band.f_max = {f_max:g} Hz: the fit band is empty")
+    if f0 < f_mof2:
+        warnings.warn(
+            f"band.fit_from = {f0:g} Hz is below f(MOF=2) = {f_mof2:.1f} Hz: the plate is not yet "
+            "non-deterministic there and the infinite-plate target is not its mean response",
+            BandBelowMOFWarning,
+            stacklevel=2,
+        )
+    return f0
+
+
+@dataclass(frozen=True)
+class Targets:
+    """Stage 1: the analysis grid ``f`` (Hz), the fit band and, per patch, its electromechanics on the plate
+    (:class:`~shuntcircuit.transducer.piezo.Electromechanics`: blocked capacitance, coupling, stiffness;
+    computed once here and handed to every later stage) and the Eq. (22) target impedance ``Z_target`` (ohm)
+    on ``f``.
+
+    Attributes
+    ----------
+    f : numpy.ndarray
+        Analysis grid (logarithmic), Hz.
+    f_mof2 : float
+        Frequency at modal overlap factor 2, Hz.
+    band : (float, float)
+        Fit band ``(f_lo, f_hi)``, Hz.
+    names : tuple of str
+        Patch names, in config order.
+    patches : tuple of piezo.Patch
+        The patches.
+    electromechanics : tuple of Electromechanics
+        Per patch: blocked capacitance (F), coupling (N/V), stiffness (N/m).
+    Z_target : tuple of numpy.ndarray
+        Per patch, the Eq. (22) target impedance on ``f``, ohm.
+    variants : tuple of (str, tuple of Electromechanics)
+        The other electromechanical model variants every check must hold across
+        (:data:`~shuntcircuit.transducer.piezo.MODEL_VARIANTS` after the default, each calibrated to the
+        measured capacitances): name and one Electromechanics per patch; empty when
+        ``stability.model_variants`` is off.
+    """
+
+    f: np.ndarray
+    f_mof2: float
+    band: tuple[float, float]
+    names: tuple[str, ...]
+    patches: tuple
+    electromechanics: tuple
+    Z_target: tuple[np.ndarray, ...]
+    variants: tuple = ()
+
+    @property
+    def Cp(self) -> tuple[float, ...]:
+        """Blocked capacitance of each patch on the plate, F.
+
+        Returns
+        -------
+        tuple of float
+            One per patch, F.
+        """
+        return tuple(em.capacitance_blocked for em in self.electromechanics)
+
+    def patch_values(self, scale: float = 1.0) -> dict:
+        """``Cp`` (times ``scale``, a drift), ``gamma`` and ``stiffness`` of every patch, as the coupled-plate
+        and search functions take them (so they do not recompute the electromechanics).
+
+        Parameters
+        ----------
+        scale : float
+            Factor on the blocked capacitances, ``1 + drift`` (dimensionless).
+
+        Returns
+        -------
+        dict
+            ``Cp`` (list, F), ``gamma`` (list, N/V) and ``stiffness`` (list, N/m).
+        """
+        return _values(self.electromechanics, scale)
+
+    def variant_values(self) -> tuple:
+        """Name and :meth:`patch_values` of every other model variant (see :attr:`variants`).
+
+        Returns
+        -------
+        tuple of (str, dict)
+        """
+        return tuple((name, _values(ems)) for name, ems in self.variants)
+
+    @property
+    def mask(self) -> np.ndarray:
+        """Points of ``f`` inside the fit band.
+
+        Returns
+        -------
+        numpy.ndarray of bool
+        """
+        return (self.f >= self.band[0]) & (self.f <= self.band[1])
+
+
+def _values(ems, scale: float = 1.0) -> dict:
+    return {
+        "Cp": [em.capacitance_blocked * scale for em in ems],
+        "gamma": [em.gamma for em in ems],
+        "stiffness": [em.stiffness for em in ems],
+    }
+
+
+def measured_electromechanics(em, spec, G: float):
+    """``em`` with the measured capacitances of ``spec`` (:class:`shuntcircuit.config.PatchSpec`): ``C_blocked``
+    replaces the blocked capacitance; ``C_lowfreq`` sets the coupling so that the static capacitance on the host
+    ``C_b + gamma^2 G / (1 + K G)`` (``G`` the host's static rotation compliance, m/N) equals it.
+
+    Parameters
+    ----------
+    em : Electromechanics
+        The model's values.
+    spec : PatchSpec
+        The config entry (its ``C_blocked``, ``C_lowfreq`` in F, or None).
+    G : float
+        Static rotation compliance of the host at the patch, m/N.
+
+    Returns
+    -------
+    Electromechanics
+        ``em`` itself when nothing is measured.
+
+    Raises
+    ------
+    ValueError
+        When the measured low-frequency capacitance does not exceed the blocked one.
+    """
+    if not spec.measured:
+        return em
+    cb = em.capacitance_blocked if spec.C_blocked is None else float(spec.C_blocked)
+    gamma = em.gamma
+    if spec.C_lowfreq is not None:
+        if not spec.C_lowfreq > cb:
+            raise ValueError(
+                f"patch {spec.name}: C_lowfreq {spec.C_lowfreq!r} F must exceed the blocked capacitance {cb!r} F"
+            )
+        gamma = float(np.sqrt((spec.C_lowfreq - cb) * (1.0 + em.stiffness * G) / G))
+    return replace(em, capacitance_blocked=cb, gamma=gamma, model=f"{em.model}, measured {'+'.join(spec.measured)}")
+
+
+def compute_targets(config: DesignConfig) -> Targets:
+    """Stage 1: the Eq. (22) target of every patch from the configured mobility model.
+
+    Parameters
+    ----------
+    config : DesignConfig
+        Plate, patches, band (Hz) and the target's mobility model (``fit.target``, ``ensemble``).
+
+    Returns
+    -------
+    Targets
+
+    Warns
+    -----
+    BandBelowMOFWarning
+        When the configured fit band starts below f(MOF = 2) (:func:`fit_band_start`).
+    """
+    from shuntcircuit.transducer import target
+
+    band = (fit_band_start(config), config.band.f_max)  # first: refuses an empty fit band before any work
+    plate = config.plate
+    f = np.geomspace(config.band.f_min, config.band.f_max, config.band.points)
+    patches = tuple(config.piezo_patches())
+    mob_opts = None
+    if config.fit.target == "ensemble":
+        mob_opts = {
+            "n": config.ensemble.n,
+            "seed": config.ensemble.seed,
+            "randomisation": config.ensemble.randomisation,
+        }
+
+    # the model target.* uses by default, calibrated to the measured capacitances where the config gives them
+    def calibrated(**kw):
+        return tuple(
+            measured_electromechanics(p.electromechanics(plate, **kw), spec, p.static_compliance(plate))
+            for p, spec in zip(patches, config.patches, strict=True)
+        )
+
+    ems = calibrated()
+    variants = ()
+    if config.stability.model_variants:
+        # the same calibration to the measured capacitances: a fully measured patch leaves little spread
+        variants = tuple((name, calibrated(**kw)) for name, kw in MODEL_VARIANTS[1:])
+    # Eq. (22) from the electromechanics just computed: conj(Z_bar || Z_Cb) with Y_bar = gamma^2 Y_L,eff
+    Zt = tuple(
+        target.conjugate_target(
+            f,
+            em.admittance(f, target.line_moment_mobility(plate, p, f, config.fit.target, mobility_options=mob_opts)),
+            em.capacitance_blocked,
+        )
+        for p, em in zip(patches, ems, strict=True)
+    )
+    return Targets(
+        f,
+        plate.frequency_at_mof(2.0),
+        band,
+        tuple(s.name for s in config.patches),
+        patches,
+        ems,
+        Zt,
+        variants,
+    )
+
+
+def fit_targets(config: DesignConfig, targets: Targets, say=None) -> tuple:
+    """Stage 2: the paper's method, an Eq. (38) least-squares fit to each target over the fit band.
+
+    Parameters
+    ----------
+    config : DesignConfig
+        Its ``fit`` options (``cn_margin``, ``signs``) set the fit.
+    targets : Targets
+        From :func:`compute_targets`.
+    say : callable, optional
+        Called with one progress line per step; None is silent.
+
+    Returns
+    -------
+    tuple of shuntcircuit.circuits.fitting.FitResult
+        One per patch, in config order.
+    """
+    from shuntcircuit.circuits.fitting import default_cn, fit_eq38
+
+    say = say or _quiet
+    m = targets.mask
+    fits = []
+    done: dict = {}  # identical targets (identical patches, infinite-plate target) are fitted once
+    for name, Zt, Cp in zip(targets.names, targets.Z_target, targets.Cp, strict=True):
+        key = (Zt[m].tobytes(), float(Cp))
+        if key not in done:
+            done[key] = fit_eq38(targets.f[m], Zt[m], default_cn(Cp, config.fit.cn_margin), signs=config.fit.signs)
+        fits.append(done[key])
+        say(f"  fit {name}: Eq. (38) RMS relative error {fits[-1].rms_relative_error:.2%}")
+    return tuple(fits)
+
+
+def check_fits(config: DesignConfig, targets: Targets, fits, say=None):
+    """Stage 3: verdicts of the fitted shunts, each in its blocked loop, then all on the coupled plate.
+
+    Parameters
+    ----------
+    config : DesignConfig
+        Its plate carries the patches for the coupled verdict.
+    targets : Targets
+        From :func:`compute_targets`.
+    fits : sequence of FitResult
+        From :func:`fit_targets`, one per patch.
+    say : callable, optional
+        Called with one progress line per step; None is silent.
+
+    Returns
+    -------
+    fitted : tuple of ShuntChoice
+    coupled : shuntcircuit.stability.assess.Verdict
+    """
+    from shuntcircuit.stability import assess
+
+    say = say or _quiet
+    leak = config.hardware.leak_values
+    fitted = []
+    for name, p, res, Cp, Zt in zip(targets.names, targets.patches, fits, targets.Cp, targets.Z_target, strict=True):
+        fitted.append(
+            _choice(
+                "eq38 fit (paper method)",
+                res.oneport,
+                assess.assess(res.oneport, Cp, leak=leak),
+                config,
+                targets,
+                p,
+                Zt,
+            )
+        )
+        say(
+            f"  stability {name}: blocked loop {fitted[-1].verdict.status} "
+            f"(max Re(s) {fitted[-1].verdict.max_real:+.3g} 1/s)"
+        )
+    coupled = assess.assess(
+        [r.oneport for r in fits],
+        targets.Cp[0],
+        plate=config.plate,
+        patches=targets.patches,
+        coupled_kwargs=targets.patch_values(),
+        leak=leak,
+    )
+    say(
+        f"  stability, all fitted shunts on the coupled plate: {coupled.status} (max Re(s) {coupled.max_real:+.3g} 1/s)"
+    )
+    return tuple(fitted), coupled
+
+
+# ---------------------------------------------------------------------------------------------------------
+BAND_POINTS = 600  # linear grid for band averages (as shuntcircuit.design.selection), so both report the same numbers
+
+
+def _choice(label, oneport, verdict, config: DesignConfig, targets: Targets, patch, Zt) -> ShuntChoice:
+    from shuntcircuit.circuits.fitting import relative_error
+    from shuntcircuit.transducer import target
+
+    m = targets.mask
+    rms = float(np.sqrt(np.mean(relative_error(oneport.impedance(targets.f[m]), Zt[m]) ** 2)))
+    # band averages of power and dB on a linear grid: every hertz of the band counts the same
+    plate = config.plate
+    f = np.linspace(targets.band[0], targets.band[1], BAND_POINTS)
+    em = targets.electromechanics[targets.patches.index(patch)]
+    Ys = em.source_admittance(f, target.line_moment_mobility(plate, patch, f))
+    eff = target.absorbed_power_efficiency(Ys, 1.0 / oneport.impedance(f))
+    x = len(targets.patches) / (2 * np.pi * plate.modal_overlap(f))
+    # an active shunt can feed power (eff < 0): clip before the log
+    got = np.mean(10 * np.log10(np.maximum(1 + eff * x, 1e-6)))
+    return ShuntChoice(label, oneport, verdict, rms, float(np.mean(eff)), float(got / np.mean(10 * np.log10(1 + x))))
