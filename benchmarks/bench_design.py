@@ -22,7 +22,7 @@ import time
 import numpy as np
 
 from shuntcircuit.config import PatchSpec, benchmark_config
-from shuntcircuit.design.job import run_design
+from shuntcircuit.design.job import design as run_design
 from shuntcircuit.mechanics.mobility import line_moment_mobility_ensemble, line_moment_mobility_infinite
 from shuntcircuit.mechanics.plate import PatchGeometry
 
@@ -47,10 +47,10 @@ def growth(cfg, counts) -> None:
     for n in counts:
         c = grid_config(cfg, n)
         t = time.perf_counter()
-        full = run_design(c, netlist_dir=None, spice=False, progress=None)
+        full = run_design(c, netlist_dir=None, spice=False)
         t_full = time.perf_counter() - t
         t = time.perf_counter()
-        run_design(c, netlist_dir=None, spice=False, recommend=False, progress=None)
+        run_design(c, netlist_dir=None, spice=False, recommend=False)
         t_plain = time.perf_counter() - t
         ok = all(d.recommended is not None for d in full.patches)  # without it the later stages do not run
         print(f"{n:>8}{t_full:>14.2f}{t_plain:>15.2f}{full.timings['recommend']:>12.2f}  {'yes' if ok else 'NO'}")
@@ -63,10 +63,10 @@ def main(argv=None) -> None:
     cfg = benchmark_config()
     with tempfile.TemporaryDirectory() as tmp:
         t = time.perf_counter()
-        full = run_design(cfg, netlist_dir=tmp, progress=None)
+        full = run_design(cfg, netlist_dir=tmp)
         t_full = time.perf_counter() - t
         t = time.perf_counter()
-        plain = run_design(cfg, netlist_dir=tmp, recommend=False, progress=None)
+        plain = run_design(cfg, netlist_dir=tmp, recommend=False)
         t_plain = time.perf_counter() - t
 
     f = np.geomspace(cfg.band.f_min, cfg.band.f_max, cfg.band.points)

@@ -40,10 +40,10 @@ def benchmark_design(tmp_path_factory):
     """The whole chain on the built-in benchmark with the stable-design search, netlists and ngspice
     (what ``make demo`` runs), computed once and shared by every test that needs it. Treat as read-only."""
     from shuntcircuit.config import benchmark_config
-    from shuntcircuit.design.job import run_design
+    from shuntcircuit.design.job import design
 
     out = tmp_path_factory.mktemp("benchmark-design")
-    return run_design(benchmark_config(), netlist_dir=out, progress=None)
+    return design(benchmark_config(), netlist_dir=out)
 
 
 def pytest_collection_modifyitems(config, items):

@@ -13,7 +13,7 @@ import pytest
 
 from shuntcircuit.cli import main
 from shuntcircuit.config import benchmark_config, config_from_dict
-from shuntcircuit.design.job import run_design
+from shuntcircuit.design.job import design
 from shuntcircuit.design.report import summary_dict, summary_text, write_summary
 from shuntcircuit.design.results import BandBelowMOFWarning
 from shuntcircuit.spice.reader import parse_value
@@ -167,11 +167,16 @@ def test_fast_chain_without_search_or_netlists():
 
     d = tomllib.loads(benchmark_path().read_text())
     d["patches"] = d["patches"][:2]  # two patches: the chain, not the fits, is under test
-    res = run_design(config_from_dict(d), netlist_dir=None, recommend=False, progress=None)
+    res = design(config_from_dict(d), recommend=False)
     assert res.fit_band[0] == pytest.approx(res.config.plate.frequency_at_mof(2))
     assert len(res.patches) == 2 and res.coupled_fitted is not None
     assert all(d.recommended is None for d in res.patches)  # nothing searched, nothing recommended
-    assert all(not d.netlists for d in res.patches)
+    # nothing written: the netlists are held as text, the fit's realised in NICs
+    assert res.netlist_dir is None
+    for p in res.patches:
+        assert f".subckt SHUNT_{p.name}_fit " in p.netlist_text("fit")
+        with pytest.raises(KeyError, match="has no netlist 'recommended'"):
+            p.netlist_text("recommended")
 
 
 def test_band_below_mof2_warns_but_runs():
@@ -187,7 +192,7 @@ def test_band_below_mof2_warns_but_runs():
     # at 100 Hz the bending wavelength (383 mm) exceeds P1's 275 mm from the edge: that is flagged too
     with pytest.warns(SuspectResultWarning, match="P1 is 275.0 mm from a plate edge"):
         with pytest.warns(BandBelowMOFWarning, match="below f\\(MOF=2\\)"):
-            res = run_design(config_from_dict(d), netlist_dir=None, recommend=False, progress=None)
+            res = design(config_from_dict(d), recommend=False)
     assert res.fit_band[0] == 100.0
 
 
@@ -248,9 +253,9 @@ def test_the_stability_cli_confirms_every_netlist_the_job_writes(full, capsys):
     import shlex
 
     paths = sorted(Path(full.netlist_dir).glob("*.cir"))
-    # per patch: fit, fit passive, recommended, recommended passive, for building (TL072), and the scheduled
-    # compensation's circuit for building (at unit gain)
-    assert len(paths) == 36
+    # per patch: fit, fit passive, recommended, recommended passive, for building (TL072); the compensation's
+    # circuits are written only when it is asked for
+    assert len(paths) == 30
     assert sum(p.name.endswith("_build.cir") for p in paths) == 12
     assert sum(p.name.endswith("_scheduled_build.cir") for p in paths) == 6
     for path in paths:

@@ -4,6 +4,7 @@ name their patch(es), the all-patches check that says what failed, and a low fra
 Expected values are computed here independently of the code under test (the bending wavelength from D, rho
 and h by hand; the patch footprint from the configuration's numbers)."""
 
+import logging
 import math
 import tomllib
 import warnings
@@ -11,7 +12,7 @@ import warnings
 import pytest
 
 from shuntcircuit.config import benchmark_path, config_from_dict
-from shuntcircuit.design.job import run_design
+from shuntcircuit.design.job import design
 from shuntcircuit.design.remarks import fit_remarks, low_fraction_remark
 from shuntcircuit.design.results import SuspectResultWarning
 
@@ -22,12 +23,27 @@ def _config(patches):
     return config_from_dict(data)
 
 
+class _Lines(logging.Handler):
+    def __init__(self):
+        super().__init__(logging.INFO)
+        self.lines = []
+
+    def emit(self, record):
+        self.lines.append(record.getMessage())
+
+
 def _run(cfg):
-    lines = []
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        res = run_design(cfg, netlist_dir=None, spice=False, recommend=False, progress=lines.append)
-    return res, [w for w in caught if issubclass(w.category, SuspectResultWarning)], lines
+    handler, logger = _Lines(), logging.getLogger("shuntcircuit.design")
+    logger.addHandler(handler)
+    level, logger.level = logger.level, logging.INFO
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            res = design(cfg, spice=False, recommend=False)
+    finally:
+        logger.removeHandler(handler)
+        logger.setLevel(level)
+    return res, [w for w in caught if issubclass(w.category, SuspectResultWarning)], handler.lines
 
 
 def _wavelength(plate_data, f):

@@ -71,6 +71,23 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
 
+def configure_logging(args) -> None:
+    """Progress lines of the ``shuntcircuit`` loggers on stderr: INFO, WARNING with ``--quiet``, DEBUG with
+    ``--verbose``."""
+    import logging
+
+    class _Stderr(logging.Handler):  # the stderr of the moment (a caller may have swapped it)
+        def emit(self, record):
+            print(self.format(record), file=sys.stderr, flush=True)
+
+    logger = logging.getLogger("shuntcircuit")
+    level = logging.WARNING if getattr(args, "quiet", False) else logging.INFO
+    logger.setLevel(logging.DEBUG if getattr(args, "verbose", False) else level)
+    if not any(type(h).__name__ == "_Stderr" for h in logger.handlers):
+        logger.addHandler(_Stderr())
+        logger.propagate = False
+
+
 def _os_message(exc: OSError) -> str:
     """One line for an OSError: ``'<path>': <reason>`` when the error names a path, else its text."""
     if exc.strerror and exc.filename is not None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import sys
 
 
@@ -32,10 +33,15 @@ def add_arguments(p, default_out: str = "build/design") -> None:
         action="store_true",
         help="then run the whole system in ngspice on the written netlists ([cosim] options; docs/system.md)",
     )
+    p.add_argument(
+        "--fit-only",
+        action="store_true",
+        help="targets, the Eq. (38) fit, its verdicts and netlists only: no search (seconds)",
+    )
     p.add_argument("--no-figures", action="store_true", help="do not draw the PNG figures")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.add_argument(
-        "--verbose", action="store_true", help="print the wall and CPU time of every stage (stderr) at the end"
+        "--verbose", action="store_true", help="debug messages, and the wall and CPU time of every stage (stderr)"
     )
 
 
@@ -50,9 +56,10 @@ def run(args, compensate: bool = False) -> int:
     from dataclasses import replace
     from pathlib import Path
 
+    from shuntcircuit.cli import configure_logging
     from shuntcircuit.cli._checks import input_file, output_dir
     from shuntcircuit.config import benchmark_config, load_config
-    from shuntcircuit.design.job import run_design
+    from shuntcircuit.design.job import design
     from shuntcircuit.design.report import (
         read_manifest,
         remove_stale_outputs,
@@ -72,13 +79,13 @@ def run(args, compensate: bool = False) -> int:
     output_dir(args.out, "--out")
     output_dir(args.netlists, "--netlists")
     output_dir(Path(args.netlists) / cfg.name, "--netlists")
-    progress = None if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
+    configure_logging(args)
+    progress = logging.getLogger("shuntcircuit.design").info
     previous = read_manifest(args.out)  # the set of files the last run in --out wrote, before anything changes
-    result = run_design(cfg, netlist_dir=args.netlists, spice=not args.no_spice, progress=progress)
+    result = design(cfg, netlist_dir=args.netlists, spice=not args.no_spice, recommend=not args.fit_only)
     figures = {}
     if not args.no_figures:
-        if progress:
-            progress("[design] drawing figures")
+        progress("[design] drawing figures")
         figures = write_figures(result, args.out)
     cosim_files, cosim_line = _cosim(cfg, args, result, progress)
     # summary.json last, with the manifest
@@ -97,7 +104,7 @@ def run(args, compensate: bool = False) -> int:
     print(f"\nwritten: {result.netlist_dir}/ (netlists), " + ", ".join(str(p) for p in paths.values()))
     if removed:
         print("removed (outputs of an earlier run, not written by this one): " + ", ".join(str(p) for p in removed))
-    unstable = [d.name for d in result.patches if d.recommended is None]
+    unstable = [] if args.fit_only else [d.name for d in result.patches if d.recommended is None]
     if unstable:
         print(f"\nNO STABLE DESIGN for: {', '.join(unstable)}", file=sys.stderr)
         return 1

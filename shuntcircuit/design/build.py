@@ -8,13 +8,23 @@ from __future__ import annotations
 from dataclasses import replace
 
 from shuntcircuit.config import DesignConfig
-from shuntcircuit.design.results import Recommendation, _quiet
+from shuntcircuit.design.results import BuiltSet, Recommendation, Rejection, _quiet
 from shuntcircuit.design.targets import Targets, _choice
 from shuntcircuit.stability.nyquist import format_drift_range
 from shuntcircuit.transducer.piezo import MODEL_VARIANTS
 
 
-def build_stage(config: DesignConfig, targets: Targets, rec: Recommendation, say=None, shunts=None) -> tuple:
+def build_stage(
+    config: DesignConfig,
+    targets: Targets,
+    rec: Recommendation,
+    say=None,
+    shunts=None,
+    *,
+    drift: float | None = None,
+    tolerance: bool = True,
+    modal_variants: bool | None = None,
+) -> BuiltSet:
     """Stage 5: the recommended shunts as built (:func:`shuntcircuit.design.hardware.build_shunts`).
 
     Parameters
@@ -22,26 +32,35 @@ def build_stage(config: DesignConfig, targets: Targets, rec: Recommendation, say
     config : DesignConfig
     targets : Targets
     rec : Recommendation
+        Its recommended shunts (one per patch), search reports and modal sources.
     say : callable, optional
     shunts : sequence of OnePort, optional
         Ideal-valued shunts to build instead of the recommended ones (one per patch; e.g. a compensated design).
+    drift : float, optional
+        Relative drift every as-built check must hold (default ``[stability] drift``).
+    tolerance : bool
+        Run the tolerance Monte Carlo (``[hardware] tolerance_draws``).
+    modal_variants : bool, optional
+        Check the built set on the modal plate under every model variant (default
+        ``[hardware] built_modal_variants``).
 
     Returns
     -------
-    built : tuple of BuiltShunt or None
-    modal : AsBuiltCheck or None
-    modal_variants : dict
-        Model variant name -> the all-patches check of the built shunts under it.
+    BuiltSet
     """
     from shuntcircuit.design.hardware import build_shunts
 
-    if any(r is None for r in rec.recommended):
-        return (None,) * len(rec.recommended), None, {}
+    stability, hardware = config.stability, config.hardware
+    if drift is not None:
+        stability = replace(stability, drift=drift)
+    if not tolerance:
+        hardware = replace(hardware, tolerance_draws=0)
+    variants = hardware.built_modal_variants if modal_variants is None else modal_variants
 
     def fraction(i, tree):
         return _choice("", tree, None, config, targets, targets.patches[i], targets.Z_target[i]).fraction
 
-    return build_shunts(
+    built, modal, modal_v = build_shunts(
         targets.names,
         [r.oneport for r in rec.recommended] if shunts is None else list(shunts),
         [r.host for r in rec.reports],
@@ -49,21 +68,52 @@ def build_stage(config: DesignConfig, targets: Targets, rec: Recommendation, say
         patches=targets.patches,
         band=targets.band,
         opamp=config.opamp,
-        stability=config.stability,
-        hardware=config.hardware,
+        stability=stability,
+        hardware=hardware,
         excitation=config.excitation,
         modal_source=rec.source,
         values=targets.patch_values(),
         variant_hosts=[r.variant_hosts for r in rec.reports],
-        variant_values=targets.variant_values() if config.hardware.built_modal_variants else (),
+        variant_values=targets.variant_values() if variants else (),
         fraction=fraction,
         measured=[next((s.measured for s in config.patches if s.name == n), ()) for n in targets.names],
-        cp_uncertainty=config.stability.cp_uncertainty,
+        cp_uncertainty=stability.cp_uncertainty,
         say=say or _quiet,
     )
+    return BuiltSet(tuple(built), modal, dict(modal_v))
 
 
-def compensation_stage(config: DesignConfig, targets: Targets, rec: Recommendation, say=None, built=None) -> dict:
+def build_failures(built: BuiltSet, rec: Recommendation) -> list[Rejection]:
+    """The patches whose circuit as built fails: not stable over the drift range and leaks (one patch, or
+    all patches on the modal plate, under any model variant) or clipping at the stated level; empty when the
+    whole set holds."""
+    out = []
+    for b, r in zip(built.shunts, rec.recommended, strict=True):
+        bad = [n for n, c in b.variants.items() if not c.stable]
+        if b.clips:
+            why = "clips at the stated vibration level"
+        elif not b.check.stable:
+            why = "not stable over the drift range and leaks (one patch)"
+        elif bad:
+            why = f"not stable over the drift range and leaks under the model variant(s) {', '.join(bad)}"
+        elif not built.modal_ok:
+            why = "not stable with all patches on the modal plate over the drift range and leaks"
+        else:
+            continue
+        out.append(
+            Rejection(
+                (b.name,),
+                r.label,
+                "built circuit",
+                f"as built ({b.part}, standard values, trims, leak): {why}",
+                r.fraction,
+                None if built.modal is None else built.modal.drift_range,
+            )
+        )
+    return out
+
+
+def compensation_stage(config: DesignConfig, targets: Targets, rec: Recommendation, say=None) -> dict:
     """Stage 6: the patch drifting as a whole with temperature (``C_b`` and ``gamma^2`` by ``1 + delta``,
     :mod:`shuntcircuit.transducer.temperature`): the recommended fixed shunt over the whole drift range (its
     worst-case fraction and exact source-scaled stable range), and the configured compensation
@@ -74,12 +124,11 @@ def compensation_stage(config: DesignConfig, targets: Targets, rec: Recommendati
     config : DesignConfig
     targets : Targets
     rec : Recommendation
-    say : callable, optional
-    built : sequence of BuiltShunt, optional
-        The recommended shunts as built (None, or one None: the compensated design is not built either). A
-        scheduled design is built by the same stage 5 (:func:`build_stage`), its states checked as built
+        A scheduled design is built (when the recommended set was, ``rec.built``) by the same stage 5
+        (:func:`build_stage`), its states checked as built
         (:func:`~shuntcircuit.design.compensation.built_state_checks`, the tolerance Monte Carlo), and its code
         table gives its NIC gain resistors' values per state.
+    say : callable, optional
 
     Returns
     -------
@@ -167,7 +216,7 @@ def compensation_stage(config: DesignConfig, targets: Targets, rec: Recommendati
             )
         out[name] = memo[key]
     comps = [out[n][1] for n in targets.names]
-    if any(c is None or c.option != "scheduled" for c in comps) or built is None or any(b is None for b in built):
+    if any(c is None or c.option != "scheduled" for c in comps) or rec.built is None:
         return {n: (*out[n], ()) for n in targets.names}
     # what is built is the compensated design at unit gain (its states scale the NIC gains): the same stage 5
     # as the fixed shunt (catalogue op-amp, standard values, trims, swing, every patch on the modal plate)
@@ -175,13 +224,17 @@ def compensation_stage(config: DesignConfig, targets: Targets, rec: Recommendati
     # fixed-coupling criterion of stage 5 covers the whole patch's drift), not the whole range
     say(f"  the {comps[0].name} design as built (each state holds +/-{max(c.design_drift for c in comps):.2%}):")
     # (its tolerance Monte Carlo is the states' one, below; the model variants on one patch there too)
-    cfg_states = replace(
+    states = build_stage(
         config,
-        stability=replace(config.stability, drift=max(c.design_drift for c in comps)),
-        hardware=replace(config.hardware, tolerance_draws=0, built_modal_variants=False),
+        targets,
+        rec,
+        say,
+        shunts=[c.nominal_shunt for c in comps],
+        drift=max(c.design_drift for c in comps),
+        tolerance=False,
+        modal_variants=False,
     )
-    cbuilt, cmodal, cmodal_v = build_stage(cfg_states, targets, rec, say, shunts=[c.nominal_shunt for c in comps])
-    modal_ok = (cmodal is None or cmodal.stable) and all(c.stable for c in cmodal_v.values())
+    cbuilt, cmodal, modal_ok = states.shunts, states.modal, states.modal_ok
     result, done = {}, {}
     for i, (name, report) in enumerate(zip(targets.names, rec.reports, strict=True)):
         fixed, comp = out[name]

@@ -72,6 +72,8 @@ class Candidate:
         As-built check, or None when skipped or not possible.
     not_checked : str
         Why a needed check could not run or decide; empty when all ran.
+    not_built : str
+        Why the family's search found no design (then ``shunt`` is None); empty when it did.
     variants : dict
         Model variant name -> its :class:`AsBuiltCheck` (one patch, infinite plate, drift relative to that
         variant's own blocked capacitance); empty when no variants are required.
@@ -91,6 +93,7 @@ class Candidate:
     as_built: AsBuiltCheck | None = field(default=None, repr=False)
     not_checked: str = ""
     variants: dict = field(default_factory=dict, repr=False)
+    not_built: str = ""
 
     @property
     def fraction(self) -> float:
@@ -533,4 +536,5 @@ def _failed(host, name, why, kind: str = "not built") -> Candidate:
         eq6_db=host.eq6_db,
         notes=f"{kind}: {why}",
         not_checked=why if kind == "not checked" else "",
+        not_built=why if kind == "not built" else "",
     )

@@ -1,21 +1,24 @@
-"""The main job: plate and patches in, verified shunt designs out (``run_design``), stage by stage::
+"""The main job: plate and patches in, verified shunt designs out (:func:`design`), stage by stage::
 
-    targets (targets) -> fits and their verdicts (targets) -> search and set verification (verify)
-      -> as built and whole-patch drift (build) -> netlists and ngspice (files)
+    targets (targets) -> fits and their verdicts (targets) -> search, set verification and the set as built
+      (verify, build) -> whole-patch drift (build) -> netlists and ngspice (files)
 
-It returns a :class:`~shuntcircuit.design.results.DesignResult`; :mod:`shuntcircuit.design.report` turns it into
-tables, JSON and figures. Computation here never imports plotting. SI units throughout.
+Each stage is a function with a typed result and makes its own decision; the job only runs them in order and
+assembles one :class:`~shuntcircuit.design.results.PatchDesign` per patch. Progress goes to the
+``shuntcircuit.design`` logger. :mod:`shuntcircuit.design.report` turns the result into tables, JSON and
+figures. Computation here never imports plotting. SI units throughout.
 """
 
 from __future__ import annotations
 
+import logging
+import tempfile
 import time
-from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
 from shuntcircuit.config import DesignConfig
-from shuntcircuit.design.build import build_stage, compensation_stage
+from shuntcircuit.design.build import compensation_stage
 from shuntcircuit.design.files import (
     _compare_build_netlists,
     _write_build_files,
@@ -23,248 +26,243 @@ from shuntcircuit.design.files import (
     compare_with_ngspice,
 )
 from shuntcircuit.design.remarks import _fraction_remarks, edge_remarks, fit_remarks
-from shuntcircuit.design.results import DesignResult, PatchDesign, Recommendation, _quiet
+from shuntcircuit.design.results import DesignResult, PatchDesign, Recommendation
 from shuntcircuit.design.targets import check_fits, compute_targets, fit_targets
 from shuntcircuit.design.verify import recommend_shunts
+from shuntcircuit.stability.nyquist import format_drift_range
 from shuntcircuit.transducer.piezo import MODEL_VARIANTS
 
-
-def _progress_default(msg: str) -> None:
-    import sys
-
-    print(msg, file=sys.stderr, flush=True)
+log = logging.getLogger("shuntcircuit.design")
 
 
-def run_design(
+class _Clock:
+    """Wall and CPU time per stage, in the order run."""
+
+    def __init__(self):
+        self.wall: dict[str, float] = {}
+        self.cpu: dict[str, float] = {}
+        self._t0 = self._start = (time.perf_counter(), time.process_time())
+
+    def lap(self, name: str) -> None:
+        now = (time.perf_counter(), time.process_time())
+        self.wall[name], self.cpu[name] = now[0] - self._t0[0], now[1] - self._t0[1]
+        self._t0 = now
+
+    def total(self) -> None:
+        now = (time.perf_counter(), time.process_time())
+        self.wall["total"], self.cpu["total"] = now[0] - self._start[0], now[1] - self._start[1]
+
+
+def design(
     config: DesignConfig,
     netlist_dir: str | Path | None = None,
     *,
     spice: bool = True,
     recommend: bool = True,
-    progress: Callable[[str], None] | None = _progress_default,
 ) -> DesignResult:
-    """Run the whole design chain for ``config``: :func:`compute_targets`, :func:`fit_targets`,
-    :func:`check_fits`, :func:`recommend_shunts`, the netlists, :func:`compare_with_ngspice`.
+    """Design, verify and netlist the shunts of every patch of ``config``.
 
     Parameters
     ----------
     config : DesignConfig
         From :func:`shuntcircuit.config.load_config` or :func:`~shuntcircuit.config.benchmark_config`.
     netlist_dir : path, optional
-        Netlists go to ``netlist_dir/<design name>/``; None writes none (and skips the ngspice check).
+        Netlists go to ``netlist_dir/<design name>/``; None keeps them in memory only
+        (:meth:`~shuntcircuit.design.results.PatchDesign.netlist_text`, :meth:`DesignResult.write
+        <shuntcircuit.design.results.DesignResult.write>`; the ngspice check runs on a temporary copy).
     spice : bool
-        Run the ngspice AC sweep of every written netlist against its symbolic model.
+        Run the ngspice AC sweep of every netlist against its symbolic model.
     recommend : bool
-        Search and verify stable alternatives (:func:`recommend_shunts`).
-    progress : callable or None
-        Called with one line per stage (default: print to stderr).
+        Search, verify and build stable alternatives (:func:`~.verify.recommend_shunts`); False: the targets,
+        the Eq. (38) fit, its verdicts and its netlists only (``--fit-only``, seconds).
 
     Returns
     -------
     DesignResult
     """
-    say = progress or _quiet
-    timings: dict[str, float] = {}
-    cpu: dict[str, float] = {}
-    t_all, c_all = time.perf_counter(), time.process_time()
-    t0 = [t_all, c_all]
-
-    def lap(name):
-        now, cnow = time.perf_counter(), time.process_time()
-        timings[name], cpu[name] = now - t0[0], cnow - t0[1]
-        t0[0], t0[1] = now, cnow
-
-    plate = config.plate
     if config.opamp.model_file is not None:  # a refused or missing library fails here, before any computation
         from shuntcircuit.spice.reader import read_opamp_library
         from shuntcircuit.spice.writer import vendor_wrapper_subckt
 
         vendor_wrapper_subckt("CHECK", read_opamp_library(config.opamp.model_file, config.opamp.subckt), 15.0)
+    if netlist_dir is None:
+        with tempfile.TemporaryDirectory(prefix="shuntcircuit-") as tmp:
+            return replace(_design(config, Path(tmp), spice, recommend), netlist_dir=None)
+    return _design(config, Path(netlist_dir), spice, recommend)
+
+
+def _design(config: DesignConfig, netlist_dir: Path, spice: bool, recommend: bool) -> DesignResult:
+    say, clock = log.info, _Clock()
     targets = compute_targets(config)
+    plate = config.plate
     say(
         f"[design {config.name}] plate {plate.Lx} x {plate.Ly} x {plate.h} m, f(MOF=2) = {targets.f_mof2:.1f} Hz; "
         f"fit band {targets.band[0]:.1f}-{targets.band[1]:.0f} Hz; {len(targets.patches)} patches"
     )
-    say(f"  targets: Eq. (22) from the {config.fit.target}-plate Y_L; Cp = {targets.Cp[0] * 1e9:.2f} nF")
     remarks = edge_remarks(config, targets)
+    clock.lap("targets")
+    fits = fit_targets(config, targets, say)
+    remarks += fit_remarks(targets.names, fits)
+    clock.lap("fits")
+    fitted, coupled_fitted = check_fits(config, targets, fits, say)
+    clock.lap("stability")
+    drifts = (0.0, -config.stability.required_drift, config.stability.required_drift)
+    n = len(fits)
+    rec = recommend_shunts(config, targets, say, fits) if recommend else Recommendation((None,) * n, (None,) * n)
+    rec = replace(rec, drifts=drifts)
+    remarks += _fraction_remarks(targets, fitted, rec.recommended)
     for text in remarks:
         say(f"  remark: {text}")
-    lap("targets")
-    fits = fit_targets(config, targets, say)
-    for text in fit_remarks(targets.names, fits):
-        say(f"  remark: {text}")
-        remarks.append(text)
-    lap("fits")
-    fitted, coupled_fitted = check_fits(config, targets, fits, say)
-    lap("stability")
-    if recommend:
-        rec = recommend_shunts(config, targets, say, fits)
-    else:
-        rec = Recommendation(
-            (None,) * len(fits),
-            (None,) * len(fits),
-            drifts=(0.0, -config.stability.required_drift, config.stability.required_drift),
-        )
-    for text in _fraction_remarks(targets, fitted, rec.recommended):
-        say(f"  remark: {text}")
-        remarks.append(text)
-    lap("recommend")
-    built, built_modal, built_modal_variants = (
-        build_stage(config, targets, rec, say) if recommend else ((None,) * len(fits), None, {})
-    )
-    modal_ok = (built_modal is None or built_modal.stable) and all(c.stable for c in built_modal_variants.values())
-    failed = [b for b in built if b is not None and (not b.stable or not modal_ok or b.clips)]
-    for b in failed:
-        why = "clips at the stated vibration level" if b.clips else "is NOT stable over the drift range and leaks"
-        bad = [n for n, c in b.variants.items() if not c.stable]
-        if bad and b.check.stable and not b.clips:
-            why = f"is NOT stable over the drift range and leaks under the model variant(s) {', '.join(bad)}"
-        rec = replace(
-            rec,
-            rejected=(
-                *rec.rejected,
-                f"{b.name}: {rec.recommended[targets.names.index(b.name)].label}: as built ({b.part}, standard "
-                f"values, trims, leak) it {why}: not recommended",
-            ),
-        )
-    if failed:
-        # a design is recommended only as it would be built: none of the set survives when one fails
-        rec = replace(rec, recommended=(None,) * len(rec.recommended))
-        say("  recommended: NONE (the recommended set failed as built: " + ", ".join(b.name for b in failed) + ")")
-    lap("build")
-    # the compensation is designed on request; the fixed shunt's whole-patch drift is always checked
-    comp_config = (
-        config
-        if config.compensation.enabled
-        else replace(config, compensation=replace(config.compensation, option="fixed"))
-    )
-    compensated = compensation_stage(comp_config, targets, rec, say, built) if recommend else {}
-    lap("compensation")
-    variants = {}
-    if recommend and rec.recommended[0] is not None:
-        from shuntcircuit.design.hardware import variant_checks
-
-        # the model spread (moment arm, membrane term) on the first patch, as the search checked it
-        first = rec.recommended[0]
-        cand = next(
-            (c for c in rec.reports[0].candidates if c.shunt is not None and repr(c.shunt) == repr(first.oneport)),
-            None,
-        )
-        known = {MODEL_VARIANTS[0][0]: first.as_built, **({} if cand is None else cand.variants)}
-        one = {k: x[0] for k, x in targets.patch_values().items()}
-        variants = variant_checks(
-            config.plate,
-            targets.patches[0],
-            first.oneport,
-            targets.band,
-            values=[(MODEL_VARIANTS[0][0], one)]
-            + [(n, {k: x[0] for k, x in vals.items()}) for n, vals in targets.variant_values()],
-            A0=config.opamp.A0,
-            GBW=config.opamp.GBW,
-            spread=config.stability.gbw_spread,
-            leaks=config.hardware.leak_values,
-            drift=config.stability.required_drift,
-            margin=config.stability.drift_margin,
-            n_patches=len(targets.patches),
-            known={k: c for k, c in known.items() if c is not None},
-        )
-        for vname, (_, chk) in variants.items():
-            say(
-                f"  model variant {vname} ({targets.names[0]}, one patch, infinite plate): {chk.status}, Cp drift "
-                + ("none" if chk.drift_range is None else "{:+.2%} .. {:+.2%}".format(*chk.drift_range))
-                + f", {chk.fraction:.0%} of Eq. (6)"
-            )
-    averages = {}
-    if recommend:
-        from shuntcircuit.transducer import bands
-
-        for name, r, p, em in zip(
-            targets.names, rec.recommended, targets.patches, targets.electromechanics, strict=True
-        ):
-            if r is not None:
-                averages[name] = bands.band_averages(
-                    config.plate,
-                    len(targets.patches),
-                    bands.shunt_efficiency(config.plate, p, r.oneport, em),
-                    targets.band,
-                    label=f"{name} recommended",
-                    lower_name="f(MOF=2)" if config.band.fit_from == "mof2" else "band.fit_from",
-                )
-    lap("variants")
-    netlists: list[dict] = [{} for _ in fits]
-    out_dir = None
-    if netlist_dir is not None:
-        out_dir = Path(netlist_dir) / config.name
-        out_dir.mkdir(parents=True, exist_ok=True)
-        netlists = [
-            _write_patch_netlists(out_dir, name, fc, rc, coupled_fitted, config, Cp, rec.modal)
-            for name, fc, rc, Cp in zip(targets.names, fitted, rec.recommended, targets.Cp, strict=True)
-        ]
-    build_files: list[dict] = [{} for _ in fits]
-    if netlist_dir is not None:
-        build_files = [
-            _write_build_files(out_dir, b, config, Cp, built_modal) if b is not None else {}
-            for b, Cp in zip(built, targets.Cp, strict=True)
-        ]
-        for files, name, Cp in zip(build_files, targets.names, targets.Cp, strict=True):
-            _, c, table = compensated.get(name, (None, None, ()))
-            if c is not None and c.built is not None and table:
-                # the scheduled design as built: its netlist (unit gain), BOM with the trim parts, code table
-                files.update(
-                    _write_build_files(
-                        out_dir, c.built, config, Cp, c.built_modal, table, stem=f"{name}_scheduled", valid=c.stable
-                    )
-                )
-    lap("netlists")
-    agreement, vs_target = ([{} for _ in fits], [{} for _ in fits])
-    build_agreement: list = [None for _ in fits]
-    if netlist_dir is not None and spice:
-        agreement, vs_target = compare_with_ngspice(targets, netlists, say)
-        build_agreement = _compare_build_netlists(targets, built, build_files, say)
-    lap("ngspice")
-    designs = tuple(
-        PatchDesign(name, p, Cp, Zt, res, fc, rc, rep, {k: v[0] for k, v in nl.items()}, ag, vt, b, bf, ba)
-        for name, p, Cp, Zt, res, fc, rc, rep, nl, ag, vt, b, bf, ba in zip(
-            targets.names,
-            targets.patches,
-            targets.Cp,
-            targets.Z_target,
-            fits,
-            fitted,
-            rec.recommended,
-            rec.reports,
-            netlists,
-            agreement,
-            vs_target,
-            built,
-            build_files,
-            build_agreement,
-            strict=True,
-        )
-    )
-    timings["total"], cpu["total"] = time.perf_counter() - t_all, time.process_time() - c_all
+    clock.lap("recommend")
+    compensated = _whole_patch_drift(config, targets, rec, say)
+    clock.lap("compensation")
+    variants, averages = _first_patch_variants(config, targets, rec, say), _band_averages(config, targets, rec)
+    clock.lap("variants")
+    out_dir = netlist_dir / config.name
+    out_dir.mkdir(parents=True, exist_ok=True)
+    files = [_patch_files(out_dir, config, targets, i, fitted[i], coupled_fitted, rec, compensated) for i in range(n)]
+    clock.lap("netlists")
+    checks = _ngspice_checks(targets, rec, files, say) if spice else [({}, {}, None)] * n
+    clock.lap("ngspice")
+    patches = tuple(_patch_design(targets, i, fits[i], fitted[i], rec, files[i], checks[i], out_dir) for i in range(n))
+    clock.total()
+    built = rec.built
     return DesignResult(
         config,
         targets.f,
         targets.f_mof2,
         targets.band,
-        designs,
+        patches,
         coupled_fitted,
         rec.coupled,
-        timings,
+        clock.wall,
         out_dir,
         rec.rejected,
         rec.modal,
         rec.drifts,
         rec.decay,
         tuple(remarks),
-        cpu,
-        built=tuple(built),
-        built_modal=built_modal,
-        built_modal_variants=built_modal_variants,
+        clock.cpu,
+        built=(None,) * n if built is None else built.shunts,
+        built_modal=None if built is None else built.modal,
+        built_modal_variants={} if built is None else built.modal_variants,
         compensation=compensated,
         variants=variants,
-        modal_variants=dict(rec.modal_variants) if recommend else {},
+        modal_variants=dict(rec.modal_variants),
         band_averages=averages,
-        decay_variants=dict(rec.decay_variants) if recommend else {},
+        decay_variants=dict(rec.decay_variants),
+    )
+
+
+def _whole_patch_drift(config: DesignConfig, targets, rec: Recommendation, say) -> dict:
+    """Stage 6: the fixed shunt over the whole-patch drift, always; the compensation only when enabled."""
+    if any(r is None for r in rec.recommended):
+        return {}
+    if not config.compensation.enabled:
+        config = replace(config, compensation=replace(config.compensation, option="fixed"))
+    return compensation_stage(config, targets, rec, say)
+
+
+def _first_patch_variants(config: DesignConfig, targets, rec: Recommendation, say) -> dict:
+    """The model spread (moment arm, membrane term) on the first patch, as the search checked it."""
+    first = rec.recommended[0] if rec.recommended else None
+    if first is None:
+        return {}
+    from shuntcircuit.design.hardware import variant_checks
+
+    known = {MODEL_VARIANTS[0][0]: first.as_built, **({} if first.candidate is None else first.candidate.variants)}
+    one = {k: x[0] for k, x in targets.patch_values().items()}
+    variants = variant_checks(
+        config.plate,
+        targets.patches[0],
+        first.oneport,
+        targets.band,
+        values=[(MODEL_VARIANTS[0][0], one)]
+        + [(n, {k: x[0] for k, x in vals.items()}) for n, vals in targets.variant_values()],
+        A0=config.opamp.A0,
+        GBW=config.opamp.GBW,
+        spread=config.stability.gbw_spread,
+        leaks=config.hardware.leak_values,
+        drift=config.stability.required_drift,
+        margin=config.stability.drift_margin,
+        n_patches=len(targets.patches),
+        known={k: c for k, c in known.items() if c is not None},
+    )
+    for vname, (_, chk) in variants.items():
+        say(
+            f"  model variant {vname} ({targets.names[0]}, one patch, infinite plate): {chk.status}, Cp drift "
+            f"{format_drift_range(chk.drift_range, percent=True)}, {chk.fraction:.0%} of Eq. (6)"
+        )
+    return variants
+
+
+def _band_averages(config: DesignConfig, targets, rec: Recommendation) -> dict:
+    """Patch name -> the band averages of its recommended shunt (third octaves, both conventions)."""
+    from shuntcircuit.transducer import bands
+
+    out = {}
+    for name, r, p, em in zip(targets.names, rec.recommended, targets.patches, targets.electromechanics, strict=True):
+        if r is not None:
+            out[name] = bands.band_averages(
+                config.plate,
+                len(targets.patches),
+                bands.shunt_efficiency(config.plate, p, r.oneport, em),
+                targets.band,
+                label=f"{name} recommended",
+                lower_name="f(MOF=2)" if config.band.fit_from == "mof2" else "band.fit_from",
+            )
+    return out
+
+
+def _patch_files(out_dir: Path, config: DesignConfig, targets, i: int, fitted, coupled_fitted, rec, compensated):
+    """Patch ``i``'s netlists (fit, recommended; nic and passive) and, when built, its files for building
+    (netlist, BOM; the scheduled design's too): ``(netlists, build_files)``."""
+    name, Cp = targets.names[i], targets.Cp[i]
+    netlists = _write_patch_netlists(out_dir, name, fitted, rec.recommended[i], coupled_fitted, config, Cp, rec.modal)
+    build_files: dict = {}
+    if rec.built is not None:
+        build_files = _write_build_files(out_dir, rec.built.shunts[i], config, Cp, rec.built.modal)
+        _, c, table = compensated.get(name, (None, None, ()))
+        if c is not None and c.built is not None and table:
+            # the scheduled design as built: its netlist (unit gain), BOM with the trim parts, code table
+            build_files.update(
+                _write_build_files(
+                    out_dir, c.built, config, Cp, c.built_modal, table, stem=f"{name}_scheduled", valid=c.stable
+                )
+            )
+    return netlists, build_files
+
+
+def _ngspice_checks(targets, rec: Recommendation, files, say) -> list:
+    """Per patch: ngspice against the symbolic model and against the target, and the netlist for building
+    against the built tree."""
+    agreement, vs_target = compare_with_ngspice(targets, [nl for nl, _ in files], say)
+    built = (None,) * len(files) if rec.built is None else rec.built.shunts
+    build = _compare_build_netlists(targets, built, [bf for _, bf in files], say)
+    return list(zip(agreement, vs_target, build, strict=True))
+
+
+def _patch_design(targets, i: int, fit, fitted, rec: Recommendation, files, checks, out_dir: Path) -> PatchDesign:
+    """Patch ``i``'s record: its target, fit, verdicts, recommendation, built circuit, files (with their text,
+    read back once) and ngspice checks."""
+    netlists, build_files = files
+    paths = {k: v[0] for k, v in netlists.items()}
+    texts = {k: Path(p).read_text() for k, p in {**paths, **build_files}.items()}
+    agreement, vs_target, build_agreement = checks
+    return PatchDesign(
+        targets.names[i],
+        targets.patches[i],
+        targets.Cp[i],
+        targets.Z_target[i],
+        fit,
+        fitted,
+        rec.recommended[i],
+        rec.reports[i],
+        paths,
+        agreement,
+        vs_target,
+        None if rec.built is None else rec.built.shunts[i],
+        build_files,
+        build_agreement,
+        texts=texts,
     )

@@ -8,13 +8,14 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import re
+import math
 from pathlib import Path
 
 import numpy as np
 
 from shuntcircuit import __version__
 from shuntcircuit._io import jsonable, write_text_atomic
+from shuntcircuit.design.results import REJECTION_CHECKS
 from shuntcircuit.stability.nyquist import format_drift_range
 
 _UNITS = {"Ro": ("kohm", 1e-3), "Lo1": ("H", 1.0), "Co": ("nF", 1e9), "Lo2": ("H", 1.0), "Cn": ("nF", 1e9)}
@@ -220,22 +221,19 @@ def summary_text(result) -> str:
                 for n, d in (getattr(result, "decay_variants", None) or {}).items()
             )
         )
-    for why in result.rejected:
-        out.append(f"rejected: {_percent_ranges(why)}")
+    for r in result.rejected:
+        out.append(f"rejected: {rejection_text(r)}")
     for remark in result.remarks:
-        out.append(f"remark: {_percent_ranges(remark)}")
+        out.append(f"remark: {remark}")
     out.append("")
     out.append("timings (s): " + ", ".join(f"{k} {v:.2f}" for k, v in result.timings.items()))
     return "\n".join(out)
 
 
-_FRACTION_RANGE = re.compile(r"([+-]\d+\.\d{4}) \.\. ([+-]\d+\.\d{4})")
-
-
-def _percent_ranges(text: str) -> str:
-    """Drift ranges written as fractions (``-0.0544 .. +0.0545``, as the pipeline's messages have them) in
-    percent (``-5.44% .. +5.45%``), the unit of every drift in the human-readable summary."""
-    return _FRACTION_RANGE.sub(lambda m: format_drift_range((float(m[1]), float(m[2])), percent=True), text)
+def rejection_text(r) -> str:
+    """One line for a :class:`~shuntcircuit.design.results.Rejection`: whose, which design, which check, why."""
+    share = "" if math.isnan(r.fraction) else f" ({r.fraction:.0%} of the Eq. (6) reduction)"
+    return f"{r.who}: {r.design}{share}: {REJECTION_CHECKS[r.check]}" + (f" ({r.detail})" if r.detail else "")
 
 
 def _values(oneport) -> str:
@@ -471,7 +469,7 @@ def summary_dict(result, manifest: dict | None = None) -> dict:
                 {"cp_drift": d, "verdict": v.to_dict()}
                 for d, v in zip(result.drifts, result.coupled_recommended, strict=False)
             ],
-            "rejected": list(result.rejected),
+            "rejected": [r.to_dict() for r in result.rejected],
             "remarks": list(result.remarks),
             "compensation": {
                 name: {

@@ -4,12 +4,19 @@ the per-patch :class:`ShuntChoice` with its evidence, and the warnings the job r
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
+from shuntcircuit.circuits.fitting import FitResult
 from shuntcircuit.config import DesignConfig
+from shuntcircuit.design.candidates import Candidate
+from shuntcircuit.design.hardware import BuiltShunt
+from shuntcircuit.design.selection import DesignReport
+from shuntcircuit.stability.as_built import AsBuiltCheck
+from shuntcircuit.transducer.piezo import Patch
 
 
 class BandBelowMOFWarning(UserWarning):
@@ -51,6 +58,8 @@ class ShuntChoice:
         Blocked-loop verdict of ``realised`` on the patch.
     as_built : AsBuiltCheck or None
         Argument-principle check over the op-amp models and the drift range.
+    candidate : Candidate or None
+        The search's candidate this choice is (None for the paper-style fit).
     """
 
     label: str
@@ -61,7 +70,8 @@ class ShuntChoice:
     fraction: float
     realised: object | None = None  # the NIC realisation with the single-pole op-amp model (config opamp)
     realised_verdict: object | None = None  # blocked loop of ``realised`` on the patch
-    as_built: object | None = None  # designs.AsBuiltCheck: argument principle, op-amp models, drift range
+    as_built: AsBuiltCheck | None = None  # argument principle, op-amp models, drift range
+    candidate: Candidate | None = None  # the search's candidate it came from (its model-variant checks)
 
     @property
     def stable(self) -> bool:
@@ -110,22 +120,77 @@ class PatchDesign:
     spice_build_vs_model : float or None
         Max ``|Z_spice - Z_model| / |Z_model|`` of the netlist for building (two-pole macro-model in ngspice)
         against the built tree with the part's single-pole model, over the fit band (dimensionless).
+    texts : dict
+        Netlist key (as :attr:`netlists` and :attr:`build_files`) -> the SPICE text of that file.
     """
 
     name: str
-    patch: object
+    patch: Patch
     Cp: float
     Z_target: np.ndarray
-    fit: object
+    fit: FitResult
     fitted: ShuntChoice
     recommended: ShuntChoice | None
-    report: object | None = None  # shuntcircuit.design.selection.DesignReport (all candidates), if searched
+    report: DesignReport | None = None  # all candidates of the search, if searched
     netlists: dict = field(default_factory=dict)
     spice_vs_model: dict = field(default_factory=dict)  # key -> max |Z_spice - Z_model| / |Z_model|
     spice_vs_target: dict = field(default_factory=dict)  # key -> RMS |Z_spice - Z_target| / |Z_target|, fit band
-    built: object | None = None
+    built: BuiltShunt | None = None
     build_files: dict = field(default_factory=dict)
     spice_build_vs_model: float | None = None
+    texts: dict = field(default_factory=dict, repr=False)
+
+    def netlist_text(self, key: str = "recommended") -> str:
+        """The SPICE text of one of the patch's netlists.
+
+        Parameters
+        ----------
+        key : str
+            ``"recommended"`` (ideal op-amps, NIC form), ``"recommended_passive"``, ``"fit"``, ``"fit_passive"``,
+            ``"build"`` (catalogue op-amp, standard values, trims set), or any key of :attr:`texts`.
+
+        Returns
+        -------
+        str
+
+        Raises
+        ------
+        KeyError
+            Naming the keys this patch has.
+        """
+        full = {"recommended": "recommended_nic", "fit": "fit_nic"}.get(key, key)
+        if full not in self.texts:
+            raise KeyError(f"patch {self.name} has no netlist {key!r}; it has {sorted(self.texts)}")
+        return self.texts[full]
+
+
+@dataclass(frozen=True)
+class PatchGroup:
+    """Patches with the same design (the same fit, recommended shunt and blocked capacitance): the report
+    names them once, e.g. ``"P1-P6"``.
+
+    Attributes
+    ----------
+    patches : tuple of PatchDesign
+        In config order.
+    """
+
+    patches: tuple[PatchDesign, ...]
+
+    @property
+    def names(self) -> str:
+        """The patches' names as the report writes them (``"P1-P6"``)."""
+        return _names_text(p.name for p in self.patches)
+
+    @property
+    def recommended(self) -> ShuntChoice | None:
+        """The group's recommended shunt (None when no design passed)."""
+        return self.patches[0].recommended
+
+    @property
+    def first(self) -> PatchDesign:
+        """The group's first patch (its evidence stands for the group)."""
+        return self.patches[0]
 
 
 @dataclass(frozen=True)
@@ -152,8 +217,8 @@ class DesignResult:
         Stage name -> wall time, s.
     netlist_dir : pathlib.Path or None
         Directory the netlists were written to; None when none were written.
-    rejected : tuple of str
-        Candidates stable with ideal op-amps that failed as built (or could not be checked), and why.
+    rejected : tuple of Rejection
+        Candidates that were not recommended, and the check that rejected each.
     modal_recommended : AsBuiltCheck or None
         As-built check of the recommended set with all patches on the modal plate.
     drifts : tuple of float
@@ -178,7 +243,7 @@ class DesignResult:
     coupled_recommended: tuple = ()  # verdicts of all patches on the plate at Cp (1 + d), d in drifts
     timings: dict = field(default_factory=dict)
     netlist_dir: Path | None = None
-    rejected: tuple[str, ...] = ()  # stable-with-ideal-op-amps candidates that failed as built, and why
+    rejected: tuple[Rejection, ...] = ()  # designs not recommended, and the check that rejected each
     modal_recommended: object | None = None  # designs.AsBuiltCheck: all patches on the modal plate, as built
     drifts: tuple = (0.0, -0.05, 0.05)  # the relative Cp drifts of coupled_recommended (config [stability] drift)
     decay_recommended: object | None = (
@@ -196,6 +261,56 @@ class DesignResult:
     decay_variants: dict = field(default_factory=dict)  # model variant -> DecayMarginResult (as decay_recommended)
 
     @property
+    def groups(self) -> tuple[PatchGroup, ...]:
+        """The patches grouped by design (same fit, recommended shunt and blocked capacitance), in config order.
+
+        Returns
+        -------
+        tuple of PatchGroup
+        """
+        out: dict = {}
+        for p in self.patches:
+            rec = None if p.recommended is None else repr(p.recommended.oneport)
+            key = (repr(p.fit.oneport), rec, round(p.Cp, 15))
+            out.setdefault(key, []).append(p)
+        return tuple(PatchGroup(tuple(v)) for v in out.values())
+
+    def write(self, out_dir, netlist_dir=None, figures: bool = False) -> dict:
+        """Write ``summary.txt`` and ``summary.json`` to ``out_dir`` and every patch's netlists (and files for
+        building) to ``netlist_dir/<design name>/`` (default ``out_dir/netlists``); atomic writes.
+
+        Parameters
+        ----------
+        out_dir : path
+        netlist_dir : path, optional
+        figures : bool
+            Also draw the PNG figures (matplotlib).
+
+        Returns
+        -------
+        dict
+            Name -> path of every file written.
+        """
+        from shuntcircuit._io import write_text_atomic
+        from shuntcircuit.design import report
+
+        root = Path(netlist_dir if netlist_dir is not None else Path(out_dir) / "netlists") / self.config.name
+        root.mkdir(parents=True, exist_ok=True)
+        written = {}
+        for p in self.patches:
+            for key, src in {**p.netlists, **p.build_files}.items():
+                text = p.texts.get(key)
+                if text is None and self.netlist_dir is not None and Path(src).exists():
+                    text = Path(src).read_text()
+                if text is not None:
+                    written[f"{p.name}:{key}"] = write_text_atomic(root / Path(src).name, text)
+        result = replace(self, netlist_dir=root)
+        figs = report.write_figures(result, out_dir) if figures else {}
+        written.update(figs)
+        written.update(report.write_summary(result, out_dir, files=list(figs.values())))
+        return written
+
+    @property
     def fit_mask(self) -> np.ndarray:
         """Points of :attr:`f` inside the fit band.
 
@@ -204,6 +319,93 @@ class DesignResult:
         numpy.ndarray of bool
         """
         return (self.f >= self.fit_band[0]) & (self.f <= self.fit_band[1])
+
+
+#: the checks that can reject a design, as :attr:`Rejection.check` names them
+REJECTION_CHECKS = {
+    "not built": "the family's search found no design",
+    "not checked": "a check the recommendation needs could not run or decide",
+    "ideal op-amps": "not stable with ideal op-amps on the coupled plate over the drift and leak range",
+    "as built, one patch": "as built (op-amp models, GBW spread) not stable over the whole drift interval",
+    "all patches": "the set failed with every patch on the plate",
+    "modal acceptance": "the all-patches modal-plate check refused the shared search's designs",
+    "built circuit": "the circuit as built (catalogue op-amp, standard values, trims) failed or clips",
+}
+
+
+@dataclass(frozen=True)
+class Rejection:
+    """A design that is not recommended, as data: whose search or set, which design, the check that rejected it
+    (a key of :data:`REJECTION_CHECKS`), the figures that decided and the detail in words.
+
+    Attributes
+    ----------
+    patches : tuple of str
+        The patches whose search or set it was.
+    design : str
+        The candidate's name (``" / "``-joined for a set of different designs).
+    check : str
+        A key of :data:`REJECTION_CHECKS`.
+    detail : str
+        What failed, in words (a drift range in percent, a growth rate in 1/s).
+    fraction : float
+        The design's share of the Eq. (6) reduction (NaN when it has none).
+    drift_range : (float, float) or None
+        The relative Cp drift range it does hold, where that decided.
+    """
+
+    patches: tuple[str, ...]
+    design: str
+    check: str
+    detail: str = ""
+    fraction: float = math.nan
+    drift_range: tuple[float, float] | None = None
+
+    def __post_init__(self):
+        if self.check not in REJECTION_CHECKS:
+            raise ValueError(f"check must be one of {sorted(REJECTION_CHECKS)}; got {self.check!r}")
+        object.__setattr__(self, "patches", tuple(self.patches))
+
+    @property
+    def who(self) -> str:
+        """The patches as the report names them (``"P1-P6"``)."""
+        return _names_text(self.patches)
+
+    def to_dict(self) -> dict:
+        """JSON-ready fields (NaN as None)."""
+        return {
+            "patches": list(self.patches),
+            "design": self.design,
+            "check": self.check,
+            "detail": self.detail,
+            "fraction": None if math.isnan(self.fraction) else self.fraction,
+            "drift_range": None if self.drift_range is None else list(self.drift_range),
+        }
+
+
+@dataclass(frozen=True)
+class BuiltSet:
+    """Stage 5: every patch's shunt as built (:class:`~shuntcircuit.design.hardware.BuiltShunt`) and the
+    all-patches checks of the built circuits on the modal plate (default model and every other variant).
+
+    Attributes
+    ----------
+    shunts : tuple of BuiltShunt
+        One per patch.
+    modal : AsBuiltCheck or None
+        All built shunts on the modal plate (None without a modal source).
+    modal_variants : dict
+        Model variant name -> the same check under it.
+    """
+
+    shunts: tuple[BuiltShunt, ...]
+    modal: AsBuiltCheck | None = None
+    modal_variants: dict = field(default_factory=dict)
+
+    @property
+    def modal_ok(self) -> bool:
+        """The all-patches checks pass (default model and every variant that was checked)."""
+        return (self.modal is None or self.modal.stable) and all(c.stable for c in self.modal_variants.values())
 
 
 @dataclass(frozen=True)
@@ -227,7 +429,7 @@ class Recommendation:
         Decay-rate margin as built on the modal plate.
     drifts : tuple of float
         Relative ``Cp`` drifts of ``coupled`` (dimensionless).
-    rejected : tuple of str
+    rejected : tuple of Rejection
         Rejected candidates and why.
     modal_variants : dict
         Model variant name -> the ``modal`` check under it (each variant's own blocked capacitances).
@@ -241,11 +443,12 @@ class Recommendation:
     modal: object | None = None
     decay: object | None = None
     drifts: tuple = ()
-    rejected: tuple[str, ...] = ()
+    rejected: tuple[Rejection, ...] = ()
     source: object | None = None  # the modal plate's source matrix of all patches (as the checks used it)
     variant_sources: dict = field(default_factory=dict)  # the same under every other model variant (its basis)
     modal_variants: dict = field(default_factory=dict)
     decay_variants: dict = field(default_factory=dict)
+    built: BuiltSet | None = None  # the recommended set as built (stage 5, inside the decision)
 
 
 def _quiet(_msg: str) -> None:

@@ -82,7 +82,7 @@ class DesignReport:
             elif ab.status == "unconfirmed":
                 built, dr = "undecided", "undecided"
             else:
-                built, dr = ("yes" if ab.stable else "NO"), format_drift_range(ab.drift_range)
+                built, dr = ("yes" if ab.stable else "NO"), format_drift_range(ab.drift_range, percent=True)
             checked = not math.isnan(c.min_damping_ratio)  # NaN: the coupled-plate check could not run
             lines.append(
                 f"{c.name:<28} {(('yes' if c.stable else 'NO') if checked else '--'):>6} "

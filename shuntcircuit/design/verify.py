@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 from shuntcircuit.config import DesignConfig
-from shuntcircuit.design.results import Recommendation, _names_text, _quiet
+from shuntcircuit.design.results import Recommendation, Rejection, _names_text, _quiet
 from shuntcircuit.design.targets import Targets, _choice
 from shuntcircuit.stability.nyquist import format_drift_range
 
@@ -93,11 +93,11 @@ class _ModalChecks:
         verdict += "" if chk.stable else (": " + "; ".join(chk.undecided) + ")" if chk.undecided else ")")
         if bad is not None:
             verdict += f", but under the model variant {bad[0]}: {bad[1].status}, drift range " + format_drift_range(
-                bad[1].drift_range
+                bad[1].drift_range, percent=True
             )
         self.say(
             f"    Eq. (38) designed as built, all patches on the modal plate (modes to {self.f_cut:g} Hz): "
-            f"{verdict}; Cp drift range {format_drift_range(chk.drift_range)}"
+            f"{verdict}; Cp drift range {format_drift_range(chk.drift_range, percent=True)}"
             + (f"; {len(self.variant_sources)} model variants: all stable" if ok and self.variant_sources else "")
         )
         if not chk.stable:
@@ -227,36 +227,43 @@ def search_designs(
     return tuple(reports)
 
 
-def _rejected_as_built(config: DesignConfig, reports, names=None) -> list[str]:
-    """Candidates stable with ideal op-amps that fail as built, and why (each report once), each entry
-    starting with the patch(es) whose search it is (a shared search names them all, e.g. ``"P1-P6"``)."""
-    out: list[str] = []
+def _rejected_as_built(config: DesignConfig, reports, names=None) -> list[Rejection]:
+    """The candidates of each search (each report once) that are not recommendable, and the check that rejected
+    each; a shared search names all its patches."""
+    out: list[Rejection] = []
     seen: list = []
     names = list(names) if names is not None else [f"patch {i + 1}" for i in range(len(reports))]
     for r in reports:
         if any(r is q for q in seen):
             continue
         seen.append(r)
-        who = _names_text(n for n, q in zip(names, reports, strict=True) if q is r)
+        who = tuple(n for n, q in zip(names, reports, strict=True) if q is r)
         for c in r.candidates:
-            if c.not_checked or c.shunt is None:  # could not be built or checked: say why, never drop it
-                if c.not_checked:
-                    why = f"not checked: {c.not_checked}"
-                else:  # the search's own note already says "not built: ..."
-                    why = c.notes if c.notes.startswith("not built") else f"not built: {c.notes}"
-                out.append(f"{who}: {c.name}: {why}")
-            elif not c.stable and not c.name.startswith("eq38 fit"):  # the paper-style fit has its own report
+            if c.not_checked:  # could not be checked: say why, never drop it
+                out.append(Rejection(who, c.name, "not checked", c.not_checked, c.fraction))
+            elif c.shunt is None:
+                out.append(Rejection(who, c.name, "not built", c.not_built or c.notes))
+            elif not c.stable:
                 out.append(
-                    f"{who}: {c.name} ({c.fraction:.0%} of the Eq. (6) reduction): not stable with ideal op-amps on "
-                    f"the coupled plate over the Cp drift and leak range (worst max Re(s) {c.max_re:+.3g} 1/s, "
-                    f"damping ratio {c.min_damping_ratio:.3g})"
+                    Rejection(
+                        who,
+                        c.name,
+                        "ideal op-amps",
+                        f"worst max Re(s) {c.max_re:+.3g} 1/s, damping ratio {c.min_damping_ratio:.3g}",
+                        c.fraction,
+                    )
                 )
-            elif c.stable and not c.recommendable and c.as_built is not None:
+            elif not c.recommendable and c.as_built is not None:
                 out.append(
-                    f"{who}: {c.name} ({c.fraction:.0%} of the Eq. (6) reduction): stable with ideal op-amps "
-                    f"but as built (single-pole op-amps, GBW x/ {config.stability.gbw_spread:g}) "
-                    f"stable only for Cp drift {format_drift_range(c.as_built.drift_range)}, "
-                    f"not +/-{c.as_built.drift:.0%}"
+                    Rejection(
+                        who,
+                        c.name,
+                        "as built, one patch",
+                        f"single-pole op-amps, GBW x/ {config.stability.gbw_spread:g}: stable only for Cp drift "
+                        f"{format_drift_range(c.as_built.drift_range, percent=True)}, not +/-{c.as_built.drift:.0%}",
+                        c.fraction,
+                        c.as_built.drift_range,
+                    )
                 )
     return out
 
@@ -375,14 +382,15 @@ def verify_designs(config: DesignConfig, targets: Targets, shunts, modal: _Modal
         + ", ".join(v.status for v in coupled)
         + "; as built, blocked loop: "
         + ", ".join(t.realised_verdict.status for t in trial)
-        + f"; as built, all patches on the modal plate: drift range {format_drift_range(modal_check.drift_range)}"
+        + "; as built, all patches on the modal plate: drift range "
+        + format_drift_range(modal_check.drift_range, percent=True)
         + (
             ""
             if decay is None
             else f", every mode decays faster than {decay.sigma:.3g} 1/s: {'yes' if decay.stable else 'NO'}"
         )
         + "".join(
-            f"; model variant {n}: {c.status}, drift range {format_drift_range(c.drift_range)}"
+            f"; model variant {n}: {c.status}, drift range {format_drift_range(c.drift_range, percent=True)}"
             + ("" if n not in decay_variants else f", decay margin {'yes' if decay_variants[n].stable else 'NO'}")
             for n, c in spread.items()
         )
@@ -392,13 +400,9 @@ def verify_designs(config: DesignConfig, targets: Targets, shunts, modal: _Modal
 
 def _set_rejection(
     targets: Targets, pick, trial, drifts, coupled, modal_check, decay, modal=None, decay_variants=None
-) -> str:
+) -> Rejection:
     """Why a set of candidates failed with all patches: which patch's loop, which drift, which bound."""
     labels = list(dict.fromkeys(c.name for c in pick))
-    head = (
-        f"{_names_text(targets.names)}: {' / '.join(labels)} ({pick[0].fraction:.0%} of the Eq. (6) reduction), "
-        "with all patches: "
-    )
     failed = []
     for d, v in zip(drifts, coupled, strict=True):
         if not v.stable:
@@ -432,71 +436,112 @@ def _set_rejection(
     worst = max(coupled, key=lambda v: v.max_real)
     tail = (
         f" [coupled plate max Re(s) {worst.max_real:+.4g} 1/s; modal plate as built {modal_check.status}, "
-        f"drift range {format_drift_range(modal_check.drift_range)}"
+        f"drift range {format_drift_range(modal_check.drift_range, percent=True)}"
         + "".join(f" ({u})" for u in modal_check.undecided)
         + "; blocked loop as built: "
         + ", ".join(t.realised_verdict.status for t in trial)
         + "]"
     )
-    return head + ("failed: " + "; ".join(failed) if failed else "failed") + tail
+    return Rejection(
+        targets.names,
+        " / ".join(labels),
+        "all patches",
+        "; ".join(failed) + tail,
+        pick[0].fraction,
+        modal_check.drift_range,
+    )
 
 
 def recommend_shunts(config: DesignConfig, targets: Targets, say=None, fits=None) -> Recommendation:
     """Stage 4: search (:func:`search_designs`), then verify the ranked candidates as a set
-    (:func:`verify_designs`); the first rank whose set passes every check is recommended.
+    (:func:`verify_designs`) and build it (:func:`~shuntcircuit.design.build.build_stage`); the first rank
+    whose set passes every check, as built too, is recommended. The decision is made here: a set that fails
+    as built (or clips at the stated level) is rejected with its reason and the next rank is tried.
 
     Parameters
     ----------
     config : DesignConfig
-        Plate and the ``stability``, ``opamp`` and ``search`` options.
+        Plate and the ``stability``, ``opamp``, ``search`` and ``hardware`` options.
     targets : Targets
         From :func:`compute_targets`.
     say : callable, optional
         Called with one progress line per step; None is silent.
+    fits : sequence of FitResult, optional
+        The job's Eq. (38) fits, the constrained search's start.
 
     Returns
     -------
     Recommendation
+        With the built circuits of the recommended set (``built``, ``built_modal``, ``built_modal_variants``).
     """
+    from shuntcircuit.design.build import build_failures, build_stage
+
     say = say or _quiet
     modal = _ModalChecks(config, targets.patches, say, targets.patch_values(), targets.names, targets.variant_values())
     reports = search_designs(config, targets, modal, say, fits)
     drifts = (0.0, -config.stability.required_drift, config.stability.required_drift)
     rejected = _rejected_as_built(config, reports, targets.names)
     if modal.refusals:  # the all-patches check inside the shared search: say which check and bound failed
-        every = _names_text(targets.names)
         rejected.append(
-            f"{every}: the all-patches check refused {len(modal.refusals)} Eq. (38) designed-as-built "
-            "design(s) of the shared search: " + " | ".join(dict.fromkeys(modal.refusals))
+            Rejection(
+                targets.names,
+                "eq38 robust as built",
+                "modal acceptance",
+                f"{len(modal.refusals)} design(s) refused: " + " | ".join(dict.fromkeys(modal.refusals)),
+            )
         )
-    # candidates stable with ideal op-amps on the one-patch coupled plate and as built, best first
-    ranked = [sorted((c for c in r.candidates if c.recommendable), key=lambda c: -c.fraction) for r in reports]
+    base = Recommendation(
+        (None,) * len(reports),
+        reports,
+        drifts=drifts,
+        source=modal.source,
+        variant_sources=dict(modal.variant_sources),
+    )
     found = None
-    for k in range(max((len(r) for r in ranked), default=0)):
-        if any(not r for r in ranked):
-            break
-        pick = [r[min(k, len(r) - 1)] for r in ranked]
+    for pick in _ranked_sets(reports):
         ok, trial, coupled, modal_check, decay, decay_v = verify_designs(
             config, targets, [(c.name, c.shunt, c.as_built) for c in pick], modal, say
         )
-        if ok:
-            found = Recommendation(tuple(trial), reports, coupled, modal_check, decay, drifts, tuple(rejected))
-            found = replace(found, modal_variants=modal.spread([t.oneport for t in trial]), decay_variants=decay_v)
-            break
-        rejected.append(_set_rejection(targets, pick, trial, drifts, coupled, modal_check, decay, modal, decay_v))
-    if found is None:
-        found = Recommendation((None,) * len(reports), reports, drifts=drifts, rejected=tuple(rejected))
-    found = replace(found, source=modal.source, variant_sources=dict(modal.variant_sources))
+        if not ok:
+            rejected.append(_set_rejection(targets, pick, trial, drifts, coupled, modal_check, decay, modal, decay_v))
+            continue
+        trial_rec = replace(
+            base,
+            recommended=tuple(replace(t, candidate=c) for t, c in zip(trial, pick, strict=True)),
+            coupled=coupled,
+            modal=modal_check,
+            decay=decay,
+            modal_variants=modal.spread([t.oneport for t in trial]),
+            decay_variants=decay_v,
+        )
+        built = build_stage(config, targets, trial_rec, say)
+        failures = build_failures(built, trial_rec)
+        if failures:
+            rejected += failures
+            continue
+        found = replace(trial_rec, built=built)
+        break
+    found = replace(found or base, rejected=tuple(rejected))
     for name, r in zip(targets.names, found.recommended, strict=True):
         say(
             f"  recommended {name}: "
             + (
                 f"{r.label}, {r.fraction:.0%} of the Eq. (6) reduction (dB)"
                 if r
-                else "NONE (no design passed every stability check)"
+                else "NONE (no design passed every stability check, as built too)"
             )
         )
     return found
+
+
+def _ranked_sets(reports):
+    """One candidate per patch, rank by rank: each search's recommendable candidates best first (a search with
+    fewer keeps its last); nothing when a search has none."""
+    ranked = [sorted((c for c in r.candidates if c.recommendable), key=lambda c: -c.fraction) for r in reports]
+    if any(not r for r in ranked):
+        return
+    for k in range(max(len(r) for r in ranked)):
+        yield [r[min(k, len(r) - 1)] for r in ranked]
 
 
 def _modal_failure(chk) -> str:
@@ -513,4 +558,4 @@ def _modal_failure(chk) -> str:
         bounds.append(f"lower drift bound {lo:+.2%} does not reach -{need:.2%}")
     if not hi > need:
         bounds.append(f"upper drift bound {hi:+.2%} does not reach +{need:.2%}")
-    return f"{where}: drift range {format_drift_range(dr)}" + (f": {', '.join(bounds)}" if bounds else "")
+    return f"{where}: drift range {format_drift_range(dr, percent=True)}" + (f": {', '.join(bounds)}" if bounds else "")
