@@ -13,7 +13,6 @@ import pytest
 
 import shuntcircuit
 from shuntcircuit.design.report import (
-    component_table,
     fit_figure,
     read_manifest,
     remove_stale_outputs,
@@ -109,15 +108,6 @@ def test_drifts_are_fractions_in_json_and_percent_in_text(benchmark_design):
     import re
 
     assert not re.search(r"[+-]\d+\.\d{4} \.\. [+-]\d+\.\d{4}", text)  # no fraction range left in the text
-
-
-def test_table_shows_the_full_recommended_label(benchmark_design):
-    r = benchmark_design
-    table = component_table(r)
-    lines = [ln for ln in table.splitlines() if ln.startswith("recommended") and "P1:" in ln]
-    assert len(lines) == 1
-    assert r.patches[0].recommended.label in lines[0]
-    assert "eq38 robust as built" in lines[0]
 
 
 def test_rerun_removes_stale_outputs_and_keeps_foreign_files(benchmark_design, tmp_path):

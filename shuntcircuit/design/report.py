@@ -21,35 +21,6 @@ from shuntcircuit.stability.nyquist import format_drift_range
 _UNITS = {"Ro": ("kohm", 1e-3), "Lo1": ("H", 1.0), "Co": ("nF", 1e9), "Lo2": ("H", 1.0), "Cn": ("nF", 1e9)}
 
 
-def component_table(result) -> str:
-    """Table 1 analogue: Eq. (38) component values per patch, fit error and stability.
-
-    Parameters
-    ----------
-    result : DesignResult
-        From :func:`shuntcircuit.design.job.run_design`.
-
-    Returns
-    -------
-    str
-        Plain-text table: Ro (kohm), Lo1 and Lo2 (H), Co and Cn (nF) per patch, the fit's RMS relative error,
-        its blocked-loop verdict and, one line per patch, the recommended design's full label.
-    """
-    names = [d.name for d in result.patches]
-    w = 11
-    lines = [f"{'':<14}" + "".join(f"{n:>{w}}" for n in names)]
-    for key, (unit, k) in _UNITS.items():
-        row = [d.fit.values[key] * k for d in result.patches]
-        lines.append(f"{key + ' (' + unit + ')':<14}" + "".join(f"{x:>{w}.4g}" for x in row))
-    lines.append(f"{'fit RMS err':<14}" + "".join(f"{d.fit.rms_relative_error:>{w}.2%}" for d in result.patches))
-    lines.append(f"{'fit verdict':<14}" + "".join(f"{d.fitted.verdict.status:>{w}}" for d in result.patches))
-    # the recommended design's full label, one line per patch (a label is longer than a column)
-    for d in result.patches:
-        label = d.recommended.label if d.recommended is not None else "NONE (no design passed every check)"
-        lines.append(f"{'recommended':<14}{d.name + ':':<{w}}{label}")
-    return "\n".join(lines)
-
-
 def timing_table(result) -> str:
     """Per-stage wall and CPU time of a design job, for ``shuntcircuit design --verbose``.
 
@@ -73,161 +44,166 @@ def timing_table(result) -> str:
 
 
 def summary_text(result) -> str:
-    """Human-readable summary of a design job: plate, band, the component table and, per patch, the fit's and the
-    recommended design's figures of merit and stability evidence.
+    """Human-readable summary of a design job: the plate and band, the conventions of the headline, then one
+    block per group of identical patches (:attr:`~shuntcircuit.design.results.DesignResult.groups`): the fit,
+    the recommended design and its headline, its stable ranges, the circuit as built, the rejected families
+    and the files; everything else is in ``summary.json``.
 
     Parameters
     ----------
     result : DesignResult
-        From :func:`shuntcircuit.design.job.run_design`.
+        From :func:`shuntcircuit.design.job.design`.
 
     Returns
     -------
     str
     """
-    cfg = result.config
-    out = [
-        f"shuntcircuit design '{cfg.name}' ({cfg.source})",
-        f"material {cfg.material.name} ({cfg.material.source})",
-        f"plate {cfg.plate.Lx} x {cfg.plate.Ly} x {cfg.plate.h} m, eta {cfg.plate.eta}; "
-        f"f(MOF=2) = {result.f_mof2:.1f} Hz; fit band {result.fit_band[0]:.1f}-{result.fit_band[1]:.0f} Hz",
-        "",
-        "Eq. (38) fit per patch (paper method, Table 1 analogue):",
-        component_table(result),
-        "",
-    ]
-    for d in result.patches:
-        spec = next((p for p in cfg.patches if p.name == d.name), None)
-        meas = f" (measured: {', '.join(spec.measured)})" if spec is not None and spec.measured else " (model)"
-        out.append(f"{d.name}: Cp = {d.Cp * 1e9:.3f} nF{meas}; fit, blocked loop: {d.fitted.verdict.summary}")
-        out.append(
-            f"    fit: efficiency {d.fitted.efficiency:.1%}, {d.fitted.fraction:.0%} of the Eq. (6) "
-            "reduction (dB) -- only if it were stable"
-        )
-        if d.recommended is not None:
-            r = d.recommended
-            out.append(
-                f"    recommended: {r.label} {_values(r.oneport)}: fit error {r.rms_relative_error:.1%}, "
-                f"efficiency {r.efficiency:.1%}, {r.fraction:.0%} of the Eq. (6) reduction (dB)"
-            )
-            if r.realised_verdict is not None:
-                out.append(
-                    f"    built with NICs and single-pole op-amps: blocked loop {r.realised_verdict.status} "
-                    f"(max Re(s) {r.realised_verdict.max_real:+.4g} 1/s)"
-                )
-            if r.as_built is not None:
-                dr = format_drift_range(r.as_built.drift_range, percent=True)
-                out.append(
-                    f"    as built on the plate (argument principle; ideal and single-pole op-amps, GBW x/ "
-                    f"{cfg.stability.gbw_spread:g}): "
-                    f"{'stable' if r.as_built.stable else 'NOT stable'} for Cp drift {dr}; "
-                    f"{r.as_built.fraction:.0%} of the Eq. (6) reduction with the nominal op-amps"
-                )
-        else:
-            out.append("    recommended: NONE (no design passed every stability check) - nothing to build")
-        out.extend(_built_lines(d, cfg))
-        if d.spice_vs_model:
-            worst = max(d.spice_vs_model.values())
-            out.append(
-                f"    ngspice vs symbolic model, {len(d.spice_vs_model)} netlists: max rel. error {worst:.1e}; "
-                "ngspice vs Eq. (22) target (RMS rel.): "
-                + ", ".join(f"{k} {x:.1%}" for k, x in d.spice_vs_target.items())
-            )
-    v = result.coupled_fitted
-    out.append(f"coupled plate, all patches with the fitted shunts: {v.status} (max Re(s) {v.max_real:+.4g} 1/s)")
-    for d, v in zip(result.drifts, result.coupled_recommended, strict=False):
-        out.append(
-            f"coupled plate, all patches with the recommended shunts (ideal op-amps), Cp {d:+.0%}: "
-            f"{v.status} (max Re(s) {v.max_real:+.4g} 1/s)"
-        )
-    m = getattr(result, "modal_recommended", None)
-    if m is not None:
-        out.append(
-            f"{m.host}, the recommended shunts as built (single-pole op-amps, GBW x/ "
-            f"{result.config.stability.gbw_spread:g}): "
-            f"{'stable' if m.stable else 'NOT stable'} for every Cp drift in "
-            f"{format_drift_range(m.drift_range, percent=True)}"
-        )
-    bm = getattr(result, "built_modal", None)
-    if bm is not None:
-        out.append(
-            f"{bm.host}, with {result.config.opamp.part} (single-pole figures, GBW x/ "
-            f"{result.config.stability.gbw_spread:g}) and every leak: "
-            f"{'stable' if bm.stable else 'NOT stable'} for every Cp drift in "
-            f"{format_drift_range(bm.drift_range, percent=True)}"
-        )
-        for name, c in (getattr(result, "built_modal_variants", None) or {}).items():
-            out.append(
-                f"  the same under the model variant {name}: {'stable' if c.stable else 'NOT stable'} for every Cp "
-                f"drift in {format_drift_range(c.drift_range, percent=True)}"
-            )
-    avg = getattr(result, "band_averages", None) or {}
-    if avg:
-        name, ba = next(iter(avg.items()))
-        out.append("")
-        out.append(
-            f"band averages of {name}'s recommended shunt (third-octave bands; the headline is the "
-            f"{ba.headline_text}: {ba.headline_fraction:.1%}; log-frequency mean {ba.fraction('log'):.1%}):"
-        )
-        out.extend(ba.table().splitlines())
-        out.append("")
-    comp = getattr(result, "compensation", None) or {}
-    if comp:
-        opts = result.config.compensation
-        out.append(
-            f"drift as a whole with temperature (C_b and gamma^2 by 1 + delta, docs/drift.md), +/-{opts.drift:.0%}, "
-            "as built (single-pole op-amps x/ spread, every leak), one patch on the infinite plate (a scheduled "
-            "design also with all patches on the modal plate in its search and every state checked there); worst "
-            "case = the smallest linear-frequency band mean of the dB reduction over the drift range, per patch:"
-        )
-        for name, (fixed, cres, _table) in comp.items():
-            for r in (fixed, cres):
-                if r is None:
-                    continue
-                out.append(
-                    f"  {name} {r.name}: worst {r.worst:.1%} of the Eq. (6) reduction (at drift {r.worst_drift:+.2%}), "
-                    f"nominal {r.nominal:.1%} (default model); {'stable' if r.stable else 'NOT stable'} "
-                    f"({'; '.join(r.evidence[:1])})" + ("" if r.option == "fixed" else f"; needs: {r.needs}")
-                )
-                if r.variant_worst:
-                    out.append(
-                        "    the same circuit if the patch follows another model variant (its own Eq. 6): worst "
-                        + ", ".join(f"{w:.1%} (at {d:+.2%}) under {n}" for n, w, d in r.variant_worst)
-                    )
-        out.append("")
-    modal_v = getattr(result, "modal_variants", None) or {}
-    for name, (vals, chk) in (getattr(result, "variants", None) or {}).items():
-        mv = modal_v.get(name)
-        if mv is None and result.modal_recommended is not None and name == next(iter(result.variants)):
-            mv = result.modal_recommended  # the default model: the job's own all-patches check
-        out.append(
-            f"model variant {name} (C_b {vals['Cp'] * 1e9:.4g} nF): {result.patches[0].name}'s recommended shunt, "
-            f"one patch, infinite plate, as built: {'stable' if chk.stable else 'NOT stable'} for Cp drift "
-            f"{format_drift_range(chk.drift_range, percent=True)}; {chk.fraction:.0%} of the Eq. (6) reduction"
-            + (
-                ""
-                if mv is None
-                else f"; all patches, modal plate: {'stable' if mv.stable else 'NOT stable'} for Cp drift "
-                f"{format_drift_range(mv.drift_range, percent=True)}"
-            )
-        )
-    dm = getattr(result, "decay_recommended", None)
-    if dm is not None:
-        out.append(
-            f"the same as built (nominal op-amps and Cp): every loop mode decays faster than {dm.sigma:g} 1/s: "
-            f"{'yes' if dm.stable else 'NO'} (shifted argument principle)"
-            + "".join(
-                f"; model variant {n}: {'yes' if d.stable else 'NO'}"
-                for n, d in (getattr(result, "decay_variants", None) or {}).items()
-            )
-        )
-    for r in result.rejected:
-        out.append(f"rejected: {rejection_text(r)}")
+    out = _header_lines(result)
+    for g in result.groups:
+        out += _group_lines(result, g)
     for remark in result.remarks:
         out.append(f"remark: {remark}")
-    out.append("")
-    out.append("timings (s): " + ", ".join(f"{k} {v:.2f}" for k, v in result.timings.items()))
+    out.append("timings (s): " + ", ".join(f"{k} {v:.1f}" for k, v in result.timings.items()))
     return "\n".join(out)
+
+
+def _header_lines(result) -> list[str]:
+    cfg = result.config
+    avg = next(iter(result.band_averages.values()), None)
+    how = avg.headline_text if avg is not None else "linear-frequency mean of the dB reduction over the fit band"
+    return [
+        f"shuntcircuit design '{cfg.name}' ({cfg.source}); material {cfg.material.name}",
+        f"plate {cfg.plate.Lx} x {cfg.plate.Ly} x {cfg.plate.h} m, eta {cfg.plate.eta}; "
+        f"f(MOF=2) = {result.f_mof2:.1f} Hz; fit band {result.fit_band[0]:.1f}-{result.fit_band[1]:.0f} Hz; "
+        f"{len(result.patches)} patches",
+        f"conventions: '% of Eq. (6)' = {how}, all patches shunted alike, default electromechanical model, "
+        f"nominal Cp; drift = relative Cp drift; must hold +/-{cfg.stability.required_drift:.0%} (+ margin "
+        f"{cfg.stability.drift_margin:.1%}), op-amp GBW x/ {cfg.stability.gbw_spread:g}, leak "
+        f"{_leaks(cfg.hardware.leak_values)}",
+        "",
+    ]
+
+
+def _leaks(leaks) -> str:
+    lo, hi = min(leaks), max(leaks)
+    return f"{lo:.3g} ohm" if lo == hi else f"{lo:.3g}..{hi:.3g} ohm"
+
+
+def _group_lines(result, g) -> list[str]:
+    d, r = g.first, g.recommended
+    spec = next((p for p in result.config.patches if p.name == d.name), None)
+    origin = f"measured {'+'.join(spec.measured)}" if spec is not None and spec.measured else "model"
+    fit = d.fitted
+    vals = ", ".join(f"{k} {d.fit.values[k] * k_:.4g} {u}" for k, (u, k_) in _UNITS.items())
+    out = [
+        f"{g.names} ({len(g.patches)} patch{'es' if len(g.patches) > 1 else ''}, Cp {d.Cp * 1e9:.3f} nF, {origin}):",
+        f"  Eq. (38) fit (paper method): {vals}; RMS error {d.fit.rms_relative_error:.2%}, efficiency "
+        f"{fit.efficiency:.1%}; blocked loop {fit.verdict.status} (max Re(s) {fit.verdict.max_real:+.3g} 1/s), "
+        f"all patches {result.coupled_fitted.status}" + ("" if fit.stable else ": for study only, do not build"),
+    ]
+    if r is None:
+        out.append("  recommended: NONE (no design passed every check, as built too): nothing to build")
+    else:
+        out.append(
+            f"  recommended: {r.label} {_values(r.oneport)}: {r.fraction:.0%} of Eq. (6) (efficiency "
+            f"{r.efficiency:.1%}, RMS error to the target {r.rms_relative_error:.1%})"
+        )
+        out += _range_lines(result, r)
+    out += _built_lines(result, g)
+    for rj in result.rejected:
+        if set(rj.patches) & {p.name for p in g.patches}:
+            out.append(f"  rejected: {rejection_text(rj)}")
+    files = sorted({Path(p).name for p in [*d.netlists.values(), *d.build_files.values()]})
+    if files:
+        out.append(f"  files ({d.name}; the others alike): {', '.join(files)}")
+    out.append("")
+    return out
+
+
+def _range_lines(result, r) -> list[str]:
+    """The recommended set's stable ranges: ideal op-amps on the coupled plate, as built on one patch and
+    with all patches on the modal plate, the decay margin, under every model variant."""
+    coupled = ", ".join(
+        f"{dr:+.0%} {v.status}" for dr, v in zip(result.drifts, result.coupled_recommended, strict=False)
+    )
+    line = f"  stable: ideal op-amps, coupled plate: {coupled}"
+    if r.as_built is not None:
+        line += f"; NICs on single-pole op-amps, one patch: {format_drift_range(r.as_built.drift_range, percent=True)}"
+    m = result.modal_recommended
+    if m is not None:
+        line += f", all patches (modal plate): {format_drift_range(m.drift_range, percent=True)}"
+    dm = result.decay_recommended
+    if dm is not None:
+        line += f"; every loop mode decays faster than {dm.sigma:g} 1/s: {'yes' if dm.stable else 'NO'}"
+    out = [line]
+    for name, (vals, chk) in result.variants.items():
+        if name == next(iter(result.variants)):
+            continue  # the default model: the lines above
+        mv = result.modal_variants.get(name)
+        out.append(
+            f"    model variant {name} (C_b {vals['Cp'] * 1e9:.4g} nF): one patch "
+            f"{format_drift_range(chk.drift_range, percent=True)}"
+            + ("" if mv is None else f", all patches {format_drift_range(mv.drift_range, percent=True)}")
+            + f", {chk.fraction:.0%} of its Eq. (6)"
+        )
+    return out
+
+
+def _built_lines(result, g) -> list[str]:
+    """The group's circuit as built: part, values, drift ranges, swing, yield, trims, inductors, ngspice."""
+    b, d, cfg = g.first.built, g.first, result.config
+    if b is None:
+        return []
+    bm = result.built_modal
+    out = [
+        f"  as built ({b.part} at +/-{b.supply:g} V, {cfg.hardware.resistor_series}/{cfg.hardware.capacitor_series}"
+        f", NIC gains trimmed): {'stable' if b.check.stable else 'NOT stable'} for Cp drift "
+        f"{format_drift_range(b.check.drift_range, percent=True)} (one patch)"
+        + ("" if bm is None else f", {format_drift_range(bm.drift_range, percent=True)} (all patches, modal plate)")
+        + f"; {b.fraction:.0%} of Eq. (6)"
+    ]
+    if b.variants:
+        out.append(
+            "    as built under the model variants (one patch): "
+            + "; ".join(f"{n} {format_drift_range(c.drift_range, percent=True)}" for n, c in b.variants.items())
+        )
+    heads = [p.built.headroom for p in g.patches if p.built is not None and p.built.headroom is not None]
+    if heads:
+        worst = min(heads, key=lambda h: h.headroom)
+        lim, clip = worst.limiting, worst.clipping_level
+        out.append(
+            f"    swing at {worst.excitation.describe()}: headroom x{min(h.headroom for h in heads):.3g}"
+            + (f"-{max(h.headroom for h in heads):.3g}" if len(heads) > 1 else "")
+            + ("" if lim is None else f", {lim[0]} {lim[1]}-limited")
+            + ("" if clip is None else f", clips from {clip.describe()}")
+        )
+    if b.monte_carlo is not None:
+        mc = b.monte_carlo
+        out.append(
+            f"    tolerance Monte Carlo ({mc.n} draws, seed {mc.seed}): yield {mc.yield_fraction:.0%}; % of Eq. (6) "
+            f"5-95 %: {mc.score_p5:.1%}..{mc.score_p95:.1%}"
+        )
+    if b.trims or b.inductors:
+        out.append(
+            "    trims: "
+            + (", ".join(t.designator for t in b.trims) or "none")
+            + " (procedure in the BOM); inductors: "
+            + "; ".join(i.text() for i in b.inductors)
+        )
+    comp = result.compensation.get(d.name)
+    if comp is not None:
+        for c in (x for x in comp[:2] if x is not None):
+            out.append(
+                f"    whole-patch drift +/-{cfg.compensation.drift:.0%}, {c.name}: worst {c.worst:.1%} of Eq. (6) "
+                f"(at {c.worst_drift:+.2%}), nominal {c.nominal:.1%}, {'stable' if c.stable else 'NOT stable'}"
+            )
+    if d.spice_vs_model:
+        build = "" if d.spice_build_vs_model is None else f", netlist for building {d.spice_build_vs_model:.1e}"
+        out.append(
+            f"    ngspice vs the model: {len(d.spice_vs_model)} netlists to {max(d.spice_vs_model.values()):.1e}{build}"
+        )
+    out += [f"    NOTE: {n}" for n in b.notes]
+    return out
 
 
 def rejection_text(r) -> str:
@@ -318,54 +294,6 @@ def design_inputs(cfg) -> dict:
         "search": _asdict(cfg.search),
         "ensemble": _asdict(cfg.ensemble),
     }
-
-
-def _built_lines(d, cfg) -> list[str]:
-    """The summary lines of one patch's shunt as built (part, values, trims, leak, swing, yield, inductors)."""
-    b = getattr(d, "built", None)
-    if b is None:
-        return []
-    lo, hi = min(cfg.hardware.leak_values), max(cfg.hardware.leak_values)
-    dr = format_drift_range(b.check.drift_range, percent=True)
-    out = [
-        f"    AS BUILT ({b.part} at +/-{b.supply:g} V, {cfg.hardware.resistor_series} resistors, "
-        f"{cfg.hardware.capacitor_series} capacitors, NIC gains trimmed, leak {lo:.3g}..{hi:.3g} ohm): "
-        f"{'stable' if b.check.stable else 'NOT stable'} for Cp drift {dr} (one patch, infinite plate); "
-        f"{b.fraction:.0%} of the Eq. (6) reduction"
-    ]
-    for name, c in b.variants.items():
-        out.append(
-            f"      as built under the model variant {name}: {'stable' if c.stable else 'NOT stable'} for Cp drift "
-            f"{format_drift_range(c.drift_range, percent=True)} (one patch, infinite plate)"
-        )
-    if b.headroom is not None:
-        out += [f"      {line}" for line in b.headroom.summary_lines()]
-    for t in b.trims:
-        out.append(f"      trim {t.designator}: {t.procedure}")
-    if b.monte_carlo is not None:
-        mc = b.monte_carlo
-        models = b.monte_carlo_models or ("the default model",)
-        cycled = (
-            f"draws cycling over {len(models)} electromechanical models: {' | '.join(models)}"
-            if len(models) > 1
-            else "the default model"
-        )
-        out.append(
-            f"      tolerance Monte Carlo ({mc.n} draws, {mc.draw}, seed {mc.seed}): yield {mc.yield_fraction:.0%} "
-            f"(+/- {mc.yield_stderr:.0%}) of the as-built check (one patch, nominal op-amp, both leak ends; "
-            f"{cycled}); % of Eq. (6) (default model): mean {mc.score_mean:.1%}, 5-95 % "
-            f"{mc.score_p5:.1%}..{mc.score_p95:.1%}"
-        )
-    for i in b.inductors:
-        out.append(f"      inductor {i.text()}")
-    if d.spice_build_vs_model is not None:
-        out.append(
-            f"      ngspice, netlist for building ({b.part} macro-model) vs the built tree (single-pole model): "
-            f"max rel. error {d.spice_build_vs_model:.1e} over the fit band"
-        )
-    for n in b.notes:
-        out.append(f"      NOTE: {n}")
-    return out
 
 
 def summary_dict(result, manifest: dict | None = None) -> dict:

@@ -112,12 +112,14 @@ class DesignReport:
         Returns
         -------
         dict
-            ``candidates`` (:meth:`Candidate.to_dict`), ``recommended`` (name or None), ``goal``, ``goal_met``,
-            ``eq6_db`` (dB) and ``band_hz`` (Hz).
+            ``candidates`` (:meth:`Candidate.to_dict`), ``ranking`` (the recommendable candidates' names, best
+            first: the search's order on one patch, not the job's recommendation, which is verified with every
+            patch and as built), ``goal``, ``goal_met``, ``eq6_db`` (dB) and ``band_hz`` (Hz).
         """
+        ranked = sorted((c for c in self.candidates if c.recommendable), key=lambda c: -c.fraction)
         return {
             "candidates": [c.to_dict() for c in self.candidates],
-            "recommended": None if self.recommended is None else self.recommended.name,
+            "ranking": [c.name for c in ranked],
             "goal": self.goal,
             "goal_met": self.goal_met,
             "eq6_db": self.host.eq6_db,
