@@ -35,6 +35,8 @@ import time
 
 from shuntcircuit.config import benchmark_config
 from shuntcircuit.design import compensation as cm
+from shuntcircuit.design import drift_host as dhost
+from shuntcircuit.design import schedule as sch
 from shuntcircuit.design.pipeline import compute_targets
 from shuntcircuit.design.search import modal_as_built_check, modal_cutoff
 from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
@@ -72,7 +74,7 @@ def onsets(cfg, st, src0, patches, vals, base, g0, tol=2e-5) -> tuple[float, flo
     negative capacitance at one end, too much at the other)."""
 
     def stable(g):
-        chk = modal_check(cfg, st, src0, patches, vals, cm._ideal_state(base, g), 0.0, nominal_only=True)
+        chk = modal_check(cfg, st, src0, patches, vals, sch.ideal_state(base, g), 0.0, nominal_only=True)
         return chk.stable and chk.drift_range is not None and chk.drift_range[0] < 0 < chk.drift_range[1]
 
     if not stable(g0):  # the real patch's window lies elsewhere: find a stable gain first (a coarse scan)
@@ -104,14 +106,14 @@ def evaluate(cfg, st, src0, patches, vals, dh_true, res, plan, ratio, opts) -> d
     for k, ((a, b), g) in enumerate(zip(plan.selections, res.gains, strict=True)):
         lo, hi = max(-D, a - plan.step), min(D, b + plan.step)
         need = max((1 + hi) / g - 1, 1 - (1 + lo) / g)  # about the drift g - 1 the state was designed for
-        chk = modal_check(cfg, st, src0, patches, _values(vals, g), cm._ideal_state(res.nominal_shunt, g * ratio), need)
+        chk = modal_check(cfg, st, src0, patches, _values(vals, g), sch.ideal_state(res.nominal_shunt, g * ratio), need)
         if not chk.stable:
             bad.append(k)
         else:
             room = min(room, -chk.drift_range[0] - need, chk.drift_range[1] - need)
-        tree = cm.realised_state(res.nominal_shunt, st.nominal, g * ratio, R1=st.R1, R2=st.R2)
-        for d in cm._grid(lo, hi, opts.n_eval):
-            fr.append((float(d), cm.fraction_of_eq6(dh_true.host(float(d)), tree)))
+        tree = dhost.realised_state(res.nominal_shunt, st.nominal, g * ratio, R1=st.R1, R2=st.R2)
+        for d in dhost.drift_grid(lo, hi, opts.n_eval):
+            fr.append((float(d), dhost.fraction_of_eq6(dh_true.host(float(d)), tree)))
     worst = min(fr, key=lambda x: x[1])
     return {"bad": bad, "room": room, "worst": worst[1], "at": worst[0]}
 
@@ -127,18 +129,18 @@ def main(argv=None) -> int:
     opts = cfg.compensation
     t0 = time.perf_counter()
     tg = compute_targets(cfg)
-    dh = cm.DriftingHost.from_targets(cfg, tg, 0)
+    dh = dhost.DriftingHost.from_targets(cfg, tg, 0)
     f_cut = modal_cutoff(cfg.opamp.GBW * cfg.stability.gbw_spread)
     src0 = plate_source_matrix(cfg.plate, list(tg.patches), f_cut=f_cut, **tg.patch_values())
     truth = [("default", dh, tg.patch_values())]
     for (name, ems), (_, vals) in zip(tg.variants, tg.variant_values(), strict=True):
         truth.append((name, dataclasses.replace(dh, electromechanics=ems[0]), vals))
-    st0 = cm.AsBuiltSettings.from_config(cfg, modal_source=src0)
+    st0 = dhost.AsBuiltSettings.from_config(cfg, modal_source=src0)
     if args.identified:
         for name, dh_true, vals in truth:
             src = plate_source_matrix(cfg.plate, list(tg.patches), f_cut=None, basis=src0.basis, **vals)
-            r = cm.compensate(dh_true, opts, cm.AsBuiltSettings.from_config(cfg, modal_source=src))
-            chk = cm.modal_state_checks(r, dh_true, opts, st0, src, tg.patches, values=vals)
+            r = cm.compensate(dh_true, opts, dhost.AsBuiltSettings.from_config(cfg, modal_source=src))
+            chk = sch.modal_state_checks(r, dh_true, opts, st0, src, tg.patches, values=vals)
             bad = [k for k, _, c in chk if not c.stable]
             print(
                 f"{name} known: {r.name}, worst {r.worst:.2%} (at {r.worst_drift:+.2%}), nominal {r.nominal:.2%}; "
@@ -160,7 +162,7 @@ def main(argv=None) -> int:
             flush=True,
         )
     res0, resv = designs["default-model design"], designs["variant-aware design"]
-    plan = cm.schedule_plan(len(res0.gains), opts.drift, cm._schedule_step(dh, opts), opts.steps)
+    plan = sch.schedule_plan(len(res0.gains), opts.drift, sch.schedule_step(dh, opts), opts.steps)
     k0 = next(i for i, (a, b) in enumerate(plan.selections) if a - 1e-12 <= 0.0 <= b + 1e-12)
     lo_m, hi_m = onsets(cfg, st0, src0, tg.patches, tg.patch_values(), res0.nominal_shunt, res0.gains[k0])
     # reading error of the onsets: one potentiometer code plus the drift of the sensor error at calibration

@@ -31,6 +31,8 @@ from shuntcircuit.circuits import realise
 from shuntcircuit.circuits.topologies import eq38
 from shuntcircuit.config import ExperimentOptions, benchmark_config
 from shuntcircuit.design import compensation as cm
+from shuntcircuit.design import drift_host as dhost
+from shuntcircuit.design import schedule as sch
 from shuntcircuit.design.pipeline import compute_targets
 from shuntcircuit.design.search import modal_as_built_check, modal_cutoff
 from shuntcircuit.experiment import energy_ratio_experiment
@@ -70,20 +72,20 @@ def main(argv=None) -> int:
     change = {k: val for k, val in (("states", args.states), ("sensor_error", args.sensor_error)) if val is not None}
     cfg = dataclasses.replace(cfg, compensation=dataclasses.replace(cfg.compensation, **change))
     tg = compute_targets(cfg)
-    dh = cm.DriftingHost.from_targets(cfg, tg, 0)
+    dh = dhost.DriftingHost.from_targets(cfg, tg, 0)
     f_cut = modal_cutoff(cfg.opamp.GBW * cfg.stability.gbw_spread)
     src0 = plate_source_matrix(cfg.plate, list(tg.patches), f_cut=f_cut, **tg.patch_values())
-    st = cm.AsBuiltSettings.from_config(cfg, modal_source=src0 if args.modal else None)
+    st = dhost.AsBuiltSettings.from_config(cfg, modal_source=src0 if args.modal else None)
     t0 = time.perf_counter()
     res = cm.compensate(dh, cfg.compensation, st)
-    plan = cm.schedule_plan(len(res.shunts), cfg.compensation.drift, 0.0, cfg.compensation.steps)
+    plan = sch.schedule_plan(len(res.shunts), cfg.compensation.drift, 0.0, cfg.compensation.steps)
     print(
         f"{res.name}, sensor +/-{cfg.compensation.sensor_error:g} K: worst {res.worst:.2%} "
         f"(at {res.worst_drift:+.2%}), nominal {res.nominal:.2%}, residual {res.design_drift:.2%} "
         f"({time.perf_counter() - t0:.0f} s)"
     )
     if args.design_only:
-        checks = cm.modal_state_checks(res, dh, cfg.compensation, st, src0, tg.patches)
+        checks = sch.modal_state_checks(res, dh, cfg.compensation, st, src0, tg.patches)
         bad = [k for k, _, c in checks if not c.stable]
         print(
             f"every state with all {len(tg.patches)} patches on the modal plate over its cell: "

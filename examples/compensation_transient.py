@@ -5,13 +5,12 @@ For each drift ``delta`` of -5 %, 0 and +5 % (the patch drifting as a whole: ``C
 ``1 + delta``) the six patches get the scheduled design's netlist for building (``P*_scheduled_build.cir``: TL072
 macro-model with rails, slew, current limit, bias, offset) of the state selected at ``delta``, with both NIC gain
 resistors at that state's values from the code table (``netlists/benchmark/P*_schedule.csv``;
-:func:`shuntcircuit.design.compensation.state_netlist_text`), and the
-system deck (modal plate with the plate modes below ``--reduce`` Hz kept and the others lumped into residual modes,
-docs/system.md) runs a transient under seeded rain on the roof (independent modal forces on every retained plate
-mode, sampled at ``sample_step``, band-passed to the MOF > 2 band over which the level is defined; ``--white``: up
-to the sample rate) at the config's ``[excitation]`` level. A last
-run puts the coldest state on the patch at +5 %, 9.5 % from where its gain matches: far outside its stable range,
-it must grow (what the transient can see).
+:func:`state_netlist_text`), and the system deck (modal plate with the plate modes below ``--reduce`` Hz kept and
+the others lumped into residual modes, docs/system.md) runs a transient under seeded rain on the roof (independent
+modal forces on every retained plate mode, sampled at ``sample_step``, band-passed to the MOF > 2 band over which
+the level is defined; ``--white``: up to the sample rate) at the config's ``[excitation]`` level. A last run puts
+the coldest state on the patch at +5 %, 9.5 % from where its gain matches: far outside its stable range, it must
+grow (what the transient can see).
 
 Usage::
 
@@ -29,8 +28,9 @@ import tempfile
 from pathlib import Path
 
 from shuntcircuit.config import benchmark_config
-from shuntcircuit.design.compensation import DriftingHost, ScheduleRow, state_netlist_text
+from shuntcircuit.design.drift_host import DriftingHost
 from shuntcircuit.design.pipeline import compute_targets
+from shuntcircuit.design.schedule import ScheduleRow
 from shuntcircuit.spice import system as S
 from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
 
@@ -52,6 +52,42 @@ def read_schedule(path) -> list[ScheduleRow]:
                 )
             )
     return rows
+
+
+def state_netlist_text(build_text: str, row: ScheduleRow, circuit: str) -> str:
+    """The netlist for building of one trim state: ``build_text`` (``<patch>_build.cir``, the state of gain 1) with
+    each NIC gain resistor at the value the controller sets (``row.R2``: the fixed part plus the potentiometer at
+    the state's code, wiper resistance included in the fixed part) and its subcircuits renamed
+    ``SHUNT_<circuit>_S<state>`` (unique when several states share one deck).
+
+    Parameters
+    ----------
+    build_text : str
+        The netlist for building, as the design job writes it.
+    row : ScheduleRow
+        The state (:func:`shuntcircuit.design.schedule.schedule_table`; :func:`read_schedule`).
+    circuit : str
+        Its subcircuit name without ``SHUNT_`` (e.g. ``"P1_build"``).
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    ValueError
+        ``build_text`` has no subcircuit ``SHUNT_<circuit>`` or no element card for a resistor of ``row.R2``.
+    """
+    from shuntcircuit.spice.writer import format_value, with_element_values
+
+    text = with_element_values(build_text, f"SHUNT_{circuit}", row.R2, rename=f"SHUNT_{circuit}_S{row.state}")
+    head = (
+        f"* trim state {row.state} of the scheduled compensation: {row.temperature[0]:.3f} .. "
+        f"{row.temperature[1]:.3f} degC, gain {row.gain:.6f}, potentiometer code {row.code}; "
+        + ", ".join(f"{d} = {format_value(float(val))} ohm" for d, val in row.R2.items())
+        + "\n"
+    )
+    return head + text
 
 
 def state_at(rows, delta: float) -> ScheduleRow:

@@ -690,7 +690,7 @@ class EnsembleOptions:
 
 
 #: the compensation options of ``[compensation] option``
-COMPENSATION_OPTIONS = ("fixed", "tracking", "scheduled")
+COMPENSATION_OPTIONS = ("fixed", "scheduled")
 
 
 @dataclass(frozen=True)
@@ -699,8 +699,8 @@ class CompensationOptions:
 
     Parameters
     ----------
-    option : {"fixed", "tracking", "scheduled"}
-        The compensation.
+    option : {"fixed", "scheduled"}
+        The compensation (``"fixed"``: none, the recommended fixed shunt is checked over the drift only).
     drift : float
         Half-width of the drift range to serve, ``delta`` in ``[-drift, drift]`` (0 < drift < 0.5; default 0.05:
         12.5-37.5 degC for PZT-5A).
@@ -722,12 +722,6 @@ class CompensationOptions:
     steps : int
         Scheduled: positions of the digital potentiometer that sets each NIC's ``R2`` over the states' gain
         span (>= 2 and >= ``states``; default 256, an 8-bit part; its codes calibrated at assembly).
-    mismatch : float
-        Tracking: static residual ``mu`` of the reference capacitors against the patch after the assembly trim
-        (>= 0, < 0.5; default 0.01, an assumption: docs/compensation.md).
-    tc_mismatch : float
-        Tracking: relative mismatch of the references' drift against the patch's, ``tau = 1 +/- tc_mismatch``
-        (>= 0, < 1; default 0.1, an assumption).
     goal : float
         Fraction of the Eq. (6) reduction the worst case must reach (0 < goal <= 1; default 0.9).
     n_eval : int
@@ -757,8 +751,6 @@ class CompensationOptions:
     sensor: str = ""
     temperature_step: float = 0.1
     steps: int = 256
-    mismatch: float = 0.01
-    tc_mismatch: float = 0.1
     goal: float = 0.9
     n_eval: int = 5
     modal_variants: bool = False
@@ -788,14 +780,6 @@ class CompensationOptions:
         kmax = self.states if self.states is not None else max(choices)
         if self.option == "scheduled" and self.steps < kmax:
             raise ValueError(f"steps must be >= the number of states ({kmax}); got {self.steps}")
-        mu = _v.nonnegative("mismatch", self.mismatch)
-        if not mu < 0.5:
-            raise ValueError(f"mismatch must be in [0, 0.5); got {mu!r}")
-        object.__setattr__(self, "mismatch", mu)
-        t = _v.nonnegative("tc_mismatch", self.tc_mismatch)
-        if not t < 1.0:
-            raise ValueError(f"tc_mismatch must be in [0, 1); got {t!r}")
-        object.__setattr__(self, "tc_mismatch", t)
         g = _v.finite("goal", self.goal)
         if not 0.0 < g <= 1.0:
             raise ValueError(f"goal must be in (0, 1]; got {g!r}")

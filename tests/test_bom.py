@@ -1,4 +1,4 @@
-"""Bill of materials, rounded trees, trims and the tolerance Monte Carlo.
+"""Bill of materials, rounded trees, trims and the tolerance Monte Carlo of their parts.
 
 Designators and nodes are checked against the netlist text the writer prints for the same tree; rounded
 values against E-series values typed here by hand (with the log-midpoint reasoning in a comment); yields
@@ -13,22 +13,12 @@ import numpy as np
 import pytest
 
 from shuntcircuit.circuits import GIC, NIC, C, L, R, eq38
-from shuntcircuit.design.bom import (
-    COLUMNS,
-    BomLine,
-    BomOptions,
-    Trim,
-    bill_of_materials,
-    bom_to_dict,
-    plan_trims,
-    read_bom_csv,
-    rounded_tree,
-    tolerance_monte_carlo,
-    trim_for,
-    write_bom_csv,
-)
+from shuntcircuit.design.bom import COLUMNS, BomLine, bill_of_materials, bom_to_dict, read_bom_csv, write_bom_csv
+from shuntcircuit.design.parts import BomOptions
+from shuntcircuit.design.trims import Trim, part_draws, plan_trims, rounded_tree, trim_for
 from shuntcircuit.spice.reader import parse_value
 from shuntcircuit.spice.writer import netlist_text
+from shuntcircuit.stability.tolerance import PartDraws, tolerance_monte_carlo
 
 # the benchmark P1 design (netlists/benchmark/P1.cir), SI
 P1 = dict(Ro=3.2690758999731347e3, Lo1=3.304513027646516, Co=-29.46232738418947e-9, Lo2=0.13464279904265058,
@@ -272,12 +262,12 @@ def test_monte_carlo_yield_of_a_symmetric_check(draw):
         return element(t, "Rs") < nominal
 
     n = 400
-    res = tolerance_monte_carlo(tree, below, None, opts, n=n, rng=7)
+    draws = part_draws(tree, opts)
+    res = tolerance_monte_carlo(draws, below, None, n=n, rng=7)
     assert binomial_ok(res.yield_fraction, 0.5, n)
     # a quarter of the band below nominal: uniform 1/4; normal with 3 sigma = tol: Phi(-1.5)
     p = 0.25 if draw == "uniform" else 0.5 * (1 + math.erf(-1.5 / math.sqrt(2)))
-    res = tolerance_monte_carlo(tree, lambda t: element(t, "Rs") < nominal * (1 - 0.005), None, opts,
-                                n=n, rng=7)  # fmt: skip
+    res = tolerance_monte_carlo(draws, lambda t: element(t, "Rs") < nominal * (1 - 0.005), None, n=n, rng=7)
     assert binomial_ok(res.yield_fraction, p, n)
     assert res.draw == draw and res.seed == 7 and res.n == n
 
@@ -288,10 +278,11 @@ def test_monte_carlo_is_reproducible_and_reports_the_spread():
     def rs(t):
         return element(t, "Rs")
 
-    a = tolerance_monte_carlo(tree, lambda t: rs(t) < 1.24e3, rs, n=300, rng=11)
-    b = tolerance_monte_carlo(tree, lambda t: rs(t) < 1.24e3, rs, n=300, rng=11)
+    draws = part_draws(tree)
+    a = tolerance_monte_carlo(draws, lambda t: rs(t) < 1.24e3, rs, n=300, rng=11)
+    b = tolerance_monte_carlo(draws, lambda t: rs(t) < 1.24e3, rs, n=300, rng=11)
     assert np.array_equal(a.passes, b.passes) and np.array_equal(a.scores, b.scores)
-    c = tolerance_monte_carlo(tree, lambda t: rs(t) < 1.24e3, rs, n=300, rng=12)
+    c = tolerance_monte_carlo(draws, lambda t: rs(t) < 1.24e3, rs, n=300, rng=12)
     assert not np.array_equal(a.scores, c.scores)
     # uniform on 1.24k (1 +/- 1 %): mean 1.24k, std 1.24k * 0.01 / sqrt(3), all draws inside the band
     assert abs(a.score_mean - 1.24e3) < 4 * 1.24e3 * 0.01 / math.sqrt(3) / math.sqrt(300)
@@ -301,22 +292,21 @@ def test_monte_carlo_is_reproducible_and_reports_the_spread():
     assert a.worst_score == a.scores.min() and a.worst_values["Rs"] == a.worst_score and a.worst_passes
     # a Generator: the recorded state replays the same draws
     gen = np.random.default_rng(5)
-    d = tolerance_monte_carlo(tree, lambda t: True, rs, n=50, rng=gen)
+    d = tolerance_monte_carlo(draws, lambda t: True, rs, n=50, rng=gen)
     replay = np.random.Generator(np.random.PCG64())
     replay.bit_generator.state = dict(d.rng_state)
-    e = tolerance_monte_carlo(tree, lambda t: True, rs, n=50, rng=replay)
+    e = tolerance_monte_carlo(draws, lambda t: True, rs, n=50, rng=replay)
     assert d.seed is None and np.array_equal(d.scores, e.scores)
     json.dumps(a.to_dict(), allow_nan=False)
 
 
 def test_monte_carlo_trimmed_part_stays_within_the_resolution():
     tree = small_nic()
-    res = tolerance_monte_carlo(
-        tree, lambda t: within(t, "R2_U1", 12.34e3, 0.001 * (1 + 1e-12)), None, n=100, rng=3, trims=("R2_U1",)
-    )
+    draws = part_draws(tree, trims=("R2_U1",))
+    res = tolerance_monte_carlo(draws, lambda t: within(t, "R2_U1", 12.34e3, 0.001 * (1 + 1e-12)), None, n=100, rng=3)
     assert res.yield_fraction == 1.0 and res.trims == ("R2_U1",)
     assert res.nominal[res.designators.index("R2_U1")] == 12.34e3
-    res = tolerance_monte_carlo(tree, lambda t: within(t, "R2_U1", 12.34e3, 0.001), None, n=100, rng=3)
+    res = tolerance_monte_carlo(part_draws(tree), lambda t: within(t, "R2_U1", 12.34e3, 0.001), None, n=100, rng=3)
     # untrimmed: uniform on 12.4k (1 +/- 1 %); the band 12.34k (1 +/- 0.1 %) lies inside it
     p = (12.34e3 * 0.002) / (12.4e3 * 0.02)
     assert binomial_ok(res.yield_fraction, p, 100)
@@ -366,11 +356,15 @@ def test_bad_arguments_name_the_parameter():
     with pytest.raises(ValueError, match=r"trims names \['Nope'\]"):
         bill_of_materials(tree, "S", trims=("Nope",))
     with pytest.raises(ValueError, match="n must be an integer >= 1; got 0"):
-        tolerance_monte_carlo(tree, lambda t: True, None, n=0)
+        tolerance_monte_carlo(part_draws(tree), lambda t: True, None, n=0)
     with pytest.raises(TypeError, match="rng"):
-        tolerance_monte_carlo(tree, lambda t: True, None, rng="seed")
+        tolerance_monte_carlo(part_draws(tree), lambda t: True, None, rng="seed")
     with pytest.raises(ValueError, match="trims names"):
-        tolerance_monte_carlo(tree, lambda t: True, None, trims=("Nope",))
+        part_draws(tree, trims=("Nope",))
+    with pytest.raises(TypeError, match="draws"):
+        tolerance_monte_carlo(tree, lambda t: True)  # a tree is not a PartDraws
+    with pytest.raises(ValueError, match="one entry per part"):
+        PartDraws(("Rs", "Rx"), (1.0,), (0.01,), lambda vals: tree)
     with pytest.raises(ValueError, match="kinds"):
         plan_trims(tree, lambda t: True, kinds=("X",))
     with pytest.raises(TypeError, match="check"):

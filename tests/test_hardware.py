@@ -12,8 +12,8 @@ from shuntcircuit.circuits import realise
 from shuntcircuit.circuits.oneport import C, L, R
 from shuntcircuit.circuits.topologies import eq38, with_leak
 from shuntcircuit.circuits.values import E_SERIES
-from shuntcircuit.design import bom
 from shuntcircuit.design import hardware as hw
+from shuntcircuit.design import parts, trims
 from shuntcircuit.stability import assess as sa
 
 CP = 124.63196950198608e-9  # the benchmark patch's blocked capacitance on the plate, F
@@ -64,12 +64,12 @@ def test_a_negative_dc_path_makes_it_stable_over_the_whole_leak_range():
 def test_trims_compensate_the_reference_capacitor_and_r1():
     sh = eq38(**CHARGE_CONSERVING, Rn=-1e7 / 3)
     rz = realise(sh, R1=10e3, R2=5e3)
-    targets = hw.trim_targets(rz, [bom.trim_for(rz, "R2_U1"), bom.trim_for(rz, "R2_U2")])
+    targets = hw.trim_targets(rz, [trims.trim_for(rz, "R2_U1"), trims.trim_for(rz, "R2_U2")])
     # the NIC converts C_ref into -C_ref R2 / R1: the targets are the design's |Co| and |Cn|
     assert targets["U1"] == pytest.approx(abs(CHARGE_CONSERVING["Co"]), rel=1e-12)
     assert targets["U2"] == pytest.approx(abs(CHARGE_CONSERVING["Cn"]), rel=1e-12)
     # parts off by their tolerance: after the trim C_ref R2 / R1 is on target again
-    off = bom._rebuild(
+    off = parts.rebuild(
         rz, {"Co": 1.04 * 2 * 29.46232738418947e-9, "Cn": 0.96 * 2 * 113.46649911208914e-9, "R1_U2": 10.1e3}
     )
     fixed = hw.compensate(off, targets)
@@ -82,7 +82,7 @@ def test_trims_compensate_the_reference_capacitor_and_r1():
     ideal = eq38(**CHARGE_CONSERVING, Rn=-rn.value * fixed.nics()[1].R1 / fixed.nics()[1].R2)
     np.testing.assert_allclose(realise(ideal).impedance(f), fixed.impedance(f), rtol=1e-9)
     # the trim's range covers the capacitor's tolerance and rounding and R1's tolerance
-    opts = bom.BomOptions()
+    opts = parts.BomOptions()
     for t in hw.nic_trims(rz, opts):
         assert t.trim_min <= t.target * (1 - 0.05 - 0.01) and t.trim_max >= t.target * (1 + 0.05 + 0.01)
         assert t.fixed * (1 + t.fixed_tolerance) <= t.trim_min
@@ -601,7 +601,7 @@ def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_rec
 def test_monte_carlo_draws_cycle_over_the_models():
     # draw k is checked under model k mod 4; a check that fails under one model of four fails exactly a quarter
     from shuntcircuit.circuits.oneport import C, R
-    from shuntcircuit.design.bom import tolerance_monte_carlo
+    from shuntcircuit.stability.tolerance import tolerance_monte_carlo
 
     seen = []
 
@@ -609,7 +609,7 @@ def test_monte_carlo_draws_cycle_over_the_models():
         seen.append(host)
         return host != "c"
 
-    res = tolerance_monte_carlo(R(1e3) | C(1e-9), hw.CyclingCheck("abcd", check), None, n=40, rng=3)
+    res = tolerance_monte_carlo(trims.part_draws(R(1e3) | C(1e-9)), hw.CyclingCheck("abcd", check), None, n=40, rng=3)
     assert res.yield_fraction == pytest.approx(0.75, abs=1e-15)
     assert seen == list("abcd") * 10
     assert not res.passes[2] and res.passes[3]

@@ -142,9 +142,10 @@ def test_compensation_table_is_read_and_validated():
     assert c.sensor.startswith("TI TMP117")
     del d["compensation"]
     assert config_from_dict(d).compensation.option == "fixed"  # no table: no compensation
-    d["compensation"] = {"option": "adaptive"}
-    with pytest.raises(ConfigError, match=r"compensation: option must be one of 'fixed', 'tracking', 'scheduled'"):
-        config_from_dict(d)
+    for option in ("adaptive", "tracking"):  # the tracking references are a study (benchmarks/), not an option
+        d["compensation"] = {"option": option}
+        with pytest.raises(ConfigError, match=r"compensation: option must be one of 'fixed', 'scheduled'"):
+            config_from_dict(d)
     d["compensation"] = {"option": "scheduled", "state_choices": [2, 4]}
     assert config_from_dict(d).compensation.state_choices == (2, 4)
     assert c.modal_variants is False  # the benchmark's: the states under the variants on one patch only

@@ -6,7 +6,7 @@ checks *that* circuit (docs/hardware.md):
 1. **Realisation** with NICs on the configured catalogue op-amp (:mod:`shuntcircuit.circuits.opamps`); the
    linear checks model it as single-pole ``(A0, GBW)`` with the configured GBW spread, the ngspice netlist
    "for building" carries its full macro-model (rails, slew, current limit, bias, offset).
-2. **Standard values** (:func:`shuntcircuit.design.bom.rounded_tree`: E96 resistors, E24 capacitors by default)
+2. **Standard values** (:func:`shuntcircuit.design.trims.rounded_tree`: E96 resistors, E24 capacitors by default)
    and **trims**: the gain resistor ``R2`` of every NIC is a trimmer set so that the NIC's converted element
    (``C_ref R2 / R1``) equals its design value; it absorbs the tolerance and rounding of the reference
    capacitor and of ``R1`` (:func:`nic_trims`, :func:`compensate`).
@@ -38,6 +38,9 @@ from shuntcircuit.circuits.oneport import C, Element, OnePort, Parallel, R, Seri
 from shuntcircuit.circuits.topologies import with_leak
 from shuntcircuit.circuits.values import ceil_to_series, floor_to_series
 from shuntcircuit.design import bom as bom_mod
+from shuntcircuit.design.parts import BomOptions, si_text
+from shuntcircuit.design.trims import part_draws, rounded_tree, trim_for
+from shuntcircuit.stability.tolerance import tolerance_monte_carlo
 from shuntcircuit.transducer import piezo
 
 __all__ = [
@@ -96,7 +99,7 @@ def _reference_capacitor(nic: NIC) -> Element | None:
     return caps[0] if len(caps) == 1 else None
 
 
-def nic_trims(tree: OnePort, options: bom_mod.BomOptions, spread: float | None = None, check_f: float = 1e3) -> tuple:
+def nic_trims(tree: OnePort, options: BomOptions, spread: float | None = None, check_f: float = 1e3) -> tuple:
     """One trim per NIC with a single reference capacitor: its gain resistor ``R2_<U>`` (fixed E-series part
     in series with a trimmer), with a range that covers the reference capacitor's and ``R1``'s tolerance and
     rounding, and the bench procedure.
@@ -135,7 +138,7 @@ def nic_trims(tree: OnePort, options: bom_mod.BomOptions, spread: float | None =
         cref = _reference_capacitor(nic)
         if cref is None:
             continue
-        base = bom_mod.trim_for(tree, f"R2_{nic.name}", options)
+        base = trim_for(tree, f"R2_{nic.name}", options)
         lo, hi = nic.R2 * (1.0 - need), nic.R2 * (1.0 + need)
         tol = base.fixed_tolerance
         fixed = float(floor_to_series(lo / (1.0 + tol), base.fixed_series))
@@ -226,7 +229,7 @@ def _series_steps(series: str) -> list[float]:
 
 
 def _eng(x: float, unit: str) -> str:
-    return bom_mod._eng(x, unit)
+    return si_text(x, unit)
 
 
 def compensate(tree: OnePort, targets: dict, resolution: float = 0.0, rng=None) -> OnePort:
@@ -471,7 +474,7 @@ class BuiltShunt:
     headroom : object
         :class:`shuntcircuit.design.headroom.PatchHeadroom` at the stated level (or None).
     monte_carlo : object
-        :class:`shuntcircuit.design.bom.MonteCarloResult` (or None). Draw ``k`` is checked under model
+        :class:`shuntcircuit.stability.tolerance.MonteCarloResult` (or None). Draw ``k`` is checked under model
         ``monte_carlo_models[k mod len(monte_carlo_models)]``.
     inductors : tuple of InductorSpec
     notes : tuple of str
@@ -616,11 +619,10 @@ def _one_patch_checks(
     if hardware.tolerance_draws:
         rng_trim = np.random.default_rng(hardware.seed + 1 + i)
         cycling = CyclingCheck((host, *(h for _, h in variant_hosts)), lambda h, t: quick_on(h, t, _rng=rng_trim))
-        mc = bom_mod.tolerance_monte_carlo(
-            bt,
+        mc = tolerance_monte_carlo(
+            part_draws(bt, options),
             cycling,
             lambda t: float(fraction(i, compensate(t, targets))),
-            options,
             n=hardware.tolerance_draws,
             rng=hardware.seed + i,
         )
@@ -708,7 +710,7 @@ def build_shunts(
         return (None,) * len(shunts), None, {}
     part = opamp_by_name(opamp.part)
     supply = part.supply if opamp.supply is None else float(opamp.supply)
-    options = bom_mod.BomOptions(resistor_series=hardware.resistor_series, capacitor_series=hardware.capacitor_series)
+    options = BomOptions(resistor_series=hardware.resistor_series, capacitor_series=hardware.capacitor_series)
     leaks = hardware.leak_values
     models = _check_models(part, stability.gbw_spread)
     drift, margin = stability.required_drift, stability.drift_margin
@@ -716,8 +718,8 @@ def build_shunts(
     for sh in shunts:
         rz = realise(sh, R1=10e3, R2=10e3 * hardware.nic_ratio, A0=part.A0, GBW=part.GBW)
         keep = [f"R2_{n.name}" for n in rz.nics() if _reference_capacitor(n) is not None]
-        targets = trim_targets(rz, [bom_mod.trim_for(rz, d, options) for d in keep])
-        bt = compensate(bom_mod.rounded_tree(rz, options, keep=keep), targets)
+        targets = trim_targets(rz, [trim_for(rz, d, options) for d in keep])
+        bt = compensate(rounded_tree(rz, options, keep=keep), targets)
         # the trims as set on the built tree: R2 at the value that compensates the rounded C_ref and R1
         realised.append(rz)
         built.append(bt)

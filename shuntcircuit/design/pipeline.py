@@ -1141,7 +1141,7 @@ def compensation_stage(config: DesignConfig, targets: Targets, rec: Recommendati
     built : sequence of BuiltShunt, optional
         The recommended shunts as built (None, or one None: the compensated design is not built either). A
         scheduled design is built by the same stage 5 (:func:`build_stage`), its states checked as built
-        (:func:`~shuntcircuit.design.compensation.built_state_checks`, the tolerance Monte Carlo), and its code
+        (:func:`~shuntcircuit.design.schedule.built_state_checks`, the tolerance Monte Carlo), and its code
         table gives its NIC gain resistors' values per state.
 
     Returns
@@ -1149,10 +1149,12 @@ def compensation_stage(config: DesignConfig, targets: Targets, rec: Recommendati
     dict
         Patch name -> ``(fixed, compensated, table)``: :class:`~shuntcircuit.design.compensation.CompensationResult`
         (``compensated`` None for ``option = "fixed"``) and the scheduled code table
-        (:func:`~shuntcircuit.design.compensation.schedule_table`, empty otherwise); patches of one shared search
+        (:func:`~shuntcircuit.design.schedule.schedule_table`, empty otherwise); patches of one shared search
         share the results; empty when nothing is recommended.
     """
     from shuntcircuit.design import compensation as cm
+    from shuntcircuit.design import drift_host as dhost
+    from shuntcircuit.design import schedule as sch
 
     say = say or _quiet
     if any(r is None for r in rec.recommended):
@@ -1161,14 +1163,14 @@ def compensation_stage(config: DesignConfig, targets: Targets, rec: Recommendati
     # infinite plate is not enough: the states of such a design can be unstable with six patches), and under
     # every electromechanical model variant (designed for the default model alone, its states are unstable on
     # the modal plate under the strain-clamped variants, whose blocked capacitance is 4 % lower)
-    st = cm.AsBuiltSettings.from_config(config, modal_source=rec.source)
+    st = dhost.AsBuiltSettings.from_config(config, modal_source=rec.source)
     opts = config.compensation
     variant_sources = rec.variant_sources  # the search's, on its basis: computed once
     memo: dict = {}
     out = {}
     for i, (name, r, report) in enumerate(zip(targets.names, rec.recommended, rec.reports, strict=True)):
         key = (id(report), repr(r.oneport))
-        dh = cm.DriftingHost.from_targets(config, targets, i)
+        dh = dhost.DriftingHost.from_targets(config, targets, i)
         if key not in memo:
             st = replace(st, variants=tuple((n, h, variant_sources.get(n)) for n, h in report.variant_hosts))
             fixed = cm.evaluate_fixed(dh, r.oneport, replace(opts, option="fixed"), st)
@@ -1180,7 +1182,7 @@ def compensation_stage(config: DesignConfig, targets: Targets, rec: Recommendati
                 comp = None if comp is None else cm.with_variant_fractions(comp, dh, vem)
             if comp is not None and comp.option == "scheduled" and rec.source is not None:
                 # every state with all patches on the modal plate, over its cell widened by the sensor step
-                mchk = cm.modal_state_checks(comp, dh, opts, st, rec.source, targets.patches)
+                mchk = sch.modal_state_checks(comp, dh, opts, st, rec.source, targets.patches)
                 bad = [k for k, _, c in mchk if not c.stable]
                 line = (
                     "all patches on the modal plate, every state over its cell: "
@@ -1193,7 +1195,7 @@ def compensation_stage(config: DesignConfig, targets: Targets, rec: Recommendati
                 lines = [line]
                 if opts.modal_variants and config.stability.model_variants:  # the same under every other variant
                     for vname, vals in targets.variant_values():
-                        vchk = cm.modal_state_checks(comp, dh, opts, st, rec.source, targets.patches, values=vals)
+                        vchk = sch.modal_state_checks(comp, dh, opts, st, rec.source, targets.patches, values=vals)
                         vbad = [k for k, _, c in vchk if not c.stable]
                         bad += vbad
                         lines.append(
@@ -1250,7 +1252,7 @@ def compensation_stage(config: DesignConfig, targets: Targets, rec: Recommendati
         fixed, comp = out[name]
         b = cbuilt[i]
         key = (id(comp), repr(b.built))
-        dh = cm.DriftingHost.from_targets(config, targets, i)
+        dh = dhost.DriftingHost.from_targets(config, targets, i)
         if key not in done:  # patches with the same design and built circuit share the states' checks
             done[key] = _built_states(config, comp, dh, report, b, i)
         c = done[key]
@@ -1264,7 +1266,7 @@ def compensation_stage(config: DesignConfig, targets: Targets, rec: Recommendati
         )
         c = replace(c, stable=c.stable and ok, evidence=(line, *c.evidence), built=b, built_modal=cmodal)
         # each NIC gain resistor as set on this patch's built circuit (its trim target), scaled per state
-        table = cm.schedule_table(c, dh, {t.designator: t.target for t in b.trims}, opts.steps) if b.trims else ()
+        table = sch.schedule_table(c, dh, {t.designator: t.target for t in b.trims}, opts.steps) if b.trims else ()
         result[name] = (fixed, c, table)
     return result
 
@@ -1274,8 +1276,8 @@ def _built_states(config: DesignConfig, comp, dh, report, b, i: int):
     electromechanical model, every op-amp model and leak, and the tolerance Monte Carlo over states and models;
     a state that fails as built makes the result not stable."""
     from shuntcircuit.circuits.opamps import opamp_by_name
-    from shuntcircuit.design import compensation as cm
-    from shuntcircuit.design.bom import BomOptions
+    from shuntcircuit.design import schedule as sch
+    from shuntcircuit.design.parts import BomOptions
     from shuntcircuit.design.search import opamp_models
     from shuntcircuit.transducer.piezo import MODEL_VARIANTS
 
@@ -1283,7 +1285,7 @@ def _built_states(config: DesignConfig, comp, dh, report, b, i: int):
     part = opamp_by_name(config.opamp.part)
     hosts = [(MODEL_VARIANTS[0][0], report.host), *report.variant_hosts]
     leaks, margin = hw.leak_values, config.stability.drift_margin
-    states = cm.built_state_checks(
+    states = sch.built_state_checks(
         comp,
         dh,
         opts,
@@ -1295,7 +1297,7 @@ def _built_states(config: DesignConfig, comp, dh, report, b, i: int):
     )
     mc = None
     if hw.tolerance_draws:
-        mc = cm.built_state_monte_carlo(
+        mc = sch.built_state_monte_carlo(
             comp,
             dh,
             opts,
@@ -1405,7 +1407,7 @@ def _write_build_files(
     lines = tuple(b.bom)
     if schedule:
         from shuntcircuit._io import write_text_atomic
-        from shuntcircuit.design.compensation import schedule_bom_lines, schedule_csv_text
+        from shuntcircuit.design.schedule import schedule_bom_lines, schedule_csv_text
 
         comp = config.compensation
         lines += schedule_bom_lines(
