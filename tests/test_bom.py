@@ -1,4 +1,5 @@
-"""Bill of materials, rounded trees, trims and the tolerance Monte Carlo of their parts.
+"""Bill of materials, rounded trees, trims, the tolerance Monte Carlo of their parts, and the trim-plan study
+(examples/trim_plan.py).
 
 Designators and nodes are checked against the netlist text the writer prints for the same tree; rounded
 values against E-series values typed here by hand (with the log-midpoint reasoning in a comment); yields
@@ -6,8 +7,11 @@ against closed-form probabilities within binomial error.
 """
 
 import csv
+import importlib.util
 import json
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,7 +19,7 @@ import pytest
 from shuntcircuit.circuits import GIC, NIC, C, L, R, eq38
 from shuntcircuit.design.bom import COLUMNS, BomLine, bill_of_materials, bom_to_dict, read_bom_csv, write_bom_csv
 from shuntcircuit.design.parts import BomOptions
-from shuntcircuit.design.trims import Trim, part_draws, plan_trims, rounded_tree, trim_for
+from shuntcircuit.design.trims import Trim, part_draws, rounded_tree, trim_for
 from shuntcircuit.spice.reader import parse_value
 from shuntcircuit.spice.writer import netlist_text
 from shuntcircuit.stability.tolerance import PartDraws, tolerance_monte_carlo
@@ -161,6 +165,19 @@ def test_rounded_tree_keep_leaves_the_trimmed_parts_exact():
 # --- trims -------------------------------------------------------------------------------------------------
 def within(tree, designator, exact, rel):
     return abs(values_by_designator(tree)[designator] / exact - 1) <= rel
+
+
+def _trim_plan():
+    """The trim-plan study (examples/trim_plan.py) as a module."""
+    path = Path(__file__).resolve().parents[1] / "examples" / "trim_plan.py"
+    spec = importlib.util.spec_from_file_location("examples_trim_plan", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod  # its dataclass needs its module registered
+    spec.loader.exec_module(mod)
+    return mod
+
+
+plan_trims = _trim_plan().plan_trims
 
 
 def test_trim_chosen_by_a_synthetic_check_is_that_part_only():

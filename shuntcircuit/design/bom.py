@@ -238,7 +238,7 @@ def bill_of_materials(
         its largest setting.
     trims : iterable of str or Trim
         Parts to trim: designators (their :func:`~shuntcircuit.design.trims.trim_for` is used) or
-        :class:`~shuntcircuit.design.trims.Trim` records (e.g. ``plan_trims(...).trims``).
+        :class:`~shuntcircuit.design.trims.Trim` records.
 
     Returns
     -------
@@ -281,8 +281,8 @@ def bill_of_materials(
 
 
 def _trim_map(tree: OnePort, parts: Mapping[str, Part], trims, options: BomOptions) -> dict[str, Trim]:
-    """Designator -> Trim of the parts to trim (a designator gets its :func:`trim_for`; a Trim record must have
-    been made for this tree's value)."""
+    """Designator -> Trim of the parts to trim (a designator gets its
+    :func:`~shuntcircuit.design.trims.trim_for`; a Trim record must have been made for this tree's value)."""
     out: dict[str, Trim] = {}
     for t in (trims,) if isinstance(trims, str | Trim) else trims:
         d = designators_of(t, "trims")[0]

@@ -181,10 +181,10 @@ def state_checks(
     """Each trim state's exact stable drift interval and the schedule's verdict.
 
     State ``k`` (``shunt`` realised on each op-amp model, NIC gains times ``plan.gains[k]``, each leak across the
-    patch) gets the interval of :func:`source_scaling_check` about its centre ``c_k``, common to every model and
-    leak: the drifts of the whole patch for which that state is stable. The schedule is judged by
-    :func:`~shuntcircuit.stability.codrift.check_trim_schedule` with ``step = plan.step + margin`` over
-    ``[selections[0][0], selections[-1][1]]``.
+    patch) gets the interval of :func:`~shuntcircuit.design.drift_host.source_scaling_check` about its centre
+    ``c_k``, common to every model and leak: the drifts of the whole patch for which that state is stable. The
+    schedule is judged by :func:`~shuntcircuit.stability.codrift.check_trim_schedule` with ``step = plan.step +
+    margin`` over ``[selections[0][0], selections[-1][1]]``.
 
     Parameters
     ----------
@@ -391,8 +391,8 @@ def built_state_checks(
     """Every trim state of a scheduled result *as built* (catalogue op-amp, standard values, trimmed NIC gains,
     each state's code scaling the trimmed ``R2`` of both NICs) on one patch of the infinite plate, under each
     electromechanical model: the exact source-scaled interval of the whole-patch drift about the state's centre
-    (:func:`source_scaling_check`, every op-amp model and leak), and the schedule judged on them
-    (:func:`~shuntcircuit.stability.codrift.check_trim_schedule`, step plus ``margin``).
+    (:func:`~shuntcircuit.design.drift_host.source_scaling_check`, every op-amp model and leak), and the schedule
+    judged on them (:func:`~shuntcircuit.stability.codrift.check_trim_schedule`, step plus ``margin``).
 
     Parameters
     ----------

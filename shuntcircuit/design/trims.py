@@ -1,20 +1,19 @@
-"""Standard values and trims of a realised shunt: which parts must be set on the bench, and how.
+"""Standard values and trims of a realised shunt: the parts bought at series values and the parts set on the bench.
 
-:func:`rounded_tree` buys every part at its series value; :func:`plan_trims` decides which parts must be trimmed
-(a fixed series part plus a trimmer set to the exact design value, :class:`Trim`) so that the as-built shunt
-passes the caller's check, and writes the bench procedure; :func:`part_draws` says what a tolerance draw of the
-built shunt varies (for :func:`shuntcircuit.stability.tolerance.tolerance_monte_carlo`). Designators are those of
-:mod:`shuntcircuit.design.parts` (the netlist's instance names).
-
-The checks are the caller's: ``check(tree) -> bool`` (True when the tree passes every as-built check) and
-``score(tree) -> float`` / ``margin(tree) -> float`` (figures for the ranking, higher is better) receive realised
-trees with rounded, trimmed or drawn values. Conventions are in docs/bom.md. SI units throughout: ohm, F, H.
+:func:`rounded_tree` buys every part at its series value, except the trimmed ones; :func:`trim_for` makes the trim
+of one part (a fixed series part plus a trimmer set to the exact design value, :class:`Trim`) with its bench
+procedure; :func:`part_draws` says what a tolerance draw of the built shunt varies (for
+:func:`shuntcircuit.stability.tolerance.tolerance_monte_carlo`). Designators are those of
+:mod:`shuntcircuit.design.parts` (the netlist's instance names). Which parts to trim is the caller's choice (the
+design job trims the gain resistor of every NIC, :func:`shuntcircuit.design.hardware.nic_trims`; a search for the
+smallest set that passes a check is ``examples/trim_plan.py``). Conventions are in docs/bom.md. SI units
+throughout: ohm, F, H.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 from shuntcircuit import _validation as v
@@ -39,7 +38,7 @@ from shuntcircuit.design.parts import (
 )
 from shuntcircuit.stability.tolerance import PartDraws
 
-__all__ = ["Trim", "TrimPlan", "designators_of", "rounded_tree", "part_draws", "trim_for", "plan_trims"]
+__all__ = ["Trim", "designators_of", "rounded_tree", "part_draws", "trim_for"]
 
 _TRIMMER_SUFFIX = "_T"
 _LCR_FREQUENCY = 1e3  # the usual LCR-meter test frequency, Hz
@@ -83,8 +82,8 @@ class Trim:
     nodes : tuple of str
         Netlist nodes of the part.
     importance : float
-        Ranking figure of :func:`plan_trims` (margin change caused by the part's expected error); NaN when
-        not ranked.
+        Ranking figure of a trim plan (``examples/trim_plan.py``: the margin change caused by the part's expected
+        error); NaN when not ranked.
     measure, adjust : str
         What the bench measures and what it turns (one line of ASCII each).
     procedure : str
@@ -304,7 +303,7 @@ def trim_for(tree: OnePort, designator: str, options: BomOptions | None = None, 
     options : BomOptions, optional
         Series, tolerances and trim resolution.
     importance : float
-        Stored on the record (see :func:`plan_trims`).
+        Stored on the record (see :attr:`Trim.importance`).
 
     Returns
     -------
@@ -366,261 +365,4 @@ def _trim(parts: Mapping[str, Part], taken, designator, options: BomOptions, imp
         measure=measure,
         adjust=adjust,
         procedure=procedure,
-    )
-
-
-# ---------------------------------------------------------------------------------------------------------
-# the plan
-@dataclass(frozen=True)
-class TrimPlan:
-    """Result of :func:`plan_trims`.
-
-    Attributes
-    ----------
-    trims : tuple of Trim
-        The parts to trim, in netlist order (empty when the rounded tree passes; every candidate when no
-        set of trims passes).
-    passes : bool
-        ``check`` passes on the rounded tree with these parts exact.
-    exact_passes, rounded_passes : bool
-        ``check`` on the exact design and on the tree with every part rounded.
-    score_exact, score_rounded, score_trimmed : float
-        ``score`` of the same three trees (NaN without ``score``).
-    ranking : tuple of (str, float)
-        The candidates and their importance, most important first (the order trims were tried in); NaN
-        importance without ``margin`` and ``score``; empty when the rounded tree passes.
-    checks : int
-        Number of ``check`` calls made.
-    verify : str
-        A final check of the assembled shunt (its impedance at a named frequency), or ``""``.
-    note : str
-        Why the plan is what it is (one line).
-    """
-
-    trims: tuple
-    passes: bool
-    exact_passes: bool
-    rounded_passes: bool
-    score_exact: float
-    score_rounded: float
-    score_trimmed: float
-    ranking: tuple
-    checks: int
-    verify: str = ""
-    note: str = ""
-
-    def __post_init__(self):
-        object.__setattr__(self, "trims", tuple(self.trims))
-        for t in self.trims:
-            if not isinstance(t, Trim):
-                raise TypeError(f"trims must hold Trim records; got {t!r} ({type(t).__name__})")
-        object.__setattr__(self, "ranking", tuple((str(d), float(x)) for d, x in self.ranking))
-        check_text(self.verify, "verify")
-        check_text(self.note, "note")
-
-    @property
-    def designators(self) -> tuple[str, ...]:
-        """Designators of the trimmed parts."""
-        return tuple(t.designator for t in self.trims)
-
-    def procedure_text(self) -> str:
-        """The trim procedures, one numbered line per trimmer, then the final check (ASCII, ``\\n`` ends).
-
-        Returns
-        -------
-        str
-        """
-        lines = [f"{i}. {t.procedure}" for i, t in enumerate(self.trims, start=1)]
-        if self.verify:
-            lines.append(f"{len(lines) + 1}. {self.verify}")
-        return "\n".join(lines) + ("\n" if lines else "")
-
-
-def _kinds(kinds) -> tuple[str, ...]:
-    kinds = (kinds,) if isinstance(kinds, str) else tuple(kinds)
-    bad = [k for k in kinds if k not in UNIT]
-    if bad or not kinds:
-        raise ValueError(f"kinds must be a non-empty subset of 'R', 'C', 'L'; got {kinds!r}")
-    return kinds
-
-
-def _scalar(fn: Callable, tree: OnePort) -> float:
-    try:
-        x = float(fn(tree))
-    except (TypeError, ValueError) as exc:
-        raise TypeError(f"score/margin must return a real number; got {exc}") from exc
-    return x
-
-
-class _Trials:
-    """The prepared tree, its parts, and ``check`` on the rounded tree with some parts exact (calls counted)."""
-
-    def __init__(self, tree: OnePort, check: Callable, options: BomOptions):
-        self.prepared = prepare(tree)
-        self.parts = walk(self.prepared)
-        self.passive = passive(self.parts)
-        self.check, self.options, self.calls = check, options, 0
-
-    def tree(self, keep=None) -> OnePort:
-        """The rounded tree with the parts in ``keep`` exact (None: the exact design)."""
-        return (
-            self.prepared if keep is None else rebuild(self.prepared, rounded_values(self.passive, self.options, keep))
-        )
-
-    def ok(self, keep=None) -> bool:
-        self.calls += 1
-        return bool(self.check(self.tree(keep)))
-
-
-def _ranking(trials: _Trials, candidates: list, scalar: Callable | None) -> list[tuple[str, float]]:
-    """The candidates, most important first: the largest change of ``scalar`` when the part alone moves by its
-    expected error ``h = tolerance + rounding error``; without ``scalar`` all NaN, in netlist order."""
-    if scalar is None:
-        return [(d, float("nan")) for d in candidates]
-    opts = trials.options
-    f0 = _scalar(scalar, trials.prepared)
-    ranking = []
-    for d in candidates:
-        p = trials.passive[d]
-        h = opts.tolerance(p.kind) + abs(round_to_series(p.value, opts.series(p.kind)) - p.value) / p.value
-        # one-sided changes: a margin with its optimum at the design has no central difference
-        imp = max(abs(_scalar(scalar, rebuild(trials.prepared, {d: p.value * (1 + s)})) - f0) for s in (h, -h))
-        ranking.append((d, imp if math.isfinite(imp) else math.inf))
-    ranking.sort(key=lambda item: -item[1])  # stable: ties keep netlist order
-    return ranking
-
-
-def _choose(trials: _Trials, ranking: list) -> tuple[list, bool]:
-    """Keep the most important parts exact, one at a time, until the check passes; then drop every trim whose
-    removal still passes, least important first. ``(chosen, passes)``; every candidate when none passes."""
-    chosen: list[str] = []
-    for d, _ in ranking:
-        chosen.append(d)
-        if trials.ok(chosen):
-            break
-    else:
-        return chosen, False
-    for d in reversed(list(chosen)):
-        trial = [x for x in chosen if x != d]
-        if trials.ok(trial):
-            chosen = trial
-    return chosen, True
-
-
-def _verify_text(built: OnePort, f: float) -> str:
-    z = complex(built.impedance(f))
-    return (
-        f"Verify the assembled shunt (op-amps powered): impedance between a and b at "
-        f"{si_text(f, 'Hz', 4)} = {z.real:.4g} {'+' if z.imag >= 0 else '-'} j{abs(z.imag):.4g} ohm "
-        f"(|Z| = {si_text(abs(z), 'ohm', 4)}, phase {math.degrees(math.atan2(z.imag, z.real)):.2f} deg) with "
-        f"ideal op-amps and the values of this bill of materials."
-    )
-
-
-def _check_plan_arguments(check, score, margin, kinds, verify_frequency) -> tuple:
-    if not callable(check):
-        raise TypeError(f"check must be a callable check(tree) -> bool; got {check!r}")
-    for nm, fn in (("score", score), ("margin", margin)):
-        if fn is not None and not callable(fn):
-            raise TypeError(f"{nm} must be a callable {nm}(tree) -> float or None; got {fn!r}")
-    if verify_frequency is not None:
-        verify_frequency = v.positive("verify_frequency", verify_frequency, "Hz")
-    return _kinds(kinds), verify_frequency
-
-
-def plan_trims(
-    tree: OnePort,
-    check: Callable[[OnePort], bool],
-    score: Callable[[OnePort], float] | None = None,
-    options: BomOptions | None = None,
-    *,
-    margin: Callable[[OnePort], float] | None = None,
-    kinds: Sequence[str] = ("R",),
-    verify_frequency: float | None = None,
-) -> TrimPlan:
-    """Decide which parts must be trimmed so that the as-built shunt passes ``check``.
-
-    1. Round every part to its series; if ``check`` passes, nothing is trimmed.
-    2. Else rank the candidate parts (kinds in ``kinds``) by importance: the largest change of ``margin`` (or,
-       without it, of ``score``) when the part alone moves from the exact design by its expected error
-       ``h = tolerance + rounding error``, ``max |f(x (1 +/- h)) - f(x)|`` (one-sided, so that a figure with its
-       optimum at the design still ranks; non-finite: infinitely important). Without either, netlist order.
-    3. Keep the most important parts exact (trimmed), one at a time, until the rounded tree passes.
-    4. Drop every trim, least important first, whose removal still passes: the set is minimal in that sense.
-
-    Parameters
-    ----------
-    tree : OnePort
-        The shunt (realised first if needed).
-    check : callable
-        ``check(tree) -> bool``: True when a realised tree passes every as-built check.
-    score : callable, optional
-        ``score(tree) -> float``: a performance figure, reported and used for ranking without ``margin``.
-    options : BomOptions, optional
-        Series, tolerances, trim resolution, trimmers.
-    margin : callable, optional
-        ``margin(tree) -> float``: a scalar distance to failure (e.g. a stability margin) for the ranking.
-    kinds : sequence of {"R", "C", "L"}
-        Kinds that may be trimmed; default resistors only (trimming potentiometers are standard parts).
-    verify_frequency : float, optional
-        Frequency, Hz (> 0): the plan ends with a check of the assembled shunt's impedance there.
-
-    Returns
-    -------
-    TrimPlan
-        ``passes`` False (every candidate listed, ``note`` says so) when trimming every candidate fails too.
-
-    Raises
-    ------
-    TypeError
-        ``tree`` is not a OnePort, a callable is missing or returns a non-number.
-    ValueError
-        Bad ``kinds`` or ``verify_frequency``.
-    """
-    options = as_options(options)
-    kinds, verify_frequency = _check_plan_arguments(check, score, margin, kinds, verify_frequency)
-    trials = _Trials(tree, check, options)
-    exact_ok, rounded_ok = trials.ok(), trials.ok(())
-    candidates = [d for d, p in trials.passive.items() if p.kind in kinds]
-    chosen, ranking, passes, note = [], [], rounded_ok, "the rounded tree passes: nothing to trim"
-    if not rounded_ok:
-        ranking = _ranking(trials, candidates, margin if margin is not None else score)
-        chosen, passes = _choose(trials, ranking)
-        note = (
-            f"trimming {len(chosen)} part(s) passes: {', '.join(sorted(chosen, key=candidates.index))}"
-            if passes
-            else "no trim set passes: the check fails with every candidate trimmed"
-            + ("" if exact_ok else " (the exact design fails it too)")
-        )
-    return _plan(trials, chosen, ranking, (exact_ok, rounded_ok, passes), note, score, verify_frequency)
-
-
-def _plan(trials: _Trials, chosen, ranking, verdicts, note, score, verify_frequency) -> TrimPlan:
-    """The plan's record: the chosen parts' trims in netlist order, the three trees' scores, the final check."""
-    importance = dict(ranking)
-    order = {d: i for i, d in enumerate(trials.passive)}
-    taken = {p.designator.lower() for p in trials.parts}
-    trims = tuple(
-        _trim(trials.passive, taken, d, trials.options, importance.get(d, float("nan")))
-        for d in sorted(chosen, key=order.get)
-    )
-    built = trials.tree(chosen)
-    verify = "" if verify_frequency is None else _verify_text(built, verify_frequency)
-
-    def sc(t):
-        return float("nan") if score is None else _scalar(score, t)
-
-    exact_ok, rounded_ok, passes = verdicts
-    return TrimPlan(
-        trims=trims,
-        passes=passes,
-        exact_passes=exact_ok,
-        rounded_passes=rounded_ok,
-        score_exact=sc(trials.prepared),
-        score_rounded=sc(trials.tree(())),
-        score_trimmed=sc(built),
-        ranking=tuple(ranking),
-        checks=trials.calls,
-        verify=verify,
-        note=note,
     )

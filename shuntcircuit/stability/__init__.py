@@ -9,6 +9,8 @@
   matrix);
 * :mod:`.codrift` -- the exact drift range of shunts whose elements drift with the patch (tracking references)
   and the overlap of trim states (adaptive or scheduled compensation);
+* :mod:`.tolerance` -- the tolerance Monte Carlo: the share of as-built shunts, parts drawn within their
+  tolerances, that pass a check;
 * :mod:`.assess` -- verdicts: combines the evidence (Python poles, ngspice ``.pz`` and transients, the
   coupled plate), netlists read back, and the NIC orientation choice judged by those verdicts.
 """
