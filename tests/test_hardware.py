@@ -578,13 +578,14 @@ def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_rec
     import dataclasses
 
     from shuntcircuit.circuits.opamps import opamp_by_name
-    from shuntcircuit.design import compensation as cm
+    from shuntcircuit.design.drift_host import DriftingHost
+    from shuntcircuit.design.schedule import built_state_checks
     from shuntcircuit.design.search import opamp_models
 
     part = opamp_by_name(cfg.opamp.part)
     rev = dataclasses.replace(sched, gains=tuple(reversed(sched.gains)))
-    dh = cm.DriftingHost.from_targets(cfg, t, 0)
-    (bad,) = cm.built_state_checks(
+    dh = DriftingHost.from_targets(cfg, t, 0)
+    (bad,) = built_state_checks(
         rev,
         dh,
         cfg.compensation,
