@@ -83,7 +83,7 @@ def _write_build_files(
     lines = tuple(b.bom)
     if schedule:
         from shuntcircuit._io import write_text_atomic
-        from shuntcircuit.design.compensation import schedule_bom_lines, schedule_csv_text
+        from shuntcircuit.design.schedule import schedule_bom_lines, schedule_csv_text
 
         comp = config.compensation
         lines += schedule_bom_lines(
