@@ -15,7 +15,6 @@ import numpy as np
 
 from shuntcircuit import __version__
 from shuntcircuit._io import jsonable, write_text_atomic
-from shuntcircuit.design.results import REJECTION_CHECKS
 from shuntcircuit.stability.nyquist import format_drift_range
 
 _UNITS = {"Ro": ("kohm", 1e-3), "Lo1": ("H", 1.0), "Co": ("nF", 1e9), "Lo2": ("H", 1.0), "Cn": ("nF", 1e9)}
@@ -209,7 +208,7 @@ def _built_lines(result, g) -> list[str]:
 def rejection_text(r) -> str:
     """One line for a :class:`~shuntcircuit.design.results.Rejection`: whose, which design, which check, why."""
     share = "" if math.isnan(r.fraction) else f" ({r.fraction:.0%} of the Eq. (6) reduction)"
-    return f"{r.who}: {r.design}{share}: {REJECTION_CHECKS[r.check]}" + (f" ({r.detail})" if r.detail else "")
+    return f"{r.who}: {r.design}{share}: {r.check_text}" + (f" ({r.detail})" if r.detail else "")
 
 
 def _values(oneport) -> str:

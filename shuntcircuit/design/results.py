@@ -367,6 +367,11 @@ class Rejection:
         object.__setattr__(self, "patches", tuple(self.patches))
 
     @property
+    def check_text(self) -> str:
+        """What the check requires, in words (:data:`REJECTION_CHECKS`)."""
+        return REJECTION_CHECKS[self.check]
+
+    @property
     def who(self) -> str:
         """The patches as the report names them (``"P1-P6"``)."""
         return _names_text(self.patches)
