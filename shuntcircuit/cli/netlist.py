@@ -19,6 +19,12 @@ def add_parser(subparsers) -> None:
         "circuits of Table 1, nic and passive forms) or all five values and --out. Write negative values "
         "with '=', e.g. --Co=-98.02n.",
     )
+    p.add_argument(
+        "config",
+        nargs="?",
+        help="a design TOML: write the Eq. (38) fit of every patch, one <name>_fit.cir each in --out DIR (no "
+        "search; the file says whether the fit is stable)",
+    )
     p.add_argument("--table1", metavar="DIR", help="write P1..P6.cir (nic, ideal op-amps) and P<k>_passive.cir")
     for key, unit in (("Ro", "ohm"), ("Lo1", "H"), ("Co", "F"), ("Lo2", "H"), ("Cn", "F")):
         p.add_argument(f"--{key}", metavar="VALUE", help=f"{key} in {unit}")
@@ -50,6 +56,8 @@ def run(args: argparse.Namespace) -> int:
 
     keys = ("Ro", "Lo1", "Co", "Lo2", "Cn")
     given = {k: getattr(args, k) for k in keys if getattr(args, k) is not None}
+    if args.config:
+        return _per_patch(args, [f"--{k}" for k in (*keys, *SETTINGS[2:], "table1") if getattr(args, k) is not None])
     if args.table1:
         extra = [f"--{k}" for k in (*keys, *SETTINGS) if getattr(args, k) is not None]
         if extra:
@@ -88,6 +96,28 @@ def run(args: argparse.Namespace) -> int:
         ppath = out if form == "passive" else out.with_name(out.stem + "_passive" + out.suffix)
         pname = name if form == "passive" else f"{name}_passive"
         print(write_netlist(op, ppath, pname, form="passive", generator=generator))
+    return 0
+
+
+def _per_patch(args: argparse.Namespace, extra: list[str]) -> int:
+    """``shuntcircuit netlist CONFIG --out DIR``: the targets and Eq. (38) fits of the config, one netlist per
+    patch (NIC form, the config's op-amp model), without the search."""
+    from pathlib import Path
+
+    from shuntcircuit._io import write_text_atomic
+    from shuntcircuit.cli._checks import input_file, output_dir
+    from shuntcircuit.config import load_config
+    from shuntcircuit.design.job import design
+
+    if extra:
+        raise ValueError(f"CONFIG writes each patch's fitted netlist; it takes none of {', '.join(extra)}")
+    if not args.out:
+        raise ValueError("--out DIR is required with CONFIG")
+    cfg = load_config(input_file(args.config, "config"))
+    out = output_dir(args.out, "--out")
+    result = design(cfg, spice=False, recommend=False)
+    for p in result.patches:
+        print(write_text_atomic(Path(out) / f"{p.name}_fit.cir", p.netlist_text("fit")))
     return 0
 
 

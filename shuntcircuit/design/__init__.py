@@ -11,3 +11,19 @@ The job (:func:`~.job.run_design`) runs its stages in order, each in its own mod
 * :mod:`.files`, :mod:`.report` -- netlists, bill of materials, summary, JSON and figures;
 * :mod:`.results` -- the typed results.
 """
+
+import sys as _sys
+import types as _types
+
+
+class _DesignPackage(_types.ModuleType):
+    """``shuntcircuit.design`` is both this package and the job's function at the top level: once any design
+    module is imported, Python binds the package to that name, so the package calls the job."""
+
+    def __call__(self, *args, **kwargs):
+        from shuntcircuit.design.job import design
+
+        return design(*args, **kwargs)
+
+
+_sys.modules[__name__].__class__ = _DesignPackage
