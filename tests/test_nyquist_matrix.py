@@ -514,3 +514,16 @@ def test_modal_sum_with_its_far_from_resonance_series_equals_the_plain_sum():
     ref = np.einsum("fi,ij,ik->fjk", a, b.psi, b.psi) / b.mass
     rel = np.abs(over._compliance(s) - ref).max(axis=(1, 2)) / np.abs(ref).max(axis=(1, 2))
     assert rel.max() < 1e-12
+
+
+def test_identical_shunts_take_the_shifted_eigenvalues_and_agree_with_the_general_path(bench, models, built):
+    # identical shunts on identical patches: eig Phi = (eig Y_s + y) / (s C_b); the same admittance given with
+    # its polynomials scaled on one patch takes the general eigenvalue problem per grid point
+    N = 3
+    _, Ys = models(N)
+    num, den = built.admittance_polynomials()
+    fast = nyquist_check_multi(Ys, [built] * N, 1e8)
+    general = nyquist_check_multi(Ys, [built] * (N - 1) + [(2.0 * num, 2.0 * den)], 1e8)
+    assert "_eig_memo" in Ys.__dict__
+    assert fast.status == general.status == "stable"
+    assert fast.drift_range == pytest.approx(general.drift_range, rel=1e-9)

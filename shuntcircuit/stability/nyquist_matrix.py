@@ -917,7 +917,10 @@ def nyquist_check_multi(
             raise ValueError(
                 f"source_matrix.C_static must be a finite ({N}, {N}) array (F); got shape {C_static.shape}"
             )
-        drift_range, drift_freqs, crossings, dnotes, decided = _drift_range(f, F, Cb, Ctot, sh, C_static, F_of)
+        eig_of = _uniform_eigs(source_matrix, source, sh, Cb)
+        drift_range, drift_freqs, crossings, dnotes, decided = _drift_range(
+            f, F, Cb, Ctot, sh, C_static, F_of, eig_of
+        )
         notes.extend(dnotes)
         if not decided:  # a degenerate loop (see _drift_range): no verdict and no range
             status = "unconfirmed"
@@ -949,6 +952,34 @@ def _eigs(f, F, Cb):
     s = 2j * np.pi * f
     E = np.linalg.eigvals(F / (s[:, None, None] * Cb[None, :, None]))
     return require_finite("nyquist_check_multi (drift)", "an eigenvalue of Phi", E, f)
+
+
+def _uniform_eigs(source_matrix, source, sh, Cb):
+    """The eigenvalues of ``Phi`` when every patch carries the same shunt and blocked capacitance (the usual
+    design): ``Phi = (Y_s + y I) / (s C_b)``, so they are ``(eig Y_s + y) / (s C_b)``, with ``eig Y_s``
+    memoised per frequency on the source (the checks of every shunt, op-amp model and leak share them);
+    None otherwise (the general eigenvalue problem per grid)."""
+    memo = getattr(source_matrix, "__dict__", None)
+    N = Cb.size
+    same = all(np.array_equal(x.num, sh[0].num) and np.array_equal(x.den, sh[0].den) for x in sh)
+    if N < 2 or memo is None or not same or not np.all(Cb == Cb[0]):
+        return None
+    memo = memo.setdefault("_eig_memo", {})
+
+    def eig_of(f, F):
+        new = np.array([x for x in dict.fromkeys(f.tolist()) if x not in memo], dtype=float)
+        if new.size:
+            if len(memo) + new.size > 400_000:
+                memo.clear()
+                new = np.unique(f)
+            for x, lam in zip(new.tolist(), np.linalg.eigvals(source(new)), strict=True):
+                memo[x] = lam
+        s = 2j * np.pi * f
+        lam = np.array([memo[x] for x in f.tolist()])
+        E = (lam + sh[0].Y(s)[:, None]) / (s[:, None] * Cb[0])
+        return require_finite("nyquist_check_multi (drift)", "an eigenvalue of Phi", E, f)
+
+    return eig_of
 
 
 def _pair(Ea, Eb, with_index=False):
@@ -1004,7 +1035,7 @@ def _key(fc, x):
     return (round(math.log(float(fc)), 8), round(float(x), 8))
 
 
-def _drift_range(f, F, Cb, Ctot, sh, C_static, F_of):
+def _drift_range(f, F, Cb, Ctot, sh, C_static, F_of, eig_of=None):
     """Drift range ``(delta_lo, delta_hi)``, the frequencies of its bounds, the crossings, notes, and whether the
     range is decided (False: a critical drift at ``delta = 0``, within ``DRIFT_ZERO``: a loop zero on the axis
     at the nominal values, e.g. a zero of ``det`` at DC beyond the shunts' order; the winding cannot tell it
@@ -1035,7 +1066,8 @@ def _drift_range(f, F, Cb, Ctot, sh, C_static, F_of):
                 lo, flo = d, fc
         return lo, hi, flo, fhi
 
-    E = _eigs(f, F, Cb)
+    eig_of = eig_of or (lambda fx, Fx: _eigs(fx, Fx, Cb))
+    E = eig_of(f, F)
     found: dict = {}
     touched: dict = {}
     cache: dict = {}
@@ -1090,7 +1122,7 @@ def _drift_range(f, F, Cb, Ctot, sh, C_static, F_of):
                 if act.size == 0:
                     break
                 fm = np.sqrt(fa[act] * fb[act])
-                Em = _eigs(fm, F_of(fm), Cb)
+                Em = eig_of(fm, F_of(fm))
                 Em_p = _pair(Sa[act], Em)
                 um = Em_p[np.arange(act.size), jj[act]]
                 same = np.sign(um.imag) == np.sign(ua[act].imag)
@@ -1120,7 +1152,7 @@ def _drift_range(f, F, Cb, Ctot, sh, C_static, F_of):
             Fm = F_of(fm)
             new_f.append(fm)
             new_F.append(Fm)
-            new_E.append(_eigs(fm, Fm, Cb))
+            new_E.append(eig_of(fm, Fm))
         now = bounds(cands + list(found.values()) + list(touched.values()))
         if not new_f and now[:2] == used[:2]:
             resolved = True  # nothing to refine, and the bounds that decided relevance are the final ones
