@@ -918,9 +918,7 @@ def nyquist_check_multi(
                 f"source_matrix.C_static must be a finite ({N}, {N}) array (F); got shape {C_static.shape}"
             )
         eig_of = _uniform_eigs(source_matrix, source, sh, Cb)
-        drift_range, drift_freqs, crossings, dnotes, decided = _drift_range(
-            f, F, Cb, Ctot, sh, C_static, F_of, eig_of
-        )
+        drift_range, drift_freqs, crossings, dnotes, decided = _drift_range(f, F, Cb, Ctot, sh, C_static, F_of, eig_of)
         notes.extend(dnotes)
         if not decided:  # a degenerate loop (see _drift_range): no verdict and no range
             status = "unconfirmed"
