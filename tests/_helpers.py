@@ -1,7 +1,7 @@
 """Values and reference formulas shared by several test modules (``from _helpers import ...``).
 
-pytest puts this directory on ``sys.path`` (no ``__init__.py``, default import mode), so the modules import it
-by its bare name. Nothing here comes from the package under test.
+``pythonpath`` in pyproject.toml puts this directory on ``sys.path`` (no ``__init__.py``, default import mode), so
+the modules in every stage folder import it by its bare name. Nothing here comes from the package under test.
 """
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""Shared test configuration.
+"""Shared test configuration, for every stage folder below (tests/mechanics, ..., tests/cli).
 
 ngspice is a hard requirement of the test suite (``make test`` installs it); tests that need it carry
 ``@pytest.mark.ngspice`` for selection (``-m 'not ngspice'``), not for silent skipping.
@@ -48,7 +48,9 @@ def benchmark_design(tmp_path_factory):
 
 def pytest_collection_modifyitems(config, items):
     # under pytest-xdist (`make test` runs two workers), every test that needs the benchmark design runs on
-    # one worker, so the search is computed once per session there too
+    # one worker, so the search is computed once per session there too; and it is slow by definition (the
+    # search alone takes minutes), so `make test-fast` (`-m "not slow"`) leaves it out
     for item in items:
         if "benchmark_design" in getattr(item, "fixturenames", ()):
             item.add_marker(pytest.mark.xdist_group("benchmark-design"))
+            item.add_marker(pytest.mark.slow)

@@ -265,7 +265,7 @@ def test_cli_lossless_is_not_stable(tmp_path):
 def test_cli_on_committed_table1_netlists(capsys):
     from pathlib import Path
 
-    root = Path(__file__).resolve().parent.parent / "netlists" / "paper_table1"
+    root = Path(__file__).resolve().parents[2] / "netlists" / "paper_table1"
     files = sorted(root.glob("P*.cir"))
     assert len(files) == 12  # committed with the repository (test_paper_table1): absent is a failure
     for path in files:

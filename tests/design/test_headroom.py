@@ -33,7 +33,7 @@ from shuntcircuit.stability.coupled import frequency_response
 from shuntcircuit.stability.loop import loop_poles
 from shuntcircuit.stability.mna import oneport_response
 
-P1_CIR = Path(__file__).resolve().parents[1] / "netlists" / "benchmark" / "P1.cir"
+P1_CIR = Path(__file__).resolve().parents[2] / "netlists" / "benchmark" / "P1.cir"
 A0, GBW = 1e5, 1e6
 SWING, ILIM = 13.5, 0.02
 

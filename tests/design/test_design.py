@@ -20,7 +20,7 @@ from shuntcircuit.spice.reader import parse_value
 from shuntcircuit.spice.runner import ac_impedance
 from shuntcircuit.transducer import target
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")

@@ -22,7 +22,7 @@ from shuntcircuit.spice.reader import parse_value
 from shuntcircuit.transducer import bands
 
 PLATE = Plate(1.2, 1.0, 1.5e-3, 70e9, 0.33, 2700.0, 0.04)
-P1_CIR = Path(__file__).resolve().parents[1] / "netlists" / "benchmark" / "P1.cir"
+P1_CIR = Path(__file__).resolve().parents[2] / "netlists" / "benchmark" / "P1.cir"
 
 
 def test_third_octave_edges_are_the_iec_base10_formula():

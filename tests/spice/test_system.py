@@ -683,7 +683,7 @@ def test_scheduled_states_as_built_in_the_time_domain():
     import importlib.util
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "examples" / "compensation_transient.py"
+    path = Path(__file__).resolve().parents[2] / "examples" / "compensation_transient.py"
     spec = importlib.util.spec_from_file_location("compensation_transient", path)
     ex = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(ex)

@@ -335,7 +335,7 @@ def test_fig3_plot_curves_are_eq6_and_example_writes_png(tmp_path):
         np.testing.assert_allclose(ln.get_ydata(), 10 * np.log10(1 + N / (2 * np.pi * mof)), rtol=1e-12)
     plt.close(fig)
 
-    path = Path(__file__).resolve().parents[1] / "examples" / "fig3_energy_ratio.py"
+    path = Path(__file__).resolve().parents[2] / "examples" / "fig3_energy_ratio.py"
     spec = importlib.util.spec_from_file_location("fig3_example", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)

@@ -248,7 +248,7 @@ def test_modal_state_checks_under_given_patch_values_scale_them_as_the_drifting_
     cfg = benchmark_config()
     tg = compute_targets(cfg)
     dh = dhost.DriftingHost.from_targets(cfg, tg, 0)
-    text = (Path(__file__).resolve().parents[1] / "netlists" / "benchmark" / "P1.cir").read_text()
+    text = (Path(__file__).resolve().parents[2] / "netlists" / "benchmark" / "P1.cir").read_text()
     line = re.search(r"^\* element values \(SI: ohm, H, F\): (.*)$", text, re.M).group(1)
     sh = eq38(**{a.strip(): parse_value(b.strip()) for a, b in (p.split("=") for p in line.split(","))})
     gain = 1.02  # one state, its gain matched to +2 %
@@ -283,7 +283,7 @@ def test_capacitance_uncertainty_widens_every_residual(drifting):
 
 def _bench():
     """The benchmark study (benchmarks/bench_compensation.py) as a module (its thread settings not kept)."""
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_compensation.py"
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / "bench_compensation.py"
     spec = importlib.util.spec_from_file_location("bench_compensation", path)
     mod = importlib.util.module_from_spec(spec)
     with mock.patch.dict(os.environ):

@@ -169,7 +169,7 @@ def within(tree, designator, exact, rel):
 
 def _trim_plan():
     """The trim-plan study (examples/trim_plan.py) as a module."""
-    path = Path(__file__).resolve().parents[1] / "examples" / "trim_plan.py"
+    path = Path(__file__).resolve().parents[2] / "examples" / "trim_plan.py"
     spec = importlib.util.spec_from_file_location("examples_trim_plan", path)
     mod = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = mod  # its dataclass needs its module registered

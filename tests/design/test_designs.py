@@ -302,7 +302,7 @@ def test_as_built_robustness_example_runs(benchmark_design, capsys):
     import importlib.util
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "examples" / "as_built_robustness.py"
+    path = Path(__file__).resolve().parents[2] / "examples" / "as_built_robustness.py"
     spec = importlib.util.spec_from_file_location("as_built_robustness", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)

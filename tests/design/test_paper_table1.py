@@ -13,7 +13,7 @@ from shuntcircuit.cli import main
 from shuntcircuit.spice.runner import ac_impedance, log_grid
 from shuntcircuit.spice.writer import IDEAL_GAIN, PAPER_TABLE1, write_table1
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 COMMITTED = ROOT / "netlists" / "paper_table1"
 F = log_grid(10.0, 10e3, 40)  # 10 Hz .. 10 kHz, 121 points
 RTOL = 1e-6

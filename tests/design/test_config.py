@@ -8,7 +8,7 @@ import pytest
 
 from shuntcircuit.config import ConfigError, benchmark_config, benchmark_path, config_from_dict, load_config
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _bench_dict():

@@ -1,6 +1,6 @@
 """Modal basis (mechanics.modal_basis) and the coupled modal plate + shunted patches (stability.coupled):
 closed forms, energy balance, state space against frequency domain. The virtual experiment is tested in
-tests/test_experiment.py.
+tests/experiment/test_experiment.py.
 
 Every expected value comes from an independent route: Parseval / the paper's Eq. (35), a generalised
 symmetric eigenproblem, characteristic polynomials derived by hand below, a dense direct solve, the
