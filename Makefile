@@ -1,4 +1,5 @@
-# Two entry points for a fresh Debian machine: `make demo` and `make test`.
+# Two entry points for a fresh Debian machine: `make demo` and `make test` (the whole suite).
+# `make test-fast` is the edit loop: lint and every test not marked slow (no benchmark design job), ~20 s.
 # Each installs what is missing (ngspice from Debian, a .venv with the package and its dev extras);
 # re-running them is fast once everything is in place.
 PYTHON ?= python3
@@ -6,7 +7,7 @@ VENV   ?= .venv
 BIN     = $(VENV)/bin
 STAMP   = $(VENV)/.shuntcircuit-installed
 
-.PHONY: demo test lint bench deps sysdeps netlists clean
+.PHONY: demo test test-fast lint bench deps sysdeps netlists clean
 
 deps: sysdeps $(STAMP)
 
@@ -26,6 +27,11 @@ test: deps
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest -n 2 --dist loadgroup --durations=15
+
+# tests marked slow (more than about a second, or the benchmark design job: tests/conftest.py) are left out
+test-fast: deps
+	$(BIN)/ruff check .
+	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest -m "not slow" -n 2 --dist loadgroup -q --durations=5
 
 lint: deps
 	$(BIN)/ruff check .

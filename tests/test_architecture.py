@@ -10,6 +10,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 PKG = Path(__file__).resolve().parents[1] / "shuntcircuit"
 
 # rank of each stage: a module may import only from stages of equal or lower rank
@@ -120,15 +122,18 @@ def upward_imports(graph: dict[str, set[str]]) -> list[str]:
     return sorted(bad)
 
 
+@pytest.mark.slow
 def test_every_module_belongs_to_a_stage():
     for mod in import_graph():
         stage(mod)
 
 
+@pytest.mark.slow
 def test_no_import_cycle():
     assert find_cycle(import_graph()) is None
 
 
+@pytest.mark.slow
 def test_no_upward_import():
     assert upward_imports(import_graph()) == []
 
@@ -168,6 +173,7 @@ def test_the_folder_list_is_the_stage_list():
     assert flat == ["__init__", "__main__", "_io", "_poly", "_validation", "config"]
 
 
+@pytest.mark.slow
 def test_importing_any_computation_module_pulls_no_heavy_dependency():
     mods = sorted(m for m in import_graph() if stage(m) != "shuntcircuit.plots" and m != "shuntcircuit.__main__")
     code = (

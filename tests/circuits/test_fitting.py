@@ -84,6 +84,7 @@ def test_paper_table1_transcription():
         ), name
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("patch", ["P1", "P4"])  # one of each of Table 1's two groups
 def test_recovers_table1_values_from_their_own_curve(patch):
     vals = dict(PAPER_TABLE1[patch])
@@ -97,6 +98,7 @@ def test_recovers_table1_values_from_their_own_curve(patch):
     assert res.band == (190.0, 3000.0)
 
 
+@pytest.mark.slow
 def test_recovers_other_circuit_with_free_signs():
     f = np.geomspace(100.0, 5000.0, 200)
     res = fit_eq38(f, _z(OTHER, f), OTHER["Cn"], signs="free", include_paper_start=False)
@@ -125,6 +127,7 @@ def test_optimiser_converges_from_far_starts(factors):
         assert _rel(res.values[k], P1[k]) < 1e-6, k
 
 
+@pytest.mark.slow
 def test_one_percent_noise():
     Z = _z(P1, F_PAPER)
     sigma = 0.01
@@ -141,6 +144,7 @@ def test_one_percent_noise():
     assert res.rms_relative_error <= rms_true * (1 + 1e-9)
 
 
+@pytest.mark.slow
 def test_result_errors_agree_with_independent_evaluation():
     f = np.geomspace(190.0, 3000.0, 120)
     Z = _z(P1, f) * (1 + 0.05 * np.sin(f / 300.0))  # a target Eq. (38) cannot match exactly
@@ -162,6 +166,7 @@ def test_result_errors_agree_with_independent_evaluation():
     assert res.oneport.values() == pytest.approx(res.values)
 
 
+@pytest.mark.slow
 def test_match_residual_definition_and_fit():
     f = np.array([200.0, 500.0, 1000.0, 2000.0, 3000.0])
     zt = _z(P1, f) * (1.05 + 0.02j)
@@ -186,6 +191,7 @@ def test_match_residual_definition_and_fit():
 
 
 # ------------------------------------------------------------------------------------------------ signs
+@pytest.mark.slow
 def test_sign_constraints_respected():
     Z = _z(P1, F_PAPER)
     neg = fit_eq38(F_PAPER, Z, P1["Cn"], signs={"Co": -1, "Lo2": -1}, include_paper_start=False)
@@ -223,6 +229,7 @@ def test_general_fitter_on_series_rlc_without_jacobian():
         fit_oneport(f, Z, model)  # no guess function, no starts
 
 
+@pytest.mark.slow
 def test_penalty_and_bounds_hooks():
     # the stability-constrained fit builds on these: extra residual rows, magnitude bounds
     Z = _z(P1, F_PAPER)
@@ -273,6 +280,7 @@ def test_initial_guess_is_exact_for_noise_free_eq38_curve():
         assert _rel(g[k], OTHER[k]) < 1e-8, k
 
 
+@pytest.mark.slow
 def test_undetermined_element_is_flagged_and_tidied():
     # a target with no Ro || Lo1 corner at all: Cn | (Ro + Co + Lo2), i.e. Eq. (38) with Lo1 -> infinity
     f = np.geomspace(190.0, 3000.0, 150)
@@ -297,6 +305,7 @@ def test_undetermined_element_is_flagged_and_tidied():
 
 
 # --------------------------------------------------------------------------------------------- result
+@pytest.mark.slow
 def test_result_is_frozen_and_values_is_a_copy():
     res = fit_eq38(F_PAPER[:40], _z(P1, F_PAPER[:40]), P1["Cn"], solver=NO_RESTARTS)
     with pytest.raises(dataclasses.FrozenInstanceError):
@@ -354,6 +363,7 @@ def test_bad_input(kwargs, match):
         fit_eq38(args.pop("f"), args.pop("Z_target"), args.pop("Cn"), **args)
 
 
+@pytest.mark.slow
 def test_positive_cn_allowed_when_asked():
     f = np.geomspace(100.0, 5000.0, 60)
     vals = {**OTHER, "Cn": 20e-9}
@@ -375,6 +385,7 @@ def _benchmark_p1(points=200):
     return f, target.optimal_shunt_impedance(plate, patch, f), Cn
 
 
+@pytest.mark.slow
 def test_benchmark_fit_quality():
     f, Z, Cn = _benchmark_p1()
     assert f[0] == pytest.approx(195.0, rel=0.02)  # f(MOF = 2) of the benchmark plate
@@ -391,6 +402,7 @@ BENCHMARK_RMS_BOUND = 0.01
 
 
 # ------------------------------------------------------------------------------------------------ plot
+@pytest.mark.slow
 def test_plot_fit_draws_target_dashed_and_fit_solid(tmp_path):
     from shuntcircuit.plots.fitting import plot_fit, save_figure
 
@@ -427,6 +439,7 @@ def test_plot_fit_array_form_shades_band():
         plot_fit(f, zt)
 
 
+@pytest.mark.slow
 def test_general_fitter_can_fit_cn_too():
     # the EQ38 model with nothing fixed (e.g. for a constrained variant that moves Cn)
     f = np.geomspace(190.0, 3000.0, 120)

@@ -31,6 +31,7 @@ def hand_nodal():
     return sympy.simplify(V1 / sol[I])
 
 
+@pytest.mark.slow
 def test_lcapy_matches_hand_nodal_analysis_and_closed_form():
     z, S = gic_generic()
     zh = hand_nodal()
@@ -46,6 +47,7 @@ def test_lcapy_matches_hand_nodal_analysis_and_closed_form():
     assert sympy.simplify(lim - Z1 * Z3 * Z5 / (Z2 * Z4)) == 0
 
 
+@pytest.mark.slow
 def test_ideal_is_inductor_s_c_r_squared():
     g = GIC(0.5, 2e3)
     assert g.C == pytest.approx(0.5 / 4e6, rel=1e-15)
@@ -58,6 +60,7 @@ def test_ideal_is_inductor_s_c_r_squared():
     assert sympy.simplify(sympy.limit(zA, names["A"], sympy.oo) - names["L"] * names["s"]) == 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("A0,GBW", [(1e5, None), (1e5, 1e6), (300.0, 1e5)])
 def test_finite_gain_numeric_equals_symbolic_and_polynomials(A0, GBW):
     g = GIC(1.5, 4.7e3, "G3", A0=A0, GBW=GBW)

@@ -31,6 +31,7 @@ def _by_name(expr, mapping):
     return expr.xreplace({s: mapping[s.name] for s in expr.free_symbols if s.name in mapping})
 
 
+@pytest.mark.slow
 def test_lcapy_controlled_source_matches_hand_nodal_analysis():
     z_lcapy, syms = nic_generic()
     assert set(syms) == {"Zn", "R1", "R2", "A"}
@@ -39,6 +40,7 @@ def test_lcapy_controlled_source_matches_hand_nodal_analysis():
     assert sympy.simplify(_by_name(z_lcapy, common) - z_hand) == 0
 
 
+@pytest.mark.slow
 def test_eq39_eq40_ideal_op_amp():
     _, hs = node_equation_solution()
     A, V, R1, R2, Zn = hs["A"], hs["V"], hs["R1"], hs["R2"], hs["Zn"]
@@ -50,6 +52,7 @@ def test_eq39_eq40_ideal_op_amp():
     assert sympy.simplify(V / -minus_i + Zn * R1 / R2) == 0
 
 
+@pytest.mark.slow
 def test_symbolic_limit_gives_minus_zn_r1_over_r2():
     z = nic_impedance_symbolic("Zn", "R1", "R2", A0="A")
     A = next(s for s in z.free_symbols if s.name == "A")
@@ -60,6 +63,7 @@ def test_symbolic_limit_gives_minus_zn_r1_over_r2():
     assert sympy.simplify(ideal - lim) == 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("A0,GBW", [(2e5, None), (2e5, 1e6), (50.0, 3e3)])
 def test_symbolic_finite_gain_equals_numeric(A0, GBW):
     zn = R(1e3, "Ra") + C(1e-7, "Ca")
@@ -78,6 +82,7 @@ def test_symbolic_finite_gain_equals_numeric(A0, GBW):
     np.testing.assert_allclose(np.polyval(num, sv) / np.polyval(den, sv), expect, rtol=1e-9)
 
 
+@pytest.mark.slow
 def test_nic_expr_through_lcapy_tree_matches_numeric():
     u = NIC(C(1e-7, "Cx") + L(0.2, "Lx"), 10e3, 22e3, "U1", A0=1e5, GBW=1e6)
     tree = R(1e3, "Ro") + u

@@ -43,6 +43,7 @@ def _by_name(expr, mapping):
     return expr.xreplace({s: mapping[s.name] for s in expr.free_symbols if s.name in mapping})
 
 
+@pytest.mark.slow
 def test_ocs_lcapy_equals_hand_nodal_and_closed_form():
     z_hand, (A, Zn, R1, R2) = hand_ocs()
     z_lcapy, syms = nic_generic("ocs")
@@ -60,6 +61,7 @@ def test_ocs_lcapy_equals_hand_nodal_and_closed_form():
     assert sympy.simplify(z_scs - z_hand) != 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("a0,gbw", [(None, None), (2e5, None), (A0, GBW), (50.0, 3e3)])
 def test_ocs_numeric_symbolic_polynomials_agree(a0, gbw):
     zn = R(1e3, "Ra") + C(1e-7, "Ca")
@@ -261,6 +263,7 @@ def test_ngspice_ac_of_ocs_matches_model(tmp_path):
         assert np.max(np.abs(z / scs.impedance(F) - 1)) > 1e-2
 
 
+@pytest.mark.slow
 @pytest.mark.ngspice
 def test_ngspice_transient_series_nc_ocs_decays_scs_grows():
     from shuntcircuit.spice import checks as spice_checks
@@ -294,6 +297,7 @@ def test_ngspice_transient_series_nc_ocs_decays_scs_grows():
     assert res["ngspice_transient"]["writer"] == used
 
 
+@pytest.mark.slow
 def test_rule_matches_pole_search_random():
     # seeded random series NC (+ R, + L) and parallel NC designs that are stable with ideal op-amps
     rng = np.random.default_rng(20261212)

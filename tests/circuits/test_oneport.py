@@ -46,6 +46,7 @@ def test_eq38_polynomials_coefficients_by_hand():
     assert yn is not None and np.array_equal(yn, den) and np.array_equal(yd, num)
 
 
+@pytest.mark.slow
 def test_eq38_symbolic_matches_numeric_and_sympy_polynomials():
     Ro, Lo1, Co, Lo2 = TABLE1["P2"]
     z = eq38(Ro=Ro, Lo1=Lo1, Co=Co, Lo2=Lo2, Cn=CN)
@@ -154,6 +155,7 @@ def close(a, b, tol=1e-9):
     return np.all(np.abs(a - b) <= tol * (np.abs(a) + np.abs(b)) + 1e-300)
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None)
 @given(_tree(), _tree(), _tree())
 def test_series_parallel_commutative_associative(a, b, c):
@@ -182,6 +184,7 @@ def test_parallel_with_itself_and_series_of_n(z, n):
     assert close(bank.impedance(F_TEST), zf / n)
 
 
+@pytest.mark.slow
 @settings(max_examples=80, deadline=None)
 @given(_tree(allow_negative=True))
 def test_polynomials_agree_with_impedance(z):
@@ -199,6 +202,7 @@ def test_polynomials_agree_with_impedance(z):
     assert close(zp, zs, 1e-7)
 
 
+@pytest.mark.slow
 def test_polynomials_vs_sympy_random_trees():
     """Coefficients against sympy's exact rational arithmetic on the same trees (few, sympy is slow)."""
     rng = np.random.default_rng(7)
@@ -241,6 +245,7 @@ def test_polynomials_vs_sympy_random_trees():
     assert checked >= 6
 
 
+@pytest.mark.slow
 def test_polynomials_match_lcapy_expr_for_nested_tree():
     z = (R(10.0, "Ra") | C(1e-3, "Ca")) + (L(0.5, "La") | (R(3.0, "Rb") + C(2e-3, "Cb")))
     num, den = z.polynomials()

@@ -207,6 +207,7 @@ def _close(measured, figure, what):
     assert measured == pytest.approx(figure, rel=TOL), f"{what}: measured {measured!r}, figure {figure!r}"
 
 
+@pytest.mark.slow
 @pytest.mark.ngspice
 @MEASURED
 @pytest.mark.parametrize("name", PARTS)
@@ -221,6 +222,7 @@ def test_macromodel_small_signal(name):
     _close(m["phase_margin"], p.phase_margin, "unity-gain phase margin (datasheet, or the stated assumption)")
 
 
+@pytest.mark.slow
 @pytest.mark.ngspice
 @MEASURED
 @pytest.mark.parametrize("name", PARTS)
@@ -231,6 +233,7 @@ def test_macromodel_slew_rate(name):
     assert m["peak"] < 1.05 * (5.0 if p.supply < 30 else 25.0)  # a unity follower settles, no runaway
 
 
+@pytest.mark.slow
 @pytest.mark.ngspice
 @MEASURED
 @pytest.mark.parametrize("name", PARTS)
@@ -245,6 +248,7 @@ def test_macromodel_rails_and_current_limit(name):
     _close(-m["i_limit_neg"], p.i_limit, "sinking current limit")
 
 
+@pytest.mark.slow
 @pytest.mark.ngspice
 @MEASURED
 @pytest.mark.parametrize("name", PARTS)

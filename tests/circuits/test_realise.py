@@ -91,6 +91,7 @@ def test_numbering_inner_first_and_floating_detection():
     assert floating_nics(t) == ["U1"]
 
 
+@pytest.mark.slow
 def test_symbolic_expr_of_realised_tree_equals_original():
     z = eq38(Ro=2755.0, Lo1=3.215, Co=-98.02e-9, Lo2=-0.1645, Cn=CN)
     t = realise(z, R1=5e3, R2=15e3)
@@ -119,6 +120,7 @@ def _signed_tree():
     )
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None)
 @given(_signed_tree(), st.floats(2.0, 5.0), st.floats(2.0, 5.0))
 def test_realise_preserves_impedance_random(z, e1, e2):
@@ -158,6 +160,7 @@ def test_bad_input():
         realise(NIC(C(-1e-6), 1e3, 1e3) + R(1.0))
 
 
+@pytest.mark.slow
 def test_gic_and_long_names_pass_through():
     from shuntcircuit.circuits import GIC
 

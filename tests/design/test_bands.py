@@ -129,6 +129,7 @@ def test_ideal_efficiency_gives_exactly_one_in_both_conventions_and_every_densit
     assert r.headline_text.startswith(bands.HEADLINE_TEXT)
 
 
+@pytest.mark.slow
 def test_counted_modal_density_is_a_brute_force_mode_count():
     b = bands.third_octave_bands(195.0, 3000.0)
     n, count = bands.counted_modal_density(PLATE, b.lower, b.upper)

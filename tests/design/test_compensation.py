@@ -233,6 +233,7 @@ def test_bad_calls_raise(drifting):
         cm.compensate(drifting, CompensationOptions(option="fixed"))
 
 
+@pytest.mark.slow
 def test_modal_state_checks_under_given_patch_values_scale_them_as_the_drifting_host():
     # a state's modal check at the values of another model scales them as the temperature model scales the
     # default one: given the default's own values it is the same check; given the strain-clamped variant's

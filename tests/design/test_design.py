@@ -160,6 +160,7 @@ def test_committed_benchmark_netlists_are_current(full):
             assert np.max(np.abs(za - zb) / np.abs(zb)) < 1e-6, a.name
 
 
+@pytest.mark.slow
 def test_fast_chain_without_search_or_netlists():
     import tomllib
 
@@ -179,6 +180,7 @@ def test_fast_chain_without_search_or_netlists():
             p.netlist_text("recommended")
 
 
+@pytest.mark.slow
 def test_band_below_mof2_warns_but_runs():
     import tomllib
 
@@ -203,6 +205,7 @@ def test_cli_design_rejects_a_bad_config(tmp_path, capsys):
     assert "plate.Ly" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_stability_requirements_come_from_the_config():
     """The [stability] and [opamp] options set what the verification stage demands: the same shunts pass
     with +/-3 % drift and a 1.5x GBW spread, and fail with +/-8 % (beyond their exact drift range)."""

@@ -83,6 +83,7 @@ def test_parallel_nc_outside_its_bound_is_flagged_unstable(host):
     assert not c.stable and c.max_re > 0
 
 
+@pytest.mark.slow
 def test_paper_style_eq38_fit_is_reported_unstable_and_never_recommended():
     from shuntcircuit.circuits.fitting import default_cn, fit_eq38
 
@@ -104,6 +105,7 @@ def test_paper_style_eq38_fit_is_reported_unstable_and_never_recommended():
     assert "NOT met" in rep.summary() or rep.goal_met
 
 
+@pytest.mark.slow
 def test_recommended_design_survives_cp_drift_on_the_six_patch_plate():
     opts = SearchOptions(include=("parallel-nc", "series-nc"), verify_f_cut=400.0)
     rep = recommend_design(PLATE, PATCH, search=opts, n_points=300)
@@ -219,6 +221,7 @@ def robust(host, one_patch_plate):
     return robust_design(host, popsize=6, maxiter=25, dc_resistance=1e7 / 3, leak=LEAK, modal_source=one_patch_plate)
 
 
+@pytest.mark.slow
 def test_robust_design_is_stable_as_built_for_every_drift_and_op_amp(host, robust):
     from shuntcircuit.circuits import realise
     from shuntcircuit.stability.nyquist import nyquist_check
@@ -251,6 +254,7 @@ def test_robust_design_is_stable_as_built_for_every_drift_and_op_amp(host, robus
     assert st["max_re"] < -DEFAULT_MARGIN
 
 
+@pytest.mark.slow
 def test_robust_design_beats_the_nc_shunts_and_is_reproducible(host, robust, one_patch_plate):
     rob = evaluate(host, robust, "robust", f_cut=300.0, leak=LEAK)
     par = evaluate(host, parallel_nc_design(host), "parallel", f_cut=300.0, leak=LEAK)
@@ -326,6 +330,7 @@ def test_required_damping_never_exceeds_the_plates_own():
     assert z == pytest.approx(0.4 * 0.002) and m == pytest.approx(0.4 * 0.002 * w11)
 
 
+@pytest.mark.slow
 def test_robust_design_with_the_modal_plate_in_its_constraint_passes_the_modal_check(host):
     # two patches on a modal plate (modes to 3 kHz): the design searched with it passes the exact check there
     from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
@@ -340,6 +345,7 @@ def test_robust_design_with_the_modal_plate_in_its_constraint_passes_the_modal_c
         robust_design(host, modal_source=plate_source_matrix(PLATE, pats, f_cut=500.0, Cp=1e-7))
 
 
+@pytest.mark.slow
 def test_a_candidate_that_could_not_be_checked_is_reported_never_recommended_nor_printed_as_nan(monkeypatch):
     # the "eq38 robust" candidate used to vanish behind a NaN (printed "-inf inf nan nan%", or rejected with
     # "drift range +nan .. +nan"); a check that meets a NaN now raises, and the report says "not checked: why"

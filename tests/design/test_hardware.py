@@ -353,6 +353,7 @@ def test_model_variants_and_band_averages_are_reported(benchmark_design):
     assert "band_averages" in d and d["model_variants"][name]["modal_check"]["stable"]
 
 
+@pytest.mark.slow
 def test_the_all_patches_check_names_the_patch_that_fails():
     # five patches with the DC-path design, P3 with the charge-conserving one: the all-patches check fails at the
     # leak end, and the rejection names P3 alone (the others pass alone)

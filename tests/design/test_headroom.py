@@ -185,6 +185,7 @@ def test_bare_plate_velocity_convention(bench):
     assert 0.9 < ratio < 1.05
 
 
+@pytest.mark.slow
 def test_force_psd_and_velocity_levels_agree(bench, modal):
     """A rain level with the S_p of the 1 mm/s level gives the same patch voltages (and 1 mm/s)."""
     b = bench
@@ -201,6 +202,7 @@ def test_force_psd_and_velocity_levels_agree(bench, modal):
     assert np.allclose(S_V[:, 0], modal[0].patch_voltage_psd, rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_modal_and_sea_agree(modal, sea):
     """Two independent patch-voltage models: the coupled modal plate and diffuse-field reciprocity with the SEA
     power balance on the infinite plate (observed: 7 % on the benchmark)."""
@@ -211,6 +213,7 @@ def test_modal_and_sea_agree(modal, sea):
             assert os_.i_rms == pytest.approx(om.i_rms, rel=0.15)
 
 
+@pytest.mark.slow
 def test_benchmark_result_shape(modal, bench):
     p1 = modal[0]
     designators = oneport_response(realised(bench["shunt"], A0=A0, GBW=GBW), 1e3).opamps
@@ -230,6 +233,7 @@ def test_benchmark_result_shape(modal, bench):
     assert all(f"P1 {x}: Vout" in p1.summary() for x in designators)
 
 
+@pytest.mark.slow
 def test_clipping_level_scales_with_the_level_kind(bench, sea):
     """At the reported clipping level the headroom is 1, for a velocity (linear) and a force PSD (square)."""
     b = bench
@@ -391,6 +395,7 @@ def transient_check(shunt, cp, band, p1, seed=20240611):
     }
 
 
+@pytest.mark.slow
 @pytest.mark.ngspice
 def test_transient_agrees_and_clips_where_predicted(bench, modal):
     """The recommended P1 shunt as built (single-pole op-amps, rails +/-13.5 V, current limit), driven through the

@@ -44,6 +44,7 @@ def netlists(tmp_path_factory):
     return d
 
 
+@pytest.mark.slow
 @pytest.mark.ngspice
 @pytest.mark.parametrize("name", list(PAPER_TABLE1))
 def test_symbolic_numeric_ngspice_agree(name, netlists):
@@ -93,6 +94,7 @@ def test_committed_netlists_are_current(netlists, tmp_path):
         assert (cli_dir / fname).read_bytes() == committed
 
 
+@pytest.mark.slow
 @pytest.mark.ngspice
 def test_example_ac_sweep_runs(tmp_path, capsys):
     import importlib.util

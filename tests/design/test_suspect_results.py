@@ -54,6 +54,7 @@ def _wavelength(plate_data, f):
     return 2 * math.pi / (rho * h * w**2 / D) ** 0.25
 
 
+@pytest.mark.slow
 def test_patch_near_edge_warns_with_distance_in_mm_and_wavelengths():
     data = tomllib.loads(benchmark_path().read_text())
     a = data["patch_defaults"]["a"]
@@ -70,6 +71,7 @@ def test_patch_near_edge_warns_with_distance_in_mm_and_wavelengths():
     assert any(text in line for line in lines)  # printed through say() too
 
 
+@pytest.mark.slow
 def test_centred_patch_does_not_warn():
     data = tomllib.loads(benchmark_path().read_text())
     Lx, Ly = data["plate"]["Lx"], data["plate"]["Ly"]

@@ -34,6 +34,7 @@ def test_conjugate_shunt_absorbs_available_power_on_the_infinite_plate_source():
     np.testing.assert_allclose(eff, 1.0, rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_ideal_conjugate_ensemble_mean_agrees_with_eq6_above_mof2():
     """Fig. 15 check. Tolerance: the band-averaged dB reduction of the total-energy ensemble mean within 8 %
     of Eq. (6) evaluated with the simply supported plate's modal density, and within 15 % of the printed
@@ -83,6 +84,7 @@ def test_simply_supported_modal_density_matches_the_mode_count():
     assert predicted < PLATE.modal_density() * 2 * np.pi * 1000.0
 
 
+@pytest.mark.slow
 def test_cli_experiment_writes_figure_and_json(tmp_path):
     import json
 
@@ -157,6 +159,7 @@ def test_cli_experiment_refuses_an_incomplete_netlist_folder(benchmark_design, t
     )
 
 
+@pytest.mark.slow
 def test_plot_experiment_draws_members_mean_eq6_and_mof_line():
     from shuntcircuit.plots.experiment import plot_experiment
 

@@ -30,6 +30,7 @@ def ens_p1():
 # ------------------------------------------------------------------------------------------- SEA limit
 
 
+@pytest.mark.slow
 def test_point_force_mean_tends_to_infinite_plate_value_at_high_mof():
     # SEA: <Re Y_F> = pi n(omega) / (2 M_total) = 1 / (8 sqrt(D rho h)) (Cremer-Heckl; Lyon), MOF 5..31 here
     fb = np.linspace(500.0, 3000.0, 300)
@@ -47,6 +48,7 @@ def test_point_force_mean_tends_to_infinite_plate_value_at_high_mof():
 # ------------------------------------------------------------------------------ agreement with infinite
 
 
+@pytest.mark.slow
 def test_line_moment_ensemble_mean_agrees_with_infinite_plate_above_mof2(ens_p1):
     agr = ens_p1.agreement
     assert agr.f_lo == pytest.approx(PLATE.frequency_at_mof(2.0))
@@ -60,6 +62,7 @@ def test_line_moment_ensemble_mean_agrees_with_infinite_plate_above_mof2(ens_p1)
     assert wrong.rel_re > 0.10 and wrong.rel_im > 0.10
 
 
+@pytest.mark.slow
 def test_agreement_for_the_central_patch_and_the_mass_randomisation():
     f = BAND[::2]
     ens = line_moment_mobility_ensemble(PLATE, P5, f, n=50, seed=3)
@@ -85,6 +88,7 @@ def test_agreement_statistic_by_hand():
 # --------------------------------------------------------------------------------------- ensemble object
 
 
+@pytest.mark.slow
 def test_members_positive_real_part_and_statistics(ens_p1):
     assert ens_p1.members.shape == (50, BAND.size)
     assert np.all(ens_p1.members.real > 0)
@@ -128,6 +132,7 @@ def test_random_models_draw_what_they_document():
 # ------------------------------------------------------------------------------------- reproducibility
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("randomisation", ["perturbation", "masses"])
 def test_reproducible_from_seed_and_generator(randomisation):
     f = BAND[::40]
@@ -199,6 +204,7 @@ def test_accepts_a_piezo_patch_and_a_scalar_frequency():
     assert ens.members.shape == (2, 1)
 
 
+@pytest.mark.slow
 def test_fig8_plot_draws_members_mean_infinite_and_mof_line(tmp_path, ens_p1):
     import matplotlib.pyplot as plt
 

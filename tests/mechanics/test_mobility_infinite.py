@@ -199,6 +199,7 @@ def test_green_function_matches_mpmath(plate, damped):
     np.testing.assert_allclose(got, ref, rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_green_function_solves_plate_equation():
     """(lap^2 - k^4) G = 0 away from the source, and the source strength D * flux(grad lap G) -> 1."""
     f = 500.0
@@ -264,6 +265,7 @@ EQ23_POINTS = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("damped", [False, True])
 @pytest.mark.parametrize("kr,alpha,beta,beta_p", EQ23_POINTS)
 def test_eq23_matches_differentiated_green_function(plate, damped, kr, alpha, beta, beta_p):
@@ -274,6 +276,7 @@ def test_eq23_matches_differentiated_green_function(plate, damped, kr, alpha, be
     assert abs(got - ref) < 1e-9 * abs(ref)
 
 
+@pytest.mark.slow
 def test_eq23_as_printed_disagrees(plate):
     """The print has H0 - j(2/pi)K0 in the sin-sin bracket; the derivative of the Green's function gives +."""
     f, kr, alpha, beta, beta_p = 1000.0, 0.8, 1.0, 0.2, -0.7
@@ -318,12 +321,14 @@ def test_brute_force_kernel_series_matches_mpmath():
             assert abs(_q1_over_z(np.array([z]))[0] / ref - 1) < 1e-13
 
 
+@pytest.mark.slow
 def test_brute_force_converges():
     g = PatchGeometry(x=0.3, y=0.33, a=0.05, b=0.08)
     y1, y2 = brute_YL(g, 1500.0, n=32), brute_YL(g, 1500.0, n=56)
     assert abs(y1 / y2 - 1) < 1e-8
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "a,b,f,damped",
     [
@@ -387,6 +392,7 @@ def test_straight_line_moment_is_integral_of_point_kernel(plate):
     assert abs(ye / beam - 1) < 1e-6
 
 
+@pytest.mark.slow
 def test_paper_route_eq26_eq27(plate):
     """Eq. (27) as the paper builds it: effective point-moment mobility (Eq. 26) integrated along the edges."""
     g = PatchGeometry(x=0.3, y=0.33, a=0.05, b=0.07)
@@ -420,6 +426,7 @@ def test_tiny_patch_radiated_power_limit(plate):
     np.testing.assert_allclose(Y.real, g.area**2 * k**4 * yf, rtol=1e-3)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("damped", [False, True])
 def test_real_part_positive(damped):
     pl = Plate(Lx=5.0, Ly=5.0, h=H, E=E, nu=NU, rho=RHO, eta=0.04)

@@ -95,6 +95,7 @@ def test_mode_indices_are_exactly_the_modes_below_the_cutoff():
 # ------------------------------------------------------------------------------------- static residual
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("patch", [P1, RECT])
 def test_static_identity_by_one_dimensional_parseval(patch):
     # sum psi^2/K = (4/(D Lx Ly)) sum_m Ix_m^2 sum_n Iy_n^2; each 1-d sum is Parseval of an interval indicator
@@ -149,6 +150,7 @@ def test_static_ring_point_compliance_against_double_modal_sum():
         assert g == pytest.approx(brute, rel=2e-5)
 
 
+@pytest.mark.slow
 def test_static_point_compliance_against_double_modal_sum():
     m, n = mode_indices(PLATE, 4e6)
     k2 = (m * math.pi / PLATE.Lx) ** 2 + (n * math.pi / PLATE.Ly) ** 2
@@ -202,6 +204,7 @@ def test_residual_sum_agrees_with_extrapolated_plain_sum():
     np.testing.assert_allclose(2 * p2 - p1, y, rtol=3e-4)
 
 
+@pytest.mark.slow
 def test_mass_loaded_truncation_error_below_1e3():
     # random masses, one of them 1 mm outside the patch edge (the slowest case for the cross terms)
     base = _masses(3)

@@ -211,6 +211,7 @@ def test_malicious_netlists_refused_before_running(key, monkeypatch, tmp_path):
 
 
 # --- CLI --------------------------------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.ngspice
 @pytest.mark.parametrize("form", ["passive", "nic"])
 def test_cli_table1_unstable_both_forms(form, tmp_path, capsys):
@@ -261,6 +262,7 @@ def test_cli_lossless_is_not_stable(tmp_path):
     assert main(["stability", str(path), "--cp", "90.86n", "--no-spice"]) == 3
 
 
+@pytest.mark.slow
 @pytest.mark.ngspice
 def test_cli_on_committed_table1_netlists(capsys):
     from pathlib import Path

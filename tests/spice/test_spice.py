@@ -308,10 +308,12 @@ def _hypothesis_ngspice(allow_negative, form, rtol):
     run()
 
 
+@pytest.mark.slow
 def test_random_passive_trees_in_ngspice():
     _hypothesis_ngspice(False, "passive", 1e-8)
 
 
+@pytest.mark.slow
 def test_random_negative_trees_nic_form_in_ngspice():
     _hypothesis_ngspice(True, "nic", 1e-5)
     _hypothesis_ngspice(True, "passive", 1e-8)

@@ -60,6 +60,7 @@ def test_transient_detects_growth_of_slow_oscillation():
     assert tr["growth_rate"] == pytest.approx(growth, rel=0.05)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(TABLE1))
 def test_table1_unstable_by_pz_and_transient(name):
     ro, lo1, co, lo2 = TABLE1[name]

@@ -86,6 +86,7 @@ def test_one_mode_one_patch_closed_form(bench):
     assert np.max(np.abs(closed / Yp - 1)) < 1e-12
 
 
+@pytest.mark.slow
 def test_benchmark_admittance_matrix(bench):
     plate, patches = bench
     Ys = plate_source_matrix(plate, patches, f_cut=2000.0)
@@ -113,6 +114,7 @@ def _forced_energies(Ys, phi, V, f):
     return e[:, :n].sum(1), pot[:, :n].sum(1), e[:, n:].sum(1), pot[:, n:].sum(1)
 
 
+@pytest.mark.slow
 def test_recommended_shunts_patch_voltages(bench):
     plate, patches = bench
     Ys = plate_source_matrix(plate, patches, f_cut=500.0)
@@ -131,6 +133,7 @@ def test_recommended_shunts_patch_voltages(bench):
     assert np.max(np.abs(r.kinetic / kin - 1)) < 1e-4
 
 
+@pytest.mark.slow
 def test_passive_shunts_patch_voltages_and_energies(bench):
     plate, patches = bench
     Ys = plate_source_matrix(plate, patches, f_cut=1000.0)
@@ -186,6 +189,7 @@ def test_bad_inputs_name_the_parameter(bench):
         S.build_system(plate, patches, f_cut=200.0, forces=[(0.3, 0.4)], force_signals=([0.0, 1e-3], [[0.0]]))
 
 
+@pytest.mark.slow
 def test_transient_table1_grows_build_stays_bounded(bench):
     plate, patches = bench
     T, dt = 0.03, 2e-5
@@ -242,6 +246,7 @@ def test_random_forces_are_seeded():
         S.random_forces(3, 0.01, 1e-4, 2.0, seed=-1)
 
 
+@pytest.mark.slow
 def test_cli_cosim_writes_deck_and_json(tmp_path, capsys):
     import json
 
@@ -264,6 +269,7 @@ def test_cli_cosim_writes_deck_and_json(tmp_path, capsys):
     assert "--band" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_cli_cosim_rain_transient(tmp_path, capsys):
     """The CLI's transient under rain on the roof: Table 1 grows and is reported so; bad combinations refused."""
     import json
@@ -307,6 +313,7 @@ def _rl_shunt(path, R=1.0e4, L=56.0):
     return write_netlist(z, path, "RL", form="passive"), z
 
 
+@pytest.mark.slow
 def test_rain_on_the_roof_ensemble_energy_ratio(bench, tmp_path):
     """E0/Ec of the virtual experiment's ensemble from ngspice AC (one sweep per point force, powers summed)
     against the experiment's Python kernel (responses_on_basis, viscous damping) on each member's basis."""
@@ -428,6 +435,7 @@ def test_reduced_basis_keeps_static_compliance_and_deck_equals_python(bench):
         S.build_system(plate, patches, basis=b, forces=pts, drive_residual=True)
 
 
+@pytest.mark.slow
 def test_transient_band_energy_and_reduction_match_ac(bench, tmp_path):
     """Rain on the roof in the time domain: the plate's kinetic energy in 60-150 Hz from the modal velocities of
     a transient under seeded random forces, open and with an R-L shunt on every patch, against the AC
@@ -495,6 +503,7 @@ def test_signal_tables_reach_ngspice_exactly():
         run_batch("x\n.end\n", ["op"], ["v(a)"], files={"../x.txt": ""})
 
 
+@pytest.mark.slow
 def test_modal_drive_is_rain_on_the_roof(bench, tmp_path):
     """Independent modal forces of variance Lx Ly / 4 against the grid of uncorrelated point forces (two decks,
     two ngspice routes) and the Python kernel, open and with an R-L shunt on every patch."""
@@ -548,6 +557,7 @@ def test_modal_level_against_the_rain_grid(bench):
     assert {1.0: 2.0, 2.0: 5.0, 5.0: 10.0}[lead] * 10.0**k > raw
 
 
+@pytest.mark.slow
 def test_rain_transient_band_energy_and_reduction(bench, tmp_path):
     """Rain on the roof in the time domain by independent modal forces: the band kinetic energy, open and with
     an R-L shunt on every patch, against the Python kernel's rain on the same basis (int G(f) 2 E_kin(f) df),
@@ -601,6 +611,7 @@ def test_transient_options_and_pwl_psd(bench):
     assert np.sqrt(np.mean((tr.voltages[:, 0] - v_ref) ** 2) / np.mean(v_ref**2)) < 0.01  # seen ~2e-3
 
 
+@pytest.mark.slow
 def test_cli_cosim_rain_ensemble(tmp_path, capsys):
     import json
 
@@ -622,6 +633,7 @@ def test_cli_cosim_rain_ensemble(tmp_path, capsys):
     assert "--members" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_design_job_runs_the_cosim_on_its_netlists_and_removes_it_when_switched_off(tmp_path):
     # `shuntcircuit design` with [cosim] after_design: the job's netlists for building (here the committed ones)
     # in one deck; ngspice agrees with Python; the files join the run's manifest, so a later run without the
@@ -675,6 +687,7 @@ def test_design_job_runs_the_cosim_on_its_netlists_and_removes_it_when_switched_
         CosimOptions(transient_f_hi=0.0)
 
 
+@pytest.mark.slow
 def test_scheduled_states_as_built_in_the_time_domain():
     # the drift compensation's states as the controller sets them (netlists for building, TL072 macro-model, the
     # code table's R2), all six patches at +5 % drift in one deck: the state selected there stays bounded, the

@@ -243,6 +243,7 @@ def test_residual_strain_energy_is_the_static_strain_energy_of_the_discarded_mod
     assert err[-1] > err[0]  # a dynamic correction, growing with frequency
 
 
+@pytest.mark.slow
 def test_residual_energy_is_what_explicit_modes_above_the_cut_off_carry():
     """The residual modes stand for the discarded ones: a dense solve with explicit modes up to F1 (no
     residual), forced on the same modes as the reduced model, puts an energy in its modes above the cut-off
@@ -313,6 +314,7 @@ def _wavenumber_integral_mobility(plate, g, f, n_theta=384):
     return 1j * w * (g.area / Dc + dyn @ (k**2 * gk * wts) / (4.0 * math.pi**2))
 
 
+@pytest.mark.slow
 def test_source_admittance_uses_the_mobility_package_checked_by_a_wavenumber_integral():
     # the source of the experiment's ideal shunts: Electromechanics on the mobility package's infinite plate
     f = np.array([30.0, 195.0, 700.0, 2000.0, 3000.0])

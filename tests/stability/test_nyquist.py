@@ -90,6 +90,7 @@ def test_single_mode_host_with_as_built_eq38_matches_polynomial_roots():
     assert min(counts) == 0 and max(counts) >= 2  # the cases test both verdicts
 
 
+@pytest.mark.slow
 def test_modal_plate_with_residual_mode_matches_state_space(benchmark_plate_patch):
     # the coupled model (modes to 1.5 kHz + residual mode) as a source: same growing pair as its eigenvalues
     plate, patch = benchmark_plate_patch

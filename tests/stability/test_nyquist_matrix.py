@@ -185,6 +185,7 @@ def test_single_patch_agrees_with_nyquist_check(bench, models, built, case):
     assert rm.order_at_zero == r1.order_at_zero
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("N", [2, 3, 4, 6])
 def test_counts_match_state_space_eigenvalues(bench, models, N):
     model, Ys = models(N)
@@ -408,6 +409,7 @@ def test_bad_inputs_name_the_parameter(bench):
     assert r.status == "unconfirmed" and not r.stable and r.drift_range is None
 
 
+@pytest.mark.slow
 def test_import_pulls_neither_plotting_nor_lcapy_nor_pyspice():
     import subprocess
     import sys
@@ -423,6 +425,7 @@ def test_import_pulls_neither_plotting_nor_lcapy_nor_pyspice():
 # ------------------------------------------------------------------------------------- decay-rate margin
 
 
+@pytest.mark.slow
 def test_decay_margin_counts_match_state_space_eigenvalues():
     # same modal basis for both: the loop modes with Re s > -sigma by the shifted argument principle against
     # the eigenvalues of coupled.LoopModel; a parallel NC with a large R has one slow real mode ~ -1/(R C)
@@ -489,6 +492,7 @@ def test_sources_on_one_basis_share_the_modal_sum_and_equal_fresh_ones(bench):
     assert not np.allclose(b(f), Ya)
 
 
+@pytest.mark.slow
 def test_modal_sum_with_its_far_from_resonance_series_equals_the_plain_sum():
     # the source matrix sums modes far above and below |s| by convergent series (error bound 1.4e-12 of that
     # part): against the plain sum over every mode, on the imaginary axis from 1 mHz to 1 GHz (all modes in the

@@ -318,6 +318,7 @@ def test_ensemble_target_at_the_patch_position():
 
 
 # --- Fig. 3 plot and example ----------------------------------------------------------------------------
+@pytest.mark.slow
 def test_fig3_plot_curves_are_eq6_and_example_writes_png(tmp_path):
     import importlib.util
     from pathlib import Path
