@@ -4,7 +4,7 @@
     python examples/paper_table1.py --write-netlists   # (re)write netlists/paper_table1/P1.cir ... P6_passive.cir
 
 The committed netlists are exactly what ``--write-netlists`` (or ``shuntcircuit netlist --table1 DIR``) writes;
-tests/test_paper_table1.py regenerates them and compares the bytes. Values SI (ohm, H, F).
+tests/design/test_paper_table1.py regenerates them and compares the bytes. Values SI (ohm, H, F).
 """
 
 from __future__ import annotations
