@@ -28,10 +28,11 @@ test: deps
 	$(BIN)/ruff format --check .
 	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest -n 2 --dist loadgroup --durations=15
 
-# tests marked slow (more than about a second, or the benchmark design job: tests/conftest.py) are left out
+# tests marked slow (more than about a second, or the benchmark design job: tests/conftest.py) are left out;
+# one process: two xdist workers each collect every module (~5 s of imports), which costs more than it saves here
 test-fast: deps
 	$(BIN)/ruff check .
-	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest -m "not slow" -n 2 --dist loadgroup -q --durations=5
+	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest -m "not slow" -q --durations=5
 
 lint: deps
 	$(BIN)/ruff check .
