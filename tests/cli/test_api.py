@@ -13,7 +13,7 @@ from _helpers import eq38_closed_form
 
 import shuntcircuit as sc
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_import_is_cheap_and_every_name_resolves_lazily():
@@ -35,6 +35,7 @@ def test_import_is_cheap_and_every_name_resolves_lazily():
         sc.nope  # noqa: B018
 
 
+@pytest.mark.slow
 def test_design_is_callable_even_after_the_design_package_was_imported():
     # Python binds the package to the name `design` once any design module is imported
     code = (
@@ -48,6 +49,7 @@ def test_design_is_callable_even_after_the_design_package_was_imported():
     assert out.stdout.split() == ["DesignResult", "1"]
 
 
+@pytest.mark.slow
 @pytest.mark.ngspice
 def test_netlist_per_patch_without_the_search_matches_the_closed_form(tmp_path):
     from shuntcircuit.cli import main
