@@ -46,11 +46,20 @@ def benchmark_design(tmp_path_factory):
     return design(benchmark_config(), netlist_dir=out)
 
 
+@pytest.fixture(scope="session")
+def benchmark_compensation(benchmark_design):
+    """The benchmark job's drift compensation (``shuntcircuit compensate``: the scheduled trim states), on the
+    job's own targets and recommendation. Treat as read-only."""
+    from shuntcircuit.design.job import compensate
+
+    return compensate(benchmark_design)
+
+
 def pytest_collection_modifyitems(config, items):
     # under pytest-xdist (`make test` runs two workers), every test that needs the benchmark design runs on
     # one worker, so the search is computed once per session there too; and it is slow by definition (the
     # search alone takes minutes), so `make test-fast` (`-m "not slow"`) leaves it out
     for item in items:
-        if "benchmark_design" in getattr(item, "fixturenames", ()):
+        if {"benchmark_design", "benchmark_compensation"} & set(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.xdist_group("benchmark-design"))
             item.add_marker(pytest.mark.slow)

@@ -1,6 +1,7 @@
 """The numbers that README.md and docs/results.md quote from `make demo`, checked against the job's summary.
 
-One table, :data:`NUMBERS`: each row is ``(doc, text, path, rule)``:
+One table, :data:`NUMBERS`: each row is ``(doc, text, path, rule)`` (the rows under ``SCHED``, the drift
+compensation, against the summary of ``shuntcircuit compensate``, the demo's job with its compensation):
 
 * ``doc``: the document, relative to the repository root;
 * ``text``: the text exactly as it appears in the document (runs of whitespace, line breaks included, count as
@@ -79,10 +80,9 @@ NUMBERS = [
      (*HEADROOM, "excitation", "crest_factor"), ".0f"),
     (README, "| 1 mm/s band-rms plate velocity over 194.6 Hz .. 3 kHz, crest factor 4; clipping from 3.35 mm/s |",
      (*HEADROOM, "clipping_level", "velocity_rms_m_s"), "1e3*.2f"),
-    (README, "| 88.5 % at the worst drift (-4.14 %), 91.0 % nominal |", (*SCHED, "worst"), "100*.1f"),
-    (README, "| 88.5 % at the worst drift (-4.14 %), 91.0 % nominal |", (*SCHED, "worst_drift"), "100*+.2f"),
-    (README, "| 88.5 % at the worst drift (-4.14 %), 91.0 % nominal |", (*SCHED, "nominal"), "100*.1f"),
-    (README, "goal 90 %: not met |", (*P1, "candidates", "goal"), "100*.0f"),
+    (README, "ten trim states reach 88.5 % at the worst drift, short of the 90 % goal", (*SCHED, "worst"), "100*.1f"),
+    (README, "ten trim states reach 88.5 % at the worst drift, short of the 90 % goal", (*P1, "candidates", "goal"),
+     "100*.0f"),
     # ---- docs/results.md -------------------------------------------------------------------------------------
     # 1. the benchmark
     (RESULTS, "eta 0.04 (MOF = 2 at 194.6 Hz)", ("f_mof2_hz",), ".1f"),
@@ -154,9 +154,9 @@ NUMBERS = [
      "100*.1f"),
     (RESULTS, "(76.4 % on the compensation stage's grid), and over +/-5 % it falls to 63 %", (*FIXED, "worst"),
      "100*.0f"),
-    (RESULTS, "the parallel NC + R 35 %", (*P1, "candidates", "candidates", 1, "fraction_of_eq6"), "100*.0f"),
-    (RESULTS, "the series NC + R (61 %)", (*P1, "candidates", "candidates", 2, "fraction_of_eq6"), "100*.0f"),
-    (RESULTS, "the pole-constrained Eq. (38) (84 %)", (*P1, "candidates", "candidates", 3, "fraction_of_eq6"),
+    (RESULTS, "the parallel NC + R 35 %", (*P1, "candidates", "candidates", 0, "fraction_of_eq6"), "100*.0f"),
+    (RESULTS, "the series NC + R (61 %)", (*P1, "candidates", "candidates", 1, "fraction_of_eq6"), "100*.0f"),
+    (RESULTS, "the pole-constrained Eq. (38) (84 %)", (*P1, "candidates", "candidates", 2, "fraction_of_eq6"),
      "100*.0f"),
     # 3. model spread table
     (RESULTS, "| mid-plane arm, membrane (default) | 124.6 nF | -9.43 % .. +5.31 % (-9.61 % .. +7.59 %) | 76 % |",
@@ -395,13 +395,14 @@ def test_local_links_resolve(doc):
 
 @pytest.mark.ngspice
 @pytest.mark.slow
-def test_doc_numbers_are_the_demo_summary(benchmark_design):
+def test_doc_numbers_are_the_demo_summary(benchmark_design, benchmark_compensation):
     from shuntcircuit.design.report import summary_dict
 
     summary = summary_dict(benchmark_design)
+    compensated = summary_dict(benchmark_compensation)  # `shuntcircuit compensate`: the numbers of SCHED
     wrong = []
     for doc, text, path, rule in NUMBERS:
-        number = render(lookup(summary, path), rule)
+        number = render(lookup(compensated if path[: len(SCHED)] == SCHED else summary, path), rule)
         if not has_number(normalised(text), number):
             wrong.append(f"{doc}: {text!r} should show {number} ({'/'.join(map(str, path))}, {rule})")
     assert not wrong, "\n".join(wrong)

@@ -151,7 +151,46 @@ def _design(config: DesignConfig, netlist_dir: Path, spice: bool, recommend: boo
         modal_variants=dict(rec.modal_variants),
         band_averages=averages,
         decay_variants=dict(rec.decay_variants),
+        targets=targets,
+        recommendation=rec,
     )
+
+
+def compensate(result: DesignResult, config: DesignConfig | None = None) -> DesignResult:
+    """The drift compensation (``[compensation] option``) of a finished job, designed and built beside its
+    fixed shunt: the job's stage 6 run on its own targets and recommendation (nothing recomputed before it).
+
+    Parameters
+    ----------
+    result : DesignResult
+        From :func:`design` with a recommendation.
+    config : DesignConfig, optional
+        The compensation options to use (default the job's own, enabled).
+
+    Returns
+    -------
+    DesignResult
+        ``result`` with :attr:`~shuntcircuit.design.results.DesignResult.compensation` replaced and its
+        stage time in ``timings["compensation"]``.
+
+    Raises
+    ------
+    ValueError
+        When the option is ``"fixed"`` (nothing to compensate) or the job recommended nothing.
+    """
+    config = result.config if config is None else config
+    if config.compensation.option == "fixed":
+        raise ValueError('compensation.option is "fixed": nothing to compensate; set option = "scheduled"')
+    rec = result.recommendation
+    if rec is None or any(r is None for r in rec.recommended):
+        raise ValueError("the job recommended no design for every patch: there is nothing to compensate")
+    config = replace(config, compensation=replace(config.compensation, enabled=True))
+    clock = _Clock()
+    comp = compensation_stage(config, result.targets, rec, log.info)
+    clock.lap("compensation")
+    timings = {**result.timings, "compensation": clock.wall["compensation"]}
+    cpu = {**result.cpu_timings, "compensation": clock.cpu["compensation"]}
+    return replace(result, config=config, compensation=comp, timings=timings, cpu_timings=cpu)
 
 
 def _whole_patch_drift(config: DesignConfig, targets, rec: Recommendation, say) -> dict:

@@ -195,6 +195,12 @@ def _built_lines(result, g) -> list[str]:
             out.append(
                 f"    whole-patch drift +/-{cfg.compensation.drift:.0%}, {c.name}: worst {c.worst:.1%} of Eq. (6) "
                 f"(at {c.worst_drift:+.2%}), nominal {c.nominal:.1%}, {'stable' if c.stable else 'NOT stable'}"
+                + (
+                    ""
+                    if not c.variant_worst
+                    else "; if the patch follows another model variant: worst "
+                    + f"{min(w for _, w, _ in c.variant_worst):.1%}"
+                )
             )
     if d.spice_vs_model:
         build = "" if d.spice_build_vs_model is None else f", netlist for building {d.spice_build_vs_model:.1e}"

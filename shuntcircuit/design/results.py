@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -15,6 +16,9 @@ from shuntcircuit.config import DesignConfig
 from shuntcircuit.design.candidates import Candidate
 from shuntcircuit.design.hardware import BuiltShunt
 from shuntcircuit.design.selection import DesignReport
+
+if TYPE_CHECKING:
+    from shuntcircuit.design.targets import Targets
 from shuntcircuit.stability.as_built import AsBuiltCheck
 from shuntcircuit.transducer.piezo import Patch
 
@@ -259,6 +263,8 @@ class DesignResult:
     band_averages: dict = field(default_factory=dict)  # patch -> bands.BandAverages of its recommended shunt
     built_modal: object | None = None  # search.AsBuiltCheck: all built shunts on the modal plate
     decay_variants: dict = field(default_factory=dict)  # model variant -> DecayMarginResult (as decay_recommended)
+    targets: Targets | None = field(default=None, repr=False)  # stage 1, for stages run after the job
+    recommendation: Recommendation | None = field(default=None, repr=False)  # stage 4 (its modal sources)
 
     @property
     def groups(self) -> tuple[PatchGroup, ...]:

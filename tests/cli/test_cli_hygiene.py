@@ -28,7 +28,7 @@ def no_design(monkeypatch):
     def boom(*a, **k):
         raise AssertionError("the design started before the inputs were checked")
 
-    monkeypatch.setattr(pipeline, "run_design", boom)
+    monkeypatch.setattr(pipeline, "design", boom)
 
 
 # output locations, checked before computing

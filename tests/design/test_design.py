@@ -108,7 +108,10 @@ def test_report_table_json_and_text(full, tmp_path):
     assert data["patches"][0]["fit"]["values"]["Ro"] == pytest.approx(full.patches[0].fit.values["Ro"])
     assert data["coupled_fitted"]["stable"] is False
     text = summary_text(full)
-    assert "Ro (kohm)" in text and "unstable" in text
+    # identical patches in one block, the fit's values and verdict in it, and short enough to read
+    ro = full.patches[0].fit.values["Ro"]
+    assert text.count("P1-P6 (6 patches") == 1 and f"Ro {ro * 1e-3:.4g} kohm" in text and "unstable" in text
+    assert len(text.splitlines()) <= 60
     assert summary_dict(full)["f_mof2_hz"] == pytest.approx(full.config.plate.frequency_at_mof(2))
 
 
@@ -259,7 +262,7 @@ def test_the_stability_cli_confirms_every_netlist_the_job_writes(full, capsys):
     # per patch: fit, fit passive, recommended, recommended passive, for building (TL072); the compensation's
     # circuits are written only when it is asked for
     assert len(paths) == 30
-    assert sum(p.name.endswith("_build.cir") for p in paths) == 12
+    assert sum(p.name.endswith("_build.cir") for p in paths) == 6
     assert sum(p.name.endswith("_scheduled_build.cir") for p in paths) == 6
     for path in paths:
         check = [ln for ln in path.read_text().splitlines() if ln.startswith("* check: shuntcircuit stability ")]

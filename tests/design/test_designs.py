@@ -154,7 +154,11 @@ def test_cheap_proxy_verdict_agrees_with_the_full_model_on_the_candidates(benchm
     their bounds; the recommended design is unchanged (the fewest elements within 1 point of the best)."""
     rep = benchmark_design.patches[0].report  # the design job's search for P1 (six patches, modal acceptance)
     host = rep.host
-    extra = {"parallel NC outside": C(-1.01 * host.Cp) | R(1e4), "series NC inside": R(100.0) + C(-0.99 * host.C_LF)}
+    extra = {
+        "parallel NC outside": C(-1.01 * host.Cp) | R(1e4),
+        "series NC inside": R(100.0) + C(-0.99 * host.C_LF),
+        "eq38 fit (paper)": benchmark_design.patches[0].fit.oneport,  # the job's own Eq. (38) fit
+    }
     leak = benchmark_design.config.hardware.leak_values
     full = [c for c in rep.candidates if c.shunt is not None]  # verdicts of the full model (evaluate)
     full += [evaluate(host, sh, name, leak=leak) for name, sh in extra.items()]

@@ -329,8 +329,9 @@ def test_model_variants_and_band_averages_are_reported(benchmark_design):
     for n, c in mv.items():
         assert c.stable and c.drift_range[0] < -need and c.drift_range[1] > need, (n, c.drift_range)
     text = summary_text(benchmark_design)
-    assert "NOT stable" not in text.split("band averages")[-1].split("rejected")[0]
-    assert f"model variant {name}" in text and "all patches, modal plate: stable" in text
+    assert "NOT stable" not in text
+    lo, hi = mv[name].drift_range
+    assert f"model variant {name}" in text and f"all patches {lo:+.2%} .. {hi:+.2%}" in text
     assert modal_cutoff(cfg.opamp.GBW * cfg.stability.gbw_spread) == pytest.approx(1e5)
     # the circuit as built (TL072 figures, rounded and trimmed values) under every other variant, one patch
     for d in benchmark_design.patches:
@@ -457,7 +458,7 @@ def _whole_patch_fraction(cfg, targets, em, delta, shunt):
     return _ratio_db(h, efficiency(h, realise(shunt, A0=cfg.opamp.A0, GBW=cfg.opamp.GBW))) / h.eq6_db
 
 
-def test_compensation_fractions_under_the_other_model_variants_are_recomputed(benchmark_design):
+def test_compensation_fractions_under_the_other_model_variants_are_recomputed(benchmark_compensation):
     """The job's fractions are the default model's; the same circuits with the patch following each other model
     variant (its own electromechanics drifting as a whole, its own Eq. 6), recomputed by the second route of the
     test below: the host rebuilt from the variant's C_b, gamma and K at each drift."""
@@ -465,8 +466,8 @@ def test_compensation_fractions_under_the_other_model_variants_are_recomputed(be
     from shuntcircuit.design.report import summary_dict, summary_text
     from shuntcircuit.design.targets import compute_targets
 
-    cfg = benchmark_design.config
-    fixed, sched, _ = benchmark_design.compensation["P1"]
+    cfg = benchmark_compensation.config
+    fixed, sched, _ = benchmark_compensation.compensation["P1"]
     t = compute_targets(cfg)
     names = [n for n, _ in t.variants]
     assert [n for n, _, _ in sched.variant_worst] == names == [n for n, _, _ in fixed.variant_worst]
@@ -480,19 +481,19 @@ def test_compensation_fractions_under_the_other_model_variants_are_recomputed(be
         def frac(delta, shunt, em=ems[0]):
             return _whole_patch_fraction(cfg, t, em, delta, shunt)
 
-        assert abs(d_f) <= D and frac(d_f, benchmark_design.patches[0].recommended.oneport) == pytest.approx(
+        assert abs(d_f) <= D and frac(d_f, benchmark_compensation.patches[0].recommended.oneport) == pytest.approx(
             w_f, rel=1e-6
         )
         holding = [k for k, (a, b) in enumerate(cells) if a - 1e-9 <= d_s <= b + 1e-9]
         assert holding and min(frac(d_s, sched.shunts[k]) for k in holding) == pytest.approx(w_s, abs=2e-3), name
         # the variants' worst lies below the default model's on the benchmark (docs/compensation.md: 67-80 %)
         assert w_s < sched.worst
-    assert "if the patch follows another model variant" in summary_text(benchmark_design)
-    js = summary_dict(benchmark_design)["compensation"]["P1"]["compensated"]["worst_if_the_patch_follows"]
+    assert "if the patch follows another model variant" in summary_text(benchmark_compensation)
+    js = summary_dict(benchmark_compensation)["compensation"]["P1"]["compensated"]["worst_if_the_patch_follows"]
     assert set(js) == set(names) and all(0 < x["worst"] < 1 for x in js.values())
 
 
-def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_recomputed(benchmark_design):
+def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_recomputed(benchmark_compensation):
     # the job's drift-as-a-whole stage: the scheduled compensation of the benchmark config beats the fixed shunt's
     # worst case over +/-5 % by far, stable with a safe schedule; the fixed shunt's worst case is
     # recomputed here by a second route (the host with C_b and gamma^2 scaled by 1 + delta: constant k31)
@@ -500,9 +501,9 @@ def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_rec
     from shuntcircuit.design.report import summary_dict, summary_text
     from shuntcircuit.design.targets import compute_targets
 
-    cfg = benchmark_design.config
-    comp = benchmark_design.compensation
-    assert list(comp) == [d.name for d in benchmark_design.patches]
+    cfg = benchmark_compensation.config
+    comp = benchmark_compensation.compensation
+    assert list(comp) == [d.name for d in benchmark_compensation.patches]
     fixed, sched, table = comp["P1"]
     K = cfg.compensation.states
     assert sched.option == "scheduled" and len(sched.shunts) == K == len(sched.gains)
@@ -510,12 +511,14 @@ def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_rec
     # what is built is the scheduled design itself (its own TL072 circuit, trims and BOM), stable as built over
     # what each state holds, on one patch and with all six on the modal plate
     assert sched.built is not None and sched.built.stable and sched.built_modal.stable
-    assert repr(sched.nominal_shunt) != repr(benchmark_design.patches[0].recommended.oneport)
+    assert repr(sched.nominal_shunt) != repr(benchmark_compensation.patches[0].recommended.oneport)
     # every state with all six patches on the modal plate (the one-patch design alone oscillates there)
     assert any(
         e.startswith("all patches on the modal plate, every state over its cell: stable") for e in sched.evidence
     )
-    assert fixed.stable and fixed.nominal == pytest.approx(benchmark_design.patches[0].recommended.fraction, abs=0.02)
+    assert fixed.stable and fixed.nominal == pytest.approx(
+        benchmark_compensation.patches[0].recommended.fraction, abs=0.02
+    )
     t = compute_targets(cfg)
     em = t.electromechanics[0]
     d = fixed.worst_drift
@@ -524,7 +527,7 @@ def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_rec
     def frac(delta, shunt):
         return _whole_patch_fraction(cfg, t, em, delta, shunt)
 
-    assert frac(d, benchmark_design.patches[0].recommended.oneport) == pytest.approx(fixed.worst, rel=1e-6)
+    assert frac(d, benchmark_compensation.patches[0].recommended.oneport) == pytest.approx(fixed.worst, rel=1e-6)
     # the scheduled worst case by the same second route: equal cells of 2 D / K, each selection widened by the
     # drift over sensor error + update step (4e-3/K, linear); at the reported worst drift the states whose
     # widened selection holds it, each state realised at unit NIC gain with its scaled elements (the job scales
@@ -539,8 +542,8 @@ def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_rec
     assert min(frac(dw, sched.shunts[k]) for k in holding) == pytest.approx(sched.worst, abs=2e-3)
     for delta, k in ((-D, 0), (D, K - 1)):  # the range's ends, each with the state selected there
         assert frac(delta, sched.shunts[k]) >= sched.worst - 2e-3
-    assert "P1 scheduled" in summary_text(benchmark_design)
-    assert summary_dict(benchmark_design)["compensation"]["P1"]["compensated"]["worst"] == sched.worst
+    assert f"{sched.name}: worst {sched.worst:.1%} of Eq. (6)" in summary_text(benchmark_compensation)
+    assert summary_dict(benchmark_compensation)["compensation"]["P1"]["compensated"]["worst"] == sched.worst
     # the code table the controller writes, in the files and the bill of materials: states contiguous in
     # temperature over 12.5-37.5 degC (C_b linear in T at 4e-3/K for PZT-5A: delta = 4e-3 (T - 25)), codes rising
     # from 0 to steps - 1, every NIC gain resistor at the state's gain times its built value
@@ -553,7 +556,7 @@ def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_rec
     assert table[0].temperature[0] == pytest.approx(12.5, abs=1e-6) and table[-1].temperature[1] == pytest.approx(37.5)
     for a, b in zip(table, table[1:], strict=False):
         assert b.temperature[0] == pytest.approx(a.temperature[1], abs=1e-9) and b.code > a.code
-    d0 = benchmark_design.patches[0]
+    d0 = benchmark_compensation.patches[0]
     built = {t.designator: t.target for t in sched.built.trims}  # each NIC's R2 as set on the built circuit
     assert set(built) == {"R2_U1", "R2_U2"}
     for r in table:
@@ -572,9 +575,9 @@ def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_rec
     assert [s.model for s in sched.built_states] == [n for n, _ in hw.MODEL_VARIANTS]
     assert all(s.safe for s in sched.built_states)
     assert sched.built_monte_carlo.n == cfg.hardware.tolerance_draws and sched.built_monte_carlo.yield_fraction == 1
-    assert summary_dict(benchmark_design)["compensation"]["P1"]["compensated"]["built_states"][hw.MODEL_VARIANTS[0][0]][
-        "schedule_safe"
-    ]
+    assert summary_dict(benchmark_compensation)["compensation"]["P1"]["compensated"]["built_states"][
+        hw.MODEL_VARIANTS[0][0]
+    ]["schedule_safe"]
     # the check can fail: the same states with their codes in reverse order (each state's gain matched to the
     # other end of the range) are not safe
     import dataclasses
@@ -592,7 +595,7 @@ def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_rec
         dh,
         cfg.compensation,
         sched.built.built,
-        [("default", benchmark_design.patches[0].report.host)],
+        [("default", benchmark_compensation.patches[0].report.host)],
         models=opamp_models(part.A0, part.GBW, cfg.stability.gbw_spread)[:2],
         leaks=cfg.hardware.leak_values,
     )

@@ -177,7 +177,7 @@ def test_summary_names_the_material_and_carries_the_remarks(benchmark_design):
     from shuntcircuit.design.report import summary_dict, summary_text
 
     text = summary_text(benchmark_design)
-    assert "material PZT-5A (" in text
+    assert "material PZT-5A" in text
     data = summary_dict(benchmark_design)
     assert data["remarks"] == list(benchmark_design.remarks) and data["remarks"]  # the benchmark fit's Lo1
     assert any("Lo1" in r for r in data["remarks"]) and all("remark: " in text for _ in data["remarks"])

@@ -35,7 +35,8 @@ class _Lines(logging.Handler):
 def _run(cfg):
     handler, logger = _Lines(), logging.getLogger("shuntcircuit.design")
     logger.addHandler(handler)
-    level, logger.level = logger.level, logging.INFO
+    level = logger.level
+    logger.setLevel(logging.INFO)
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
@@ -113,12 +114,16 @@ def test_fit_remarks_on_a_stub():
 
 
 def test_benchmark_rejected_entries_name_their_patches(benchmark_design):
+    from shuntcircuit.design.results import REJECTION_CHECKS
+
     names = [p.name for p in benchmark_design.patches]
     assert benchmark_design.rejected
     span = f"{names[0]}-{names[-1]}"  # the six identical patches share one search
     for entry in benchmark_design.rejected:
-        head = entry.split(":", 1)[0]
-        assert head == span or head in names or all(n.strip() in names for n in head.split(",")), entry
+        assert set(entry.patches) <= set(names) and entry.check in REJECTION_CHECKS, entry
+    # the shared search's families: the series NC fails with ideal op-amps on the coupled plate
+    series = [r for r in benchmark_design.rejected if r.design == "series NC + R"]
+    assert [(r.who, r.check) for r in series] == [(span, "ideal op-amps")]
 
 
 @pytest.mark.parametrize(
@@ -171,9 +176,10 @@ def test_a_candidate_that_was_not_built_is_named_once_with_its_reason(benchmark_
     from types import SimpleNamespace
 
     from shuntcircuit.design.candidates import _failed
+    from shuntcircuit.design.results import Rejection
     from shuntcircuit.design.verify import _rejected_as_built
 
     host = benchmark_design.patches[0].report.host
     failed = _failed(host, "eq38 robust as built", "no Eq. (38) design is stable as built")
     lines = _rejected_as_built(benchmark_design.config, [SimpleNamespace(candidates=(failed,))], names=["P1"])
-    assert lines == ["P1: eq38 robust as built: not built: no Eq. (38) design is stable as built"]
+    assert lines == [Rejection(("P1",), "eq38 robust as built", "not built", "no Eq. (38) design is stable as built")]

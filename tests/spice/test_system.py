@@ -653,7 +653,7 @@ def test_design_job_runs_the_cosim_on_its_netlists_and_removes_it_when_switched_
     result = types.SimpleNamespace(
         netlist_dir=BENCH, patches=[types.SimpleNamespace(recommended=object()) for _ in cfg.patches]
     )
-    args = argparse.Namespace(no_spice=False, config=None, out=str(tmp_path))
+    args = argparse.Namespace(no_spice=False, cosim=False, config=None, out=str(tmp_path))
     files, line = _cosim(cfg, args, result, None)
     assert sorted(p.name for p in files) == ["cosim.json", "system.cir"]
     data = json.loads((tmp_path / "cosim" / "cosim.json").read_text())
@@ -663,7 +663,7 @@ def test_design_job_runs_the_cosim_on_its_netlists_and_removes_it_when_switched_
     assert "cosim/cosim.json" in first["out"]
     # switched off, or not possible: nothing runs, and the next run's manifest drops the files
     assert _cosim(dataclasses.replace(cfg, cosim=CosimOptions()), args, result, None) == ([], "")
-    no_spice = argparse.Namespace(no_spice=True, config=None, out=str(tmp_path))
+    no_spice = argparse.Namespace(no_spice=True, cosim=False, config=None, out=str(tmp_path))
     assert "not run (--no-spice)" in _cosim(cfg, no_spice, result, None)[1]
     removed = remove_stale_outputs(first, make_manifest(tmp_path, ["summary.txt"]))
     assert sorted(p.name for p in removed) == ["cosim.json", "system.cir"]
