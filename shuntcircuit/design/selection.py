@@ -155,19 +155,10 @@ def recommend_design(
         Default ``(f(MOF=2), 3000)``.
     n_patches : int
         N of Eq. (6) (the benchmark has six identical patches).
-    stability : StabilityOptions
-        What the design must survive: the relative ``drift`` of ``Cp``, the op-amps' ``gbw_spread`` and the
-        ``drift_margin`` every as-built check must cover beyond ``drift`` (the NC + R designs keep
-        ``max(NC_MARGIN, drift_margin + 0.001)`` from their bounds).
-    opamp : OpampOptions
-        Single-pole op-amp (``A0``, ``GBW`` in Hz) of the as-built checks and of the "eq38-robust" search;
-        its GBW is spread by ``stability.gbw_spread`` either way.
-    search : SearchOptions
-        Which candidates to build and how (damping requirement, verdict cut-off, iteration limits, drift
-        continuation, seed, clearance steps).
-    hardware : HardwareOptions
-        The leakage range every check runs over and the DC path (``dc_resistance``) given to the shunts
-        whose net DC capacitance is negative (series NC + R, Eq. 38).
+    stability, opamp, search, hardware : StabilityOptions, OpampOptions, SearchOptions, HardwareOptions
+        What the designs must survive, the single-pole op-amp of the as-built checks and the "eq38-robust" search,
+        the families and search settings, the leak range and DC path: as each dataclass documents its fields (the
+        NC + R designs keep ``max(NC_MARGIN, drift_margin + 0.001)`` from their bounds).
     extra : dict, optional
         Further named one-ports to evaluate (e.g. a user's design).
     eq38_start : dict, optional
@@ -176,67 +167,109 @@ def recommend_design(
         ``accept(shunt) -> bool``, an extra verdict on each "eq38-robust" design (e.g.
         :func:`modal_as_built_check` with all patches); None accepts the first.
     modal_source : PlateSourceMatrix, optional
-        All patches on the modal plate, each to carry the design: the "eq38-robust" search keeps its clearance
-        there too (:func:`robust_design`).
-    variants : sequence of (str, dict, PlateSourceMatrix or None)
-        Other electromechanical models of the patch a recommendable design must also hold on: name, the
-        patch's ``Cp`` (F), ``gamma`` (N/V) and ``stiffness`` (N/m) under it (keywords of :func:`host_model`),
-        and the modal source matrix of all patches under it (or None). Every candidate's as-built check runs on
-        each; the "eq38-robust" search keeps its clearance on each.
+        All patches on the modal plate: the "eq38-robust" search keeps its clearance there too.
     modal_check : callable, optional
-        ``modal_check(shunt) -> bool``, the exact modal-plate verdict the "eq38-robust" search uses (see
-        :func:`robust_design`), e.g. the memoised check behind ``accept``.
+        ``modal_check(shunt) -> bool``, that search's exact modal-plate verdict (:func:`robust_design`).
+    variants : sequence of (str, dict, PlateSourceMatrix or None)
+        Other electromechanical models a recommendable design must also hold on: name, the patch's ``Cp`` (F),
+        ``gamma`` (N/V), ``stiffness`` (N/m) under it (:func:`host_model` keywords), all patches' modal source
+        under it (or None); every as-built check runs on each, the "eq38-robust" search keeps its clearance on each.
     **host_kwargs
         Passed to :func:`host_model` (e.g. ``n_points``).
 
     Returns
     -------
     DesignReport
-        The recommended design is the best :attr:`Candidate.recommendable` one (stable with ideal op-amps
-        on the coupled plate and as built for every op-amp model over the whole drift interval); within one
-        percentage point of the best, the one with the fewest elements.
+        The recommended design is the best :attr:`Candidate.recommendable` one; within one percentage point of
+        the best, the one with the fewest elements.
 
     Raises
     ------
     ValueError
         On an invalid band or host parameters (:func:`host_model`).
     """
-    drift, margin, seed = stability.required_drift, stability.drift_margin, search.seed
-    A0, GBW, spread = opamp.A0, opamp.GBW, stability.gbw_spread
-    zeta_min, verify_f_cut, include = search.zeta_min, search.verify_f_cut, search.include
-    max_nfev, eq38_continuation, clearance_steps = search.max_nfev, search.eq38_continuation, search.clearance_steps
+    include, rdc = search.include, hardware.dc_resistance
     host = host_model(plate, patch, f_band, n_patches=n_patches, **host_kwargs)
-    base = {k: x for k, x in host_kwargs.items() if k not in ("Cp", "gamma", "stiffness")}
-    vhosts = [
-        (name, host_model(plate, patch, f_band, n_patches=n_patches, **base, **vals), ms) for name, vals, ms in variants
-    ]
-    kw = {"drift": drift, "zeta_min": zeta_min}
-    opamp = {"A0": A0, "GBW": GBW, "spread": spread}
-    it = {} if max_nfev is None else {"max_nfev": int(max_nfev)}
-    leak, rdc = hardware.leak_values, hardware.dc_resistance
-    cands = []
-
-    def add(name, shunt, notes=""):
-        cands.append(
-            evaluate(
-                host,
-                shunt,
-                name,
-                f_cut=verify_f_cut,
-                notes=notes,
-                as_built={**opamp, "margin": margin},
-                leak=leak,
-                variants=[(n, h) for n, h, _ in vhosts],
-                **kw,
-            )
-        )
-
+    vhosts = _variant_hosts(plate, patch, f_band, n_patches, host_kwargs, variants)
+    judge = _Judge.of(host, vhosts, stability, opamp, search, hardware)
     start = eq38_start
     if start is None and "eq38-constrained" in include:  # a caller without the job's own fit
-        from shuntcircuit.circuits.fitting import default_cn, fit_eq38
+        start = _fitted_start(host)
+    cp_floor = min([host.Cp] + [h.Cp for _, h, _ in vhosts])
+    cands = _nc_candidates(judge, include, stability.drift_margin, rdc, cp_floor)
+    if "eq38-constrained" in include:
+        cands.append(_constrained_candidate(judge, start, search, rdc))
+    if "eq38-robust" in include:
+        req = _RobustRequest.of(stability, opamp, search, hardware, modal_source, vhosts, modal_check)
+        cands.append(_robust_candidate(judge, req, search.clearance_steps, accept))
+    for name, shunt in (extra or {}).items():
+        cands.append(judge(name, shunt, "user design"))
+    return DesignReport(tuple(cands), _recommended(cands), host, variant_hosts=judge.variants)
 
-        step = max(1, host.f.size // 200)
-        start = dict(fit_eq38(host.f[::step], host.Z_target[::step], default_cn(host.Cp)).values)
+
+def _variant_hosts(plate: Plate, patch, f_band, n_patches: int, host_kwargs: dict, variants) -> list:
+    """``(name, HostModel, modal source)`` of each model variant: the host's keywords with the variant's values."""
+    # the variant's Cp, gamma and stiffness replace the caller's; the grid settings stay
+    base = {k: x for k, x in host_kwargs.items() if k not in ("Cp", "gamma", "stiffness")}
+    return [
+        (name, host_model(plate, patch, f_band, n_patches=n_patches, **base, **vals), ms) for name, vals, ms in variants
+    ]
+
+
+@dataclass(frozen=True)
+class _Judge:
+    """How every candidate of one search is evaluated (:func:`evaluate`): the host, the model variants' hosts,
+    the drift and damping requirements, the coupled model's cut-off, the as-built keywords and the leaks."""
+
+    host: HostModel
+    variants: tuple
+    drift: float
+    zeta_min: float
+    f_cut: float
+    as_built: dict
+    leak: tuple
+
+    @classmethod
+    def of(cls, host: HostModel, vhosts, stability, opamp, search, hardware) -> _Judge:
+        """The evaluation of the search's options (``vhosts``: ``(name, host, modal source)`` per variant)."""
+        as_built = {"A0": opamp.A0, "GBW": opamp.GBW, "spread": stability.gbw_spread, "margin": stability.drift_margin}
+        return cls(
+            host,
+            tuple((n, h) for n, h, _ in vhosts),
+            stability.required_drift,
+            search.zeta_min,
+            search.verify_f_cut,
+            as_built,
+            hardware.leak_values,
+        )
+
+    def __call__(self, name: str, shunt, notes: str = "") -> Candidate:
+        """The candidate ``name`` of ``shunt``, evaluated."""
+        return evaluate(
+            self.host,
+            shunt,
+            name,
+            f_cut=self.f_cut,
+            notes=notes,
+            as_built=dict(self.as_built),
+            leak=self.leak,
+            variants=list(self.variants),
+            drift=self.drift,
+            zeta_min=self.zeta_min,
+        )
+
+
+def _fitted_start(host: HostModel) -> dict:
+    """The unconstrained Eq. (38) fit on about 200 band points: the constrained search's start."""
+    from shuntcircuit.circuits.fitting import default_cn, fit_eq38
+
+    step = max(1, host.f.size // 200)
+    return dict(fit_eq38(host.f[::step], host.Z_target[::step], default_cn(host.Cp)).values)
+
+
+def _nc_candidates(judge: _Judge, include, margin: float, rdc: float, cp_floor: float) -> list:
+    """The parallel and the series NC + R candidates asked for in ``include``, in that order; a family whose
+    search fails is reported as not built. ``cp_floor``: the smallest blocked capacitance over the variants."""
     builders = {
         "parallel-nc": ("parallel NC + R", parallel_nc_design, "Behrens et al. 2003 family; bound: blocked Cp"),
         "series-nc": (
@@ -245,100 +278,162 @@ def recommend_design(
             f"bound: bonded low-frequency capacitance; DC path: net -{rdc:.3g} ohm across the patch",
         ),
     }
+    out = []
     for key, (name, fn, notes) in builders.items():
-        if key in include:
-            try:
-                nc = {"nc_margin": max(NC_MARGIN, margin + 0.001)}
-                if key == "parallel-nc":
-                    nc["cp_floor"] = min([host.Cp] + [h.Cp for _, h, _ in vhosts])
-                if key == "series-nc":
-                    nc["dc_resistance"] = rdc
-                add(name, fn(host, **kw, **nc), notes)
-            except RuntimeError as exc:
-                cands.append(_failed(host, name, str(exc)))
-    if "eq38-constrained" in include:
+        if key not in include:
+            continue
         try:
-            add(
-                "eq38 constrained",
-                eq38_constrained_design(host, start, **kw, **it, continuation=eq38_continuation, dc_resistance=rdc),
-                f"all five values free, poles constrained; DC path Rn = -{rdc:.3g} ohm",
-            )
+            # the NC + R designs keep more than the drift margin from their bound (NC_MARGIN)
+            nc = {"nc_margin": max(NC_MARGIN, margin + 0.001)}
+            if key == "parallel-nc":
+                nc["cp_floor"] = cp_floor
+            if key == "series-nc":
+                nc["dc_resistance"] = rdc
+            out.append(judge(name, fn(judge.host, drift=judge.drift, zeta_min=judge.zeta_min, **nc), notes))
         except RuntimeError as exc:
-            cands.append(_failed(host, "eq38 constrained", str(exc)))
-    if "eq38-robust" in include:
-        name = "eq38 robust as built"
-        why, done, unchecked = "no clearance tried", False, None
-        for step in clearance_steps:
-            clr = margin + float(step)
-            try:
-                sh = robust_design(
-                    host,
-                    drift=drift,
-                    margin=margin,
-                    seed=seed,
-                    clearance=clr,
-                    modal_source=modal_source,
-                    dc_resistance=rdc,
-                    leak=leak,
-                    variants=[(n, h, ms if modal_source is not None else None) for n, h, ms in vhosts],
-                    modal_check=modal_check,
-                    **opamp,
-                )
-            except RuntimeError as exc:  # a wider clearance cannot do better
-                why = str(exc)
-                break
-            except FloatingPointError as exc:  # a NaN in a verification: the search could not check its points
-                unchecked = (None, clr, f"the search could not verify its designs: {exc}")
-                break
-            try:
-                ok = accept is None or accept(sh)
-            except FloatingPointError as exc:  # the caller's check met a NaN: not a refusal; try a wider one
-                if unchecked is None:
-                    unchecked = (sh, clr, f"the caller's check failed on a NaN: {exc}")
-                continue
-            if ok:
-                done = True
-                add(
-                    name,
-                    sh,
-                    f"designed as built: stable for ideal and single-pole op-amps (A0 {A0:g}, GBW {GBW:g} Hz "
-                    f"x/ {spread:g}) over Cp +/-{drift:.0%} (exact drift range, infinite plate, clearance "
-                    f"{clr:g}), DC path Rn = -{rdc:.3g} ohm, leak {_leak_range_text(leak)}"
-                    + ("" if accept is None else "; accepted by the caller's check")
-                    + ("" if unchecked is None else f"; clearance {unchecked[1]:g} not checked: {unchecked[2]}"),
-                )
-                break
-            why = f"the caller's check refused the designs up to clearance {clr:g}"
-        if not done and unchecked is not None:
-            # reported as "not checked" (and never recommended), with the design when there is one: an error in
-            # a check is not a reason to drop the candidate from the report
-            sh, clr, reason = unchecked
-            if sh is None:
-                cands.append(_failed(host, name, reason, kind="not checked"))
-            else:
-                c = evaluate(
-                    host,
-                    sh,
-                    name,
-                    f_cut=verify_f_cut,
-                    notes=f"designed as built (clearance {clr:g}); not checked: {reason}",
-                    as_built={**opamp, "margin": margin},
-                    leak=leak,
-                    variants=[(n, h) for n, h, _ in vhosts],
-                    **kw,
-                )
-                cands.append(replace(c, not_checked="; ".join(x for x in (c.not_checked, reason) if x)))
-        elif not done:
-            cands.append(_failed(host, name, why))
-    for name, shunt in (extra or {}).items():
-        add(name, shunt, "user design")
-    ok = [c for c in cands if c.recommendable and c.shunt is not None]
-    rec = None
-    if ok:
-        top = max(c.fraction for c in ok)
-        # within one percentage point of the best, the circuit with the fewest elements wins
-        near = [c for c in ok if c.fraction >= top - 0.01]
-        rec = min(near, key=lambda c: (len(c.shunt.elements()), -c.fraction))
-    return DesignReport(
-        candidates=tuple(cands), recommended=rec, host=host, variant_hosts=tuple((n, h) for n, h, _ in vhosts)
+            out.append(_failed(judge.host, name, str(exc)))
+    return out
+
+
+def _constrained_candidate(judge: _Judge, start: dict | None, search: SearchOptions, rdc: float) -> Candidate:
+    """The pole-constrained Eq. (38) candidate from ``start`` (not built when its search finds none)."""
+    name = "eq38 constrained"
+    it = {} if search.max_nfev is None else {"max_nfev": int(search.max_nfev)}
+    try:
+        sh = eq38_constrained_design(
+            judge.host,
+            start,
+            drift=judge.drift,
+            zeta_min=judge.zeta_min,
+            **it,
+            continuation=search.eq38_continuation,
+            dc_resistance=rdc,
+        )
+        return judge(name, sh, f"all five values free, poles constrained; DC path Rn = -{rdc:.3g} ohm")
+    except RuntimeError as exc:
+        return _failed(judge.host, name, str(exc))
+
+
+@dataclass(frozen=True)
+class _RobustRequest:
+    """What every clearance of the "eq38-robust" search is asked (the keywords of :func:`robust_design`);
+    ``opamp`` is ``(A0, GBW, spread)``, ``variants`` ``(name, host, modal source or None)``."""
+
+    drift: float
+    margin: float
+    seed: int
+    dc_resistance: float
+    leak: tuple
+    opamp: tuple
+    modal_source: object
+    variants: tuple
+    modal_check: object
+
+    @classmethod
+    def of(cls, stability, opamp, search, hardware, modal_source, vhosts, modal_check) -> _RobustRequest:
+        """The request of the search's options; the variants' modal sources only with the default's."""
+        return cls(
+            stability.required_drift,
+            stability.drift_margin,
+            search.seed,
+            hardware.dc_resistance,
+            hardware.leak_values,
+            (opamp.A0, opamp.GBW, stability.gbw_spread),
+            modal_source,
+            tuple((n, h, ms if modal_source is not None else None) for n, h, ms in vhosts),
+            modal_check,
+        )
+
+    def design(self, host: HostModel, clearance: float):
+        """The robust design keeping ``clearance`` from the stability slab."""
+        A0, GBW, spread = self.opamp
+        return robust_design(
+            host,
+            drift=self.drift,
+            margin=self.margin,
+            seed=self.seed,
+            clearance=clearance,
+            modal_source=self.modal_source,
+            dc_resistance=self.dc_resistance,
+            leak=self.leak,
+            variants=list(self.variants),
+            modal_check=self.modal_check,
+            A0=A0,
+            GBW=GBW,
+            spread=spread,
+        )
+
+
+@dataclass(frozen=True)
+class _Unchecked:
+    """A robust design (None: the search itself) that could not be checked, at which clearance and why."""
+
+    shunt: object
+    clearance: float
+    reason: str
+
+
+def _robust_candidate(judge: _Judge, req: _RobustRequest, steps, accept) -> Candidate:
+    """The "eq38-robust" candidate: the first clearance whose design the caller accepts; else the first design
+    that could not be checked (reported as such, never recommended), else not built with the reason."""
+    name = "eq38 robust as built"
+    found, unchecked, why = _clearance_loop(judge.host, req, steps, accept)
+    if found is not None:
+        sh, clr = found
+        A0, GBW, spread = req.opamp
+        return judge(
+            name,
+            sh,
+            f"designed as built: stable for ideal and single-pole op-amps (A0 {A0:g}, GBW {GBW:g} Hz "
+            f"x/ {spread:g}) over Cp +/-{req.drift:.0%} (exact drift range, infinite plate, clearance "
+            f"{clr:g}), DC path Rn = -{req.dc_resistance:.3g} ohm, leak {_leak_range_text(req.leak)}"
+            + ("" if accept is None else "; accepted by the caller's check")
+            + ("" if unchecked is None else f"; clearance {unchecked.clearance:g} not checked: {unchecked.reason}"),
+        )
+    if unchecked is None:
+        return _failed(judge.host, name, why)
+    # reported as "not checked" (and never recommended), with the design when there is one: an error in a check
+    # is not a reason to drop the candidate from the report
+    if unchecked.shunt is None:
+        return _failed(judge.host, name, unchecked.reason, kind="not checked")
+    c = judge(
+        name,
+        unchecked.shunt,
+        f"designed as built (clearance {unchecked.clearance:g}); not checked: {unchecked.reason}",
     )
+    return replace(c, not_checked="; ".join(x for x in (c.not_checked, unchecked.reason) if x))
+
+
+def _clearance_loop(host: HostModel, req: _RobustRequest, steps, accept) -> tuple:
+    """The clearances ``drift_margin + step`` in turn: ``((shunt, clearance) or None, _Unchecked or None, why)``,
+    the first design the caller accepts, the first that could not be checked and why none was accepted."""
+    why, unchecked = "no clearance tried", None
+    for step in steps:
+        clr = req.margin + float(step)
+        try:
+            sh = req.design(host, clr)
+        except RuntimeError as exc:  # a wider clearance cannot do better
+            return None, unchecked, str(exc)
+        except FloatingPointError as exc:  # a NaN in a verification: the search could not check its points
+            return None, _Unchecked(None, clr, f"the search could not verify its designs: {exc}"), why
+        try:
+            ok = accept is None or accept(sh)
+        except FloatingPointError as exc:  # the caller's check met a NaN: not a refusal; try a wider one
+            if unchecked is None:
+                unchecked = _Unchecked(sh, clr, f"the caller's check failed on a NaN: {exc}")
+            continue
+        if ok:
+            return (sh, clr), unchecked, why
+        why = f"the caller's check refused the designs up to clearance {clr:g}"
+    return None, unchecked, why
+
+
+def _recommended(cands) -> Candidate | None:
+    """The best recommendable candidate; within one percentage point of the best, the one with the fewest
+    elements (None when none is recommendable)."""
+    ok = [c for c in cands if c.recommendable and c.shunt is not None]
+    if not ok:
+        return None
+    top = max(c.fraction for c in ok)
+    near = [c for c in ok if c.fraction >= top - 0.01]
+    return min(near, key=lambda c: (len(c.shunt.elements()), -c.fraction))
