@@ -92,73 +92,40 @@ def robust_design(
     modal_check=None,
 ) -> OnePort:
     """Eq. (38) designed *as built*: the best band-averaged dB reduction with NICs on single-pole op-amps
-    ``(A0, GBW)`` subject to stability for every op-amp model of :func:`opamp_models` ``(A0, GBW, spread)``
-    (ideal, GBW / spread, GBW, GBW * spread) and every drift of ``Cp`` in ``[-drift, drift]``.
+    ``(A0, GBW)``, stable for every op-amp model of :func:`opamp_models` ``(A0, GBW, spread)`` and every drift of
+    ``Cp`` in ``[-drift, drift]`` (verified by :func:`as_built_check` and :func:`modal_as_built_check`).
 
-    The constraint is the exact crossing criterion of :func:`shuntcircuit.stability.nyquist.drift_crossings` on the
-    host's undamped infinite plate: the curve ``Phi = (Y_s + Y_sh) / (j omega Cp)`` keeps a distance
-    ``clearance`` from the real segment ``[-drift, drift]`` (and the DC and high-frequency limits lie
-    outside it by ``clearance``), so that no loop zero reaches the ``j omega`` axis for any drift in the
-    interval; nominal stability (winding number) is checked by :func:`~shuntcircuit.stability.nyquist.nyquist_check`
-    for every model at every feasible point, with the drift range covering ``drift + margin``. Search:
-    differential evolution (``scipy``; reproducible: ``seed`` is an int or a ``numpy.random.Generator``) over
-    log-values in :data:`EQ38_BOX`, then Nelder-Mead from the best point; ``start`` (Eq. 38 values, e.g.
-    the pole-constrained design) joins the initial population.
-
-    ``modal_source`` (a :func:`shuntcircuit.stability.nyquist_matrix.plate_source_matrix` of patches with the host's
-    blocked capacitance, all to carry this shunt) adds the same clearance on the modal plate: with one shunt
-    ``Y_sh`` on every patch, the drift crossings are where an eigenvalue of ``Y_s / (j omega Cp)`` plus
-    ``Y_sh / (j omega Cp)`` is real, so the eigenvalues of the source matrix are computed once on a grid that
-    resolves the plate's resonances (ratio ``1 + zeta/3`` from half the first plate mode, at most 100 Hz, to
-    50 kHz) and each eigenvalue branch is held off the segment.
-    :func:`modal_as_built_check` verifies the answer exactly.
-
-    Returns the ideal-valued Eq. (38) one-port; :func:`as_built_check` verifies it. Raises RuntimeError
-    when no feasible point is found, FloatingPointError when a verification meets a NaN (an error, not a
-    refusal). SI units (F, ohm, H, Hz).
+    The constraint is the exact crossing criterion of :func:`shuntcircuit.stability.nyquist.drift_crossings` on
+    the host's undamped infinite plate: ``Phi = (Y_s + Y_sh) / (j omega Cp)`` keeps ``clearance`` from the real
+    segment ``[-drift, drift]`` (its DC and high-frequency limits too), so that no loop zero reaches the ``j omega``
+    axis for any drift in it; the feasible points are verified exactly (winding number, drift range covering
+    ``drift + margin``, every model and leak). With ``modal_source`` the clearance holds on every eigenvalue branch
+    of the modal plate too, with ``variants`` on each variant's host (:class:`_RobustProblem`; search: :func:`_search`).
 
     Parameters
     ----------
     host : HostModel
-    drift : float
-        Relative drift of ``Cp`` the design must survive (dimensionless, >= 0).
-    margin : float
-        Extra relative drift the verified range must cover beyond ``drift`` (dimensionless, >= 0).
-    clearance : float
-        Distance kept from the segment ``[-drift, drift]`` in the search (dimensionless, > 0, >= ``margin``).
-    A0 : float
-        Op-amp open-loop DC gain (dimensionless).
-    GBW : float
-        Op-amp gain-bandwidth product, Hz.
-    spread : float
-        GBW spread factor (>= 1) of :func:`opamp_models`.
+    drift, margin, clearance : float
+        Relative drift of ``Cp`` to survive (>= 0), the extra drift the verified range must cover (>= 0) and the
+        distance kept from the segment in the search (> 0, >= ``margin``).
+    A0, GBW, spread : float
+        Op-amp DC gain, gain-bandwidth product (Hz) and GBW spread factor (>= 1) of :func:`opamp_models`.
     start : dict, optional
         Eq. (38) values ``Cn``, ``Co`` (F), ``Ro`` (ohm), ``Lo1``, ``Lo2`` (H) joining the initial population.
-    seed : int or numpy.random.Generator
-        Random seed or generator of the search.
-    popsize : int
-        Population size multiplier of the differential evolution (>= 1).
-    maxiter : int
-        Generations of the differential evolution (>= 1).
-    polish_iter : int
-        Iteration limit of the Nelder-Mead polish (>= 1).
-    modal_source : PlateSourceMatrix, optional
-        Source matrix of the patches on the modal plate (blocked capacitance equal to ``host.Cp``).
+    seed, popsize, maxiter, polish_iter : int
+        Seed (or a ``numpy.random.Generator``), population multiplier and generations of the differential
+        evolution, iterations of the polish (>= 1).
+    modal_source, modal_check : PlateSourceMatrix, callable, optional
+        All patches on the modal plate (blocked capacitance ``host.Cp``), each to carry this shunt, and the exact
+        verdict there, ``modal_check(shunt) -> bool`` (default :func:`modal_as_built_check` on ``modal_source``).
     dc_resistance : float, optional
-        Magnitude (ohm, > 0) of the DC path ``Rn = -dc_resistance`` across the terminals
-        (:func:`~shuntcircuit.circuits.topologies.eq38`); None: the paper's circuit, no DC path.
+        Magnitude (ohm) of the DC path ``Rn = -dc_resistance`` (:func:`~shuntcircuit.circuits.topologies.eq38`).
     leak : sequence of float
-        Leakage resistances across the patch (ohm, ``inf``: none) at which every verification runs (the
-        search's penalty, a band criterion, runs without leak: a leak of >= 1e7 ohm moves the band's loop
-        zeros by less than the clearance; the verdicts are exact).
+        Leak resistances (ohm, ``inf``: none) of every verification (the penalty runs without: a leak of >= 1e7
+        ohm moves the band's loop zeros by less than the clearance).
     variants : sequence of (str, HostModel, PlateSourceMatrix or None)
-        Other electromechanical models of the same patch (name, host, and the modal source matrix of all
-        patches under it, or None): the penalty and the verification hold on each too, the drift relative to
-        each one's own blocked capacitance. The objective stays the one of ``host``.
-    modal_check : callable, optional
-        ``modal_check(shunt) -> bool``: the exact all-patches modal-plate verdict under the host's model (e.g. a
-        caller's memoised check, so that its acceptance does not redo it); default
-        :func:`modal_as_built_check` on ``modal_source``.
+        Other electromechanical models of the patch (with all patches' modal source under each, or None): the
+        penalty and verification hold on each (drift relative to its own ``Cp``); the objective stays ``host``'s.
 
     Returns
     -------
@@ -168,29 +135,46 @@ def robust_design(
     Raises
     ------
     ValueError
-        When ``drift`` or ``margin`` is negative, ``clearance`` is not positive or below ``margin``, an
-        iteration count is below 1, or ``modal_source`` holds another blocked capacitance.
+        On a negative ``drift`` or ``margin``, ``clearance`` not > 0 or below ``margin``, an iteration count below
+        1, or a ``modal_source`` with another blocked capacitance.
     RuntimeError
         When no feasible point is found.
     FloatingPointError
-        When a verification meets a NaN.
+        When a verification meets a NaN (an error, not a refusal).
     """
-    from scipy.optimize import differential_evolution, minimize
+    drift, margin, clearance, iterations, Rn = _checked_settings(
+        drift, margin, clearance, (popsize, maxiter, polish_iter), dc_resistance
+    )
+    prob = _RobustProblem(host, drift, margin, clearance, (A0, GBW, spread), modal_source, Rn, tuple(leak), variants)
+    prob.modal_check = modal_check
+    x = _search(prob, start, seed, *iterations)
+    if x is None:
+        raise RuntimeError("no Eq. (38) design is stable as built for every op-amp model and drift in the box")
+    return prob.build(x)
 
+
+def _checked_settings(drift, margin, clearance, iterations, dc_resistance) -> tuple:
+    """The validated ``drift``, ``margin``, ``clearance``, ``(popsize, maxiter, polish_iter)`` and ``Rn`` (None:
+    no DC path) of :func:`robust_design`."""
     drift = v.nonnegative("drift", drift)
     margin = v.nonnegative("margin", margin)
     clearance = v.positive("clearance", clearance)
     if not clearance >= margin:
         raise ValueError(f"clearance must be >= margin; got clearance={clearance!r}, margin={margin!r}")
-    popsize, maxiter, polish_iter = (int(x) for x in (popsize, maxiter, polish_iter))
+    popsize, maxiter, polish_iter = (int(x) for x in iterations)
     for name, val in (("popsize", popsize), ("maxiter", maxiter), ("polish_iter", polish_iter)):
         if val < 1:
             raise ValueError(f"{name} must be an integer >= 1; got {val}")
     Rn = None if dc_resistance is None else -v.positive("dc_resistance", dc_resistance, "ohm")
-    prob = _RobustProblem(
-        host, drift, margin, clearance, (A0, GBW, spread), modal_source, Rn=Rn, leak=tuple(leak), variants=variants
-    )
-    prob.modal_check = modal_check
+    return drift, margin, clearance, (popsize, maxiter, polish_iter), Rn
+
+
+def _search(prob: _RobustProblem, start: dict | None, seed, popsize: int, maxiter: int, polish_iter: int):
+    """Differential evolution (``scipy``, ``start`` in the initial population, ``seed`` an int or a
+    ``numpy.random.Generator``) over log-values in :data:`EQ38_BOX`, then Nelder-Mead from its best verified point:
+    the best point that passes the exact checks (None: none did)."""
+    from scipy.optimize import differential_evolution, minimize
+
     bounds = [(math.log(EQ38_BOX[k][0]), math.log(EQ38_BOX[k][1])) for k in prob.keys]
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     init = rng.uniform([b[0] for b in bounds], [b[1] for b in bounds], size=(popsize * len(prob.keys), len(prob.keys)))
@@ -214,15 +198,18 @@ def robust_design(
             x = prob.best_verified()
         elif x is None:  # more than 50 better points, none verified: keep the verified one
             x = x_de
-    if x is None:
-        raise RuntimeError("no Eq. (38) design is stable as built for every op-amp model and drift in the box")
-    return prob.build(x)
+    return x
 
 
 class _RobustProblem:
     """The search problem of :func:`robust_design`: the penalised cost over log-values in :data:`EQ38_BOX`
     (slab clearance on the infinite plate and, with ``modal_source``, on every eigenvalue branch of the modal
-    plate) and the exact verification of the feasible points it collects."""
+    plate) and the exact verification of the feasible points it collects.
+
+    On the modal plate, with one shunt ``Y_sh`` on every patch, the drift crossings are where an eigenvalue of
+    ``Y_s / (j omega Cp)`` plus ``Y_sh / (j omega Cp)`` is real, so the eigenvalues of the source matrix are
+    computed once on a grid that resolves the plate's resonances (ratio ``1 + zeta/3`` from half the first plate
+    mode, at most 100 Hz, to 50 kHz) and each eigenvalue branch is held off the segment."""
 
     def __init__(
         self, host: HostModel, drift, margin, clearance, opamp, modal_source, Rn=None, leak=NO_LEAK, variants=()
