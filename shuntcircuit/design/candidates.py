@@ -194,40 +194,16 @@ def evaluate(
     Returns
     -------
     Candidate
+        Its fields as :class:`Candidate` documents them.
     """
     eff = efficiency(host, shunt)
     Z = shunt.impedance(host.f)
     rel = np.abs(Z - host.Z_target) / np.abs(host.Z_target)
-    unchecked = []
-    try:
-        st = stability_margin(host, shunt, drift=drift, f_cut=f_cut, leak=leak)
-    except FloatingPointError as exc:  # no verdict from NaN poles: the candidate is not checked, not unstable
-        st = {"min_damping_ratio": math.nan, "max_re": math.nan, "error": str(exc)}
-        unchecked.append(f"coupled plate: {exc}")
-    ab = None
-    if as_built is not False:
-        try:
-            ab = as_built_check(host, shunt, drift=drift, leak=leak, **({} if as_built is True else dict(as_built)))
-        except ValueError as exc:  # e.g. no capacitive high-frequency limit: no as-built verdict
-            notes = f"{notes}; as-built check not possible: {exc}" if notes else f"as-built check not possible: {exc}"
-        except FloatingPointError as exc:  # a NaN in the check: an error, reported, never a rejection
-            unchecked.append(f"as built: {exc}")
-        else:
-            if ab.status == "unconfirmed":
-                unchecked.append("as built, undecided: " + " | ".join(ab.undecided))
-    checks = {}
-    if ab is not None:
-        kw = {} if as_built is True else dict(as_built)
-        for vname, vhost in variants:
-            try:
-                checks[vname] = as_built_check(vhost, shunt, drift=drift, leak=leak, **kw)
-            except FloatingPointError as exc:
-                unchecked.append(f"as built, model variant {vname}: {exc}")
-                break
-            if checks[vname].status == "unconfirmed":
-                unchecked.append(f"as built, model variant {vname}, undecided: " + " | ".join(checks[vname].undecided))
-            if not checks[vname].stable:
-                break  # one failing variant decides; the others are not needed
+    st, unchecked = _coupled_margin(host, shunt, drift, f_cut, leak)
+    ab, checks, impossible, more = _as_built_checks(host, shunt, as_built, drift, leak, variants)
+    unchecked += more
+    if impossible:
+        notes = f"{notes}; {impossible}" if notes else impossible
     if unchecked:
         why = "; ".join(unchecked)
         notes = f"{notes}; not checked: {why}" if notes else f"not checked: {why}"
@@ -248,6 +224,43 @@ def evaluate(
         not_checked="; ".join(unchecked),
         variants=checks,
     )
+
+
+def _coupled_margin(host: HostModel, shunt: OnePort, drift: float, f_cut: float, leak) -> tuple[dict, list]:
+    """:func:`stability_margin` with ideal op-amps, and what could not be checked (a NaN pole)."""
+    try:
+        return stability_margin(host, shunt, drift=drift, f_cut=f_cut, leak=leak), []
+    except FloatingPointError as exc:  # no verdict from NaN poles: the candidate is not checked, not unstable
+        return {"min_damping_ratio": math.nan, "max_re": math.nan, "error": str(exc)}, [f"coupled plate: {exc}"]
+
+
+def _as_built_checks(host: HostModel, shunt: OnePort, as_built, drift: float, leak, variants) -> tuple:
+    """The one-patch as-built check on the host and, when it ran, on each variant's host up to the first that
+    fails: ``(check or None, variant name -> check, why it was not possible or "", what could not be checked)``."""
+    if as_built is False:
+        return None, {}, "", []
+    kw = {} if as_built is True else dict(as_built)
+    unchecked = []
+    try:
+        ab = as_built_check(host, shunt, drift=drift, leak=leak, **kw)
+    except ValueError as exc:  # e.g. no capacitive high-frequency limit: no as-built verdict
+        return None, {}, f"as-built check not possible: {exc}", []
+    except FloatingPointError as exc:  # a NaN in the check: an error, reported, never a rejection
+        return None, {}, "", [f"as built: {exc}"]
+    if ab.status == "unconfirmed":
+        unchecked.append("as built, undecided: " + " | ".join(ab.undecided))
+    checks = {}
+    for vname, vhost in variants:
+        try:
+            checks[vname] = as_built_check(vhost, shunt, drift=drift, leak=leak, **kw)
+        except FloatingPointError as exc:
+            unchecked.append(f"as built, model variant {vname}: {exc}")
+            break
+        if checks[vname].status == "unconfirmed":
+            unchecked.append(f"as built, model variant {vname}, undecided: " + " | ".join(checks[vname].undecided))
+        if not checks[vname].stable:
+            break  # one failing variant decides; the others are not needed
+    return ab, checks, "", unchecked
 
 
 def _match_residuals(host, shunt):
@@ -444,21 +457,53 @@ def eq38_constrained_design(
     RuntimeError
         When no start leads to a stable design.
     """
-    keys = ("Ro", "Lo1", "Co", "Lo2")
     Rn = None if dc_resistance is None else -v.positive("dc_resistance", dc_resistance, "ohm")
+    seeds = _eq38_seeds(host, start)
+    # the series NC + R is an Eq. (38) circuit (Cn -> 0-, Lo1 -> oo, Lo2 -> 0+): a start that is feasible
+    # at the full drift, refined without continuation
+    series_seed = _series_seed(host, drift)
+    steps_all = [drift] if continuation <= 1 else list(np.linspace(0.0, drift, int(continuation)))
+    best = None
+    for i, (sg, vals) in enumerate([*seeds, (_EQ38_PHYSICS, series_seed)]):
+        steps = [drift] if i == len(seeds) else steps_all
+        cur = _continued(host, sg, vals, steps, Rn, zeta_min=zeta_min, max_nfev=max_nfev, f_cut=proxy_f_cut)
+        if cur is not None:
+            sh = eq38(**{k: cur[k] for k in (*_EQ38_FREE, "Cn")}, Rn=Rn)
+            cost = -_ratio_db(host, efficiency(host, sh))
+            if best is None or cost < best[1]:
+                best = (sh, cost)
+    if best is None:
+        raise RuntimeError("no stable Eq. (38) design found from the starts")
+    return best[0]
 
-    def builder(sg, a_max):
-        def build(x):
-            vals = {k: sg[k] * math.exp(xi) for k, xi in zip(keys, x[:4], strict=True)}
-            return eq38(**vals, Cn=-a_max * host.Cp / (1.0 + math.exp(-x[4])), Rn=Rn)
 
-        return build
+#: the Eq. (38) values the constrained search varies on a log scale (``Cn`` rides on a logistic within its bound)
+_EQ38_FREE = ("Ro", "Lo1", "Co", "Lo2")
 
-    def encode(vals, a_max):
-        cn = min(abs(vals["Cn"]) / host.Cp, 0.999 * a_max)
-        return [math.log(abs(vals[k])) for k in keys] + [math.log(cn / (a_max - cn))]
 
-    physics = {"Ro": 1.0, "Lo1": 1.0, "Co": -1.0, "Lo2": 1.0}
+#: their signs on a host of capacitance C (Routh-Hurwitz, see :func:`eq38_constrained_design`)
+_EQ38_PHYSICS = {"Ro": 1.0, "Lo1": 1.0, "Co": -1.0, "Lo2": 1.0}
+
+
+def _eq38_builder(host: HostModel, signs: dict, a_max: float, Rn: float | None):
+    """``x -> Eq. (38)``: log-magnitudes of :data:`_EQ38_FREE` with ``signs``, and ``|Cn| < a_max Cp``."""
+
+    def build(x):
+        vals = {k: signs[k] * math.exp(xi) for k, xi in zip(_EQ38_FREE, x[:4], strict=True)}
+        return eq38(**vals, Cn=-a_max * host.Cp / (1.0 + math.exp(-x[4])), Rn=Rn)
+
+    return build
+
+
+def _eq38_encode(host: HostModel, vals: dict, a_max: float) -> list:
+    """The parameters ``x`` of :func:`_eq38_builder` of Eq. (38) values (``|Cn|`` clipped inside its bound)."""
+    cn = min(abs(vals["Cn"]) / host.Cp, 0.999 * a_max)
+    return [math.log(abs(vals[k])) for k in _EQ38_FREE] + [math.log(cn / (a_max - cn))]
+
+
+def _eq38_seeds(host: HostModel, start: dict | None) -> list:
+    """``(signs, values)`` starts: four from the structure (``|Cn|`` near the bound, ``Co`` across what is left,
+    two ``Ro`` about the source's conductance), then ``start`` with its own signs."""
     G0 = float(np.mean(host.Ys.real))
     w_hi = 2.0 * math.pi * float(host.f[-1])
     seeds = []
@@ -467,51 +512,48 @@ def eq38_constrained_design(
         for ro in (0.3 / G0, 3.0 / G0):
             seeds.append(
                 (
-                    physics,
+                    _EQ38_PHYSICS,
                     {"Ro": ro, "Lo1": ro / w_hi, "Co": -co, "Lo2": 0.2 / (w_hi**2 * co), "Cn": -cn_frac * host.Cp},
                 )
             )
     if start is not None:
-        seeds.append(({k: math.copysign(1.0, start[k]) for k in keys}, dict(start)))
-    # the series NC + R is an Eq. (38) circuit (Cn -> 0-, Lo1 -> oo, Lo2 -> 0+): a start that is feasible
-    # at the full drift, refined without continuation
+        seeds.append(({k: math.copysign(1.0, start[k]) for k in _EQ38_FREE}, dict(start)))
+    return seeds
+
+
+def _series_seed(host: HostModel, drift: float) -> dict:
+    """The series NC + R design as Eq. (38) values: ``Lo1`` large, ``Lo2`` and ``Cn`` small."""
     ser = series_nc_design(host, drift=drift).values()  # its values only (the DC path is Rn here)
     w_lo = 2.0 * math.pi * float(host.f[0])
-    series_seed = {
+    w_hi = 2.0 * math.pi * float(host.f[-1])
+    return {
         "Ro": ser["R"],
         "Lo1": 1e3 * ser["R"] / w_lo,
         "Co": ser["Cn"],
         "Lo2": 1e-3 / (w_hi**2 * host.Cp),
         "Cn": -1e-3 * host.Cp,
     }
-    steps_all = [drift] if continuation <= 1 else list(np.linspace(0.0, drift, int(continuation)))
-    best = None
-    for i, (sg, vals) in enumerate([*seeds, (physics, series_seed)]):
-        cur = vals
-        steps = [drift] if i == len(seeds) else steps_all
-        for d in steps:
-            a_max = (1.0 - d) * (1.0 - 1e-3)
-            out = _optimise(
-                host,
-                builder(sg, a_max),
-                [encode(cur, a_max)],
-                drift=d,
-                zeta_min=zeta_min,
-                max_nfev=max_nfev,
-                f_cut=proxy_f_cut,
-            )
-            if out is None:
-                cur = None
-                break
-            cur = out[0].values()
-        if cur is not None:
-            sh = eq38(**{k: cur[k] for k in (*keys, "Cn")}, Rn=Rn)
-            cost = -_ratio_db(host, efficiency(host, sh))
-            if best is None or cost < best[1]:
-                best = (sh, cost)
-    if best is None:
-        raise RuntimeError("no stable Eq. (38) design found from the starts")
-    return best[0]
+
+
+def _continued(host: HostModel, signs: dict, vals: dict, steps, Rn, *, zeta_min, max_nfev, f_cut) -> dict | None:
+    """The constrained optimum from ``vals`` through the drift ``steps``, each from the previous optimum (None:
+    a step found no feasible point)."""
+    cur = vals
+    for d in steps:
+        a_max = (1.0 - d) * (1.0 - 1e-3)
+        out = _optimise(
+            host,
+            _eq38_builder(host, signs, a_max, Rn),
+            [_eq38_encode(host, cur, a_max)],
+            drift=d,
+            zeta_min=zeta_min,
+            max_nfev=max_nfev,
+            f_cut=f_cut,
+        )
+        if out is None:
+            return None
+        cur = out[0].values()
+    return cur
 
 
 def _num(x: float, fmt: str) -> str:
