@@ -346,49 +346,65 @@ def stability_margin(
     pats = [host.patch] if patches is None else list(patches)
     out = {"scenarios": {}, "neutral": 0, "f_cut": f_cut}
     worst_z, worst_re = math.inf, -math.inf
-    if patches is None:
-        model = host.loop_model(f_cut)
-    else:
-        model = coupled.LoopModel(
-            host.plate,
-            [footprint(p) for p in pats],
-            host.Cp,
-            host.gamma,
-            stiffness=host.K,
-            f_cut=_model_f_cut(host.plate, f_cut),
-        )
+    model = host.loop_model(f_cut) if patches is None else _patches_model(host, pats, f_cut)
     for r_leak in leak:
-        num, den = with_leak(shunt, r_leak).admittance_polynomials()
-        try:
-            realised, why = model.realise([(num, den)] * len(pats)), None  # once for the three scenarios
-        except ValueError as exc:  # e.g. improper beyond a capacitor: no state-space form in any scenario
-            realised, why = None, exc
-        for scale in (1.0 - drift, 1.0, 1.0 + drift):
-            key = scale if len(leak) == 1 else (scale, r_leak)
-            try:
-                if why is not None:
-                    raise why
-                P = model.poles(realised, Cp=host.Cp * scale)
-            except ValueError as exc:  # e.g. Cp + C_inf = 0: no state-space form, not a usable design
-                out["scenarios"][key] = {"error": str(exc)}
+        for key, fig in _leak_scenarios(host, model, shunt, len(pats), drift, r_leak, len(leak) == 1):
+            out["scenarios"][key] = fig
+            if "error" in fig:  # no state-space form: not a usable design
                 worst_z, worst_re = -math.inf, math.inf
-                continue
-            if not np.all(np.isfinite(P)):
-                raise FloatingPointError(
-                    f"stability_margin: a closed-loop pole of the coupled plate is not finite at Cp x {scale:g}, "
-                    f"{_leak_text(r_leak)} ({int(np.sum(~np.isfinite(P)))} of {P.size}): a NaN cannot enter a verdict"
-                )
-            # a pole at s = 0 (a conserved charge) is marginal: damping ratio 0 (not 0 / 0), real part 0
-            scale_s = float(np.max(np.abs(P)))
-            Q = np.where(np.abs(P) <= 1e-9 * scale_s, 0.0, P)
-            aq = np.abs(Q)
-            z = float(np.min(np.divide(-Q.real, aq, out=np.zeros(Q.size), where=aq > 0)))
-            re = float(np.max(Q.real))
-            out["scenarios"][key] = {"min_damping_ratio": z, "max_re": re}
-            worst_z, worst_re = min(worst_z, z), max(worst_re, re)
+            else:
+                worst_z, worst_re = min(worst_z, fig["min_damping_ratio"]), max(worst_re, fig["max_re"])
     out["min_damping_ratio"] = worst_z
     out["max_re"] = worst_re
     return out
+
+
+def _patches_model(host: HostModel, patches: list, f_cut: float) -> coupled.LoopModel:
+    """The coupled plate with ``patches`` (each with the host's patch values), modes up to ``f_cut``."""
+    return coupled.LoopModel(
+        host.plate,
+        [footprint(p) for p in patches],
+        host.Cp,
+        host.gamma,
+        stiffness=host.K,
+        f_cut=_model_f_cut(host.plate, f_cut),
+    )
+
+
+def _leak_scenarios(host: HostModel, model, shunt: OnePort, n: int, drift: float, r_leak: float, one_leak: bool):
+    """``(key, figures)`` at ``Cp (1 - drift)``, ``Cp``, ``Cp (1 + drift)`` with ``r_leak`` across each of the
+    ``n`` patches: ``{"min_damping_ratio", "max_re"}`` or ``{"error"}``; the key is the scale (with
+    ``one_leak``) or ``(scale, r_leak)``. Raises FloatingPointError on a pole that is not finite."""
+    num, den = with_leak(shunt, r_leak).admittance_polynomials()
+    try:
+        realised, why = model.realise([(num, den)] * n), None  # once for the three scenarios
+    except ValueError as exc:  # e.g. improper beyond a capacitor: no state-space form in any scenario
+        realised, why = None, exc
+    for scale in (1.0 - drift, 1.0, 1.0 + drift):
+        key = scale if one_leak else (scale, r_leak)
+        try:
+            if why is not None:
+                raise why
+            P = model.poles(realised, Cp=host.Cp * scale)
+        except ValueError as exc:  # e.g. Cp + C_inf = 0: no state-space form, not a usable design
+            yield key, {"error": str(exc)}
+            continue
+        if not np.all(np.isfinite(P)):
+            raise FloatingPointError(
+                f"stability_margin: a closed-loop pole of the coupled plate is not finite at Cp x {scale:g}, "
+                f"{_leak_text(r_leak)} ({int(np.sum(~np.isfinite(P)))} of {P.size}): a NaN cannot enter a verdict"
+            )
+        yield key, _pole_figures(P)
+
+
+def _pole_figures(P: np.ndarray) -> dict:
+    """The worst damping ratio ``-Re(s)/|s|`` and the largest real part (1/s) of the poles ``P``."""
+    # a pole at s = 0 (a conserved charge) is marginal: damping ratio 0 (not 0 / 0), real part 0
+    scale_s = float(np.max(np.abs(P)))
+    Q = np.where(np.abs(P) <= 1e-9 * scale_s, 0.0, P)
+    aq = np.abs(Q)
+    z = float(np.min(np.divide(-Q.real, aq, out=np.zeros(Q.size), where=aq > 0)))
+    return {"min_damping_ratio": z, "max_re": float(np.max(Q.real))}
 
 
 #: the NC + R designs keep this much more than ``drift`` from their bounds (> DRIFT_MARGIN: the plate's share
