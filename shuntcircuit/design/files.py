@@ -31,25 +31,7 @@ def _write_build_files(
     from shuntcircuit.design.bom import write_bom_csv
     from shuntcircuit.spice.writer import format_value, write_netlist
 
-    ok = valid and b.stable and (modal is None or modal.stable) and not b.clips
-    rng = "none" if b.check.drift_range is None else "({:+.2%}, {:+.2%})".format(*b.check.drift_range)
-    mrng = "none" if modal is None or modal.drift_range is None else "({:+.2%}, {:+.2%})".format(*modal.drift_range)
-    lo, hi = min(config.hardware.leak_values), max(config.hardware.leak_values)
-    verdict = "STABLE AS BUILT" if ok else "NOT STABLE AS BUILT OR CLIPS - DO NOT BUILD"
-    note = (
-        f"For building: {verdict}. {b.part} +/-{b.supply:g} V, {config.hardware.resistor_series}/"
-        f"{config.hardware.capacitor_series} values, R2 trimmed ({stem}_bom.csv); leak {lo:.3g}..{hi:.3g} ohm; "
-        f"stable for Cp drift {rng} (one patch) and {mrng} (all patches, modal plate); {b.fraction:.0%} of Eq. (6)"
-        + ("" if not schedule else " at unit gain")
-        + ("" if b.headroom is None else f"; headroom {b.headroom.headroom:.2f} at {b.headroom.excitation.describe()}")
-    )
-    if len(note) > 300:  # the long form of the level: keep the header line within the writer's limit
-        note = note.split("; headroom")[0] + (
-            "" if b.headroom is None else f"; headroom {b.headroom.headroom:.2f} at the stated level"
-        )
-    if schedule:
-        add = f"; scheduled compensation: NIC R2 per temperature state in {b.name}_schedule.csv (these are gain 1)"
-        note += add if len(note) + len(add) <= 390 else f"; R2 per state: {b.name}_schedule.csv"
+    note = _build_note(b, config, modal, stem, bool(schedule), valid)
     sub = f"{stem}_build"
     files = {}
     model = {"opamp": "catalogue", "part": b.part}
@@ -100,6 +82,31 @@ def _write_build_files(
     bom = write_bom_csv(lines, out_dir / f"{stem}_bom.csv")
     files = {"build": Path(path), "bom": Path(bom), **files}
     return files if stem == b.name else {("scheduled_" + k if k != "schedule" else k): p for k, p in files.items()}
+
+
+def _build_note(b, config: DesignConfig, modal, stem: str, scheduled: bool, valid: bool) -> str:
+    """The header note of the netlist for building: the verdict, part, series, leak, drift ranges, fraction and
+    headroom (shortened to stay within the writer's line limit), and where a schedule's gains are."""
+    ok = valid and b.stable and (modal is None or modal.stable) and not b.clips
+    rng = "none" if b.check.drift_range is None else "({:+.2%}, {:+.2%})".format(*b.check.drift_range)
+    mrng = "none" if modal is None or modal.drift_range is None else "({:+.2%}, {:+.2%})".format(*modal.drift_range)
+    lo, hi = min(config.hardware.leak_values), max(config.hardware.leak_values)
+    verdict = "STABLE AS BUILT" if ok else "NOT STABLE AS BUILT OR CLIPS - DO NOT BUILD"
+    note = (
+        f"For building: {verdict}. {b.part} +/-{b.supply:g} V, {config.hardware.resistor_series}/"
+        f"{config.hardware.capacitor_series} values, R2 trimmed ({stem}_bom.csv); leak {lo:.3g}..{hi:.3g} ohm; "
+        f"stable for Cp drift {rng} (one patch) and {mrng} (all patches, modal plate); {b.fraction:.0%} of Eq. (6)"
+        + ("" if not scheduled else " at unit gain")
+        + ("" if b.headroom is None else f"; headroom {b.headroom.headroom:.2f} at {b.headroom.excitation.describe()}")
+    )
+    if len(note) > 300:  # the long form of the level: keep the header line within the writer's limit
+        note = note.split("; headroom")[0] + (
+            "" if b.headroom is None else f"; headroom {b.headroom.headroom:.2f} at the stated level"
+        )
+    if scheduled:
+        add = f"; scheduled compensation: NIC R2 per temperature state in {b.name}_schedule.csv (these are gain 1)"
+        note += add if len(note) + len(add) <= 390 else f"; R2 per state: {b.name}_schedule.csv"
+    return note
 
 
 def _compare_build_netlists(targets: Targets, built, files, say=None) -> list:
