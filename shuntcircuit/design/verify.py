@@ -303,67 +303,27 @@ def verify_designs(config: DesignConfig, targets: Targets, shunts, modal: _Modal
         Model variant name -> the decay-rate margin under it (the slowest leak's, or the first failing one); up to
         the first variant that fails, empty when an earlier check failed.
     """
-    from shuntcircuit.circuits import realise
-    from shuntcircuit.circuits.topologies import with_leak
     from shuntcircuit.design.host import DEFAULT_MARGIN, PLATE_SHARE
-    from shuntcircuit.stability import assess
-    from shuntcircuit.stability.nyquist_matrix import decay_margin_check
 
     say = say or _quiet
     modal = modal or _ModalChecks(
         config, targets.patches, say, targets.patch_values(), targets.names, targets.variant_values()
     )
     drifts = (0.0, -config.stability.required_drift, config.stability.required_drift)
-    leak = config.hardware.leak_values
-    trial = []
-    for (label, shunt, as_built), p, Cp, Zt in zip(shunts, targets.patches, targets.Cp, targets.Z_target, strict=True):
-        built = realise(shunt, A0=config.opamp.A0, GBW=config.opamp.GBW)
-        trial.append(
-            replace(
-                _choice(label, shunt, assess.assess(shunt, Cp, leak=leak), config, targets, p, Zt),
-                realised=built,
-                realised_verdict=assess.assess(built, Cp, leak=leak),
-                as_built=as_built,
-            )
-        )
-    # the modal state space with one residual mode per patch misrepresents the plate above its cut-off, where
-    # NICs on real op-amps act (docs/stable_designs.md): all patches on it with ideal op-amps only; the loop
-    # as built is judged by the argument principle (modal_check)
-    coupled = tuple(
-        assess.assess(
-            [t.oneport for t in trial],
-            targets.Cp[0],
-            plate=config.plate,
-            patches=targets.patches,
-            coupled_kwargs=targets.patch_values(1 + d),
-            leak=leak,
-        )
-        for d in drifts
-    )
+    trial = _blocked_loops(config, targets, shunts)
+    coupled = _coupled_verdicts(config, targets, [t.oneport for t in trial], drifts)
     modal_check = modal([t.oneport for t in trial])
     # the same under every other model variant (memoised: the search's acceptance may have asked already)
     spread = modal.spread([t.oneport for t in trial], stop=True) if modal_check.stable else {}
     # decay-rate margin as built (nominal op-amps and Cp), all patches on the modal plate, below the plate's
     # own slowest modal decay, which bounds what any shunt can reach
     sigma = min(DEFAULT_MARGIN, PLATE_SHARE * modal.source.slowest_decay)
-    decay = None
-    if modal_check.stable:
-        # the slowest leak decides (each is checked; the first that fails is kept as the evidence)
-        for r_leak in leak:
-            decay = decay_margin_check(
-                modal.source, [with_leak(t.realised, r_leak) for t in trial], sigma, 1e9, n_points=2000
-            )
-            if not decay.stable:
-                break
+    decay = _decay_margin(modal.source, trial, sigma, config.hardware.leak_values) if modal_check.stable else None
     # the same margin under every other model variant (their sources share the basis), up to the first failure
     decay_variants = {}
     if decay is not None and decay.stable and all(c.stable for c in spread.values()):
         for name, src in modal.variant_sources.items():
-            for r_leak in leak:
-                d = decay_margin_check(src, [with_leak(t.realised, r_leak) for t in trial], sigma, 1e9, n_points=2000)
-                decay_variants[name] = d
-                if not d.stable:
-                    break
+            decay_variants[name] = _decay_margin(src, trial, sigma, config.hardware.leak_values)
             if not decay_variants[name].stable:
                 break
     ok = (
@@ -376,7 +336,68 @@ def verify_designs(config: DesignConfig, targets: Targets, shunts, modal: _Modal
         and len(decay_variants) == len(modal.variant_sources)
         and all(d.stable for d in decay_variants.values())
     )
-    say(
+    say(_set_line(trial, drifts, coupled, modal_check, decay, spread, decay_variants))
+    return ok, tuple(trial), coupled, modal_check, decay, decay_variants
+
+
+def _blocked_loops(config: DesignConfig, targets: Targets, shunts) -> list:
+    """Each patch's choice with its blocked-loop verdicts, ideal and realised on the config's op-amp (every leak),
+    and the candidate's one-patch as-built check as evidence."""
+    from shuntcircuit.circuits import realise
+    from shuntcircuit.stability import assess
+
+    leak = config.hardware.leak_values
+    trial = []
+    for (label, shunt, as_built), p, Cp, Zt in zip(shunts, targets.patches, targets.Cp, targets.Z_target, strict=True):
+        built = realise(shunt, A0=config.opamp.A0, GBW=config.opamp.GBW)
+        trial.append(
+            replace(
+                _choice(label, shunt, assess.assess(shunt, Cp, leak=leak), config, targets, p, Zt),
+                realised=built,
+                realised_verdict=assess.assess(built, Cp, leak=leak),
+                as_built=as_built,
+            )
+        )
+    return trial
+
+
+def _coupled_verdicts(config: DesignConfig, targets: Targets, oneports: list, drifts) -> tuple:
+    """All patches on the coupled plate with ideal op-amps, one verdict per drift of ``Cp`` (every leak)."""
+    from shuntcircuit.stability import assess
+
+    # the modal state space with one residual mode per patch misrepresents the plate above its cut-off, where
+    # NICs on real op-amps act (docs/stable_designs.md): all patches on it with ideal op-amps only; the loop
+    # as built is judged by the argument principle (modal_check)
+    return tuple(
+        assess.assess(
+            oneports,
+            targets.Cp[0],
+            plate=config.plate,
+            patches=targets.patches,
+            coupled_kwargs=targets.patch_values(1 + d),
+            leak=config.hardware.leak_values,
+        )
+        for d in drifts
+    )
+
+
+def _decay_margin(source, trial, sigma: float, leak):
+    """The decay-rate margin ``sigma`` (1/s) as built, all patches on ``source``: the slowest leak decides (each
+    is checked; the first that fails is kept as the evidence)."""
+    from shuntcircuit.circuits.topologies import with_leak
+    from shuntcircuit.stability.nyquist_matrix import decay_margin_check
+
+    decay = None
+    for r_leak in leak:
+        decay = decay_margin_check(source, [with_leak(t.realised, r_leak) for t in trial], sigma, 1e9, n_points=2000)
+        if not decay.stable:
+            break
+    return decay
+
+
+def _set_line(trial, drifts, coupled, modal_check, decay, spread: dict, decay_variants: dict) -> str:
+    """The progress line of a set's verification."""
+    return (
         f"  all patches on the coupled plate (ideal op-amps), {trial[0].label} ({trial[0].fraction:.0%} of "
         f"Eq. 6), Cp drift {', '.join(f'{d:+.0%}' for d in drifts)}: "
         + ", ".join(v.status for v in coupled)
@@ -395,7 +416,6 @@ def verify_designs(config: DesignConfig, targets: Targets, shunts, modal: _Modal
             for n, c in spread.items()
         )
     )
-    return ok, tuple(trial), coupled, modal_check, decay, decay_variants
 
 
 def _set_rejection(
