@@ -138,9 +138,7 @@ def compensation_stage(config: DesignConfig, targets: Targets, rec: Recommendati
         (:func:`~shuntcircuit.design.schedule.schedule_table`, empty otherwise); patches of one shared search
         share the results; empty when nothing is recommended.
     """
-    from shuntcircuit.design import compensation as cm
     from shuntcircuit.design import drift_host as dhost
-    from shuntcircuit.design import schedule as sch
 
     say = say or _quiet
     if any(r is None for r in rec.recommended):
@@ -150,76 +148,103 @@ def compensation_stage(config: DesignConfig, targets: Targets, rec: Recommendati
     # every electromechanical model variant (designed for the default model alone, its states are unstable on
     # the modal plate under the strain-clamped variants, whose blocked capacitance is 4 % lower)
     st = dhost.AsBuiltSettings.from_config(config, modal_source=rec.source)
-    opts = config.compensation
-    variant_sources = rec.variant_sources  # the search's, on its basis: computed once
     memo: dict = {}
     out = {}
     for i, (name, r, report) in enumerate(zip(targets.names, rec.recommended, rec.reports, strict=True)):
         key = (id(report), repr(r.oneport))
         dh = dhost.DriftingHost.from_targets(config, targets, i)
         if key not in memo:
-            st = replace(st, variants=tuple((n, h, variant_sources.get(n)) for n, h in report.variant_hosts))
-            fixed = cm.evaluate_fixed(dh, r.oneport, replace(opts, option="fixed"), st)
-            comp = None if opts.option == "fixed" else cm.compensate(dh, opts, st)
-            # the fractions are the default model's; the same circuits if the patch follows another variant
-            vem = tuple((vname, ems[i]) for vname, ems in targets.variants)
-            if vem:
-                fixed = cm.with_variant_fractions(fixed, dh, vem)
-                comp = None if comp is None else cm.with_variant_fractions(comp, dh, vem)
-            if comp is not None and comp.option == "scheduled" and rec.source is not None:
-                # every state with all patches on the modal plate, over its cell widened by the sensor step
-                mchk = sch.modal_state_checks(comp, dh, opts, st, rec.source, targets.patches)
-                bad = [k for k, _, c in mchk if not c.stable]
-                line = (
-                    "all patches on the modal plate, every state over its cell: "
-                    + ("stable" if not bad else f"NOT stable (states {', '.join(map(str, bad))})")
-                    + "; "
-                    + ", ".join(
-                        f"{k}: {format_drift_range(c.drift_range, percent=True)} (needs +/-{d:.2%})" for k, d, c in mchk
-                    )
-                )
-                lines = [line]
-                if opts.modal_variants and config.stability.model_variants:  # the same under every other variant
-                    for vname, vals in targets.variant_values():
-                        vchk = sch.modal_state_checks(comp, dh, opts, st, rec.source, targets.patches, values=vals)
-                        vbad = [k for k, _, c in vchk if not c.stable]
-                        bad += vbad
-                        lines.append(
-                            f"the same under the model variant {vname}: "
-                            + ("stable" if not vbad else f"NOT stable (states {', '.join(map(str, vbad))})")
-                            + "; least room "
-                            + (
-                                "--"
-                                if vbad
-                                else f"{min(min(-c.drift_range[0] - d, c.drift_range[1] - d) for _, d, c in vchk):+.2%}"
-                            )
-                        )
-                comp = replace(comp, stable=comp.stable and not bad, evidence=(*lines, *comp.evidence))
-            memo[key] = (fixed, comp)
-            say(
-                f"  drift as a whole (temperature), {name}'s recommended fixed shunt over +/-{opts.drift:.0%}: "
-                f"worst {fixed.worst:.1%} of the Eq. (6) reduction (at {fixed.worst_drift:+.2%}), nominal "
-                f"{fixed.nominal:.1%}, {'stable' if fixed.stable else 'NOT stable'}"
-                + (
-                    ""
-                    if comp is None
-                    else f"; {comp.name}: worst {comp.worst:.1%} (at {comp.worst_drift:+.2%}), nominal "
-                    f"{comp.nominal:.1%}, {'stable' if comp.stable else 'NOT stable'}"
-                )
-                + " (default model"
-                + "".join(
-                    f"; if the patch follows another model variant: fixed {min(w for _, w, _ in r.variant_worst):.1%}"
-                    if r is fixed
-                    else f", {r.name} {min(w for _, w, _ in r.variant_worst):.1%} at worst"
-                    for r in (fixed, comp)
-                    if r is not None and r.variant_worst
-                )
-                + ")"
-            )
+            # the search's variant sources, on its basis: computed once
+            sti = replace(st, variants=tuple((n, h, rec.variant_sources.get(n)) for n, h in report.variant_hosts))
+            memo[key] = _fixed_and_compensated(config, targets, rec, i, dh, r.oneport, sti)
+            say(_drift_line(name, config.compensation.drift, *memo[key]))
         out[name] = memo[key]
     comps = [out[n][1] for n in targets.names]
     if any(c is None or c.option != "scheduled" for c in comps) or rec.built is None:
         return {n: (*out[n], ()) for n in targets.names}
+    return _scheduled_as_built(config, targets, rec, out, comps, say)
+
+
+def _fixed_and_compensated(config: DesignConfig, targets: Targets, rec: Recommendation, i: int, dh, shunt, st):
+    """Patch ``i``'s fixed shunt over the whole drift and the configured compensation (None for "fixed"), each
+    with the fractions under the other model variants; a scheduled one's states checked on the modal plate."""
+    from shuntcircuit.design import compensation as cm
+
+    opts = config.compensation
+    fixed = cm.evaluate_fixed(dh, shunt, replace(opts, option="fixed"), st)
+    comp = None if opts.option == "fixed" else cm.compensate(dh, opts, st)
+    # the fractions are the default model's; the same circuits if the patch follows another variant
+    vem = tuple((vname, ems[i]) for vname, ems in targets.variants)
+    if vem:
+        fixed = cm.with_variant_fractions(fixed, dh, vem)
+        comp = None if comp is None else cm.with_variant_fractions(comp, dh, vem)
+    if comp is not None and comp.option == "scheduled" and rec.source is not None:
+        bad, lines = _modal_state_evidence(config, targets, rec, comp, dh, st)
+        comp = replace(comp, stable=comp.stable and not bad, evidence=(*lines, *comp.evidence))
+    return fixed, comp
+
+
+def _modal_state_evidence(config: DesignConfig, targets: Targets, rec: Recommendation, comp, dh, st):
+    """A scheduled design's states with all patches on the modal plate, each over its cell widened by the sensor
+    step, under the default model and (``[compensation] modal_variants``) every other: the failing states and the
+    evidence lines."""
+    from shuntcircuit.design import schedule as sch
+
+    opts = config.compensation
+    mchk = sch.modal_state_checks(comp, dh, opts, st, rec.source, targets.patches)
+    bad = [k for k, _, c in mchk if not c.stable]
+    line = (
+        "all patches on the modal plate, every state over its cell: "
+        + ("stable" if not bad else f"NOT stable (states {', '.join(map(str, bad))})")
+        + "; "
+        + ", ".join(f"{k}: {format_drift_range(c.drift_range, percent=True)} (needs +/-{d:.2%})" for k, d, c in mchk)
+    )
+    lines = [line]
+    if opts.modal_variants and config.stability.model_variants:  # the same under every other variant
+        for vname, vals in targets.variant_values():
+            vchk = sch.modal_state_checks(comp, dh, opts, st, rec.source, targets.patches, values=vals)
+            vbad = [k for k, _, c in vchk if not c.stable]
+            bad += vbad
+            room = "--" if vbad else f"{min(min(-c.drift_range[0] - d, c.drift_range[1] - d) for _, d, c in vchk):+.2%}"
+            lines.append(
+                f"the same under the model variant {vname}: "
+                + ("stable" if not vbad else f"NOT stable (states {', '.join(map(str, vbad))})")
+                + "; least room "
+                + room
+            )
+    return bad, lines
+
+
+def _drift_line(name: str, drift: float, fixed, comp) -> str:
+    """The progress line of a patch's drift as a whole: the fixed shunt and the compensation, worst and nominal."""
+    return (
+        f"  drift as a whole (temperature), {name}'s recommended fixed shunt over +/-{drift:.0%}: "
+        f"worst {fixed.worst:.1%} of the Eq. (6) reduction (at {fixed.worst_drift:+.2%}), nominal "
+        f"{fixed.nominal:.1%}, {'stable' if fixed.stable else 'NOT stable'}"
+        + (
+            ""
+            if comp is None
+            else f"; {comp.name}: worst {comp.worst:.1%} (at {comp.worst_drift:+.2%}), nominal "
+            f"{comp.nominal:.1%}, {'stable' if comp.stable else 'NOT stable'}"
+        )
+        + " (default model"
+        + "".join(
+            f"; if the patch follows another model variant: fixed {min(w for _, w, _ in r.variant_worst):.1%}"
+            if r is fixed
+            else f", {r.name} {min(w for _, w, _ in r.variant_worst):.1%} at worst"
+            for r in (fixed, comp)
+            if r is not None and r.variant_worst
+        )
+        + ")"
+    )
+
+
+def _scheduled_as_built(config: DesignConfig, targets: Targets, rec: Recommendation, out: dict, comps, say) -> dict:
+    """The scheduled design built by stage 5 at unit gain, its states checked as built per patch, and each
+    patch's code table: patch name -> ``(fixed, compensated, table)``."""
+    from shuntcircuit.design import drift_host as dhost
+    from shuntcircuit.design import schedule as sch
+
     # what is built is the compensated design at unit gain (its states scale the NIC gains): the same stage 5
     # as the fixed shunt (catalogue op-amp, standard values, trims, swing, every patch on the modal plate)
     # its checks cover what a state must hold, the design drift (the residual times C_LF / C_b, so that the
@@ -256,7 +281,11 @@ def compensation_stage(config: DesignConfig, targets: Targets, rec: Recommendati
         )
         c = replace(c, stable=c.stable and ok, evidence=(line, *c.evidence), built=b, built_modal=cmodal)
         # each NIC gain resistor as set on this patch's built circuit (its trim target), scaled per state
-        table = sch.schedule_table(c, dh, {t.designator: t.target for t in b.trims}, opts.steps) if b.trims else ()
+        table = (
+            sch.schedule_table(c, dh, {t.designator: t.target for t in b.trims}, config.compensation.steps)
+            if b.trims
+            else ()
+        )
         result[name] = (fixed, c, table)
     return result
 
