@@ -12,8 +12,8 @@ from shuntcircuit.circuits import realise
 from shuntcircuit.circuits.oneport import C, L, R
 from shuntcircuit.circuits.topologies import eq38, with_leak
 from shuntcircuit.circuits.values import E_SERIES
+from shuntcircuit.design import built_checks, parts, trims
 from shuntcircuit.design import hardware as hw
-from shuntcircuit.design import parts, trims
 from shuntcircuit.stability import assess as sa
 
 CP = 124.63196950198608e-9  # the benchmark patch's blocked capacitance on the plate, F
@@ -308,7 +308,7 @@ def test_model_variants_and_band_averages_are_reported(benchmark_design):
     assert v["surface arm, no membrane"][0]["Cp"] == pytest.approx(p.capacitance_blocked, rel=1e-12)
     # recomputed here from scratch (no reuse) for the strain-clamped mid-plane variant: the reported range
     name = "mid-plane arm, no membrane"
-    again = hw.variant_checks(
+    again = built_checks.variant_checks(
         cfg.plate,
         p,
         benchmark_design.patches[0].recommended.oneport,
@@ -611,7 +611,9 @@ def test_monte_carlo_draws_cycle_over_the_models():
         seen.append(host)
         return host != "c"
 
-    res = tolerance_monte_carlo(trims.part_draws(R(1e3) | C(1e-9)), hw.CyclingCheck("abcd", check), None, n=40, rng=3)
+    res = tolerance_monte_carlo(
+        trims.part_draws(R(1e3) | C(1e-9)), built_checks.CyclingCheck("abcd", check), None, n=40, rng=3
+    )
     assert res.yield_fraction == pytest.approx(0.75, abs=1e-15)
     assert seen == list("abcd") * 10
     assert not res.passes[2] and res.passes[3]

@@ -6,8 +6,8 @@ The job (:func:`~.job.run_design`) runs its stages in order, each in its own mod
 * :mod:`.host`, :mod:`.candidates`, :mod:`.robust`, :mod:`.selection` -- one patch's candidate families, the
   family designed as built, and their ranking;
 * :mod:`.verify` -- the ranked candidates verified as the set that would be built;
-* :mod:`.build`, :mod:`.hardware`, :mod:`.bom` -- the circuits as built, their parts and trims, the whole-patch
-  drift and its compensation (:mod:`.compensation`);
+* :mod:`.build`, :mod:`.hardware`, :mod:`.built_checks`, :mod:`.bom` -- the circuits as built, their parts, trims and
+  checks, the whole-patch drift and its compensation (:mod:`.compensation`);
 * :mod:`.files`, :mod:`.report` -- netlists, bill of materials, summary, JSON and figures;
 * :mod:`.results` -- the typed results.
 """

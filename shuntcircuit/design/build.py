@@ -25,7 +25,7 @@ def build_stage(
     tolerance: bool = True,
     modal_variants: bool | None = None,
 ) -> BuiltSet:
-    """Stage 5: the recommended shunts as built (:func:`shuntcircuit.design.hardware.build_shunts`).
+    """Stage 5: the recommended shunts as built (:func:`shuntcircuit.design.built_checks.build_shunts`).
 
     Parameters
     ----------
@@ -48,7 +48,7 @@ def build_stage(
     -------
     BuiltSet
     """
-    from shuntcircuit.design.hardware import build_shunts
+    from shuntcircuit.design.built_checks import build_shunts
 
     stability, hardware = config.stability, config.hardware
     if drift is not None:

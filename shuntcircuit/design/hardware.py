@@ -1,24 +1,22 @@
-"""The shunts as a bench would build them: catalogue op-amps, standard values, trims, leakage, signal swing.
+"""The shunts as a bench would build them: catalogue op-amps, standard values, trims, inductor limits, part ratings.
 
-From the recommended ideal-valued shunt of each patch this stage makes the circuit that would be soldered and
-checks *that* circuit (docs/hardware.md):
+From the recommended ideal-valued shunt of each patch stage 5 makes the circuit that would be soldered and
+checks *that* circuit (docs/hardware.md); this module holds the circuit and what it is made of, the stage and its
+checks are :mod:`shuntcircuit.design.built_checks` (:func:`~shuntcircuit.design.built_checks.build_shunts`):
 
 1. **Realisation** with NICs on the configured catalogue op-amp (:mod:`shuntcircuit.circuits.opamps`); the
-   linear checks model it as single-pole ``(A0, GBW)`` with the configured GBW spread, the ngspice netlist
-   "for building" carries its full macro-model (rails, slew, current limit, bias, offset).
+   linear checks model it as single-pole ``(A0, GBW)`` with the configured GBW spread (:func:`with_opamp`), the
+   ngspice netlist "for building" carries its full macro-model (rails, slew, current limit, bias, offset).
 2. **Standard values** (:func:`shuntcircuit.design.trims.rounded_tree`: E96 resistors, E24 capacitors by default)
    and **trims**: the gain resistor ``R2`` of every NIC is a trimmer set so that the NIC's converted element
    (``C_ref R2 / R1``) equals its design value; it absorbs the tolerance and rounding of the reference
-   capacitor and of ``R1`` (:func:`nic_trims`, :func:`compensate`).
-3. **Checks of the built circuit** at every leak of ``[hardware] leak_resistance`` and op-amp model: the
-   drift range on the infinite plate (one patch) and with all patches on the modal plate, the blocked loop.
-4. **Signal swing** at ``[excitation]`` (:mod:`shuntcircuit.experiment.headroom`): patch voltage, op-amp output
-   voltages and currents, headroom, the largest level before clipping; the part ratings of the BOM.
-5. **Tolerance Monte Carlo** (seeded): the share of draws that pass the as-built check with the trims set
-   (the draws cycle over the default electromechanical model and the model variants, so the yield covers the
-   model spread and the tolerances together), and the spread of the % of the Eq. (6) reduction (default model).
-6. **Inductors**: the largest series resistance and the lowest self-resonance each inductor may have with
-   the design still stable over the drift range and within one percentage point of its reduction.
+   capacitor and of ``R1`` (:func:`nic_trims`, :func:`compensate`, :func:`trim_targets`); the procedure's last
+   step says which measurement of the bonded patch removes which uncertainty (:func:`uncertainty_step`).
+3. **Part ratings** at the stated level (:func:`element_ratings`) for the BOM.
+4. **Inductors**: the largest series resistance and the lowest self-resonance each inductor may have with
+   the design still stable over the drift range and within one percentage point of its reduction
+   (:func:`inductor_specs`).
+5. **The result** of one patch, the circuit with its checks: :class:`BuiltShunt`.
 
 SI units throughout (ohm, F, H, Hz, V, A, W).
 """
@@ -35,12 +33,10 @@ import numpy as np
 from shuntcircuit.circuits.gic import GIC
 from shuntcircuit.circuits.nic import NIC
 from shuntcircuit.circuits.oneport import C, Element, OnePort, Parallel, R, Series
-from shuntcircuit.circuits.topologies import with_leak
 from shuntcircuit.circuits.values import ceil_to_series, floor_to_series
 from shuntcircuit.design import bom as bom_mod
 from shuntcircuit.design.parts import BomOptions, si_text
-from shuntcircuit.design.trims import part_draws, rounded_tree, trim_for
-from shuntcircuit.stability.tolerance import tolerance_monte_carlo
+from shuntcircuit.design.trims import trim_for
 from shuntcircuit.transducer import piezo
 
 __all__ = [
@@ -51,11 +47,8 @@ __all__ = [
     "inductor_specs",
     "element_ratings",
     "BuiltShunt",
-    "build_shunts",
     "MODEL_VARIANTS",
     "uncertainty_step",
-    "CyclingCheck",
-    "variant_checks",
 ]
 
 
@@ -542,368 +535,5 @@ class BuiltShunt:
         )
 
 
-def _check_models(part, spread: float) -> tuple:
-    """The op-amp models of the built circuit's checks: ideal and the part's single pole, GBW x/ ``spread``."""
-    from shuntcircuit.stability.as_built import opamp_models
-
-    return opamp_models(part.A0, part.GBW, spread)
-
-
-def built_check(host, tree: OnePort, models, leaks, drift: float, margin: float, n_points: int = 4000):
-    """The argument-principle check of a built tree on the host's infinite plate (one patch), every op-amp
-    model and leak; an :class:`~shuntcircuit.stability.as_built.AsBuiltCheck`."""
-    from shuntcircuit.stability.as_built import check_over
-    from shuntcircuit.stability.nyquist import nyquist_check
-
-    src = host.nyquist_source()
-    return check_over(
-        models,
-        leaks,
-        lambda m: with_opamp(tree, *m),
-        lambda t, r: nyquist_check(src, with_leak(t, r), 1e9, Cp=host.Cp, n_points=n_points),
-        drift=drift,
-        margin=margin,
-        host="infinite plate, one patch, as built (standard values, trimmed)",
-    )
-
-
-def built_modal_check(source, trees, models, leaks, drift: float, margin: float):
-    """All built trees on the modal plate (:func:`~shuntcircuit.stability.nyquist_matrix.nyquist_check_multi`),
-    every op-amp model but the ideal one, and every leak; an :class:`~shuntcircuit.stability.as_built.AsBuiltCheck`."""
-    from shuntcircuit.stability.as_built import check_over
-    from shuntcircuit.stability.nyquist_matrix import nyquist_check_multi
-
-    return check_over(
-        (m for m in models if m[0] is not None),
-        leaks,
-        lambda m: [with_opamp(t, *m) for t in trees],
-        lambda ts, r: nyquist_check_multi(source, [with_leak(t, r) for t in ts], 1e9),
-        drift=drift,
-        margin=margin,
-        host=f"modal plate, {len(trees)} patches, as built (standard values, trimmed)",
-    )
-
-
-class CyclingCheck:
-    """``check(tree)`` of the tolerance Monte Carlo: draw ``k`` is checked as ``check(hosts[k mod len(hosts)],
-    tree)`` (e.g. the default model first, then the model variants), so the draws cover the electromechanical model
-    spread together with the parts' tolerances at the cost of one check per draw. The Monte Carlo calls it once per
-    draw, in draw order."""
-
-    def __init__(self, hosts, check):
-        self.hosts, self.check, self.k = tuple(hosts), check, 0
-
-    def __call__(self, tree) -> bool:
-        host = self.hosts[self.k % len(self.hosts)]
-        self.k += 1
-        return self.check(host, tree)
-
-
-def _one_patch_checks(
-    i, bt, host, targets, models, leaks, drift, margin, options, hardware, fraction, currents, variant_hosts=()
-):
-    """The one-patch as-built check, the fraction, the tolerance Monte Carlo (its draws cycling over the default
-    model and ``variant_hosts``) and the inductor limits of a built tree (see :func:`build_shunts`)."""
-    chk = built_check(host, bt, models, leaks, drift, margin)
-    frac = float(fraction(i, bt))
-    nominal = models[2] if len(models) > 2 else models[-1]
-
-    def quick_on(h, t, _rng=None):
-        t = compensate(t, targets, options.trim_resolution, _rng)
-        return built_check(h, t, (nominal,), leaks, drift, margin, n_points=1500).stable
-
-    def quick(t, _rng=None):
-        return quick_on(host, t, _rng)
-
-    mc = None
-    if hardware.tolerance_draws:
-        rng_trim = np.random.default_rng(hardware.seed + 1 + i)
-        cycling = CyclingCheck((host, *(h for _, h in variant_hosts)), lambda h, t: quick_on(h, t, _rng=rng_trim))
-        mc = tolerance_monte_carlo(
-            part_draws(bt, options),
-            cycling,
-            lambda t: float(fraction(i, compensate(t, targets))),
-            n=hardware.tolerance_draws,
-            rng=hardware.seed + i,
-        )
-    inductors = inductor_specs(bt, quick, lambda t: float(fraction(i, t)), currents=currents, steps=8)
-    return chk, frac, mc, inductors
-
-
-def build_shunts(
-    names,
-    shunts,
-    hosts,
-    *,
-    plate,
-    patches,
-    band,
-    opamp,
-    stability,
-    hardware,
-    excitation,
-    modal_source,
-    fraction: Callable[[int, OnePort], float],
-    values: dict | None = None,
-    variant_hosts=None,
-    variant_values=(),
-    measured=None,
-    cp_uncertainty: float = 0.0,
-    say=None,
-):
-    """Stage 5: each recommended shunt as it would be built (module docstring), checked as built.
-
-    Parameters
-    ----------
-    names : sequence of str
-        Patch names.
-    shunts : sequence of OnePort or None
-        The recommended ideal-valued shunt of each patch (None: nothing to build).
-    hosts : sequence of HostModel
-        Each patch's host model of the search (infinite plate).
-    plate : Plate
-    patches : sequence
-        The piezo patches (as the modal source was built from).
-    band : (float, float)
-        The fit band, Hz.
-    opamp, stability, hardware, excitation : config options
-        ``opamp.part``/``supply``; ``stability.drift``/``drift_margin``/``gbw_spread``; ``hardware`` leak,
-        series, Monte Carlo; ``excitation`` level.
-    modal_source : PlateSourceMatrix
-        All patches on the modal plate.
-    fraction : callable
-        ``fraction(i, tree)``: % of the Eq. (6) reduction (fraction) of patch ``i`` with ``tree``.
-    values : dict, optional
-        ``Cp`` (F), ``gamma`` (N/V), ``stiffness`` (N/m) per patch, as the job computed them (measured
-        capacitances included); None: from the patches.
-    variant_hosts : sequence of sequence of (str, HostModel), optional
-        Per patch, the hosts of the other electromechanical model variants: the one-patch check as built runs on
-        each too (:attr:`BuiltShunt.variants`).
-    variant_values : sequence of (str, dict)
-        The other model variants' patch values (as ``values``): all built shunts on the modal plate under each
-        (the same basis, so the modal sum is shared).
-    measured : sequence of tuple of str, optional
-        Per patch, the capacitances the config gives as measured (``PatchSpec.measured``); the trim procedure
-        says which measurement of the bonded patch removes which uncertainty (:func:`uncertainty_step`).
-    cp_uncertainty : float
-        The blocked capacitance's relative uncertainty the design holds (``[uncertainty] capacitance``).
-    say : callable, optional
-        Progress lines.
-
-    Returns
-    -------
-    built : tuple of BuiltShunt or None
-        One per patch.
-    modal : AsBuiltCheck or None
-        All built shunts on the modal plate.
-    modal_variants : dict
-        Variant name -> the same check under that variant.
-    """
-    from shuntcircuit.circuits import realise
-    from shuntcircuit.circuits.opamps import opamp_by_name
-    from shuntcircuit.experiment.headroom import ExcitationLevel, patch_headroom
-    from shuntcircuit.stability.as_built import MODAL_FCUT
-    from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
-
-    say = say or (lambda _m: None)
-    if any(sh is None for sh in shunts):
-        return (None,) * len(shunts), None, {}
-    part = opamp_by_name(opamp.part)
-    supply = part.supply if opamp.supply is None else float(opamp.supply)
-    options = BomOptions(resistor_series=hardware.resistor_series, capacitor_series=hardware.capacitor_series)
-    leaks = hardware.leak_values
-    models = _check_models(part, stability.gbw_spread)
-    drift, margin = stability.required_drift, stability.drift_margin
-    realised, built, trims_all, targets_all = [], [], [], []
-    for sh in shunts:
-        rz = realise(sh, R1=10e3, R2=10e3 * hardware.nic_ratio, A0=part.A0, GBW=part.GBW)
-        keep = [f"R2_{n.name}" for n in rz.nics() if _reference_capacitor(n) is not None]
-        targets = trim_targets(rz, [trim_for(rz, d, options) for d in keep])
-        bt = compensate(rounded_tree(rz, options, keep=keep), targets)
-        # the trims as set on the built tree: R2 at the value that compensates the rounded C_ref and R1
-        realised.append(rz)
-        built.append(bt)
-        trims_all.append(nic_trims(bt, options))
-        targets_all.append(targets)
-    if measured is not None:
-        trims_all = [
-            tuple(
-                dataclasses.replace(t, procedure=t.procedure + "; " + uncertainty_step(m, cp_uncertainty)) for t in ts
-            )
-            for ts, m in zip(trims_all, measured, strict=True)
-        ]
-    # signal swing at the stated level, all built shunts on the plate at once
-    level = ExcitationLevel.velocity(excitation.velocity_rms, band, excitation.crest_factor)
-    try:
-        heads = patch_headroom(
-            plate, list(patches), built, level, part, names=list(names), supply=supply, **(values or {})
-        )
-    except (ValueError, np.linalg.LinAlgError) as exc:
-        heads = (None,) * len(built)
-        say(f"  signal swing not computed: {exc}")
-    # the modal model's static residual misrepresents the plate above its cut-off, where fast op-amps act:
-    # the cut-off follows the fastest op-amp model (docs/hardware.md: converged at GBW / 50 for the TL072)
-    f_cut = max(MODAL_FCUT, max(m[1] for m in models if m[1] is not None) / 50.0)
-    src = (
-        plate_source_matrix(plate, list(patches), f_cut=f_cut, **(values or {}))
-        if f_cut > modal_source.basis.f_cut
-        else modal_source
-    )
-    modal = built_modal_check(src, built, models, leaks, drift, margin)
-    modal_variants = {
-        name: built_modal_check(
-            plate_source_matrix(plate, list(patches), f_cut=None, basis=src.basis, **vals),
-            built,
-            models,
-            leaks,
-            drift,
-            margin,
-        )
-        for name, vals in variant_values
-    }
-    say(
-        f"  as built with {part.name} at +/-{supply:g} V, standard values and trimmed NIC gains, all patches on the "
-        f"modal plate, leak {min(leaks):.3g}..{max(leaks):.3g} ohm: {modal.status}; Cp drift range "
-        + ("none" if modal.drift_range is None else "{:+.2%} .. {:+.2%}".format(*modal.drift_range))
-        + "".join(
-            f"; model variant {n}: {c.status}, "
-            + ("none" if c.drift_range is None else "{:+.2%} .. {:+.2%}".format(*c.drift_range))
-            for n, c in modal_variants.items()
-        )
-    )
-    out = []
-    # patches that shared one search (same host: same size, thickness, material, infinite-plate target) and got the
-    # same built tree share the one-patch checks, the Monte Carlo and the inductor limits: computed once
-    memo: dict = {}
-    for i, (name, rz, bt, trims, targets, host) in enumerate(
-        zip(names, realised, built, trims_all, targets_all, hosts, strict=True)
-    ):
-        head = heads[i]
-        key = (id(host), repr(bt))
-        ratings = None
-        if head is not None:
-            ratings = element_ratings(bt, head.f, head.patch_voltage_psd, excitation.crest_factor)
-        bom_ratings = (
-            None
-            if ratings is None
-            else {k: {q: r_[q] for q in ("voltage", "current", "power")} for k, r_ in ratings.items()}
-        )
-        lines = bom_mod.bill_of_materials(bt, name, options, ratings=bom_ratings, trims=trims)
-        notes = []
-        currents = {k: (v_["current_rms"], v_["current"]) for k, v_ in (ratings or {}).items()}
-        if key not in memo:
-            vh = () if variant_hosts is None else tuple(variant_hosts[i])
-            memo[key] = (
-                *_one_patch_checks(
-                    i, bt, host, targets, models, leaks, drift, margin, options, hardware, fraction, currents, vh
-                ),
-                {n: built_check(h, bt, models, leaks, drift, margin) for n, h in vh},
-            )
-        chk, frac, mc, inductors, vchecks = memo[key]
-
-        if head is not None and head.headroom < 1.0:
-            notes.append(
-                f"clips at the stated level ({level.describe()}): headroom {head.headroom:.2f}; largest level "
-                f"{head.clipping_level.describe() if head.clipping_level else '--'}"
-            )
-        res = BuiltShunt(
-            name,
-            part.name,
-            supply,
-            rz,
-            bt,
-            tuple(trims),
-            lines,
-            chk,
-            frac,
-            head,
-            mc,
-            inductors,
-            tuple(notes),
-            vchecks,
-            (piezo.MODEL_VARIANTS[0][0], *vchecks) if mc is not None else (),
-        )
-        out.append(res)
-        say(
-            f"  built {name}: {chk.status} on the infinite plate (drift "
-            + ("none" if chk.drift_range is None else "{:+.2%} .. {:+.2%}".format(*chk.drift_range))
-            + f"), {frac:.0%} of the Eq. (6) reduction"
-            + ("" if head is None else f"; headroom {head.headroom:.2f} at {level.describe()}")
-            + ("" if mc is None else f"; tolerance yield {mc.yield_fraction:.0%} of {mc.n}")
-            + "".join(
-                f"; model variant {n}: {c.status} (drift "
-                + ("none" if c.drift_range is None else "{:+.2%} .. {:+.2%}".format(*c.drift_range))
-                + ")"
-                for n, c in vchecks.items()
-            )
-        )
-    return tuple(out), modal, modal_variants
-
-
 #: the electromechanical model variants (one place: :data:`shuntcircuit.transducer.piezo.MODEL_VARIANTS`)
 MODEL_VARIANTS = piezo.MODEL_VARIANTS
-
-
-def variant_checks(
-    plate,
-    patch,
-    shunt,
-    band,
-    *,
-    values,
-    A0: float,
-    GBW: float,
-    spread: float,
-    leaks,
-    drift: float,
-    margin: float,
-    n_patches: int,
-    known=None,
-):
-    """The shunt (ideal values) on one patch of the infinite plate under each electromechanical model of
-    ``values``: one :func:`~shuntcircuit.design.host.as_built_check` per variant (ideal and single-pole
-    op-amps ``(A0, GBW)`` x/ ``spread``, every leak), each drift range relative to that variant's own blocked
-    capacitance, and the fraction of the Eq. (6) reduction under that model.
-
-    Parameters
-    ----------
-    plate : Plate
-    patch : piezo.Patch
-    shunt : OnePort
-        The ideal-valued shunt.
-    band : (float, float)
-        The fit band, Hz.
-    values : sequence of (str, dict)
-        Variant name and the patch's ``Cp`` (F), ``gamma`` (N/V), ``stiffness`` (N/m) under it (the job's
-        values, calibrated to measured capacitances; :data:`MODEL_VARIANTS` names them).
-    A0 : float
-        Op-amp DC gain.
-    GBW : float
-        Op-amp gain-bandwidth product, Hz.
-    spread : float
-        GBW spread factor.
-    leaks : sequence of float
-        Leak resistances, ohm.
-    drift, margin : float
-        Required relative drift and extra margin.
-    n_patches : int
-        N of Eq. (6).
-    known : dict, optional
-        Variant name -> an :class:`~shuntcircuit.stability.as_built.AsBuiltCheck` already made with the same
-        arguments (e.g. by the search): reused, not redone.
-
-    Returns
-    -------
-    dict
-        Variant name -> ``(values, AsBuiltCheck)``.
-    """
-    from shuntcircuit.design.host import as_built_check, host_model
-
-    out = {}
-    for name, vals in values:
-        chk = (known or {}).get(name)
-        if chk is None:
-            host = host_model(plate, patch, band, n_patches=n_patches, **vals)
-            chk = as_built_check(host, shunt, drift=drift, margin=margin, A0=A0, GBW=GBW, spread=spread, leak=leaks)
-        out[name] = (dict(vals), chk)
-    return out

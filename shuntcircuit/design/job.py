@@ -168,7 +168,7 @@ def _first_patch_variants(config: DesignConfig, targets, rec: Recommendation, sa
     first = rec.recommended[0] if rec.recommended else None
     if first is None:
         return {}
-    from shuntcircuit.design.hardware import variant_checks
+    from shuntcircuit.design.built_checks import variant_checks
 
     known = {MODEL_VARIANTS[0][0]: first.as_built, **({} if first.candidate is None else first.candidate.variants)}
     one = {k: x[0] for k, x in targets.patch_values().items()}

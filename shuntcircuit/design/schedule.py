@@ -484,7 +484,8 @@ def built_state_monte_carlo(
     -------
     MonteCarloResult
     """
-    from shuntcircuit.design.hardware import CyclingCheck, compensate, trim_targets, with_opamp
+    from shuntcircuit.design.built_checks import CyclingCheck
+    from shuntcircuit.design.hardware import compensate, trim_targets, with_opamp
 
     if result.option != "scheduled":
         raise ValueError(f"built_state_monte_carlo needs a scheduled result; got option {result.option!r}")
