@@ -19,6 +19,6 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     """Run ``shuntcircuit compensate`` on the parsed ``args`` (see :func:`shuntcircuit.cli.design.run`)."""
-    from shuntcircuit.cli.design import run as run_design
+    from shuntcircuit.cli.design import run as run_job
 
-    return run_design(args, compensate=True)
+    return run_job(args, compensate=True)

@@ -1,6 +1,6 @@
 """Stage 7, design: from a configuration to recommended, verified shunts and the files a user builds from.
 
-The job (:func:`~.job.run_design`) runs its stages in order, each in its own module:
+The job (:func:`~.job.design`) runs its stages in order, each in its own module:
 
 * :mod:`.targets` -- each patch on its plate, its Eq. (22) target, the Eq. (38) fit and its verdicts;
 * :mod:`.host`, :mod:`.candidates`, :mod:`.robust`, :mod:`.selection` -- one patch's candidate families, the

@@ -26,7 +26,7 @@ def timing_table(result) -> str:
     Parameters
     ----------
     result : DesignResult
-        From :func:`shuntcircuit.design.job.run_design`.
+        From :func:`shuntcircuit.design.job.design`.
 
     Returns
     -------
@@ -307,7 +307,7 @@ def summary_dict(result, manifest: dict | None = None) -> dict:
     Parameters
     ----------
     result : DesignResult
-        From :func:`shuntcircuit.design.job.run_design`.
+        From :func:`shuntcircuit.design.job.design`.
     manifest : dict, optional
         The files of this run (:func:`make_manifest`), recorded under ``manifest``.
 
@@ -316,24 +316,9 @@ def summary_dict(result, manifest: dict | None = None) -> dict:
     dict
         ``design``, ``source`` (absolute path, or ``<built-in benchmark>``), ``version``, ``units`` (one unit
         per quantity kind, :data:`UNITS`: SI units; every drift a fraction, never percent), ``inputs``
-        (:func:`design_inputs`), ``manifest`` and the results.
+        (:func:`design_inputs`), ``manifest``, ``patches`` (one ``recommended`` each: the job's decision; the
+        search's one-patch order is ``candidates.ranking``) and the all-patches evidence.
     """
-
-    def cand(c):
-        if c is None:
-            return None
-        return {
-            "label": c.label,
-            "stable_blocked_loop": c.stable,
-            "verdict_blocked_loop": c.verdict.to_dict(),
-            "rms_relative_error": c.rms_relative_error,
-            "efficiency": c.efficiency,
-            "fraction_of_eq6_db": c.fraction,
-            "values": c.oneport.values(),
-            "realised_verdict_blocked_loop": (c.realised_verdict.to_dict() if c.realised_verdict is not None else None),
-            "as_built": c.as_built.to_dict() if c.as_built is not None else None,
-        }
-
     cfg = result.config
     return jsonable(
         {
@@ -345,86 +330,101 @@ def summary_dict(result, manifest: dict | None = None) -> dict:
             "manifest": manifest,
             "f_mof2_hz": result.f_mof2,
             "fit_band_hz": list(result.fit_band),
-            "patches": [
-                {
-                    "name": d.name,
-                    "x": d.patch.geometry.x,
-                    "y": d.patch.geometry.y,
-                    "Cp": d.Cp,
-                    "fit": {"values": d.fit.values, "rms_relative_error": d.fit.rms_relative_error},
-                    "fitted": cand(d.fitted),
-                    "recommended": cand(d.recommended),
-                    "candidates": d.report.to_dict() if d.report is not None else None,
-                    "netlists": {k: str(p) for k, p in d.netlists.items()},
-                    "ngspice_vs_model_max_rel_error": d.spice_vs_model,
-                    "as_built": None if d.built is None else d.built.to_dict(),
-                    "build_files": {k: str(p) for k, p in d.build_files.items()},
-                    "ngspice_build_vs_model_max_rel_error": d.spice_build_vs_model,
-                    "ngspice_vs_target_rms_rel_error": d.spice_vs_target,
-                }
-                for d in result.patches
-            ],
+            "patches": [_patch_dict(d) for d in result.patches],
             "coupled_fitted": result.coupled_fitted.to_dict(),
-            "decay_margin_recommended": (
-                {
-                    "sigma_per_s": result.decay_recommended.sigma,
-                    "met": result.decay_recommended.stable,
-                    "modes_slower": result.decay_recommended.n_zeros,
-                    "model_variants": {
-                        n: {"met": d.stable, "modes_slower": d.n_zeros}
-                        for n, d in (getattr(result, "decay_variants", None) or {}).items()
-                    },
-                }
-                if getattr(result, "decay_recommended", None) is not None
-                else None
-            ),
-            "modal_recommended": (
-                result.modal_recommended.to_dict() if getattr(result, "modal_recommended", None) is not None else None
-            ),
-            "band_averages": {n: ba.to_dict() for n, ba in (getattr(result, "band_averages", None) or {}).items()},
-            "model_variants": {
-                name: {
-                    "values": vals,
-                    "check": chk.to_dict(),
-                    "modal_check": (
-                        result.modal_variants[name].to_dict()
-                        if name in (getattr(result, "modal_variants", None) or {})
-                        else None
-                    ),
-                }
-                for name, (vals, chk) in (getattr(result, "variants", None) or {}).items()
-            },
-            "modal_built": (result.built_modal.to_dict() if getattr(result, "built_modal", None) is not None else None),
-            "modal_built_model_variants": {
-                n: c.to_dict() for n, c in (getattr(result, "built_modal_variants", None) or {}).items()
-            },
+            "decay_margin_recommended": _decay_dict(result),
+            "modal_recommended": None if result.modal_recommended is None else result.modal_recommended.to_dict(),
+            "band_averages": {n: ba.to_dict() for n, ba in result.band_averages.items()},
+            "model_variants": _variants_dict(result),
+            "modal_built": None if result.built_modal is None else result.built_modal.to_dict(),
+            "modal_built_model_variants": {n: c.to_dict() for n, c in result.built_modal_variants.items()},
             "coupled_recommended": [
                 {"cp_drift": d, "verdict": v.to_dict()}
                 for d, v in zip(result.drifts, result.coupled_recommended, strict=False)
             ],
             "rejected": [r.to_dict() for r in result.rejected],
             "remarks": list(result.remarks),
-            "compensation": {
-                name: {
-                    "fixed": fixed.to_dict(),
-                    "compensated": None if c is None else c.to_dict(),
-                    "schedule": [
-                        {
-                            "state": r.state,
-                            "temperature_degC": list(r.temperature),
-                            "drift": list(r.drift),
-                            "gain": r.gain,
-                            "code": r.code,
-                            "R2_ohm": r.R2,
-                        }
-                        for r in table
-                    ],
-                }
-                for name, (fixed, c, table) in (getattr(result, "compensation", None) or {}).items()
-            },
+            "compensation": {name: _compensation_dict(*c) for name, c in result.compensation.items()},
             "timings_s": result.timings,
         }
     )
+
+
+def _choice_dict(c) -> dict | None:
+    """One :class:`~shuntcircuit.design.results.ShuntChoice` (the fit or the recommended shunt)."""
+    if c is None:
+        return None
+    return {
+        "label": c.label,
+        "stable_blocked_loop": c.stable,
+        "verdict_blocked_loop": c.verdict.to_dict(),
+        "rms_relative_error": c.rms_relative_error,
+        "efficiency": c.efficiency,
+        "fraction_of_eq6_db": c.fraction,
+        "values": c.oneport.values(),
+        "realised_verdict_blocked_loop": (c.realised_verdict.to_dict() if c.realised_verdict is not None else None),
+        "as_built": c.as_built.to_dict() if c.as_built is not None else None,
+    }
+
+
+def _patch_dict(d) -> dict:
+    return {
+        "name": d.name,
+        "x": d.patch.geometry.x,
+        "y": d.patch.geometry.y,
+        "Cp": d.Cp,
+        "fit": {"values": d.fit.values, "rms_relative_error": d.fit.rms_relative_error},
+        "fitted": _choice_dict(d.fitted),
+        "recommended": _choice_dict(d.recommended),
+        "candidates": d.report.to_dict() if d.report is not None else None,
+        "netlists": {k: str(p) for k, p in d.netlists.items()},
+        "ngspice_vs_model_max_rel_error": d.spice_vs_model,
+        "as_built": None if d.built is None else d.built.to_dict(),
+        "build_files": {k: str(p) for k, p in d.build_files.items()},
+        "ngspice_build_vs_model_max_rel_error": d.spice_build_vs_model,
+        "ngspice_vs_target_rms_rel_error": d.spice_vs_target,
+    }
+
+
+def _decay_dict(result) -> dict | None:
+    dm = result.decay_recommended
+    if dm is None:
+        return None
+    return {
+        "sigma_per_s": dm.sigma,
+        "met": dm.stable,
+        "modes_slower": dm.n_zeros,
+        "model_variants": {n: {"met": d.stable, "modes_slower": d.n_zeros} for n, d in result.decay_variants.items()},
+    }
+
+
+def _variants_dict(result) -> dict:
+    return {
+        name: {
+            "values": vals,
+            "check": chk.to_dict(),
+            "modal_check": result.modal_variants[name].to_dict() if name in result.modal_variants else None,
+        }
+        for name, (vals, chk) in result.variants.items()
+    }
+
+
+def _compensation_dict(fixed, c, table) -> dict:
+    return {
+        "fixed": fixed.to_dict(),
+        "compensated": None if c is None else c.to_dict(),
+        "schedule": [
+            {
+                "state": r.state,
+                "temperature_degC": list(r.temperature),
+                "drift": list(r.drift),
+                "gain": r.gain,
+                "code": r.code,
+                "R2_ohm": r.R2,
+            }
+            for r in table
+        ],
+    }
 
 
 def write_summary(result, out_dir, files=(), netlist_dir=None) -> dict[str, Path]:
@@ -434,7 +434,7 @@ def write_summary(result, out_dir, files=(), netlist_dir=None) -> dict[str, Path
     Parameters
     ----------
     result : DesignResult
-        From :func:`shuntcircuit.design.job.run_design`.
+        From :func:`shuntcircuit.design.job.design`.
     out_dir : str or pathlib.Path
         Output directory (created when missing).
     files : iterable of path
@@ -602,7 +602,7 @@ def write_figures(result, out_dir, ensemble: bool = True) -> dict[str, Path]:
     Parameters
     ----------
     result : DesignResult
-        From :func:`shuntcircuit.design.job.run_design`.
+        From :func:`shuntcircuit.design.job.design`.
     out_dir : str or pathlib.Path
         Output directory (created when missing).
     ensemble : bool

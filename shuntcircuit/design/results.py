@@ -199,7 +199,8 @@ class PatchGroup:
 
 @dataclass(frozen=True)
 class DesignResult:
-    """Everything :func:`run_design` found; see :mod:`shuntcircuit.design.report` for tables, JSON and figures.
+    """Everything :func:`~shuntcircuit.design.job.design` found; :mod:`shuntcircuit.design.report` makes the
+    tables, JSON and figures.
 
     Attributes
     ----------
