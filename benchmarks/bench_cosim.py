@@ -149,9 +149,9 @@ def _rel_per_f(a, b):
 def reduction(plate, patches, cfg, f_full, cases, timeout, spice=True, drive=(False,)):
     """Accuracy lost (Python on the reduced basis against Python on the full basis, in the band) and the ngspice
     time gained, for each ``(f_lo, f_hi)`` of ``cases``; with the residual modes driven by the forces or not
-    (``drive``; the driven case's Python side is ``shuntcircuit.cli.cosim.rain_python`` and the point-force
+    (``drive``; the driven case's Python side is ``shuntcircuit.experiment.cosim.rain_energies`` and the point-force
     solve with the residual rows of ``point_mode_shapes(..., residual=True)``)."""
-    from shuntcircuit.cli.cosim import rain_python
+    from shuntcircuit.experiment.cosim import rain_energies
     from shuntcircuit.spice.reader import flatten, parse_netlist, pick_subckt
     from shuntcircuit.spice.runner import SpiceError
     from shuntcircuit.stability import mna
@@ -195,7 +195,7 @@ def reduction(plate, patches, cfg, f_full, cases, timeout, spice=True, drive=(Fa
         for dr in drive:
             phi_r = S.point_mode_shapes(red, [force], residual=dr)[:, 0]
             Vr = _python_voltages(Yr, phi_r, Ysh, f)
-            rain_r = rain_python(red, f, Cp, g, K, [np.zeros_like(Ysh), Ysh], drive=dr)
+            rain_r = rain_energies(red, f, Cp, g, K, [np.zeros_like(Ysh), Ysh], drive=dr)
             t0r, t1r = rain_r[0]["total"], rain_r[1]["total"]
             db_r = 10 * np.log10(t0r / t1r)
             e0 = np.max(np.abs(t0r / rain_f[0].total - 1))

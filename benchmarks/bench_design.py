@@ -2,7 +2,10 @@
 
 Measured in one run, side by side:
 
-* the full job (targets, Eq. 38 fits, stability, stable-design search, netlists, ngspice AC check);
+* the full job (targets, Eq. 38 fits, stability, stable-design search and the set as built, netlists, ngspice
+  AC check): the default ``shuntcircuit design``;
+* the job as it ran by default before the drift compensation became its own step: the same plus
+  :func:`~shuntcircuit.design.job.compensate` (``shuntcircuit compensate``), as a ratio to the default;
 * the same job without the stable-design search (the paper's workflow plus our checks);
 * one 50-member Monte Carlo of the finite plates (what the infinite-plate target saves per patch);
 * the cost growth with the number of patches: the job on 1, 3, 6 and 12 identical patches of the benchmark
@@ -22,6 +25,7 @@ import time
 import numpy as np
 
 from shuntcircuit.config import PatchSpec, benchmark_config
+from shuntcircuit.design.job import compensate
 from shuntcircuit.design.job import design as run_design
 from shuntcircuit.mechanics.mobility import line_moment_mobility_ensemble, line_moment_mobility_infinite
 from shuntcircuit.mechanics.plate import PatchGeometry
@@ -66,6 +70,9 @@ def main(argv=None) -> None:
         full = run_design(cfg, netlist_dir=tmp)
         t_full = time.perf_counter() - t
         t = time.perf_counter()
+        compensate(full)
+        t_comp = time.perf_counter() - t
+        t = time.perf_counter()
         plain = run_design(cfg, netlist_dir=tmp, recommend=False)
         t_plain = time.perf_counter() - t
 
@@ -86,6 +93,10 @@ def main(argv=None) -> None:
         f"wall time: full {t_full:.2f} s, without the stable-design search {t_plain:.2f} s "
         f"(ratio {t_full / t_plain:.1f}); goal {GOAL_S:.0f} s: {'met' if t_full < GOAL_S else 'NOT met'} "
         f"({t_full / GOAL_S:.2f} of the goal)"
+    )
+    print(
+        f"with the drift compensation (the former default): {t_full + t_comp:.2f} s; the default job takes "
+        f"{t_full / (t_full + t_comp):.2f} of it"
     )
     print(
         f"Y_L per patch: infinite plate {1e3 * t_inf:.2f} ms vs {cfg.ensemble.n}-member Monte Carlo "

@@ -142,7 +142,11 @@ def main(argv=None) -> int:
     ap.add_argument("--seconds", type=float, default=0.05, help="simulated time per run, s (0 < T <= 2)")
     ap.add_argument("--reduce", type=float, default=500.0, help="plate modes kept in the deck up to this, Hz")
     ap.add_argument("--seed", type=int, default=0, help="seed of the random forces (>= 0)")
-    ap.add_argument("--netlists", default="netlists/benchmark", help="the design job's netlists and code tables")
+    ap.add_argument(
+        "--netlists",
+        default="netlists/compensated/benchmark",
+        help="shuntcircuit compensate's netlists and code tables",
+    )
     ap.add_argument("--white", action="store_true", help="forces white up to the sample rate (default: MOF > 2 band)")
     args = ap.parse_args(argv)
     if not 0 < args.seconds <= 2 or not args.reduce > 0 or args.seed < 0:

@@ -13,7 +13,7 @@ def add_parser(sub) -> None:
         description="Run the design job and design, check and build the [compensation] option beside the fixed "
         "shunt (docs/compensation.md); its stage time is reported on its own.",
     )
-    add_arguments(p, default_out="build/compensate")
+    add_arguments(p, default_out="build/compensate", default_netlists="netlists/compensated")
     p.set_defaults(func=run)
 
 

@@ -18,14 +18,16 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
-def add_arguments(p, default_out: str = "build/design") -> None:
+def add_arguments(p, default_out: str = "build/design", default_netlists: str = "netlists") -> None:
     """The arguments ``design`` and ``compensate`` share."""
     p.add_argument("config", nargs="?", help="design TOML (default: the built-in benchmark, examples/benchmark.toml)")
     p.add_argument(
         "--out", default=default_out, help=f"directory for summary.txt/json and figures (default: {default_out})"
     )
     p.add_argument(
-        "--netlists", default="netlists", help="netlists are written to NETLISTS/<design name>/ (default: netlists)"
+        "--netlists",
+        default=default_netlists,
+        help=f"netlists are written to NETLISTS/<design name>/ (default: {default_netlists})",
     )
     p.add_argument("--no-spice", action="store_true", help="skip the ngspice AC verification")
     p.add_argument(

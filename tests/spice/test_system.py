@@ -11,17 +11,17 @@ import numpy as np
 import pytest
 
 from shuntcircuit.config import benchmark_config
+from shuntcircuit.experiment.cosim import netlist_admittance
 from shuntcircuit.mechanics.modal_basis import ModalBasis
 from shuntcircuit.mechanics.plate import PatchGeometry
 from shuntcircuit.spice import system as S
-from shuntcircuit.spice.reader import NetlistError, flatten, parse_netlist, pick_subckt
-from shuntcircuit.stability import mna
-from shuntcircuit.stability.loop import netlist_branches
+from shuntcircuit.spice.reader import NetlistError
 from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
 
 pytestmark = pytest.mark.ngspice
 
 BENCH = "netlists/benchmark"
+COMPENSATED = "netlists/compensated/benchmark"  # `shuntcircuit compensate`: the scheduled design's files
 TABLE1 = "netlists/paper_table1"
 
 
@@ -31,21 +31,12 @@ def bench():
     return cfg.plate, cfg.piezo_patches()
 
 
-def _netlist_admittance(path, f):
-    """Y (S) of a shunt netlist from the MNA of its parsed cards (finite op-amp gain included)."""
-    with open(path, encoding="ascii") as fh:
-        subs = parse_netlist(fh.read())
-    br, n = netlist_branches(flatten(subs, pick_subckt(subs)))
-    G, C, b, _, src = mna._assemble(br, n, 0.0)
-    return mna.mna_solve(G, C, b, f)[:, src]
-
-
 def _port_shunts(shunt, f, n=6):
     """Shunt admittance (S) of each of ``n`` ports, shape (f.size, n): the open ports' leak (as the deck has it) or
     the netlist's, on every port."""
     if shunt == S.OPEN:
         return np.full((np.size(f), n), 1.0 / S.OPEN_LEAK, complex)
-    return np.stack([_netlist_admittance(shunt, f)] * n, axis=1)
+    return np.stack([netlist_admittance(shunt, f)] * n, axis=1)
 
 
 def _forced_voltages(Ys, phi, Ysh, f):
@@ -124,7 +115,7 @@ def test_recommended_shunts_patch_voltages(bench):
     assert ".options noopac" in sd.text
     f = np.geomspace(20.0, 3000.0, 20)
     r = S.ac_response(sd, f)
-    Ysh = np.stack([_netlist_admittance(p, f) for p in files], axis=1)
+    Ysh = np.stack([netlist_admittance(p, f) for p in files], axis=1)
     V = _forced_voltages(Ys, sd.mode_shapes()[:, 0], Ysh, f)
     # the ideal op-amps are 1e9-gain VCVSs: ngspice's pivoting loses ~1e3 G eps in each shunt and the
     # near-cancelling design amplifies it (2.5e-5 at worst here); the passive forms below agree to 1e-14
@@ -142,7 +133,7 @@ def test_passive_shunts_patch_voltages_and_energies(bench):
     assert "noopac" not in sd.text
     f = np.geomspace(20.0, 3000.0, 20)
     r = S.ac_response(sd, f)
-    Ysh = np.stack([_netlist_admittance(p, f) for p in files], axis=1)
+    Ysh = np.stack([netlist_admittance(p, f) for p in files], axis=1)
     phi = sd.mode_shapes()[:, 0]
     V = _forced_voltages(Ys, phi, Ysh, f)
     assert _rel(r.voltages, V) < 1e-6
@@ -507,7 +498,7 @@ def test_signal_tables_reach_ngspice_exactly():
 def test_modal_drive_is_rain_on_the_roof(bench, tmp_path):
     """Independent modal forces of variance Lx Ly / 4 against the grid of uncorrelated point forces (two decks,
     two ngspice routes) and the Python kernel, open and with an R-L shunt on every patch."""
-    from shuntcircuit.cli.cosim import rain_python
+    from shuntcircuit.experiment.cosim import rain_energies
 
     plate, patches = bench
     path, _ = _rl_shunt(tmp_path / "RL.cir")
@@ -520,7 +511,7 @@ def test_modal_drive_is_rain_on_the_roof(bench, tmp_path):
         rq = S.ac_rain(sd_q, f, plate.Lx * plate.Ly / 4.0)
         rg = S.ac_rain(S.build_system(plate, patches, sh, basis=basis, forces=pts), f, wgt)
         Y = _port_shunts(sh, f)
-        py = rain_python(basis, f, sd_q.Cp, sd_q.gamma, sd_q.stiffness, [Y])[0]
+        py = rain_energies(basis, f, sd_q.Cp, sd_q.gamma, sd_q.stiffness, [Y])[0]
         for name in ("kinetic", "potential", "voltage_power"):
             a, b, c = getattr(rq, name), getattr(rg, name), py[name]
             assert np.max(np.abs(a / b - 1)) < 1e-6, name
@@ -562,7 +553,7 @@ def test_rain_transient_band_energy_and_reduction(bench, tmp_path):
     """Rain on the roof in the time domain by independent modal forces: the band kinetic energy, open and with
     an R-L shunt on every patch, against the Python kernel's rain on the same basis (int G(f) 2 E_kin(f) df),
     and the paired reduction against the predicted one."""
-    from shuntcircuit.cli.cosim import rain_python
+    from shuntcircuit.experiment.cosim import rain_energies
 
     plate, patches = bench
     path, _ = _rl_shunt(tmp_path / "RL80.cir", R=2.0e3, L=31.7)  # tuned near 80 Hz
@@ -580,7 +571,7 @@ def test_rain_transient_band_energy_and_reduction(bench, tmp_path):
         bp = S.band_power(tr.t, tr.velocities, 60.0, 120.0, dt=dt, t_settle=0.2, n_segments=8)
         ff = np.linspace(bp.f_lo, bp.f_hi, 200)
         Y = _port_shunts(sh, ff)
-        kin = rain_python(basis, ff, sd.Cp, sd.gamma, sd.stiffness, [Y])[0]["kinetic"] / (plate.Lx * plate.Ly / 4)
+        kin = rain_energies(basis, ff, sd.Cp, sd.gamma, sd.stiffness, [Y])[0]["kinetic"] / (plate.Lx * plate.Ly / 4)
         pred.append(np.trapezoid(S.pwl_force_psd(ff, dt, 1.0) * 2.0 * kin, ff))
         e, de = 0.5 * basis.mass * bp.mean, 0.5 * basis.mass * bp.stderr
         assert abs(e - pred[-1]) < 3.0 * de and de < 0.15 * e
@@ -704,9 +695,9 @@ def test_scheduled_states_as_built_in_the_time_domain():
 
     cfg = benchmark_config()
     tg = compute_targets(cfg)
-    rows = ex.read_schedule(Path(BENCH) / "P1_schedule.csv")
+    rows = ex.read_schedule(Path(COMPENSATED) / "P1_schedule.csv")
     assert len(rows) == cfg.compensation.states and ex.state_at(rows, 0.05) is rows[-1]
-    text = (Path(BENCH) / "P1_build.cir").read_text()
+    text = (Path(COMPENSATED) / "P1_build.cir").read_text()
     out = ex.state_netlist_text(text, rows[0], "P1_build")
     from shuntcircuit.spice.reader import parse_value
 
@@ -718,7 +709,7 @@ def test_scheduled_states_as_built_in_the_time_domain():
     runs = {}
     for label, pick in (("selected", ex.state_at), ("coldest", lambda r, _d: r[0])):
         with __import__("tempfile").TemporaryDirectory() as work:
-            runs[label] = ex.run(cfg, tg, Path(BENCH), 0.05, pick, 0.03, 250.0, 0, Path(work))
+            runs[label] = ex.run(cfg, tg, Path(COMPENSATED), 0.05, pick, 0.03, 250.0, 0, Path(work))
     (st_sel, tr_sel), (st_cold, tr_cold) = runs["selected"], runs["coldest"]
     assert set(st_sel) == {rows[-1].state} and set(st_cold) == {0}
     assert tr_sel.ngspice_ok and not tr_sel.growing and not tr_sel.latched and tr_sel.max_abs_voltage < 13.0
