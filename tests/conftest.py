@@ -47,12 +47,12 @@ def benchmark_design(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
-def benchmark_compensation(benchmark_design):
+def benchmark_compensation(benchmark_design, tmp_path_factory):
     """The benchmark job's drift compensation (``shuntcircuit compensate``: the scheduled trim states), on the
     job's own targets and recommendation. Treat as read-only."""
     from shuntcircuit.design.job import compensate
 
-    return compensate(benchmark_design)
+    return compensate(benchmark_design, netlist_dir=tmp_path_factory.mktemp("benchmark-compensation"))
 
 
 def pytest_collection_modifyitems(config, items):

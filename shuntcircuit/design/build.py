@@ -8,8 +8,8 @@ from __future__ import annotations
 from dataclasses import replace
 
 from shuntcircuit.config import DesignConfig
-from shuntcircuit.design.results import BuiltSet, Recommendation, Rejection, _quiet
-from shuntcircuit.design.targets import Targets, _choice
+from shuntcircuit.design.results import BuiltSet, Recommendation, Rejection, Targets, _quiet
+from shuntcircuit.design.targets import _choice
 from shuntcircuit.stability.nyquist import format_drift_range
 from shuntcircuit.transducer.piezo import MODEL_VARIANTS
 

@@ -9,8 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from shuntcircuit.config import DesignConfig
-from shuntcircuit.design.results import ShuntChoice, _quiet
-from shuntcircuit.design.targets import Targets
+from shuntcircuit.design.results import ShuntChoice, Targets, _quiet
 
 
 def _cp_origin(config: DesignConfig, name: str) -> str:

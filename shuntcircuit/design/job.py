@@ -156,7 +156,7 @@ def _design(config: DesignConfig, netlist_dir: Path, spice: bool, recommend: boo
     )
 
 
-def compensate(result: DesignResult, config: DesignConfig | None = None) -> DesignResult:
+def compensate(result: DesignResult, config: DesignConfig | None = None, netlist_dir=None) -> DesignResult:
     """The drift compensation (``[compensation] option``) of a finished job, designed and built beside its
     fixed shunt: the job's stage 6 run on its own targets and recommendation (nothing recomputed before it).
 
@@ -166,6 +166,9 @@ def compensate(result: DesignResult, config: DesignConfig | None = None) -> Desi
         From :func:`design` with a recommendation.
     config : DesignConfig, optional
         The compensation options to use (default the job's own, enabled).
+    netlist_dir : path, optional
+        Where the scheduled design's files for building go (``<name>_scheduled_build.cir``, its BOM and code
+        table); default the job's netlist folder, or in memory only when it has none.
 
     Returns
     -------
@@ -190,7 +193,31 @@ def compensate(result: DesignResult, config: DesignConfig | None = None) -> Desi
     clock.lap("compensation")
     timings = {**result.timings, "compensation": clock.wall["compensation"]}
     cpu = {**result.cpu_timings, "compensation": clock.cpu["compensation"]}
-    return replace(result, config=config, compensation=comp, timings=timings, cpu_timings=cpu)
+    folder = result.netlist_dir if netlist_dir is None else Path(netlist_dir)
+    if folder is None:
+        with tempfile.TemporaryDirectory(prefix="shuntcircuit-") as tmp:
+            patches = _scheduled_files(Path(tmp), config, result.patches, comp)
+    else:
+        Path(folder).mkdir(parents=True, exist_ok=True)
+        patches = _scheduled_files(Path(folder), config, result.patches, comp)
+    return replace(result, config=config, compensation=comp, timings=timings, cpu_timings=cpu, patches=patches)
+
+
+def _scheduled_files(out_dir: Path, config: DesignConfig, patches, compensated) -> tuple:
+    """The patches with the scheduled design's files for building (netlist, BOM with the trim parts, code
+    table) written to ``out_dir`` and added to their files and texts."""
+    out = []
+    for p in patches:
+        _, c, table = compensated.get(p.name, (None, None, ()))
+        if c is None or c.built is None or not table:
+            out.append(p)
+            continue
+        files = _write_build_files(
+            out_dir, c.built, config, p.Cp, c.built_modal, table, stem=f"{p.name}_scheduled", valid=c.stable
+        )
+        texts = {k: Path(f).read_text() for k, f in files.items()}
+        out.append(replace(p, build_files={**p.build_files, **files}, texts={**p.texts, **texts}))
+    return tuple(out)
 
 
 def _whole_patch_drift(config: DesignConfig, targets, rec: Recommendation, say) -> dict:

@@ -9,8 +9,7 @@ import warnings
 import numpy as np
 
 from shuntcircuit.config import DesignConfig
-from shuntcircuit.design.results import SuspectResultWarning, _names_text
-from shuntcircuit.design.targets import Targets
+from shuntcircuit.design.results import SuspectResultWarning, Targets, _names_text
 
 
 def _report_names(names, reports) -> list[str]:

@@ -7,7 +7,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -16,9 +15,6 @@ from shuntcircuit.config import DesignConfig
 from shuntcircuit.design.candidates import Candidate
 from shuntcircuit.design.hardware import BuiltShunt
 from shuntcircuit.design.selection import DesignReport
-
-if TYPE_CHECKING:
-    from shuntcircuit.design.targets import Targets
 from shuntcircuit.stability.as_built import AsBuiltCheck
 from shuntcircuit.transducer.piezo import Patch
 
@@ -474,3 +470,97 @@ def _names_text(names) -> str:
     if len(names) >= 3:
         return f"{names[0]}-{names[-1]}"
     return ", ".join(names)
+
+
+@dataclass(frozen=True)
+class Targets:
+    """Stage 1: the analysis grid ``f`` (Hz), the fit band and, per patch, its electromechanics on the plate
+    (:class:`~shuntcircuit.transducer.piezo.Electromechanics`: blocked capacitance, coupling, stiffness;
+    computed once here and handed to every later stage) and the Eq. (22) target impedance ``Z_target`` (ohm)
+    on ``f``.
+
+    Attributes
+    ----------
+    f : numpy.ndarray
+        Analysis grid (logarithmic), Hz.
+    f_mof2 : float
+        Frequency at modal overlap factor 2, Hz.
+    band : (float, float)
+        Fit band ``(f_lo, f_hi)``, Hz.
+    names : tuple of str
+        Patch names, in config order.
+    patches : tuple of piezo.Patch
+        The patches.
+    electromechanics : tuple of Electromechanics
+        Per patch: blocked capacitance (F), coupling (N/V), stiffness (N/m).
+    Z_target : tuple of numpy.ndarray
+        Per patch, the Eq. (22) target impedance on ``f``, ohm.
+    variants : tuple of (str, tuple of Electromechanics)
+        The other electromechanical model variants every check must hold across
+        (:data:`~shuntcircuit.transducer.piezo.MODEL_VARIANTS` after the default, each calibrated to the
+        measured capacitances): name and one Electromechanics per patch; empty when
+        ``stability.model_variants`` is off.
+    """
+
+    f: np.ndarray
+    f_mof2: float
+    band: tuple[float, float]
+    names: tuple[str, ...]
+    patches: tuple
+    electromechanics: tuple
+    Z_target: tuple[np.ndarray, ...]
+    variants: tuple = ()
+
+    @property
+    def Cp(self) -> tuple[float, ...]:
+        """Blocked capacitance of each patch on the plate, F.
+
+        Returns
+        -------
+        tuple of float
+            One per patch, F.
+        """
+        return tuple(em.capacitance_blocked for em in self.electromechanics)
+
+    def patch_values(self, scale: float = 1.0) -> dict:
+        """``Cp`` (times ``scale``, a drift), ``gamma`` and ``stiffness`` of every patch, as the coupled-plate
+        and search functions take them (so they do not recompute the electromechanics).
+
+        Parameters
+        ----------
+        scale : float
+            Factor on the blocked capacitances, ``1 + drift`` (dimensionless).
+
+        Returns
+        -------
+        dict
+            ``Cp`` (list, F), ``gamma`` (list, N/V) and ``stiffness`` (list, N/m).
+        """
+        return _values(self.electromechanics, scale)
+
+    def variant_values(self) -> tuple:
+        """Name and :meth:`patch_values` of every other model variant (see :attr:`variants`).
+
+        Returns
+        -------
+        tuple of (str, dict)
+        """
+        return tuple((name, _values(ems)) for name, ems in self.variants)
+
+    @property
+    def mask(self) -> np.ndarray:
+        """Points of ``f`` inside the fit band.
+
+        Returns
+        -------
+        numpy.ndarray of bool
+        """
+        return (self.f >= self.band[0]) & (self.f <= self.band[1])
+
+
+def _values(ems, scale: float = 1.0) -> dict:
+    return {
+        "Cp": [em.capacitance_blocked * scale for em in ems],
+        "gamma": [em.gamma for em in ems],
+        "stiffness": [em.stiffness for em in ems],
+    }

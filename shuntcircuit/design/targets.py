@@ -6,12 +6,12 @@ SI units throughout.
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 
 from shuntcircuit.config import DesignConfig
-from shuntcircuit.design.results import BandBelowMOFWarning, ShuntChoice, _quiet
+from shuntcircuit.design.results import BandBelowMOFWarning, ShuntChoice, Targets, _quiet
 from shuntcircuit.transducer.piezo import MODEL_VARIANTS
 
 
@@ -60,100 +60,6 @@ def fit_band_start(config: DesignConfig) -> float:
             stacklevel=2,
         )
     return f0
-
-
-@dataclass(frozen=True)
-class Targets:
-    """Stage 1: the analysis grid ``f`` (Hz), the fit band and, per patch, its electromechanics on the plate
-    (:class:`~shuntcircuit.transducer.piezo.Electromechanics`: blocked capacitance, coupling, stiffness;
-    computed once here and handed to every later stage) and the Eq. (22) target impedance ``Z_target`` (ohm)
-    on ``f``.
-
-    Attributes
-    ----------
-    f : numpy.ndarray
-        Analysis grid (logarithmic), Hz.
-    f_mof2 : float
-        Frequency at modal overlap factor 2, Hz.
-    band : (float, float)
-        Fit band ``(f_lo, f_hi)``, Hz.
-    names : tuple of str
-        Patch names, in config order.
-    patches : tuple of piezo.Patch
-        The patches.
-    electromechanics : tuple of Electromechanics
-        Per patch: blocked capacitance (F), coupling (N/V), stiffness (N/m).
-    Z_target : tuple of numpy.ndarray
-        Per patch, the Eq. (22) target impedance on ``f``, ohm.
-    variants : tuple of (str, tuple of Electromechanics)
-        The other electromechanical model variants every check must hold across
-        (:data:`~shuntcircuit.transducer.piezo.MODEL_VARIANTS` after the default, each calibrated to the
-        measured capacitances): name and one Electromechanics per patch; empty when
-        ``stability.model_variants`` is off.
-    """
-
-    f: np.ndarray
-    f_mof2: float
-    band: tuple[float, float]
-    names: tuple[str, ...]
-    patches: tuple
-    electromechanics: tuple
-    Z_target: tuple[np.ndarray, ...]
-    variants: tuple = ()
-
-    @property
-    def Cp(self) -> tuple[float, ...]:
-        """Blocked capacitance of each patch on the plate, F.
-
-        Returns
-        -------
-        tuple of float
-            One per patch, F.
-        """
-        return tuple(em.capacitance_blocked for em in self.electromechanics)
-
-    def patch_values(self, scale: float = 1.0) -> dict:
-        """``Cp`` (times ``scale``, a drift), ``gamma`` and ``stiffness`` of every patch, as the coupled-plate
-        and search functions take them (so they do not recompute the electromechanics).
-
-        Parameters
-        ----------
-        scale : float
-            Factor on the blocked capacitances, ``1 + drift`` (dimensionless).
-
-        Returns
-        -------
-        dict
-            ``Cp`` (list, F), ``gamma`` (list, N/V) and ``stiffness`` (list, N/m).
-        """
-        return _values(self.electromechanics, scale)
-
-    def variant_values(self) -> tuple:
-        """Name and :meth:`patch_values` of every other model variant (see :attr:`variants`).
-
-        Returns
-        -------
-        tuple of (str, dict)
-        """
-        return tuple((name, _values(ems)) for name, ems in self.variants)
-
-    @property
-    def mask(self) -> np.ndarray:
-        """Points of ``f`` inside the fit band.
-
-        Returns
-        -------
-        numpy.ndarray of bool
-        """
-        return (self.f >= self.band[0]) & (self.f <= self.band[1])
-
-
-def _values(ems, scale: float = 1.0) -> dict:
-    return {
-        "Cp": [em.capacitance_blocked * scale for em in ems],
-        "gamma": [em.gamma for em in ems],
-        "stiffness": [em.stiffness for em in ems],
-    }
 
 
 def measured_electromechanics(em, spec, G: float):

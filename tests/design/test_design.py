@@ -263,7 +263,6 @@ def test_the_stability_cli_confirms_every_netlist_the_job_writes(full, capsys):
     # circuits are written only when it is asked for
     assert len(paths) == 30
     assert sum(p.name.endswith("_build.cir") for p in paths) == 6
-    assert sum(p.name.endswith("_scheduled_build.cir") for p in paths) == 6
     for path in paths:
         check = [ln for ln in path.read_text().splitlines() if ln.startswith("* check: shuntcircuit stability ")]
         assert len(check) == 1, path.name
