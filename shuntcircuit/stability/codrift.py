@@ -21,10 +21,9 @@ across the axis (a crossing, or the DC limit of ``Phi_t``) or through infinity (
 stable at ``delta = 0`` (:func:`shuntcircuit.stability.nyquist.nyquist_check` on ``Y0``), the nearest
 candidates on each side bound the open stable interval around 0. :func:`affine_drift_check`.
 
-**Any co-drift** (``shunt_of(delta)``, e.g. every negative capacitance of an Eq. (38) shunt tracking, which is
-not affine in ``delta``): :func:`scanned_drift_range` runs the argument principle on a grid of ``delta`` and
-bisects the ends of the stable run around 0; it is resolution-limited (an unstable gap narrower than the grid
-step can be missed), not exact. docs/drift.md.
+**Any co-drift** (e.g. every negative capacitance of an Eq. (38) shunt tracking, which is not affine in
+``delta``): :func:`codrifting_shunt` gives the shunt at a drift, to be checked with
+:func:`shuntcircuit.stability.nyquist.nyquist_check` drift by drift (sampled, not exact). docs/drift.md.
 
 **Trim states** (scheduled compensation, e.g. NIC gains from a digital potentiometer): each state ``k`` has
 its own stable interval; :func:`check_trim_schedule` checks that each covers the drifts for which it is
@@ -60,10 +59,8 @@ __all__ = [
     "affine_drift_check",
     "tracking_split",
     "codrifting_shunt",
-    "scanned_drift_range",
     "TrimState",
     "TrimScheduleResult",
-    "trim_state_intervals",
     "check_trim_schedule",
     "midpoint_selection",
 ]
@@ -87,9 +84,9 @@ class CodriftResult:
         nominal loop is not stable.
     drift_frequencies : tuple of float or None
         Where each end is attained (Hz; 0 for the DC limit, inf for the high-frequency limit, nan for an
-        unbounded side; None for a scanned range, whose ends are not tied to a frequency).
-    method : {"affine", "scanned"}
-        Exact ratio criterion, or the sampled scan.
+        unbounded side; None for a sampled range, whose ends are not tied to a frequency).
+    method : str
+        ``"affine"``: the exact ratio criterion (another route, e.g. a sampled scan, names itself).
     notes : tuple of str
         What was not resolved.
     """
@@ -357,7 +354,7 @@ def tracking_split(shunt: OnePort, tracking: float = 1.0) -> tuple[tuple, tuple]
         ``shunt`` is not a OnePort.
     ValueError
         No negative capacitor sits directly across the terminals (the dependence on ``delta`` is then not
-        affine: use :func:`scanned_drift_range` with :func:`codrifting_shunt`).
+        affine: check :func:`codrifting_shunt` drift by drift).
     """
     if not isinstance(shunt, OnePort):
         raise TypeError(f"shunt must be a OnePort; got {type(shunt).__name__}")
@@ -366,8 +363,8 @@ def tracking_split(shunt: OnePort, tracking: float = 1.0) -> tuple[tuple, tuple]
     Cn = sum(p.value for p in parts if isinstance(p, Element) and p.kind == "C" and p.value < 0)
     if Cn == 0:
         raise ValueError(
-            "no negative capacitor directly across the shunt's terminals: the shunt is not affine in delta; use "
-            "scanned_drift_range(..., codrifting_shunt)"
+            "no negative capacitor directly across the shunt's terminals: the shunt is not affine in delta; check "
+            "codrifting_shunt(shunt, delta) drift by drift"
         )
     return shunt_polynomials(shunt), (np.array([tracking * Cn, 0.0]), np.ones(1))
 
@@ -426,87 +423,6 @@ def codrifting_shunt(shunt: OnePort, delta: float, tracking: float = 1.0) -> One
         return node
 
     return walk(shunt)
-
-
-def scanned_drift_range(
-    source,
-    shunt_of: Callable[[float], object],
-    f_max: float,
-    *,
-    Cp: float,
-    deltas: Sequence[float] | None = None,
-    n_bisect: int = 20,
-    **nyquist_kwargs,
-) -> CodriftResult:
-    """Stable interval of ``delta`` around 0 for any co-drifting shunt, by a scan and bisection.
-
-    At each ``delta`` the argument principle (:func:`nyquist_check`) runs on the source
-    ``Y_s + j 2 pi f Cp delta`` and ``shunt_of(delta)``; the run of stable grid points containing 0 is taken and
-    each end bisected ``n_bisect`` times between the last stable and the first non-stable point. Sampled, not
-    exact: an unstable gap narrower than the grid step between stable points is missed (use
-    :func:`affine_drift_check` where the shunt is affine in ``delta``).
-
-    Parameters
-    ----------
-    source : callable
-        ``f -> Y_s`` (S) at the nominal ``Cp``.
-    shunt_of : callable
-        ``delta -> shunt`` (OnePort or ``(num, den)``), e.g. ``lambda d: codrifting_shunt(tree, d)``.
-    f_max : float
-        Highest frequency of each check, Hz.
-    Cp : float
-        Blocked capacitance (F), the drifting one.
-    deltas : sequence of float, optional
-        Scan grid (must contain 0; values > -1). Default ``-0.30 .. +0.30`` in steps of 0.005.
-    n_bisect : int
-        Bisection steps at each end.
-    **nyquist_kwargs
-        Passed to :func:`nyquist_check` (``f_min``, ``n_points``, ``max_refine``, ``tol``).
-
-    Returns
-    -------
-    CodriftResult
-        ``method = "scanned"``; a side stable up to the end of the grid is reported as that grid end and
-        noted.
-
-    Raises
-    ------
-    TypeError, ValueError
-        Invalid arguments (``deltas`` without 0 or with a value <= -1).
-    """
-    Cp = v.positive("Cp", Cp, "F")
-    grid = np.round(np.arange(-60, 61) * 0.005, 12) if deltas is None else np.unique(np.asarray(deltas, float))
-    if not np.any(grid == 0.0) or np.any(grid <= -1.0) or not np.all(np.isfinite(grid)):
-        raise ValueError("deltas must be finite, > -1 and contain 0")
-
-    def check(d):
-        def Ys(f, d=d):
-            f = np.asarray(f, dtype=float)
-            return np.asarray(source(f), dtype=complex).reshape(f.shape) + 2j * np.pi * f * Cp * d
-
-        return nyquist_check(Ys, shunt_of(float(d)), f_max, Cp=Cp * (1.0 + d), **nyquist_kwargs)
-
-    i0 = int(np.flatnonzero(grid == 0.0)[0])
-    nominal = check(0.0)
-    if not nominal.stable:
-        return CodriftResult(nominal.status, nominal, None, None, "scanned", nominal.notes)
-    notes = []
-
-    def end(step):
-        i = i0
-        while 0 <= i + step < grid.size:
-            if not check(grid[i + step]).stable:
-                a, b = grid[i], grid[i + step]
-                for _ in range(int(n_bisect)):
-                    m = 0.5 * (a + b)
-                    a, b = (m, b) if check(m).stable else (a, m)
-                return float(0.5 * (a + b))
-            i += step
-        notes.append(f"stable up to the end of the scan grid at delta = {grid[i]:+g}")
-        return float(grid[i])
-
-    lo, hi = end(-1), end(+1)
-    return CodriftResult("stable", nominal, (lo, hi), None, "scanned", tuple(notes))
 
 
 @dataclass(frozen=True)
@@ -575,40 +491,6 @@ class TrimScheduleResult:
     overlaps: tuple
     gaps: tuple
     messages: tuple
-
-
-def trim_state_intervals(source, shunts: Sequence, f_max: float, *, Cp: float, tracking: float | None = None, **kwargs):
-    """The exact stable drift interval of each trim state.
-
-    Parameters
-    ----------
-    source : callable
-        ``f -> Y_s`` (S) at the nominal ``Cp``.
-    shunts : sequence of OnePort or (num, den)
-        One shunt per state, at ``delta = 0``.
-    f_max : float
-        Hz.
-    Cp : float
-        Blocked capacitance, F.
-    tracking : float or None
-        None: fixed shunts (:func:`affine_drift_check` with ``Y1 = 0``); a number: every state's negative
-        capacitors across the terminals track (:func:`tracking_split`; OnePorts only).
-    **kwargs
-        Grid options of :func:`affine_drift_check`.
-
-    Returns
-    -------
-    list of CodriftResult
-        In the order of ``shunts``.
-    """
-    out = []
-    for sh in shunts:
-        if tracking is None:
-            out.append(affine_drift_check(source, sh, None, f_max, Cp=Cp, **kwargs))
-        else:
-            Y0, Y1 = tracking_split(sh, tracking)
-            out.append(affine_drift_check(source, Y0, Y1, f_max, Cp=Cp, **kwargs))
-    return out
 
 
 def midpoint_selection(centres: Sequence[float], lo: float, hi: float) -> list[tuple[float, float]]:

@@ -16,6 +16,43 @@ from shuntcircuit.stability.nyquist import capacitor_source, nyquist_check
 CP = 100e-9
 
 
+def scanned_drift_range(source, shunt_of, f_max, *, Cp, deltas, n_bisect=20):
+    """Reference route for any co-drift: ``nyquist_check`` on a grid of ``delta`` (source ``Y_s + s Cp delta``,
+    shunt ``shunt_of(delta)``), each end of the stable run around 0 bisected ``n_bisect`` times."""
+    grid = np.unique(np.asarray(deltas, float))
+
+    def check(d):
+        def Ys(f, d=d):
+            f = np.asarray(f, dtype=float)
+            return np.asarray(source(f), dtype=complex).reshape(f.shape) + 2j * np.pi * f * Cp * d
+
+        return nyquist_check(Ys, shunt_of(float(d)), f_max, Cp=Cp * (1.0 + d))
+
+    i0 = int(np.flatnonzero(grid == 0.0)[0])
+    nominal = check(0.0)
+    if not nominal.stable:
+        return cd.CodriftResult(nominal.status, nominal, None, None, "scanned", nominal.notes)
+
+    def end(step):
+        i = i0
+        while 0 <= i + step < grid.size:
+            if not check(grid[i + step]).stable:
+                a, b = grid[i], grid[i + step]
+                for _ in range(n_bisect):
+                    m = 0.5 * (a + b)
+                    a, b = (m, b) if check(m).stable else (a, m)
+                return float(0.5 * (a + b))
+            i += step
+        return float(grid[i])  # stable up to the end of the grid
+
+    return cd.CodriftResult("stable", nominal, (end(-1), end(+1)), None, "scanned")
+
+
+def trim_state_intervals(source, shunts, f_max, *, Cp):
+    """Reference route for a trim schedule's stable intervals: ``affine_drift_check`` of each fixed state."""
+    return [cd.affine_drift_check(source, sh, None, f_max, Cp=Cp) for sh in shunts]
+
+
 def _max_real(P):
     r = np.roots(np.trim_zeros(np.asarray(P, float), "f"))
     r = r[np.abs(r) > 1e-9 * max(1.0, np.max(np.abs(r)))]  # the conserved-charge root at s = 0 is not a mode
@@ -126,7 +163,7 @@ def test_scan_agrees_with_the_affine_criterion_and_tracks_a_nic_reference():
     # codrifting_shunt scales the negative capacitor; the scan brackets the affine bound to its bisection step
     a, G, tau = 0.95, 1e-3, 1.2
     sh = C(-a * CP) | R(1 / G)
-    res = cd.scanned_drift_range(
+    res = scanned_drift_range(
         capacitor_source(CP),
         lambda d: cd.codrifting_shunt(sh, d, tau),
         1e9,
@@ -144,7 +181,7 @@ def test_trim_schedule_of_digital_pot_gains_closed_form():
     # at c_k = a_k - 0.95; nearest-state selection edges at midpoints: safe iff step < 0.05 - 0.01 / 2 = 0.045
     a = 0.88 + 0.01 * np.arange(8)
     shunts = [C(-ak * CP) | R(1e3) for ak in a]
-    res = cd.trim_state_intervals(capacitor_source(CP), shunts, 1e8, Cp=CP)
+    res = trim_state_intervals(capacitor_source(CP), shunts, 1e8, Cp=CP)
     np.testing.assert_allclose([r.drift_range[0] for r in res], a - 1, rtol=1e-9)
     sel = cd.midpoint_selection(a - 0.95, -0.07, 0.0)
     states = [cd.TrimState(f"k{k}", r.drift_range, s) for k, (r, s) in enumerate(zip(res, sel, strict=True))]
