@@ -367,8 +367,8 @@ def randomised_plates(plate: Plate, n_members: int = 20, seed=0, spread: float =
 
     Member ``i`` has ``Lx (1 + e_i)`` and ``Ly / (1 + e_i)``, ``e_i ~ U(-spread, spread)``, so it keeps the
     nominal asymptotic modal density and MOF (the x-axis of Eq. 6) while its natural frequencies move by
-    many modal spacings. (:func:`shuntcircuit.mechanics.mobility.ensemble.draw_plates` is a different
-    ensemble: independent log-normal scatter of ``Lx``, ``Ly`` and ``h``, the area not kept.)
+    many modal spacings. (:class:`shuntcircuit.mechanics.mobility.ensemble.PerturbationModel` is a
+    different ensemble: independent log-normal scatter of ``Lx``, ``Ly`` and ``h``, the area not kept.)
 
     Parameters
     ----------

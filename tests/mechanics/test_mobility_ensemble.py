@@ -14,12 +14,39 @@ import pytest
 from shuntcircuit.mechanics.mobility import ensemble as E
 from shuntcircuit.mechanics.mobility import line_moment_mobility_ensemble, line_moment_mobility_finite
 from shuntcircuit.mechanics.mobility.infinite import line_moment_mobility_infinite
+from shuntcircuit.mechanics.mobility.modal import point_force_mobility_finite
 from shuntcircuit.mechanics.plate import PatchGeometry, Plate
 
 PLATE = Plate(Lx=1.2, Ly=1.0, h=1.5e-3, E=70e9, nu=0.33, rho=2700.0, eta=0.04)
 P1 = PatchGeometry(x=0.3, y=0.33, a=0.05)
 P5 = PatchGeometry(x=0.6, y=0.67, a=0.05)
 BAND = np.geomspace(50.0, 3000.0, 400)
+
+
+def draw_plates(plate, n, seed):
+    """Reference route for the perturbation draws: ``PerturbationModel().draw`` on child ``k`` of the seed."""
+    return [E.PerturbationModel().draw(plate, g) for g in np.random.default_rng(seed).spawn(n)]
+
+
+def draw_masses(plate, patch, n, seed, model):
+    """Reference route for the mass draws: ``model.draw`` on child ``k`` of the seed."""
+    return [model.draw(plate, patch, g) for g in np.random.default_rng(seed).spawn(n)]
+
+
+def point_force_mobility_ensemble(plate, x, y, f, n, seed, randomisation="perturbation", model=None):
+    """Members (n x F) of the drive-point force mobility at (x, y) on randomised plates: the SEA check's route
+    (the ensemble's draws, each member's mobility by ``point_force_mobility_finite``)."""
+    tiny = PatchGeometry(x, y, 1e-3 * min(plate.Lx, plate.Ly))  # the drive point as a footprint
+    model = model or E.PerturbationModel()
+    out = []
+    for gen in np.random.default_rng(seed).spawn(n):
+        if randomisation == "perturbation":
+            pk = model.draw(plate, gen)
+            gk = model.place(tiny, plate, pk)
+            out.append(point_force_mobility_finite(pk, gk.x, gk.y, f))
+        else:  # masses avoid the drive point by model.clearance
+            out.append(point_force_mobility_finite(plate, x, y, f, masses=model.draw(plate, tiny, gen)))
+    return np.array(out)
 
 
 @pytest.fixture(scope="module")
@@ -36,12 +63,12 @@ def test_point_force_mean_tends_to_infinite_plate_value_at_high_mof():
     fb = np.linspace(500.0, 3000.0, 300)
     assert PLATE.modal_overlap(fb[0]) > 5
     y_inf = 1.0 / (8.0 * math.sqrt(PLATE.D * PLATE.mass_per_area))
-    yf = E.point_force_mobility_ensemble(PLATE, 0.5, 0.4, fb, n=10, seed=1)
+    yf = point_force_mobility_ensemble(PLATE, 0.5, 0.4, fb, n=10, seed=1)
     assert yf.real.mean() == pytest.approx(y_inf, rel=0.03)
     # point masses kept 0.1 m (> half a wavelength at 500 Hz) from the drive point: at high frequency they act
     # like pins, which leave the asymptotic modal density, hence the SEA mean, unchanged
     model = E.MassModel(count=10, mass_fraction=0.1, clearance=0.1)
-    ym = E.point_force_mobility_ensemble(PLATE, 0.5, 0.4, fb[::2], n=6, seed=2, randomisation="masses", model=model)
+    ym = point_force_mobility_ensemble(PLATE, 0.5, 0.4, fb[::2], n=6, seed=2, randomisation="masses", model=model)
     assert ym.real.mean() == pytest.approx(y_inf, rel=0.03)
 
 
@@ -114,12 +141,12 @@ def test_zero_scatter_members_equal_the_nominal_plate():
 
 
 def test_random_models_draw_what_they_document():
-    plates = E.draw_plates(PLATE, 2000, seed=5)
+    plates = draw_plates(PLATE, 2000, seed=5)
     for attr, sigma in (("Lx", 0.03), ("Ly", 0.03), ("h", 0.02)):
         logs = np.log([getattr(p, attr) / getattr(PLATE, attr) for p in plates])
         assert abs(logs.mean()) < 4 * sigma / math.sqrt(2000)
         assert logs.std() == pytest.approx(sigma, rel=0.08)
-    sets = E.draw_masses(PLATE, P1, 200, seed=6, model=E.MassModel(count=10, mass_fraction=0.1, clearance=0.01))
+    sets = draw_masses(PLATE, P1, 200, seed=6, model=E.MassModel(count=10, mass_fraction=0.1, clearance=0.01))
     for s in sets:
         assert len(s) == 10
         assert s.total == pytest.approx(0.1 * PLATE.rho * PLATE.h * PLATE.Lx * PLATE.Ly)

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from shuntcircuit import _validation as v
-from shuntcircuit.mechanics.mobility.modal import PointMasses, line_moment_mobility_finite, point_force_mobility_finite
+from shuntcircuit.mechanics.mobility.modal import PointMasses, line_moment_mobility_finite
 from shuntcircuit.mechanics.plate import PatchGeometry, Plate, footprint
 
 __all__ = [
@@ -33,10 +33,7 @@ __all__ = [
     "Agreement",
     "MobilityEnsemble",
     "agreement",
-    "draw_plates",
-    "draw_masses",
     "line_moment_mobility_ensemble",
-    "point_force_mobility_ensemble",
 ]
 
 RANDOMISATIONS = ("perturbation", "masses")
@@ -353,68 +350,6 @@ def _check_randomisation(randomisation, model):
     return model
 
 
-def draw_plates(plate: Plate, n: int, seed=0, model: PerturbationModel | None = None) -> list[Plate]:
-    """``n`` perturbed plates (see :class:`PerturbationModel`), reproducible from ``seed``.
-
-    Parameters
-    ----------
-    plate : Plate
-        Nominal plate.
-    n : int
-        Number of plates (>= 1).
-    seed : int, numpy.random.Generator or None
-        Source of randomness; member ``k`` uses child ``k`` of the generator.
-    model : PerturbationModel, optional
-        Scatter parameters (default ``PerturbationModel()``).
-
-    Returns
-    -------
-    list of Plate
-
-    Raises
-    ------
-    TypeError
-        ``seed`` or ``model`` has the wrong type.
-    ValueError
-        ``n`` is not an integer >= 1 or ``seed`` is negative.
-    """
-    n = _check_n(n)
-    model = _check_randomisation("perturbation", model)
-    return [model.draw(plate, g) for g in _generators(seed, n)]
-
-
-def draw_masses(plate: Plate, patch, n: int, seed=0, model: MassModel | None = None) -> list[PointMasses]:
-    """``n`` random mass sets (see :class:`MassModel`), reproducible from ``seed``.
-
-    Parameters
-    ----------
-    plate : Plate
-        The plate.
-    patch : PatchGeometry or object with ``.geometry``
-        The footprint the masses avoid.
-    n : int
-        Number of sets (>= 1).
-    seed : int, numpy.random.Generator or None
-        Source of randomness; set ``k`` uses child ``k`` of the generator.
-    model : MassModel, optional
-        Mass parameters (default ``MassModel()``).
-
-    Returns
-    -------
-    list of PointMasses
-
-    Raises
-    ------
-    TypeError
-        ``seed`` or ``model`` has the wrong type.
-    ValueError
-        ``n`` is not an integer >= 1, ``seed`` is negative, or the masses cannot be placed.
-    """
-    n = _check_n(n)
-    model = _check_randomisation("masses", model)
-    return [model.draw(plate, patch, g) for g in _generators(seed, n)]
-
-
 def _infinite(plate, patch, f):
     from shuntcircuit.mechanics.mobility.infinite import line_moment_mobility_infinite
 
@@ -499,62 +434,3 @@ def line_moment_mobility_ensemble(
         f_mof2=f_mof2,
         agreement=agr,
     )
-
-
-def point_force_mobility_ensemble(
-    plate: Plate,
-    x: float,
-    y: float,
-    f,
-    n: int = 20,
-    seed=0,
-    randomisation: str = "perturbation",
-    *,
-    model: PerturbationModel | MassModel | None = None,
-    cutoff_factor: float | None = None,
-) -> np.ndarray:
-    """Members (n x F) of the drive-point force mobility at (x, y) (m) on randomised plates, m/(N s).
-
-    With ``randomisation="masses"`` the masses avoid the drive point by ``model.clearance`` (m): a mass within
-    a fraction of a wavelength of the drive point dominates its mobility.
-
-    Parameters
-    ----------
-    plate : Plate
-        Nominal plate (simply supported).
-    x, y : float
-        Drive point on the nominal plate, m.
-    f : array_like
-        Frequencies, Hz (> 0).
-    n : int
-        Number of members (>= 1), default 20.
-    seed, randomisation, model, cutoff_factor
-        As in :func:`line_moment_mobility_ensemble`.
-
-    Returns
-    -------
-    ndarray of complex, shape (n, F)
-        Drive-point mobility of each member, m/(N s).
-
-    Raises
-    ------
-    TypeError
-        ``seed`` or ``model`` has the wrong type.
-    ValueError
-        ``f`` is not a valid frequency, ``n`` or ``randomisation`` is invalid, or the drive point is not
-        inside a member.
-    """
-    fv = np.atleast_1d(v.frequency(f)).ravel()
-    n = _check_n(n)
-    model = _check_randomisation(randomisation, model)
-    out = np.empty((n, fv.size), dtype=complex)
-    for k, gen in enumerate(_generators(seed, n)):
-        if randomisation == "perturbation":
-            pk = model.draw(plate, gen)
-            gk = model.place(PatchGeometry(x, y, 1e-3 * min(plate.Lx, plate.Ly)), plate, pk)
-            out[k] = point_force_mobility_finite(pk, gk.x, gk.y, fv, cutoff_factor=cutoff_factor)
-        else:
-            # masses avoid a tiny square around the drive point
-            masses = model.draw(plate, PatchGeometry(x, y, 1e-3 * min(plate.Lx, plate.Ly)), gen)
-            out[k] = point_force_mobility_finite(plate, x, y, fv, masses=masses, cutoff_factor=cutoff_factor)
-    return out
