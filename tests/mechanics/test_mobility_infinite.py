@@ -29,6 +29,18 @@ def patch():
     return PatchGeometry(x=0.3, y=0.33, a=0.05)
 
 
+def line_moment_compliance_static_infinite(plate, patch, damped=True):
+    """Reference route for the static limit: the static plate solution's ``Theta / m = A_p / D``, m/N."""
+    return patch.area / (plate.D_complex if damped else plate.D)
+
+
+def line_moment_mobility_straight_infinite(plate, f, damped=True):
+    """Reference route for the high-frequency limit: the infinite straight line moment (beam theory),
+    ``omega (1 + j) / (4 k D)`` per unit length, 1/(N s)."""
+    k = plate.wavenumber(f, damped=damped)
+    return 2 * np.pi * f * (1 + 1j) / (4.0 * k * (plate.D_complex if damped else plate.D))
+
+
 def _D(damped=False, eta=0.04):
     D = E * H**3 / (12 * (1 - NU**2))
     return D * (1 + 1j * eta) if damped else D
@@ -363,7 +375,7 @@ def test_low_frequency_limit(plate, patch, damped):
     # the departure is dynamic, ~ k^2 ~ f: ten times f -> ten times the departure
     dev = np.abs(comp / static - 1)
     assert dev[1] / dev[0] == pytest.approx(10.0, rel=0.05)
-    assert inf.line_moment_compliance_static_infinite(plate, patch, damped) == pytest.approx(static, rel=1e-14)
+    assert line_moment_compliance_static_infinite(plate, patch, damped) == pytest.approx(static, rel=1e-14)
 
 
 def test_high_frequency_limit_straight_line():
@@ -378,7 +390,7 @@ def test_high_frequency_limit_straight_line():
     got = line_moment_mobility_infinite(pl, g, f, normalise="perimeter")
     # opposite-edge coupling ~ exp(-eta k a / 4) ~ 2e-10; the corner terms vanish (docs)
     assert abs(got / beam - 1) < 1e-7
-    assert abs(inf.line_moment_mobility_straight_infinite(pl, f) / beam - 1) < 1e-13
+    assert abs(line_moment_mobility_straight_infinite(pl, f) / beam - 1) < 1e-13
 
 
 def test_straight_line_moment_is_integral_of_point_kernel(plate):

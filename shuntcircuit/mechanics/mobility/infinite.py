@@ -31,8 +31,6 @@ __all__ = [
     "point_moment_rotation_infinite",
     "effective_point_moment_mobility_infinite",
     "line_moment_mobility_infinite",
-    "line_moment_mobility_straight_infinite",
-    "line_moment_compliance_static_infinite",
 ]
 
 _GAMMA = np.euler_gamma
@@ -498,36 +496,6 @@ def _patch_F_integral_quadrature(k, a, b):
     return total
 
 
-def line_moment_compliance_static_infinite(plate, patch, damped: bool = True):
-    """Static limit of ``Theta / m`` for the patch's uniform edge-moment ring: ``A_p / D``, m/N.
-
-    Derivation: the ring load is ``m lap(chi_P)``; the static solution has ``lap w = m chi_P / D`` (uniform
-    curvature sum inside, none outside), and ``Theta = int_P lap w dA``.
-
-    Parameters
-    ----------
-    plate : Plate
-        The plate.
-    patch : PatchGeometry or object with ``.geometry``
-        The patch footprint (only its area enters).
-    damped : bool
-        Use ``D (1 + j eta)`` (default, complex result) or the real ``D``.
-
-    Returns
-    -------
-    float or complex
-        Static compliance ``A_p / D``, m/N.
-
-    Raises
-    ------
-    TypeError
-        ``plate`` is not a Plate or ``patch`` has no footprint.
-    """
-    plate = _check_plate(plate)
-    g = footprint(patch)
-    return g.area / _rigidity(plate, damped)
-
-
 def line_moment_mobility_infinite(plate, patch, f, damped: bool = True, normalise: str = "none") -> np.ndarray:
     """Effective line-moment mobility of a rectangular patch on the infinite plate, Eq. (27), m/(N s).
 
@@ -555,7 +523,7 @@ def line_moment_mobility_infinite(plate, patch, f, damped: bool = True, normalis
     normalise : {"none", "perimeter", "perimeter2"}
         ``"none"``: ``Y_L`` (m/(N s)), the quantity used by the electrical conversion. ``"perimeter"``:
         ``Y_L / P`` (1/(N s), rotation velocity per unit length per unit moment density, comparable with the
-        straight-line value :func:`line_moment_mobility_straight_infinite`). ``"perimeter2"``: ``Y_L / P^2``
+        infinite straight line moment's ``omega (1 + j) / (4 k D)``). ``"perimeter2"``: ``Y_L / P^2``
         (1/(N m s)), the edge-averaged rotation velocity per total edge moment ``m P``.
 
     Returns
@@ -596,36 +564,3 @@ def line_moment_mobility_infinite(plate, patch, f, damped: bool = True, normalis
     elif normalise == "perimeter2":
         Y = Y / g.perimeter**2
     return Y.reshape(f.shape)
-
-
-def line_moment_mobility_straight_infinite(plate, f, damped: bool = True) -> np.ndarray:
-    """Line-moment mobility per unit length of an infinite straight line moment, ``omega (1 + j)/(4 k D)``, 1/(N s).
-
-    Rotation velocity on the line per unit moment density (moment vector along the line). The plate then
-    bends as an infinite beam of unit width with rigidity ``D`` (Cremer-Heckl-Petersson, beam moment mobility;
-    Ljunggren 1989 for the line mobilities of plates). It is the high-frequency limit of ``Y_L / P`` when the
-    edges of a patch decouple (``|k| a >> 1`` and enough damping that waves between opposite edges die out).
-
-    Parameters
-    ----------
-    plate : Plate
-        The plate.
-    f : float or array_like
-        Frequency, Hz (> 0).
-    damped : bool
-        ``D (1 + j eta)`` and complex ``k_B`` (default) or the real values.
-
-    Returns
-    -------
-    ndarray of complex
-        Line mobility per unit length, 1/(N s), shape of ``f``.
-
-    Raises
-    ------
-    TypeError, ValueError
-        ``plate`` is not a Plate, or ``f`` is not a valid frequency (non-empty, finite, > 0 Hz).
-    """
-    plate = _check_plate(plate)
-    f = v.frequency(f)
-    k = plate.wavenumber(f, damped=damped)
-    return 2 * np.pi * f * (1 + 1j) / (4.0 * k * _rigidity(plate, damped))
