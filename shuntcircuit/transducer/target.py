@@ -202,33 +202,6 @@ def blocked_capacitance(
     return patch.electromechanics(plate, model, arm, alpha, membrane).capacitance_blocked
 
 
-def plate_impedance_electrical(plate: Plate, patch: Patch, f, mobility="infinite", **kwargs) -> np.ndarray:
-    """Electrical-equivalent impedance of the plate at the patch terminals, ``Z_bar = 1 / Y_bar``.
-
-    Parameters
-    ----------
-    plate, patch : Plate, Patch
-        Host plate and bonded patch.
-    f : float or array_like
-        Frequency, Hz (> 0).
-    mobility
-        See :func:`line_moment_mobility`.
-    **kwargs
-        As :func:`plate_admittance_electrical`.
-
-    Returns
-    -------
-    ndarray of complex
-        ``Z_bar``, ohm, shape of ``f``.
-
-    Raises
-    ------
-    TypeError, ValueError
-        As :func:`plate_admittance_electrical`.
-    """
-    return 1.0 / plate_admittance_electrical(plate, patch, f, mobility, **kwargs)
-
-
 def _model_kwargs(kwargs: dict) -> dict:
     return {k: kwargs[k] for k in ("model", "arm", "alpha", "membrane") if k in kwargs}
 
@@ -344,74 +317,6 @@ def optimal_shunt_impedance(plate: Plate, patch: Patch, f, mobility="infinite", 
     return conjugate_target(f, Y_bar, blocked_capacitance(plate, patch, **_model_kwargs(kwargs)))
 
 
-# --- the paper's printed closed forms (kept to document and test the print) ------------------------------
-def eq22_printed(f, Z_bar, Cp: float) -> np.ndarray:
-    """The paper's printed Eq. (22) with ``X_Cp = -1 / (omega C_p)``; equals :func:`conjugate_target`.
-
-    Parameters
-    ----------
-    f : float or array_like
-        Frequency, Hz (> 0).
-    Z_bar : complex or array_like
-        Plate impedance at the terminals, ohm, broadcast to ``f``.
-    Cp : float
-        Patch capacitance, F (> 0).
-
-    Returns
-    -------
-    ndarray of complex
-        Shunt impedance, ohm.
-
-    Raises
-    ------
-    TypeError, ValueError
-        ``f`` is not a valid frequency or ``Cp`` is not finite and > 0.
-    """
-    f = v.frequency(f)
-    Cp = v.positive("Cp", Cp, "F")
-    X = -1.0 / (2.0 * np.pi * f * Cp)
-    Z = np.asarray(Z_bar, dtype=complex)
-    R, I = Z.real, Z.imag
-    den = R**2 + (I + X) ** 2
-    return X**2 * R / den - 1j * (R**2 * X + X * I * (I + X)) / den
-
-
-def eq20_printed(f, D_bar, Cp: float) -> np.ndarray:
-    """The paper's printed Eq. (20) in the electrical dynamic stiffness ``D_bar`` (ohm rad/s), as printed.
-
-    As printed it does NOT equal the Eq. (22) target with ``D_bar = j omega Z_bar``; it does with
-    ``Re(D_bar)`` replaced by ``-Re(D_bar)``, i.e. when read in the controller's optimal stiffness
-    ``D_d = -conj(D_dir)`` of Eqs. (4)-(5) (see docs/target.md).
-
-    Parameters
-    ----------
-    f : float or array_like
-        Frequency, Hz (> 0).
-    D_bar : complex or array_like
-        Electrical dynamic stiffness ``j omega Z_bar``, ohm rad/s, broadcast to ``f``.
-    Cp : float
-        Patch capacitance, F (> 0).
-
-    Returns
-    -------
-    ndarray of complex
-        Shunt impedance as printed, ohm.
-
-    Raises
-    ------
-    TypeError, ValueError
-        ``f`` is not a valid frequency or ``Cp`` is not finite and > 0.
-    """
-    f = v.frequency(f)
-    Cp = v.positive("Cp", Cp, "F")
-    w = 2.0 * np.pi * f
-    X = -1.0 / (w * Cp)
-    D = np.asarray(D_bar, dtype=complex)
-    DR, DI = D.real, D.imag
-    den = DI**2 + (-DR - w * X) ** 2
-    return w * X**2 * DI / den - 1j * (DI**2 * X + X * DR * (DR + w * X)) / den
-
-
 def absorbed_power_efficiency(Y_source, Y_shunt) -> np.ndarray:
     """Fraction of the available power a shunt absorbs: ``4 Re(Y_s) Re(Y_sh) / |Y_s + Y_sh|^2``.
 
@@ -483,13 +388,10 @@ def shunt_efficiency(plate: Plate, patch: Patch, f, shunt, mobility="infinite", 
 __all__ = [
     "line_moment_mobility",
     "plate_admittance_electrical",
-    "plate_impedance_electrical",
     "blocked_capacitance",
     "source_admittance",
     "conjugate_target",
     "optimal_shunt_impedance",
-    "eq22_printed",
-    "eq20_printed",
     "absorbed_power_efficiency",
     "shunt_efficiency",
 ]

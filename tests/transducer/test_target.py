@@ -28,6 +28,24 @@ def stand_in_mobility(plate, geom, f):
     return 1j * w * G / (1 + 1j * w / 5000.0) + 2e-8 * w
 
 
+def eq22_printed(f, Z_bar, Cp):
+    """Reference route for the Eq. (22) target: the paper's printed closed form, ``X_Cp = -1 / (omega C_p)``."""
+    X = -1.0 / (2.0 * np.pi * f * Cp)
+    R, I = Z_bar.real, Z_bar.imag
+    den = R**2 + (I + X) ** 2
+    return X**2 * R / den - 1j * (R**2 * X + X * I * (I + X)) / den
+
+
+def eq20_printed(f, D_bar, Cp):
+    """The paper's printed Eq. (20) in the electrical dynamic stiffness ``D_bar = j omega Z_bar``, as printed
+    (docs/target.md: right only with ``Re D_bar`` flipped)."""
+    w = 2.0 * np.pi * f
+    X = -1.0 / (w * Cp)
+    DR, DI = D_bar.real, D_bar.imag
+    den = DI**2 + (-DR - w * X) ** 2
+    return w * X**2 * DI / den - 1j * (DI**2 * X + X * DR * (DR + w * X)) / den
+
+
 def random_Z(rng, n):
     return rng.uniform(10, 1e4, n) + 1j * rng.uniform(-1e4, 1e4, n)
 
@@ -40,7 +58,7 @@ def test_printed_eq22_equals_conjugate_of_parallel():
     Cp = 90.86e-9
     Z_Cp = 1 / (2j * np.pi * f * Cp)
     by_definition = np.conj(Z_bar * Z_Cp / (Z_bar + Z_Cp))
-    np.testing.assert_allclose(tg.eq22_printed(f, Z_bar, Cp), by_definition, rtol=1e-12)
+    np.testing.assert_allclose(eq22_printed(f, Z_bar, Cp), by_definition, rtol=1e-12)
     np.testing.assert_allclose(tg.conjugate_target(f, 1 / Z_bar, Cp), by_definition, rtol=1e-12)
 
 
@@ -63,9 +81,9 @@ def test_printed_eq20_has_the_sign_of_re_d_flipped():
     Cp = 90.86e-9
     D_dir = 2j * np.pi * f * Z_bar  # D = j omega Z (the paper's relation below Eq. 3)
     good = tg.conjugate_target(f, 1 / Z_bar, Cp)
-    printed = tg.eq20_printed(f, D_dir, Cp)
+    printed = eq20_printed(f, D_dir, Cp)
     assert np.median(np.abs(printed - good) / np.abs(good)) > 0.1  # as printed: wrong
-    flipped = tg.eq20_printed(f, -np.conj(D_dir), Cp)  # read in D_d = -conj(D_dir): Re flipped
+    flipped = eq20_printed(f, -np.conj(D_dir), Cp)  # read in D_d = -conj(D_dir): Re flipped
     np.testing.assert_allclose(flipped, good, rtol=1e-10)
 
 
@@ -85,7 +103,6 @@ def test_plate_admittance_is_gamma_squared_mobility_and_passive():
     assert tg.blocked_capacitance(BENCH, PATCH) == em.capacitance_blocked
     assert tg.blocked_capacitance(BENCH, PATCH, model="paper") == PATCH.capacitance_blocked
     assert np.all(Ys.real > 0) and np.all(Yp.real > 0) and np.all(Yd.real > 0)
-    np.testing.assert_allclose(tg.plate_impedance_electrical(BENCH, PATCH, F, Y_L), 1 / Yd, rtol=1e-13)
 
 
 @pytest.mark.parametrize("model", ["spring", "paper", "pin-force"])
