@@ -14,8 +14,7 @@ Two Python methods, built from the same one-port tree but sharing no arithmetic:
   of NICs and GICs is the netlist writer's (:func:`shuntcircuit.spice.writer.circuit_parts`), so the MNA
   pencil and the ngspice decks describe the same circuit.
 
-Also here: the single-mode patch model (Routh-Hurwitz checks) and :func:`netlist_branches`, the MNA
-branches of a netlist read back by :mod:`shuntcircuit.spice.reader`.
+Also here: :func:`netlist_branches`, the MNA branches of a netlist read back by :mod:`shuntcircuit.spice.reader`.
 
 See docs/stability.md for definitions, Routh-Hurwitz derivations and the paper's Table 1 finding.
 SI units: F, H, ohm; poles in 1/s (rad/s), frequencies in Hz, growth rates in 1/s.
@@ -395,160 +394,6 @@ def loop_poles(shunt: OnePort, Cp: float, method: str = "rational") -> np.ndarra
     raise ValueError(f"method must be 'rational' or 'mna'; got {method!r}")
 
 
-# ---------------------------------------------------------------------------------------------------------
-# single-mode patch model (Routh-Hurwitz checks, docs/stability.md)
-# ---------------------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class SingleModePatch:
-    """Patch with one structural mode: ``m q'' + c q' + k q - theta V = 0``, charge ``Q = theta q + Cp V``.
-
-    Parameters
-    ----------
-    Cp : float
-        Blocked (clamped) capacitance, F (> 0).
-    theta : float
-        Electromechanical coupling, C/m (= N/V), finite.
-    m : float
-        Modal mass, kg (> 0).
-    c : float
-        Modal damping, N s/m (>= 0).
-    k : float
-        Short-circuit modal stiffness, N/m (> 0).
-
-    Raises
-    ------
-    TypeError
-        A value is not a real number.
-    ValueError
-        A value is non-finite or outside its range.
-    """
-
-    Cp: float
-    theta: float
-    m: float
-    c: float
-    k: float
-
-    def __post_init__(self):
-        object.__setattr__(self, "Cp", v.positive("Cp", self.Cp, "F"))
-        object.__setattr__(self, "theta", v.finite("theta", self.theta, "N/V"))
-        object.__setattr__(self, "m", v.positive("m", self.m, "kg"))
-        object.__setattr__(self, "c", v.nonnegative("c", self.c, "N s/m"))
-        object.__setattr__(self, "k", v.positive("k", self.k, "N/m"))
-
-    @property
-    def capacitance_blocked(self) -> float:
-        """Clamped capacitance Cp (F): the high-frequency capacitance, above the mode."""
-        return self.Cp
-
-    @property
-    def capacitance_lowfreq(self) -> float:
-        """Static capacitance on this host, Cp + theta^2 / k (F): the bonded low-frequency capacitance."""
-        return self.Cp + self.theta**2 / self.k
-
-    def admittance_polynomials(self) -> tuple[np.ndarray, np.ndarray]:
-        """Patch admittance ``Y_p = s Cp + s theta^2 / (m s^2 + c s + k)`` as (num, den).
-
-        Returns
-        -------
-        num, den : ndarray
-            Coefficients (S for ``s`` in rad/s), highest power first.
-        """
-        mech = np.array([self.m, self.c, self.k])
-        num = padd(pmul([self.Cp, 0.0], mech), [self.theta**2, 0.0])
-        return num, mech
-
-
-def parallel_nc_state_matrix(patch: SingleModePatch, Cn: float, R: float) -> np.ndarray:
-    """State matrix of the patch shunted by ``Cn || R`` (states q, q', V).
-
-    Parameters
-    ----------
-    patch : SingleModePatch
-        The single-mode patch.
-    Cn : float
-        Shunt capacitance, F (negative for a negative capacitance).
-    R : float
-        Shunt resistance, ohm.
-
-    Returns
-    -------
-    ndarray, shape (3, 3)
-        ``A`` of ``x' = A x`` (1/s).
-
-    Raises
-    ------
-    ValueError
-        ``Cp + Cn == 0`` (the loop has no state equation: a pole at infinity).
-    """
-    Cq = patch.Cp + Cn
-    if Cq == 0:
-        raise ValueError("Cp + Cn = 0: the parallel NC loop has no state equation (pole at infinity)")
-    m, c, k, th = patch.m, patch.c, patch.k, patch.theta
-    return np.array([[0.0, 1.0, 0.0], [-k / m, -c / m, th / m], [0.0, -th / Cq, -1.0 / (R * Cq)]])
-
-
-def series_nc_state_matrix(patch: SingleModePatch, Cn: float, R: float) -> np.ndarray:
-    """State matrix of the patch shunted by ``Cn + R`` in series (states q, q', Q, V_n).
-
-    Q is the patch charge, V_n the voltage on Cn; ``Q + Cn V_n`` is conserved (one eigenvalue at 0).
-
-    Parameters
-    ----------
-    patch : SingleModePatch
-        The single-mode patch.
-    Cn : float
-        Series capacitance, F (non-zero; negative for a negative capacitance).
-    R : float
-        Series resistance, ohm (non-zero).
-
-    Returns
-    -------
-    ndarray, shape (4, 4)
-        ``A`` of ``x' = A x`` (1/s).
-    """
-    m, c, k, th, Cs = patch.m, patch.c, patch.k, patch.theta, patch.Cp
-    # V = (Q - th q)/Cp ; i = (V - V_n)/R ; Q' = -i ; V_n' = i / Cn ; m q'' = -c q' - k q + th V
-    A = np.zeros((4, 4))
-    A[0, 1] = 1.0
-    A[1, 0] = (-k - th**2 / Cs) / m
-    A[1, 1] = -c / m
-    A[1, 2] = th / (Cs * m)
-    dV = np.array([-th / Cs, 0.0, 1.0 / Cs, 0.0])  # V as a row of the state
-    di = (dV - np.array([0.0, 0.0, 0.0, 1.0])) / R
-    A[2] = -di
-    A[3] = di / Cn
-    return A
-
-
-def single_mode_poles(patch: SingleModePatch, shunt: OnePort) -> np.ndarray:
-    """Poles of a single-mode patch with any shunt: roots of ``Y_p(s) + Y_sh(s) = 0``.
-
-    Parameters
-    ----------
-    patch : SingleModePatch
-        The single-mode patch.
-    shunt : OnePort
-        The shunt (SI values).
-
-    Returns
-    -------
-    ndarray of complex
-        Poles, 1/s, sorted.
-
-    Raises
-    ------
-    TypeError
-        ``shunt`` is not a OnePort.
-    ValueError
-        The shunt impedance is identically zero or infinite.
-    """
-    pn, pd = patch.admittance_polynomials()
-    yn, yd = admittance_polynomials(shunt)
-    char = padd(pmul(pn, yd), pmul(yn, pd))
-    return np.sort_complex(scaled_roots(char)[0])
-
-
 __all__ = [
     "loop_poles",
     "admittance_polynomials",
@@ -556,8 +401,4 @@ __all__ = [
     "Branch",
     "oneport_branches",
     "netlist_branches",
-    "SingleModePatch",
-    "parallel_nc_state_matrix",
-    "series_nc_state_matrix",
-    "single_mode_poles",
 ]

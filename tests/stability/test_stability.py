@@ -6,16 +6,18 @@ the MNA pencil); never from a value the code printed.
 """
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
 from _helpers import CN, CP, TABLE1  # Table 1, Cn = -92.68 nF = -1.02 Cp
 
+from shuntcircuit._poly import scaled_roots
 from shuntcircuit.circuits import C, L, R, eq38
 from shuntcircuit.circuits.nic import NIC
 from shuntcircuit.stability import assess as sa
 from shuntcircuit.stability import loop as st
-from shuntcircuit.stability.loop import Branch, SingleModePatch
+from shuntcircuit.stability.loop import Branch
 
 
 def _assert_same_poles(a, b, rtol):
@@ -241,6 +243,59 @@ def test_nic_orientation_finite_gbw():
 
 
 # --- single-mode patch: Routh-Hurwitz boundaries vs state-space eigenvalues ---------------------------
+@dataclass(frozen=True)
+class SingleModePatch:
+    """One structural mode ``m q'' + c q' + k q - theta V = 0``, charge ``Q = theta q + Cp V`` (docs/stability.md,
+    section 3): the Routh-Hurwitz tests' patch."""
+
+    Cp: float
+    theta: float
+    m: float
+    c: float
+    k: float
+
+    @property
+    def capacitance_blocked(self):
+        return self.Cp
+
+    @property
+    def capacitance_lowfreq(self):
+        return self.Cp + self.theta**2 / self.k
+
+
+def parallel_nc_state_matrix(patch, Cn, R):
+    """Reference route: the state matrix of the patch shunted by ``Cn || R`` (states q, q', V)."""
+    Cq = patch.Cp + Cn
+    m, c, k, th = patch.m, patch.c, patch.k, patch.theta
+    return np.array([[0.0, 1.0, 0.0], [-k / m, -c / m, th / m], [0.0, -th / Cq, -1.0 / (R * Cq)]])
+
+
+def series_nc_state_matrix(patch, Cn, R):
+    """Reference route: the state matrix of the patch shunted by ``Cn + R`` (states q, q', Q, V_n; the conserved
+    ``Q + Cn V_n`` gives one eigenvalue at 0)."""
+    m, c, k, th, Cs = patch.m, patch.c, patch.k, patch.theta, patch.Cp
+    # V = (Q - th q)/Cp ; i = (V - V_n)/R ; Q' = -i ; V_n' = i / Cn ; m q'' = -c q' - k q + th V
+    A = np.zeros((4, 4))
+    A[0, 1] = 1.0
+    A[1, 0] = (-k - th**2 / Cs) / m
+    A[1, 1] = -c / m
+    A[1, 2] = th / (Cs * m)
+    dV = np.array([-th / Cs, 0.0, 1.0 / Cs, 0.0])  # V as a row of the state
+    di = (dV - np.array([0.0, 0.0, 0.0, 1.0])) / R
+    A[2] = -di
+    A[3] = di / Cn
+    return A
+
+
+def single_mode_poles(patch, shunt):
+    """Second route for the same poles: roots of ``Y_p(s) + Y_sh(s) = 0``, ``Y_p = s Cp + s theta^2 / (m s^2 + c s
+    + k)``, the shunt's from ``loop.admittance_polynomials``."""
+    mech = np.array([patch.m, patch.c, patch.k])
+    pn = np.polyadd(np.polymul([patch.Cp, 0.0], mech), [patch.theta**2, 0.0])
+    yn, yd = st.admittance_polynomials(shunt)
+    return np.sort_complex(scaled_roots(np.polyadd(np.polymul(pn, yd), np.polymul(yn, mech)))[0])
+
+
 def _patch(k2=0.1, f=500.0, zeta=0.01, m=0.01):
     k = m * (2 * math.pi * f) ** 2
     theta = math.sqrt(k2 * k * CP)  # theta^2 / (k Cp) = k2
@@ -257,9 +312,9 @@ def test_single_mode_capacitances():
 def test_single_mode_parallel_nc_bounded_by_blocked(ratio, stable):
     patch = _patch()
     cn = -ratio * patch.capacitance_blocked
-    eig = np.linalg.eigvals(st.parallel_nc_state_matrix(patch, cn, 5e3))
+    eig = np.linalg.eigvals(parallel_nc_state_matrix(patch, cn, 5e3))
     assert bool(eig.real.max() < 0) == stable
-    poly = st.single_mode_poles(patch, C(cn) | R(5e3))
+    poly = single_mode_poles(patch, C(cn) | R(5e3))
     np.testing.assert_allclose(np.sort_complex(poly), np.sort_complex(eig), rtol=1e-8)
 
 
@@ -268,13 +323,13 @@ def test_single_mode_series_nc_bounded_by_lowfreq(ratio, stable):
     # C_lf = 1.1 Cp: |Cn| between Cp and C_lf passes the blocked test but fails on the host
     patch = _patch()
     cn = -ratio * patch.capacitance_blocked
-    eig = np.linalg.eigvals(st.series_nc_state_matrix(patch, cn, 200.0))
+    eig = np.linalg.eigvals(series_nc_state_matrix(patch, cn, 200.0))
     neutral = np.abs(eig) < 1e-6 * np.abs(eig).max()
     assert neutral.sum() == 1  # conserved charge Q + Cn V_n
     assert bool(eig[~neutral].real.max() < 0) == stable
     blocked = sa.assess(C(cn) + R(200.0), patch.capacitance_blocked)
     assert blocked.status == "marginal" and blocked.max_real < 0  # |Cn| > Cp always here; s = 0: marginal
-    poly = st.single_mode_poles(patch, C(cn) + R(200.0))
+    poly = single_mode_poles(patch, C(cn) + R(200.0))
     np.testing.assert_allclose(_nonzero(poly), _nonzero(eig), rtol=1e-7)
 
 
@@ -285,9 +340,9 @@ def test_single_mode_routh_rules_random():
         patch = _patch(k2=k2, f=rng.uniform(100, 5000), zeta=rng.uniform(0.001, 0.05))
         rr = 10 ** rng.uniform(1, 5)
         cn = -rng.uniform(0.5, 1.8) * CP
-        e_par = np.linalg.eigvals(st.parallel_nc_state_matrix(patch, cn, rr))
+        e_par = np.linalg.eigvals(parallel_nc_state_matrix(patch, cn, rr))
         assert (e_par.real.max() < 0) == (patch.Cp + cn > 0)
-        e_ser = np.linalg.eigvals(st.series_nc_state_matrix(patch, cn, rr))
+        e_ser = np.linalg.eigvals(series_nc_state_matrix(patch, cn, rr))
         e_ser = e_ser[np.abs(e_ser) > 1e-6 * np.abs(e_ser).max()]
         assert (e_ser.real.max() < 0) == (cn + patch.capacitance_lowfreq < 0)
 
