@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import csv
 import math
+import re
 import tempfile
 from pathlib import Path
 
@@ -32,6 +33,8 @@ from shuntcircuit.design.drift_host import DriftingHost
 from shuntcircuit.design.schedule import ScheduleRow
 from shuntcircuit.design.targets import compute_targets
 from shuntcircuit.spice import system as S
+from shuntcircuit.spice.reader import check_identifier
+from shuntcircuit.spice.writer import format_value
 from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
 
 
@@ -52,6 +55,22 @@ def read_schedule(path) -> list[ScheduleRow]:
                 )
             )
     return rows
+
+
+def with_element_values(text: str, subckt: str, values: dict, rename: str | None = None) -> str:
+    """``text`` (a netlist the package wrote, holding ``subckt``) with each named two-terminal element's value field
+    rewritten (``values``: name -> SI value, one card ``NAME n1 n2 VALUE`` each) and ``subckt`` renamed ``rename``."""
+    if not re.search(rf"^\.subckt {re.escape(subckt)} ", text, re.M):
+        raise ValueError(f"text has no subcircuit {subckt!r}")
+    for name, value in values.items():
+        pat = re.compile(rf"^({re.escape(name)} \S+ \S+ )\S+$", re.M)
+        if len(pat.findall(text)) != 1:
+            raise ValueError(f"text has no single element card for {name!r}")
+        text = pat.sub(lambda m, val=value: m.group(1) + format_value(float(val)), text)
+    if rename is not None:
+        check_identifier(rename, "rename")
+        text = re.sub(rf"\b{re.escape(subckt)}\b", rename, text)
+    return text
 
 
 def state_netlist_text(build_text: str, row: ScheduleRow, circuit: str) -> str:
@@ -78,8 +97,6 @@ def state_netlist_text(build_text: str, row: ScheduleRow, circuit: str) -> str:
     ValueError
         ``build_text`` has no subcircuit ``SHUNT_<circuit>`` or no element card for a resistor of ``row.R2``.
     """
-    from shuntcircuit.spice.writer import format_value, with_element_values
-
     text = with_element_values(build_text, f"SHUNT_{circuit}", row.R2, rename=f"SHUNT_{circuit}_S{row.state}")
     head = (
         f"* trim state {row.state} of the scheduled compensation: {row.temperature[0]:.3f} .. "

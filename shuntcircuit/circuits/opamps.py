@@ -345,12 +345,6 @@ class OpAmp:
         :func:`two_pole_unity_gain_frequency`)."""
         return two_pole_unity_gain_frequency(self.A0, self.f_p1, self.f_p2)
 
-    def model_phase_margin(self) -> float:
-        """Unity-gain phase margin (degrees) of the two-pole model."""
-        fc = self.unity_gain_frequency()
-        return 180.0 - math.degrees(math.atan(fc / self.f_p1) + math.atan(fc / self.f_p2))
-
-
 def _part(name, A0, GBW, phase_margin, **kw) -> OpAmp:
     return OpAmp(
         name=name,

@@ -82,7 +82,6 @@ from shuntcircuit.transducer.piezo import patch_parameters
 __all__ = [
     "ShuntFile",
     "SystemDeck",
-    "system_deck",
     "build_system",
     "ac_admittance_matrix",
     "ac_response",
@@ -712,17 +711,6 @@ def build_system(
         modal_drive=modal_drive,
         files=files,
     )
-
-
-def system_deck(plate: Plate, patches, shunts=None, *, f_cut: float | None = None, **kwargs) -> str:
-    """The deck text of :func:`build_system` (same parameters).
-
-    Returns
-    -------
-    str
-        The deck, ending with ``.end``.
-    """
-    return build_system(plate, patches, shunts, f_cut=f_cut, **kwargs).text
 
 
 # ------------------------------------------------------------------------------------------ AC runs

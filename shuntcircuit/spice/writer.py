@@ -1288,46 +1288,6 @@ def write_table1(outdir, generator: str = TABLE1_COMMAND) -> list[Path]:
     return out
 
 
-def with_element_values(text: str, subckt: str, values: dict, rename: str | None = None) -> str:
-    """A netlist this writer produced with some two-terminal element values changed (e.g. a trim state's gain
-    resistors), and its subcircuit ``subckt`` optionally renamed ``rename``: the cards are kept as written, only
-    each named element's value field is rewritten with :func:`format_value`.
-
-    Parameters
-    ----------
-    text : str
-        The netlist text (:func:`netlist_text` or :func:`write_netlist` output).
-    subckt : str
-        The subcircuit that must be in it (e.g. ``"SHUNT_P1_scheduled_build"``).
-    values : dict
-        Element name -> new value, SI (ohm, F, H); each name must have exactly one card ``NAME n1 n2 VALUE``.
-    rename : str, optional
-        New name of ``subckt`` (every whole-word use of it; other subcircuits keep theirs).
-
-    Returns
-    -------
-    str
-
-    Raises
-    ------
-    ValueError
-        ``subckt`` is not in ``text``, an element has no single card, or ``rename`` is not a safe identifier.
-    """
-    import re
-
-    if not re.search(rf"^\.subckt {re.escape(subckt)} ", text, re.M):
-        raise ValueError(f"text has no subcircuit {subckt!r}")
-    for name, value in values.items():
-        pat = re.compile(rf"^({re.escape(name)} \S+ \S+ )\S+$", re.M)
-        if len(pat.findall(text)) != 1:
-            raise ValueError(f"text has no single element card for {name!r}")
-        text = pat.sub(lambda m, val=value: m.group(1) + format_value(float(val)), text)
-    if rename is not None:
-        check_identifier(rename, "rename")
-        text = re.sub(rf"\b{re.escape(subckt)}\b", rename, text)
-    return text
-
-
 __all__ = [
     "format_samples",
     "SAMPLE_DIGITS",
@@ -1354,5 +1314,4 @@ __all__ = [
     "circuit_parts",
     "CircuitPart",
     "regenerated_subckt",
-    "with_element_values",
 ]
