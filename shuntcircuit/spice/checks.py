@@ -154,34 +154,6 @@ def pz_poles_subckt(sub: str, name: str, Cp: float) -> dict:
     return {"poles": np.sort_complex(poles), "warnings": warnings, "found": bool(poles.size)}
 
 
-def pz_poles(shunt: OnePort, Cp: float) -> dict:
-    """ngspice ``.pz`` poles of ``shunt`` on ``Cp``: :func:`pz_poles_subckt` plus ``writer``.
-
-    Parameters
-    ----------
-    shunt : OnePort
-        The shunt (SI values).
-    Cp : float
-        Blocked patch capacitance, F (> 0).
-
-    Returns
-    -------
-    dict
-        ``poles`` (1/s), ``warnings``, ``found`` and ``writer`` (the writer call that made the deck).
-
-    Raises
-    ------
-    TypeError, ValueError
-        ``shunt`` cannot be written or ``Cp`` is not finite and > 0.
-    SpiceError
-        ngspice is missing, cannot be started or times out.
-    """
-    sub, used = shunt_subckt(shunt, "DUT")
-    res = pz_poles_subckt(sub, "DUT", Cp)
-    res["writer"] = used
-    return res
-
-
 # ---------------------------------------------------------------------------------------------------------
 # transient kick with growth detection
 # ---------------------------------------------------------------------------------------------------------
@@ -400,7 +372,6 @@ def transient(shunt: OnePort, Cp: float, tstop: float | None = None, tstep: floa
 __all__ = [
     "shunt_subckt",
     "testbench",
-    "pz_poles",
     "pz_poles_subckt",
     "transient",
     "transient_subckt",

@@ -22,6 +22,13 @@ pytestmark = pytest.mark.ngspice
 F = np.geomspace(10.0, 1e5, 40)
 
 
+def pz_poles(shunt, Cp):
+    """ngspice ``.pz`` poles of ``shunt`` on ``Cp``: the tests' ngspice route (the written subcircuit, then
+    ``pz_poles_subckt``)."""
+    sub, _ = sc.shunt_subckt(shunt, "DUT")
+    return sc.pz_poles_subckt(sub, "DUT", Cp)
+
+
 def test_ngspice_present():
     assert os.access(runner.ngspice_executable(), os.X_OK)
 
@@ -30,7 +37,7 @@ def test_pz_series_rlc_closed_form():
     r, l, c = 100.0, 0.1, 100e-9
     cs = CP * c / (CP + c)
     wd = math.sqrt(1 / (l * cs) - (r / (2 * l)) ** 2)
-    res = sc.pz_poles(R(r) + L(l) + C(c), CP)
+    res = pz_poles(R(r) + L(l) + C(c), CP)
     p = res["poles"]
     p = np.sort_complex(p[np.abs(p) > 1.0])
     np.testing.assert_allclose(p, [-r / (2 * l) - 1j * wd, -r / (2 * l) + 1j * wd], rtol=1e-9)
@@ -41,7 +48,7 @@ def test_parallel_nc_pz_and_transient(ratio):
     rr = 10e3
     cn = -ratio * CP
     pole = -1.0 / (rr * (CP + cn))
-    res = sc.pz_poles(C(cn) | R(rr), CP)
+    res = pz_poles(C(cn) | R(rr), CP)
     np.testing.assert_allclose(res["poles"], [pole], rtol=1e-9)
     tr = sc.transient(C(cn) | R(rr), CP, tstop=12 / abs(pole), tstep=0.02 / abs(pole))
     assert tr["ran"]
