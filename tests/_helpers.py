@@ -1,4 +1,4 @@
-"""Values and reference formulas shared by several test modules (``from _helpers import ...``).
+"""Values, reference formulas and test sources shared by several test modules (``from _helpers import ...``).
 
 ``pythonpath`` in pyproject.toml puts this directory on ``sys.path`` (no ``__init__.py``, default import mode), so
 the modules in every stage folder import it by its bare name. Nothing here comes from the package under test.
@@ -31,3 +31,45 @@ def eq38_closed_form(f, Ro, Lo1, Co, Lo2, Cn):
 def rel(a, b):
     """Largest relative difference ``max |a - b| / |b|``."""
     return np.max(np.abs(np.asarray(a) - np.asarray(b)) / np.abs(np.asarray(b)))
+
+
+class FunctionSource:
+    """A source matrix ``f -> (nf, N, N)`` (S) with its blocked capacitances ``Cp`` and, when given, its static
+    capacitance matrix ``C_static`` (F): the attributes ``nyquist_check_multi`` reads."""
+
+    def __init__(self, fn, Cp, C_static=None):
+        self._fn = fn
+        self.Cp = np.atleast_1d(np.asarray(Cp, dtype=float)).ravel()
+        if C_static is not None:
+            self.C_static = np.asarray(C_static, dtype=float)
+
+    def __call__(self, f):
+        return self._fn(np.atleast_1d(np.asarray(f, dtype=float)).ravel())
+
+
+def capacitor_source_matrix(C):
+    """``Y_s = s diag(C)``: N capacitors and no plate (loops whose poles have closed forms)."""
+    C = np.atleast_1d(np.asarray(C, dtype=float)).ravel()
+    N = C.size
+
+    def fn(f):
+        out = np.zeros((f.size, N, N), dtype=complex)
+        out[:, np.arange(N), np.arange(N)] = 2j * np.pi * f[:, None] * C[None, :]
+        return out
+
+    return FunctionSource(fn, C, np.diag(C))
+
+
+def diagonal_source_matrix(sources, Cp, C_static=None):
+    """``Y_s = diag(Y_s,k)`` from single-patch sources ``f -> Y_s,k`` (decoupled patches: the N-patch check against
+    the one-patch ones)."""
+    N = len(sources)
+
+    def fn(f):
+        out = np.zeros((f.size, N, N), dtype=complex)
+        for k, src in enumerate(sources):
+            out[:, k, k] = np.asarray(src(f), dtype=complex).reshape(f.shape)
+        return out
+
+    Cp = np.broadcast_to(np.asarray(Cp, dtype=float), (N,))
+    return FunctionSource(fn, Cp, None if C_static is None else np.diag(np.asarray(C_static, dtype=float)))

@@ -36,7 +36,7 @@ SI units: S, F, Hz; ``s`` and ``omega`` in rad/s.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -64,8 +64,6 @@ from shuntcircuit.transducer.piezo import patch_parameters
 __all__ = [
     "PlateSourceMatrix",
     "plate_source_matrix",
-    "capacitor_source_matrix",
-    "diagonal_source_matrix",
     "MultiNyquistResult",
     "nyquist_check_multi",
     "DecayMarginResult",
@@ -397,107 +395,6 @@ def plate_source_matrix(
     return PlateSourceMatrix(basis, Cp_a, gamma_a, K_a, z, damping)
 
 
-class _FunctionSource:
-    """A source matrix ``f -> (nf, N, N)`` with its blocked capacitances ``Cp`` (F) and, when known, its static
-    capacitance matrix ``C_static`` (F)."""
-
-    def __init__(self, fn, Cb, C_static=None):
-        self._fn = fn
-        self.Cp = v.readonly(Cb)
-        self.n_patches = self.Cp.size
-        if C_static is not None:
-            self.C_static = v.readonly(C_static)
-
-    def __call__(self, f):
-        f = v.frequency(f).ravel()
-        return self._fn(f)
-
-
-def capacitor_source_matrix(C) -> Callable:
-    """``Y_s = s diag(C)``: N capacitors and no plate, as a source matrix.
-
-    Parameters
-    ----------
-    C : float or array_like
-        Capacitances, F (each > 0).
-
-    Returns
-    -------
-    callable
-        ``f`` (Hz) -> ``Y_s`` (S, shape ``(f.size, N, N)``), with attributes ``Cp`` and ``C_static`` (F).
-
-    Raises
-    ------
-    TypeError, ValueError
-        ``C`` empty, or a value not finite and > 0.
-    """
-    C = np.atleast_1d(np.asarray(C, dtype=float)).ravel()
-    if C.size == 0:
-        raise ValueError("C must hold at least one capacitance (F); got an empty array")
-    for c in C:
-        v.positive("C", c, "F")
-    N = C.size
-
-    def fn(f):
-        out = np.zeros((f.size, N, N), dtype=complex)
-        out[:, np.arange(N), np.arange(N)] = 2j * np.pi * f[:, None] * C[None, :]
-        return out
-
-    return _FunctionSource(fn, C, np.diag(C))
-
-
-def diagonal_source_matrix(sources: Sequence[Callable], Cp, C_static=None) -> Callable:
-    """``Y_s = diag(Y_s,k)`` (S) from single-patch sources ``f -> Y_s,k`` (decoupled patches).
-
-    Parameters
-    ----------
-    sources : sequence of callable
-        ``f -> Y_s,k`` (S), vectorised over frequencies in Hz (e.g.
-        :func:`shuntcircuit.stability.nyquist.patch_source`).
-    Cp : float or array_like
-        High-frequency capacitances, F, one per source (> 0).
-    C_static : array_like, optional
-        Static capacitances ``lim Y_s,k / s``, F, one per source (default: estimated by
-        :func:`nyquist_check_multi` at ``f_min``).
-
-    Returns
-    -------
-    callable
-        ``f`` (Hz) -> ``Y_s`` (S, shape ``(f.size, N, N)``), with attributes ``Cp`` (and ``C_static``).
-
-    Raises
-    ------
-    TypeError
-        ``sources`` is empty or holds a non-callable.
-    ValueError
-        A count other than one per source, or a capacitance not finite and > 0.
-    """
-    sources = list(sources)
-    if not sources or not all(callable(s) for s in sources):
-        raise TypeError("sources must be a non-empty sequence of callables f -> Y_s (S)")
-    N = len(sources)
-    Cb = np.atleast_1d(np.asarray(Cp, dtype=float)).ravel()
-    if Cb.size != N:
-        raise ValueError(f"Cp must give one capacitance per source ({N}); got {Cb.size}")
-    for c in Cb:
-        v.positive("Cp", c, "F")
-
-    def fn(f):
-        out = np.zeros((f.size, N, N), dtype=complex)
-        for k, src in enumerate(sources):
-            out[:, k, k] = np.asarray(src(f), dtype=complex).reshape(f.shape)
-        return out
-
-    if C_static is None:
-        return _FunctionSource(fn, Cb)
-    Cs = np.atleast_1d(np.asarray(C_static, dtype=float)).ravel()
-    if Cs.size != N:
-        raise ValueError(f"C_static must give one capacitance per source ({N}); got {Cs.size}")
-    for c in Cs:
-        v.positive("C_static", c, "F")
-    return _FunctionSource(fn, Cb, np.diag(Cs))
-
-
 # ------------------------------------------------------------------------------------------ shunts
 
 
@@ -717,7 +614,7 @@ def nyquist_check_multi(
     ----------
     source_matrix : callable
         ``f -> Y_s(j 2 pi f)``, shape ``(f.size, N, N)``, complex, S, vectorised over frequencies in Hz (e.g.
-        :func:`plate_source_matrix`, :func:`capacitor_source_matrix`, :func:`diagonal_source_matrix`). Must
+        :func:`plate_source_matrix`, or any callable with the attributes below). Must
         have no DC path (``Y_s(0) = 0``), no poles in ``Re s >= 0`` (passive, causal, damped) and tend to
         ``j 2 pi f diag(Cp)``. Optional attributes used when present: ``Cp`` (the default of the ``Cp`` argument),
         ``C_static`` (``lim Y_s/s`` at 0, N x N, F; the DC limit of the drift; estimated at ``f_min``

@@ -18,6 +18,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from _helpers import FunctionSource, capacitor_source_matrix, diagonal_source_matrix
 
 from shuntcircuit.circuits.oneport import C, L, R
 from shuntcircuit.mechanics.plate import PatchGeometry, Plate
@@ -121,7 +122,7 @@ def test_ulp_adjacent_resonances_of_a_one_mode_host_match_polynomial_roots():
     # the same degenerate grid built directly: the source reports its resonance three times, one ulp apart
     Cb, c, f_mode, zeta = CP, 0.05 * CP, 500.0, 0.002
     Y, W = _one_mode(Cb, c, f_mode, zeta)
-    src = nm.diagonal_source_matrix([Y], Cb, C_static=[Cb + c])
+    src = diagonal_source_matrix([Y], Cb, C_static=[Cb + c])
     f1 = np.nextafter(f_mode, math.inf)
     src.resonances = (np.array([f_mode, f1, np.nextafter(f1, math.inf)]), np.full(3, zeta))
     assert _equal_log_triples(_naive_grid(src)).size > 0
@@ -160,7 +161,7 @@ def _nan_after(source, n_calls):
             Y[:] = np.nan
         return Y
 
-    return nm._FunctionSource(fn, source.Cp, getattr(source, "C_static", None))
+    return FunctionSource(fn, source.Cp, getattr(source, "C_static", None))
 
 
 def test_nan_in_the_source_raises_instead_of_giving_a_verdict():
@@ -169,7 +170,7 @@ def test_nan_in_the_source_raises_instead_of_giving_a_verdict():
     Lr, Cr, R2, G = 1.0, 10e-9, 100.0, 1 / 200
     den = np.array([Lr * Cr, -R2 * Cr, 1.0])
     shunt = (np.polyadd(G * den, [Cr, 0.0]), den)
-    base = nm.capacitor_source_matrix([CP])
+    base = capacitor_source_matrix([CP])
     ok = nm.nyquist_check_multi(base, shunt, 1e9)  # the same loop without the NaN
     assert ok.status == "stable" and 0 < ok.drift_frequencies[1] < math.inf
     # NaN from the first call on the Nyquist grid (the winding count), or only after it (the drift bounds)
@@ -197,7 +198,7 @@ def test_nan_in_a_winding_or_a_drift_bound_is_never_a_verdict():
     # AsBuiltCheck refuses a result with a NaN bound (it used to print "drift range +nan .. +nan")
     from shuntcircuit.stability.as_built import AsBuiltCheck
 
-    good = nm.nyquist_check_multi(nm.capacitor_source_matrix([CP]), C(-0.9 * CP) | R(1e3), 1e9)
+    good = nm.nyquist_check_multi(capacitor_source_matrix([CP]), C(-0.9 * CP) | R(1e3), 1e9)
     assert AsBuiltCheck(models=((None, None),), results=(good,), drift=0.05, margin=0.002).stable
     for bad in (
         replace(good, drift_range=(math.nan, math.nan)),
@@ -217,7 +218,7 @@ def test_a_double_zero_at_dc_is_unconfirmed_in_both_checks():
     # (one conserved-charge zero, one more: marginal, not stable), closed form
     shunt = R(100.0) + C(-CP)
     r1 = nyquist_check(capacitor_source(CP), shunt, 1e9, Cp=CP)
-    rN = nm.nyquist_check_multi(nm.capacitor_source_matrix([CP]), shunt, 1e9)
+    rN = nm.nyquist_check_multi(capacitor_source_matrix([CP]), shunt, 1e9)
     for r in (r1, rN):
         assert r.status == "unconfirmed" and not r.stable and r.notes
         assert r.drift_range is None and r.drift_frequencies is None
@@ -231,7 +232,7 @@ def test_a_shunt_pole_on_the_axis_is_unconfirmed():
     f_pole = 1 / (2 * math.pi * math.sqrt(Ls * Cs))
     for r in (
         nyquist_check(capacitor_source(CP), shunt, 1e9, Cp=CP),
-        nm.nyquist_check_multi(nm.capacitor_source_matrix([CP]), shunt, 1e9),
+        nm.nyquist_check_multi(capacitor_source_matrix([CP]), shunt, 1e9),
     ):
         assert r.status == "unconfirmed" and r.drift_range is None
         assert any("pole on the j omega axis" in n and f"{f_pole:.6g}" in n for n in r.notes)
@@ -241,7 +242,7 @@ def test_a_critical_drift_at_zero_is_unconfirmed():
     # a locus of Phi through 0 at the nominal values is a loop zero on the axis: the drift tracker reports it as
     # undecided (no range), whatever the winding said. Forced here through the DC limit of the tracker itself:
     # the series shunt's c0 = -C_static exactly (the double zero at s = 0 of the test above, closed form)
-    src = nm.capacitor_source_matrix([CP])
+    src = capacitor_source_matrix([CP])
     sd = [nm._shunt_data(R(100.0) + C(-CP), 0)]
 
     def F_of(f):

@@ -12,18 +12,14 @@ import math
 
 import numpy as np
 import pytest
+from _helpers import capacitor_source_matrix, diagonal_source_matrix
 
 from shuntcircuit.circuits import realise
 from shuntcircuit.circuits.oneport import C, R
 from shuntcircuit.circuits.topologies import eq38
 from shuntcircuit.stability import coupled
 from shuntcircuit.stability.nyquist import nyquist_check
-from shuntcircuit.stability.nyquist_matrix import (
-    capacitor_source_matrix,
-    diagonal_source_matrix,
-    nyquist_check_multi,
-    plate_source_matrix,
-)
+from shuntcircuit.stability.nyquist_matrix import nyquist_check_multi, plate_source_matrix
 from shuntcircuit.transducer.piezo import Electromechanics
 
 EQ38_856 = dict(
@@ -402,8 +398,8 @@ def test_bad_inputs_name_the_parameter(bench):
         plate_source_matrix(plate, patches[:1], f_cut=-5.0)
     with pytest.raises(TypeError, match="plate"):
         plate_source_matrix("plate", patches[:1], f_cut=100.0)
-    with pytest.raises(ValueError, match="C"):
-        capacitor_source_matrix([CP, 0.0])
+    with pytest.raises(ValueError, match="Cp"):
+        nyquist_check_multi(capacitor_source_matrix([CP, 0.0]), R(1e3), 1e9)
     # a range that stops before the op-amps' poles is not resolved, never "stable"
     r = nyquist_check_multi(capacitor_source_matrix([124.63e-9] * 2), realise(eq38(**EQ38_856), A0=1e5, GBW=1e6), 1e4)
     assert r.status == "unconfirmed" and not r.stable and r.drift_range is None
