@@ -49,8 +49,6 @@ __all__ = [
     "nominal_centre",
     "band_mean",
     "counted_modal_density",
-    "BandMeans",
-    "band_means",
     "BandMean",
     "BandAverages",
     "band_averages",
@@ -336,67 +334,6 @@ def _density_fn(plate: Plate, which: str, density_band: float | None):
 
 
 # --------------------------------------------------------------------------------------------- results
-
-
-@dataclass(frozen=True)
-class BandMeans:
-    """Per-band and whole-band means of one quantity on a grid (built by :func:`band_means`).
-
-    Attributes
-    ----------
-    bands : ThirdOctaveBands
-        The bands.
-    linear, log : ndarray
-        Per band: the linear- and log-frequency mean of the values over the (clipped) band.
-    mean : dict
-        ``{"linear": float, "log": float}``: the means over the whole fit band.
-    """
-
-    bands: ThirdOctaveBands
-    linear: np.ndarray
-    log: np.ndarray
-    mean: dict
-
-    def to_dict(self) -> dict:
-        """JSON-ready dict."""
-        return jsonable({"bands": self.bands.to_dict(), "linear": self.linear, "log": self.log, "mean": self.mean})
-
-
-def band_means(f, values, f_lo: float, f_hi: float) -> BandMeans:
-    """Third-octave band means and both whole-band means of ``values`` on the grid ``f``.
-
-    E.g. the ensemble-mean dB reduction of the virtual experiment, to compare with :func:`band_averages`.
-
-    Parameters
-    ----------
-    f : array_like
-        Strictly increasing frequencies, Hz, covering ``[f_lo, f_hi]``.
-    values : array_like
-        Values on ``f`` (e.g. dB), finite.
-    f_lo, f_hi : float
-        The fit band, Hz.
-
-    Returns
-    -------
-    BandMeans
-
-    Raises
-    ------
-    ValueError
-        As :func:`band_mean`.
-    """
-    f, y = _check_grid(f, values)
-    lo, hi = _band_within(f, f_lo, f_hi)
-    bands = third_octave_bands(lo, hi)
-    per = {
-        c: np.array([band_mean(f, y, a, b, c) for a, b in zip(bands.lo, bands.hi, strict=True)]) for c in CONVENTIONS
-    }
-    return BandMeans(
-        bands=bands,
-        linear=per["linear"],
-        log=per["log"],
-        mean={c: band_mean(f, y, lo, hi, c) for c in CONVENTIONS},
-    )
 
 
 @dataclass(frozen=True)

@@ -25,6 +25,14 @@ PLATE = Plate(1.2, 1.0, 1.5e-3, 70e9, 0.33, 2700.0, 0.04)
 P1_CIR = Path(__file__).resolve().parents[2] / "netlists" / "benchmark" / "P1.cir"
 
 
+def band_means(f, values, lo, hi):
+    """Reference route for the band values: ``band_mean`` of ``values`` (e.g. dB) over each third-octave band
+    (linear) and over the whole band (both conventions)."""
+    b = bands.third_octave_bands(lo, hi)
+    per_band = np.array([bands.band_mean(f, values, a, c) for a, c in zip(b.lo, b.hi, strict=True)])
+    return per_band, {c: bands.band_mean(f, values, lo, hi, c) for c in ("linear", "log")}
+
+
 def test_third_octave_edges_are_the_iec_base10_formula():
     b = bands.third_octave_bands(180.0, 350.0)
     np.testing.assert_array_equal(b.nominal, [200.0, 250.0, 315.0])
@@ -101,10 +109,10 @@ def test_means_of_a_constant_efficiency_are_the_closed_form_integrals(eff):
     assert g.means["log"]["asymptotic"].shunt_db == pytest.approx(log, rel=1e-5)
     # the same operator as band_means on the dB values themselves
     x = 6 / (2 * math.pi * PLATE.modal_overlap(f))
-    bm = bands.band_means(f, 10 * np.log10(1 + eff * x), lo, hi)
-    assert bm.mean["linear"] == pytest.approx(lin, rel=1e-6) and bm.mean["log"] == pytest.approx(log, rel=1e-5)
+    per_band, mean = band_means(f, 10 * np.log10(1 + eff * x), lo, hi)
+    assert mean["linear"] == pytest.approx(lin, rel=1e-6) and mean["log"] == pytest.approx(log, rel=1e-5)
     # (band_means interpolates the dB values at the band edges, band_averages the efficiency)
-    np.testing.assert_allclose(bm.linear, g.shunt_db["asymptotic"], rtol=1e-7)
+    np.testing.assert_allclose(per_band, g.shunt_db["asymptotic"], rtol=1e-7)
 
 
 def test_efficiency_linear_in_f_matches_quadrature_of_the_integrand():
