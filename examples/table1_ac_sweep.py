@@ -15,6 +15,31 @@ from pathlib import Path
 import numpy as np
 
 
+def plot_impedance(f, curves, reference: str):
+    """Re (left) and Im (middle) of impedances (ohm, ``curves``: label -> Z) against frequency (Hz), the first as a
+    line, the others as markers, and ``|Z / Z_ref - 1|`` of the others (right)."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4), constrained_layout=True)
+    step = max(1, f.size // 40)
+    for i, (label, z) in enumerate(curves.items()):
+        for k, part in enumerate((np.real, np.imag)):
+            if i == 0:
+                ax[k].plot(f, part(z), "-", color="k", lw=1.4, label=label)
+            else:
+                ax[k].plot(f[::step], part(z)[::step], "ox+"[(i - 1) % 3], ms=5, mfc="none", label=label)
+        if label != reference:
+            ax[2].semilogy(f, np.maximum(np.abs(z / curves[reference] - 1), 1e-17), lw=1.2, label=label)
+    for a, ylabel in zip(ax, ("Re Z (ohm)", "Im Z (ohm)", f"|Z / Z({reference}) - 1|"), strict=True):
+        a.set_xscale("log")
+        a.set_xlabel("frequency (Hz)")
+        a.set_ylabel(ylabel)
+        a.grid(True, which="both", alpha=0.3)
+    ax[0].legend(fontsize="small")
+    ax[2].legend(fontsize="small")
+    return fig
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--patch", default="P1", help="Table 1 column (P1..P6)")
@@ -25,7 +50,7 @@ def main(argv=None) -> int:
     import sympy
 
     from shuntcircuit.circuits import eq38
-    from shuntcircuit.plots.circuits import plot_impedance, save_figure
+    from shuntcircuit.plots.fitting import save_figure
     from shuntcircuit.spice.runner import ac_impedance, log_grid
     from shuntcircuit.spice.writer import PAPER_TABLE1, write_netlist
 
@@ -61,8 +86,8 @@ def main(argv=None) -> int:
         f,
         {"symbolic Eq. (38)": z_sym, "ngspice, nic form (ideal op-amps)": z_nic, "ngspice, passive form": z_pas},
         reference="symbolic Eq. (38)",
-        title=f"Table 1 {args.patch}: shunt impedance, symbolic vs ngspice AC",
     )
+    fig.suptitle(f"Table 1 {args.patch}: shunt impedance, symbolic vs ngspice AC")
     png = save_figure(fig, out / f"{args.patch}_ac_sweep.png")
     print(f"wrote {png}")
     return 0
