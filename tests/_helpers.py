@@ -1,7 +1,8 @@
 """Values, reference formulas and test sources shared by several test modules (``from _helpers import ...``).
 
 ``pythonpath`` in pyproject.toml puts this directory on ``sys.path`` (no ``__init__.py``, default import mode), so
-the modules in every stage folder import it by its bare name. Nothing here comes from the package under test.
+the modules in every stage folder import it by its bare name. The values, formulas and sources use numpy only;
+:func:`ngspice_transient` drives ngspice through the package's netlist writer and testbench.
 """
 
 import numpy as np
@@ -73,3 +74,15 @@ def diagonal_source_matrix(sources, Cp, C_static=None):
 
     Cp = np.broadcast_to(np.asarray(Cp, dtype=float), (N,))
     return FunctionSource(fn, Cp, None if C_static is None else np.diag(np.asarray(C_static, dtype=float)))
+
+
+def ngspice_transient(shunt, Cp, tstop=None, tstep=None):
+    """Kicked ngspice transient of ``shunt`` on ``Cp`` (F): the tests' ngspice route (the written subcircuit, then
+    ``transient_subckt``), the window from the loop poles unless ``tstop`` and ``tstep`` (s) are given."""
+    from shuntcircuit.spice import checks
+    from shuntcircuit.stability.loop import loop_poles
+
+    if tstop is None or tstep is None:
+        tstop, tstep = checks.time_window(loop_poles(shunt, Cp))
+    sub, _ = checks.shunt_subckt(shunt, "DUT")
+    return checks.transient_subckt(sub, "DUT", Cp, tstop, tstep)

@@ -325,55 +325,10 @@ def transient_subckt(sub: str, name: str, Cp: float, tstop: float, tstep: float)
     return res
 
 
-def transient(shunt: OnePort, Cp: float, tstop: float | None = None, tstep: float | None = None, poles=None) -> dict:
-    """Transient kick of ``shunt`` on ``Cp`` (F): :func:`transient_subckt` plus ``writer``.
-
-    The window is ``tstop``, ``tstep`` (s) when both are given, else :func:`time_window` of ``poles``
-    (1/s; e.g. :func:`shuntcircuit.stability.loop.loop_poles`, or use
-    :func:`shuntcircuit.stability.assess.transient`, which computes them).
-
-    Parameters
-    ----------
-    shunt : OnePort
-        The shunt (SI values).
-    Cp : float
-        Blocked patch capacitance, F (> 0).
-    tstop, tstep : float, optional
-        Simulated time and output step, s.
-    poles : array_like of complex, optional
-        Loop poles, 1/s, that set the window when ``tstop``/``tstep`` are not given.
-
-    Returns
-    -------
-    dict
-        As :func:`transient_subckt`, plus ``writer``.
-
-    Raises
-    ------
-    ValueError
-        If neither the window nor ``poles`` are given, or a value is not finite and > 0.
-    TypeError
-        ``shunt`` is not a OnePort.
-    SpiceError
-        ngspice is missing, cannot be started or times out.
-    """
-    if tstop is None or tstep is None:
-        if poles is None:
-            raise ValueError("give tstop and tstep (s), or the poles (1/s) that set the time window")
-        ts, dt = time_window(poles)
-        tstop = tstop or ts
-        tstep = tstep or dt
-    sub, used = shunt_subckt(shunt, "DUT")
-    res = transient_subckt(sub, "DUT", Cp, tstop, tstep)
-    res["writer"] = used
-    return res
-
-
 __all__ = [
     "shunt_subckt",
     "testbench",
     "pz_poles_subckt",
-    "transient",
     "transient_subckt",
     "growth_from_waveform",
     "time_window",

@@ -33,7 +33,6 @@ from shuntcircuit.stability.loop import (
     _loop_poles_rational,
     _match,
     _nullity,
-    loop_poles,
     mna_poles,
     netlist_branches,
     oneport_branches,
@@ -661,30 +660,6 @@ def confirm(shunt: OnePort, Cp: float, python_poles=None, **kw) -> dict:
     return out
 
 
-def transient(shunt: OnePort, Cp: float, tstop: float | None = None, tstep: float | None = None, poles=None) -> dict:
-    """:func:`shuntcircuit.spice.checks.transient` with the window from the loop poles when none is given.
-
-    Parameters
-    ----------
-    shunt : OnePort
-        The shunt, SI values.
-    Cp : float
-        Blocked patch capacitance, F.
-    tstop, tstep : float, optional
-        Transient window, s.
-    poles : array_like, optional
-        Poles (1/s) that set the window; default :func:`shuntcircuit.stability.loop.loop_poles`.
-
-    Returns
-    -------
-    dict
-        The raw transient evidence (``verdict`` "growing"/"decaying"/"flat", ``growth_rate`` 1/s, ...).
-    """
-    if poles is None and (tstop is None or tstep is None):
-        poles = loop_poles(shunt, Cp)
-    return checks.transient(shunt, Cp, tstop, tstep, poles=poles)
-
-
 # ---------------------------------------------------------------------------------------------------------
 # a netlist read back from disk
 # ---------------------------------------------------------------------------------------------------------
@@ -929,7 +904,6 @@ __all__ = [
     "compare_poles",
     "confirm",
     "confirm_subckt",
-    "transient",
     "assess_netlist",
     "choose_nic_orientation",
     "OrientationChoice",

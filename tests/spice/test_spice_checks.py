@@ -8,7 +8,7 @@ import os
 
 import numpy as np
 import pytest
-from _helpers import CN, CP, TABLE1
+from _helpers import CN, CP, TABLE1, ngspice_transient
 
 from shuntcircuit.circuits import C, L, R, eq38
 from shuntcircuit.circuits.nic import NIC
@@ -50,7 +50,7 @@ def test_parallel_nc_pz_and_transient(ratio):
     pole = -1.0 / (rr * (CP + cn))
     res = pz_poles(C(cn) | R(rr), CP)
     np.testing.assert_allclose(res["poles"], [pole], rtol=1e-9)
-    tr = sc.transient(C(cn) | R(rr), CP, tstop=12 / abs(pole), tstep=0.02 / abs(pole))
+    tr = ngspice_transient(C(cn) | R(rr), CP, tstop=12 / abs(pole), tstep=0.02 / abs(pole))
     assert tr["ran"]
     assert "status" not in tr and "status" not in res  # raw evidence: the verdicts are stability.assess's
     assert tr["verdict"] == ("growing" if pole > 0 else "decaying")
@@ -62,7 +62,7 @@ def test_transient_detects_growth_of_slow_oscillation():
     # series RLC with R < 0: growth -R/(2L), no runaway within the window
     r, l, c = -20.0, 0.1, 100e-9
     growth = -r / (2 * l)
-    tr = sc.transient(R(r) + L(l) + C(c), CP, tstop=5 / growth, tstep=2e-6)
+    tr = ngspice_transient(R(r) + L(l) + C(c), CP, tstop=5 / growth, tstep=2e-6)
     assert tr["verdict"] == "growing" and not tr["runaway"]
     assert tr["growth_rate"] == pytest.approx(growth, rel=0.05)
 
@@ -88,7 +88,7 @@ def test_table1_unstable_by_pz_and_transient(name):
 def test_table1_transient_growth_rate_before_runaway():
     ro, lo1, co, lo2 = TABLE1["P1"]
     growth = ro / (2 * abs(lo2))
-    tr = sc.transient(eq38(ro, lo1, co, lo2, CN), CP, tstop=1e-3, tstep=1e-6)
+    tr = ngspice_transient(eq38(ro, lo1, co, lo2, CN), CP, tstop=1e-3, tstep=1e-6)
     assert tr["verdict"] == "growing"
     assert tr["growth_rate"] == pytest.approx(growth, rel=0.05)
 
@@ -130,7 +130,7 @@ def test_nic_gbw_transient_matches_python_growth():
     p = st.loop_poles(sh, CP)
     growth = p.real.max()
     assert growth > 0
-    tr = sc.transient(sh, CP, tstop=1e-3, tstep=2e-6)
+    tr = ngspice_transient(sh, CP, tstop=1e-3, tstep=2e-6)
     assert tr["verdict"] == "growing"
     assert tr["growth_rate"] == pytest.approx(growth, rel=0.05)
 
@@ -150,14 +150,6 @@ def test_growth_from_waveform_synthetic():
 def test_deck_rejects_bad_name():
     with pytest.raises(ValueError, match="netlist name"):
         sc.shunt_subckt(R(1.0), "bad name\n.control")
-
-
-def test_transient_needs_a_window_or_poles():
-    # the evidence layer never computes poles itself; stability.assess.transient does
-    with pytest.raises(ValueError, match="tstop"):
-        sc.transient(R(1e3), CP)
-    with pytest.raises(ValueError, match="tstop"):
-        sc.transient(R(1e3), CP, tstop=1e-3)
 
 
 def test_decks_come_from_the_netlist_writer():

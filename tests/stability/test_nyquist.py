@@ -225,7 +225,8 @@ def test_drift_bound_of_the_as_built_blocked_loop_is_confirmed_by_ngspice_transi
     # the benchmark's recommended Eq. (38) values (inputs), NICs on 1 MHz single-pole op-amps, blocked patch:
     # just inside the reported lower drift bound ngspice's kicked response decays, just outside it grows at
     # the rate of the loop's own rightmost pole (stability.loop_poles, a third method)
-    from shuntcircuit.stability import assess as spice_checks  # transient() with the loop-pole window
+    from _helpers import ngspice_transient  # the window from the loop poles
+
     from shuntcircuit.stability import loop as stability
 
     sh = eq38(Cn=-117.64148e-9, Co=-25.597008e-9, Lo1=3.9339795, Lo2=4.4770616e-3, Ro=6095.839)
@@ -234,9 +235,9 @@ def test_drift_bound_of_the_as_built_blocked_loop_is_confirmed_by_ngspice_transi
     r = nyquist_check(capacitor_source(Cp), built, 1e9, Cp=Cp)
     lo = r.drift_range[0]
     assert -0.2 < lo < 0 and 1e3 < r.drift_frequencies[0] < 1e5  # a finite-frequency crossing (a pair)
-    inside = spice_checks.transient(built, Cp * (1 + 0.9 * lo))
+    inside = ngspice_transient(built, Cp * (1 + 0.9 * lo))
     assert inside["verdict"] == "decaying"
-    outside = spice_checks.transient(built, Cp * (1 + 1.1 * lo))
+    outside = ngspice_transient(built, Cp * (1 + 1.1 * lo))
     poles = stability.loop_poles(built, Cp * (1 + 1.1 * lo))
     assert outside["verdict"] == "growing"
     assert outside["growth_rate"] == pytest.approx(poles.real.max(), rel=0.05)
