@@ -345,6 +345,7 @@ class OpAmp:
         :func:`two_pole_unity_gain_frequency`)."""
         return two_pole_unity_gain_frequency(self.A0, self.f_p1, self.f_p2)
 
+
 def _part(name, A0, GBW, phase_margin, **kw) -> OpAmp:
     return OpAmp(
         name=name,
