@@ -8,7 +8,7 @@ import os
 
 import numpy as np
 import pytest
-from _helpers import CN, CP, TABLE1
+from _helpers import CN, CP, TABLE1, ngspice_transient
 
 from shuntcircuit.circuits import C, L, R, eq38
 from shuntcircuit.circuits.nic import NIC
@@ -22,6 +22,13 @@ pytestmark = pytest.mark.ngspice
 F = np.geomspace(10.0, 1e5, 40)
 
 
+def pz_poles(shunt, Cp):
+    """ngspice ``.pz`` poles of ``shunt`` on ``Cp``: the tests' ngspice route (the written subcircuit, then
+    ``pz_poles_subckt``)."""
+    sub, _ = sc.shunt_subckt(shunt, "DUT")
+    return sc.pz_poles_subckt(sub, "DUT", Cp)
+
+
 def test_ngspice_present():
     assert os.access(runner.ngspice_executable(), os.X_OK)
 
@@ -30,7 +37,7 @@ def test_pz_series_rlc_closed_form():
     r, l, c = 100.0, 0.1, 100e-9
     cs = CP * c / (CP + c)
     wd = math.sqrt(1 / (l * cs) - (r / (2 * l)) ** 2)
-    res = sc.pz_poles(R(r) + L(l) + C(c), CP)
+    res = pz_poles(R(r) + L(l) + C(c), CP)
     p = res["poles"]
     p = np.sort_complex(p[np.abs(p) > 1.0])
     np.testing.assert_allclose(p, [-r / (2 * l) - 1j * wd, -r / (2 * l) + 1j * wd], rtol=1e-9)
@@ -41,9 +48,9 @@ def test_parallel_nc_pz_and_transient(ratio):
     rr = 10e3
     cn = -ratio * CP
     pole = -1.0 / (rr * (CP + cn))
-    res = sc.pz_poles(C(cn) | R(rr), CP)
+    res = pz_poles(C(cn) | R(rr), CP)
     np.testing.assert_allclose(res["poles"], [pole], rtol=1e-9)
-    tr = sc.transient(C(cn) | R(rr), CP, tstop=12 / abs(pole), tstep=0.02 / abs(pole))
+    tr = ngspice_transient(C(cn) | R(rr), CP, tstop=12 / abs(pole), tstep=0.02 / abs(pole))
     assert tr["ran"]
     assert "status" not in tr and "status" not in res  # raw evidence: the verdicts are stability.assess's
     assert tr["verdict"] == ("growing" if pole > 0 else "decaying")
@@ -55,7 +62,7 @@ def test_transient_detects_growth_of_slow_oscillation():
     # series RLC with R < 0: growth -R/(2L), no runaway within the window
     r, l, c = -20.0, 0.1, 100e-9
     growth = -r / (2 * l)
-    tr = sc.transient(R(r) + L(l) + C(c), CP, tstop=5 / growth, tstep=2e-6)
+    tr = ngspice_transient(R(r) + L(l) + C(c), CP, tstop=5 / growth, tstep=2e-6)
     assert tr["verdict"] == "growing" and not tr["runaway"]
     assert tr["growth_rate"] == pytest.approx(growth, rel=0.05)
 
@@ -81,7 +88,7 @@ def test_table1_unstable_by_pz_and_transient(name):
 def test_table1_transient_growth_rate_before_runaway():
     ro, lo1, co, lo2 = TABLE1["P1"]
     growth = ro / (2 * abs(lo2))
-    tr = sc.transient(eq38(ro, lo1, co, lo2, CN), CP, tstop=1e-3, tstep=1e-6)
+    tr = ngspice_transient(eq38(ro, lo1, co, lo2, CN), CP, tstop=1e-3, tstep=1e-6)
     assert tr["verdict"] == "growing"
     assert tr["growth_rate"] == pytest.approx(growth, rel=0.05)
 
@@ -123,7 +130,7 @@ def test_nic_gbw_transient_matches_python_growth():
     p = st.loop_poles(sh, CP)
     growth = p.real.max()
     assert growth > 0
-    tr = sc.transient(sh, CP, tstop=1e-3, tstep=2e-6)
+    tr = ngspice_transient(sh, CP, tstop=1e-3, tstep=2e-6)
     assert tr["verdict"] == "growing"
     assert tr["growth_rate"] == pytest.approx(growth, rel=0.05)
 
@@ -143,14 +150,6 @@ def test_growth_from_waveform_synthetic():
 def test_deck_rejects_bad_name():
     with pytest.raises(ValueError, match="netlist name"):
         sc.shunt_subckt(R(1.0), "bad name\n.control")
-
-
-def test_transient_needs_a_window_or_poles():
-    # the evidence layer never computes poles itself; stability.assess.transient does
-    with pytest.raises(ValueError, match="tstop"):
-        sc.transient(R(1e3), CP)
-    with pytest.raises(ValueError, match="tstop"):
-        sc.transient(R(1e3), CP, tstop=1e-3)
 
 
 def test_decks_come_from_the_netlist_writer():
