@@ -12,18 +12,6 @@ from shuntcircuit.config import DesignConfig
 from shuntcircuit.design.results import SuspectResultWarning, Targets, _names_text
 
 
-def _report_names(names, reports) -> list[str]:
-    """Per report (each once, in order of first use): the names of the patches that share it."""
-    out: list[str] = []
-    seen: list = []
-    for r in reports:
-        if any(r is q for q in seen):
-            continue
-        seen.append(r)
-        out.append(_names_text(n for n, q in zip(names, reports, strict=True) if q is r))
-    return out
-
-
 def edge_remarks(config: DesignConfig, targets: Targets) -> list[str]:
     """Patches closer to a plate edge than one bending wavelength at the fit band's lowest frequency.
 

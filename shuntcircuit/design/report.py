@@ -241,8 +241,6 @@ UNITS = {
 """The ``units`` block of ``summary.json``: one unit per quantity kind (drifts are fractions everywhere in
 the JSON; only the human-readable ``summary.txt`` shows them in percent)."""
 
-BUILTIN_SOURCE = "<built-in benchmark>"
-
 
 def absolute_source(source) -> str:
     """``source`` of a configuration as recorded: a file path made absolute; a description (``<...>``, e.g.
