@@ -72,3 +72,20 @@ def test_netlist_per_patch_without_the_search_matches_the_closed_form(tmp_path):
         z = sc.ac_impedance(path, f"SHUNT_{path.stem}", f)  # the NIC realisation in ngspice
         expected = eq38_closed_form(f, **vals)
         assert np.max(np.abs(z - expected) / np.abs(expected)) < 1e-6
+
+
+@pytest.mark.ngspice
+def test_readme_example_runs_as_printed(benchmark_design, tmp_path, monkeypatch, capsys):
+    # every line of the README's Python block, verbatim; only the design job itself is the session's (the same
+    # call on the same config, computed once for the suite)
+    block = re.search(r"```python\n(.*?)```", (ROOT / "README.md").read_text(), re.S).group(1)
+    assert "result = sc.design(cfg)" in block
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(sc, "design", lambda cfg: benchmark_design)
+    exec(compile(block, "README.md", "exec"), {})  # noqa: S102 - the repository's own README
+    out = capsys.readouterr().out.splitlines()
+    r = benchmark_design.patches[0].recommended
+    assert out[0] == f"P1-P6 {r.label} {r.fraction:.0%} of the Eq. (6) reduction"  # one group: identical patches
+    assert out[-1] == "stable"
+    assert (tmp_path / "build" / "design" / "summary.json").exists()
+    assert (tmp_path / "build" / "design" / "netlists" / "benchmark" / "P1_build.cir").exists()
