@@ -111,8 +111,8 @@ def _design(config: DesignConfig, netlist_dir: Path, spice: bool, recommend: boo
     rec = recommend_shunts(config, targets, say, fits) if recommend else Recommendation((None,) * n, (None,) * n)
     rec = replace(rec, drifts=drifts)
     remarks += _fraction_remarks(targets, fitted, rec.recommended)
-    for text in remarks:
-        say(f"  remark: {text}")
+    for remark in remarks:
+        say(f"  remark: {remark.text}")
     clock.lap("recommend")
     compensated = _whole_patch_drift(config, targets, rec, say)
     clock.lap("compensation")

@@ -9,10 +9,10 @@ import warnings
 import numpy as np
 
 from shuntcircuit.config import DesignConfig
-from shuntcircuit.design.results import SuspectResultWarning, Targets, _names_text
+from shuntcircuit.design.results import Remark, SuspectResultWarning, Targets
 
 
-def edge_remarks(config: DesignConfig, targets: Targets) -> list[str]:
+def edge_remarks(config: DesignConfig, targets: Targets) -> list[Remark]:
     """Patches closer to a plate edge than one bending wavelength at the fit band's lowest frequency.
 
     There the infinite-plate mobility (the paper's target, ``fit.target = "infinite"``) misses the
@@ -27,8 +27,8 @@ def edge_remarks(config: DesignConfig, targets: Targets) -> list[str]:
 
     Returns
     -------
-    list of str
-        One remark per patch nearer than a wavelength (distance in mm and in wavelengths).
+    list of Remark
+        One per patch nearer than a wavelength (its value: the distance in wavelengths).
 
     Warns
     -----
@@ -45,7 +45,7 @@ def edge_remarks(config: DesignConfig, targets: Targets) -> list[str]:
         if dist >= lam:
             continue
         text = (
-            f"{name} is {dist * 1e3:.1f} mm from a plate edge, {dist / lam:.2f} bending wavelengths at the fit "
+            f"{dist * 1e3:.1f} mm from a plate edge, {dist / lam:.2f} bending wavelengths at the fit "
             f"band's lowest frequency {f_lo:.1f} Hz (wavelength {lam * 1e3:.0f} mm): "
             + (
                 'the infinite-plate target is poor there (fit.target = "ensemble" uses the finite plates)'
@@ -53,15 +53,16 @@ def edge_remarks(config: DesignConfig, targets: Targets) -> list[str]:
                 else "the infinite-plate figures of merit (Eq. 6 fraction, efficiency) are poor there"
             )
         )
-        warnings.warn(text, SuspectResultWarning, stacklevel=3)
-        out.append(text)
+        remark = Remark((name,), "near an edge", text, dist / lam)
+        warnings.warn(remark.text, SuspectResultWarning, stacklevel=3)
+        out.append(remark)
     return out
 
 
 _UNITS = {"R": "ohm", "L": "H", "C": "F"}
 
 
-def fit_remarks(names, fits) -> list[str]:
+def fit_remarks(names, fits) -> list[Remark]:
     """Fitted elements the target does not determine (a degenerate fit: the element went towards an open
     or a short), per patch, with their values.
 
@@ -74,8 +75,8 @@ def fit_remarks(names, fits) -> list[str]:
 
     Returns
     -------
-    list of str
-        One remark per distinct degenerate fit, naming its patch(es) (``"P1-P6: ..."``).
+    list of Remark
+        One per distinct degenerate fit, naming its patch(es).
     """
     groups: dict = {}  # identical remarks (identical patches) once, naming every patch
     for name, fit in zip(names, fits, strict=True):
@@ -97,7 +98,7 @@ def fit_remarks(names, fits) -> list[str]:
             "(the element only tends to an open or a short; its value is arbitrary)"
         )
         groups.setdefault(body, []).append(name)
-    return [f"{_names_text(who)}: {body}" for body, who in groups.items()]
+    return [Remark(tuple(who), "degenerate fit", body) for body, who in groups.items()]
 
 
 LOW_FRACTION = 0.5  # below this fraction of the Eq. (6) reduction a design gets a remark on why
@@ -140,7 +141,7 @@ def low_fraction_remark(fraction: float, band, f_mof2: float, who: str = "the de
     return head
 
 
-def _fraction_remarks(targets: Targets, fitted, recommended) -> list[str]:
+def _fraction_remarks(targets: Targets, fitted, recommended) -> list[Remark]:
     """:func:`low_fraction_remark` per patch (recommended design, or the fit with none), grouped."""
     groups: dict = {}
     for name, fc, rc in zip(targets.names, fitted, recommended, strict=True):
@@ -149,7 +150,7 @@ def _fraction_remarks(targets: Targets, fitted, recommended) -> list[str]:
         groups.setdefault(key, []).append(name)
     out = []
     for (what, label, frac), names in groups.items():
-        text = low_fraction_remark(frac, targets.band, targets.f_mof2, f"{_names_text(names)} {what} ({label})")
+        text = low_fraction_remark(frac, targets.band, targets.f_mof2, f"{what} ({label})")
         if text is not None:
-            out.append(text)
+            out.append(Remark(tuple(names), "low fraction", text, frac))
     return out

@@ -61,7 +61,7 @@ def summary_text(result) -> str:
     for g in result.groups:
         out += _group_lines(result, g)
     for remark in result.remarks:
-        out.append(f"remark: {remark}")
+        out.append(f"remark: {remark.text}")
     out.append("timings (s): " + ", ".join(f"{k} {v:.1f}" for k, v in result.timings.items()))
     return "\n".join(out)
 
@@ -341,7 +341,7 @@ def summary_dict(result, manifest: dict | None = None) -> dict:
                 for d, v in zip(result.drifts, result.coupled_recommended, strict=False)
             ],
             "rejected": [r.to_dict() for r in result.rejected],
-            "remarks": list(result.remarks),
+            "remarks": [r.to_dict() for r in result.remarks],
             "compensation": {name: _compensation_dict(*c) for name, c in result.compensation.items()},
             "timings_s": result.timings,
         }

@@ -226,7 +226,7 @@ class DesignResult:
         Relative ``Cp`` drifts of :attr:`coupled_recommended` (dimensionless).
     decay_recommended : DecayMarginResult or None
         Decay-rate margin of the recommended set as built on the modal plate (nominal values).
-    remarks : tuple of str
+    remarks : tuple of Remark
         Why a result is suspect: patches near a plate edge (:func:`edge_remarks`), fitted elements the
         target does not determine (:func:`fit_remarks`), a low fraction of the Eq. (6) reduction
         (:func:`low_fraction_remark`).
@@ -250,7 +250,7 @@ class DesignResult:
     decay_recommended: object | None = (
         None  # stability.nyquist_matrix.DecayMarginResult: as built, modal plate, nominal
     )
-    remarks: tuple[str, ...] = ()  # why a result is suspect (edge proximity, degenerate fit, low fraction)
+    remarks: tuple[Remark, ...] = ()  # why a result is suspect (edge proximity, degenerate fit, low fraction)
     cpu_timings: dict = field(default_factory=dict)  # CPU seconds of this process per stage (as ``timings``)
     built: tuple = ()  # hardware.BuiltShunt per patch: the circuit as built (part, standard values, trims, BOM)
     variants: dict = field(default_factory=dict)  # model variant -> (values, AsBuiltCheck), first patch
@@ -389,6 +389,46 @@ class Rejection:
             "fraction": None if math.isnan(self.fraction) else self.fraction,
             "drift_range": None if self.drift_range is None else list(self.drift_range),
         }
+
+
+#: what makes a result suspect, as :attr:`Remark.kind` names it
+REMARK_KINDS = ("near an edge", "degenerate fit", "low fraction")
+
+
+@dataclass(frozen=True)
+class Remark:
+    """Why a result is suspect, as data: whose, which kind (:data:`REMARK_KINDS`), the figure that decided it and
+    the detail in words.
+
+    Attributes
+    ----------
+    patches : tuple of str
+    kind : str
+    detail : str
+    value : float
+        The deciding figure: the distance to the edge in bending wavelengths, the fraction of the Eq. (6)
+        reduction; NaN for a degenerate fit.
+    """
+
+    patches: tuple[str, ...]
+    kind: str
+    detail: str
+    value: float = math.nan
+
+    def __post_init__(self):
+        if self.kind not in REMARK_KINDS:
+            raise ValueError(f"kind must be one of {REMARK_KINDS}; got {self.kind!r}")
+        object.__setattr__(self, "patches", tuple(self.patches))
+
+    @property
+    def text(self) -> str:
+        """The remark as the report writes it: ``"P1-P6: <detail>"``."""
+        return f"{_names_text(self.patches)}: {self.detail}"
+
+    def to_dict(self) -> dict:
+        """JSON-ready fields (NaN as None), with the rendered ``text``."""
+        value = None if math.isnan(self.value) else self.value
+        return {"patches": list(self.patches), "kind": self.kind, "value": value, "text": self.text}
 
 
 @dataclass(frozen=True)

@@ -179,8 +179,9 @@ def test_summary_names_the_material_and_carries_the_remarks(benchmark_design):
     text = summary_text(benchmark_design)
     assert "material PZT-5A" in text
     data = summary_dict(benchmark_design)
-    assert data["remarks"] == list(benchmark_design.remarks) and data["remarks"]  # the benchmark fit's Lo1
-    assert any("Lo1" in r for r in data["remarks"]) and all("remark: " in text for _ in data["remarks"])
+    assert data["remarks"] == [r.to_dict() for r in benchmark_design.remarks] and data["remarks"]
+    assert any("Lo1" in r["text"] for r in data["remarks"])  # the benchmark fit's Lo1
+    assert all(f"remark: {r['text']}" in text for r in data["remarks"])
 
 
 def test_verbose_stage_timings_wall_and_cpu(benchmark_design):

@@ -68,7 +68,8 @@ def test_patch_near_edge_warns_with_distance_in_mm_and_wavelengths():
     assert "EDGE" in text and "5.0 mm" in text
     assert f"{0.005 / lam:.2f} bending wavelengths" in text
     assert "infinite-plate target is poor" in text and "ensemble" in text
-    assert text in res.remarks
+    (remark,) = [r for r in res.remarks if r.kind == "near an edge"]
+    assert remark.text == text and remark.kind == "near an edge" and remark.value == pytest.approx(0.005 / lam)
     assert any(text in line for line in lines)  # printed through say() too
 
 
@@ -79,19 +80,17 @@ def test_centred_patch_does_not_warn():
     res, caught, _ = _run(_config([{"name": "MID", "x": Lx / 2, "y": Ly / 2}]))
     assert min(Lx, Ly) / 2 - data["patch_defaults"]["a"] / 2 > _wavelength(data["plate"], res.fit_band[0])
     assert caught == []
-    assert not any("plate edge" in r for r in res.remarks)
+    assert not any(r.kind == "near an edge" for r in res.remarks)
 
 
 def test_benchmark_undetermined_element_is_remarked(benchmark_design):
     fit = benchmark_design.patches[0].fit
     assert "Lo1" in fit.undetermined  # the benchmark's degenerate element
     value = fit.values["Lo1"]
-    remarks = [r for r in benchmark_design.remarks if "degenerate" in r]
-    assert remarks, benchmark_design.remarks
-    names = [p.name for p in benchmark_design.patches]
-    heads = {names[0], f"{names[0]}-{names[-1]}"}  # one remark per distinct fit: identical patches grouped
-    first = next(r for r in remarks if r.split(":", 1)[0] in heads or r.split(":", 1)[0].startswith(names[0] + ","))
-    assert "Lo1" in first and f"{value:.3g} H" in first
+    (first,) = [r for r in benchmark_design.remarks if r.kind == "degenerate fit"]
+    # one remark per distinct fit: the identical patches grouped
+    assert first.patches == tuple(p.name for p in benchmark_design.patches)
+    assert f"Lo1 = {value:.3g} H" in first.detail
 
 
 def test_fit_remarks_on_a_stub():
@@ -105,12 +104,12 @@ def test_fit_remarks_on_a_stub():
         tidied = ()
         values = {"Lo1": 1e-3}
 
-    (text,) = fit_remarks(["P7", "P8"], [Stub(), Clean()])
-    assert text.startswith("P7:") and "Lo1 = 1.6e+13 H (tidied" in text and "Ro = 50 ohm" in text
-    assert "Co" not in text
+    (r,) = fit_remarks(["P7", "P8"], [Stub(), Clean()])
+    assert r.patches == ("P7",) and "Lo1 = 1.6e+13 H (tidied" in r.detail and "Ro = 50 ohm" in r.detail
+    assert "Co" not in r.detail
     # identical degenerate fits (identical patches) give one remark naming them all
-    (text,) = fit_remarks(["P1", "P2", "P3"], [Stub(), Stub(), Stub()])
-    assert text.startswith("P1-P3: degenerate") and "Lo1 = 1.6e+13 H" in text
+    (r,) = fit_remarks(["P1", "P2", "P3"], [Stub(), Stub(), Stub()])
+    assert r.patches == ("P1", "P2", "P3") and r.text.startswith("P1-P3: degenerate")
 
 
 def test_benchmark_rejected_entries_name_their_patches(benchmark_design):
@@ -150,11 +149,10 @@ def test_low_fraction_rule(fraction, band, f_mof2, expect):
 
 
 def test_benchmark_low_fraction_remark(benchmark_design):
-    names = [p.name for p in benchmark_design.patches]
-    low = [r for r in benchmark_design.remarks if "below half of the Eq. (6) reduction" in r]
+    low = [r for r in benchmark_design.remarks if r.kind == "low fraction"]
     for p in benchmark_design.patches:
         choice = p.recommended or p.fitted
-        named = [r for r in low if r.startswith(p.name + " ") or r.startswith(f"{names[0]}-{names[-1]} ")]
+        named = [r for r in low if p.name in r.patches]
         assert bool(named) == (choice.fraction < 0.5), (p.name, choice.fraction, low)
 
 
