@@ -23,14 +23,14 @@ from pathlib import Path
 
 import numpy as np
 
-from shuntcircuit.config import benchmark_config
+from shuntcircuit.config import OpampOptions, StabilityOptions, benchmark_config
 from shuntcircuit.design.host import host_model
 from shuntcircuit.design.robust import _eq38_as_built
 from shuntcircuit.design.targets import compute_targets
 from shuntcircuit.design.verify import recommend_shunts
 from shuntcircuit.mechanics.plate import randomised_plates
 from shuntcircuit.spice.reader import read_oneport
-from shuntcircuit.stability.as_built import DEFAULT_A0, DEFAULT_GBW, GBW_SPREAD, MODAL_FCUT, modal_as_built_check
+from shuntcircuit.stability.as_built import MODAL_FCUT, modal_as_built_check
 from shuntcircuit.stability.nyquist import nyquist_check
 
 
@@ -113,8 +113,8 @@ def main(argv=None) -> int:
             v = {k: x * (1 + rng.uniform(-tol, tol)) for k, x in vals.items()}
             r1, r2 = 10e3 * (1 + rng.uniform(-tol, tol, 2))
             lo, hi = -np.inf, np.inf
-            for gbw in (DEFAULT_GBW / GBW_SPREAD, DEFAULT_GBW):
-                t = _eq38_as_built(v, A0=DEFAULT_A0, GBW=gbw, R1=r1, R2=r2)
+            for gbw in (OpampOptions.GBW / StabilityOptions.gbw_spread, OpampOptions.GBW):
+                t = _eq38_as_built(v, A0=OpampOptions.A0, GBW=gbw, R1=r1, R2=r2)
                 res = nyquist_check(src, t, 1e9, Cp=host.Cp)
                 a, b = res.drift_range if res.stable else (0.0, 0.0)
                 lo, hi = max(lo, a), min(hi, b)

@@ -16,11 +16,10 @@ import numpy as np
 from shuntcircuit import _validation as v
 from shuntcircuit.circuits.oneport import C, OnePort, R
 from shuntcircuit.circuits.topologies import NO_LEAK, eq38
+from shuntcircuit.config import SearchOptions, StabilityOptions
 from shuntcircuit.design.host import (
-    DEFAULT_ZETA_MIN,
     NC_MARGIN,
     PROXY_FCUT,
-    VERIFY_FCUT,
     HostModel,
     _ratio_db,
     as_built_check,
@@ -28,7 +27,7 @@ from shuntcircuit.design.host import (
     required_damping,
     stability_margin,
 )
-from shuntcircuit.stability.as_built import DEFAULT_DRIFT, AsBuiltCheck
+from shuntcircuit.stability.as_built import AsBuiltCheck
 
 
 @dataclass(frozen=True)
@@ -156,9 +155,9 @@ def evaluate(
     shunt: OnePort,
     name: str,
     *,
-    drift: float = DEFAULT_DRIFT,
-    zeta_min: float = DEFAULT_ZETA_MIN,
-    f_cut: float = VERIFY_FCUT,
+    drift: float = StabilityOptions.drift,
+    zeta_min: float = SearchOptions.zeta_min,
+    f_cut: float = SearchOptions.verify_f_cut,
     notes: str = "",
     as_built: dict | bool = True,
     leak=NO_LEAK,
@@ -328,7 +327,7 @@ def _grid_best(host, make, grid):
 def parallel_nc_design(
     host: HostModel,
     *,
-    drift: float = DEFAULT_DRIFT,
+    drift: float = StabilityOptions.drift,
     nc_margin: float = NC_MARGIN,
     cp_floor: float | None = None,
     **_,
@@ -365,7 +364,7 @@ def parallel_nc_design(
 def series_nc_design(
     host: HostModel,
     *,
-    drift: float = DEFAULT_DRIFT,
+    drift: float = StabilityOptions.drift,
     nc_margin: float = NC_MARGIN,
     dc_resistance: float | None = None,
     **_,
@@ -409,8 +408,8 @@ def eq38_constrained_design(
     host: HostModel,
     start: dict | None = None,
     *,
-    drift: float = DEFAULT_DRIFT,
-    zeta_min: float = DEFAULT_ZETA_MIN,
+    drift: float = StabilityOptions.drift,
+    zeta_min: float = SearchOptions.zeta_min,
     max_nfev: int = 60,
     continuation: int = 5,
     proxy_f_cut: float = PROXY_FCUT,

@@ -13,28 +13,13 @@ import numpy as np
 from shuntcircuit import _validation as v
 from shuntcircuit.circuits.oneport import OnePort
 from shuntcircuit.circuits.topologies import NO_LEAK, with_leak
-from shuntcircuit.config import SearchOptions
+from shuntcircuit.config import OpampOptions, SearchOptions, StabilityOptions
 from shuntcircuit.mechanics.mobility.infinite import line_moment_mobility_infinite
 from shuntcircuit.mechanics.plate import Plate, footprint
 from shuntcircuit.stability import coupled
-from shuntcircuit.stability.as_built import (
-    DEFAULT_A0,
-    DEFAULT_DRIFT,
-    DEFAULT_GBW,
-    DRIFT_MARGIN,
-    GBW_SPREAD,
-    AsBuiltCheck,
-    _leak_text,
-    _realised,
-    check_over,
-    opamp_models,
-)
+from shuntcircuit.stability.as_built import AsBuiltCheck, _leak_text, _realised, check_over, opamp_models
 from shuntcircuit.transducer.piezo import Electromechanics, patch_parameters
 from shuntcircuit.transducer.target import absorbed_power_efficiency
-
-#: minimum damping ratio -Re(s)/|s| of every closed-loop pole (plate modes have eta/2 = 0.02)
-DEFAULT_ZETA_MIN = SearchOptions.zeta_min
-
 
 #: required absolute decay rate (1/s) of every closed-loop pole (lowest plate mode: ~0.8 1/s)
 DEFAULT_MARGIN = 0.1
@@ -42,10 +27,6 @@ DEFAULT_MARGIN = 0.1
 
 #: cut-off (Hz) of the cheap coupled model used inside the optimisers (plus residual modes)
 PROXY_FCUT = 100.0
-
-
-#: cut-off (Hz) of the coupled model used for the final verdict of every candidate
-VERIFY_FCUT = SearchOptions.verify_f_cut
 
 
 #: fraction of the Eq. (6) reduction (dB, band-averaged) the recommended design should reach
@@ -269,7 +250,7 @@ def efficiency(host: HostModel, shunt: OnePort) -> np.ndarray:
 PLATE_SHARE = 0.4
 
 
-def required_damping(host: HostModel, zeta_min: float = DEFAULT_ZETA_MIN) -> tuple[float, float]:
+def required_damping(host: HostModel, zeta_min: float = SearchOptions.zeta_min) -> tuple[float, float]:
     """``(zeta, rate)``: the minimum damping ratio and decay rate (1/s) a stable design must give every
     closed-loop pole: ``zeta_min`` and ``DEFAULT_MARGIN``, capped at ``PLATE_SHARE`` of the plate's own
     ``eta / 2`` and ``(eta / 2) Omega_11``.
@@ -301,7 +282,7 @@ def stability_margin(
     host: HostModel,
     shunt: OnePort,
     *,
-    drift: float = DEFAULT_DRIFT,
+    drift: float = StabilityOptions.drift,
     f_cut: float = PROXY_FCUT,
     n_patches: int = 1,
     patches=None,
@@ -407,8 +388,8 @@ def _pole_figures(P: np.ndarray) -> dict:
     return {"min_damping_ratio": z, "max_re": float(np.max(Q.real))}
 
 
-#: the NC + R designs keep this much more than ``drift`` from their bounds (> DRIFT_MARGIN: the plate's share
-#: moves the high-frequency limit by ~2e-4)
+#: the NC + R designs keep this much more than ``drift`` from their bounds (more than the default drift margin: the
+#: plate's share moves the high-frequency limit by ~2e-4)
 NC_MARGIN = 0.003
 
 
@@ -416,11 +397,11 @@ def as_built_check(
     host: HostModel,
     shunt: OnePort,
     *,
-    drift: float = DEFAULT_DRIFT,
-    margin: float = DRIFT_MARGIN,
-    A0: float = DEFAULT_A0,
-    GBW: float = DEFAULT_GBW,
-    spread: float = GBW_SPREAD,
+    drift: float = StabilityOptions.drift,
+    margin: float = StabilityOptions.drift_margin,
+    A0: float = OpampOptions.A0,
+    GBW: float = OpampOptions.GBW,
+    spread: float = StabilityOptions.gbw_spread,
     leak=NO_LEAK,
 ) -> AsBuiltCheck:
     """Check ``shunt`` (ideal values) as built with each op-amp model of :func:`opamp_models` ``(A0, GBW,

@@ -13,17 +13,9 @@ import numpy as np
 from shuntcircuit import _validation as v
 from shuntcircuit.circuits.oneport import C, OnePort, R
 from shuntcircuit.circuits.topologies import NO_LEAK, eq38, with_leak
+from shuntcircuit.config import OpampOptions, StabilityOptions
 from shuntcircuit.design.host import HostModel, _ratio_db, efficiency
-from shuntcircuit.stability.as_built import (
-    DEFAULT_A0,
-    DEFAULT_DRIFT,
-    DEFAULT_GBW,
-    DRIFT_MARGIN,
-    GBW_SPREAD,
-    _realised,
-    modal_as_built_check,
-    opamp_models,
-)
+from shuntcircuit.stability.as_built import _realised, modal_as_built_check, opamp_models
 
 #: Eq. (38) search box of :func:`robust_design` (absolute values; signs Cn < 0, Co < 0, the rest > 0), in
 #: units of the host: capacitances in Cp, Ro in 1 / (omega_lo Cp), inductances in 1 / (omega_lo^2 Cp)
@@ -74,12 +66,12 @@ def _slab_violation(Phi: np.ndarray, phi_0: complex, phi_inf: float, D: float, e
 def robust_design(
     host: HostModel,
     *,
-    drift: float = DEFAULT_DRIFT,
-    margin: float = DRIFT_MARGIN,
+    drift: float = StabilityOptions.drift,
+    margin: float = StabilityOptions.drift_margin,
     clearance: float = 0.004,
-    A0: float = DEFAULT_A0,
-    GBW: float = DEFAULT_GBW,
-    spread: float = GBW_SPREAD,
+    A0: float = OpampOptions.A0,
+    GBW: float = OpampOptions.GBW,
+    spread: float = StabilityOptions.gbw_spread,
     start: dict | None = None,
     seed=0,
     popsize: int = 8,

@@ -27,24 +27,9 @@ def _leak_range_text(leak) -> str:
     return f"{vals[0]:.3g}" if len(vals) == 1 else f"{vals[0]:.3g}..{hi} ohm"
 
 
-#: relative drift of the blocked capacitance the design must survive (temperature); defined in config
-DEFAULT_DRIFT = StabilityOptions.drift
-
-
-#: single-pole op-amp of the as-built checks (flat gain, gain-bandwidth product in Hz), as config.OpAmp
-DEFAULT_A0, DEFAULT_GBW = OpampOptions.A0, OpampOptions.GBW
-
-
-#: the gain-bandwidth spread (factor either way) an as-built design must tolerate, besides ideal op-amps
-GBW_SPREAD = StabilityOptions.gbw_spread
-
-
-#: extra relative drift beyond ``drift`` the as-built drift range must cover, so that no design is accepted
-#: on the edge (the finite plate's modal scatter moves the bounds by a few 1e-3; docs/stable_designs.md)
-DRIFT_MARGIN = StabilityOptions.drift_margin
-
-
-def opamp_models(A0: float = DEFAULT_A0, GBW: float = DEFAULT_GBW, spread: float = GBW_SPREAD) -> tuple:
+def opamp_models(
+    A0: float = OpampOptions.A0, GBW: float = OpampOptions.GBW, spread: float = StabilityOptions.gbw_spread
+) -> tuple:
     """The op-amp models of the as-built checks: ideal ``(None, None)`` and single-pole ``(A0, GBW / spread)``,
     ``(A0, GBW)``, ``(A0, GBW * spread)`` (GBW in Hz). ``spread = 1`` keeps ideal and nominal only.
 
@@ -333,11 +318,11 @@ def modal_as_built_check(
     patches,
     shunts,
     *,
-    drift: float = DEFAULT_DRIFT,
-    margin: float = DRIFT_MARGIN,
-    A0: float = DEFAULT_A0,
-    GBW: float = DEFAULT_GBW,
-    spread: float = GBW_SPREAD,
+    drift: float = StabilityOptions.drift,
+    margin: float = StabilityOptions.drift_margin,
+    A0: float = OpampOptions.A0,
+    GBW: float = OpampOptions.GBW,
+    spread: float = StabilityOptions.gbw_spread,
     f_cut: float = MODAL_FCUT,
     ideal: bool = False,
     source=None,

@@ -12,7 +12,7 @@ import pytest
 
 from shuntcircuit.circuits import C, R
 from shuntcircuit.circuits.topologies import with_leak
-from shuntcircuit.config import SearchOptions
+from shuntcircuit.config import OpampOptions, SearchOptions, StabilityOptions
 from shuntcircuit.design import candidates, selection
 from shuntcircuit.design.candidates import evaluate, parallel_nc_design, series_nc_design
 from shuntcircuit.design.host import (
@@ -29,7 +29,7 @@ from shuntcircuit.design.selection import recommend_design
 from shuntcircuit.mechanics.plate import PatchGeometry, Plate
 from shuntcircuit.stability import coupled
 from shuntcircuit.stability import loop as stability
-from shuntcircuit.stability.as_built import DEFAULT_A0, DEFAULT_GBW, DRIFT_MARGIN, modal_as_built_check
+from shuntcircuit.stability.as_built import modal_as_built_check
 from shuntcircuit.transducer.piezo import Patch
 
 PLATE = Plate(1.2, 1.0, 1.5e-3, 70e9, 0.33, 2700.0, 0.04)
@@ -150,8 +150,9 @@ def test_eq38_routh_rule_on_a_capacitive_host():
 @pytest.mark.slow
 def test_cheap_proxy_verdict_agrees_with_the_full_model_on_the_candidates(benchmark_design):
     """The optimisers' inner proxy (modes up to PROXY_FCUT plus residual modes) gives the same verdict as the
-    full coupled model of the final check (VERIFY_FCUT) on every built candidate and on designs just outside
-    their bounds; the recommended design is unchanged (the fewest elements within 1 point of the best)."""
+    full coupled model of the final check (``SearchOptions.verify_f_cut``) on every built candidate and on designs
+    just outside their bounds; the recommended design is unchanged (the fewest elements within 1 point of the
+    best)."""
     rep = benchmark_design.patches[0].report  # the design job's search for P1 (six patches, modal acceptance)
     host = rep.host
     extra = {
@@ -233,7 +234,7 @@ def test_robust_design_is_stable_as_built_for_every_drift_and_op_amp(host, robus
     chk = as_built_check(host, robust, leak=LEAK)
     assert chk.stable and set(chk.leaks) == set(LEAK)
     lo, hi = chk.drift_range
-    assert lo < -0.05 - DRIFT_MARGIN and hi > 0.05 + DRIFT_MARGIN
+    assert lo < -0.05 - StabilityOptions.drift_margin and hi > 0.05 + StabilityOptions.drift_margin
     # independent of the crossing formula: the winding number of the drifted loop itself (source capacitance
     # scaled), inside the interval for every op-amp model, and just outside the reported bound
     src = host.nyquist_source()
@@ -293,7 +294,7 @@ def test_modal_as_built_check_agrees_with_the_state_space_on_two_patches():
     lo, hi = chk.drift_range
     assert 0.0 < hi < 0.1
     model = coupled.LoopModel(PLATE, patches, f_cut=400.0)
-    built = realise(sh, A0=DEFAULT_A0, GBW=DEFAULT_GBW)
+    built = realise(sh, A0=OpampOptions.A0, GBW=OpampOptions.GBW)
     real = model.realise([built, built])
 
     def growing(delta):
