@@ -195,7 +195,7 @@ def test_band_below_mof2_warns_but_runs():
     from shuntcircuit.design.results import SuspectResultWarning
 
     # at 100 Hz the bending wavelength (383 mm) exceeds P1's 275 mm from the edge: that is flagged too
-    with pytest.warns(SuspectResultWarning, match="P1 is 275.0 mm from a plate edge"):
+    with pytest.warns(SuspectResultWarning, match="P1: 275.0 mm from a plate edge"):
         with pytest.warns(BandBelowMOFWarning, match="below f\\(MOF=2\\)"):
             res = design(config_from_dict(d), recommend=False)
     assert res.fit_band[0] == 100.0
