@@ -226,6 +226,7 @@ class _RobustProblem:
             f_lo = min(100.0, 0.5 * float(host.plate.natural_frequencies(1, 1)))
             self.fm = np.geomspace(f_lo, 5e4, int(math.log(5e4 / f_lo) / math.log1p(zeta / 3.0)) + 1)
             self.sm = 2j * np.pi * self.fm
+        self.f_all = self.fg if self.fm is None else np.concatenate([self.fg, self.fm])
         # the host and every model variant: (name, host, source on fg, Cp, modal eigenvalues on fm or None)
         self.hosts = [self._prepared("default", host, modal_source)]
         self.hosts += [self._prepared(name, h, ms) for name, h, ms in variants]
@@ -267,8 +268,10 @@ class _RobustProblem:
             return self._cost(x)
 
     def _penalty(self, t) -> float:
-        Yt = t.admittance(self.fg)
-        Ytm = None if self.fm is None else t.admittance(self.fm)
+        # both grids in one walk of the tree (elementwise arithmetic: the same values as two walks)
+        n = self.fg.size
+        Y_all = t.admittance(self.f_all)
+        Yt, Ytm = Y_all[:n], (None if self.fm is None else Y_all[n:])
         pen = 0.0
         for _, _, Ysg, Cp, lam in self.hosts:
             Phi = (Ysg + Yt) / (self.sg * Cp)
