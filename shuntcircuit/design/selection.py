@@ -27,14 +27,15 @@ from shuntcircuit.stability.nyquist import format_drift_range
 
 @dataclass(frozen=True)
 class DesignReport:
-    """Candidates (stable and unstable), the recommended one (best stable, or None) and the goal check.
+    """One patch's search: candidates (stable and unstable), the best of them on that patch (``best``: not the
+    job's recommendation, which is verified with every patch and as built) and the goal check.
 
     Attributes
     ----------
     candidates : tuple of Candidate
         Every candidate, in the order built.
-    recommended : Candidate or None
-        The recommended candidate; None when none is recommendable.
+    best : Candidate or None
+        The best recommendable candidate on one patch; None when none is recommendable.
     host : HostModel
         The host the candidates were evaluated on.
     goal : float
@@ -44,20 +45,20 @@ class DesignReport:
     """
 
     candidates: tuple
-    recommended: Candidate | None
+    best: Candidate | None
     host: HostModel
     goal: float = GOAL
     variant_hosts: tuple = ()
 
     @property
     def goal_met(self) -> bool:
-        """Whether a design is recommended and reaches :attr:`goal` of the Eq. (6) reduction.
+        """Whether the best design reaches :attr:`goal` of the Eq. (6) reduction.
 
         Returns
         -------
         bool
         """
-        return self.recommended is not None and self.recommended.fraction >= self.goal
+        return self.best is not None and self.best.fraction >= self.goal
 
     def summary(self) -> str:
         """Plain-text table of the candidates and the recommendation (undefined figures of merit print as "--").
@@ -96,11 +97,11 @@ class DesignReport:
             "stable: coupled modal plate, ideal op-amps, Cp and Cp (1 +/- drift); as built: ideal and "
             "single-pole op-amps (GBW spread), argument principle over the whole drift interval"
         )
-        if self.recommended is None:
+        if self.best is None:
             lines.append("no stable design found: nothing recommended")
         else:
             lines.append(
-                f"recommended: {self.recommended.name} ({100 * self.recommended.fraction:.1f} % of the "
+                f"best on one patch: {self.best.name} ({100 * self.best.fraction:.1f} % of the "
                 f"Eq. (6) reduction; goal {100 * self.goal:.0f} %: "
                 f"{'met' if self.goal_met else 'NOT met'})"
             )

@@ -93,15 +93,15 @@ def test_paper_style_eq38_fit_is_reported_unstable_and_never_recommended():
     paper = evaluate(rep.host, fit.oneport, "eq38 fit (paper)", f_cut=400.0)
     assert paper.fraction > 0.9  # close to the target ...
     assert not paper.stable  # ... but it oscillates on the host
-    assert rep.recommended is not None and rep.recommended.stable
-    assert rep.recommended.name != paper.name
-    assert rep.recommended.fraction >= max(c.fraction for c in rep.candidates if c.stable) - 0.01
+    assert rep.best is not None and rep.best.stable
+    assert rep.best.name != paper.name
+    assert rep.best.fraction >= max(c.fraction for c in rep.candidates if c.stable) - 0.01
     # the documented rule (docs/stable_designs.md): within that point, no stable candidate has fewer elements
     top = max(c.fraction for c in rep.candidates if c.stable and c.shunt is not None)
     near = [c for c in rep.candidates if c.stable and c.shunt is not None and c.fraction >= top - 0.01]
-    assert len(rep.recommended.shunt.elements()) == min(len(c.shunt.elements()) for c in near)
+    assert len(rep.best.shunt.elements()) == min(len(c.shunt.elements()) for c in near)
     # the honest verdict on the goal is carried in the report
-    assert rep.goal_met == (rep.recommended.fraction >= 0.9)
+    assert rep.goal_met == (rep.best.fraction >= 0.9)
     assert "NOT met" in rep.summary() or rep.goal_met
 
 
@@ -109,7 +109,7 @@ def test_paper_style_eq38_fit_is_reported_unstable_and_never_recommended():
 def test_recommended_design_survives_cp_drift_on_the_six_patch_plate():
     opts = SearchOptions(include=("parallel-nc", "series-nc"), verify_f_cut=400.0)
     rep = recommend_design(PLATE, PATCH, search=opts, n_points=300)
-    rec = rep.recommended
+    rec = rep.best
     assert rec is not None
     patches = [Patch(PatchGeometry(x, y, 0.05), 0.2e-3) for y in (0.33, 0.67) for x in (0.3, 0.6, 0.9)]
     em = PATCH.electromechanics(PLATE)
@@ -184,7 +184,7 @@ def test_cheap_proxy_verdict_agrees_with_the_full_model_on_the_candidates(benchm
     # built keeps it and is recommended (docs/stable_designs.md)
     assert not names["eq38 constrained"].recommendable
     assert names["eq38 robust as built"].recommendable
-    assert rep.recommended.name == "eq38 robust as built"
+    assert rep.best.name == "eq38 robust as built"
 
 
 # ------------------------------------------------------------------ designed as built (argument principle)
@@ -365,7 +365,7 @@ def test_a_candidate_that_could_not_be_checked_is_reported_never_recommended_nor
     names = {c.name: c for c in rep.candidates}
     rob = names["eq38 robust as built"]
     assert rob.shunt is not None and "1234 Hz" in rob.not_checked and not rob.recommendable
-    assert rep.recommended is not None and rep.recommended.name == "parallel NC + R"  # the same shunt, checked
+    assert rep.best is not None and rep.best.name == "parallel NC + R"  # the same shunt, checked
     text = rep.summary()
     assert "not checked: the caller's check failed on a NaN" in text
     assert re.search(r"\bnan\b", text) is None  # a float NaN prints as "nan"
