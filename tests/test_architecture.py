@@ -1,5 +1,6 @@
 """Architecture rules: the subpackages are pipeline stages; each imports only from the stages below it,
-there is no import cycle, computation never imports plotting, and lcapy/PySpice/matplotlib are imported lazily.
+there is no import cycle, computation never imports plotting, and lcapy/PySpice/matplotlib/scikit-rf are imported
+lazily.
 
 The import graph is built from the source (AST), lazy imports inside functions included: an import that only
 works because it is deferred is still a dependency.
@@ -22,6 +23,7 @@ RANKS = {
     "shuntcircuit._io": 0,
     "shuntcircuit.mechanics": 1,
     "shuntcircuit.transducer": 2,
+    "shuntcircuit.measurement": 2.5,  # bench data (readers); may use mechanics and transducer, nothing above
     "shuntcircuit.circuits": 3,
     "shuntcircuit.config": 3.5,  # TOML -> validated options; builds plates and patches, nothing above
     "shuntcircuit.spice": 4,
@@ -163,6 +165,7 @@ def test_the_folder_list_is_the_stage_list():
         "cli",
         "design",
         "experiment",
+        "measurement",
         "mechanics",
         "plots",
         "spice",
@@ -180,7 +183,7 @@ def test_importing_any_computation_module_pulls_no_heavy_dependency():
         "import importlib, sys\n"
         f"for m in {mods!r}:\n"
         "    importlib.import_module(m)\n"
-        "print(','.join(sorted(m for m in sys.modules if m.split('.')[0] in ('matplotlib', 'lcapy', 'PySpice')"
+        "print(','.join(sorted(m for m in sys.modules if m.split('.')[0] in ('matplotlib', 'lcapy', 'PySpice', 'skrf')"
         " or m.startswith('shuntcircuit.plots'))))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

@@ -1,0 +1,624 @@
+"""Readers of a patch's measured admittance: Touchstone one-ports and CSV/TSV exports, each returning one
+:class:`MeasuredAdmittance`.
+
+Conventions (docs/measurement.md): admittance ``Y = I / V`` in S, impedance ``Z = 1 / Y`` in ohm, SI units,
+time dependence ``exp(j w t)`` (a capacitor has ``Y = j w C``, a positive susceptance). Every file is checked
+line by line before anything is converted; a bad file raises ValueError naming the file, the line or field and
+what was expected. Points that cannot be used (a NaN or infinite value, a zero frequency, an infinite admittance)
+are dropped and counted (:attr:`MeasuredAdmittance.dropped`); anything else that is wrong is an error.
+"""
+
+from __future__ import annotations
+
+import functools
+import io
+import math
+import re
+import types
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from shuntcircuit import _validation as v
+
+__all__ = ["MeasuredAdmittance", "read_touchstone", "read_csv", "read_measurement", "CSV_LAYOUTS", "FORMATS"]
+
+
+@dataclass(frozen=True)
+class MeasuredAdmittance:
+    """One measured admittance spectrum of a patch.
+
+    Parameters
+    ----------
+    f : array_like
+        Frequencies, Hz: one-dimensional, finite, > 0 and strictly increasing.
+    Y : array_like
+        Admittance ``I / V`` at each frequency, S (complex, finite, the shape of ``f``).
+    sigma : array_like or None
+        Standard deviation of ``abs(Y)`` at each frequency, S (finite, >= 0, the shape of ``f``), or None.
+    temperature : float or None
+        Temperature of the patch during the measurement, degC (> -273.15), or None when unknown.
+    source : str
+        Where the data came from (the file read).
+    metadata : mapping
+        What the file said (format, layout, reference impedance, ...); held read-only.
+    dropped : int
+        Number of invalid points removed when the file was read (NaN or infinite values, zero frequency).
+
+    Notes
+    -----
+    The arrays are read-only copies; the instance validates itself on construction.
+    """
+
+    f: np.ndarray
+    Y: np.ndarray
+    sigma: np.ndarray | None = None
+    temperature: float | None = None
+    source: str = ""
+    metadata: Mapping = field(default_factory=dict)
+    dropped: int = 0
+
+    def __post_init__(self):
+        f = v.frequency(self.f, "f")
+        if f.ndim != 1:
+            raise ValueError(f"f must be one-dimensional (Hz); got shape {f.shape}")
+        if f.size > 1 and not np.all(np.diff(f) > 0):
+            i = int(np.argmin(np.diff(f) > 0))
+            raise ValueError(f"f must be strictly increasing (Hz); f[{i + 1}] = {f[i + 1]!r} after {f[i]!r}")
+        try:
+            y = np.asarray(self.Y, dtype=complex)
+        except (TypeError, ValueError) as exc:
+            raise TypeError(f"Y must be an array of complex admittances (S); got {self.Y!r}") from exc
+        if y.shape != f.shape:
+            raise ValueError(f"Y must have the shape of f {f.shape}; got {y.shape}")
+        if not np.all(np.isfinite(y)):
+            raise ValueError(f"Y must be finite (S); got {y[~np.isfinite(y)][0]!r} at f = {f[~np.isfinite(y)][0]!r} Hz")
+        sigma = None
+        if self.sigma is not None:
+            sigma = np.asarray(self.sigma, dtype=float)
+            if sigma.shape != f.shape:
+                raise ValueError(f"sigma must have the shape of f {f.shape}; got {sigma.shape}")
+            if not np.all(np.isfinite(sigma) & (sigma >= 0)):
+                raise ValueError(f"sigma must be finite and >= 0 (S); got minimum {np.nanmin(sigma)!r}")
+            sigma = v.readonly(sigma)
+        temperature = None
+        if self.temperature is not None:
+            temperature = v.finite("temperature", self.temperature, "degC")
+            if not temperature > -273.15:
+                raise ValueError(f"temperature must be > -273.15 degC; got {temperature!r}")
+        if not isinstance(self.source, str):
+            raise TypeError(f"source must be a str; got {self.source!r}")
+        if not isinstance(self.metadata, Mapping):
+            raise TypeError(f"metadata must be a mapping; got {self.metadata!r}")
+        dropped = v.integer_at_least("dropped", self.dropped, 0)
+        object.__setattr__(self, "f", v.readonly(f))
+        object.__setattr__(self, "Y", v.readonly(y))
+        object.__setattr__(self, "sigma", sigma)
+        object.__setattr__(self, "temperature", temperature)
+        object.__setattr__(self, "metadata", types.MappingProxyType(dict(self.metadata)))
+        object.__setattr__(self, "dropped", dropped)
+
+    @property
+    def Z(self) -> np.ndarray:
+        """Impedance ``1 / Y`` at each frequency, ohm (infinite where ``Y`` is zero)."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return 1.0 / self.Y
+
+    @property
+    def magnitude(self) -> np.ndarray:
+        """``abs(Y)`` at each frequency, S."""
+        return np.abs(self.Y)
+
+    @property
+    def phase_deg(self) -> np.ndarray:
+        """Phase of ``Y`` at each frequency, degrees in (-180, 180] (+90 for a capacitor)."""
+        return np.degrees(np.angle(self.Y))
+
+    def band(self, f_lo: float, f_hi: float) -> MeasuredAdmittance:
+        """The points with ``f_lo <= f <= f_hi`` (Hz), as a new :class:`MeasuredAdmittance`.
+
+        Parameters
+        ----------
+        f_lo, f_hi : float
+            Band edges, Hz (``0 <= f_lo < f_hi``).
+
+        Returns
+        -------
+        MeasuredAdmittance
+            The subset; ``temperature``, ``source``, ``metadata`` and ``dropped`` are kept.
+        """
+        lo = v.nonnegative("f_lo", f_lo, "Hz")
+        hi = v.positive("f_hi", f_hi, "Hz")
+        if not lo < hi:
+            raise ValueError(f"need f_lo < f_hi (Hz); got f_lo {lo!r}, f_hi {hi!r}")
+        keep = (self.f >= lo) & (self.f <= hi)
+        if not np.any(keep):
+            raise ValueError(
+                f"no measured point in [{lo!r}, {hi!r}] Hz (the data span {self.f[0]!r} to {self.f[-1]!r} Hz)"
+            )
+        return MeasuredAdmittance(
+            f=self.f[keep],
+            Y=self.Y[keep],
+            sigma=None if self.sigma is None else self.sigma[keep],
+            temperature=self.temperature,
+            source=self.source,
+            metadata=dict(self.metadata),
+            dropped=self.dropped,
+        )
+
+
+# --- Touchstone ------------------------------------------------------------------------------------------
+_UNITS = {"hz": 1.0, "khz": 1e3, "mhz": 1e6, "ghz": 1e9}
+_PARAMS = ("s", "y", "z", "g", "h")
+_TS_FORMATS = ("ri", "ma", "db")
+_UNIT_NAMES = {"hz": "Hz", "khz": "kHz", "mhz": "MHz", "ghz": "GHz"}
+_TS_VALUE_NAMES = {"ri": "real, imaginary", "ma": "magnitude, angle deg", "db": "dB magnitude, angle deg"}
+
+
+@dataclass
+class _TouchstoneScan:
+    """What the line-by-line check of a Touchstone file found (nothing converted yet)."""
+
+    unit: str = "ghz"
+    parameter: str = "s"
+    data_format: str = "ma"
+    resistance: float = 50.0
+    version: str = "1.0"
+    kept: list = field(default_factory=list)  # (line number, text) of the data lines kept
+    frequencies: list = field(default_factory=list)  # their frequencies in the file's unit
+    dropped: int = 0
+    text: str = ""
+
+
+def _scan_touchstone(name: str, text: str) -> _TouchstoneScan:
+    scan = _TouchstoneScan()
+    out: list[str] = []
+    option_seen = False
+    in_data = True  # a version 1 file has no [Network Data] keyword
+    nfreq_line = None
+    for lineno, raw in enumerate(text.splitlines(), start=1):
+        body = raw.split("!", 1)[0].strip()
+        if not body:
+            out.append(raw)
+            continue
+        low = body.lower()
+        if low.startswith("["):
+            key = low.split("]", 1)[0] + "]"
+            rest = low.split("]", 1)[1].strip() if "]" in low else ""
+            if key == "[version]":
+                scan.version = rest
+                in_data = False
+            elif key == "[number of ports]" and rest != "1":
+                raise ValueError(f"{name}, line {lineno}: expected a one-port file ([Number of Ports] 1); got {rest!r}")
+            elif key == "[number of frequencies]":
+                nfreq_line = len(out)
+            elif key == "[network data]":
+                in_data = True
+            elif key in ("[end]", "[noise data]"):
+                in_data = False
+            out.append(raw)
+            continue
+        if low.startswith("#"):
+            if option_seen:
+                out.append(raw)  # Touchstone ignores every option line after the first
+                continue
+            option_seen = True
+            toks = low[1:].split()
+            i = 0
+            while i < len(toks):
+                t = toks[i]
+                if t in _UNITS:
+                    scan.unit = t
+                elif t in _PARAMS:
+                    scan.parameter = t
+                elif t in _TS_FORMATS:
+                    scan.data_format = t
+                elif t == "r" and i + 1 < len(toks):
+                    i += 1
+                    try:
+                        scan.resistance = float(toks[i])
+                    except ValueError:
+                        raise ValueError(
+                            f"{name}, line {lineno}: expected a reference resistance in ohm after R; got {toks[i]!r}"
+                        ) from None
+                    if not (math.isfinite(scan.resistance) and scan.resistance > 0):
+                        raise ValueError(
+                            f"{name}, line {lineno}: expected a reference resistance > 0 ohm after R; "
+                            f"got {scan.resistance!r}"
+                        )
+                else:
+                    raise ValueError(
+                        f"{name}, line {lineno}: expected an option line '# <Hz|kHz|MHz|GHz> <S|Y|Z> <RI|MA|DB> "
+                        f"R <ohm>'; got {t!r} in {body!r}"
+                    )
+                i += 1
+            out.append(raw)
+            continue
+        if not in_data:
+            out.append(raw)
+            continue
+        what = f"3 numbers (frequency in {_UNIT_NAMES[scan.unit]}, {_TS_VALUE_NAMES[scan.data_format]}) for a one-port"
+        toks = body.split()
+        if len(toks) != 3:
+            raise ValueError(f"{name}, line {lineno}: expected {what}; got {len(toks)} fields in {body!r}")
+        try:
+            nums = [float(t) for t in toks]
+        except ValueError:
+            bad = next(t for t in toks if not _is_float(t))
+            raise ValueError(f"{name}, line {lineno}: expected {what}; got {bad!r}") from None
+        if not all(math.isfinite(x) for x in nums) or nums[0] == 0:
+            scan.dropped += 1
+            continue
+        if nums[0] < 0:
+            raise ValueError(f"{name}, line {lineno}: expected a frequency > 0; got {toks[0]!r}")
+        if scan.frequencies and not nums[0] > scan.frequencies[-1]:
+            prev = scan.kept[-1][0]
+            raise ValueError(
+                f"{name}, line {lineno}: expected frequencies strictly increasing; got {toks[0]} after "
+                f"{scan.frequencies[-1]!r} on line {prev}"
+            )
+        scan.frequencies.append(nums[0])
+        scan.kept.append((lineno, body))
+        out.append(raw)
+    if not scan.kept:
+        raise ValueError(f"{name}: expected at least one valid data line; found none ({scan.dropped} invalid dropped)")
+    if scan.parameter not in ("s", "y", "z"):
+        raise ValueError(f"{name}: expected S, Y or Z parameters of a one-port; got {scan.parameter.upper()}")
+    if nfreq_line is not None and scan.dropped:
+        out[nfreq_line] = f"[Number of Frequencies] {len(scan.kept)}"
+    scan.text = "\n".join(out) + "\n"
+    return scan
+
+
+def _is_float(t: str) -> bool:
+    try:
+        float(t)
+    except ValueError:
+        return False
+    return True
+
+
+@functools.cache
+def _skrf_v1_y_factor() -> float:
+    """How scikit-rf reads the normalised Y of a version 1 file, found once by reading a known one.
+
+    Touchstone 1.x stores Y normalised, ``y = Y R``; scikit-rf 2.3 multiplies it by R instead of dividing (its
+    Y is then ``R^2`` times too large). Returns the exponent ``k`` such that the true ``Y = Y_skrf / R^k``: 2 for
+    that behaviour, 0 if scikit-rf reads the file as the standard says.
+    """
+    import skrf
+
+    probe = io.StringIO("# Hz Y RI R 50\n1 1 0\n")
+    probe.name = "probe.y1p"
+    y = complex(skrf.Network(probe).y[0, 0, 0])
+    if math.isclose(y.real, 1 / 50, rel_tol=1e-12):
+        return 0.0
+    if math.isclose(y.real, 50.0, rel_tol=1e-12):
+        return 2.0
+    raise RuntimeError(f"scikit-rf read the normalised Y = 1 with R = 50 ohm as {y!r} S; expected 0.02 or 50")
+
+
+def read_touchstone(path, *, temperature: float | None = None) -> MeasuredAdmittance:
+    """Read a one-port Touchstone file (``.s1p``, ``.z1p``, ``.y1p``; version 1 or 2) as an admittance.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file. S, Y or Z parameters; RI, MA or DB; any frequency unit; any reference resistance R, ohm.
+    temperature : float or None
+        Temperature of the patch during the measurement, degC, if known.
+
+    Returns
+    -------
+    MeasuredAdmittance
+        ``Y`` in S at the file's frequencies in Hz; ``metadata`` holds the parameter, data format, reference
+        resistance (ohm), version and the file's frequency unit.
+
+    Raises
+    ------
+    ValueError
+        The file is not a one-port Touchstone file, or a line is malformed (the message names the file and line).
+
+    Notes
+    -----
+    The file is checked line by line here, then parsed by scikit-rf (imported here, lazily). For S with
+    reference ``z0``: ``Y = (1 - S) / (z0 (1 + S))``; Y and Z of a version 1 file are normalised to R.
+    """
+    name = str(path)
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"{name}: no such file")
+    m = re.fullmatch(r"\.[sSyYzZgGhH](\d+)[pP]", p.suffix)
+    if m and int(m.group(1)) != 1:
+        raise ValueError(f"{name}: expected a one-port Touchstone file (.s1p, .z1p, .y1p); got {m.group(1)} ports")
+    text = p.read_text(encoding="utf-8-sig", errors="replace")
+    scan = _scan_touchstone(name, text)
+
+    import skrf
+
+    buf = io.StringIO(scan.text)
+    # scikit-rf takes the port count of a version 1 file from the extension: the check above found one port
+    buf.name = str(p.with_suffix(".s1p")) if scan.version.startswith("1") else str(p.with_suffix(".ts"))
+    try:
+        network = skrf.Network(buf)
+    except Exception as exc:  # scikit-rf's own message, with the file named
+        raise ValueError(f"{name}: scikit-rf could not read it as a one-port Touchstone file: {exc}") from exc
+    if network.nports != 1:
+        raise ValueError(f"{name}: expected a one-port Touchstone file; scikit-rf found {network.nports} ports")
+    f = np.asarray(network.f, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        y = np.asarray(network.y[:, 0, 0], dtype=complex)
+    if scan.parameter == "y" and scan.version.startswith("1"):
+        y = y / scan.resistance ** _skrf_v1_y_factor()
+    good = np.isfinite(y)
+    meta = {
+        "reader": "touchstone",
+        "parameter": scan.parameter.upper(),
+        "data_format": scan.data_format.upper(),
+        "reference_ohm": scan.resistance,
+        "version": scan.version,
+        "frequency_unit": _UNIT_NAMES[scan.unit],
+    }
+    return _result(name, f[good], y[good], None, temperature, meta, scan.dropped + int(np.sum(~good)))
+
+
+def _result(name, f, y, sigma, temperature, meta, dropped) -> MeasuredAdmittance:
+    if f.size == 0:
+        raise ValueError(f"{name}: no valid data point ({dropped} invalid dropped)")
+    return MeasuredAdmittance(
+        f=f, Y=y, sigma=sigma, temperature=temperature, source=name, metadata=meta, dropped=dropped
+    )
+
+
+# --- CSV / TSV -------------------------------------------------------------------------------------------
+#: layout name -> the two value roles it needs (besides the frequency ``f``, Hz)
+CSV_LAYOUTS = {
+    "re_im": ("re_z", "im_z"),  # Re Z, Im Z, ohm
+    "mag_phase": ("mag_z", "phase_deg"),  # abs(Z), ohm; phase of Z, degrees
+    "g_b": ("g", "b"),  # conductance G, susceptance B, S: Y = G + jB
+    "cs_d": ("cs", "d"),  # series capacitance Cs, F; dissipation factor D: Z = (D - j) / (w Cs)
+}
+
+# header names recognised for each role, compared lower-cased with spaces collapsed and [] read as ()
+_ALIASES = {
+    "f": ("f", "f_hz", "f (hz)", "freq", "freq_hz", "freq (hz)", "frequency", "frequency_hz", "frequency (hz)"),
+    "re_z": ("re_ohm", "re_z", "re(z)", "re z", "real(z)", "z_re", "r", "r_ohm", "r (ohm)", "rs", "resistance"),
+    "im_z": ("im_ohm", "im_z", "im(z)", "im z", "imag(z)", "z_im", "x", "x_ohm", "x (ohm)", "xs", "reactance"),
+    "mag_z": ("mag_ohm", "mag_z", "|z|", "|z| (ohm)", "abs(z)", "abs_z", "z_ohm", "z (ohm)", "impedance"),
+    "phase_deg": ("phase_deg", "phase", "phase (deg)", "theta", "theta_deg", "theta (deg)", "phase(z)"),
+    "g": ("g", "g_s", "g (s)", "re(y)", "re_y", "conductance"),
+    "b": ("b", "b_s", "b (s)", "im(y)", "im_y", "susceptance"),
+    "cs": ("cs", "cs_f", "cs (f)", "c_s"),
+    "d": ("d", "df", "d (1)", "dissipation"),
+    "sigma": ("sigma", "sigma_s", "sigma (s)", "std_abs_y", "u_abs_y"),
+}
+_COMMENT = ("#", "!", "%", "//")
+
+
+def _norm(h: str) -> str:
+    h = h.strip().strip("'\"").strip().lower().replace("[", "(").replace("]", ")")
+    return re.sub(r"\s+", " ", h)
+
+
+def _sniff_delimiter(line: str) -> str | None:
+    for d in ("\t", ";", ","):
+        if d in line:
+            return d
+    return None  # runs of whitespace
+
+
+def _split(line: str, delim: str | None) -> list[str]:
+    toks = line.split(delim) if delim else line.split()
+    return [t.strip().strip('"').strip() for t in toks]
+
+
+def read_csv(
+    path, columns: Mapping | None = None, *, delimiter: str | None = None, temperature: float | None = None
+) -> MeasuredAdmittance:
+    """Read a CSV/TSV export of a patch's impedance or admittance.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file: optional comment lines (starting with ``#``, ``!``, ``%`` or ``//``), a header line, then one
+        row per frequency. The frequency is in Hz.
+    columns : mapping or None
+        Role -> column, a header name (matched case-insensitively) or a 0-based index: ``"f"`` (Hz) and one
+        layout of :data:`CSV_LAYOUTS`: ``"re_z"``, ``"im_z"`` (ohm); ``"mag_z"`` (ohm), ``"phase_deg"`` (deg);
+        ``"g"``, ``"b"`` (S); or ``"cs"`` (F), ``"d"`` (1); optionally ``"sigma"``, the standard deviation of
+        abs(Y) (S). None: found from the header's names (``f_Hz, re_ohm, im_ohm`` of ``shuntcircuit ac``,
+        ``Frequency (Hz), |Z| (ohm), Phase (deg)``, ``f, G, B``, ``f, Cs, D``, ...).
+    delimiter : str or None
+        Field separator; None sniffs it from the header (tab, ``;``, ``,``, else runs of whitespace).
+    temperature : float or None
+        Temperature of the patch during the measurement, degC, if known.
+
+    Returns
+    -------
+    MeasuredAdmittance
+        ``Y`` in S; ``metadata`` holds the layout and the columns used.
+
+    Raises
+    ------
+    ValueError
+        A missing column, or a row that is not the numbers expected (the message names the file and line).
+    """
+    name = str(path)
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"{name}: no such file")
+    lines = p.read_text(encoding="utf-8-sig", errors="replace").splitlines()
+    first = next(
+        (i for i, ln in enumerate(lines) if ln.strip() and not ln.strip().startswith(_COMMENT)),
+        None,
+    )
+    if first is None:
+        raise ValueError(f"{name}: expected a header line and data rows; found no data")
+    delim = delimiter if delimiter is not None else _sniff_delimiter(lines[first])
+    head = _split(lines[first], delim)
+    has_header = not all(_is_float(t) for t in head if t)
+    if has_header and delim is None:
+        # whitespace-separated: a header name may hold single spaces ("Frequency (Hz)") if the columns are
+        # separated by two or more; take that split when it matches the first data row's field count
+        data = next((ln for ln in lines[first + 1 :] if ln.strip() and not ln.strip().startswith(_COMMENT)), "")
+        wide = [t.strip('"') for t in re.split(r"\s{2,}|\t", lines[first].strip())]
+        if len(head) != len(data.split()) and len(wide) == len(data.split()):
+            head = wide
+    header = [_norm(h) for h in head] if has_header else []
+    idx, layout = _resolve_columns(name, first + 1, header, len(head), columns)
+    roles = ["f", *CSV_LAYOUTS[layout]] + (["sigma"] if "sigma" in idx else [])
+    labels = [head[idx[r]] if has_header else f"column {idx[r]}" for r in roles]
+    what = f"{len(roles)} numbers ({', '.join(labels)})"
+    need = max(idx.values()) + 1
+    rows: list[list[float]] = []
+    rownums: list[int] = []
+    dropped = 0
+    for lineno in range(first + (2 if has_header else 1), len(lines) + 1):
+        s = lines[lineno - 1].strip()
+        if not s or s.startswith(_COMMENT):
+            continue
+        toks = _split(s, delim)
+        if len(toks) < need:
+            raise ValueError(f"{name}, line {lineno}: expected {what}; got {len(toks)} fields in {s!r}")
+        vals = []
+        for r, lab in zip(roles, labels, strict=True):
+            t = toks[idx[r]]
+            try:
+                vals.append(float(t))
+            except ValueError:
+                raise ValueError(f"{name}, line {lineno}: expected {what}; got {t!r} for {lab}") from None
+        if not all(math.isfinite(x) for x in vals) or vals[0] == 0:
+            dropped += 1
+            continue
+        if vals[0] < 0:
+            raise ValueError(f"{name}, line {lineno}: expected a frequency > 0 Hz ({labels[0]}); got {vals[0]!r}")
+        if rows and not vals[0] > rows[-1][0]:
+            raise ValueError(
+                f"{name}, line {lineno}: expected frequencies strictly increasing ({labels[0]}); got {vals[0]!r} "
+                f"after {rows[-1][0]!r} on line {rownums[-1]}"
+            )
+        if layout == "mag_phase" and vals[1] < 0:
+            raise ValueError(f"{name}, line {lineno}: expected abs(Z) >= 0 ohm ({labels[1]}); got {vals[1]!r}")
+        if "sigma" in idx and vals[3] < 0:
+            raise ValueError(f"{name}, line {lineno}: expected sigma >= 0 S ({labels[3]}); got {vals[3]!r}")
+        rows.append(vals)
+        rownums.append(lineno)
+    if not rows:
+        raise ValueError(f"{name}: expected at least one valid data row; found none ({dropped} invalid dropped)")
+    a = np.array(rows, dtype=float)
+    f, p1, p2 = a[:, 0], a[:, 1], a[:, 2]
+    w = 2 * np.pi * f
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if layout == "re_im":
+            y = 1.0 / (p1 + 1j * p2)
+        elif layout == "mag_phase":
+            y = 1.0 / (p1 * np.exp(1j * np.radians(p2)))
+        elif layout == "g_b":
+            y = p1 + 1j * p2
+        else:  # cs_d: Z = Rs + 1/(j w Cs), D = w Cs Rs  =>  Y = w Cs (D + j) / (1 + D^2)
+            y = w * p1 * (p2 + 1j) / (1.0 + p2 * p2)
+    good = np.isfinite(y)
+    sigma = a[good, 3] if "sigma" in idx else None
+    meta = {"reader": "csv", "layout": layout, "columns": dict(zip(roles, labels, strict=True))}
+    return _result(name, f[good], y[good], sigma, temperature, meta, dropped + int(np.sum(~good)))
+
+
+def _resolve_columns(name, lineno, header, nfields, columns) -> tuple[dict[str, int], str]:
+    """Role -> column index, and the layout, from ``columns`` or the header's names."""
+    where = f"{name}, line {lineno}"
+    if columns is None:
+        if not header:
+            raise ValueError(f"{where}: expected a header line naming the columns; got numbers (pass columns=)")
+        found = {}
+        for role, names in _ALIASES.items():
+            hits = [i for i, h in enumerate(header) if h in names]
+            if hits:
+                found[role] = hits[0]
+        layout = next((lay for lay, rs in CSV_LAYOUTS.items() if all(r in found for r in rs)), None)
+        if "f" not in found or layout is None:
+            known = "; ".join(f"f with {' and '.join(rs)}" for rs in CSV_LAYOUTS.values())
+            raise ValueError(
+                f"{where}: expected a header with a frequency column and one of ({known}); got {header!r} "
+                "(name the columns with columns=)"
+            )
+        idx = {"f": found["f"], **{r: found[r] for r in CSV_LAYOUTS[layout]}}
+        if "sigma" in found:
+            idx["sigma"] = found["sigma"]
+        return idx, layout
+    if not isinstance(columns, Mapping):
+        raise TypeError(f"columns must be a mapping of role -> column name or index; got {columns!r}")
+    unknown = sorted(set(columns) - set(_ALIASES))
+    if unknown:
+        raise ValueError(f"columns: unknown role(s) {unknown}; expected 'f', 'sigma' and one of {CSV_LAYOUTS}")
+    layouts = [lay for lay, rs in CSV_LAYOUTS.items() if any(r in columns for r in rs)]
+    if "f" not in columns or len(layouts) != 1 or not all(r in columns for r in CSV_LAYOUTS[layouts[0]]):
+        raise ValueError(
+            f"columns must give 'f' and the two roles of exactly one layout of {CSV_LAYOUTS}; got {dict(columns)!r}"
+        )
+    idx = {}
+    for role, col in columns.items():
+        if isinstance(col, bool) or not isinstance(col, str | int):
+            raise TypeError(f"columns[{role!r}] must be a header name or a 0-based index; got {col!r}")
+        if isinstance(col, int):
+            if not 0 <= col < nfields:
+                raise ValueError(f"{where}: columns[{role!r}] = {col} is not a column (the file has {nfields})")
+            idx[role] = col
+        else:
+            if not header:
+                raise ValueError(f"{where}: expected a header line for columns[{role!r}] = {col!r}; got numbers")
+            if _norm(col) not in header:
+                raise ValueError(f"{where}: expected a column named {col!r} for {role!r}; the header has {header!r}")
+            idx[role] = header.index(_norm(col))
+    return idx, layouts[0]
+
+
+# --- dispatch --------------------------------------------------------------------------------------------
+#: format name -> reader
+FORMATS = {"touchstone": read_touchstone, "csv": read_csv}
+_TOUCHSTONE_OPTION = re.compile(r"^#\s*(hz|khz|mhz|ghz|s|y|z|ri|ma|db|r)\b", re.IGNORECASE)
+
+
+def read_measurement(path, format: str | None = None, **kwargs) -> MeasuredAdmittance:
+    """Read a measured admittance, the format found from the extension and the header or given by name.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file.
+    format : str or None
+        ``"touchstone"`` or ``"csv"`` (:data:`FORMATS`); None: ``.sNp``/``.zNp``/``.yNp``/``.ts`` are Touchstone,
+        any other file is Touchstone when its first line that is not a ``!`` comment is an option line
+        (``# Hz S RI R 50``) or ``[Version]``, else CSV.
+    **kwargs
+        Passed to the reader (``temperature``; ``columns``, ``delimiter`` for CSV).
+
+    Returns
+    -------
+    MeasuredAdmittance
+    """
+    name = str(path)
+    if format is None:
+        format = _detect(name, Path(path))
+    if format not in FORMATS:
+        raise ValueError(f"{name}: unknown format {format!r}; expected one of {sorted(FORMATS)}")
+    return FORMATS[format](path, **kwargs)
+
+
+def _detect(name: str, p: Path) -> str:
+    if re.fullmatch(r"\.([syzgh]\d+p|ts)", p.suffix.lower()):
+        return "touchstone"
+    if not p.is_file():
+        raise FileNotFoundError(f"{name}: no such file")
+    with p.open(encoding="utf-8-sig", errors="replace") as fh:
+        for raw in fh:
+            s = raw.strip()
+            if not s or s.startswith("!"):
+                continue
+            if _TOUCHSTONE_OPTION.match(s) or s.lower().startswith("[version]"):
+                return "touchstone"
+            if s.startswith(_COMMENT):
+                continue
+            return "csv"
+    return "csv"

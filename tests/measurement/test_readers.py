@@ -1,0 +1,384 @@
+"""The measurement readers against a closed-form admittance written by the tests in every accepted format.
+
+The patch: a lossy capacitor plus one resonance,
+``Y = j w C (1 - j tan_d) + j w C k2 w0^2 / (w0^2 - w^2 + 2 j zeta w0 w)``. Each file is written here from that
+expression (S, normalised Y and Z, Cs-D, ... derived independently below) with 17 significant digits; each read
+back must equal it to 1e-9 relative.
+"""
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from shuntcircuit.measurement.readers import (
+    CSV_LAYOUTS,
+    MeasuredAdmittance,
+    read_csv,
+    read_measurement,
+    read_touchstone,
+)
+
+C, TAN_D, K2, F0, ZETA = 20e-9, 0.02, 0.05, 2.0e3, 0.01
+# a log grid, dense across the resonance (where the patch turns inductive: Im Y < 0)
+F = np.unique(np.concatenate([np.geomspace(100.0, 2.0e4, 41), np.linspace(1.9e3, 2.2e3, 31)]))
+RTOL = 1e-9
+
+
+def y_closed(f):
+    w, w0 = 2 * np.pi * np.asarray(f), 2 * np.pi * F0
+    return 1j * w * C * (1 - 1j * TAN_D) + 1j * w * C * K2 * w0**2 / (w0**2 - w**2 + 2j * ZETA * w0 * w)
+
+
+def g(x):
+    return f"{float(x):.17g}"
+
+
+def assert_closed(m, f=F):
+    assert isinstance(m, MeasuredAdmittance)
+    np.testing.assert_allclose(m.f, f, rtol=1e-14)
+    np.testing.assert_allclose(m.Y, y_closed(f), rtol=RTOL, atol=0)
+
+
+# --- Touchstone ------------------------------------------------------------------------------------------
+UNITS = {"Hz": 1.0, "kHz": 1e3, "MHz": 1e6}
+
+
+def pair(x, fmt):
+    if fmt == "RI":
+        return g(x.real), g(x.imag)
+    if fmt == "MA":
+        return g(abs(x)), g(math.degrees(np.angle(x)))
+    return g(20 * math.log10(abs(x))), g(math.degrees(np.angle(x)))  # DB
+
+
+def write_touchstone(path, param="S", fmt="RI", unit="Hz", r=50.0, version=1, f=F, y=None):
+    y = y_closed(f) if y is None else y
+    if param == "S":
+        vals = (1 - r * y) / (1 + r * y)  # from Y = (1 - S) / (r (1 + S)), solved for S
+    elif param == "Z":
+        vals = 1 / y / (r if version == 1 else 1.0)  # version 1 stores Z / R
+    else:
+        vals = y * (r if version == 1 else 1.0)  # version 1 stores Y R
+    lines = ["! written by the test: lossy capacitor plus one resonance"]
+    if version == 2:
+        lines += ["[Version] 2.0"]
+    lines += [f"# {unit} {param} {fmt} R {g(r)}"]
+    if version == 2:
+        lines += ["[Number of Ports] 1", f"[Number of Frequencies] {len(f)}", f"[Reference] {g(r)}", "[Network Data]"]
+    lines += [f"{g(fi / UNITS[unit])} {' '.join(pair(v, fmt))}" for fi, v in zip(f, vals, strict=True)]
+    if version == 2:
+        lines += ["[End]"]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.mark.parametrize("fmt", ["RI", "MA", "DB"])
+@pytest.mark.parametrize("r", [50.0, 75.0, 1.0e3])
+def test_s1p_every_format_and_reference(tmp_path, fmt, r):
+    m = read_touchstone(write_touchstone(tmp_path / "P1.s1p", "S", fmt, "Hz", r))
+    assert_closed(m)
+    assert m.metadata["parameter"] == "S" and m.metadata["data_format"] == fmt
+    assert m.metadata["reference_ohm"] == r and m.dropped == 0 and m.source.endswith("P1.s1p")
+
+
+@pytest.mark.parametrize("unit", ["Hz", "kHz", "MHz"])
+def test_s1p_frequency_units(tmp_path, unit):
+    m = read_touchstone(write_touchstone(tmp_path / "P1.s1p", "S", "MA", unit, 50.0))
+    assert_closed(m)
+    assert m.metadata["frequency_unit"] == unit
+
+
+@pytest.mark.parametrize("param,ext", [("Z", "z1p"), ("Y", "y1p")])
+@pytest.mark.parametrize("r", [1.0, 50.0, 600.0])
+@pytest.mark.parametrize("fmt", ["RI", "MA"])
+def test_z1p_y1p_version_1_normalised_to_r(tmp_path, param, ext, r, fmt):
+    # version 1 files store Z / R and Y R (the Touchstone specification); scikit-rf 2.3 reads Y R wrongly
+    # (multiplies by R): the reader corrects that, and the read-back is the closed form whatever R is
+    m = read_touchstone(write_touchstone(tmp_path / f"P1.{ext}", param, fmt, "kHz", r))
+    assert_closed(m)
+    assert m.metadata["parameter"] == param and m.metadata["version"] == "1.0"
+
+
+@pytest.mark.parametrize("param", ["S", "Z", "Y"])
+def test_version_2_files(tmp_path, param):
+    m = read_touchstone(write_touchstone(tmp_path / "P1.ts", param, "RI", "Hz", 75.0, version=2))
+    assert_closed(m)
+    assert m.metadata["version"] == "2.0"
+
+
+def test_invalid_points_dropped_and_counted_touchstone(tmp_path):
+    p = write_touchstone(tmp_path / "P1.s1p", "S", "RI", "Hz", 50.0)
+    lines = p.read_text().splitlines()
+    k = 2  # first data line
+    lines.insert(k, "0 0.99 0.0")  # a DC point
+    lines[k + 5] = lines[k + 5].split()[0] + " nan 0.1"
+    lines[k + 9] = lines[k + 9].split()[0] + " 0.2 inf"
+    p.write_text("\n".join(lines) + "\n")
+    m = read_touchstone(p)
+    keep = np.ones(F.size, bool)
+    keep[[4, 8]] = False  # the replaced lines, one after the inserted DC line
+    assert m.dropped == 3
+    assert_closed(m, F[keep])
+
+
+def test_invalid_points_dropped_in_version_2_count_rewritten(tmp_path):
+    p = write_touchstone(tmp_path / "P1.ts", "Z", "RI", "Hz", 50.0, version=2)
+    text = p.read_text().replace(f"{g(F[3])} ", "nan ", 1)
+    p.write_text(text)
+    m = read_touchstone(p)
+    assert m.dropped == 1
+    assert_closed(m, np.delete(F, 3))
+
+
+def test_touchstone_errors_name_file_and_line(tmp_path):
+    p = write_touchstone(tmp_path / "P1.s1p", "S", "RI", "Hz", 50.0)
+    lines = p.read_text().splitlines()
+    lines[5] = lines[5].split()[0] + " 0.5 abc"  # file line 6
+    p.write_text("\n".join(lines) + "\n")
+    with pytest.raises(
+        ValueError, match=r"P1\.s1p, line 6: expected 3 numbers \(frequency in Hz, real, imaginary\).*'abc'"
+    ):
+        read_touchstone(p)
+    lines[5] = lines[5].split()[0] + " 0.5"
+    p.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ValueError, match=r"P1\.s1p, line 6: expected 3 numbers.*got 2 fields"):
+        read_touchstone(p)
+    lines[5] = lines[4]  # a repeated frequency
+    p.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ValueError, match=r"P1\.s1p, line 6: expected frequencies strictly increasing.*on line 5"):
+        read_touchstone(p)
+    q = tmp_path / "P2.s1p"
+    q.write_text("# Hz S XX R 50\n1 0.5 0.1\n")
+    with pytest.raises(ValueError, match=r"P2\.s1p, line 1: expected an option line.*'xx'"):
+        read_touchstone(q)
+    q.write_text("# Hz S RI R -5\n1 0.5 0.1\n")
+    with pytest.raises(ValueError, match=r"P2\.s1p, line 1: expected a reference resistance > 0 ohm"):
+        read_touchstone(q)
+    q.write_text("# Hz S RI R 50\n! nothing\n")
+    with pytest.raises(ValueError, match=r"P2\.s1p: expected at least one valid data line"):
+        read_touchstone(q)
+    two = tmp_path / "P3.s2p"
+    two.write_text("# Hz S RI R 50\n1 0.5 0.1 0 0 0 0 0.5 0.1\n")
+    with pytest.raises(ValueError, match=r"P3\.s2p: expected a one-port Touchstone file.*got 2 ports"):
+        read_touchstone(two)
+    with pytest.raises(FileNotFoundError, match="missing.s1p"):
+        read_touchstone(tmp_path / "missing.s1p")
+
+
+# --- CSV -------------------------------------------------------------------------------------------------
+def csv_columns(layout, f=F):
+    """The two value columns of ``layout`` from the closed form, derived here independently of the reader."""
+    y = y_closed(f)
+    z = 1 / y
+    w = 2 * np.pi * f
+    if layout == "re_im":
+        return z.real, z.imag
+    if layout == "mag_phase":
+        return np.abs(z), np.degrees(np.angle(z))
+    if layout == "g_b":
+        return y.real, y.imag
+    # series model Z = Rs - j / (w Cs), D = w Cs Rs: Cs = -1 / (w Im Z), D = -Re Z / Im Z
+    return -1 / (w * z.imag), -z.real / z.imag
+
+
+HEADERS = {
+    "re_im": ("Frequency (Hz)", "R (Ohm)", "X (Ohm)"),
+    "mag_phase": ("Frequency [Hz]", "|Z| (ohm)", "Phase (deg)"),
+    "g_b": ("freq", "G", "B"),
+    "cs_d": ("f", "Cs", "D"),
+}
+
+
+def write_csv(path, header, cols, delim=",", comments=()):
+    rows = [delim.join(g(x) for x in row) for row in zip(*cols, strict=True)]
+    path.write_text("\n".join([*comments, delim.join(header), *rows]) + "\n")
+    return path
+
+
+@pytest.mark.parametrize("layout", list(CSV_LAYOUTS))
+@pytest.mark.parametrize("delim", [",", ";", "\t", "   "])
+def test_csv_every_layout_and_delimiter(tmp_path, layout, delim):
+    p = write_csv(tmp_path / "P1.csv", HEADERS[layout], (F, *csv_columns(layout)), delim, ["# bench export"])
+    m = read_csv(p)
+    assert_closed(m)
+    assert m.metadata["layout"] == layout and m.sigma is None and m.dropped == 0
+
+
+def test_cs_d_covers_the_inductive_band():
+    cs, _ = csv_columns("cs_d")
+    assert np.any(cs < 0) and np.any(cs > 0)  # above the resonance the patch is inductive: Cs < 0
+
+
+def test_shuntcircuit_ac_header(tmp_path):
+    # the exact header that `shuntcircuit ac` writes (shuntcircuit/cli/ac.py)
+    re_, im = csv_columns("re_im")
+    p = write_csv(tmp_path / "P1.csv", ("f_Hz", "re_ohm", "im_ohm"), (F, re_, im))
+    m = read_measurement(p)
+    assert_closed(m)
+    assert m.metadata["columns"] == {"f": "f_Hz", "re_z": "re_ohm", "im_z": "im_ohm"}
+
+
+@pytest.mark.ngspice
+def test_shuntcircuit_ac_output_read_back(tmp_path):
+    """`shuntcircuit ac` on an R | C netlist, read back: Y = 1/R + j w C."""
+    from shuntcircuit.circuits.oneport import C as Cap
+    from shuntcircuit.circuits.oneport import R as Res
+    from shuntcircuit.cli import main
+    from shuntcircuit.spice.writer import write_netlist
+
+    net = write_netlist(Res(1e3, "Ra") | Cap(1e-6, "Ca"), tmp_path / "rc.cir", "RC", form="passive")
+    out = tmp_path / "rc.csv"
+    args = ["ac", str(net), "--fmin", "10", "--fmax", "10k", "--points", "7", "--runner", "batch", "--csv", str(out)]
+    assert main(args) == 0
+    m = read_measurement(out)
+    f = np.geomspace(10, 1e4, 7)
+    np.testing.assert_allclose(m.f, f, rtol=1e-15)
+    np.testing.assert_allclose(m.Y, 1e-3 + 2j * np.pi * f * 1e-6, rtol=1e-9)
+
+
+def test_csv_columns_by_name_and_by_index_and_sigma(tmp_path):
+    re_, im = csv_columns("re_im")
+    sigma = 0.01 * np.abs(y_closed(F))
+    p = write_csv(tmp_path / "P1.tsv", ("Temp", "Freq/Hz", "Zr", "Zi", "u"), (0 * F + 25, F, re_, im, sigma), "\t")
+    m = read_csv(p, columns={"f": "FREQ/HZ", "re_z": "zr", "im_z": "Zi", "sigma": "u"}, temperature=25.0)
+    assert_closed(m)
+    np.testing.assert_allclose(m.sigma, sigma, rtol=1e-15)
+    assert m.temperature == 25.0
+    q = tmp_path / "P2.txt"
+    q.write_text("\n".join(f"{g(a)} {g(b)} {g(c)}" for a, b, c in zip(F, *csv_columns("g_b"), strict=True)) + "\n")
+    assert_closed(read_csv(q, columns={"f": 0, "g": 1, "b": 2}))
+    with pytest.raises(ValueError, match=r"P2\.txt, line 1: expected a header line naming the columns"):
+        read_csv(q)
+
+
+def test_csv_invalid_points_dropped_and_counted(tmp_path):
+    re_, im = csv_columns("re_im")
+    rows = [f"{g(a)},{g(b)},{g(c)}" for a, b, c in zip(F, re_, im, strict=True)]
+    rows[3] = f"{g(F[3])},nan,{g(im[3])}"
+    rows[10] = f"{g(F[10])},{g(re_[10])},-inf"
+    rows[20] = f"{g(F[20])},0,0"  # Z = 0: Y infinite
+    p = tmp_path / "P1.csv"
+    p.write_text("\n".join(["f_Hz,re_ohm,im_ohm", "0,1,1", *rows]) + "\n")
+    m = read_csv(p)
+    assert m.dropped == 4
+    assert_closed(m, np.delete(F, [3, 10, 20]))
+
+
+def test_csv_errors_name_file_line_and_field(tmp_path):
+    re_, im = csv_columns("re_im")
+    rows = [f"{g(a)},{g(b)},{g(c)}" for a, b, c in zip(F, re_, im, strict=True)]
+    rows[5] = f"{g(F[5])},{g(re_[5])},abc"  # file line 7
+    p = tmp_path / "P1.csv"
+    p.write_text("\n".join(["f_Hz,re_ohm,im_ohm", *rows]) + "\n")
+    msg = r"P1\.csv, line 7: expected 3 numbers \(f_Hz, re_ohm, im_ohm\); got 'abc' for im_ohm"
+    with pytest.raises(ValueError, match=msg):
+        read_csv(p)
+    rows[5] = f"{g(F[5])},{g(re_[5])}"
+    p.write_text("\n".join(["f_Hz,re_ohm,im_ohm", *rows]) + "\n")
+    with pytest.raises(ValueError, match=r"P1\.csv, line 7: expected 3 numbers.*got 2 fields"):
+        read_csv(p)
+    rows[5] = f"{g(F[3])},{g(re_[5])},{g(im[5])}"
+    p.write_text("\n".join(["f_Hz,re_ohm,im_ohm", *rows]) + "\n")
+    with pytest.raises(ValueError, match=r"P1\.csv, line 7: expected frequencies strictly increasing.*on line 6"):
+        read_csv(p)
+    rows[5] = f"-{g(F[5])},{g(re_[5])},{g(im[5])}"
+    p.write_text("\n".join(["f_Hz,re_ohm,im_ohm", *rows]) + "\n")
+    with pytest.raises(ValueError, match=r"P1\.csv, line 7: expected a frequency > 0 Hz \(f_Hz\)"):
+        read_csv(p)
+    p.write_text("f_Hz,Volts,Amps\n1,2,3\n")
+    with pytest.raises(ValueError, match=r"P1\.csv, line 1: expected a header with a frequency column"):
+        read_csv(p)
+    with pytest.raises(ValueError, match=r"P1\.csv, line 1: expected a column named 'Ohms' for 're_z'"):
+        read_csv(p, columns={"f": "f_Hz", "re_z": "Ohms", "im_z": "Amps"})
+    with pytest.raises(ValueError, match="exactly one layout"):
+        read_csv(p, columns={"f": "f_Hz", "re_z": "Volts"})
+    with pytest.raises(ValueError, match="unknown role"):
+        read_csv(p, columns={"f": "f_Hz", "voltage": "Volts"})
+    p.write_text("# only a comment\n")
+    with pytest.raises(ValueError, match=r"P1\.csv: expected a header line and data rows"):
+        read_csv(p)
+    p.write_text("f,|Z|,phase\n1,-3,10\n")
+    with pytest.raises(ValueError, match=r"P1\.csv, line 2: expected abs\(Z\) >= 0 ohm \(\|Z\|\)"):
+        read_csv(p)
+
+
+# --- dispatch --------------------------------------------------------------------------------------------
+def test_read_measurement_detects_the_format(tmp_path):
+    s1p = write_touchstone(tmp_path / "P1.s1p", "S", "DB", "MHz", 50.0)
+    assert read_measurement(s1p).metadata["reader"] == "touchstone"
+    txt = tmp_path / "P1_s.txt"  # Touchstone content under another extension: found from the option line
+    txt.write_text(s1p.read_text())
+    m = read_measurement(txt)
+    assert m.metadata["reader"] == "touchstone"
+    assert_closed(m)
+    dat = write_csv(tmp_path / "P1.dat", HEADERS["cs_d"], (F, *csv_columns("cs_d")), " ", ["# Cs-D export"])
+    assert read_measurement(dat).metadata["reader"] == "csv"
+    assert_closed(read_measurement(dat, format="csv"))
+    with pytest.raises(ValueError, match=r"P1\.dat: unknown format 'bode'"):
+        read_measurement(dat, format="bode")
+    with pytest.raises(FileNotFoundError, match="nope.csv"):
+        read_measurement(tmp_path / "nope.csv")
+
+
+def test_readers_are_fast(tmp_path):
+    f = np.geomspace(10, 1e5, 5001)
+    p = write_touchstone(tmp_path / "P1.s1p", "S", "RI", "Hz", 50.0, f=f)
+    q = write_csv(tmp_path / "P1.csv", HEADERS["re_im"], (f, *csv_columns("re_im", f)))
+    read_touchstone(p)  # the first call imports scikit-rf
+    t = time.perf_counter()
+    read_touchstone(p)
+    read_csv(q)
+    assert time.perf_counter() - t < 1.0
+
+
+# --- MeasuredAdmittance ----------------------------------------------------------------------------------
+def test_measured_admittance_properties_and_band():
+    y = y_closed(F)
+    m = MeasuredAdmittance(f=F, Y=y, sigma=0.01 * np.abs(y), temperature=21.5, source="bench", metadata={"a": 1})
+    np.testing.assert_allclose(m.Z, 1 / y, rtol=1e-15)
+    np.testing.assert_allclose(m.magnitude, np.abs(y), rtol=1e-15)
+    assert m.phase_deg[0] == pytest.approx(90 - math.degrees(math.atan(TAN_D)), abs=0.1)  # capacitive at low f
+    for a in (m.f, m.Y, m.sigma):
+        assert not a.flags.writeable
+    with pytest.raises(TypeError):
+        m.metadata["b"] = 2
+    b = m.band(1e3, 5e3)
+    keep = (F >= 1e3) & (F <= 5e3)
+    np.testing.assert_array_equal(b.f, F[keep])
+    np.testing.assert_array_equal(b.Y, y[keep])
+    np.testing.assert_array_equal(b.sigma, m.sigma[keep])
+    assert b.temperature == 21.5 and b.source == "bench" and dict(b.metadata) == {"a": 1}
+    with pytest.raises(ValueError, match="no measured point"):
+        m.band(3e4, 4e4)
+    with pytest.raises(ValueError, match="f_lo < f_hi"):
+        m.band(5e3, 1e3)
+
+
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        ({"f": [1.0, 2.0, 2.0], "Y": [1j, 1j, 1j]}, "strictly increasing"),
+        ({"f": [1.0, 0.0], "Y": [1j, 1j]}, "> 0 Hz"),
+        ({"f": [1.0, 2.0], "Y": [1j]}, "shape of f"),
+        ({"f": [1.0, 2.0], "Y": [1j, np.nan]}, "Y must be finite"),
+        ({"f": [1.0, 2.0], "Y": [1j, 1j], "sigma": [0.1, -1.0]}, "sigma must be finite and >= 0"),
+        ({"f": [1.0, 2.0], "Y": [1j, 1j], "sigma": [0.1]}, "sigma must have the shape"),
+        ({"f": [1.0, 2.0], "Y": [1j, 1j], "temperature": -300.0}, "temperature must be > -273.15"),
+        ({"f": [1.0, 2.0], "Y": [1j, 1j], "dropped": -1}, "dropped must be an integer >= 0"),
+        ({"f": [[1.0, 2.0]], "Y": [[1j, 1j]]}, "one-dimensional"),
+    ],
+)
+def test_measured_admittance_validates_itself(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        MeasuredAdmittance(**kwargs)
+
+
+def test_importing_the_readers_is_cheap():
+    import subprocess
+    import sys
+
+    code = "import sys, shuntcircuit.measurement.readers; print('skrf' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
