@@ -18,9 +18,10 @@ The public API, imported lazily (``import shuntcircuit`` stays cheap)::
 
 The subpackages are the stages of the data flow; each imports only from the stages before it::
 
-    mechanics -> transducer -> circuits -> spice -> stability -> experiment -> design
+    mechanics -> transducer -> [measurement] -> circuits -> spice -> stability -> experiment -> design
 
-with :mod:`.config` (TOML -> validated options), :mod:`.plots` and :mod:`.cli` around them. All quantities are SI
+(:mod:`.measurement`: bench data, the readers of a patch's measured admittance; nothing uses it yet), with
+:mod:`.config` (TOML -> validated options), :mod:`.plots` and :mod:`.cli` around them. All quantities are SI
 (m, kg, s, Pa, F, H, ohm, Hz) unless a docstring says otherwise.
 """
 
