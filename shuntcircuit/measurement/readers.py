@@ -26,7 +26,7 @@ from shuntcircuit import _validation as v
 __all__ = ["MeasuredAdmittance", "read_touchstone", "read_csv", "read_measurement", "CSV_LAYOUTS", "FORMATS"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class MeasuredAdmittance:
     """One measured admittance spectrum of a patch.
 
@@ -49,7 +49,8 @@ class MeasuredAdmittance:
 
     Notes
     -----
-    The arrays are read-only copies; the instance validates itself on construction.
+    The arrays are read-only copies; the instance validates itself on construction. Instances compare by
+    identity (their fields are arrays).
     """
 
     f: np.ndarray
@@ -383,7 +384,7 @@ CSV_LAYOUTS = {
 
 # header names recognised for each role, compared lower-cased with spaces collapsed and [] read as ()
 _ALIASES = {
-    "f": ("f", "f_hz", "f (hz)", "freq", "freq_hz", "freq (hz)", "frequency", "frequency_hz", "frequency (hz)"),
+    "f": ("f", "freq", "frequency"),  # and with a unit: _F_UNIT
     "re_z": ("re_ohm", "re_z", "re(z)", "re z", "real(z)", "z_re", "r", "r_ohm", "r (ohm)", "rs", "resistance"),
     "im_z": ("im_ohm", "im_z", "im(z)", "im z", "imag(z)", "z_im", "x", "x_ohm", "x (ohm)", "xs", "reactance"),
     "mag_z": ("mag_ohm", "mag_z", "|z|", "|z| (ohm)", "abs(z)", "abs_z", "z_ohm", "z (ohm)", "impedance"),
@@ -395,6 +396,16 @@ _ALIASES = {
     "sigma": ("sigma", "sigma_s", "sigma (s)", "std_abs_y", "u_abs_y"),
 }
 _COMMENT = ("#", "!", "%", "//")
+# a frequency header with its unit: "f_Hz", "Frequency (kHz)", "freq/MHz", "f [GHz]" (after _norm: [] -> ())
+_F_UNIT = re.compile(r"(f|freq|frequency)\s*(?:_|/|\(|)\s*(hz|khz|mhz|ghz)\)?")
+
+
+def _f_unit(h: str) -> str | None:
+    """The frequency unit (lower case) a normalised header name states, "hz" for a bare name, or None."""
+    if h in _ALIASES["f"]:
+        return "hz"
+    m = _F_UNIT.fullmatch(h)
+    return m.group(2) if m else None
 
 
 def _norm(h: str) -> str:
@@ -423,7 +434,8 @@ def read_csv(
     ----------
     path : str or path-like
         The file: optional comment lines (starting with ``#``, ``!``, ``%`` or ``//``), a header line, then one
-        row per frequency. The frequency is in Hz.
+        row per frequency. The frequency is in Hz unless its header names kHz, MHz or GHz (``f_kHz``,
+        ``Frequency (MHz)``, ``freq/GHz``).
     columns : mapping or None
         Role -> column, a header name (matched case-insensitively) or a 0-based index: ``"f"`` (Hz) and one
         layout of :data:`CSV_LAYOUTS`: ``"re_z"``, ``"im_z"`` (ohm); ``"mag_z"`` (ohm), ``"phase_deg"`` (deg);
@@ -508,7 +520,8 @@ def read_csv(
     if not rows:
         raise ValueError(f"{name}: expected at least one valid data row; found none ({dropped} invalid dropped)")
     a = np.array(rows, dtype=float)
-    f, p1, p2 = a[:, 0], a[:, 1], a[:, 2]
+    unit = (_f_unit(header[idx["f"]]) or "hz") if has_header else "hz"
+    f, p1, p2 = a[:, 0] * _UNITS[unit], a[:, 1], a[:, 2]
     w = 2 * np.pi * f
     with np.errstate(divide="ignore", invalid="ignore"):
         if layout == "re_im":
@@ -521,7 +534,12 @@ def read_csv(
             y = w * p1 * (p2 + 1j) / (1.0 + p2 * p2)
     good = np.isfinite(y)
     sigma = a[good, 3] if "sigma" in idx else None
-    meta = {"reader": "csv", "layout": layout, "columns": dict(zip(roles, labels, strict=True))}
+    meta = {
+        "reader": "csv",
+        "layout": layout,
+        "columns": dict(zip(roles, labels, strict=True)),
+        "frequency_unit": _UNIT_NAMES[unit],
+    }
     return _result(name, f[good], y[good], sigma, temperature, meta, dropped + int(np.sum(~good)))
 
 
@@ -533,7 +551,7 @@ def _resolve_columns(name, lineno, header, nfields, columns) -> tuple[dict[str, 
             raise ValueError(f"{where}: expected a header line naming the columns; got numbers (pass columns=)")
         found = {}
         for role, names in _ALIASES.items():
-            hits = [i for i, h in enumerate(header) if h in names]
+            hits = [i for i, h in enumerate(header) if (_f_unit(h) is not None if role == "f" else h in names)]
             if hits:
                 found[role] = hits[0]
         layout = next((lay for lay, rs in CSV_LAYOUTS.items() if all(r in found for r in rs)), None)

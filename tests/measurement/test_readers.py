@@ -206,6 +206,16 @@ def test_csv_every_layout_and_delimiter(tmp_path, layout, delim):
     assert m.metadata["layout"] == layout and m.sigma is None and m.dropped == 0
 
 
+@pytest.mark.parametrize(
+    "fname,scale", [("f_Hz", 1.0), ("Frequency (kHz)", 1e3), ("f_MHz", 1e6), ("freq/GHz", 1e9), ("f [kHz]", 1e3)]
+)
+def test_csv_frequency_unit_from_the_header(tmp_path, fname, scale):
+    p = write_csv(tmp_path / "P1.csv", (fname, "G", "B"), (F / scale, *csv_columns("g_b")))
+    m = read_csv(p)
+    assert_closed(m)
+    assert m.metadata["frequency_unit"] == {1.0: "Hz", 1e3: "kHz", 1e6: "MHz", 1e9: "GHz"}[scale]
+
+
 def test_cs_d_covers_the_inductive_band():
     cs, _ = csv_columns("cs_d")
     assert np.any(cs < 0) and np.any(cs > 0)  # above the resonance the patch is inductive: Cs < 0
