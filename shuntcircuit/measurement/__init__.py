@@ -4,8 +4,8 @@
   optional per-point standard deviation of abs(Y), the temperature, the source and what the file said) and the
   readers that return one: :func:`~.readers.read_touchstone` (one-port ``.s1p``, ``.z1p``, ``.y1p`` through
   scikit-rf), :func:`~.readers.read_csv` (CSV/TSV with (Re Z, Im Z), (abs(Z), phase), (G, B) or (Cs, D)
-  columns, the ``shuntcircuit ac`` CSV included) and :func:`~.readers.read_measurement` (either, by extension and
-  header).
+  columns, the ``shuntcircuit ac`` CSV included), :func:`~.readers.read_e4990a` (the Keysight E4990A's
+  trace-data CSV) and :func:`~.readers.read_measurement` (any of them, by extension and header).
 
 Conventions, conversions and what is not yet done: docs/measurement.md. May import only from
 :mod:`shuntcircuit.mechanics`, :mod:`shuntcircuit.transducer` and the private helpers; the readers need none of

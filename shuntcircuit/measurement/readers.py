@@ -23,7 +23,16 @@ import numpy as np
 
 from shuntcircuit import _validation as v
 
-__all__ = ["MeasuredAdmittance", "read_touchstone", "read_csv", "read_measurement", "CSV_LAYOUTS", "FORMATS"]
+__all__ = [
+    "MeasuredAdmittance",
+    "read_touchstone",
+    "read_csv",
+    "read_e4990a",
+    "read_measurement",
+    "CSV_LAYOUTS",
+    "E4990A_COLUMNS",
+    "FORMATS",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -482,12 +491,24 @@ def read_csv(
     idx, layout = _resolve_columns(name, first + 1, header, len(head), columns)
     roles = ["f", *CSV_LAYOUTS[layout]] + (["sigma"] if "sigma" in idx else [])
     labels = [head[idx[r]] if has_header else f"column {idx[r]}" for r in roles]
+    unit = (_f_unit(header[idx["f"]]) or "hz") if has_header else "hz"
+    start = first + (2 if has_header else 1)
+    return _read_table(name, lines, start, len(lines), delim, idx, layout, labels, unit, temperature, {"reader": "csv"})
+
+
+def _read_table(name, lines, start, stop, delim, idx, layout, labels, unit, temperature, meta) -> MeasuredAdmittance:
+    """The rows on lines ``start`` to ``stop`` (1-based, inclusive) of ``lines``, checked and converted to Y.
+
+    ``idx`` maps each role to its column, ``labels`` names the columns of ``f``, the layout's two roles and
+    ``sigma`` (if given) in that order; the frequency is in ``unit`` (a key of ``_UNITS``).
+    """
+    roles = ["f", *CSV_LAYOUTS[layout]] + (["sigma"] if "sigma" in idx else [])
     what = f"{len(roles)} numbers ({', '.join(labels)})"
     need = max(idx.values()) + 1
     rows: list[list[float]] = []
     rownums: list[int] = []
     dropped = 0
-    for lineno in range(first + (2 if has_header else 1), len(lines) + 1):
+    for lineno in range(start, stop + 1):
         s = lines[lineno - 1].strip()
         if not s or s.startswith(_COMMENT):
             continue
@@ -520,7 +541,6 @@ def read_csv(
     if not rows:
         raise ValueError(f"{name}: expected at least one valid data row; found none ({dropped} invalid dropped)")
     a = np.array(rows, dtype=float)
-    unit = (_f_unit(header[idx["f"]]) or "hz") if has_header else "hz"
     f, p1, p2 = a[:, 0] * _UNITS[unit], a[:, 1], a[:, 2]
     w = 2 * np.pi * f
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -535,7 +555,7 @@ def read_csv(
     good = np.isfinite(y)
     sigma = a[good, 3] if "sigma" in idx else None
     meta = {
-        "reader": "csv",
+        **meta,
         "layout": layout,
         "columns": dict(zip(roles, labels, strict=True)),
         "frequency_unit": _UNIT_NAMES[unit],
@@ -592,9 +612,117 @@ def _resolve_columns(name, lineno, header, nfields, columns) -> tuple[dict[str, 
     return idx, layouts[0]
 
 
+# --- Keysight E4990A trace data ----------------------------------------------------------------------------
+# The E4990A's "Save Trace Data" CSV (Keysight's E4990A help, "Saving Trace Data to a File"): '!' lines (maker,
+# model, serial number, firmware; the date), then one block per channel, "BEGIN CH<n>_DATA" ... "END", holding
+# an optional "Title label, ..." line, an optional "DCV(V), v, DCI(A), i" line, the header
+# "Frequency(Hz), <parameter>(<unit>)-data, ..., <parameter>(<unit>)-mem" and one row per frequency.
+#: E4990A column name (lower case, without the -data/-mem suffix) -> role of :data:`CSV_LAYOUTS`
+E4990A_COLUMNS = {
+    "|z|(ohm)": "mag_z",
+    "theta-z(deg)": "phase_deg",
+    "z-real(ohm)": "re_z",
+    "z-imag(ohm)": "im_z",
+    "y-real(s)": "g",
+    "y-imag(s)": "b",
+}
+_BEGIN = re.compile(r"begin\s+ch(\d+)_data", re.IGNORECASE)
+
+
+def read_e4990a(path, *, channel: int = 1, trace: str = "data", temperature: float | None = None):
+    """Read one channel of a Keysight E4990A trace-data CSV (Save/Recall > Save Trace Data).
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file, as the analyser writes it: ``!`` lines, then ``BEGIN CH<n>_DATA`` ... ``END`` blocks.
+    channel : int
+        The channel ``n`` of the block to read (default 1).
+    trace : {"data", "mem"}
+        The data trace or the memory trace (the columns ending ``-data`` or ``-mem``).
+    temperature : float or None
+        Temperature of the patch during the measurement, degC, if known.
+
+    Returns
+    -------
+    MeasuredAdmittance
+        ``Y`` in S from the block's first pair of (``|Z|(Ohm)``, ``theta-z(deg)``), (``Z-Real(Ohm)``,
+        ``Z-Imag(Ohm)``) or (``Y-Real(S)``, ``Y-Imag(S)``) columns of that trace; ``metadata`` holds the
+        instrument line, the date, the channel, the trace, the title label and the DC bias monitors (V, A).
+
+    Raises
+    ------
+    ValueError
+        No such channel, no usable column pair, or a malformed row (the message names the file and line).
+    """
+    name = str(path)
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"{name}: no such file")
+    if trace not in ("data", "mem"):
+        raise ValueError(f"trace must be 'data' or 'mem'; got {trace!r}")
+    ch = v.integer_at_least("channel", channel, 1)
+    lines = p.read_text(encoding="utf-8-sig", errors="replace").splitlines()
+    meta: dict = {"reader": "e4990a", "channel": ch, "trace": trace}
+    blocks: dict[int, list[int]] = {}
+    current = None
+    for lineno, raw in enumerate(lines, start=1):
+        s = raw.strip()
+        if s.startswith("!"):
+            body = s[1:].strip()
+            if body.lower().startswith("date:"):
+                meta["date"] = body[5:].strip()
+            elif "instrument" not in meta and body:
+                meta["instrument"] = body
+            continue
+        m = _BEGIN.fullmatch(s)
+        if m:
+            current = int(m.group(1))
+            blocks[current] = [lineno, 0]
+        elif s.lower() == "end" and current is not None:
+            blocks[current][1] = lineno
+            current = None
+    if not blocks:
+        raise ValueError(f"{name}: expected an E4990A trace-data file (a 'BEGIN CH<n>_DATA' line); found none")
+    if ch not in blocks:
+        raise ValueError(f"{name}: expected a block 'BEGIN CH{ch}_DATA'; the file has channels {sorted(blocks)}")
+    begin, end = blocks[ch]
+    if not end:
+        raise ValueError(f"{name}, line {begin}: expected 'END' after 'BEGIN CH{ch}_DATA'; the file ended first")
+    header_line = None
+    for lineno in range(begin + 1, end):
+        toks = _split(lines[lineno - 1], ",")
+        key = _norm(toks[0])
+        if key.startswith("frequency("):
+            header_line = lineno
+            break
+        if key == "title label":
+            meta["title"] = ",".join(toks[1:]).strip()
+        elif key == "dcv(v)" and len(toks) >= 4 and _is_float(toks[1]) and _is_float(toks[3]):
+            meta["dc_bias_V"], meta["dc_bias_A"] = float(toks[1]), float(toks[3])
+    if header_line is None:
+        raise ValueError(f"{name}, lines {begin}-{end}: expected a header 'Frequency(Hz), ...' in CH{ch}_DATA")
+    head = _split(lines[header_line - 1], ",")
+    found: dict[str, int] = {}
+    for i, h in enumerate(head[1:], start=1):
+        col = _norm(h)
+        if col.endswith(f"-{trace}") and E4990A_COLUMNS.get(col[: -len(trace) - 1]) not in (None, *found):
+            found[E4990A_COLUMNS[col[: -len(trace) - 1]]] = i
+    layout = next((lay for lay, rs in CSV_LAYOUTS.items() if all(r in found for r in rs)), None)
+    unit = _f_unit(_norm(head[0]))
+    if layout is None or unit is None:
+        raise ValueError(
+            f"{name}, line {header_line}: expected 'Frequency(Hz)' and a pair of {sorted(E4990A_COLUMNS)} columns "
+            f"ending '-{trace}'; got {head!r}"
+        )
+    idx = {"f": 0, **{r: found[r] for r in CSV_LAYOUTS[layout]}}
+    labels = [head[idx[r]] for r in ("f", *CSV_LAYOUTS[layout])]
+    return _read_table(name, lines, header_line + 1, end - 1, ",", idx, layout, labels, unit, temperature, meta)
+
+
 # --- dispatch --------------------------------------------------------------------------------------------
 #: format name -> reader
-FORMATS = {"touchstone": read_touchstone, "csv": read_csv}
+FORMATS = {"touchstone": read_touchstone, "csv": read_csv, "e4990a": read_e4990a}
 _TOUCHSTONE_OPTION = re.compile(r"^#\s*(hz|khz|mhz|ghz|s|y|z|ri|ma|db|r)\b", re.IGNORECASE)
 
 
@@ -606,11 +734,13 @@ def read_measurement(path, format: str | None = None, **kwargs) -> MeasuredAdmit
     path : str or path-like
         The file.
     format : str or None
-        ``"touchstone"`` or ``"csv"`` (:data:`FORMATS`); None: ``.sNp``/``.zNp``/``.yNp``/``.ts`` are Touchstone,
-        any other file is Touchstone when its first line that is not a ``!`` comment is an option line
-        (``# Hz S RI R 50``) or ``[Version]``, else CSV.
+        ``"touchstone"``, ``"csv"`` or ``"e4990a"`` (:data:`FORMATS`); None: ``.sNp``/``.zNp``/``.yNp``/``.ts``
+        are Touchstone; any other file is Touchstone when its first line that is not a ``!`` comment is an
+        option line (``# Hz S RI R 50``) or ``[Version]``, an E4990A trace-data file when it is
+        ``BEGIN CH<n>_DATA``, else CSV.
     **kwargs
-        Passed to the reader (``temperature``; ``columns``, ``delimiter`` for CSV).
+        Passed to the reader (``temperature``; ``columns``, ``delimiter`` for CSV; ``channel``, ``trace`` for the
+        E4990A).
 
     Returns
     -------
@@ -636,6 +766,8 @@ def _detect(name: str, p: Path) -> str:
                 continue
             if _TOUCHSTONE_OPTION.match(s) or s.lower().startswith("[version]"):
                 return "touchstone"
+            if _BEGIN.fullmatch(s):
+                return "e4990a"
             if s.startswith(_COMMENT):
                 continue
             return "csv"

@@ -16,6 +16,7 @@ from shuntcircuit.measurement.readers import (
     CSV_LAYOUTS,
     MeasuredAdmittance,
     read_csv,
+    read_e4990a,
     read_measurement,
     read_touchstone,
 )
@@ -312,6 +313,78 @@ def test_csv_errors_name_file_line_and_field(tmp_path):
     p.write_text("f,|Z|,phase\n1,-3,10\n")
     with pytest.raises(ValueError, match=r"P1\.csv, line 2: expected abs\(Z\) >= 0 ohm \(\|Z\|\)"):
         read_csv(p)
+
+
+# --- Keysight E4990A trace data -------------------------------------------------------------------------
+def e(x):
+    """A number as the E4990A prints it: sign, 12 significant digits, a three-digit exponent (+1.0e+006)."""
+    m, ex = f"{float(x):+.11e}".split("e")
+    return f"{m}e{int(ex):+04d}"
+
+
+# the frequencies as the E4990A prints them (12 digits): the closed form is evaluated at these
+F12 = np.array([float(f"{x:.11e}") for x in F])
+
+
+def write_e4990a(path, f=F12):
+    """Two channels in the layout of Keysight's E4990A help ("Saving Trace Data to a File"): channel 1 |Z| and
+    theta-z (data) with a theta-z memory trace, channel 2 Z-Real and Z-Imag (data) with Y-Real, Y-Imag (memory);
+    the memory traces hold the closed form of a patch twice as large."""
+    z, z2 = 1 / y_closed(f), 1 / (2 * y_closed(f))
+    lines = ["!Agilent Technologies,E4990A,MY521012345,A.02.10", "!Date: Fri Apr 03 13:41:16 2015"]
+    lines += ["BEGIN CH1_DATA", "Title label, PATCH P1", "DCV(V), +5.230e-005, DCI(A), +2.335e-005"]
+    lines += ["Frequency(Hz), |Z|(Ohm)-data, theta-z(deg)-data, theta-z(deg)-mem"]
+    lines += [
+        ", ".join(e(x) for x in row)
+        for row in zip(f, abs(z), np.degrees(np.angle(z)), np.degrees(np.angle(z2)), strict=True)
+    ]
+    lines += ["END", "BEGIN CH2_DATA"]
+    lines += ["Frequency(Hz), Z-Real(Ohm)-data, Z-Imag(Ohm)-data, Y-Real(S)-mem, Y-Imag(S)-mem"]
+    y2 = 1 / z2
+    lines += [", ".join(e(x) for x in row) for row in zip(f, z.real, z.imag, y2.real, y2.imag, strict=True)]
+    lines += ["END"]
+    path.write_text("\r\n".join(lines) + "\r\n")
+    return path
+
+
+def test_e4990a_channels_and_traces(tmp_path):
+    p = write_e4990a(tmp_path / "P1.csv")
+    m = read_e4990a(p)
+    assert_closed(m, F12)
+    assert m.metadata["layout"] == "mag_phase" and m.metadata["title"] == "PATCH P1"
+    assert m.metadata["instrument"] == "Agilent Technologies,E4990A,MY521012345,A.02.10"
+    assert m.metadata["date"] == "Fri Apr 03 13:41:16 2015"
+    assert (m.metadata["dc_bias_V"], m.metadata["dc_bias_A"]) == (5.23e-5, 2.335e-5)
+    m2 = read_e4990a(p, channel=2)
+    assert_closed(m2, F12)
+    assert m2.metadata["layout"] == "re_im"
+    mem = read_e4990a(p, channel=2, trace="mem")
+    np.testing.assert_allclose(mem.Y, 2 * y_closed(F12), rtol=RTOL, atol=0)
+    assert mem.metadata["layout"] == "g_b"
+    auto = read_measurement(p)  # found from the BEGIN line, whatever the extension
+    assert auto.metadata["reader"] == "e4990a"
+    assert_closed(auto, F12)
+
+
+def test_e4990a_errors(tmp_path):
+    p = write_e4990a(tmp_path / "P1.csv")
+    with pytest.raises(ValueError, match=r"P1\.csv: expected a block 'BEGIN CH3_DATA'; the file has channels \[1, 2\]"):
+        read_e4990a(p, channel=3)
+    with pytest.raises(ValueError, match=r"P1\.csv, line 6: expected 'Frequency\(Hz\)' and a pair.*ending '-mem'"):
+        read_e4990a(p, trace="mem")  # channel 1 has only a theta-z memory trace
+    lines = p.read_text().splitlines()
+    lines[8] = lines[8].replace(lines[8].split(", ")[2], "abc")  # file line 9
+    p.write_text("\n".join(lines) + "\n")
+    msg = r"P1\.csv, line 9: expected 3 numbers \(Frequency\(Hz\), \|Z\|\(Ohm\)-data, theta-z\(deg\)-data\); got 'abc'"
+    with pytest.raises(ValueError, match=msg):
+        read_e4990a(p)
+    q = tmp_path / "P2.csv"
+    q.write_text("!x\nBEGIN CH1_DATA\nFrequency(Hz), |Z|(Ohm)-data, theta-z(deg)-data\n1, 2, 3\n")
+    with pytest.raises(ValueError, match=r"P2\.csv, line 2: expected 'END' after 'BEGIN CH1_DATA'"):
+        read_e4990a(q)
+    q.write_text("f,G,B\n1,2,3\n")
+    with pytest.raises(ValueError, match=r"P2\.csv: expected an E4990A trace-data file"):
+        read_e4990a(q)
 
 
 # --- dispatch --------------------------------------------------------------------------------------------
