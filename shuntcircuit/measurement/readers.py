@@ -629,7 +629,7 @@ E4990A_COLUMNS = {
 _BEGIN = re.compile(r"begin\s+ch(\d+)_data", re.IGNORECASE)
 
 
-def read_e4990a(path, *, channel: int = 1, trace: str = "data", temperature: float | None = None):
+def read_e4990a(path, *, channel: int = 1, trace: str = "data", temperature: float | None = None) -> MeasuredAdmittance:
     """Read one channel of a Keysight E4990A trace-data CSV (Save/Recall > Save Trace Data).
 
     Parameters

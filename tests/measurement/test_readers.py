@@ -2,8 +2,8 @@
 
 The patch: a lossy capacitor plus one resonance,
 ``Y = j w C (1 - j tan_d) + j w C k2 w0^2 / (w0^2 - w^2 + 2 j zeta w0 w)``. Each file is written here from that
-expression (S, normalised Y and Z, Cs-D, ... derived independently below) with 17 significant digits; each read
-back must equal it to 1e-9 relative.
+expression (S, normalised Y and Z, Cs-D, ... derived independently below) with 17 significant digits (the E4990A
+file with the analyser's 12); each read back must equal it to 1e-9 relative.
 """
 
 import math
