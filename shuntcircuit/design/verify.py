@@ -5,7 +5,8 @@ SI units throughout.
 
 from __future__ import annotations
 
-from dataclasses import replace
+import math
+from dataclasses import dataclass, replace
 
 from shuntcircuit.config import DesignConfig
 from shuntcircuit.design.results import Recommendation, Rejection, Targets, _names_text, _quiet
@@ -494,7 +495,6 @@ def recommend_shunts(config: DesignConfig, targets: Targets, say=None, fits=None
     Recommendation
         With the built circuits of the recommended set (``built``, ``built_modal``, ``built_modal_variants``).
     """
-    from shuntcircuit.design.build import build_failures, build_stage
 
     say = say or _quiet
     modal = _ModalChecks(config, targets.patches, say, targets.patch_values(), targets.names, targets.variant_values())
@@ -519,28 +519,13 @@ def recommend_shunts(config: DesignConfig, targets: Targets, say=None, fits=None
     )
     found = None
     for pick in _ranked_sets(reports):
-        ok, trial, coupled, modal_check, decay, decay_v = verify_designs(
-            config, targets, [(c.name, c.shunt, c.as_built) for c in pick], modal, say
-        )
-        if not ok:
-            rejected.append(_set_rejection(targets, pick, trial, drifts, coupled, modal_check, decay, modal, decay_v))
-            continue
-        trial_rec = replace(
-            base,
-            recommended=tuple(replace(t, candidate=c) for t, c in zip(trial, pick, strict=True)),
-            coupled=coupled,
-            modal=modal_check,
-            decay=decay,
-            modal_variants=modal.spread([t.oneport for t in trial]),
-            decay_variants=decay_v,
-        )
-        built = build_stage(config, targets, trial_rec, say)
-        failures = build_failures(built, trial_rec)
-        if failures:
-            rejected += failures
-            continue
-        found = replace(trial_rec, built=built)
-        break
+        found = _verified_and_built(config, targets, base, modal, [(c.name, c.shunt, c.as_built) for c in pick],
+                                    pick, rejected, say)  # fmt: skip
+        if found is not None:
+            break
+    if found is None:  # always an answer: a resistor per patch, passive and so stable with any plate
+        say("  no active design holds every check: the best resistive shunt instead")
+        found = _verified_and_built(config, targets, base, modal, _resistive_set(config, targets), None, rejected, say)
     found = replace(found or base, rejected=tuple(rejected))
     for name, r in zip(targets.names, found.recommended, strict=True):
         say(
@@ -552,6 +537,67 @@ def recommend_shunts(config: DesignConfig, targets: Targets, say=None, fits=None
             )
         )
     return found
+
+
+def _verified_and_built(config, targets, base, modal, shunts, pick, rejected, say):
+    """One set (``(label, OnePort, as_built)`` per patch) verified with every patch and built: the recommendation
+    when it holds as built, else None with the reason appended to ``rejected``."""
+    from shuntcircuit.design.build import build_failures, build_stage
+
+    drifts = base.drifts
+    ok, trial, coupled, modal_check, decay, decay_v = verify_designs(config, targets, shunts, modal, say)
+    if not ok:
+        cands = pick or [_Passive(label, trial[0].fraction) for label, _, _ in shunts]
+        rejected.append(_set_rejection(targets, cands, trial, drifts, coupled, modal_check, decay, modal, decay_v))
+        return None
+    chosen = trial if pick is None else tuple(replace(t, candidate=c) for t, c in zip(trial, pick, strict=True))
+    trial_rec = replace(
+        base,
+        recommended=tuple(chosen),
+        coupled=coupled,
+        modal=modal_check,
+        decay=decay,
+        modal_variants=modal.spread([t.oneport for t in trial]),
+        decay_variants=decay_v,
+    )
+    built = build_stage(config, targets, trial_rec, say)
+    failures = build_failures(built, trial_rec)
+    if failures:
+        rejected += failures
+        return None
+    return replace(trial_rec, built=built)
+
+
+@dataclass(frozen=True)
+class _Passive:
+    """The resistive fallback as a set rejection names it (a candidate's name and fraction)."""
+
+    name: str
+    fraction: float
+
+
+def _resistive_set(config: DesignConfig, targets: Targets) -> list:
+    """Per patch the resistor that maximises its band-averaged share of the Eq. (6) reduction (a bounded search
+    in log R between a tenth of ``1 / (omega_hi C_b)`` and ten times ``1 / (omega_lo C_b)``); identical patches
+    share one search. A resistor is passive: every loop it closes is stable."""
+    from scipy.optimize import minimize_scalar
+
+    from shuntcircuit.circuits.oneport import R
+
+    lo, hi = targets.band
+    out, done = [], {}
+    for i, (p, Cp, Zt) in enumerate(zip(targets.patches, targets.Cp, targets.Z_target, strict=True)):
+        key = (Zt.tobytes(), float(Cp))
+        if key not in done:
+
+            def loss(x, i=i, p=p, Zt=Zt):
+                return -_choice("", R(10.0**x, "R"), None, config, targets, p, Zt).fraction
+
+            bounds = (math.log10(0.1 / (2 * math.pi * hi * Cp)), math.log10(10.0 / (2 * math.pi * lo * Cp)))
+            res = minimize_scalar(loss, bounds=bounds, method="bounded", options={"xatol": 1e-4})
+            done[key] = R(float(10.0**res.x), "R")
+        out.append(("resistive shunt (passive)", done[key], None))
+    return out
 
 
 def _ranked_sets(reports):

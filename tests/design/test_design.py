@@ -274,3 +274,40 @@ def test_the_stability_cli_confirms_every_netlist_the_job_writes(full, capsys):
         rc = main(args)
         out = capsys.readouterr().out
         assert rc == (1 if "_fit" in path.name else 0), (path.name, out)
+
+
+@pytest.mark.ngspice
+@pytest.mark.slow
+def test_without_an_active_design_the_job_recommends_the_best_resistor(monkeypatch):
+    # every richer design rejected (here forced): the job still answers, with a resistor per patch, passive and so
+    # stable on any plate, built and checked like any other; its value is the band's optimum (a grid search)
+    import tomllib
+
+    from shuntcircuit.circuits.oneport import R
+    from shuntcircuit.config import benchmark_path
+    from shuntcircuit.design import verify
+    from shuntcircuit.design.targets import _choice, compute_targets
+
+    d = tomllib.loads(benchmark_path().read_text())
+    d["patches"] = d["patches"][:2]
+    d["search"] = {"include": ["parallel-nc"]}
+    d["uncertainty"]["model_variants"] = False  # the default model only, to keep the test short
+    d["hardware"]["tolerance_draws"] = 0
+    monkeypatch.setattr(verify, "_ranked_sets", lambda reports: iter(()))
+    res = design(config_from_dict(d), spice=False)
+    for p in res.patches:
+        r = p.recommended
+        assert r is not None and r.label == "resistive shunt (passive)" and set(r.oneport.values()) == {"R"}
+        assert p.built is not None and p.built.stable and not p.built.clips
+    assert res.modal_recommended.stable and all(v.stable for v in res.coupled_recommended)
+    from shuntcircuit.design.report import summary_text
+
+    assert "recommended: resistive shunt (passive)" in summary_text(res)
+    # the optimum against a grid of resistors (the same figure of merit, found another way)
+    cfg = res.config
+    t = compute_targets(cfg)
+    grid = np.geomspace(100.0, 1e5, 241)
+    frac = [_choice("", R(x), None, cfg, t, t.patches[0], t.Z_target[0]).fraction for x in grid]
+    best = grid[int(np.argmax(frac))]
+    assert res.patches[0].recommended.oneport.values()["R"] == pytest.approx(best, rel=0.03)
+    assert res.patches[0].recommended.fraction >= max(frac) - 1e-6
