@@ -12,7 +12,7 @@ import io
 import math
 import re
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from types import MappingProxyType
 
 import numpy as np
@@ -31,6 +31,7 @@ from shuntcircuit.design.parts import (
     check_designator,
     check_known,
     check_text,
+    part_requirement,
     passive,
     prepare,
     si_text,
@@ -44,6 +45,7 @@ __all__ = [
     "KINDS",
     "RATING_KEYS",
     "COLUMNS",
+    "LEGACY_COLUMNS",
     "bill_of_materials",
     "bom_csv_text",
     "write_bom_csv",
@@ -98,6 +100,12 @@ class BomLine:
         Netlist nodes: element ``(n1, n2)``, op-amp ``(in+, in-, out, ref)``.
     note : str
         Where the part sits and what it does (one line of ASCII).
+    dielectric : str
+        Capacitors: the required dielectric (``"C0G/NP0"``, or ``"unmet"`` when no catalogue dielectric meets
+        the drift budget, see :func:`shuntcircuit.design.parts.part_requirement`); ``""`` otherwise.
+    tempco_ppm_per_K : float
+        Largest temperature coefficient allowed, ppm/K (magnitude); NaN where not applicable (inductors,
+        op-amps, trimmers, the parts of a schedule). Two lines with NaN here compare equal.
 
     Raises
     ------
@@ -125,6 +133,22 @@ class BomLine:
     instance: str = ""
     nodes: tuple = field(default_factory=tuple)
     note: str = ""
+    dielectric: str = ""
+    tempco_ppm_per_K: float = math.nan
+
+    def _key(self) -> tuple:
+        # the fields, NaN tempco as None: lines read back from a file equal the lines written
+        tc = self.tempco_ppm_per_K
+        rest = (getattr(self, f.name) for f in fields(self) if f.name != "tempco_ppm_per_K")
+        return (*rest, None if math.isnan(tc) else tc)
+
+    def __eq__(self, other):
+        if other.__class__ is not self.__class__:
+            return NotImplemented
+        return self._key() == other._key()
+
+    def __hash__(self):
+        return hash(self._key())
 
     def __post_init__(self):
         check_identifier(self.circuit, "circuit")
@@ -162,6 +186,13 @@ class BomLine:
             if not _NODE_RE.match(n):
                 raise ValueError(f"nodes must be netlist node names matching {_NODE_RE.pattern}; got {n!r}")
         check_text(self.note, "note")
+        check_text(self.dielectric, "dielectric")
+        if self.dielectric and self.kind != "capacitor":
+            raise ValueError(f"dielectric is for capacitors only; got {self.dielectric!r} on a {self.kind}")
+        tc = v.real_scalar("tempco_ppm_per_K", self.tempco_ppm_per_K)
+        if not (math.isnan(tc) or 0.0 <= tc < math.inf):
+            raise ValueError(f"tempco_ppm_per_K must be >= 0 and finite, ppm/K, or NaN (not applicable); got {tc!r}")
+        object.__setattr__(self, "tempco_ppm_per_K", tc)
 
 
 def _check_ratings(ratings, designators) -> dict[str, dict[str, float | None]]:
@@ -298,6 +329,17 @@ def _trim_map(tree: OnePort, parts: Mapping[str, Part], trims, options: BomOptio
     return out
 
 
+def _requirement(p: Part, options: BomOptions, note: str) -> dict:
+    """The ``dielectric``, ``tempco_ppm_per_K`` and ``note`` of a passive part's line (the rule of
+    :func:`shuntcircuit.design.parts.part_requirement` appended to ``note``)."""
+    req = part_requirement(p.kind, p.value, options)
+    return {
+        "dielectric": req.dielectric,
+        "tempco_ppm_per_K": req.tempco_ppm_per_K,
+        "note": f"{note}; {req.text}" if note else req.text,
+    }
+
+
 def _bought_line(name: str, p: Part, options: BomOptions, r: dict) -> BomLine:
     """The line of an untrimmed passive part: its series value to buy."""
     series = options.series(p.kind)
@@ -312,7 +354,7 @@ def _bought_line(name: str, p: Part, options: BomOptions, r: dict) -> BomLine:
         tolerance=options.tolerance(p.kind),
         instance=p.instance,
         nodes=p.nodes,
-        note=_part_note(p),
+        **_requirement(p, options, _part_note(p)),
         **r,
     )
 
@@ -334,7 +376,11 @@ def _trimmed_lines(name: str, p: Part, t: Trim, options: BomOptions, r: dict) ->
         trim_max=t.trim_max,
         instance=p.instance,
         nodes=p.nodes,
-        note=f"fixed part of a trimmed pair with {t.trimmer} ({t.connection})" + (f"; {note}" if note else ""),
+        **_requirement(
+            p,
+            options,
+            f"fixed part of a trimmed pair with {t.trimmer} ({t.connection})" + (f"; {note}" if note else ""),
+        ),
         **r,
     )
     tr = dict(r)
@@ -373,6 +419,8 @@ COLUMNS: Mapping[str, str] = MappingProxyType(
         "unit": "unit",
         "series": "series",
         "tolerance": "tolerance",
+        "dielectric": "dielectric",
+        "tempco_ppm_per_K": "tempco_ppm_per_K",
         "voltage": "voltage_V",
         "current": "current_A",
         "power": "power_W",
@@ -386,11 +434,18 @@ COLUMNS: Mapping[str, str] = MappingProxyType(
 )
 """BomLine field -> CSV/JSON column name, in column order (read-only). Columns: ``circuit``; ``designator``;
 ``instance`` (SPICE instance); ``kind``; ``value`` (exact, SI in ``unit``); ``rounded`` (the part to buy,
-SI); ``unit`` (ohm, F, H or empty); ``series``; ``tolerance`` (relative); ``voltage_V``, ``current_A``,
+SI); ``unit`` (ohm, F, H or empty); ``series``; ``tolerance`` (relative); ``dielectric`` (capacitors);
+``tempco_ppm_per_K`` (largest allowed, ppm/K; empty = not applicable); ``voltage_V``, ``current_A``,
 ``power_W`` (ratings); ``trimmed`` (yes/no); ``trim_min``, ``trim_max`` (SI); ``fixed_part``; ``nodes``
-(space separated); ``note``. Numbers are written with ``repr`` (they read back exactly); empty = not given."""
+(space separated); ``note``. Numbers are written with ``repr`` (they read back exactly); empty = not given.
+Files written before ``dielectric`` and ``tempco_ppm_per_K`` existed (:data:`LEGACY_COLUMNS`) still read."""
 
-_FLOAT_FIELDS = ("value", "rounded", "tolerance", "voltage", "current", "power", "trim_min", "trim_max")
+LEGACY_COLUMNS = tuple(c for f, c in COLUMNS.items() if f not in ("dielectric", "tempco_ppm_per_K"))
+"""The CSV header before the dielectric and tempco columns (:func:`read_bom_csv` reads it, with ``""`` and NaN)."""
+
+_FLOAT_FIELDS = (
+    "value", "rounded", "tolerance", "tempco_ppm_per_K", "voltage", "current", "power", "trim_min", "trim_max"
+)  # fmt: skip
 _OPTIONAL_STR = ("series", "fixed_part")
 
 
@@ -429,7 +484,7 @@ def bom_csv_text(lines: Iterable[BomLine]) -> str:
                 row.append("yes" if x else "no")
             elif f == "nodes":
                 row.append(" ".join(x))
-            elif x is None:
+            elif x is None or (f == "tempco_ppm_per_K" and math.isnan(x)):
                 row.append("")
             elif f in _FLOAT_FIELDS:
                 row.append(repr(float(x)))
@@ -476,26 +531,37 @@ def read_bom_csv(path) -> tuple[BomLine, ...]:
     Raises
     ------
     ValueError
-        The header is not :data:`COLUMNS`, or a row is malformed.
+        The header is neither :data:`COLUMNS` nor :data:`LEGACY_COLUMNS` (an older file: its lines get
+        ``dielectric = ""`` and ``tempco_ppm_per_K = NaN``), or a row is malformed.
     OSError
         The file cannot be read.
     """
     with open(path, encoding="ascii", newline="") as fh:
         rows = list(csv.reader(fh))
-    if not rows or tuple(rows[0]) != tuple(COLUMNS.values()):
-        raise ValueError(f"path {str(path)!r} is not a bill of materials: header must be {list(COLUMNS.values())}")
+    header = tuple(rows[0]) if rows else ()
+    if header == tuple(COLUMNS.values()):
+        names = tuple(COLUMNS)
+    elif header == LEGACY_COLUMNS:
+        names = tuple(f for f in COLUMNS if f not in ("dielectric", "tempco_ppm_per_K"))
+    else:
+        raise ValueError(
+            f"path {str(path)!r} is not a bill of materials: header must be {list(COLUMNS.values())} "
+            f"(or, from older files, {list(LEGACY_COLUMNS)})"
+        )
     out = []
     for i, row in enumerate(rows[1:], start=2):
-        if len(row) != len(COLUMNS):
-            raise ValueError(f"path {str(path)!r} line {i}: expected {len(COLUMNS)} columns; got {len(row)}")
+        if len(row) != len(names):
+            raise ValueError(f"path {str(path)!r} line {i}: expected {len(names)} columns; got {len(row)}")
         kw = {}
-        for f, text in zip(COLUMNS, row, strict=True):
+        for f, text in zip(names, row, strict=True):
             if f == "trimmed":
                 if text not in ("yes", "no"):
                     raise ValueError(f"path {str(path)!r} line {i}: trimmed must be 'yes' or 'no'; got {text!r}")
                 kw[f] = text == "yes"
             elif f == "nodes":
                 kw[f] = tuple(text.split())
+            elif f == "tempco_ppm_per_K":
+                kw[f] = float(text) if text else math.nan
             elif f in _FLOAT_FIELDS:
                 kw[f] = float(text) if text else None
             elif f in _OPTIONAL_STR:
@@ -529,7 +595,13 @@ def bom_to_dict(lines: Iterable[BomLine]) -> dict:
     return jsonable(
         {
             "columns": list(COLUMNS.values()),
-            "units": {"value": "unit column (SI)", "voltage_V": "V", "current_A": "A", "power_W": "W"},
+            "units": {
+                "value": "unit column (SI)",
+                "tempco_ppm_per_K": "ppm/K",
+                "voltage_V": "V",
+                "current_A": "A",
+                "power_W": "W",
+            },
             "lines": rows,
         }
     )

@@ -324,7 +324,9 @@ def _built_states(config: DesignConfig, comp, dh, report, b, i: int):
             model=(part.A0, part.GBW),
             leaks=leaks,
             margin=margin,
-            bom_options=BomOptions(resistor_series=hw.resistor_series, capacitor_series=hw.capacitor_series),
+            bom_options=BomOptions(
+                resistor_series=hw.resistor_series, capacitor_series=hw.capacitor_series, drift_margin=margin
+            ),
             n=hw.tolerance_draws,
             rng=hw.seed + i,
         )

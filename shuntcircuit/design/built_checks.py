@@ -125,7 +125,11 @@ class _BuildSettings:
         return cls(
             part,
             part.supply if opamp.supply is None else float(opamp.supply),
-            BomOptions(resistor_series=hardware.resistor_series, capacitor_series=hardware.capacitor_series),
+            BomOptions(
+                resistor_series=hardware.resistor_series,
+                capacitor_series=hardware.capacitor_series,
+                drift_margin=stability.drift_margin,
+            ),
             hardware.leak_values,
             _check_models(part, stability.gbw_spread),
             stability.required_drift,

@@ -35,7 +35,7 @@ from shuntcircuit.circuits.nic import NIC
 from shuntcircuit.circuits.oneport import C, Element, OnePort, Parallel, R, Series
 from shuntcircuit.circuits.values import ceil_to_series, floor_to_series
 from shuntcircuit.design import bom as bom_mod
-from shuntcircuit.design.parts import BomOptions, si_text
+from shuntcircuit.design.parts import BomOptions, inductor_construction, si_text
 from shuntcircuit.design.trims import trim_for
 from shuntcircuit.transducer import piezo
 
@@ -286,6 +286,9 @@ class InductorSpec:
         Lowest self-resonant frequency (parallel winding capacitance) allowed by the same criterion, Hz.
     tolerance_points : float
         Loss of the % of the Eq. (6) reduction allowed (fraction, e.g. 0.01).
+    construction : str
+        How it is made: a catalogue signal inductor up to 10 mH, else a wound gapped ferrite pot core
+        (:func:`shuntcircuit.design.parts.inductor_construction`); default: that rule for ``inductance``.
     """
 
     designator: str
@@ -295,12 +298,20 @@ class InductorSpec:
     esr_max: float
     srf_min: float
     tolerance_points: float
+    construction: str = ""
+
+    def __post_init__(self):
+        if not self.construction:
+            object.__setattr__(self, "construction", inductor_construction(self.inductance))
 
     def text(self) -> str:
         esr = "any" if math.isinf(self.esr_max) else f"<= {_eng(self.esr_max, 'ohm')}"
         srf = "any" if self.srf_min <= 0 else f">= {_eng(self.srf_min, 'Hz')}"
         cur = "" if math.isnan(self.current_peak) else f", peak current {_eng(self.current_peak, 'A')}"
-        return f"{self.designator}: {_eng(self.inductance, 'H')}{cur}, series resistance {esr}, self-resonance {srf}"
+        return (
+            f"{self.designator}: {_eng(self.inductance, 'H')}{cur}, series resistance {esr}, self-resonance {srf}, "
+            f"construction: {self.construction}"
+        )
 
     def to_dict(self) -> dict:
         from shuntcircuit._io import jsonable

@@ -18,6 +18,7 @@ import math
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 
 from shuntcircuit import _validation as v
 from shuntcircuit.circuits.gic import GIC
@@ -30,6 +31,15 @@ from shuntcircuit.stability.tolerance import DRAWS
 __all__ = [
     "UNIT",
     "BomOptions",
+    "DIELECTRICS",
+    "CAPACITOR_DIELECTRIC",
+    "RESISTOR_TEMPCO_CLASSES",
+    "CATALOGUE_INDUCTOR_MAX",
+    "UNMET",
+    "PartRequirement",
+    "tempco_budget",
+    "part_requirement",
+    "inductor_construction",
     "Part",
     "prepare",
     "walk",
@@ -70,6 +80,14 @@ class BomOptions:
         Distribution of the tolerance Monte Carlo (:func:`shuntcircuit.stability.tolerance.tolerance_monte_carlo`):
         uniform on ``[v (1 - t), v (1 + t)]`` (default) or normal with ``3 sigma = t v`` (not truncated), for
         nominal ``v`` and tolerance ``t``.
+    drift_margin : float
+        The design's drift margin (``[stability] margin``, relative Cp drift), in [0, 0.1); default 0.002.
+    temperature_span : float
+        Temperature span the parts must hold their value over, K, in (0, 200]; default 25 K (+/-12.5 K about
+        25 degC, the range a +/-5 % drift compensation of PZT-5A at 4e-3/K serves).
+    tempco_share : float
+        Share of ``drift_margin`` one part's temperature drift may use, in (0, 1]; default 0.25. The rule is
+        :func:`part_requirement`.
 
     Raises
     ------
@@ -89,6 +107,9 @@ class BomOptions:
     trimmer_series: str = TRIMMER_SERIES
     trimmer_tolerance: float = 0.10
     draw: str = "uniform"
+    drift_margin: float = 0.002
+    temperature_span: float = 25.0
+    tempco_share: float = 0.25
 
     def __post_init__(self):
         for name in ("resistor_series", "capacitor_series", "inductor_series", "trimmer_series"):
@@ -100,6 +121,10 @@ class BomOptions:
         )
         if self.draw not in DRAWS:
             raise ValueError(f"draw must be one of {', '.join(map(repr, DRAWS))}; got {self.draw!r}")
+        margin, span, share = _check_budget(self.drift_margin, self.temperature_span, self.tempco_share)
+        object.__setattr__(self, "drift_margin", margin)
+        object.__setattr__(self, "temperature_span", span)
+        object.__setattr__(self, "tempco_share", share)
 
     def series(self, kind: str) -> str:
         """Series of element kind ``"R"``, ``"C"`` or ``"L"``.
@@ -127,6 +152,11 @@ class BomOptions:
         """
         return {"R": self.resistor_tolerance, "C": self.capacitor_tolerance, "L": self.inductor_tolerance}[kind]
 
+    @property
+    def tempco_budget(self) -> float:
+        """The temperature coefficient one part may have, ppm/K (:func:`tempco_budget` of these options)."""
+        return tempco_budget(self.drift_margin, self.temperature_span, self.tempco_share)
+
 
 def as_options(options) -> BomOptions:
     """``options``, or the default :class:`BomOptions` for None (TypeError for anything else)."""
@@ -135,6 +165,187 @@ def as_options(options) -> BomOptions:
     if not isinstance(options, BomOptions):
         raise TypeError(f"options must be a BomOptions; got {options!r} ({type(options).__name__})")
     return options
+
+
+# ---------------------------------------------------------------------------------------------------------
+# dielectrics and temperature coefficients: the drift budget of one part
+DIELECTRICS: Mapping[str, tuple[float, str]] = MappingProxyType(
+    {
+        "C0G/NP0": (30.0, "class 1 ceramic, 0 +/- 30 ppm/K over -55..125 degC, no DC-bias or ageing loss"),
+        "polypropylene": (300.0, "film, about -200 +/- 100 ppm/K"),
+        "polyester": (400.0, "film, about +400 ppm/K"),
+        "X7R": (833.0, "class 2 ceramic, +/-15 % over -55..125 degC (15 %/180 K), plus DC-bias and ageing losses"),
+    }
+)
+"""Capacitor dielectric -> (worst-case magnitude of its temperature coefficient, ppm/K; what it is). Only the
+first, :data:`CAPACITOR_DIELECTRIC`, is ever required: the others drift more (read-only)."""
+
+CAPACITOR_DIELECTRIC = "C0G/NP0"
+"""The dielectric a signal-path capacitor is required to have when its budget allows."""
+
+RESISTOR_TEMPCO_CLASSES = (100.0, 50.0, 25.0, 15.0, 10.0, 5.0)
+"""Standard thin-film resistor tempco classes, ppm/K, loosest first."""
+
+CATALOGUE_INDUCTOR_MAX = 10e-3
+"""Largest inductance bought as a catalogue signal inductor, H; above it a wound gapped ferrite pot core."""
+
+UNMET = "unmet"
+"""The ``dielectric`` of a capacitor whose budget no catalogue dielectric meets."""
+
+_MAX_SPAN = 200.0  # K
+
+
+def _check_budget(margin, span, share) -> tuple[float, float, float]:
+    margin = v.finite("drift_margin", margin)
+    if not 0.0 <= margin < 0.1:
+        raise ValueError(f"drift_margin must lie in [0, 0.1) (relative Cp drift); got {margin!r}")
+    span = v.finite("temperature_span", span, "K")
+    if not 0.0 < span <= _MAX_SPAN:
+        raise ValueError(f"temperature_span must lie in (0, {_MAX_SPAN:g}] K; got {span!r}")
+    share = v.finite("tempco_share", share)
+    if not 0.0 < share <= 1.0:
+        raise ValueError(f"tempco_share must lie in (0, 1]; got {share!r}")
+    return margin, span, share
+
+
+def tempco_budget(drift_margin: float, temperature_span: float, tempco_share: float) -> float:
+    """The largest temperature coefficient one signal-path part may have, ppm/K.
+
+    A part of temperature coefficient ``alpha`` (1/K) changes by ``alpha dT`` over the span ``dT`` (K). In a NIC
+    the negative capacitance ``-C_ref R2 / R1`` drifts by the sum of its parts' relative changes, and the
+    design keeps ``drift_margin`` (relative Cp drift) beyond the drift it must cover; one part may use the share
+    ``s`` of it: ``alpha dT <= s margin``, so
+
+        alpha_max = s margin / dT            (1/K),   x 1e6 in ppm/K.
+
+    The benchmark: ``0.25 x 0.002 / 25 K = 2e-5 /K = 20 ppm/K``.
+
+    Parameters
+    ----------
+    drift_margin : float
+        Relative drift margin, in [0, 0.1).
+    temperature_span : float
+        K, in (0, 200].
+    tempco_share : float
+        In (0, 1].
+
+    Returns
+    -------
+    float
+        ppm/K (0 when the margin is 0).
+
+    Raises
+    ------
+    TypeError
+        A non-number.
+    ValueError
+        An argument outside its range (the message names it, its value and the range).
+    """
+    margin, span, share = _check_budget(drift_margin, temperature_span, tempco_share)
+    return share * margin / span * 1e6
+
+
+@dataclass(frozen=True)
+class PartRequirement:
+    """What one passive part must be bought as to hold the drift budget (:func:`part_requirement`).
+
+    Attributes
+    ----------
+    kind : {"R", "C", "L"}
+    budget : float
+        The part's tempco budget, ppm/K (:func:`tempco_budget`).
+    dielectric : str
+        Capacitors: :data:`CAPACITOR_DIELECTRIC`, or :data:`UNMET`; ``""`` for R and L.
+    tempco_ppm_per_K : float
+        The largest tempco to order, ppm/K: C0G's 30 ppm/K, the resistor's thin-film class, or the budget when
+        no catalogue part meets it; NaN for inductors.
+    met : bool
+        A catalogue part meets the budget (always True for inductors, which have no tempco rule here).
+    construction : str
+        Inductors: how it is made (:func:`inductor_construction`); ``""`` otherwise.
+    text : str
+        One line of ASCII for the BOM note.
+    """
+
+    kind: str
+    budget: float
+    dielectric: str
+    tempco_ppm_per_K: float
+    met: bool
+    construction: str
+    text: str
+
+
+def inductor_construction(inductance: float) -> str:
+    """How an inductor of ``inductance`` (H, > 0) is made: a catalogue signal inductor up to
+    :data:`CATALOGUE_INDUCTOR_MAX` (10 mH), else a wound gapped ferrite pot core (winding spec to be made)."""
+    inductance = v.positive("inductance", inductance, "H")
+    if inductance <= CATALOGUE_INDUCTOR_MAX * (1 + 1e-12):
+        return "catalogue signal inductor (<= 10 mH)"
+    return "wound gapped ferrite pot core (winding spec to be made)"
+
+
+def part_requirement(kind: str, value: float, options: BomOptions | None = None) -> PartRequirement:
+    """The dielectric and tempco a signal-path part of kind ``kind`` and ``value`` (SI) must be bought with.
+
+    The budget is ``b = tempco_share x drift_margin / temperature_span`` (:func:`tempco_budget`, ppm/K).
+
+    * Capacitors: C0G/NP0 (30 ppm/K worst case) when ``30 <= b``; else :data:`UNMET` with ``b`` as the tempco:
+      polypropylene (about -200 +/- 100 ppm/K), polyester (about +400 ppm/K) and X7R (+/-15 % over 180 K)
+      drift more, so none is ever picked instead.
+    * Resistors: thin film of the loosest class of :data:`RESISTOR_TEMPCO_CLASSES` (100, 50, 25, 15, 10,
+      5 ppm/K) with class ``<= b``; below 5 ppm/K unmet (``b`` as the tempco).
+    * Inductors: no tempco rule (NaN); the construction of :func:`inductor_construction`.
+
+    With the defaults (margin 0.002, share 0.25, span 25 K) ``b = 20 ppm/K``: C0G does not fit, resistors
+    15 ppm/K. With share 0.5, ``b = 40 ppm/K``: C0G fits, resistors 25 ppm/K.
+
+    Parameters
+    ----------
+    kind : {"R", "C", "L"}
+    value : float
+        The part's value, SI (> 0).
+    options : BomOptions, optional
+        Margin, span and share (default :class:`BomOptions`).
+
+    Returns
+    -------
+    PartRequirement
+
+    Raises
+    ------
+    ValueError
+        An unknown ``kind`` or a ``value`` that is not > 0.
+    """
+    options = as_options(options)
+    if kind not in UNIT:
+        raise ValueError(f"kind must be one of 'R', 'C', 'L'; got {kind!r}")
+    value = v.positive("value", value, UNIT[kind])
+    b = options.tempco_budget
+    why = (
+        f"budget {b:.3g} ppm/K = {options.tempco_share:g} x {percent_text(options.drift_margin)} margin / "
+        f"{options.temperature_span:g} K"
+    )
+    if kind == "L":
+        c = inductor_construction(value)
+        return PartRequirement("L", b, "", math.nan, True, c, f"construction: {c}")
+    if kind == "C":
+        tc = DIELECTRICS[CAPACITOR_DIELECTRIC][0]
+        if tc <= b * (1 + 1e-9):  # the budget's rounding: 30 ppm/K fits a budget of exactly 30
+            return PartRequirement("C", b, CAPACITOR_DIELECTRIC, tc, True, "", f"C0G/NP0 (+/-{tc:g} ppm/K), {why}")
+        return PartRequirement(
+            "C", b, UNMET, b, False, "",
+            f"tempco <= {b:.3g} ppm/K CANNOT BE MET with catalogue dielectrics (C0G/NP0 is +/-{tc:g} ppm/K; "
+            f"film and X7R drift more), {why}",
+        )  # fmt: skip
+    fit = [c for c in RESISTOR_TEMPCO_CLASSES if c <= b * (1 + 1e-9)]
+    if fit:
+        return PartRequirement("R", b, "", fit[0], True, "", f"thin film <= {fit[0]:g} ppm/K, {why}")
+    low = RESISTOR_TEMPCO_CLASSES[-1]
+    return PartRequirement(
+        "R", b, "", b, False, "",
+        f"tempco <= {b:.3g} ppm/K CANNOT BE MET with thin film (best class {low:g} ppm/K), {why}",
+    )  # fmt: skip
 
 
 # ---------------------------------------------------------------------------------------------------------
