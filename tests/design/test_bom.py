@@ -18,7 +18,8 @@ import pytest
 
 from shuntcircuit.circuits import GIC, NIC, C, L, R, eq38
 from shuntcircuit.design.bom import COLUMNS, BomLine, bill_of_materials, bom_to_dict, read_bom_csv, write_bom_csv
-from shuntcircuit.design.parts import BomOptions
+from shuntcircuit.design.hardware import InductorSpec
+from shuntcircuit.design.parts import BomOptions, inductor_construction, part_requirement, tempco_budget
 from shuntcircuit.design.trims import Trim, part_draws, rounded_tree, trim_for
 from shuntcircuit.spice.reader import parse_value
 from shuntcircuit.spice.writer import netlist_text
@@ -348,6 +349,107 @@ def test_csv_round_trip_and_json(tmp_path):
     assert data["lines"][0]["designator"] == "Rs" and data["lines"][0]["power_W"] is None
 
 
+# --- dielectric and tempco from the drift budget -----------------------------------------------------------
+# budget b = share x margin / span, ppm/K, typed by hand:
+#   0.25 x 0.002 / 25 K = 2.0e-5 /K = 20 ppm/K: C0G (30 ppm/K) does not fit; thin film: 25 > 20 >= 15 -> 15
+#   0.5  x 0.002 / 25 K = 4.0e-5 /K = 40 ppm/K: C0G fits;                     thin film: 50 > 40 >= 25 -> 25
+#   1.0  x 0.002 / 25 K = 80 ppm/K: resistors 50;  0.25 x 0.002 / 100 K = 5 ppm/K: resistors 5, exactly
+#   0.1  x 0.002 / 50 K = 4 ppm/K: below the 5 ppm/K class, not met
+@pytest.mark.parametrize(
+    "margin, share, span, budget, cap, cap_tc, res_tc, res_met",
+    [
+        (0.002, 0.25, 25.0, 20.0, "unmet", 20.0, 15.0, True),
+        (0.002, 0.5, 25.0, 40.0, "C0G/NP0", 30.0, 25.0, True),
+        (0.002, 1.0, 25.0, 80.0, "C0G/NP0", 30.0, 50.0, True),
+        (0.002, 0.25, 100.0, 5.0, "unmet", 5.0, 5.0, True),
+        (0.002, 0.1, 50.0, 4.0, "unmet", 4.0, 4.0, False),
+        (0.0, 0.25, 25.0, 0.0, "unmet", 0.0, 0.0, False),
+    ],
+)
+def test_part_requirement_from_the_drift_budget(margin, share, span, budget, cap, cap_tc, res_tc, res_met):
+    opts = BomOptions(drift_margin=margin, tempco_share=share, temperature_span=span)
+    assert tempco_budget(margin, span, share) == pytest.approx(budget, rel=1e-12, abs=1e-12)
+    assert opts.tempco_budget == pytest.approx(budget, rel=1e-12, abs=1e-12)
+    c = part_requirement("C", 100e-9, opts)
+    assert (c.dielectric, c.met) == (cap, cap != "unmet")
+    assert c.tempco_ppm_per_K == pytest.approx(cap_tc, abs=1e-12)
+    if cap == "unmet":
+        assert "CANNOT BE MET" in c.text
+    r = part_requirement("R", 10e3, opts)
+    assert r.dielectric == "" and r.met is res_met
+    assert r.tempco_ppm_per_K == pytest.approx(res_tc, abs=1e-12)
+    lo = part_requirement("L", 1.8, opts)
+    assert math.isnan(lo.tempco_ppm_per_K) and lo.dielectric == "" and "pot core" in lo.construction
+
+
+def test_inductor_construction_switches_at_10_mH():
+    assert inductor_construction(10e-3).startswith("catalogue signal inductor")
+    assert inductor_construction(1e-3).startswith("catalogue signal inductor")
+    assert inductor_construction(10.1e-3) == "wound gapped ferrite pot core (winding spec to be made)"
+    spec = InductorSpec("Lo1", 1.8, math.nan, math.nan, 685.0, 1.14e3, 0.01)
+    assert spec.construction == inductor_construction(1.8)
+    assert "construction: wound gapped ferrite pot core" in spec.text()
+    assert spec.to_dict()["construction"] == spec.construction
+    assert InductorSpec("L9", 1e-3, 0.0, 0.0, 1.0, 1.0, 0.01).construction.startswith("catalogue")
+
+
+def test_bom_lines_carry_dielectric_and_tempco():
+    # small_nic: Rs, NIC U1 around Cx + Rx; gain resistors R1_U1, R2_U1
+    lines = {ln.designator: ln for ln in bill_of_materials(small_nic(), "S", trims=("R2_U1",))}
+    assert lines["Cx"].dielectric == "unmet" and lines["Cx"].tempco_ppm_per_K == 20.0
+    assert "CANNOT BE MET" in lines["Cx"].note and "C0G/NP0 is +/-30 ppm/K" in lines["Cx"].note
+    for d in ("Rs", "Rx", "R1_U1", "R2_U1"):
+        assert lines[d].dielectric == "" and lines[d].tempco_ppm_per_K == 15.0, d
+        assert "thin film <= 15 ppm/K" in lines[d].note
+    for d in ("U1", "R2_U1_T"):
+        assert lines[d].dielectric == "" and math.isnan(lines[d].tempco_ppm_per_K), d
+    wide = {ln.designator: ln for ln in bill_of_materials(small_nic(), "S", BomOptions(tempco_share=0.5))}
+    assert wide["Cx"].dielectric == "C0G/NP0" and wide["Cx"].tempco_ppm_per_K == 30.0
+    assert wide["R2_U1"].tempco_ppm_per_K == 25.0
+    ind = {ln.designator: ln for ln in bill_of_materials(eq38(**P1), "P1")}
+    assert "construction: wound gapped ferrite pot core" in ind["Lo1"].note
+    assert math.isnan(ind["Lo1"].tempco_ppm_per_K) and ind["Lo1"].dielectric == ""
+
+
+def test_csv_carries_dielectric_and_tempco_and_reads_old_files(tmp_path):
+    lines = bill_of_materials(small_nic(), "S", trims=("R2_U1",))
+    path = write_bom_csv(lines, tmp_path / "bom.csv")
+    with open(path, newline="") as fh:
+        rows = {r["designator"]: r for r in csv.DictReader(fh)}
+    assert rows["Cx"]["dielectric"] == "unmet" and rows["Cx"]["tempco_ppm_per_K"] == "20.0"
+    assert rows["Rs"]["dielectric"] == "" and rows["Rs"]["tempco_ppm_per_K"] == "15.0"
+    assert rows["U1"]["tempco_ppm_per_K"] == ""  # NaN: not applicable
+    assert read_bom_csv(path) == lines
+    data = bom_to_dict(lines)
+    by = {row["designator"]: row for row in data["lines"]}
+    assert by["Cx"]["dielectric"] == "unmet" and by["Cx"]["tempco_ppm_per_K"] == 20.0
+    assert data["units"]["tempco_ppm_per_K"] == "ppm/K"
+    # a file of the former format: the columns without dielectric and tempco_ppm_per_K
+    old = tmp_path / "old_bom.csv"
+    old.write_text(
+        "circuit,designator,instance,kind,value,rounded,unit,series,tolerance,voltage_V,current_A,power_W,trimmed,"
+        "trim_min,trim_max,fixed_part,nodes,note\n"
+        "P1,Ro,Ro,resistor,2320.0,2320.0,ohm,E96,0.01,0.6887,0.000297,1.278e-05,no,,,,a n1,\n"
+        "P1,Cn,Cn,capacitor,1.1e-07,1.1e-07,F,E24,0.05,,,,no,,,,n2 b,\n",
+        encoding="ascii",
+    )
+    got = read_bom_csv(old)
+    assert [ln.designator for ln in got] == ["Ro", "Cn"]
+    assert all(ln.dielectric == "" and math.isnan(ln.tempco_ppm_per_K) for ln in got)
+    assert got[0].value == 2320.0 and got[0].voltage == 0.6887 and got[1].rounded == 1.1e-7
+    with pytest.raises(ValueError, match="not a bill of materials"):
+        bad = tmp_path / "bad.csv"
+        bad.write_text("circuit,designator\nP1,Ro\n", encoding="ascii")
+        read_bom_csv(bad)
+
+
+def test_nan_tempco_lines_compare_and_hash_equal():
+    a = BomLine(circuit="S", designator="U1", kind="op-amp")
+    b = BomLine(circuit="S", designator="U1", kind="op-amp", tempco_ppm_per_K=float("nan"))
+    assert a == b and hash(a) == hash(b)
+    assert a != BomLine(circuit="S", designator="U1", kind="op-amp", tempco_ppm_per_K=1.0)
+
+
 # --- bad inputs --------------------------------------------------------------------------------------------
 @pytest.mark.parametrize(
     "kwargs, words",
@@ -356,6 +458,13 @@ def test_csv_round_trip_and_json(tmp_path):
         ({"capacitor_tolerance": 1.5}, ["capacitor_tolerance", "(0.0, 1.0)", "1.5"]),
         ({"trim_resolution": 0.0}, ["trim_resolution", "0.0"]),
         ({"draw": "triangular"}, ["draw", "'uniform'", "'triangular'"]),
+        ({"temperature_span": 0.0}, ["temperature_span", "(0, 200] K", "0.0"]),
+        ({"temperature_span": 250.0}, ["temperature_span", "(0, 200] K", "250.0"]),
+        ({"tempco_share": 0.0}, ["tempco_share", "(0, 1]", "0.0"]),
+        ({"tempco_share": 1.5}, ["tempco_share", "(0, 1]", "1.5"]),
+        ({"drift_margin": -0.001}, ["drift_margin", "[0, 0.1)", "-0.001"]),
+        ({"drift_margin": 0.1}, ["drift_margin", "[0, 0.1)", "0.1"]),
+        ({"drift_margin": math.nan}, ["drift_margin", "finite", "nan"]),
     ],
 )
 def test_bad_options(kwargs, words):
@@ -392,6 +501,18 @@ def test_bad_arguments_name_the_parameter():
         BomLine(circuit="S", designator="R1", kind="diode")
     with pytest.raises(ValueError, match="note"):
         BomLine(circuit="S", designator="R1", kind="resistor", note="two\nlines")
+    with pytest.raises(ValueError, match="dielectric is for capacitors only"):
+        BomLine(circuit="S", designator="R1", kind="resistor", dielectric="C0G/NP0")
+    with pytest.raises(ValueError, match=r"tempco_ppm_per_K must be >= 0.*got -1.0"):
+        BomLine(circuit="S", designator="R1", kind="resistor", tempco_ppm_per_K=-1.0)
+    with pytest.raises(ValueError, match="kind must be one of 'R', 'C', 'L'; got 'X'"):
+        part_requirement("X", 1.0)
+    with pytest.raises(ValueError, match="value must be > 0"):
+        part_requirement("C", -1e-9)
+    with pytest.raises(ValueError, match=r"inductance must be > 0"):
+        inductor_construction(0.0)
+    with pytest.raises(ValueError, match=r"tempco_share must lie in \(0, 1\]; got 2.0"):
+        tempco_budget(0.002, 25.0, 2.0)
     with pytest.raises(ValueError, match="designator"):
         trim_for(tree, "U1")  # an op-amp is not a passive part
     # L is a valid kind too
