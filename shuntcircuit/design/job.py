@@ -87,8 +87,17 @@ def design(
         vendor_wrapper_subckt("CHECK", read_opamp_library(config.opamp.model_file, config.opamp.subckt), 15.0)
     if netlist_dir is None:
         with tempfile.TemporaryDirectory(prefix="shuntcircuit-") as tmp:
-            return replace(_design(config, Path(tmp), spice, recommend), netlist_dir=None)
-    return _design(config, Path(netlist_dir), spice, recommend)
+            return replace(_compensated(_design(config, Path(tmp), spice, recommend)), netlist_dir=None)
+    return _compensated(_design(config, Path(netlist_dir), spice, recommend))
+
+
+def _compensated(result: DesignResult) -> DesignResult:
+    """``[compensation] enabled``: the job's compensation stage on its own result (:func:`compensate`)."""
+    comp = result.config.compensation
+    rec = result.recommendation
+    if not comp.enabled or comp.option == "fixed" or rec is None or any(r is None for r in rec.recommended):
+        return result
+    return compensate(result)
 
 
 def _design(config: DesignConfig, netlist_dir: Path, spice: bool, recommend: bool) -> DesignResult:
@@ -114,13 +123,13 @@ def _design(config: DesignConfig, netlist_dir: Path, spice: bool, recommend: boo
     for remark in remarks:
         say(f"  remark: {remark.text}")
     clock.lap("recommend")
-    compensated = _whole_patch_drift(config, targets, rec, say)
+    compensated = _fixed_drift(config, targets, rec, say)
     clock.lap("compensation")
     variants, averages = _first_patch_variants(config, targets, rec, say), _band_averages(config, targets, rec)
     clock.lap("variants")
     out_dir = netlist_dir / config.name
     out_dir.mkdir(parents=True, exist_ok=True)
-    files = [_patch_files(out_dir, config, targets, i, fitted[i], coupled_fitted, rec, compensated) for i in range(n)]
+    files = [_patch_files(out_dir, config, targets, i, fitted[i], coupled_fitted, rec) for i in range(n)]
     clock.lap("netlists")
     checks = _ngspice_checks(targets, rec, files, say) if spice else [({}, {}, None)] * n
     clock.lap("ngspice")
@@ -191,8 +200,11 @@ def compensate(result: DesignResult, config: DesignConfig | None = None, netlist
     clock = _Clock()
     comp = compensation_stage(config, result.targets, rec, log.info)
     clock.lap("compensation")
-    timings = {**result.timings, "compensation": clock.wall["compensation"]}
-    cpu = {**result.cpu_timings, "compensation": clock.cpu["compensation"]}
+    timings, cpu = dict(result.timings), dict(result.cpu_timings)
+    for total, own in ((timings, clock.wall), (cpu, clock.cpu)):
+        if "total" in total:  # the fixed shunt's check it replaces is part of the job's total
+            total["total"] += own["compensation"] - total.get("compensation", 0.0)
+        total["compensation"] = own["compensation"]
     folder = result.netlist_dir if netlist_dir is None else Path(netlist_dir)
     if folder is None:
         with tempfile.TemporaryDirectory(prefix="shuntcircuit-") as tmp:
@@ -220,13 +232,14 @@ def _scheduled_files(out_dir: Path, config: DesignConfig, patches, compensated) 
     return tuple(out)
 
 
-def _whole_patch_drift(config: DesignConfig, targets, rec: Recommendation, say) -> dict:
-    """Stage 6: the fixed shunt over the whole-patch drift, always; the compensation only when enabled."""
+def _fixed_drift(config: DesignConfig, targets, rec: Recommendation, say) -> dict:
+    """Stage 6 of every job: the recommended fixed shunt over the whole-patch drift (the compensation, when
+    enabled, is :func:`compensate` on the finished job)."""
     if any(r is None for r in rec.recommended):
         return {}
-    if not config.compensation.enabled:
-        config = replace(config, compensation=replace(config.compensation, option="fixed"))
-    return compensation_stage(config, targets, rec, say)
+    return compensation_stage(
+        replace(config, compensation=replace(config.compensation, option="fixed")), targets, rec, say
+    )
 
 
 def _first_patch_variants(config: DesignConfig, targets, rec: Recommendation, say) -> dict:
@@ -280,22 +293,14 @@ def _band_averages(config: DesignConfig, targets, rec: Recommendation) -> dict:
     return out
 
 
-def _patch_files(out_dir: Path, config: DesignConfig, targets, i: int, fitted, coupled_fitted, rec, compensated):
+def _patch_files(out_dir: Path, config: DesignConfig, targets, i: int, fitted, coupled_fitted, rec):
     """Patch ``i``'s netlists (fit, recommended; nic and passive) and, when built, its files for building
-    (netlist, BOM; the scheduled design's too): ``(netlists, build_files)``."""
+    (netlist, BOM): ``(netlists, build_files)``."""
     name, Cp = targets.names[i], targets.Cp[i]
     netlists = _write_patch_netlists(out_dir, name, fitted, rec.recommended[i], coupled_fitted, config, Cp, rec.modal)
     build_files: dict = {}
     if rec.built is not None:
         build_files = _write_build_files(out_dir, rec.built.shunts[i], config, Cp, rec.built.modal)
-        _, c, table = compensated.get(name, (None, None, ()))
-        if c is not None and c.built is not None and table:
-            # the scheduled design as built: its netlist (unit gain), BOM with the trim parts, code table
-            build_files.update(
-                _write_build_files(
-                    out_dir, c.built, config, Cp, c.built_modal, table, stem=f"{name}_scheduled", valid=c.stable
-                )
-            )
     return netlists, build_files
 
 
