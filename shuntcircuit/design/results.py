@@ -11,11 +11,14 @@ from pathlib import Path
 import numpy as np
 
 from shuntcircuit.circuits.fitting import FitResult
+from shuntcircuit.circuits.oneport import OnePort
 from shuntcircuit.config import DesignConfig
 from shuntcircuit.design.candidates import Candidate
 from shuntcircuit.design.hardware import BuiltShunt
 from shuntcircuit.design.selection import DesignReport
 from shuntcircuit.stability.as_built import AsBuiltCheck
+from shuntcircuit.stability.assess import Verdict
+from shuntcircuit.stability.nyquist_matrix import DecayMarginResult, PlateSourceMatrix
 from shuntcircuit.transducer.piezo import Patch
 
 
@@ -63,13 +66,13 @@ class ShuntChoice:
     """
 
     label: str
-    oneport: object
-    verdict: object
+    oneport: OnePort
+    verdict: Verdict
     rms_relative_error: float
     efficiency: float
     fraction: float
-    realised: object | None = None  # the NIC realisation with the single-pole op-amp model (config opamp)
-    realised_verdict: object | None = None  # blocked loop of ``realised`` on the patch
+    realised: OnePort | None = None  # the NIC realisation with the single-pole op-amp model (config opamp)
+    realised_verdict: Verdict | None = None  # blocked loop of ``realised`` on the patch
     as_built: AsBuiltCheck | None = None  # argument principle, op-amp models, drift range
     candidate: Candidate | None = None  # the search's candidate it came from (its model-variant checks)
 
@@ -240,14 +243,14 @@ class DesignResult:
     f_mof2: float
     fit_band: tuple[float, float]
     patches: tuple[PatchDesign, ...]
-    coupled_fitted: object | None
+    coupled_fitted: Verdict | None
     coupled_recommended: tuple = ()  # verdicts of all patches on the plate at Cp (1 + d), d in drifts
     timings: dict = field(default_factory=dict)
     netlist_dir: Path | None = None
     rejected: tuple[Rejection, ...] = ()  # designs not recommended, and the check that rejected each
-    modal_recommended: object | None = None  # designs.AsBuiltCheck: all patches on the modal plate, as built
+    modal_recommended: AsBuiltCheck | None = None  # all patches on the modal plate, as built
     drifts: tuple = (0.0, -0.05, 0.05)  # the relative Cp drifts of coupled_recommended (config [stability] drift)
-    decay_recommended: object | None = (
+    decay_recommended: DecayMarginResult | None = (
         None  # stability.nyquist_matrix.DecayMarginResult: as built, modal plate, nominal
     )
     remarks: tuple[Remark, ...] = ()  # why a result is suspect (edge proximity, degenerate fit, low fraction)
@@ -258,7 +261,7 @@ class DesignResult:
     built_modal_variants: dict = field(default_factory=dict)  # the same for the built circuits
     compensation: dict = field(default_factory=dict)  # patch -> (fixed, compensated) CompensationResult
     band_averages: dict = field(default_factory=dict)  # patch -> bands.BandAverages of its recommended shunt
-    built_modal: object | None = None  # search.AsBuiltCheck: all built shunts on the modal plate
+    built_modal: AsBuiltCheck | None = None  # all built shunts on the modal plate
     decay_variants: dict = field(default_factory=dict)  # model variant -> DecayMarginResult (as decay_recommended)
     targets: Targets | None = field(default=None, repr=False)  # stage 1, for stages run after the job
     recommendation: Recommendation | None = field(default=None, repr=False)  # stage 4 (its modal sources)
@@ -488,11 +491,11 @@ class Recommendation:
     recommended: tuple
     reports: tuple
     coupled: tuple = ()
-    modal: object | None = None
-    decay: object | None = None
+    modal: AsBuiltCheck | None = None
+    decay: DecayMarginResult | None = None
     drifts: tuple = ()
     rejected: tuple[Rejection, ...] = ()
-    source: object | None = None  # the modal plate's source matrix of all patches (as the checks used it)
+    source: PlateSourceMatrix | None = None  # the modal plate's source matrix of all patches (as the checks used it)
     variant_sources: dict = field(default_factory=dict)  # the same under every other model variant (its basis)
     modal_variants: dict = field(default_factory=dict)
     decay_variants: dict = field(default_factory=dict)
