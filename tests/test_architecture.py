@@ -7,6 +7,7 @@ works because it is deferred is still a dependency.
 """
 
 import ast
+import functools
 import subprocess
 import sys
 from pathlib import Path
@@ -64,8 +65,10 @@ def _resolve(node: ast.ImportFrom, mod: str, is_pkg: bool) -> str:
     return ".".join(base + ([node.module] if node.module else []))
 
 
-def import_graph(pkg: Path = PKG) -> dict[str, set[str]]:
-    """Module -> the shuntcircuit modules it imports (anywhere in the file), from the source."""
+@functools.cache
+def import_graph(pkg: Path = PKG) -> dict[str, frozenset[str]]:
+    """Module -> the shuntcircuit modules it imports (anywhere in the file), from the source (parsed once per
+    session: four tests read it)."""
     files = {module_name(p): p for p in pkg.rglob("*.py")}
     graph: dict[str, set[str]] = {}
     for mod, path in files.items():
@@ -79,7 +82,7 @@ def import_graph(pkg: Path = PKG) -> dict[str, set[str]]:
                     deps.add(full if full in files else base)
             elif isinstance(node, ast.Import):
                 deps.update(a.name for a in node.names)
-        graph[mod] = {d for d in deps if d.split(".")[0] == "shuntcircuit" and d != mod}
+        graph[mod] = frozenset(d for d in deps if d.split(".")[0] == "shuntcircuit" and d != mod)
     return graph
 
 
