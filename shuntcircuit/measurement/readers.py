@@ -31,10 +31,12 @@ __all__ = [
     "read_4294a",
     "read_mfia",
     "read_mfia_mat",
+    "read_bode100",
     "read_measurement",
     "CSV_LAYOUTS",
     "E4990A_COLUMNS",
     "A4294_PARAMETERS",
+    "BODE100_MEASUREMENTS",
     "FORMATS",
 ]
 
@@ -1130,6 +1132,175 @@ def _numeric(a) -> bool:
     return isinstance(a, np.ndarray) and a.dtype.kind in "fiu"
 
 
+# --- OMICRON Lab Bode 100 (Bode Analyzer Suite) CSV ---------------------------------------------------------
+# The Bode Analyzer Suite's CSV export of a sweep. OMICRON Lab publishes no file-format specification that we
+# could find; this is the layout of the exports that public code reads and writes (a measured gain/phase export
+# kept as a test fixture in a public repository, and readers of impedance exports; docs/measurement.md names
+# them): one header line, "Frequency (Hz)" and then per trace the columns the trace exports,
+# "Trace <n>: <Measurement>: <Format> (<unit>)", the names sometimes quoted and with trailing blanks, the unit
+# left out for a dimensionless format ("Trace 1: Gain: Real "); then one row per frequency. Each trace writes
+# its Real and Imaginary parts and the format it displays ("Trace 1: Impedance: Magnitude (Ω)", "Trace 2:
+# Impedance: Phase (°)"). Fields are separated by ';' (by ',' or a tab where the export was set so); the
+# decimal separator is '.' or, in a locale that uses it, ',' (then the fields are not separated by ',').
+_BODE_COLUMN = re.compile(r"trace\s*(\d+)\s*:\s*([^:]+?)\s*:\s*([^:(]+?)\s*(?:\((.*)\))?\s*", re.IGNORECASE)
+#: Bode 100 measurement name (lower case) -> "z" or "y"
+BODE100_MEASUREMENTS = {"impedance": "z", "admittance": "y"}
+_BODE_UNITS = {
+    "z": {"": 1.0, "Ω": 1.0, "ohm": 1.0, "Ohm": 1.0, "mΩ": 1e-3, "mOhm": 1e-3, "kΩ": 1e3, "kOhm": 1e3,
+          "MΩ": 1e6, "MOhm": 1e6},
+    "y": {"": 1.0, "S": 1.0, "mS": 1e-3, "µS": 1e-6, "μS": 1e-6, "uS": 1e-6, "nS": 1e-9, "kS": 1e3},
+    "phase": {"°": 1.0, "deg": 1.0, "Deg": 1.0, "rad": 180.0 / math.pi},
+}  # fmt: skip
+_BODE_FORMATS = {"real": "re", "imaginary": "im", "imag": "im", "magnitude": "mag", "phase": "phase"}
+
+
+def read_bode100(
+    path, *, trace: int | None = None, decimal: str | None = None, temperature: float | None = None
+) -> MeasuredAdmittance:
+    """Read an OMICRON Lab Bode 100 impedance or admittance sweep exported by the Bode Analyzer Suite as CSV.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file: a header ``Frequency (Hz);Trace 1: Impedance: Real (Ω);Trace 1: Impedance: Imaginary (Ω);
+        ...`` (columns ``Trace <n>: <Measurement>: <Format> (<unit>)``, Measurement ``Impedance`` or
+        ``Admittance``, Format ``Real``, ``Imaginary``, ``Magnitude`` or ``Phase``), then one row per
+        frequency; fields separated by ``;`` (or ``,`` or a tab).
+    trace : int or None
+        The trace ``n`` to read; None: the first trace with Real and Imaginary columns of an impedance or
+        admittance, else a Magnitude and a Phase column of the same measurement (from one trace or two).
+    decimal : {".", ","} or None
+        Decimal separator; None: ``,`` if the fields are not separated by ``,`` and a value holds one, else ``.``.
+    temperature : float or None
+        Temperature of the patch during the measurement, degC, if known.
+
+    Returns
+    -------
+    MeasuredAdmittance
+        ``Y`` in S; ``metadata`` holds the columns used, the trace(s), the separators and the layout. Units:
+        Ω (or mΩ, kΩ, MΩ; Ohm), S (mS, µS, nS), phase in ° (deg) or rad; a Real or Imaginary column without a
+        unit is read in Ω or S.
+
+    Raises
+    ------
+    ValueError
+        No ``Frequency (Hz)`` column, no impedance or admittance columns (a gain export), a magnitude in dB,
+        an unknown unit, or a row that is not the numbers expected (the message names the file, the line and
+        the column).
+    """
+    name = str(path)
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"{name}: no such file")
+    if decimal not in (None, ".", ","):
+        raise ValueError(f"decimal must be '.', ',' or None; got {decimal!r}")
+    if trace is not None:
+        trace = v.integer_at_least("trace", trace, 1)
+    raw = p.read_bytes()
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        text = raw.decode("cp1252", errors="replace")  # an export saved in the Windows code page
+    lines = text.splitlines()
+    first = next((i for i, ln in enumerate(lines) if ln.strip()), None)
+    if first is None:
+        raise ValueError(f"{name}: expected a Bode Analyzer Suite header 'Frequency (Hz);Trace 1: ...'; found no data")
+    header = lines[first]
+    delim = ";" if ";" in header else "\t" if "\t" in header else ","
+    head = _split(header, delim)
+    where_h = f"{name}, line {first + 1}"
+    unit = _f_unit(_norm(head[0])) if head else None
+    if unit is None:
+        raise ValueError(f"{where_h}: expected the first column 'Frequency (Hz)'; got {head[0] if head else ''!r}")
+    cols: list[tuple[int, int, str, str, str]] = []  # (index, trace, measurement, format, unit)
+    others = []
+    for i, h in enumerate(head[1:], start=1):
+        m = _BODE_COLUMN.fullmatch(h.strip())
+        if not m:
+            raise ValueError(f"{where_h}: expected a column 'Trace <n>: <Measurement>: <Format> (<unit>)'; got {h!r}")
+        tr, meas, fmt, u = int(m.group(1)), m.group(2).strip().lower(), m.group(3).strip().lower(), m.group(4)
+        if meas not in BODE100_MEASUREMENTS or fmt not in _BODE_FORMATS:
+            others.append(h.strip())
+            continue
+        cols.append((i, tr, BODE100_MEASUREMENTS[meas], _BODE_FORMATS[fmt], (u or "").strip()))
+    if trace is not None:
+        cols = [c for c in cols if c[1] == trace]
+    pair = _bode_pair(cols)
+    if pair is None:
+        what = f"trace {trace}" if trace is not None else "the file"
+        raise ValueError(
+            f"{where_h}: expected in {what} the Real and Imaginary (or a Magnitude and a Phase) columns of an "
+            f"Impedance or Admittance measurement; got {[h.strip() for h in head[1:]]!r}"
+            + (" (a gain or other measurement is not an admittance)" if others and not cols else "")
+        )
+    (i1, t1, q, f1, u1), (i2, t2, _, f2, u2) = pair
+    scales = []
+    for _, _, qq, fmt, u in pair:
+        table = _BODE_UNITS["phase" if fmt == "phase" else qq]
+        if fmt == "mag" and u.lower() == "db":
+            raise ValueError(
+                f"{where_h}: column {head[i1]!r} holds a magnitude in dB; export the impedance's magnitude in Ω "
+                "(or its Real and Imaginary parts)"
+            )
+        if u not in table:
+            col = head[i1] if fmt == f1 else head[i2]
+            raise ValueError(f"{where_h}: expected a unit of {sorted(table)} in column {col!r}; got {u!r}")
+        scales.append(table[u])
+    layout = {("z", "re"): "re_im", ("z", "mag"): "mag_phase", ("y", "re"): "g_b", ("y", "mag"): "mag_y_phase"}[(q, f1)]
+    labels = [head[0].strip(), head[i1].strip(), head[i2].strip()]
+    data = [(n, ln) for n, ln in enumerate(lines[first + 1 :], start=first + 2) if ln.strip()]
+    if decimal is None:
+        decimal = "," if delim != "," and any("," in ln for _, ln in data) else "."
+    rows, wheres = [], []
+    for lineno, ln in data:
+        toks = _split(ln, delim)
+        while len(toks) > len(head) and not toks[-1]:
+            toks.pop()  # a trailing separator
+        if len(toks) != len(head):
+            raise ValueError(
+                f"{name}, line {lineno}: expected {len(head)} fields ({delim.join(head)}); got {len(toks)}"
+            )
+        vals = []
+        for idx, lab, sc in zip((0, i1, i2), labels, (1.0, *scales), strict=True):
+            t = toks[idx].replace(",", ".") if decimal == "," else toks[idx]
+            try:
+                vals.append(float(t) * sc)
+            except ValueError:
+                sep = f"decimal separator {decimal!r}"
+                raise ValueError(
+                    f"{name}, line {lineno}: expected a number ({sep}) for {lab}; got {toks[idx]!r}"
+                ) from None
+        rows.append(vals)
+        wheres.append(f"line {lineno}")
+    meta = {
+        "reader": "bode100",
+        "traces": sorted({t1, t2}),
+        "measurement": "impedance" if q == "z" else "admittance",
+        "delimiter": delim,
+        "decimal": decimal,
+        "columns": dict(zip(["f", *CSV_LAYOUTS[layout]], labels, strict=True)),
+        "frequency_unit": _UNIT_NAMES[unit],
+    }
+    return _rows_result(name, rows, wheres, layout, labels, _UNITS[unit], False, temperature, meta)
+
+
+def _bode_pair(cols):
+    """The two columns to read from ``cols`` [(index, trace, "z"/"y", format, unit)]: a trace's Real and
+    Imaginary parts (the first such trace), else the first Magnitude with the first Phase of the same
+    measurement; None if neither."""
+    for c in cols:
+        if c[3] == "re":
+            im = next((d for d in cols if d[1] == c[1] and d[2] == c[2] and d[3] == "im"), None)
+            if im is not None:
+                return c, im
+    for c in cols:
+        if c[3] == "mag":
+            ph = next((d for d in cols if d[2] == c[2] and d[3] == "phase"), None)
+            if ph is not None:
+                return c, ph
+    return None
+
+
 # --- dispatch --------------------------------------------------------------------------------------------
 #: format name -> reader
 FORMATS = {
@@ -1139,6 +1310,7 @@ FORMATS = {
     "4294a": read_4294a,
     "mfia": read_mfia,
     "mfia_mat": read_mfia_mat,
+    "bode100": read_bode100,
 }
 _TOUCHSTONE_OPTION = re.compile(r"^#\s*(hz|khz|mhz|ghz|s|y|z|ri|ma|db|r)\b", re.IGNORECASE)
 
@@ -1152,14 +1324,16 @@ def read_measurement(path, format: str | None = None, **kwargs) -> MeasuredAdmit
         The file.
     format : str or None
         A key of :data:`FORMATS` (``"touchstone"``, ``"csv"``, ``"e4990a"``, ``"4294a"``, ``"mfia"``,
-        ``"mfia_mat"``); None: ``.sNp``/``.zNp``/``.yNp``/``.ts`` are Touchstone, ``.mat`` the MFIA's LabOne
-        ``.mat``; any other file is read by its first line that is not
+        ``"mfia_mat"``, ``"bode100"``); None: ``.sNp``/``.zNp``/``.yNp``/``.ts`` are Touchstone, ``.mat`` the
+        MFIA's LabOne ``.mat``; any other file is read by its first line that is not
         a ``!`` comment: Touchstone for an option line (``# Hz S RI R 50``) or ``[Version]``, the E4990A for
         ``BEGIN CH<n>_DATA``, the 4294A for ``4294A REV...``, the MFIA for a LabOne header naming ``chunk`` and
-        ``fieldname``, ``realz`` or ``absz``; else CSV.
+        ``fieldname``, ``realz`` or ``absz``, the Bode 100 for ``Frequency (Hz)`` followed by ``Trace <n>:``
+        columns; else CSV.
     **kwargs
         Passed to the reader (``temperature``; ``columns``, ``delimiter`` for CSV; ``channel``, ``trace`` for the
-        E4990A; ``parameter``, ``use`` for the 4294A; ``chunk`` for the MFIA, CSV or ``.mat``).
+        E4990A; ``parameter``, ``use`` for the 4294A; ``chunk`` for the MFIA, CSV or ``.mat``; ``trace``,
+        ``decimal`` for the Bode 100).
 
     Returns
     -------
@@ -1193,6 +1367,8 @@ def _detect(name: str, p: Path) -> str:
                 return "4294a"
             if s.startswith(_COMMENT):
                 continue
+            if re.match(r'"?\s*frequency\s*\(', s, re.IGNORECASE) and re.search(r"trace\s*\d+\s*:", s, re.IGNORECASE):
+                return "bode100"
             names = {_norm(t) for t in _split(s, ";" if ";" in s else ",")}
             if "chunk" in names and names & {"fieldname", "realz", "absz"}:
                 return "mfia"

@@ -17,6 +17,7 @@ from shuntcircuit.measurement.readers import (
     CSV_LAYOUTS,
     MeasuredAdmittance,
     read_4294a,
+    read_bode100,
     read_csv,
     read_e4990a,
     read_measurement,
@@ -622,6 +623,94 @@ def test_mfia_mat(tmp_path):
 
 
 # --- dispatch --------------------------------------------------------------------------------------------
+# --- OMICRON Lab Bode 100 (Bode Analyzer Suite CSV) ------------------------------------------------------
+# The layout of the suite's CSV export as public code reads it (no vendor specification found; see
+# docs/measurement.md): "Frequency (Hz)", then per trace its Real and Imaginary parts and the format it displays,
+# "Trace <n>: <Measurement>: <Format> (<unit>)", some names quoted with a trailing blank; ';' between fields.
+BODE_Z_HEADER = [
+    "Frequency (Hz)",
+    '"Trace 1: Impedance: Real (Ω)"',
+    '"Trace 1: Impedance: Imaginary (Ω)"',
+    "Trace 1: Impedance: Magnitude (Ω)",
+    '"Trace 2: Impedance: Real (Ω)"',
+    '"Trace 2: Impedance: Imaginary (Ω)"',
+    "Trace 2: Impedance: Phase (°)",
+]
+# the header of a real gain/phase export (a loop-gain sweep kept as a test fixture in a public repository)
+BODE_GAIN_HEADER = (
+    'Frequency (Hz);"Trace 1: Gain: Real ";"Trace 1: Gain: Imaginary ";Trace 1: Gain: Magnitude (dB);'
+    '"Trace 2: Gain: Real ";"Trace 2: Gain: Imaginary ";Trace 2: Gain: Phase (°)'
+)
+
+
+def write_bode(path, header=BODE_Z_HEADER, cols=None, delim=";", decimal=".", encoding="utf-8"):
+    if cols is None:
+        z = 1 / y_closed(F)
+        cols = (F, z.real, z.imag, np.abs(z), z.real, z.imag, np.degrees(np.angle(z)))
+    rows = [delim.join(g(x).replace(".", decimal) for x in row) for row in zip(*cols, strict=True)]
+    path.write_bytes(("\n".join([delim.join(header), *rows]) + "\n").encode(encoding))
+    return path
+
+
+@pytest.mark.parametrize(("delim", "decimal"), [(";", "."), (";", ","), ("\t", ","), (",", ".")])
+def test_bode100_impedance_export(tmp_path, delim, decimal):
+    p = write_bode(tmp_path / "P1.csv", delim=delim, decimal=decimal)
+    m = read_bode100(p)
+    assert_closed(m)
+    assert m.metadata["reader"] == "bode100" and m.metadata["layout"] == "re_im"
+    assert m.metadata["decimal"] == decimal and m.metadata["delimiter"] == delim and m.metadata["traces"] == [1]
+    assert read_measurement(p).metadata["reader"] == "bode100"  # found from the header
+    # trace 2 named: its own Real and Imaginary columns
+    assert read_bode100(p, trace=2).metadata["traces"] == [2]
+
+
+def test_bode100_magnitude_phase_and_admittance(tmp_path):
+    z = 1 / y_closed(F)
+    y = y_closed(F)
+    # only the displayed formats: magnitude from trace 1, phase (in rad here) from trace 2; a cp1252 file
+    head = ["Frequency (Hz)", "Trace 1: Impedance: Magnitude (kOhm)", "Trace 2: Impedance: Phase (rad)"]
+    p = write_bode(tmp_path / "mp.csv", head, (F, np.abs(z) / 1e3, np.angle(z)), encoding="cp1252")
+    m = read_bode100(p)
+    assert_closed(m)
+    assert m.metadata["layout"] == "mag_phase" and m.metadata["traces"] == [1, 2]
+    head = ["Frequency (Hz)", "Trace 1: Admittance: Real (mS)", "Trace 1: Admittance: Imaginary (mS)"]
+    m = read_bode100(write_bode(tmp_path / "y.csv", head, (F, 1e3 * y.real, 1e3 * y.imag)))
+    assert_closed(m)
+    assert m.metadata["measurement"] == "admittance" and m.metadata["layout"] == "g_b"
+
+
+def test_bode100_bad_files_are_named(tmp_path):
+    p = write_bode(tmp_path / "P1.csv")
+    lines = p.read_text(encoding="utf-8").splitlines()
+    bad = tmp_path / "bad.csv"
+    bad.write_text("\n".join([*lines[:5], lines[5].replace(";", ";x", 1), *lines[6:]]) + "\n", encoding="utf-8")
+    with pytest.raises(ValueError, match=r"bad\.csv, line 6: expected a number .* for Trace 1: Impedance: Real"):
+        read_bode100(bad)
+    gain = tmp_path / "gain.csv"
+    gain.write_text(BODE_GAIN_HEADER + "\n10;1;2;3;1;2;90\n", encoding="utf-8")
+    # detected as a Bode 100 export, and refused with the reason
+    with pytest.raises(ValueError, match=r"gain\.csv, line 1: .*Impedance or Admittance.*gain or other"):
+        read_measurement(gain)
+    cases = [
+        (["Frequency (Hz)", "Trace 1: Impedance: Magnitude (dB)", "Trace 1: Impedance: Phase (°)"], "in dB"),
+        (["Frequency (Hz)", "Trace 1: Impedance: Real (furlong)", "Trace 1: Impedance: Imaginary (Ω)"], "unit of"),
+        (["Time (s)", "Trace 1: Impedance: Real (Ω)", "Trace 1: Impedance: Imaginary (Ω)"], "Frequency \\(Hz\\)"),
+        (["Frequency (Hz)", "Impedance Real", "Impedance Imag"], "Trace <n>: <Measurement>"),
+    ]
+    for k, (head, match) in enumerate(cases):
+        q = write_bode(tmp_path / f"c{k}.csv", head, (F, F, F))
+        with pytest.raises(ValueError, match=rf"c{k}\.csv, line 1: .*{match}"):
+            read_bode100(q)
+    with pytest.raises(ValueError, match=r"in trace 3 the Real and Imaginary"):
+        read_bode100(p, trace=3)
+    short = tmp_path / "short.csv"
+    short.write_text("\n".join([lines[0], "100;1;2"]) + "\n", encoding="utf-8")
+    with pytest.raises(ValueError, match=r"short\.csv, line 2: expected 7 fields"):
+        read_bode100(short)
+    with pytest.raises(ValueError, match="decimal must be"):
+        read_bode100(p, decimal=";")
+
+
 def test_read_measurement_detects_the_format(tmp_path):
     s1p = write_touchstone(tmp_path / "P1.s1p", "S", "DB", "MHz", 50.0)
     assert read_measurement(s1p).metadata["reader"] == "touchstone"
