@@ -20,6 +20,13 @@ single-mode model (docs/classical.md derives them and checks them against the cl
 
 ``zeta_add`` is the damping ratio of the closed loop with an undamped mode; the mode's own ``zeta`` adds to it
 to first order. Dielectric loss (``tan_delta``) is left out.
+
+Beside it, the *equal-peak* series R-L (:func:`resonant_equal_peak`): the fixed-point method of Den Hartog
+applied to the shunted mode as in Thomas, Ducarne and Deue (2012), derived in docs/classical.md. The mode's
+displacement under a force, ``H = x K_sc / F``, passes through two points whatever ``R`` is; ``1 / (L C) =
+w_oc^2`` puts them at equal height ``sqrt(2 / (k2 (1 + k2)))``, and ``R C w = sqrt(3 k2 / ((1 + k2)(2 + k2)))``
+(the mean of the two resistances that make each point a maximum; about ``R C w_oc = sqrt(3/2) k``) puts the
+two peaks there, equal to within ``~3e-4`` relative for ``k2 <= 0.1``.
 """
 
 from __future__ import annotations
@@ -41,6 +48,8 @@ __all__ = [
     "ClassicalShunt",
     "resistive_optimum",
     "resonant_optimum",
+    "resonant_equal_peak",
+    "CRITERIA",
     "mode_capacitance",
     "mode_shunts",
     "classical_shunts",
@@ -53,8 +62,15 @@ CONVENTION = (
     "criterion: maximum damping (pole placement) of the undamped mode, exact in this model; resistive "
     "R C w = (1 + k2)^(-3/4), zeta_add = (sqrt(1 + k2) - 1) / 2; series R-L 1 / (L C) = w^2 (1 + k2)^2, "
     "R C w_oc = 2 k / (1 + k2), zeta_add = k / 2; zeta_add is the closed loop's damping ratio with the mode's "
-    "own damping and dielectric loss left out (docs/classical.md)"
+    "own damping and dielectric loss left out; beside it the equal-peak series R-L (fixed points): "
+    "1 / (L C) = w_oc^2, R C w = sqrt(3 k2 / ((1 + k2) (2 + k2))), peak_amplification = max |x K_sc / F| = "
+    "sqrt(2 / (k2 (1 + k2))) and zeta_add = 1 / (2 peak_amplification), an equivalent ratio (docs/classical.md)"
 )
+#: the series R-L's tuning criteria: name -> the text each result states
+CRITERIA = {
+    "maximum_damping": "maximum damping (pole placement)",
+    "equal_peak": "equal peak (fixed points, Den Hartog; Thomas, Ducarne and Deue 2012)",
+}
 #: inductance (H) above which a wound inductor is impractical and a grounded synthetic inductor is proposed
 SYNTHETIC_INDUCTOR_ABOVE = 10.0
 
@@ -114,6 +130,30 @@ def resonant_optimum(f_Hz, k2, capacitance) -> tuple[np.ndarray, np.ndarray, np.
     k = np.sqrt(k2)
     w_oc = w * np.sqrt(1.0 + k2)
     return 2.0 * k / ((1.0 + k2) * C * w_oc), 1.0 / (C * w**2 * (1.0 + k2) ** 2), k / 2.0
+
+
+def resonant_equal_peak(f_Hz, k2, capacitance) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The equal-peak (fixed-point) series R-L shunt of a mode: ``(R, L, peak)``.
+
+    Parameters
+    ----------
+    f_Hz, k2, capacitance : array_like
+        As :func:`resistive_optimum`.
+
+    Returns
+    -------
+    R : ndarray
+        ``sqrt(3 k2 / ((1 + k2)(2 + k2))) / (C w)``, ohm.
+    L : ndarray
+        ``1 / (C w^2 (1 + k2))``, H (the electrical frequency is the open-circuit one, ``w_oc``).
+    peak : ndarray
+        ``sqrt(2 / (k2 (1 + k2)))``: the height of the two fixed points of the undamped mode's
+        force-to-displacement response ``x K_sc / F`` (``K_sc`` the short-circuit modal stiffness), which the
+        two peaks reach to within about ``1.4 k2`` relative (docs/classical.md).
+    """
+    w, k2, C = _arrays(f_Hz, k2, capacitance)
+    r = np.sqrt(3.0 * k2 / ((1.0 + k2) * (2.0 + k2)))
+    return r / (C * w), 1.0 / (C * w**2 * (1.0 + k2)), np.sqrt(2.0 / (k2 * (1.0 + k2)))
 
 
 def mode_capacitance(C_inf: float, modes, i: int) -> tuple[float, float]:
@@ -184,6 +224,12 @@ class ClassicalShunt:
         ``1 / (2 pi sqrt(L C))`` (0 for the resistive shunt), Hz.
     synthetic_inductor : bool
         ``L`` above :data:`SYNTHETIC_INDUCTOR_ABOVE`: build it as a grounded synthetic inductor (GIC).
+    criterion : str
+        A text of :data:`CRITERIA`.
+    peak_amplification : float or None
+        For the equal-peak tuning: the fixed points' height of ``x K_sc / F`` (:func:`resonant_equal_peak`);
+        None for the maximum-damping tunings. ``zeta_add`` is then the equivalent damping ratio
+        ``1 / (2 peak)``, the one a short-circuit mode alone would need for that peak (not a pole's damping).
     """
 
     kind: str
@@ -196,11 +242,14 @@ class ClassicalShunt:
     zeta_add: float
     f_electrical_Hz: float
     synthetic_inductor: bool
-    criterion: str = "maximum damping (pole placement)"
+    criterion: str = CRITERIA["maximum_damping"]
+    peak_amplification: float | None = None
 
     def __post_init__(self):
         if self.kind not in ("resistive", "series_RL"):
             raise ValueError(f"kind must be 'resistive' or 'series_RL'; got {self.kind!r}")
+        if self.criterion not in CRITERIA.values():
+            raise ValueError(f"criterion must be one of {list(CRITERIA.values())}; got {self.criterion!r}")
         v.positive("R", self.R, "ohm")
         v.nonnegative("L", self.L, "H")
 
@@ -238,10 +287,13 @@ class ClassicalShunt:
             "f_electrical_Hz": self.f_electrical_Hz,
             "synthetic_inductor": self.synthetic_inductor,
             "criterion": self.criterion,
+            "peak_amplification": self.peak_amplification,
         }
 
 
-def mode_shunts(C_inf: float, modes, i: int) -> tuple[ClassicalShunt, ClassicalShunt]:
+def mode_shunts(
+    C_inf: float, modes, i: int, criterion: str = "maximum_damping"
+) -> tuple[ClassicalShunt, ClassicalShunt]:
     """The optimal resistive and series R-L shunt of mode ``i`` of ``modes``: ``(resistive, series_RL)``.
 
     Parameters
@@ -252,6 +304,9 @@ def mode_shunts(C_inf: float, modes, i: int) -> tuple[ClassicalShunt, ClassicalS
         All the identified modes (the others are folded into the capacitance, :func:`mode_capacitance`).
     i : int
         The mode shunted (its ``k2 > 0``).
+    criterion : {"maximum_damping", "equal_peak"}
+        The series R-L's tuning (:data:`CRITERIA`): :func:`resonant_optimum` or :func:`resonant_equal_peak`;
+        the resistive shunt is always :func:`resistive_optimum`.
 
     Returns
     -------
@@ -261,8 +316,10 @@ def mode_shunts(C_inf: float, modes, i: int) -> tuple[ClassicalShunt, ClassicalS
     Raises
     ------
     ValueError
-        As :func:`mode_capacitance`, or the mode's ``k2`` not > 0.
+        As :func:`mode_capacitance`, the mode's ``k2`` not > 0, or an unknown ``criterion``.
     """
+    if criterion not in CRITERIA:
+        raise ValueError(f"criterion must be one of {sorted(CRITERIA)}; got {criterion!r}")
     modes = list(modes)
     m = modes[i]
     f = float(m.f_Hz if hasattr(m, "f_Hz") else m[0])
@@ -270,7 +327,12 @@ def mode_shunts(C_inf: float, modes, i: int) -> tuple[ClassicalShunt, ClassicalS
     if not k2 > 0:
         raise ValueError(f"mode {i} at {f:.6g} Hz: k2 must be > 0 for a shunt to couple to it; got {k2:.3g}")
     R_r, z_r = (float(a) for a in resistive_optimum(f, k2, C_i))
-    R_l, L_l, z_l = (float(a) for a in resonant_optimum(f, k2, C_i))
+    peak = None
+    if criterion == "equal_peak":
+        R_l, L_l, peak = (float(a) for a in resonant_equal_peak(f, k2, C_i))
+        z_l = 1.0 / (2.0 * peak)
+    else:
+        R_l, L_l, z_l = (float(a) for a in resonant_optimum(f, k2, C_i))
     common = {"mode": i, "f_Hz": f, "k2": k2, "capacitance": C_i}
     res = ClassicalShunt(
         "resistive", R=R_r, L=0.0, zeta_add=z_r, f_electrical_Hz=0.0, synthetic_inductor=False, **common
@@ -278,12 +340,22 @@ def mode_shunts(C_inf: float, modes, i: int) -> tuple[ClassicalShunt, ClassicalS
     f_e = 1.0 / (2.0 * math.pi * math.sqrt(L_l * C_i))
     synthetic = L_l > SYNTHETIC_INDUCTOR_ABOVE
     rl = ClassicalShunt(
-        "series_RL", R=R_l, L=L_l, zeta_add=z_l, f_electrical_Hz=f_e, synthetic_inductor=synthetic, **common
+        "series_RL",
+        R=R_l,
+        L=L_l,
+        zeta_add=z_l,
+        f_electrical_Hz=f_e,
+        synthetic_inductor=synthetic,
+        criterion=CRITERIA[criterion],
+        peak_amplification=peak,
+        **common,
     )
     return res, rl
 
 
-def classical_shunts(C_inf: float, modes) -> list[tuple[ClassicalShunt, ClassicalShunt]]:
+def classical_shunts(
+    C_inf: float, modes, criterion: str = "maximum_damping"
+) -> list[tuple[ClassicalShunt, ClassicalShunt]]:
     """:func:`mode_shunts` of every mode: per mode ``(resistive, series_RL)``.
 
     Parameters
@@ -292,6 +364,8 @@ def classical_shunts(C_inf: float, modes) -> list[tuple[ClassicalShunt, Classica
         Capacitance above the modes, F (> 0).
     modes : sequence of (f_Hz, zeta, k2) or of :class:`~shuntcircuit.measurement.identify.Mode`
         The identified modes.
+    criterion : {"maximum_damping", "equal_peak"}
+        The series R-L's tuning (:func:`mode_shunts`).
 
     Returns
     -------
@@ -303,4 +377,4 @@ def classical_shunts(C_inf: float, modes) -> list[tuple[ClassicalShunt, Classica
         As :func:`mode_shunts`, for any mode.
     """
     modes = list(modes)
-    return [mode_shunts(C_inf, modes, i) for i in range(len(modes))]
+    return [mode_shunts(C_inf, modes, i, criterion) for i in range(len(modes))]

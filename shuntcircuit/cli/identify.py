@@ -29,17 +29,19 @@ def add_parser(subparsers) -> None:
         "the plate model (C_b, gamma, K); writes identified.json, identified.png and the classical R and R-L shunts' "
         "netlists",
         description="Read a measured admittance (Touchstone, CSV, Keysight E4990A, HP 4294A, Zurich Instruments "
-        "MFIA CSV or .mat), de-embed the fixture, keep "
+        "MFIA CSV or .mat, OMICRON Bode 100 CSV), de-embed the fixture, keep "
         "the band, and fit the model-free modal model; with --config and --patch also the plate model of that "
         "patch on the configured plate, with each model variant's chi^2 (docs/identification.md). For each mode, "
-        "the optimal resistive and series R-L shunts (docs/classical.md) with their netlists under DIR/classical/. "
+        "the optimal resistive and series R-L shunts (maximum damping; and the equal-peak R-L) (docs/classical.md) "
+        "with their netlists under DIR/classical/. "
         "Values in SI or SPICE notation (100p, 3k).",
     )
     p.add_argument("measurement", help="the measured admittance file")
     p.add_argument(
         "--format",
         default=None,
-        help="a reader of docs/measurement.md: touchstone, csv, e4990a, 4294a, mfia or mfia_mat (default: detected)",
+        help="a reader of docs/measurement.md: touchstone, csv, e4990a, 4294a, mfia, mfia_mat or bode100 "
+        "(default: detected)",
     )
     p.add_argument("--band", nargs=2, metavar=("F_LO", "F_HI"), help="keep F_LO <= f <= F_HI, Hz (default: all)")
     p.add_argument("--modes", type=int, default=None, help="modes of the modal fit, 0..20 (default: chosen, BIC)")
@@ -169,27 +171,31 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _classical(modal, folder):
-    """Per mode the optimal R and series R-L shunts (a list of dicts, empty with a reason where a mode cannot be
-    shunted) and their netlists in ``folder``; netlists of an earlier run that this one does not write are
-    removed, so none is stale."""
+    """Per mode the optimal R, series R-L and equal-peak series R-L shunts (a list of dicts, empty with a
+    reason where a mode cannot be shunted) and their netlists in ``folder``; netlists of an earlier run that this
+    one does not write are removed, so none is stale."""
     from shuntcircuit.circuits.classical import mode_shunts
     from shuntcircuit.spice.writer import write_netlist
 
     per_mode, written = [], []
     for i in range(len(modal.modes)):
         try:
-            pair = mode_shunts(modal.C_inf, modal.modes, i)
+            res, rl = mode_shunts(modal.C_inf, modal.modes, i)
+            _, rl_ep = mode_shunts(modal.C_inf, modal.modes, i, criterion="equal_peak")
         except ValueError as exc:
             per_mode.append([{"kind": "none", "mode": i, "reason": str(exc)}])
             continue
         entries = []
-        for sh in pair:
-            tag = "R" if sh.kind == "resistive" else "RL"
+        for sh, tag in ((res, "R"), (rl, "RL"), (rl_ep, "RL_equal_peak")):
             name = f"mode{i + 1}_{tag}"
+            what = (
+                f"peak amplification {sh.peak_amplification:.4g} (equivalent damping ratio {sh.zeta_add:.4g})"
+                if sh.peak_amplification is not None
+                else f"predicted added damping ratio {sh.zeta_add:.4g}"
+            )
             note = (
                 f"classical {sh.kind} shunt of mode {i + 1} at {sh.f_Hz:.6g} Hz (k2 {sh.k2:.4g}, "
-                f"C {sh.capacitance:.4g} F): predicted added damping ratio {sh.zeta_add:.4g}, maximum-damping "
-                "tuning (docs/classical.md)"
+                f"C {sh.capacitance:.4g} F): {what}, {sh.criterion} tuning (docs/classical.md)"
             )
             files = [
                 write_netlist(sh.oneport(synthetic=False), folder / f"{name}.cir", name, form="passive", note=note)
@@ -249,16 +255,24 @@ def _summary(result: dict, modal, plate) -> list[str]:
                 )
             elif sh["kind"] == "series_RL":
                 syn = " (above 10 H: grounded synthetic inductor, *_gic.cir)" if sh["synthetic_inductor"] else ""
-                lines.append(
-                    f"    series R-L shunt: R {sh['R_ohm']:.4g} ohm, L {sh['L_H']:.4g} H{syn}, "
-                    f"added damping ratio {sh['zeta_added']:.3g}"
-                )
+                if sh["peak_amplification"] is None:
+                    lines.append(
+                        f"    series R-L shunt, maximum damping: R {sh['R_ohm']:.4g} ohm, L {sh['L_H']:.4g} H{syn}, "
+                        f"added damping ratio {sh['zeta_added']:.3g}"
+                    )
+                else:
+                    lines.append(
+                        f"    series R-L shunt, equal peaks: R {sh['R_ohm']:.4g} ohm, L {sh['L_H']:.4g} H{syn}, "
+                        f"peak amplification {sh['peak_amplification']:.3g} (equivalent damping ratio "
+                        f"{sh['zeta_added']:.3g})"
+                    )
             else:
                 lines.append(f"    no classical shunt: {sh['reason']}")
     if modal.modes:
         lines.append(
-            "  classical shunts: maximum-damping tuning, added damping ratio of the undamped mode, k2 = "
-            "(f_oc^2 - f^2) / f^2 (classical_shunts_conventions in the json, docs/classical.md)"
+            "  classical shunts: maximum-damping tuning (added damping ratio of the undamped mode) and the "
+            "equal-peak R-L (peak of x K_sc / F), k2 = (f_oc^2 - f^2) / f^2 (classical_shunts_conventions in the "
+            "json, docs/classical.md)"
         )
     if plate is not None:
         lines.append(

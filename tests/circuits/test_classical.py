@@ -8,14 +8,17 @@ import math
 
 import numpy as np
 import pytest
-from scipy.optimize import minimize_scalar
+from scipy.optimize import minimize, minimize_scalar
 
 from shuntcircuit.circuits.classical import (
     CONVENTION,
+    CRITERIA,
     ClassicalShunt,
     classical_shunts,
     mode_capacitance,
+    mode_shunts,
     resistive_optimum,
+    resonant_equal_peak,
     resonant_optimum,
 )
 from shuntcircuit.circuits.gic import GIC
@@ -144,6 +147,102 @@ def test_classical_shunts_records_and_oneports():
     d = rl.as_dict()
     assert d["R_ohm"] == rl.R and d["zeta_added"] == rl.zeta_add and "maximum damping" in d["criterion"]
     assert "k2 = (w_oc^2 - w^2) / w^2" in CONVENTION
+
+
+# --- equal-peak tuning ------------------------------------------------------------------------------------
+def receptance(f, k2, C, Z):
+    """``x K_sc / F`` of one undamped mode (``m = 1``, ``K_sc = w0^2``, ``theta^2 = k2 C K_sc``) with the
+    patch loaded by the impedance ``Z`` (ohm, at ``f``): the two equations of the mode and the patch,
+    ``(K_sc - m w^2) x - theta V = F`` and ``theta s x + (s C + 1 / Z) V = 0`` (the current ``s (theta x + C V)``
+    into the patch comes from the shunt), solved by Cramer's rule."""
+    s = 2j * np.pi * np.asarray(f)
+    K = W0**2
+    theta2 = k2 * C * K
+    y_e = s * C + 1.0 / Z
+    return K * y_e / ((K + s**2) * y_e + theta2 * s)
+
+
+def peaks(k2, R, L, n=20001):
+    """The two local maxima of ``abs(receptance)`` of the R-L shunt, each polished by a bounded search."""
+    k = math.sqrt(k2)
+    f = F0 * np.linspace(1 - 3 * k, 1 + k2 + 3 * k, n)
+    h = np.abs(receptance(f, k2, C0, R + 2j * np.pi * f * L))
+    i = np.flatnonzero((h[1:-1] > h[:-2]) & (h[1:-1] >= h[2:])) + 1
+    out = []
+    for j in i:
+        res = minimize_scalar(
+            lambda x: -abs(receptance(x, k2, C0, R + 2j * np.pi * x * L)),
+            bounds=(f[j - 1], f[j + 1]),
+            method="bounded",
+            options={"xatol": 1e-9 * F0},
+        )
+        out.append(-res.fun)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("k2", [0.01, 0.05, 0.1])
+def test_equal_peak_fixed_points(k2):
+    """The closed form against the response itself: at the two frequencies where ``x K_sc / F`` does not
+    depend on R (``(w / w0)^2 = 1 + k2 +/- sqrt(k2 (1 + k2) / 2)``, the fixed points) its value is the same for any
+    R and equals the stated peak, and only ``L = 1 / (C w_oc^2)`` makes the two heights equal."""
+    R, L, peak = (float(a) for a in resonant_equal_peak(F0, k2, C0))
+    d = math.sqrt(k2 * (1 + k2) / 2)
+    f_fix = F0 * np.sqrt([1 + k2 - d, 1 + k2 + d])
+    for r in (1e-3 * R, 0.3 * R, R, 3 * R, 1e3 * R):
+        h = np.abs(receptance(f_fix, k2, C0, r + 2j * np.pi * f_fix * L))
+        np.testing.assert_allclose(h, peak, rtol=1e-9)
+    # a detuned inductor moves the fixed points and unbalances them (their frequencies found numerically)
+    for dl in (0.98, 1.02):
+        fg = F0 * np.linspace(1 - 3 * math.sqrt(k2), 1 + k2 + 3 * math.sqrt(k2), 4001)
+        h1 = np.abs(receptance(fg, k2, C0, 1e-3 * R + 2j * np.pi * fg * L * dl))
+        h2 = np.abs(receptance(fg, k2, C0, 1e3 * R + 2j * np.pi * fg * L * dl))
+        cross = np.flatnonzero(np.diff(np.sign(h1 - h2)))
+        assert cross.size == 2
+        hf = h2[cross]
+        assert abs(hf[0] / hf[1] - 1) > 0.01
+    # small coupling: R C w_oc -> sqrt(3 / 2) k, the electrical frequency is the open-circuit one
+    R0, L0, _ = (float(a) for a in resonant_equal_peak(F0, 1e-8, C0))
+    w_oc = W0 * math.sqrt(1 + 1e-8)
+    assert R0 * C0 * w_oc == pytest.approx(math.sqrt(1.5e-8), rel=1e-6)
+    assert L * C0 * (W0**2 * (1 + k2)) == pytest.approx(1.0, rel=1e-12)
+
+
+@pytest.mark.parametrize("k2", [0.01, 0.05, 0.1])
+def test_equal_peak_gives_two_equal_peaks_near_the_best_peak(k2):
+    """The second method: the computed response has two peaks of equal height at the stated value, and a
+    numerical minimisation of the higher peak over R and L (the H-infinity optimum) moves R by under
+    2.5 %, L by under 0.3 % and lowers the peak by under 0.1 %."""
+    R, L, peak = (float(a) for a in resonant_equal_peak(F0, k2, C0))
+    p = peaks(k2, R, L)
+    assert p.size == 2
+    assert abs(p[0] / p[1] - 1) < 5e-4
+    assert p.max() / peak - 1 == pytest.approx(0.0, abs=1.5 * k2)
+    assert p.max() >= peak * (1 - 1e-9)  # never below the fixed points
+    for dr, dl in [(0.8, 1), (1.25, 1), (1, 0.98), (1, 1.02)]:
+        assert peaks(k2, R * dr, L * dl).max() > p.max()
+
+    def worst(x):
+        return peaks(k2, R * math.exp(x[0]), L * math.exp(x[1]), n=2001).max()
+
+    res = minimize(worst, [0.0, 0.0], method="Nelder-Mead", options={"xatol": 1e-5, "fatol": 1e-9 * peak})
+    assert abs(res.x[0]) < 0.025 and abs(res.x[1]) < 0.003
+    assert res.fun > p.max() * (1 - 1e-3)
+
+
+def test_equal_peak_records():
+    modes = [(F0, 0.001, 0.05)]
+    res, rl = mode_shunts(C0, modes, 0, criterion="equal_peak")
+    R, L, peak = (float(a) for a in resonant_equal_peak(F0, 0.05, C0))
+    assert res.criterion == CRITERIA["maximum_damping"] and res.peak_amplification is None
+    assert (rl.R, rl.L, rl.peak_amplification) == (R, L, peak)
+    assert rl.zeta_add == pytest.approx(1 / (2 * peak)) and "equal peak" in rl.as_dict()["criterion"]
+    assert rl.f_electrical_Hz == pytest.approx(F0 * math.sqrt(1.05))
+    (_, rl2), = classical_shunts(C0, modes, "equal_peak")  # fmt: skip
+    assert rl2.R == R
+    _, md = mode_shunts(C0, modes, 0)
+    assert md.peak_amplification is None and md.as_dict()["peak_amplification"] is None
+    with pytest.raises(ValueError, match="criterion must be one of"):
+        mode_shunts(C0, modes, 0, criterion="H2")
 
 
 @pytest.mark.parametrize(

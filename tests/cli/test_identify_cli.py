@@ -72,7 +72,7 @@ def _check_classical(r, out):
     assert "maximum damping" in r["classical_shunts_conventions"]
     assert not (out / "classical" / "mode3_RL.cir").exists()
     for i, m in enumerate(r["modes"]):
-        res, rl = m["classical_shunts"]
+        res, rl, rl_ep = m["classical_shunts"]
         # the other mode folded in at this one's frequency: C_i = C_inf (1 + k2_j f_j^2 / (f_j^2 - f_i^2))
         (j,) = {0, 1} - {i}
         fj, k2j = r["modes"][j]["f_Hz"], r["modes"][j]["k2"]
@@ -83,6 +83,13 @@ def _check_classical(r, out):
         assert rl["kind"] == "series_RL"
         assert rl["L_H"] == pytest.approx(1 / (C_i * w**2 * (1 + k2) ** 2), rel=1e-9)
         assert rl["R_ohm"] == pytest.approx(2 * np.sqrt(k2) / ((1 + k2) ** 1.5 * C_i * w), rel=1e-9)
+        # the equal-peak R-L: tuned to the open-circuit frequency, R C w = sqrt(3 k2 / ((1 + k2)(2 + k2)))
+        assert rl_ep["kind"] == "series_RL" and "equal peak" in rl_ep["criterion"]
+        assert rl_ep["L_H"] == pytest.approx(1 / (C_i * w**2 * (1 + k2)), rel=1e-9)
+        assert rl_ep["R_ohm"] == pytest.approx(np.sqrt(3 * k2 / ((1 + k2) * (2 + k2))) / (C_i * w), rel=1e-9)
+        assert rl_ep["peak_amplification"] == pytest.approx(np.sqrt(2 / (k2 * (1 + k2))), rel=1e-9)
+        assert rl["peak_amplification"] is None
+        assert (out / "classical" / f"mode{i + 1}_RL_equal_peak.cir").is_file()
         # against the truth: k2 is identified to a few per cent, so zeta = k / 2 to about half that
         ft, _, k2t = MODES[i]
         fo, _, k2o = MODES[j]
@@ -152,9 +159,16 @@ def test_classical_netlists_with_a_synthetic_inductor_and_an_unshuntable_mode(tm
 
     modal = SimpleNamespace(C_inf=10e-9, modes=(Mode(80.0, 0.01, 0.05), Mode(900.0, 0.01, -0.001)))
     per_mode, files = _classical(modal, tmp_path)
-    res, rl = per_mode[0]
+    res, rl, rl_ep = per_mode[0]
     assert rl["L_H"] > 10 and rl["synthetic_inductor"] and len(rl["netlists"]) == 2
+    assert rl_ep["synthetic_inductor"] and len(rl_ep["netlists"]) == 2
     gic = (tmp_path / "mode1_RL_gic.cir").read_text()
     assert "GIC" in gic and "XG1A" in gic  # the op-amp realisation, grounded at terminal b
     assert per_mode[1][0]["kind"] == "none" and "k2 must be > 0" in per_mode[1][0]["reason"]
-    assert sorted(p.name for p in files) == ["mode1_R.cir", "mode1_RL.cir", "mode1_RL_gic.cir"]
+    assert sorted(p.name for p in files) == [
+        "mode1_R.cir",
+        "mode1_RL.cir",
+        "mode1_RL_equal_peak.cir",
+        "mode1_RL_equal_peak_gic.cir",
+        "mode1_RL_gic.cir",
+    ]
