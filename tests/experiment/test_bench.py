@@ -2,7 +2,9 @@
 
 Independent references: the static limit of the patch's admittance (``Patch.capacitance_bonded``, a closed form
 of the patch model; the modal plate's static compliance is exact and diagonal), the noise level seen in the
-data's own scatter, and each variant's electromechanics as the truth the identification must recover.
+data's own scatter, each variant's electromechanics as the truth the identification must recover, and for the
+"others open" Schur complement two other routes: the open patches' stiffening folded into the plate model
+(an open patch's moment is ``-(K + gamma^2 / Cp) Theta``), and the whole-system ngspice deck with those ports open.
 """
 
 import numpy as np
@@ -14,6 +16,8 @@ from shuntcircuit.measurement.identify import identify_patch, noise_estimate
 from shuntcircuit.measurement.preprocess import preprocess
 from shuntcircuit.measurement.readers import read_measurement
 from shuntcircuit.measurement.writers import write_measurement
+from shuntcircuit.spice.system import OPEN, _ac_runs, build_system
+from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
 from shuntcircuit.transducer.piezo import MODEL_VARIANTS
 
 CFG = benchmark_config()
@@ -81,3 +85,48 @@ def test_bench_to_identification(k):
     # standard uncertainties here): a known limit, docs/identification.md
     assert abs(err_c) * truth.capacitance_blocked < 3 * fit.stderr[0]
     assert bench_band(CFG)[1] == 2 * CFG.band.f_max
+
+
+# --- the others-open admittance, two more ways ----------------------------------------------------------------
+F_OPEN = np.array([60.0, 150.0, 310.0])  # below, between and above the first modes, Hz
+F_CUT = 500.0  # few retained modes: the ngspice deck stays small
+
+
+def _parameters(variant):
+    _, kw = variant_by_name(variant)
+    ems = [p.electromechanics(CFG.plate, **kw) for p in CFG.piezo_patches()]
+    return (np.array([getattr(e, a) for e in ems]) for a in ("capacitance_blocked", "gamma", "stiffness"))
+
+
+@pytest.mark.parametrize("k", range(len(MODEL_VARIANTS)))
+def test_others_open_is_the_plate_with_open_circuit_stiffening(k):
+    # I_l = s Cp V_l - gamma s Theta_l = 0 for an open patch l, so its moment -gamma V_l - K Theta_l is
+    # -(K + gamma^2 / Cp) Theta_l: the driven patch's short-circuit admittance on that plate is the measurement
+    Cp, g, K = _parameters(k)
+    d = 2  # P3
+    K_open = K + g**2 / Cp
+    K_open[d] = K[d]
+    expected = plate_source_matrix(CFG.plate, CFG.piezo_patches(), f_cut=F_CUT, Cp=Cp, gamma=g, stiffness=K_open)
+    y = expected(F_OPEN)[:, d, d] + 2j * np.pi * F_OPEN * 100e-12
+    m = bench_admittance(CFG, "P3", F_OPEN, variant=k, noise=0.0, c_cable=100e-12, f_cut=F_CUT)
+    np.testing.assert_allclose(m.Y, y, rtol=1e-12)
+    # and the test can tell: with the other patches shorted instead the admittance differs by ~3e-4
+    shorted = plate_source_matrix(CFG.plate, CFG.piezo_patches(), f_cut=F_CUT, Cp=Cp, gamma=g, stiffness=K)
+    y_sc = shorted(F_OPEN)[:, d, d] + 2j * np.pi * F_OPEN * 100e-12
+    assert np.max(np.abs(m.Y / y_sc - 1)) > 1e-4
+
+
+@pytest.mark.ngspice
+def test_others_open_against_the_whole_system_deck():
+    # the same plate, patches and modal basis as one ngspice deck: port P2 driven by 1 V AC, the five others
+    # open (only the deck's 1e12 ohm leak), the current read from the source
+    k, d = 3, 1
+    Cp, g, K = _parameters(k)
+    basis = plate_source_matrix(CFG.plate, CFG.piezo_patches(), f_cut=F_CUT, Cp=Cp, gamma=g, stiffness=K).basis
+    shunts = [OPEN] * len(CFG.patches)
+    shunts[d] = None
+    sd = build_system(CFG.plate, CFG.piezo_patches(), shunts, basis=basis, Cp=Cp, gamma=g, stiffness=K)
+    (run,) = _ac_runs(sd.text, F_OPEN, [[f"alter @vp{d + 1}[acmag]=1"]], [f"i(vp{d + 1})"], 120.0)
+    y_spice = -run[f"i(vp{d + 1})"]
+    m = bench_admittance(CFG, "P2", F_OPEN, variant=k, noise=0.0, c_cable=0.0, f_cut=F_CUT)
+    np.testing.assert_allclose(m.Y, y_spice, rtol=1e-9)
