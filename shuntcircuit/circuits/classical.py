@@ -149,7 +149,7 @@ def resonant_equal_peak(f_Hz, k2, capacitance) -> tuple[np.ndarray, np.ndarray, 
     peak : ndarray
         ``sqrt(2 / (k2 (1 + k2)))``: the height of the two fixed points of the undamped mode's
         force-to-displacement response ``x K_sc / F`` (``K_sc`` the short-circuit modal stiffness), which the
-        two peaks reach to within about ``1.4 k2`` relative (docs/classical.md).
+        two peaks reach to within about ``0.14 k2`` relative (docs/classical.md).
     """
     w, k2, C = _arrays(f_Hz, k2, capacitance)
     r = np.sqrt(3.0 * k2 / ((1.0 + k2) * (2.0 + k2)))

@@ -216,7 +216,7 @@ def test_equal_peak_gives_two_equal_peaks_near_the_best_peak(k2):
     p = peaks(k2, R, L)
     assert p.size == 2
     assert abs(p[0] / p[1] - 1) < 5e-4
-    assert p.max() / peak - 1 == pytest.approx(0.0, abs=1.5 * k2)
+    assert p.max() / peak - 1 == pytest.approx(0.0, abs=0.2 * k2)
     assert p.max() >= peak * (1 - 1e-9)  # never below the fixed points
     for dr, dl in [(0.8, 1), (1.25, 1), (1, 0.98), (1, 1.02)]:
         assert peaks(k2, R * dr, L * dl).max() > p.max()
