@@ -558,6 +558,10 @@ class ModalFit:
         Of ``(C_inf, tan_delta, f_1, zeta_1, k2_1, f_2, ...)`` (SI), scaled by ``max(1, chi2_reduced)``.
     chi2_reduced, rms_relative_residual : float
         As :class:`PlateFit`.
+    spread_methods : ndarray or None
+        With ``chi2_reduced >`` :data:`CHI2_MODEL_ERROR` (model error dominates), per parameter (the covariance's
+        order) the largest departure of a refit with one mode more or without the band's lowest or highest
+        tenth; every standard error is then at least that. None otherwise.
     n_points : int
     noise : str
     start : str
@@ -582,6 +586,7 @@ class ModalFit:
     f: np.ndarray = field(default_factory=lambda: np.zeros(0))
     Y: np.ndarray = field(default_factory=lambda: np.zeros(0, complex))
     Y_model: np.ndarray = field(default_factory=lambda: np.zeros(0, complex))
+    spread_methods: np.ndarray | None = None
 
     def as_dict(self) -> dict:
         """JSON-ready values (SI)."""
@@ -597,6 +602,7 @@ class ModalFit:
             "noise": self.noise,
             "start": self.start,
             "warnings": list(self.warnings),
+            "spread_methods": None if self.spread_methods is None else self.spread_methods.tolist(),
         }
 
 
@@ -648,7 +654,9 @@ def fit_modal(
     take it), of which the in-band lightly damped ones (``zeta < 0.5``) are candidates, ranked by their peak
     ``k^2 / (2 zeta)``. Given the poles the model is linear in ``C_inf``, ``C_inf tan_delta`` and
     ``C_inf k_i^2``; with ``n_modes=None`` the number of modes minimises ``chi^2 + p ln(2 n)`` (BIC) over
-    0 to ``max_modes``. Then all parameters are polished by weighted least squares.
+    0 to ``max_modes``. Then all parameters are polished by weighted least squares. Where model error dominates
+    (``chi2_reduced >`` :data:`CHI2_MODEL_ERROR`) every standard error is at least the spread over refits with
+    one mode more and on the band without its lowest or highest tenth (:attr:`ModalFit.spread_methods`).
 
     Parameters
     ----------
@@ -677,7 +685,82 @@ def fit_modal(
     s = 2j * np.pi * f
     Y = np.asarray(meas.Y)
     sigma, noise = _sigma(meas, sigma_rel)
-    max_modes = v.integer_at_least("max_modes", max_modes, 0)
+    fit = _modal_polished(f, s, Y, sigma, n_modes, v.integer_at_least("max_modes", max_modes, 0))
+    C, td, ms, se, cov, chi2, start = fit
+    spread = None
+    if chi2 > CHI2_MODEL_ERROR and ms:
+        # model error dominates: the covariance says little, so the uncertainty is also the spread over methods
+        spread = _modal_spread(f, s, Y, sigma, fit)
+        se = np.maximum(se, spread)
+    modes, notes = [], []
+    for i, (fi, zi, k2) in enumerate(ms):
+        bad = bool(k2 < 4.0 * zi)
+        modes.append(Mode(float(fi), float(zi), float(k2), *map(float, se[2 + 3 * i : 5 + 3 * i]), bad))
+        if bad:
+            notes.append(
+                f"mode at {fi:.6g} Hz: its coupling split (about f k^2 / 2 = {fi * k2 / 2:.3g} Hz) is below its "
+                f"half-power bandwidth (2 zeta f = {2 * zi * fi:.3g} Hz): k^2 from the resonance/antiresonance "
+                "pair (peak-picking) would misstate it; use the fitted k^2"
+            )
+    if warn:
+        for note in notes:
+            warnings.warn(PeakPickingWarning(note), stacklevel=2)
+    order = np.argsort([m.f_Hz for m in modes])
+    Y_fit = modal_admittance(f, C, td, modes)
+    return ModalFit(
+        C_inf=float(C),
+        tan_delta=float(td),
+        C_inf_stderr=float(se[0]),
+        tan_delta_stderr=float(se[1]),
+        modes=tuple(modes[i] for i in order),
+        covariance=v.readonly(cov),
+        chi2_reduced=chi2,
+        rms_relative_residual=float(np.sqrt(np.mean(np.abs(Y_fit / Y - 1.0) ** 2))),
+        n_points=f.size,
+        noise=noise,
+        start=start,
+        warnings=tuple(notes),
+        f=v.readonly(f),
+        Y=v.readonly(Y),
+        Y_model=v.readonly(Y_fit),
+        spread_methods=None if spread is None else v.readonly(spread),
+    )
+
+
+def _modal_spread(f, s, Y, sigma, fit) -> np.ndarray:
+    """Per parameter of ``fit`` (as its covariance), the largest departure of the same parameters fitted another
+    way: one mode more (the spare pole pair takes what the model lacks), and the band without its lowest or its
+    highest tenth (where that keeps every mode inside); each alternative's modes matched to ``fit``'s by
+    frequency."""
+    C, td, ms, *_ = fit
+    main = np.array([C, td] + [x for m in ms for x in m])
+    n, f_modes = len(ms), np.array([m[0] for m in ms])
+    alts = []
+    try:
+        alts.append(_modal_polished(f, s, Y, sigma, n + 1, n + 1))
+    except ValueError:  # vector fitting found no further lightly damped pole pair: no such alternative
+        pass
+    cut = max(f.size // 10, 1)
+    for keep in (slice(cut, None), slice(None, -cut)):
+        fk = f[keep]
+        if f.size - cut > 2 + 3 * n and fk[0] < f_modes.min() and f_modes.max() < fk[-1]:
+            try:
+                alts.append(_modal_polished(fk, s[keep], Y[keep], sigma[keep], n, n))
+            except ValueError:
+                pass
+    spread = np.zeros(main.size)
+    for aC, atd, ams, *_ in alts:
+        af = np.array([m[0] for m in ams])
+        x = [aC, atd]
+        for fi in f_modes:
+            x += list(ams[int(np.argmin(np.abs(af - fi)))])
+        spread = np.maximum(spread, np.abs(np.array(x) - main))
+    return spread
+
+
+def _modal_polished(f, s, Y, sigma, n_modes: int | None, max_modes: int) -> tuple:
+    """The modal fit's poles (vector fitting), mode count and weighted least-squares polish: ``(C_inf,
+    tan_delta, [(f_i, zeta_i, k2_i)], stderr, covariance, chi2_reduced, start)``."""
     if n_modes is not None:
         n_modes = v.integer_at_least("n_modes", n_modes, 0)
         max_modes = n_modes
@@ -732,35 +815,4 @@ def fit_modal(
     chi2 = 2.0 * float(sol.cost) / dof
     cov = scale[:, None] * np.linalg.pinv(sol.jac.T @ sol.jac) * scale[None, :] * max(1.0, chi2)
     se = np.sqrt(np.diag(cov))
-    modes, notes = [], []
-    for i, (fi, zi, k2) in enumerate(ms):
-        bad = bool(k2 < 4.0 * zi)
-        modes.append(Mode(float(fi), float(zi), float(k2), *map(float, se[2 + 3 * i : 5 + 3 * i]), bad))
-        if bad:
-            notes.append(
-                f"mode at {fi:.6g} Hz: its coupling split (about f k^2 / 2 = {fi * k2 / 2:.3g} Hz) is below its "
-                f"half-power bandwidth (2 zeta f = {2 * zi * fi:.3g} Hz): k^2 from the resonance/antiresonance "
-                "pair (peak-picking) would misstate it; use the fitted k^2"
-            )
-    if warn:
-        for note in notes:
-            warnings.warn(PeakPickingWarning(note), stacklevel=2)
-    order = np.argsort([m.f_Hz for m in modes])
-    Y_fit = modal_admittance(f, C, td, modes)
-    return ModalFit(
-        C_inf=float(C),
-        tan_delta=float(td),
-        C_inf_stderr=float(se[0]),
-        tan_delta_stderr=float(se[1]),
-        modes=tuple(modes[i] for i in order),
-        covariance=v.readonly(cov),
-        chi2_reduced=chi2,
-        rms_relative_residual=float(np.sqrt(np.mean(np.abs(Y_fit / Y - 1.0) ** 2))),
-        n_points=f.size,
-        noise=noise,
-        start=start,
-        warnings=tuple(notes),
-        f=v.readonly(f),
-        Y=v.readonly(Y),
-        Y_model=v.readonly(Y_fit),
-    )
+    return C, td, ms, se, cov, chi2, start

@@ -165,3 +165,31 @@ def test_modal_fit_too_many_modes_asked():
     f = np.geomspace(100.0, 500.0, 100)
     with pytest.raises(ValueError, match="asked for 3 modes"):
         fit_modal(MeasuredAdmittance(f=f, Y=2j * np.pi * f * C_INF * (1 - 0.01j)), 3, sigma_rel=0.01)
+
+
+def test_modal_fit_under_model_error_takes_the_spread_over_refits():
+    # dielectric dispersion (C falling 5 % per e-fold of frequency) is not in the modal model: chi^2 >> 1, so each
+    # standard error is at least how far the same mode moves when fitted otherwise (refits here, one by one)
+    rng = np.random.default_rng(1)
+    f = np.geomspace(300.0, 3000.0, 200)
+    s, w0 = 2j * np.pi * f, 2 * np.pi * 1000.0
+    Y = s * C_INF * (1 - 0.05 * np.log(f / 1000.0)) * (1 - 0.01j)
+    Y = Y + s * C_INF * 0.05 * w0**2 / (s**2 + 2 * 0.01 * w0 * s + w0**2)
+    Y = Y * (1 + 1e-3 * (rng.standard_normal(f.size) + 1j * rng.standard_normal(f.size)))
+    r = fit_modal(MeasuredAdmittance(f=f, Y=Y), 1, sigma_rel=1e-3, warn=False)
+    assert r.chi2_reduced > 100 and r.spread_methods is not None
+    k2 = r.modes[0].k2
+    refits = [
+        fit_modal(MeasuredAdmittance(f=f[k], Y=Y[k]), 1, sigma_rel=1e-3, warn=False)
+        for k in (slice(20, None), slice(None, -20))
+    ]
+    two = fit_modal(MeasuredAdmittance(f=f, Y=Y), 2, sigma_rel=1e-3, warn=False)
+    moved = [abs(x.modes[0].k2 - k2) for x in refits] + [
+        abs(min(two.modes, key=lambda m: abs(m.f_Hz - 1000.0)).k2 - k2)
+    ]
+    assert r.modes[0].k2_stderr >= max(moved) * (1 - 1e-9)
+    assert r.modes[0].k2_stderr > 1.1 * math.sqrt(r.covariance[4, 4])  # the covariance alone says less
+    # without model error no spread is taken
+    clean = s * C_INF * (1 - 0.01j) + s * C_INF * 0.05 * w0**2 / (s**2 + 2 * 0.01 * w0 * s + w0**2)
+    c = fit_modal(MeasuredAdmittance(f=f, Y=noisy(clean, seed=3)), 1, sigma_rel=NOISE, warn=False)
+    assert c.spread_methods is None and c.modes[0].k2_stderr == pytest.approx(math.sqrt(c.covariance[4, 4]))
