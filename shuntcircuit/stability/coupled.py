@@ -286,8 +286,9 @@ def coupled_state_space(
     residual : bool
         Add the residual modes (default True): exact static (bonded) capacitance, blocked one at high
         frequency.
-    zeta : float, optional
-        Viscous modal damping ratio (default ``plate.eta / 2``).
+    zeta : float or array_like, optional
+        Viscous modal damping ratio (default ``plate.eta / 2``), or one per mode of the basis (plate modes, then
+        residual modes; e.g. :func:`shuntcircuit.stability.nyquist_matrix.modal_zetas`).
     w0 : float, optional
         Frequency scale (rad/s) of the shunt realisations (default ``2 pi 1 kHz``).
 
@@ -364,7 +365,14 @@ class LoopModel:
         geoms = patch_geometries(plate, patches)
         self.Cp, self.gamma, self.stiffness = patch_parameters(plate, patches, Cp, gamma, stiffness, model)
         self.basis = basis = _basis_for(plate, geoms, f_cut, n_modes, residual)
-        zeta = plate.eta / 2.0 if zeta is None else v.nonnegative("zeta", zeta)
+        if zeta is None:
+            zeta = plate.eta / 2.0
+        elif np.ndim(zeta) == 0:
+            zeta = v.nonnegative("zeta", zeta)
+        else:
+            zeta = np.asarray(zeta, dtype=float)
+            if zeta.shape != basis.omega.shape or not np.all(np.isfinite(zeta) & (zeta >= 0)):
+                raise ValueError(f"zeta must be one ratio >= 0 or one per mode ({basis.omega.size}); got {zeta!r}")
         self.w0 = 2.0 * math.pi * 1e3 if w0 is None else v.positive("w0", w0, "rad/s")
         nm, Om, Kp = basis.n_modes, basis.omega, self.stiffness
         A = np.zeros((2 * nm, 2 * nm))
@@ -385,8 +393,9 @@ class LoopModel:
         idx = np.concatenate([keep, nm + keep])
         self._reduced = (A[np.ix_(idx, idx)], basis.psi[keep])
         Om_free = Om[~coupled_modes]
-        root = np.sqrt(np.complex128(zeta) ** 2 - 1.0)
-        self._free_poles = np.concatenate([Om_free * (-zeta + root), Om_free * (-zeta - root)])
+        z_free = zeta if np.ndim(zeta) == 0 else zeta[~coupled_modes]
+        root = np.sqrt(np.asarray(z_free, dtype=complex) ** 2 - 1.0)
+        self._free_poles = np.concatenate([Om_free * (-z_free + root), Om_free * (-z_free - root)])
 
     def realise(self, shunts) -> ShuntRealisation:
         """State-space realisations of ``shunts`` (one or one per patch), reusable for many ``Cp`` values in

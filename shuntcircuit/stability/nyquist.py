@@ -54,6 +54,8 @@ __all__ = [
     "merge_close",
     "F_RESOLUTION",
     "DRIFT_ZERO",
+    "DRIFT_MODELS",
+    "check_drift_model",
 ]
 
 #: largest phase step (rad) between neighbouring frequencies after refinement
@@ -66,6 +68,17 @@ F_RESOLUTION = 1e-12
 #: a critical drift within this of 0 is at 0: a loop zero on the j omega axis at the nominal values, which the
 #: winding cannot tell from a stable loop ("unconfirmed", no drift range)
 DRIFT_ZERO = 1e-12
+#: how a patch drifts in a drift range: "cb" its blocked capacitance alone (coupling fixed), "whole" the whole
+#: patch as the temperature model moves it (``C_b`` and ``gamma^2`` by ``1 + delta``: ``Y_s -> (1 + delta) Y_s``),
+#: "both" the range that holds under both
+DRIFT_MODELS = ("cb", "whole", "both")
+
+
+def check_drift_model(drift_model) -> str:
+    """``drift_model`` if it is one of :data:`DRIFT_MODELS`, else ``ValueError`` naming it."""
+    if not isinstance(drift_model, str) or drift_model not in DRIFT_MODELS:
+        raise ValueError(f"drift_model must be one of {', '.join(DRIFT_MODELS)}; got {drift_model!r}")
+    return drift_model
 
 
 def require_finite(check: str, quantity: str, values, f) -> np.ndarray:
@@ -353,7 +366,7 @@ def drift_curve(source, shunt, f, C_drift: float) -> np.ndarray:
 
 
 def drift_crossings(
-    F_of: Callable, f: np.ndarray, F: np.ndarray, C_drift: float, n_bisect: int = 40
+    F_of: Callable, f: np.ndarray, F: np.ndarray, C_drift: float, n_bisect: int = 40, D_of: Callable | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """Real-axis crossings of ``Phi(f) = F / (j 2 pi f C_drift)`` on the grid ``f`` (Hz).
 
@@ -376,6 +389,9 @@ def drift_crossings(
         The drifting capacitance, F.
     n_bisect : int
         Bisection steps per crossing.
+    D_of : callable, optional
+        ``f -> D`` (S): the drifting admittance, ``Phi = F / D`` (default ``j 2 pi f C_drift``; the source ``Y_s``
+        itself for a drift of the whole patch, ``F + delta Y_s``).
 
     Returns
     -------
@@ -383,7 +399,12 @@ def drift_crossings(
         Crossing frequencies (Hz) and the real parts ``x`` of ``Phi`` there.
     """
     f = np.asarray(f, dtype=float)
-    phi = F / (2j * np.pi * f * C_drift)
+    if D_of is None:
+
+        def D_of(fx):
+            return 2j * np.pi * fx * C_drift
+
+    phi = F / D_of(f)
     im = phi.imag
     i = np.flatnonzero((im[:-1] == 0.0) | (np.sign(im[:-1]) * np.sign(im[1:]) < 0))
     if i.size == 0:
@@ -393,7 +414,7 @@ def drift_crossings(
     for _ in range(int(n_bisect)):
         m = 0.5 * (a + b)
         fm = np.exp(m)
-        pm = np.asarray(F_of(fm), dtype=complex) / (2j * np.pi * fm * C_drift)
+        pm = np.asarray(F_of(fm), dtype=complex) / D_of(fm)
         left = np.sign(pm.imag) * np.sign(ia) <= 0
         b = np.where(left, m, b)
         pb = np.where(left, pm, pb)
@@ -643,6 +664,7 @@ def nyquist_check(
     max_refine: int = 12,
     tol: float = 1e-9,
     C_drift: float | None = None,
+    drift_model: str = "cb",
 ) -> NyquistResult:
     """Count the growing modes of a patch (source admittance ``source``) shunted by ``shunt``.
 
@@ -671,6 +693,10 @@ def nyquist_check(
         ``|H|`` below this counts as passing through the origin ("marginal").
     C_drift : float or None
         The capacitance whose relative drift ``drift_range`` reports (F; default ``Cp``).
+    drift_model : {"cb", "whole", "both"}
+        "cb" (default): ``C_drift`` drifts alone (``F + delta s C_drift``); "whole": the whole patch drifts
+        (``C_b`` and ``gamma^2`` by ``1 + delta``, so ``F + delta Y_s``: crossings of ``F / Y_s``, the DC limit
+        ``(C_LF + C_sh) / C_LF``); "both": the range that holds under both (:data:`DRIFT_MODELS`).
 
     Returns
     -------
@@ -704,6 +730,7 @@ def nyquist_check(
         raise ValueError(f"f_min must be < f_max; got f_min={f_min!r} Hz, f_max={f_max!r} Hz")
     Cp = v.positive("Cp", Cp, "F")
     C_d = Cp if C_drift is None else v.positive("C_drift", C_drift, "F")
+    drift_model = check_drift_model(drift_model)
     if isinstance(n_points, bool) or not isinstance(n_points, int | np.integer) or n_points < 100:
         raise ValueError(f"n_points must be an integer >= 100; got {n_points!r}")
     num, den = shunt_polynomials(shunt)
@@ -761,13 +788,21 @@ def nyquist_check(
     drift_range = drift_f = None
     if status == "stable":
         F = H * C_tot * (2j * np.pi * f) ** r / (2j * np.pi * f + a) ** (r - 1)
-        fc, xc = drift_crossings(F_of, f, F, C_d)
-        cand_f, cand_x = list(fc), list(xc)
-        cand_f.append(math.inf)
-        cand_x.append(C_tot / C_d)  # high-frequency limit
-        if r == 1:  # F ~ s C_LF at DC: Phi tends to a real limit
-            cand_f.append(0.0)
-            cand_x.append(float((F[0] / (2j * np.pi * f[0] * C_d)).real))
+        cand_f, cand_x = [], []
+
+        def Ys_of(fx):
+            return np.asarray(source(fx), dtype=complex).reshape(np.shape(fx))
+
+        for whole in {"cb": (False,), "whole": (True,), "both": (False, True)}[drift_model]:
+            fc, xc = drift_crossings(F_of, f, F, C_d, D_of=Ys_of if whole else None)
+            cand_f += list(fc)
+            cand_x += list(xc)
+            cand_f.append(math.inf)
+            cand_x.append(C_tot / (Cp if whole else C_d))  # high-frequency limit (Y_s -> s Cp)
+            if r == 1:  # F ~ s C_LF at DC: Phi tends to a real limit
+                cand_f.append(0.0)
+                D0 = Ys_of(f[:1])[0] if whole else 2j * np.pi * f[0] * C_d
+                cand_x.append(float((F[0] / D0).real))
         d = -np.asarray(cand_x, dtype=float)
         cf = np.asarray(cand_f, dtype=float)
         if not np.all(np.isfinite(d)):

@@ -51,6 +51,7 @@ from shuntcircuit.stability.nyquist import (
     F_RESOLUTION,
     MAX_STEP,
     _axis_poles,
+    check_drift_model,
     merge_close,
     note_unresolved_phase,
     phase_steps,
@@ -64,6 +65,7 @@ from shuntcircuit.transducer.piezo import patch_parameters
 __all__ = [
     "PlateSourceMatrix",
     "plate_source_matrix",
+    "modal_zetas",
     "MultiNyquistResult",
     "nyquist_check_multi",
     "DecayMarginResult",
@@ -123,11 +125,14 @@ class PlateSourceMatrix:
     Cp, gamma, stiffness : array_like, shape (N,)
         Blocked capacitances (F), couplings (N/V), edge-rotation stiffnesses (N/m).
     zeta : float
-        Viscous modal damping ratio.
+        Viscous modal damping ratio (of the design band).
     damping : {"viscous", "none"}
         Label of the damping model (``"none"`` is refused by :func:`nyquist_check_multi`).
     chunk : int
         Frequencies per evaluation block.
+    zetas : array_like, shape (basis.n_modes,), optional
+        Per-mode damping ratios (basis order: plate modes, then residual modes), e.g. a lower damping of the
+        modes below the design band (:func:`plate_source_matrix` ``loss_floor``); default ``zeta`` for every mode.
 
     Attributes
     ----------
@@ -136,17 +141,25 @@ class PlateSourceMatrix:
     Cp, gamma, stiffness : ndarray, shape (N,)
         Blocked capacitances (F), couplings (N/V), edge-rotation stiffnesses (N/m).
     zeta : float
-        Viscous modal damping ratio (0 for ``damping="none"``).
+        Viscous modal damping ratio of the design band (0 for ``damping="none"``).
+    zetas : ndarray, shape (basis.n_modes,)
+        Per-mode viscous damping ratios (basis order).
     damping : {"viscous", "none"}
         The damping model.
     """
 
-    def __init__(self, basis: ModalBasis, Cp, gamma, stiffness, zeta: float, damping: str, chunk: int = 16):
+    def __init__(
+        self, basis: ModalBasis, Cp, gamma, stiffness, zeta: float, damping: str, chunk: int = 16, zetas=None
+    ):
         self.basis = basis
         self.Cp = v.readonly(np.asarray(Cp, dtype=float))
         self.gamma = v.readonly(np.asarray(gamma, dtype=float))
         self.stiffness = v.readonly(np.asarray(stiffness, dtype=float))
         self.zeta = float(zeta)
+        zs = np.full(basis.omega.size, self.zeta) if zetas is None else np.asarray(zetas, dtype=float)
+        if zs.shape != basis.omega.shape or not np.all(np.isfinite(zs) & (zs >= 0)):
+            raise ValueError(f"zetas must be {basis.omega.size} finite damping ratios >= 0 (one per mode)")
+        self.zetas = v.readonly(zs)
         self.damping = damping
         self._chunk = int(chunk)
         psi = basis.psi
@@ -154,6 +167,11 @@ class PlateSourceMatrix:
         keep = np.any(apsi > 1e-12 * float(apsi.max()), axis=1) if apsi.size else np.zeros(0, bool)
         order = np.argsort(basis.omega[keep], kind="stable")  # by frequency: the modal sum is split by it
         self._omega = basis.omega[keep][order]  # modes with psi = 0 on every patch do not contribute
+        z_kept = zs[keep][order]
+        # one damping ratio (the usual case): the series' coefficients are applied per frequency, as always;
+        # per-mode ratios: folded into the moment tables (keyed by the ratios)
+        self._z_modes = None if np.all(z_kept == self.zeta) else z_kept
+        self._zkey = self.zeta if self._z_modes is None else ("modes", self._z_modes.tobytes())
         p = psi[keep][order]
         N = basis.n_patches
         # the symmetric psi_i psi_i^T / M_i by its upper triangle: the modal sum as two real matrix products
@@ -180,16 +198,22 @@ class PlateSourceMatrix:
 
     @property
     def slowest_decay(self) -> float:
-        """``zeta * Omega_min`` (1/s): no mode of the damped plate (patch stiffness included) decays slower
-        (:func:`decay_margin_check`); infinite when no mode reaches the ports."""
-        return self.zeta * float(np.min(self._omega)) if self._omega.size else math.inf
+        """``min(zeta * Omega_min)`` (1/s) over the modes (per-mode ratios: ``min_i zeta_i Omega_i``): no mode of the
+        damped plate (patch stiffness included) decays slower (:func:`decay_margin_check`); infinite when no mode
+        reaches the ports."""
+        if not self._omega.size:
+            return math.inf
+        if self._z_modes is None:
+            return self.zeta * float(np.min(self._omega))
+        return float(np.min(self._z_modes * self._omega))
 
     @property
     def resonances(self) -> tuple[np.ndarray, np.ndarray]:
         """Natural frequencies (Hz) of the coupled modes and their relative half-widths (the damping ratio):
         the grid of :func:`nyquist_check_multi` is made dense around them."""
-        z = max(self.zeta, 1e-4)
-        return self._omega / (2.0 * math.pi), np.full(self._omega.size, z)
+        if self._z_modes is None:
+            return self._omega / (2.0 * math.pi), np.full(self._omega.size, max(self.zeta, 1e-4))
+        return self._omega / (2.0 * math.pi), np.maximum(self._z_modes, 1e-4)
 
     def at(self, s) -> np.ndarray:
         """``Y_s(s)`` at complex frequencies ``s``.
@@ -221,6 +245,8 @@ class PlateSourceMatrix:
         ``tail[b, m] = sum_{i >= bB} O_i Omega_i^-(m + 2)`` (modes sorted by frequency, ``B =``
         :data:`_SERIES_BLOCK`), ``m = 0 ..`` :data:`_SERIES_ORDER`; they depend on the basis only (shared by the
         sources on it)."""
+        if self._z_modes is not None:
+            return self._mode_moment_tables()
         if self._moments is None:
             self._moments = self.basis.__dict__.get("_series_moments")
         if self._moments is None:
@@ -240,6 +266,37 @@ class PlateSourceMatrix:
             self.basis.__dict__["_series_moments"] = self._moments
         return self._moments
 
+    def _series_coefficients(self) -> np.ndarray:
+        """Per-mode series coefficients ``c_m(zeta_i)``, shape (modes, :data:`_SERIES_ORDER` + 1)."""
+        z = self._z_modes
+        c = np.zeros((z.size, _SERIES_ORDER + 1))
+        c[:, 0] = 1.0
+        c[:, 1] = -2.0 * z
+        for m in range(2, c.shape[1]):
+            c[:, m] = -2.0 * z * c[:, m - 1] - c[:, m - 2]
+        return c
+
+    def _mode_moment_tables(self):
+        """:meth:`_moment_tables` with per-mode damping: ``head[b, m] = sum_{i < bB} c_m(zeta_i) O_i Omega_i^m``,
+        ``tail[b, m] = sum_{i >= bB} c_m(zeta_i) O_i Omega_i^-(m + 2)`` (memoised on the basis per set of ratios)."""
+        memo = self.basis.__dict__.setdefault("_mode_series_moments", {})
+        if self._zkey not in memo:
+            Om, Ou = self._omega, self._Ou
+            n, B = Om.size, _SERIES_BLOCK
+            starts = np.arange(0, n, B)
+            m = np.arange(_SERIES_ORDER + 1)
+            c = self._series_coefficients()
+            K = Ou.shape[1]
+            head = np.zeros((starts.size + 1, m.size, K))
+            tail = np.zeros((starts.size + 1, m.size, K))
+            if n:
+                lo = np.add.reduceat(Ou[:, None, :] * (c * Om[:, None] ** m)[:, :, None], starts, axis=0)
+                hi = np.add.reduceat(Ou[:, None, :] * (c * Om[:, None] ** -(m + 2.0))[:, :, None], starts, axis=0)
+                head[1:] = np.cumsum(lo, axis=0)
+                tail[:-1] = np.cumsum(hi[::-1], axis=0)[::-1]
+            memo[self._zkey] = (head, tail)
+        return memo[self._zkey]
+
     def _compliance(self, s: np.ndarray) -> np.ndarray:
         """The plate's rotation compliance matrix ``sum_i psi_i psi_i^T / (M (s^2 + 2 zeta Omega_i s +
         Omega_i^2))`` at ``s`` (rad/s), shape (s.size, N, N): the costly modal sum, which depends on the basis and
@@ -254,21 +311,26 @@ class PlateSourceMatrix:
         R^-(P + 1)``, 1.4e-12, of the part so summed."""
         N = self.n_patches
         memo = self.basis.__dict__.setdefault("_compliance_memo", {})
-        keys = [(self.zeta, complex(x)) for x in s.tolist()]
+        keys = [(self._zkey, complex(x)) for x in s.tolist()]
         new = np.array(list(dict.fromkeys(k[1] for k in keys if k not in memo)), dtype=complex)
         if new.size:
             if len(memo) + new.size > 200_000:  # about 0.2 GB for six patches
                 memo.clear()
                 new = np.array(list(dict.fromkeys(k[1] for k in keys)), dtype=complex)
-            Om, z, Ou = self._omega, self.zeta, self._Ou
+            Om, Ou = self._omega, self._Ou
+            per_mode = self._z_modes is not None
+            z = self._z_modes if per_mode else self.zeta
             n, B, R = Om.size, _SERIES_BLOCK, _SERIES_RATIO
             head, tail = self._moment_tables()
             c = np.zeros(_SERIES_ORDER + 1)
             c[0] = 1.0
-            if c.size > 1:
-                c[1] = -2.0 * z
-            for m in range(2, c.size):
-                c[m] = -2.0 * z * c[m - 1] - c[m - 2]
+            if per_mode:  # the coefficients are in the tables
+                c[:] = 1.0
+            else:
+                if c.size > 1:
+                    c[1] = -2.0 * z
+                for m in range(2, c.size):
+                    c[m] = -2.0 * z * c[m - 1] - c[m - 2]
             mpow = np.arange(c.size)
             new = new[np.argsort(np.abs(new), kind="stable")]  # neighbours in |s| share a window of modes
             for i0 in range(0, new.size, self._chunk):
@@ -276,14 +338,15 @@ class PlateSourceMatrix:
                 a = np.abs(ss)
                 b_lo = int(np.searchsorted(Om, a.min() / R)) // B
                 b_hi = min(-(-int(np.searchsorted(Om, a.max() * R, side="right")) // B), head.shape[0] - 1)
-                if z >= 1.0:  # overdamped: |c_m| no longer bounded by m + 1, so every mode term by term
+                if np.max(z, initial=0.0) >= 1.0:  # overdamped: |c_m| unbounded by m + 1: all term by term
                     b_lo, b_hi = 0, head.shape[0] - 1
                 j_lo, j_hi = b_lo * B, min(b_hi * B, n)
                 # term by term near resonance, in real arithmetic (small blocks stay in cache)
                 w = Om[j_lo:j_hi]
+                zw = z[j_lo:j_hi] if per_mode else z
                 sr, si = ss.real[:, None], ss.imag[:, None]
-                dr = w * w + sr * (sr + 2.0 * z * w) - si * si
-                di = si * (2.0 * sr + 2.0 * z * w)
+                dr = w * w + sr * (sr + 2.0 * zw * w) - si * si
+                di = si * (2.0 * sr + 2.0 * zw * w)
                 inv = 1.0 / (dr * dr + di * di)
                 dr *= inv
                 di *= -inv
@@ -293,7 +356,7 @@ class PlateSourceMatrix:
                 if j_lo > 0:  # modes far below |s|
                     S += (c * ss[:, None] ** -(mpow + 2.0)) @ head[b_lo]
                 for x, Sx in zip(ss.tolist(), S[:, self._full].reshape(-1, N, N), strict=True):
-                    memo[(z, x)] = Sx
+                    memo[(self._zkey, x)] = Sx
         return np.array([memo[k] for k in keys]).reshape(s.size, N, N)
 
     def __call__(self, f) -> np.ndarray:
@@ -330,6 +393,8 @@ def plate_source_matrix(
     residual: bool = True,
     zeta: float | None = None,
     basis: ModalBasis | None = None,
+    loss_floor: float | None = None,
+    f_floor: float | None = None,
 ) -> PlateSourceMatrix:
     """Short-circuit admittance matrix ``Y_s`` of ``patches`` on the simply supported ``plate`` (modal model).
 
@@ -360,6 +425,10 @@ def plate_source_matrix(
         Viscous damping ratio (``damping="viscous"`` only).
     basis : ModalBasis, optional
         Use this basis (e.g. ``LoopModel(...).basis``) instead of building one; then ``f_cut`` must be None.
+    loss_floor, f_floor : float, optional
+        The plate's loss factor below the design band (dimensionless, > 0) and the band's lower edge (Hz, > 0),
+        given together: the modes below ``f_floor`` get ``zeta = min(2 zeta, loss_floor) / 2`` (a bare plate is
+        often much less damped far below the band than in it; :func:`modal_zetas`). None: one ``zeta``.
 
     Returns
     -------
@@ -392,7 +461,42 @@ def plate_source_matrix(
     else:
         raise ValueError(f"damping must be 'viscous' or 'none'; got {damping!r}")
     basis = basis_for(plate, geoms, f_cut, basis, residual)
-    return PlateSourceMatrix(basis, Cp_a, gamma_a, K_a, z, damping)
+    return PlateSourceMatrix(basis, Cp_a, gamma_a, K_a, z, damping, zetas=modal_zetas(basis, z, loss_floor, f_floor))
+
+
+def modal_zetas(basis: ModalBasis, zeta: float, loss_floor: float | None, f_floor: float | None) -> np.ndarray | None:
+    """Per-mode viscous damping ratios of ``basis`` with the low-frequency loss floor: ``zeta`` for every mode,
+    ``min(2 zeta, loss_floor) / 2`` for the modes below ``f_floor`` (Hz); None when neither is given.
+
+    Parameters
+    ----------
+    basis : ModalBasis
+    zeta : float
+        Damping ratio in the design band (dimensionless, >= 0).
+    loss_floor : float or None
+        Loss factor of the plate below the band (dimensionless, > 0).
+    f_floor : float or None
+        Lower edge of the design band, Hz (> 0).
+
+    Returns
+    -------
+    ndarray, shape (basis.n_modes,), or None
+
+    Raises
+    ------
+    ValueError
+        Only one of ``loss_floor`` and ``f_floor`` given, or either not finite and > 0.
+    """
+    if loss_floor is None and f_floor is None:
+        return None
+    if loss_floor is None or f_floor is None:
+        raise ValueError(
+            f"loss_floor and f_floor go together (the loss factor below the band and the band's lower edge); "
+            f"got loss_floor={loss_floor!r}, f_floor={f_floor!r}"
+        )
+    floor = v.positive("loss_floor", loss_floor)
+    f_lo = v.positive("f_floor", f_floor, "Hz")
+    return np.where(basis.omega < 2.0 * math.pi * f_lo, min(zeta, floor / 2.0), zeta)
 
 
 # ------------------------------------------------------------------------------------------ shunts
@@ -645,6 +749,7 @@ def nyquist_check_multi(
     max_refine: int = 12,
     tol: float = 1e-9,
     drift: bool = True,
+    drift_model: str = "cb",
 ) -> MultiNyquistResult:
     """Count the growing modes of N patches (source matrix ``Y_s``) shunted by ``shunts``, and their drift range.
 
@@ -675,6 +780,11 @@ def nyquist_check_multi(
         counts as a loop zero on the axis ("marginal"); > 0.
     drift : bool
         Compute ``drift_range`` for a stable result (default True).
+    drift_model : {"cb", "whole", "both"}
+        How the patches drift in ``drift_range``: "cb" (default) the blocked capacitances alone (``C_b,k (1 +
+        delta)``, coupling fixed); "whole" the whole patches as the temperature model moves them (``C_b,k`` and
+        ``gamma_k^2`` by ``1 + delta``, so ``Y_s -> (1 + delta) Y_s``); "both" the range that holds under both
+        (the intersection).
 
     Returns
     -------
@@ -738,6 +848,7 @@ def nyquist_check_multi(
     tol = v.positive("tol", tol)
     if not isinstance(drift, bool | np.bool_):
         raise TypeError(f"drift must be True or False; got {drift!r}")
+    drift_model = check_drift_model(drift_model)
     if getattr(source_matrix, "damping", None) == "none":
         raise ValueError(
             "source_matrix is undamped (damping='none'): its poles lie on the j omega axis, where the "
@@ -852,9 +963,15 @@ def nyquist_check_multi(
             raise ValueError(
                 f"source_matrix.C_static must be a finite ({N}, {N}) array (F); got shape {C_static.shape}"
             )
-        eig_of = _uniform_eigs(source_matrix, source, sh, Cb)
-        drift_range, drift_freqs, crossings, dnotes, decided = _drift_range(f, F, Cb, Ctot, sh, C_static, F_of, eig_of)
-        notes.extend(dnotes)
+        parts = []
+        for whole in {"cb": (False,), "whole": (True,), "both": (False, True)}[drift_model]:
+            eig_of = _uniform_eigs(source_matrix, source, sh, Cb, whole)
+            if eig_of is None and whole:
+                eig_of = _whole_eigs(source)
+            parts.append(_drift_range(f, F, Cb, Ctot, sh, C_static, F_of, eig_of, whole))
+        drift_range, drift_freqs, crossings, decided = _intersect_ranges(parts)
+        for p in parts:
+            notes.extend(p[3])
         if not decided:  # a degenerate loop (see _drift_range): no verdict and no range
             status = "unconfirmed"
             drift_range = drift_freqs = None
@@ -887,11 +1004,37 @@ def _eigs(f, F, Cb):
     return require_finite("nyquist_check_multi (drift)", "an eigenvalue of Phi", E, f)
 
 
-def _uniform_eigs(source_matrix, source, sh, Cb):
+def _whole_eigs(source):
+    """The eigenvalues of ``Psi = Y_s^-1 F`` (the whole-patch drift: ``-delta`` is an eigenvalue where a loop zero
+    of ``(1 + delta) Y_s + diag(Y_sh)`` is on the axis) for any shunts."""
+
+    def eig_of(f, F):
+        E = np.linalg.eigvals(np.linalg.solve(source(f), F))
+        return require_finite("nyquist_check_multi (drift)", "an eigenvalue of Y_s^-1 F", E, f)
+
+    return eig_of
+
+
+def _intersect_ranges(parts):
+    """One drift range from the results of :func:`_drift_range` for several drift models: the intersection
+    (the bound nearest 0 on each side, with its frequency), all crossings, decided only when each is."""
+    if not all(p[4] for p in parts):
+        return None, None, np.concatenate([p[2] for p in parts]), False
+    lo, hi, flo, fhi = -math.inf, math.inf, math.nan, math.nan
+    for (plo, phi), (pflo, pfhi), *_ in parts:
+        if plo > lo:
+            lo, flo = plo, pflo
+        if phi < hi:
+            hi, fhi = phi, pfhi
+    return (lo, hi), (flo, fhi), np.concatenate([p[2] for p in parts]), True
+
+
+def _uniform_eigs(source_matrix, source, sh, Cb, whole=False):
     """The eigenvalues of ``Phi`` when every patch carries the same shunt and blocked capacitance (the usual
     design): ``Phi = (Y_s + y I) / (s C_b)``, so they are ``(eig Y_s + y) / (s C_b)``, with ``eig Y_s``
     memoised per frequency on the source (the checks of every shunt, op-amp model and leak share them);
-    None otherwise (the general eigenvalue problem per grid)."""
+    ``whole``: those of ``Psi = Y_s^-1 (Y_s + y I)``, ``1 + y / eig Y_s``. None otherwise (the general
+    eigenvalue problem per grid)."""
     memo = getattr(source_matrix, "__dict__", None)
     N = Cb.size
     same = all(np.array_equal(x.num, sh[0].num) and np.array_equal(x.den, sh[0].den) for x in sh)
@@ -909,7 +1052,7 @@ def _uniform_eigs(source_matrix, source, sh, Cb):
                 memo[x] = lam
         s = 2j * np.pi * f
         lam = np.array([memo[x] for x in f.tolist()])
-        E = (lam + sh[0].Y(s)[:, None]) / (s[:, None] * Cb[0])
+        E = 1.0 + sh[0].Y(s)[:, None] / lam if whole else (lam + sh[0].Y(s)[:, None]) / (s[:, None] * Cb[0])
         return require_finite("nyquist_check_multi (drift)", "an eigenvalue of Phi", E, f)
 
     return eig_of
@@ -968,11 +1111,13 @@ def _key(fc, x):
     return (round(math.log(float(fc)), 8), round(float(x), 8))
 
 
-def _drift_range(f, F, Cb, Ctot, sh, C_static, F_of, eig_of=None):
+def _drift_range(f, F, Cb, Ctot, sh, C_static, F_of, eig_of=None, whole=False):
     """Drift range ``(delta_lo, delta_hi)``, the frequencies of its bounds, the crossings, notes, and whether the
     range is decided (False: a critical drift at ``delta = 0``, within ``DRIFT_ZERO``: a loop zero on the axis
     at the nominal values, e.g. a zero of ``det`` at DC beyond the shunts' order; the winding cannot tell it
-    from a stable loop, so there is no verdict)."""
+    from a stable loop, so there is no verdict). ``whole``: the whole patches drift (``eig_of`` gives the
+    eigenvalues of ``Y_s^-1 F``; the DC limit is ``C_static^-1 (C_static + diag(c_k))`` on the patches
+    without DC conductance)."""
     notes = []
     N = Cb.size
     # limits: omega -> infinity (a zero through infinity) and omega -> 0 (a zero through the origin)
@@ -980,7 +1125,7 @@ def _drift_range(f, F, Cb, Ctot, sh, C_static, F_of, eig_of=None):
     A = np.array([s.dc_zero for s in sh])
     if np.any(A):
         Mx = C_static[np.ix_(A, A)] + np.diag([s.c0 for s in sh if s.dc_zero])
-        lam0 = np.linalg.eigvals(Mx / Cb[A][:, None])
+        lam0 = np.linalg.eigvals(np.linalg.solve(C_static[np.ix_(A, A)], Mx) if whole else Mx / Cb[A][:, None])
         if np.max(np.abs(lam0.imag)) > 1e-9 * max(1.0, float(np.max(np.abs(lam0)))):
             notes.append("the DC limit of Phi has complex eigenvalues (C_static not symmetric?)")
         cands += [(0.0, -float(x)) for x in lam0.real]
