@@ -192,6 +192,14 @@ class OpampOptions:
         )
 
 
+#: default loss factor of the plate below the design band (:attr:`StabilityOptions.plate_loss_floor`): the material
+#: loss factor of aluminium is about 1e-4 and of iron 2-6e-4 (bending loss factors of L. Cremer, M. Heckl,
+#: "Structure-Borne Sound", Springer 1988, as tabulated in the SolidWorks Simulation help, "Viscous damping
+#: ratios"); supports, joints and air bring a built-up bare plate to a few 1e-3; docs/stability.md, "The plate's
+#: damping below the band"
+PLATE_LOSS_FLOOR = 0.005
+
+
 @dataclass(frozen=True)
 class StabilityOptions:
     """What a recommended design must survive: relative drift of the blocked capacitance ``drift`` (the
@@ -221,6 +229,15 @@ class StabilityOptions:
         (:data:`shuntcircuit.transducer.piezo.MODEL_VARIANTS`: moment arm, membrane term), each calibrated to the
         measured capacitances where the config gives them (fully measured patches leave almost no spread);
         default True. False: the default model only. TOML: ``[uncertainty] model_variants``.
+    drift_model : {"both", "whole", "cb"}
+        How a patch drifts in every drift check: "whole" as the temperature model moves it (``C_b`` and
+        ``gamma^2`` together by ``1 + delta``), "cb" its blocked capacitance alone (coupling fixed), "both"
+        (default) every range must hold under both. TOML: ``[stability] drift_model``.
+    plate_loss_floor : float
+        The plate's loss factor below the design band (below ``band.f_min``), in (0, 1): every modal check
+        damps the modes there with ``zeta = min(plate.eta, plate_loss_floor) / 2`` (the plate's ``eta`` holds in
+        the band; a bare metal plate far below it is often damped much less). Default
+        :data:`PLATE_LOSS_FLOOR`. TOML: ``[uncertainty] plate_loss_factor``.
 
     Raises
     ------
@@ -233,6 +250,8 @@ class StabilityOptions:
     drift_margin: float = 0.002
     cp_uncertainty: float = 0.0
     model_variants: bool = True
+    drift_model: str = "both"
+    plate_loss_floor: float = PLATE_LOSS_FLOOR
 
     @property
     def required_drift(self) -> float:
@@ -270,6 +289,15 @@ class StabilityOptions:
             isinstance(self.model_variants, bool),
             "uncertainty.model_variants (StabilityOptions.model_variants) must be true or false; got "
             f"{self.model_variants!r}",
+        )
+        _check(
+            self.drift_model in ("both", "whole", "cb"),
+            f"stability.drift_model must be one of both, whole, cb; got {self.drift_model!r}",
+        )
+        _check(
+            _is_number(self.plate_loss_floor) and 0 < self.plate_loss_floor < 1,
+            "uncertainty.plate_loss_factor (StabilityOptions.plate_loss_floor) must lie in (0, 1) (the plate's "
+            f"loss factor below the band); got {self.plate_loss_floor}",
         )
 
 
@@ -936,6 +964,18 @@ class DesignConfig:
     compensation: CompensationOptions = CompensationOptions(option="fixed")
     cosim: CosimOptions = CosimOptions()
 
+    def modal_source_options(self) -> dict:
+        """Keywords of :func:`shuntcircuit.stability.nyquist_matrix.plate_source_matrix` for every modal check:
+        the plate's loss floor below the band (``loss_floor``, ``f_floor = band.f_min`` Hz) and how the patches
+        drift (``drift_model``).
+
+        Returns
+        -------
+        dict
+        """
+        st = self.stability
+        return {"loss_floor": st.plate_loss_floor, "f_floor": self.band.f_min, "drift_model": st.drift_model}
+
     def piezo_patches(self):
         """The patches as :class:`shuntcircuit.transducer.piezo.Patch` objects, in config order.
 
@@ -1177,12 +1217,12 @@ def config_from_dict(data: dict, source: str = "<dict>") -> DesignConfig:
     for key, new in (("cp_uncertainty", "capacitance"), ("model_variants", "model_variants")):
         if key in st_t:
             raise ConfigError(f"stability.{key} has moved: write it as uncertainty.{new} (table [uncertainty])")
-    _no_unknown(st_t, {"drift", "gbw_spread", "margin"}, "stability.")
+    _no_unknown(st_t, {"drift", "gbw_spread", "margin", "drift_model"}, "stability.")
     # what is not known about the capacitances the stability bounds depend on: without a stated value, the
     # expected accuracy of a measured blocked capacitance when one is given (docs/piezo.md), else none (the
     # model variants carry the model's own spread)
     un_t = _table(data, "uncertainty", required=False)
-    _no_unknown(un_t, {"capacitance", "model_variants"}, "uncertainty.")
+    _no_unknown(un_t, {"capacitance", "model_variants", "plate_loss_factor"}, "uncertainty.")
     measured_cb = any(p.C_blocked is not None for p in patches)
     stab = _build(
         "stability",
@@ -1195,6 +1235,8 @@ def config_from_dict(data: dict, source: str = "<dict>") -> DesignConfig:
                 un_t, "capacitance", "uncertainty.", MEASURED_CB_ACCURACY if measured_cb else 0.0
             ),
             "model_variants": un_t.get("model_variants", StabilityOptions.model_variants),
+            "drift_model": st_t.get("drift_model", StabilityOptions.drift_model),
+            "plate_loss_floor": _number(un_t, "plate_loss_factor", "uncertainty.", StabilityOptions.plate_loss_floor),
         },
     )
 

@@ -191,7 +191,9 @@ def _on_plate(args, path: Path, text: str, leaks) -> int:
         raise ValueError(f"{path}: {exc}") from None
     targets = compute_targets(cfg)
     f_cut = modal_cutoff(cfg.opamp.GBW * cfg.stability.gbw_spread)
-    src = plate_source_matrix(cfg.plate, list(targets.patches), f_cut=f_cut, **targets.patch_values())
+    src = plate_source_matrix(
+        cfg.plate, list(targets.patches), f_cut=f_cut, **targets.patch_values(), **cfg.modal_source_options()
+    )
     k = names.index(args.patch)
     rows = []
     for r in leaks:

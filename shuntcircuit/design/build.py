@@ -90,7 +90,7 @@ def build_stage(
 
         whole = whole_patch_checks(
             config.plate, targets.patches, [b.built for b in built], config.opamp, stability, hardware,
-            targets.patch_values(),
+            targets.patch_values(), rec.source.options,
         )  # fmt: skip
     return BuiltSet(tuple(built), modal, dict(modal_v), whole)
 

@@ -216,14 +216,14 @@ def _set_checks(plate, patches, built, s: _BuildSettings, modal_source, values, 
     # the cut-off follows the fastest op-amp model (docs/hardware.md: converged at GBW / 50 for the TL072)
     f_cut = max(MODAL_FCUT, max(m[1] for m in s.models if m[1] is not None) / 50.0)
     src = (
-        plate_source_matrix(plate, list(patches), f_cut=f_cut, **(values or {}))
+        plate_source_matrix(plate, list(patches), f_cut=f_cut, **(values or {}), **modal_source.options)
         if f_cut > modal_source.basis.f_cut
         else modal_source
     )
     modal = built_modal_check(src, built, s.models, s.leaks, s.drift, s.margin)
     modal_variants = {
         name: built_modal_check(
-            plate_source_matrix(plate, list(patches), f_cut=None, basis=src.basis, **vals),
+            plate_source_matrix(plate, list(patches), f_cut=None, basis=src.basis, **vals, **src.options),
             built,
             s.models,
             s.leaks,
@@ -235,12 +235,12 @@ def _set_checks(plate, patches, built, s: _BuildSettings, modal_source, values, 
     return modal, modal_variants
 
 
-def whole_patch_checks(plate, patches, trees, opamp, stability, hardware, values: dict) -> dict:
+def whole_patch_checks(plate, patches, trees, opamp, stability, hardware, values: dict, options=None) -> dict:
     """All built trees on the modal plate with the whole patch drifted (``C_b`` and ``gamma^2`` by ``1 + delta``,
     the temperature model's drift) to each end of the required range ``delta = +/-(drift + margin)``: the nominal
     single-pole op-amp and every leak, the exact C_b-drift range about that point. A check beside the job's
     C_b-drift verdicts (they move ``C_b`` alone), not part of them: ``delta -> AsBuiltCheck`` (stable when the
-    point itself is)."""
+    point itself is). ``options``: the keywords of the job's modal sources (loss floor, drift model)."""
     from shuntcircuit.stability.as_built import MODAL_FCUT
     from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
 
@@ -255,7 +255,9 @@ def whole_patch_checks(plate, patches, trees, opamp, stability, hardware, values
             "gamma": [g * float(np.sqrt(1.0 + delta)) for g in values["gamma"]],
             "stiffness": list(values["stiffness"]),
         }
-        src = plate_source_matrix(plate, list(patches), f_cut=None if basis else f_cut, basis=basis, **vals)
+        src = plate_source_matrix(
+            plate, list(patches), f_cut=None if basis else f_cut, basis=basis, **vals, **(options or {})
+        )
         basis = src.basis
         out[delta] = built_modal_check(src, trees, (nominal,), s.leaks, 0.0, 0.0)
     return out

@@ -456,7 +456,7 @@ def modal_state_checks(
                 "gamma": [x * math.sqrt(g) for x in values["gamma"]],
                 "stiffness": list(values["stiffness"]),
             }
-        src = plate_source_matrix(dh.plate, list(patches), f_cut=None, basis=source.basis, **vals)
+        src = plate_source_matrix(dh.plate, list(patches), f_cut=None, basis=source.basis, **vals, **source.options)
         chk = modal_as_built_check(
             dh.plate,
             None,

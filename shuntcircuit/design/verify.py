@@ -28,10 +28,14 @@ class _ModalChecks:
         self.names = None if names is None else list(names)
         self.f_cut = modal_cutoff(config.opamp.GBW * config.stability.gbw_spread)
         # the electromechanics the job computed (measured capacitances included), not recomputed
-        self.source = plate_source_matrix(config.plate, self.patches, f_cut=self.f_cut, **(values or {}))
+        self.source = plate_source_matrix(
+            config.plate, self.patches, f_cut=self.f_cut, **(values or {}), **config.modal_source_options()
+        )
         # one basis for all variants: only the patches' values differ
         self.variant_sources = {
-            name: plate_source_matrix(config.plate, self.patches, f_cut=None, basis=self.source.basis, **vals)
+            name: plate_source_matrix(
+                config.plate, self.patches, f_cut=None, basis=self.source.basis, **vals, **self.source.options
+            )
             for name, vals in variants
         }
         self._memo: dict = {}

@@ -148,9 +148,13 @@ class PlateSourceMatrix:
         The damping model.
     """
 
-    def __init__(
-        self, basis: ModalBasis, Cp, gamma, stiffness, zeta: float, damping: str, chunk: int = 16, zetas=None
-    ):
+    #: how the patches drift in :func:`nyquist_check_multi`'s ranges on this source ("cb", "whole", "both")
+    drift_model = "cb"
+    #: the keywords of :func:`plate_source_matrix` besides the patches' values that made this source (loss floor,
+    #: drift model): pass them on to sources made like it
+    options: dict = {}
+
+    def __init__(self, basis: ModalBasis, Cp, gamma, stiffness, zeta: float, damping: str, chunk: int = 16, zetas=None):
         self.basis = basis
         self.Cp = v.readonly(np.asarray(Cp, dtype=float))
         self.gamma = v.readonly(np.asarray(gamma, dtype=float))
@@ -395,6 +399,7 @@ def plate_source_matrix(
     basis: ModalBasis | None = None,
     loss_floor: float | None = None,
     f_floor: float | None = None,
+    drift_model: str = "cb",
 ) -> PlateSourceMatrix:
     """Short-circuit admittance matrix ``Y_s`` of ``patches`` on the simply supported ``plate`` (modal model).
 
@@ -429,6 +434,9 @@ def plate_source_matrix(
         The plate's loss factor below the design band (dimensionless, > 0) and the band's lower edge (Hz, > 0),
         given together: the modes below ``f_floor`` get ``zeta = min(2 zeta, loss_floor) / 2`` (a bare plate is
         often much less damped far below the band than in it; :func:`modal_zetas`). None: one ``zeta``.
+    drift_model : {"cb", "whole", "both"}
+        How the patches drift in the drift ranges of :func:`nyquist_check_multi` on this source (its default;
+        the attribute ``drift_model``).
 
     Returns
     -------
@@ -460,8 +468,13 @@ def plate_source_matrix(
         z = 0.0
     else:
         raise ValueError(f"damping must be 'viscous' or 'none'; got {damping!r}")
+    drift_model = check_drift_model(drift_model)
     basis = basis_for(plate, geoms, f_cut, basis, residual)
-    return PlateSourceMatrix(basis, Cp_a, gamma_a, K_a, z, damping, zetas=modal_zetas(basis, z, loss_floor, f_floor))
+    src = PlateSourceMatrix(basis, Cp_a, gamma_a, K_a, z, damping, zetas=modal_zetas(basis, z, loss_floor, f_floor))
+    src.drift_model = drift_model
+    # what a source on the same plate (another basis, other patch values) needs to be judged alike
+    src.options = {"loss_floor": loss_floor, "f_floor": f_floor, "drift_model": drift_model}
+    return src
 
 
 def modal_zetas(basis: ModalBasis, zeta: float, loss_floor: float | None, f_floor: float | None) -> np.ndarray | None:
@@ -749,7 +762,7 @@ def nyquist_check_multi(
     max_refine: int = 12,
     tol: float = 1e-9,
     drift: bool = True,
-    drift_model: str = "cb",
+    drift_model: str | None = None,
 ) -> MultiNyquistResult:
     """Count the growing modes of N patches (source matrix ``Y_s``) shunted by ``shunts``, and their drift range.
 
@@ -780,8 +793,9 @@ def nyquist_check_multi(
         counts as a loop zero on the axis ("marginal"); > 0.
     drift : bool
         Compute ``drift_range`` for a stable result (default True).
-    drift_model : {"cb", "whole", "both"}
-        How the patches drift in ``drift_range``: "cb" (default) the blocked capacitances alone (``C_b,k (1 +
+    drift_model : {"cb", "whole", "both"}, optional
+        How the patches drift in ``drift_range`` (default: the source's ``drift_model`` attribute, else "cb"):
+        "cb" the blocked capacitances alone (``C_b,k (1 +
         delta)``, coupling fixed); "whole" the whole patches as the temperature model moves them (``C_b,k`` and
         ``gamma_k^2`` by ``1 + delta``, so ``Y_s -> (1 + delta) Y_s``); "both" the range that holds under both
         (the intersection).
@@ -848,6 +862,8 @@ def nyquist_check_multi(
     tol = v.positive("tol", tol)
     if not isinstance(drift, bool | np.bool_):
         raise TypeError(f"drift must be True or False; got {drift!r}")
+    if drift_model is None:
+        drift_model = getattr(source_matrix, "drift_model", "cb")
     drift_model = check_drift_model(drift_model)
     if getattr(source_matrix, "damping", None) == "none":
         raise ValueError(
