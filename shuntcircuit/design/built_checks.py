@@ -54,9 +54,12 @@ def _check_models(part, spread: float) -> tuple:
     return opamp_models(part.A0, part.GBW, spread)
 
 
-def built_check(host, tree: OnePort, models, leaks, drift: float, margin: float, n_points: int = 4000):
+def built_check(
+    host, tree: OnePort, models, leaks, drift: float, margin: float, n_points: int = 4000, drift_model: str = "cb"
+):
     """The argument-principle check of a built tree on the host's infinite plate (one patch), every op-amp
-    model and leak; an :class:`~shuntcircuit.stability.as_built.AsBuiltCheck`."""
+    model and leak (the patch drifting as ``drift_model`` says); an
+    :class:`~shuntcircuit.stability.as_built.AsBuiltCheck`."""
     from shuntcircuit.stability.as_built import check_over
     from shuntcircuit.stability.nyquist import nyquist_check
 
@@ -65,7 +68,7 @@ def built_check(host, tree: OnePort, models, leaks, drift: float, margin: float,
         models,
         leaks,
         lambda m: with_opamp(tree, *m),
-        lambda t, r: nyquist_check(src, with_leak(t, r), 1e9, Cp=host.Cp, n_points=n_points),
+        lambda t, r: nyquist_check(src, with_leak(t, r), 1e9, Cp=host.Cp, n_points=n_points, drift_model=drift_model),
         drift=drift,
         margin=margin,
         host="infinite plate, one patch, as built (standard values, trimmed)",
@@ -116,6 +119,7 @@ class _BuildSettings:
     models: tuple
     drift: float
     margin: float
+    drift_model: str = "cb"
 
     @classmethod
     def of(cls, opamp, stability, hardware) -> _BuildSettings:
@@ -135,6 +139,7 @@ class _BuildSettings:
             _check_models(part, stability.gbw_spread),
             stability.required_drift,
             stability.drift_margin,
+            stability.drift_model,
         )
 
 
@@ -301,14 +306,16 @@ def _one_patch_checks(
     model and ``variant_hosts``), the inductor limits and the one-patch check under each variant of a built tree
     (patch ``i``: the seeds)."""
     bt, targets = tree.built, tree.targets
-    chk = built_check(host, bt, s.models, s.leaks, s.drift, s.margin)
+    chk = built_check(host, bt, s.models, s.leaks, s.drift, s.margin, drift_model=s.drift_model)
     frac = float(fraction(i, bt))
     nominal = s.models[2] if len(s.models) > 2 else s.models[-1]
 
     def quick_on(h, t, _rng=None):
         # the nominal single-pole model on a coarser grid: one check per draw or bisection step
         t = compensate(t, targets, s.options.trim_resolution, _rng)
-        return built_check(h, t, (nominal,), s.leaks, s.drift, s.margin, n_points=1500).stable
+        return built_check(
+            h, t, (nominal,), s.leaks, s.drift, s.margin, n_points=1500, drift_model=s.drift_model
+        ).stable
 
     def quick(t, _rng=None):
         return quick_on(host, t, _rng)
@@ -325,7 +332,9 @@ def _one_patch_checks(
             rng=hardware.seed + i,
         )
     inductors = inductor_specs(bt, quick, lambda t: float(fraction(i, t)), currents=currents, steps=8)
-    variants = {n: built_check(h, bt, s.models, s.leaks, s.drift, s.margin) for n, h in variant_hosts}
+    variants = {
+        n: built_check(h, bt, s.models, s.leaks, s.drift, s.margin, drift_model=s.drift_model) for n, h in variant_hosts
+    }
     return _PatchChecks(chk, frac, mc, inductors, variants, _leak_limit(bt, s.models, host.C_LF))
 
 
@@ -475,6 +484,7 @@ def variant_checks(
     margin: float,
     n_patches: int,
     known=None,
+    drift_model: str = "cb",
 ):
     """The shunt (ideal values) on one patch of the infinite plate under each electromechanical model of
     ``values``: one :func:`~shuntcircuit.design.host.as_built_check` per variant (ideal and single-pole
@@ -507,6 +517,8 @@ def variant_checks(
     known : dict, optional
         Variant name -> an :class:`~shuntcircuit.stability.as_built.AsBuiltCheck` already made with the same
         arguments (e.g. by the search): reused, not redone.
+    drift_model : {"cb", "whole", "both"}
+        How the patch drifts in each check.
 
     Returns
     -------
@@ -520,6 +532,9 @@ def variant_checks(
         chk = (known or {}).get(name)
         if chk is None:
             host = host_model(plate, patch, band, n_patches=n_patches, **vals)
-            chk = as_built_check(host, shunt, drift=drift, margin=margin, A0=A0, GBW=GBW, spread=spread, leak=leaks)
+            chk = as_built_check(
+                host, shunt, drift=drift, margin=margin, A0=A0, GBW=GBW, spread=spread, leak=leaks,
+                drift_model=drift_model,
+            )  # fmt: skip
         out[name] = (dict(vals), chk)
     return out

@@ -403,6 +403,7 @@ def as_built_check(
     GBW: float = OpampOptions.GBW,
     spread: float = StabilityOptions.gbw_spread,
     leak=NO_LEAK,
+    drift_model: str = "cb",
 ) -> AsBuiltCheck:
     """Check ``shunt`` (ideal values) as built with each op-amp model of :func:`opamp_models` ``(A0, GBW,
     spread)`` and each leakage resistance of ``leak`` (ohm) across the patch, on the host's undamped infinite
@@ -426,6 +427,9 @@ def as_built_check(
         GBW spread factor (>= 1) of :func:`opamp_models`.
     leak : sequence of float
         Leakage resistances across the patch, ohm (``inf``: none).
+    drift_model : {"cb", "whole", "both"}
+        How the patch drifts (:func:`~shuntcircuit.stability.nyquist.nyquist_check`): its blocked capacitance
+        alone (default), the whole patch, or both.
 
     Returns
     -------
@@ -448,7 +452,7 @@ def as_built_check(
         opamp_models(A0, GBW, spread),
         leak,
         lambda m: _realised(shunt, m),
-        lambda built, r: nyquist_check(src, with_leak(built, r), 1e9, Cp=host.Cp),
+        lambda built, r: nyquist_check(src, with_leak(built, r), 1e9, Cp=host.Cp, drift_model=drift_model),
         drift=drift,
         margin=margin,
         fraction=_ratio_db(host, efficiency(host, nominal)) / host.eq6_db,

@@ -268,6 +268,7 @@ def _first_patch_variants(config: DesignConfig, targets, rec: Recommendation, sa
         margin=config.stability.drift_margin,
         n_patches=len(targets.patches),
         known={k: c for k, c in known.items() if c is not None},
+        drift_model=config.stability.drift_model,
     )
     for vname, (_, chk) in variants.items():
         say(

@@ -16,6 +16,7 @@ from shuntcircuit.circuits.topologies import NO_LEAK, eq38, with_leak
 from shuntcircuit.config import OpampOptions, StabilityOptions
 from shuntcircuit.design.host import HostModel, _ratio_db, efficiency
 from shuntcircuit.stability.as_built import _realised, modal_as_built_check, opamp_models
+from shuntcircuit.stability.nyquist import check_drift_model
 
 #: Eq. (38) search box of :func:`robust_design` (absolute values; signs Cn < 0, Co < 0, the rest > 0), in
 #: units of the host: capacitances in Cp, Ro in 1 / (omega_lo Cp), inductances in 1 / (omega_lo^2 Cp)
@@ -82,6 +83,7 @@ def robust_design(
     leak=NO_LEAK,
     variants=(),
     modal_check=None,
+    drift_model: str | None = None,
 ) -> OnePort:
     """Eq. (38) designed *as built*: the best band-averaged dB reduction with NICs on single-pole op-amps
     ``(A0, GBW)``, stable for every op-amp model of :func:`opamp_models` ``(A0, GBW, spread)`` and every drift of
@@ -118,6 +120,10 @@ def robust_design(
     variants : sequence of (str, HostModel, PlateSourceMatrix or None)
         Other electromechanical models of the patch (with all patches' modal source under each, or None): the
         penalty and verification hold on each (drift relative to its own ``Cp``); the objective stays ``host``'s.
+    drift_model : {"cb", "whole", "both"}, optional
+        How the patch drifts: the slab of ``Phi`` (blocked capacitance alone), of ``Psi = (Y_s + Y_sh) / Y_s`` (the
+        whole patch: ``Y_s -> (1 + delta) Y_s``; on the modal plate ``1 + Y_sh / eig Y_s``), or both, in the penalty
+        and the verification; default the ``modal_source``'s ``drift_model`` ("cb" without one).
 
     Returns
     -------
@@ -137,7 +143,12 @@ def robust_design(
     drift, margin, clearance, iterations, Rn = _checked_settings(
         drift, margin, clearance, (popsize, maxiter, polish_iter), dc_resistance
     )
-    prob = _RobustProblem(host, drift, margin, clearance, (A0, GBW, spread), modal_source, Rn, tuple(leak), variants)
+    if drift_model is None:
+        drift_model = getattr(modal_source, "drift_model", "cb")
+    prob = _RobustProblem(
+        host, drift, margin, clearance, (A0, GBW, spread), modal_source, Rn, tuple(leak), variants,
+        check_drift_model(drift_model),
+    )  # fmt: skip
     prob.modal_check = modal_check
     x = _search(prob, start, seed, *iterations)
     if x is None:
@@ -204,9 +215,21 @@ class _RobustProblem:
     mode, at most 100 Hz, to 50 kHz) and each eigenvalue branch is held off the segment."""
 
     def __init__(
-        self, host: HostModel, drift, margin, clearance, opamp, modal_source, Rn=None, leak=NO_LEAK, variants=()
+        self,
+        host: HostModel,
+        drift,
+        margin,
+        clearance,
+        opamp,
+        modal_source,
+        Rn=None,
+        leak=NO_LEAK,
+        variants=(),
+        drift_model: str = "cb",
     ):
         A0, GBW, spread = opamp
+        self.drift_model = drift_model
+        self.slabs = {"cb": (False,), "whole": (True,), "both": (False, True)}[drift_model]
         self.Rn, self.leak = Rn, tuple(leak)
         self.host, self.drift, self.margin, self.clearance = host, drift, margin, clearance
         self.A0, self.GBW, self.spread = A0, GBW, spread
@@ -225,6 +248,11 @@ class _RobustProblem:
             # from below the first plate mode: with a DC path the net DC conductance acts on the lowest modes
             f_lo = min(100.0, 0.5 * float(host.plate.natural_frequencies(1, 1)))
             self.fm = np.geomspace(f_lo, 5e4, int(math.log(5e4 / f_lo) / math.log1p(zeta / 3.0)) + 1)
+            f_fl = (getattr(modal_source, "options", None) or {}).get("f_floor")
+            z_lo = max(float(np.min(getattr(modal_source, "zetas", zeta))), 1e-4)
+            if f_fl is not None and z_lo < zeta and f_fl > f_lo:  # the lightly damped modes below the band
+                lo = np.geomspace(f_lo, f_fl, int(math.log(f_fl / f_lo) / math.log1p(z_lo / 2.0)) + 1)
+                self.fm = np.concatenate([lo, self.fm[self.fm > f_fl * (1.0 + z_lo / 2.0)]])
             self.sm = 2j * np.pi * self.fm
         self.f_all = self.fg if self.fm is None else np.concatenate([self.fg, self.fm])
         # the host and every model variant: (name, host, source on fg, Cp, modal eigenvalues on fm or None)
@@ -246,6 +274,17 @@ class _RobustProblem:
                 )
             lam = np.linalg.eigvals(np.asarray(modal_source(self.fm))) / (self.sm[:, None] * Cp)
         return (name, host, host.nyquist_source()(self.fg), Cp, lam)
+
+    def _slab_penalty(self, Phi, lam_term, whole: bool, Ysg, Cp, lam, Ytm) -> float:
+        """The slab penalty of one drift model: ``Phi`` on the search grid (its DC and 1 GHz limits), and on
+        every eigenvalue branch of the modal plate (``lam``: those of ``Y_s / (s Cp)``; ``whole``: of ``Y_s^-1 F``,
+        ``1 + Y_sh / eig Y_s``)."""
+        pen = _slab_violation(Phi, Phi[0], float(Phi[-1].real), self.drift, self.clearance)
+        if lam is not None:  # every eigenvalue branch of the modal plate
+            Pm = 1.0 + Ytm[:, None] / (lam * (self.sm * Cp)[:, None]) if whole else lam + lam_term[:, None]
+            d = np.abs(Pm - np.clip(Pm.real, -self.drift, self.drift))
+            pen += float(np.sum(np.maximum(self.clearance - d, 0.0)))
+        return pen
 
     def values(self, x) -> dict:
         vals = {k: EQ38_SIGNS[k] * self.unit[k] * math.exp(xi) for k, xi in zip(self.keys, x, strict=True)}
@@ -274,15 +313,13 @@ class _RobustProblem:
         Yt, Ytm = Y_all[:n], (None if self.fm is None else Y_all[n:])
         pen = 0.0
         for _, _, Ysg, Cp, lam in self.hosts:
-            Phi = (Ysg + Yt) / (self.sg * Cp)
-            if not np.all(np.isfinite(Phi)):
-                return math.inf
-            # 1 GHz stands for infinity here (three decades above the op-amps); the verdict is exact
-            pen += _slab_violation(Phi, Phi[0], float(Phi[-1].real), self.drift, self.clearance)
-            if lam is not None:  # every eigenvalue branch of the modal plate
-                Pm = lam + (Ytm / (self.sm * Cp))[:, None]
-                d = np.abs(Pm - np.clip(Pm.real, -self.drift, self.drift))
-                pen += float(np.sum(np.maximum(self.clearance - d, 0.0)))
+            for whole in self.slabs:
+                Phi = (Ysg + Yt) / (Ysg if whole else self.sg * Cp)
+                if not np.all(np.isfinite(Phi)):
+                    return math.inf
+                # 1 GHz stands for infinity here (three decades above the op-amps); the verdict is exact
+                lam_term = None if (lam is None or whole) else Ytm / (self.sm * Cp)
+                pen += self._slab_penalty(Phi, lam_term, whole, Ysg, Cp, lam, Ytm)
         return pen
 
     def _cost(self, x) -> float:
@@ -309,8 +346,13 @@ class _RobustProblem:
         sh = self.build(x)
         return all(
             nyquist_check(
-                h.nyquist_source(), with_leak(self.built(sh, m), r_leak), 1e9, Cp=h.Cp, n_points=1500
-            ).stable_for(self.drift, self.margin)
+                h.nyquist_source(),
+                with_leak(self.built(sh, m), r_leak),
+                1e9,
+                Cp=h.Cp,
+                n_points=1500,
+                drift_model=self.drift_model,
+            ).stable_for(self.drift, self.margin)  # fmt: skip
             for _, h, _, _, _ in self.hosts
             for m in self.models
             for r_leak in self.leak

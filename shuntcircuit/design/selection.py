@@ -233,7 +233,13 @@ class _Judge:
     @classmethod
     def of(cls, host: HostModel, vhosts, stability, opamp, search, hardware) -> _Judge:
         """The evaluation of the search's options (``vhosts``: ``(name, host, modal source)`` per variant)."""
-        as_built = {"A0": opamp.A0, "GBW": opamp.GBW, "spread": stability.gbw_spread, "margin": stability.drift_margin}
+        as_built = {
+            "A0": opamp.A0,
+            "GBW": opamp.GBW,
+            "spread": stability.gbw_spread,
+            "margin": stability.drift_margin,
+            "drift_model": stability.drift_model,
+        }
         return cls(
             host,
             tuple((n, h) for n, h, _ in vhosts),
