@@ -83,12 +83,22 @@ def _header_lines(result) -> list[str]:
         f"f(MOF=2) = {result.f_mof2:.1f} Hz; fit band {result.fit_band[0]:.1f}-{result.fit_band[1]:.0f} Hz; "
         f"{len(result.patches)} patches",
         f"conventions: '% of Eq. (6)' = {how}, all patches shunted alike, {model}, "
-        f"nominal Cp; drift = relative Cp drift; must hold +/-{cfg.stability.required_drift:.0%} (+ margin "
-        f"{cfg.stability.drift_margin:.1%}), op-amp GBW x/ {cfg.stability.gbw_spread:g}, leak "
-        f"{_leaks(cfg.hardware.leak_values)}",
+        f"nominal Cp; drift = relative Cp drift ({_DRIFT_MODEL_TEXT[cfg.stability.drift_model]}); must hold "
+        f"+/-{cfg.stability.required_drift:.0%} (+ margin {cfg.stability.drift_margin:.1%}), op-amp GBW x/ "
+        f"{cfg.stability.gbw_spread:g}, leak {_leaks(cfg.hardware.leak_values)}; modal checks: plate loss factor "
+        f"{min(cfg.plate.eta, cfg.stability.plate_loss_floor):g} below {cfg.band.f_min:g} Hz "
+        f"([uncertainty] plate_loss_factor), {cfg.plate.eta:g} above",
         *identified_lines(identified, cfg.stability.required_drift),
         "",
     ]
+
+
+#: how the patch drifts in every drift range, in the summary's conventions line
+_DRIFT_MODEL_TEXT = {
+    "both": "the whole patch, C_b and gamma^2 together, and C_b alone: every range holds both",
+    "whole": "the whole patch: C_b and gamma^2 together",
+    "cb": "C_b alone, coupling fixed",
+}
 
 
 def _identified(result) -> tuple:
@@ -244,7 +254,11 @@ def _built_lines(result, g) -> list[str]:
             + (
                 ""
                 if all(c.stable for c in result.built_whole_patch.values())
-                else " (the C_b-drift verdicts above do not cover it)"
+                else (
+                    " (the C_b-drift verdicts above do not cover it)"
+                    if cfg.stability.drift_model == "cb"
+                    else " (beyond the required range: the verdicts above hold the whole-patch drift within it)"
+                )
             )
         )
     if b.variants:

@@ -979,12 +979,17 @@ def nyquist_check_multi(
             raise ValueError(
                 f"source_matrix.C_static must be a finite ({N}, {N}) array (F); got shape {C_static.shape}"
             )
-        parts = []
+        parts, known = [], []
         for whole in {"cb": (False,), "whole": (True,), "both": (False, True)}[drift_model]:
             eig_of = _uniform_eigs(source_matrix, source, sh, Cb, whole)
             if eig_of is None and whole:
                 eig_of = _whole_eigs(source)
-            parts.append(_drift_range(f, F, Cb, Ctot, sh, C_static, F_of, eig_of, whole))
+            parts.append(_drift_range(f, F, Cb, Ctot, sh, C_static, F_of, eig_of, whole, known))
+            p = parts[-1]
+            if not p[4]:
+                break  # undecided: no range
+            # the next model's tracking need not refine loci beyond this range (the answer is the intersection)
+            known = [(fx, d) for fx, d in zip(p[1], p[0], strict=True) if math.isfinite(d)]
         drift_range, drift_freqs, crossings, decided = _intersect_ranges(parts)
         for p in parts:
             notes.extend(p[3])
@@ -1127,17 +1132,19 @@ def _key(fc, x):
     return (round(math.log(float(fc)), 8), round(float(x), 8))
 
 
-def _drift_range(f, F, Cb, Ctot, sh, C_static, F_of, eig_of=None, whole=False):
+def _drift_range(f, F, Cb, Ctot, sh, C_static, F_of, eig_of=None, whole=False, known=()):
     """Drift range ``(delta_lo, delta_hi)``, the frequencies of its bounds, the crossings, notes, and whether the
     range is decided (False: a critical drift at ``delta = 0``, within ``DRIFT_ZERO``: a loop zero on the axis
     at the nominal values, e.g. a zero of ``det`` at DC beyond the shunts' order; the winding cannot tell it
     from a stable loop, so there is no verdict). ``whole``: the whole patches drift (``eig_of`` gives the
     eigenvalues of ``Y_s^-1 F``; the DC limit is ``C_static^-1 (C_static + diag(c_k))`` on the patches
-    without DC conductance)."""
+    without DC conductance). ``known``: critical drifts ``(f, delta)`` found otherwise (another drift model's
+    bounds): they bound the range too, so the loci that cannot tighten them are not refined (the result is the
+    intersection)."""
     notes = []
     N = Cb.size
     # limits: omega -> infinity (a zero through infinity) and omega -> 0 (a zero through the origin)
-    cands = [(math.inf, -float(Ctot[k] / Cb[k])) for k in range(N)]
+    cands = [(math.inf, -float(Ctot[k] / Cb[k])) for k in range(N)] + [(float(a), float(b)) for a, b in known]
     A = np.array([s.dc_zero for s in sh])
     if np.any(A):
         Mx = C_static[np.ix_(A, A)] + np.diag([s.c0 for s in sh if s.dc_zero])

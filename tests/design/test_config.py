@@ -61,6 +61,9 @@ def test_load_config_roundtrip(tmp_path):
         (lambda d: d["stability"].update(gbw_spread=0.5), r"stability.gbw_spread must lie in \[1, 100\]"),
         (lambda d: d["stability"].update(margin=0.1), r"stability.margin must lie in \[0, 0.1\)"),
         (lambda d: d["stability"].update(tolerance=0.1), "stability.tolerance"),
+        (lambda d: d["stability"].update(drift_model="temperature"), r"stability.drift_model must be one of"),
+        (lambda d: d.update(uncertainty={"plate_loss_factor": 0.0}), r"uncertainty.plate_loss_factor .*must lie in"),
+        (lambda d: d.update(uncertainty={"plate_loss_factor": "low"}), r"uncertainty.plate_loss_factor"),
         (lambda d: d["material"].update(preset="PZT-XYZ"), "material.preset"),
         (lambda d: d["material"].update(colour=1.0), "material: unknown key"),
         (lambda d: d.update(extra={}), "unknown key"),
@@ -95,6 +98,17 @@ def test_stability_table_defaults_and_values():
     d["stability"] = {"drift": 0.03}
     cfg = config_from_dict(d)
     assert cfg.stability.drift == 0.03 and cfg.stability.gbw_spread == 2.0
+
+
+def test_drift_model_and_loss_floor_defaults_and_values():
+    cfg = benchmark_config()
+    assert cfg.stability.drift_model == "both" and cfg.stability.plate_loss_floor == 0.005
+    assert cfg.modal_source_options() == {"loss_floor": 0.005, "f_floor": cfg.band.f_min, "drift_model": "both"}
+    d = _bench_dict()
+    d["stability"] = {"drift_model": "whole"}
+    d["uncertainty"] = {"plate_loss_factor": 0.002}
+    cfg = config_from_dict(d)
+    assert cfg.stability.drift_model == "whole" and cfg.stability.plate_loss_floor == 0.002
 
 
 def test_options_validate_where_they_are_made():

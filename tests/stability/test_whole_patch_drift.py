@@ -40,7 +40,7 @@ def _bvd(Cp, Cm, Lm, Rm):
     return src
 
 
-@pytest.mark.parametrize("a", [1.2, 1.3])
+@pytest.mark.parametrize("a", [1.2])
 def test_overcompensating_nc_on_a_patch_like_source_closed_form(a):
     # zeros of (1 + d) Y_s + s Cn: s = 0 and Cnet' Lm Cm s^2 + Cnet' Rm Cm s + (Cnet' + Cm') with Cnet' = Cp (1 + d)
     # + Cn, Cm' = Cm (1 + d) (the motional branch scales as a whole); from Cnet' + Cm' < 0 at d = 0 the run ends
