@@ -152,8 +152,24 @@ def robust_design(
     prob.modal_check = modal_check
     x = _search(prob, start, seed, *iterations)
     if x is None:
-        raise RuntimeError("no Eq. (38) design is stable as built for every op-amp model and drift in the box")
+        raise RuntimeError(
+            "no Eq. (38) design is stable as built for every op-amp model and drift in the box"
+            + _floor_note(modal_source)
+        )
     return prob.build(x)
+
+
+def _floor_note(modal_source) -> str:
+    """Why a lightly damped plate below the band can rule Eq. (38) out ("" without a loss floor)."""
+    zs = getattr(modal_source, "zetas", None)
+    f_fl = (getattr(modal_source, "options", None) or {}).get("f_floor")
+    if zs is None or f_fl is None or not float(np.min(zs)) < float(modal_source.zeta):
+        return ""
+    return (
+        f" with the plate's modes below {f_fl:g} Hz at loss factor {2.0 * float(np.min(zs)):.3g} "
+        "([uncertainty] plate_loss_factor): an Eq. (38) shunt's negative DC conductance, which holds its DC root "
+        "against the leak, feeds them (docs/stability.md, section 6b)"
+    )
 
 
 def _checked_settings(drift, margin, clearance, iterations, dc_resistance) -> tuple:
