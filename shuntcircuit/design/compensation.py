@@ -504,7 +504,9 @@ def compensate(
 
     Returns
     -------
-    CompensationResult
+    CompensationResult or None
+        None when no number of states has a design (``robust_design`` found none: e.g. the plate's loss floor
+        below the band rules Eq. (38) out, docs/stability.md section 6b).
 
     Raises
     ------
@@ -517,11 +519,12 @@ def compensate(
             "checked over the drift by evaluate_fixed)"
         )
     st = AsBuiltSettings() if settings is None else settings
-    if options.states is not None:
-        return scheduled_design(dh, options, st)
     res = None
-    for K in options.state_choices:
-        res = scheduled_design(dh, options, st, K)
+    for K in (options.states,) if options.states is not None else options.state_choices:
+        try:
+            res = scheduled_design(dh, options, st, K)
+        except RuntimeError:  # no state design for this K: more states may leave a smaller residual
+            continue
         if res.stable and res.worst >= options.goal:
             break
     return res

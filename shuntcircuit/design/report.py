@@ -289,7 +289,7 @@ def _built_lines(result, g) -> list[str]:
             "    trims: "
             + (", ".join(_trim_text(t, b.bom) for t in b.trims) or "none")
             + " (procedure in the BOM); inductors: "
-            + "; ".join(i.text() for i in b.inductors)
+            + ("; ".join(i.text() for i in b.inductors) or "none")
         )
     comp = result.compensation.get(d.name)
     if comp is not None:
