@@ -5,6 +5,7 @@ is re-evaluated against the target by this test, the committed netlists are rege
 """
 
 import json
+import math
 import re
 from pathlib import Path
 
@@ -71,9 +72,15 @@ def test_recommended_designs_are_stable_everywhere_they_are_claimed(full):
     lo, hi = m.drift_range
     assert lo < -0.052 and hi > 0.052
     assert f"{lo:+.2%}" in Path(full.patches[0].netlists["recommended_nic"]).read_text()
-    # and with a decay-rate margin (every loop mode faster than 0.1 1/s) as built on the modal plate
+    # and with a decay-rate margin as built on the modal plate: 0.1 1/s, or 0.4 of the slowest modal decay when
+    # that is slower; with the plate's loss factor 0.005 below the band the fundamental (1, 1) mode decays at
+    # (0.005 / 2) Omega_11, Omega_11 = pi^2 sqrt(D / (rho h)) (1/Lx^2 + 1/Ly^2) (closed form)
     assert full.decay_recommended is not None and full.decay_recommended.stable
-    assert full.decay_recommended.sigma == pytest.approx(0.1)
+    pl = full.config.plate
+    D = pl.E * pl.h**3 / (12 * (1 - pl.nu**2))
+    w11 = math.pi**2 * math.sqrt(D / (pl.rho * pl.h)) * (1 / pl.Lx**2 + 1 / pl.Ly**2)
+    zeta11 = min(pl.eta, full.config.stability.plate_loss_floor) / 2
+    assert full.decay_recommended.sigma == pytest.approx(min(0.1, 0.4 * zeta11 * w11), rel=1e-9)
 
 
 @pytest.mark.ngspice

@@ -653,30 +653,35 @@ def test_the_job_hot_plugs_each_netlist_for_building_at_the_supply_voltage(bench
 
 
 @pytest.mark.ngspice
-def test_whole_patch_drift_with_all_patches_is_checked_and_the_upper_end_fails(benchmark_design):
-    # the job drifts C_b and gamma^2 together to each end of +/-(5 % + 0.2 %) with the six built shunts on the
-    # modal plate; a second route gives the same verdicts: the committed netlist for building (TL072 two-pole
-    # macro-model) as the admittance of its MNA pencil, on a source matrix scaled the same way
+def test_whole_patch_drift_with_all_patches_is_checked_and_holds(benchmark_design):
+    # every drift range of the job holds the whole patch drifting (C_b and gamma^2 together) and C_b alone; the job
+    # also drifts the whole patch to each end of +/-(5 % + 0.2 %) with the six built shunts on the modal plate. A
+    # second route: the committed netlist for building (TL072 two-pole macro-model) as the admittance of its MNA
+    # pencil, on source matrices with C_b and gamma^2 scaled (the job's loss floor below the band): stable at both
+    # ends, and unstable just beyond the whole-patch bound the job reports
     from shuntcircuit.design.report import summary_text
     from shuntcircuit.spice.reader import flatten, parse_netlist, pick_subckt
     from shuntcircuit.stability.mna import netlist_polynomials
     from shuntcircuit.stability.nyquist_matrix import nyquist_check_multi, plate_source_matrix
 
+    cfg = benchmark_design.config
+    assert cfg.stability.drift_model == "both"
     wp = benchmark_design.built_whole_patch
     assert sorted(wp) == [pytest.approx(-0.052), pytest.approx(0.052)]
-    verdicts = {round(d, 3): c.stable for d, c in wp.items()}
-    assert verdicts == {-0.052: True, 0.052: False}
-    assert "+5.2% NOT stable" in summary_text(benchmark_design)
+    assert {round(d, 3): c.stable for d, c in wp.items()} == {-0.052: True, 0.052: True}
+    assert "-5.2% stable, +5.2% stable" in summary_text(benchmark_design)
     t = benchmark_design.targets
     text = (Path(__file__).resolve().parents[2] / "netlists" / "benchmark" / "P1_build.cir").read_text()
     subs = parse_netlist(text)
     num, den = netlist_polynomials(flatten(subs, pick_subckt(subs, None)))
     base = t.patch_values()
-    basis = None
-    for d, expect in ((-0.052, True), (0.052, False)):
+    opts = {k: v for k, v in cfg.modal_source_options().items() if k != "drift_model"}
+    nominal = plate_source_matrix(cfg.plate, list(t.patches), f_cut=1e5, **base, **opts)
+    whole = nyquist_check_multi(nominal, [(num, den)] * 6, 1e9, drift_model="whole")
+    lo = whole.drift_range[0]
+    assert whole.stable and lo < -0.052
+    for d, expect in ((-0.052, True), (0.052, True), (lo * 1.01, False)):
         vals = {"Cp": [c * (1 + d) for c in base["Cp"]], "gamma": [g * math.sqrt(1 + d) for g in base["gamma"]],
                 "stiffness": base["stiffness"]}  # fmt: skip
-        src = plate_source_matrix(benchmark_design.config.plate, list(t.patches), f_cut=None if basis else 1e5,
-                                  basis=basis, **vals)  # fmt: skip
-        basis = src.basis
-        assert (nyquist_check_multi(src, [(num, den)] * 6, 1e9).status == "stable") is expect
+        src = plate_source_matrix(cfg.plate, list(t.patches), basis=nominal.basis, **vals, **opts)
+        assert (nyquist_check_multi(src, [(num, den)] * 6, 1e9, drift=False).status == "stable") is expect, d

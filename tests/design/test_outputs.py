@@ -91,7 +91,8 @@ def test_drifts_are_fractions_in_json_and_percent_in_text(benchmark_design):
     d = r.patches[0]
     assert d.recommended is not None and d.recommended.as_built is not None
     lo, hi = d.recommended.as_built.drift_range
-    assert data["patches"][0]["recommended"]["as_built"]["drift_range"] == pytest.approx([lo, hi])
+    # an unbounded side is the string "inf" in JSON
+    assert [float(x) for x in data["patches"][0]["recommended"]["as_built"]["drift_range"]] == pytest.approx([lo, hi])
     assert data["inputs"]["stability"]["drift"] == pytest.approx(r.config.stability.drift)
     assert [c["cp_drift"] for c in data["coupled_recommended"]] == pytest.approx(list(r.drifts))
     drifts = [
@@ -102,7 +103,9 @@ def test_drifts_are_fractions_in_json_and_percent_in_text(benchmark_design):
     # fractions: a drift of Cp is not below -1 (Cp >= 0); the same drift in percent (-5.9) would not be
     assert any(v < 0 for _, v in drifts) and all(v >= -1 for _, v in drifts), [kv for kv in drifts if kv[1] < -1]
     # and the N-patch check's range is its own (fraction) range
-    assert data["modal_recommended"]["drift_range"] == pytest.approx(list(r.modal_recommended.drift_range))
+    assert [float(x) for x in data["modal_recommended"]["drift_range"]] == pytest.approx(
+        list(r.modal_recommended.drift_range)
+    )
     text = summary_text(r)
     assert f"{lo:+.2%} .. {hi:+.2%}" in text
     import re
