@@ -107,6 +107,9 @@ def main(argv=None) -> int:
     rng = np.random.default_rng(args.seed)
     src = host.nyquist_source()
     vals = sh.values()
+    if not {"Ro", "Lo1", "Co", "Lo2", "Cn"} <= set(vals):
+        print(f"  skipped: the study perturbs the elements of an Eq. (38) design; the recommended one is {sh}")
+        return 0
     for tol in args.tol:
         lo_all, hi_all = [], []
         for _ in range(args.draws):

@@ -306,6 +306,12 @@ def _built_lines(result, g) -> list[str]:
             )
             if c.budget is not None:
                 out.append(f"      {c.budget.text()}")
+        if comp[1] is None and cfg.compensation.option == "scheduled":
+            out.append(
+                "    scheduled compensation: none designed (no state design passed the checks for any number of "
+                f"states tried, {', '.join(str(k) for k in cfg.compensation.state_choices)}; the fixed shunt above "
+                "stands)"
+            )
     if d.hot_plug:
         out.append("    " + hot_plug_text(d.hot_plug, d.Cp))
     if d.spice_vs_model:

@@ -221,20 +221,18 @@ def test_stability_requirements_come_from_the_config():
     with +/-3 % drift and a 1.5x GBW spread, and fail with +/-8 % (beyond their exact drift range)."""
     import dataclasses
 
-    from shuntcircuit.circuits.topologies import eq38
     from shuntcircuit.config import HardwareOptions, StabilityOptions
     from shuntcircuit.design.targets import compute_targets
     from shuntcircuit.design.verify import verify_designs
-    from shuntcircuit.spice.reader import parse_value
+    from shuntcircuit.spice.reader import read_oneport
 
     # the recommended shunts as committed (test_committed_benchmark_netlists_are_current keeps them the job's):
     # no wait for the design job, so this runs beside it
-    shunts = []
-    for k in range(1, 7):
-        text = (ROOT / "netlists" / "benchmark" / f"P{k}.cir").read_text(encoding="ascii")
-        line = re.search(r"^\* element values \(SI: ohm, H, F\): (.*)$", text, re.M).group(1)
-        vals = {a.strip(): parse_value(b.strip()) for a, b in (p.split("=") for p in line.split(","))}
-        shunts.append(("recommended", eq38(**vals), None))
+    # (their passive form: the same element tree with the negative values)
+    shunts = [
+        ("recommended", read_oneport((ROOT / "netlists" / "benchmark" / f"P{k}_passive.cir").read_text()), None)
+        for k in range(1, 7)
+    ]
     # one leak value (lo = hi) and the default model only: the leak range and the model variants are tested
     # elsewhere; this test is about the drift, spread and margin of [stability]
     cfg = dataclasses.replace(
@@ -253,10 +251,12 @@ def test_stability_requirements_come_from_the_config():
     assert lo < -0.034 and hi > 0.034
     assert decay is not None and decay.stable
     # one op-amp model (no spread) is enough to show the wider requirement fails
-    wide = dataclasses.replace(cfg, stability=StabilityOptions(drift=0.08, gbw_spread=1.0, model_variants=False))
+    # (a drift 1 % beyond the nearer end of the exact drift range)
+    d_wide = round(min(-lo, hi) + 0.01, 3)
+    wide = dataclasses.replace(cfg, stability=StabilityOptions(drift=d_wide, gbw_spread=1.0, model_variants=False))
     ok, _, coupled, m, decay, decay_v = verify_designs(wide, targets, shunts)
-    assert not ok and not m.stable and m.drift == 0.08 and decay is None and decay_v == {}
-    assert hi < 0.08  # why: the exact drift range of this design ends before +8 %
+    assert not ok and not m.stable and m.drift == d_wide and decay is None and decay_v == {}
+    assert min(-lo, hi) < d_wide  # why: the exact drift range of this design ends before it
 
 
 @pytest.mark.ngspice

@@ -4,6 +4,7 @@ building in a 10 s ngspice transient with the catalogue macro-model (bias, offse
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -118,14 +119,14 @@ def test_benchmark_recommended_design_as_built(benchmark_design):
         assert b is not None and b.part == "TL072"
         assert b.check.stable, b.check.to_dict()
         assert set(b.check.leaks) == {math.inf, lo}
-        assert b.fraction > 0.5 and not b.clips
+        assert b.fraction > 0.3 and not b.clips  # the parallel NC + R: 35 % (docs/results.md section 2a)
         # every fixed part is a standard value of its series
         for ln in b.bom:
             if ln.kind in ("resistor", "capacitor"):
                 decade = 10 ** math.floor(math.log10(ln.rounded) + 1e-12)
                 mant = round(ln.rounded / decade, 2)
                 assert mant in E_SERIES[ln.series] or mant == 10.0, (ln.designator, ln.rounded)
-        assert {t.designator for t in b.trims} == {"R2_U1", "R2_U2"}
+        assert {t.designator for t in b.trims} == {"R2_U1"}  # one NIC
         assert b.monte_carlo is not None and b.monte_carlo.yield_fraction >= 0.9
         assert all(i.esr_max > 10.0 for i in b.inductors)
         assert d.build_files["build"].exists() and d.build_files["bom"].exists()
@@ -139,12 +140,16 @@ def test_benchmark_recommended_design_as_built(benchmark_design):
 
 
 def _transient(netlist, subckt, leak, tstop=10.0):
+    """Time, the patch voltage and each NIC op-amp's output (name -> V) of the netlist for building on its blocked
+    patch, 1 V on the patch at t = 0."""
     from shuntcircuit.spice.runner import run_deck
 
+    text = netlist.read_text()
+    amps = sorted(set(re.findall(r"\b(U\d+)_o\b", text)))
     deck = "\n".join(
         [
             "* the netlist for building on its blocked patch, 1 V on the patch at t = 0",
-            netlist.read_text(),
+            text,
             f"Cp a 0 {CP!r}",
             "" if leak is None else f"Rleak a 0 {leak!r}",
             f"X1 a 0 {subckt}",
@@ -152,7 +157,7 @@ def _transient(netlist, subckt, leak, tstop=10.0):
             ".ic V(a)=1",
             ".control",
             f"tran 1e-4 {tstop} 0 1e-3",
-            "wrdata tran.txt V(a) V(X1.U2_o) V(X1.U1_o)",
+            "wrdata tran.txt V(a) " + " ".join(f"V(X1.{u}_o)" for u in amps),
             ".endc",
             ".end",
             "",
@@ -160,7 +165,7 @@ def _transient(netlist, subckt, leak, tstop=10.0):
     )
     _, files = run_deck(deck, timeout=300)
     d = np.loadtxt(files["tran.txt"].splitlines())
-    return d[:, 0], d[:, 1], d[:, 3], d[:, 5]
+    return d[:, 0], d[:, 1], {u: d[:, 3 + 2 * k] for k, u in enumerate(amps)}
 
 
 @pytest.mark.parametrize("leak", [None, 1e6])
@@ -172,13 +177,13 @@ def test_netlist_for_building_survives_10_s_with_bias_offset_charge_and_leak(ben
     path = d.build_files["build"]
     assert "TL072 macro-model" in path.read_text() and "ib = 65p A" in path.read_text()
     # the patch charged to 1 V with the shunt at its DC equilibrium (charge built up slowly, e.g. pyroelectric)
-    t, va, u2, u1 = _transient(path, f"SHUNT_{d.name}_build", leak)
-    assert t[-1] == pytest.approx(10.0, rel=1e-3)
-    assert max(np.abs(u1).max(), np.abs(u2).max()) < swing - 1.0  # never near a rail
+    t, va, outs = _transient(path, f"SHUNT_{d.name}_build", leak)
+    assert outs and t[-1] == pytest.approx(10.0, rel=1e-3)
+    assert max(np.abs(u).max() for u in outs.values()) < swing - 1.0  # never near a rail
     late = t > 2.0
     # settles to the DC offsets (mV: vos x NIC gain, bias currents through the DC path), no ramp, no latch
-    assert np.abs(va[late]).max() < 0.05 and np.abs(u2[late]).max() < 0.1 and np.abs(u1[late]).max() < 0.1
-    assert np.ptp(u2[t > 5.0]) < 1e-3
+    assert np.abs(va[late]).max() < 0.05 and all(np.abs(u[late]).max() < 0.1 for u in outs.values())
+    assert all(np.ptp(u[t > 5.0]) < 1e-3 for u in outs.values())
     # the hot plug (a charged patch onto the discharged shunt): tests/spice/test_hot_plug.py
 
 
@@ -320,6 +325,7 @@ def test_model_variants_and_band_averages_are_reported(benchmark_design):
         drift=cfg.stability.required_drift,
         margin=cfg.stability.drift_margin,
         n_patches=len(cfg.patches),
+        drift_model=cfg.stability.drift_model,
     )[name][1]
     assert again.drift_range == pytest.approx(v[name][1].drift_range, rel=1e-9)
     # all six patches on the modal plate under every other variant, as the job checked them
@@ -406,7 +412,9 @@ def test_netlist_for_building_swing_agrees_with_the_prediction_and_clips_where_p
     swing = opamp_by_name(b.part).swing_at(b.supply)
     f, S_V = head.f, head.patch_voltage_psd
     clip_ratio, (who, what) = _predicted_clip(f, head.opamps, (swing, opamp_by_name(b.part).i_limit))
-    assert what == "voltage" and who == "U2"  # the Cn NIC swings most
+    # the Cn NIC swings most: the last NIC of the realisation (Fig. 13: U2 beside Eq. (38)'s U1; the parallel NC's
+    # only one, U1)
+    assert what == "voltage" and who == max(o.designator for o in head.opamps)
     fk, Vk = _multitone(f, S_V, benchmark_design.fit_band, 20261217)
     Ik = Vk * (2j * np.pi * fk * d.Cp + b.built.admittance(fk))
     t = np.arange(0.0, T_RAMP + T_SETTLE + T_WIN + 0.5 / FS, 1.0 / FS)
@@ -460,44 +468,39 @@ def _whole_patch_fraction(cfg, targets, em, delta, shunt):
 
 
 def test_compensation_fractions_under_the_other_model_variants_are_recomputed(benchmark_compensation):
-    """The job's fractions are the default model's; the same circuits with the patch following each other model
+    """The job's fractions are the default model's; the same circuit with the patch following each other model
     variant (its own electromechanics drifting as a whole, its own Eq. 6), recomputed by the second route of the
-    test below: the host rebuilt from the variant's C_b, gamma and K at each drift."""
+    test below: the host rebuilt from the variant's C_b, gamma and K at each drift. (No trim schedule holds the
+    plate's loss floor with a 1 Mohm leak on the benchmark: only the fixed shunt's.)"""
 
     from shuntcircuit.design.report import summary_dict, summary_text
     from shuntcircuit.design.targets import compute_targets
 
     cfg = benchmark_compensation.config
     fixed, sched, _ = benchmark_compensation.compensation["P1"]
+    assert sched is None
     t = compute_targets(cfg)
     names = [n for n, _ in t.variants]
-    assert [n for n, _, _ in sched.variant_worst] == names == [n for n, _, _ in fixed.variant_worst]
-    K, D, o = cfg.compensation.states, cfg.compensation.drift, cfg.compensation
-    step = 4e-3 * (o.sensor_error + o.temperature_step)
-    cells = [(-D + 2 * D * k / K - step, -D + 2 * D * (k + 1) / K + step) for k in range(K)]
-    for (name, ems), (_, w_s, d_s), (_, w_f, d_f) in zip(
-        t.variants, sched.variant_worst, fixed.variant_worst, strict=True
-    ):
+    assert [n for n, _, _ in fixed.variant_worst] == names
+    D = cfg.compensation.drift
+    for (name, ems), (_, w_f, d_f) in zip(t.variants, fixed.variant_worst, strict=True):
 
         def frac(delta, shunt, em=ems[0]):
             return _whole_patch_fraction(cfg, t, em, delta, shunt)
 
         assert abs(d_f) <= D and frac(d_f, benchmark_compensation.patches[0].recommended.oneport) == pytest.approx(
             w_f, rel=1e-6
-        )
-        holding = [k for k, (a, b) in enumerate(cells) if a - 1e-9 <= d_s <= b + 1e-9]
-        assert holding and min(frac(d_s, sched.shunts[k]) for k in holding) == pytest.approx(w_s, abs=2e-3), name
-        # the variants' worst lies below the default model's on the benchmark (docs/compensation.md: 67-80 %)
-        assert w_s < sched.worst
+        ), name
     assert "if the patch follows another model variant" in summary_text(benchmark_compensation)
-    js = summary_dict(benchmark_compensation)["compensation"]["P1"]["compensated"]["worst_if_the_patch_follows"]
+    js = summary_dict(benchmark_compensation)["compensation"]["P1"]["fixed"]["worst_if_the_patch_follows"]
     assert set(js) == set(names) and all(0 < x["worst"] < 1 for x in js.values())
 
 
-def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_recomputed(benchmark_compensation):
-    # the job's drift-as-a-whole stage: the scheduled compensation of the benchmark config beats the fixed shunt's
-    # worst case over +/-5 % by far, stable with a safe schedule; the fixed shunt's worst case is
-    # recomputed here by a second route (the host with C_b and gamma^2 scaled by 1 + delta: constant k31)
+def test_benchmark_compensation_says_no_schedule_holds_and_the_fixed_worst_case_is_recomputed(benchmark_compensation):
+    # the job's drift-as-a-whole stage: with the plate's loss factor 0.005 below the band and a 1 Mohm leak no
+    # Eq. (38) trim state holds (docs/stability.md 6b), so the job says so and keeps the fixed shunt; the fixed
+    # shunt's worst case is recomputed here by a second route (the host with C_b and gamma^2 scaled by 1 + delta:
+    # constant k31)
 
     from shuntcircuit.design.report import summary_dict, summary_text
     from shuntcircuit.design.targets import compute_targets
@@ -506,18 +509,9 @@ def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_rec
     comp = benchmark_compensation.compensation
     assert list(comp) == [d.name for d in benchmark_compensation.patches]
     fixed, sched, table = comp["P1"]
-    K = cfg.compensation.states
-    assert sched.option == "scheduled" and len(sched.shunts) == K == len(sched.gains)
-    # the schedule lifts the worst case by more than 15 points of the Eq. (6) reduction (docs/results.md, section 5)
-    assert sched.stable and sched.schedule.safe and sched.worst > fixed.worst + 0.15
-    # what is built is the scheduled design itself (its own TL072 circuit, trims and BOM), stable as built over
-    # what each state holds, on one patch and with all six on the modal plate
-    assert sched.built is not None and sched.built.stable and sched.built_modal.stable
-    assert repr(sched.nominal_shunt) != repr(benchmark_compensation.patches[0].recommended.oneport)
-    # every state with all six patches on the modal plate (the one-patch design alone oscillates there)
-    assert any(
-        e.startswith("all patches on the modal plate, every state over its cell: stable") for e in sched.evidence
-    )
+    assert sched is None
+    assert "scheduled compensation: none designed" in summary_text(benchmark_compensation)
+    assert summary_dict(benchmark_compensation)["compensation"]["P1"]["compensated"] is None
     assert fixed.stable and fixed.nominal == pytest.approx(
         benchmark_compensation.patches[0].recommended.fraction, abs=0.02
     )
@@ -530,80 +524,6 @@ def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_rec
         return _whole_patch_fraction(cfg, t, em, delta, shunt)
 
     assert frac(d, benchmark_compensation.patches[0].recommended.oneport) == pytest.approx(fixed.worst, rel=1e-6)
-    # the scheduled worst case by the same second route: equal cells of 2 D / K, each selection widened by the
-    # drift over sensor error + update step (4e-3/K, linear); at the reported worst drift the states whose
-    # widened selection holds it, each state realised at unit NIC gain with its scaled elements (the job scales
-    # R2: the same ideal impedance, single-pole dynamics within 2e-3 of the fraction)
-
-    D, o = 0.05, cfg.compensation
-    step = 4e-3 * (o.sensor_error + o.temperature_step)
-    cells = [(-D + 2 * D * k / K - step, -D + 2 * D * (k + 1) / K + step) for k in range(K)]
-    dw = sched.worst_drift
-    holding = [k for k, (a, b) in enumerate(cells) if a - 1e-9 <= dw <= b + 1e-9]
-    assert holding
-    assert min(frac(dw, sched.shunts[k]) for k in holding) == pytest.approx(sched.worst, abs=2e-3)
-    for delta, k in ((-D, 0), (D, K - 1)):  # the range's ends, each with the state selected there
-        assert frac(delta, sched.shunts[k]) >= sched.worst - 2e-3
-    assert f"{sched.name}: worst {sched.worst:.1%} of Eq. (6)" in summary_text(benchmark_compensation)
-    assert summary_dict(benchmark_compensation)["compensation"]["P1"]["compensated"]["worst"] == sched.worst
-    # the code table the controller writes, in the files and the bill of materials: states contiguous in
-    # temperature over 12.5-37.5 degC (C_b linear in T at 4e-3/K for PZT-5A: delta = 4e-3 (T - 25)), codes rising
-    # from 0 to steps - 1, every NIC gain resistor at the state's gain times its built value
-    import csv
-
-    from shuntcircuit.design.bom import read_bom_csv
-
-    steps = cfg.compensation.steps
-    assert len(table) == K and table[0].code == 0 and table[-1].code == steps - 1
-    assert table[0].temperature[0] == pytest.approx(12.5, abs=1e-6) and table[-1].temperature[1] == pytest.approx(37.5)
-    for a, b in zip(table, table[1:], strict=False):
-        assert b.temperature[0] == pytest.approx(a.temperature[1], abs=1e-9) and b.code > a.code
-    d0 = benchmark_compensation.patches[0]
-    built = {t.designator: t.target for t in sched.built.trims}  # each NIC's R2 as set on the built circuit
-    assert set(built) == {"R2_U1", "R2_U2"}
-    for r in table:
-        assert r.drift[0] == pytest.approx(4e-3 * (r.temperature[0] - 25.0), rel=1e-6, abs=1e-9)
-        for name, val in r.R2.items():
-            assert val == pytest.approx(r.gain * built[name], rel=1e-12)
-    rows = list(csv.DictReader(d0.build_files["schedule"].read_text().splitlines()))
-    assert [int(x["code"]) for x in rows] == [r.code for r in table]
-    assert not [ln for ln in read_bom_csv(d0.build_files["bom"]) if ln.kind == "digital-potentiometer"]
-    assert "scheduled compensation" in d0.build_files["scheduled_build"].read_text()
-    bom = read_bom_csv(d0.build_files["scheduled_bom"])
-    pots = [ln for ln in bom if ln.kind == "digital-potentiometer"]
-    assert {ln.fixed_part for ln in pots} == set(table[0].R2)
-    # the states as built (TL072 figures, standard values, trimmed, each code scaling R2) under all four models,
-    # and their tolerance Monte Carlo over states and models: safe, every draw passes
-    assert [s.model for s in sched.built_states] == [n for n, _ in hw.MODEL_VARIANTS]
-    assert all(s.safe for s in sched.built_states)
-    assert sched.built_monte_carlo.n == cfg.hardware.tolerance_draws and sched.built_monte_carlo.yield_fraction == 1
-    assert summary_dict(benchmark_compensation)["compensation"]["P1"]["compensated"]["built_states"][
-        hw.MODEL_VARIANTS[0][0]
-    ]["schedule_safe"]
-    # the check can fail: the same states with their codes in reverse order (each state's gain matched to the
-    # other end of the range) are not safe
-    import dataclasses
-
-    from shuntcircuit.circuits.opamps import opamp_by_name
-    from shuntcircuit.design.drift_host import DriftingHost
-    from shuntcircuit.design.schedule import built_state_checks
-    from shuntcircuit.stability.as_built import opamp_models
-
-    part = opamp_by_name(cfg.opamp.part)
-    rev = dataclasses.replace(sched, gains=tuple(reversed(sched.gains)))
-    dh = DriftingHost.from_targets(cfg, t, 0)
-    (bad,) = built_state_checks(
-        rev,
-        dh,
-        cfg.compensation,
-        sched.built.built,
-        [("default", benchmark_compensation.patches[0].report.host)],
-        models=opamp_models(part.A0, part.GBW, cfg.stability.gbw_spread)[:2],
-        leaks=cfg.hardware.leak_values,
-    )
-    assert not bad.safe and bad.schedule.messages and not all(bad.schedule.covered)
-    (sensor,) = [ln for ln in bom if ln.kind == "temperature-sensor"]
-    assert sensor.note.startswith(cfg.compensation.sensor) and "error <= 0.25 K" in sensor.note
 
 
 def test_monte_carlo_draws_cycle_over_the_models():
@@ -646,7 +566,8 @@ def test_the_job_hot_plugs_each_netlist_for_building_at_the_supply_voltage(bench
 
     d = benchmark_design.patches[0]
     assert [h.leak for h in d.hot_plug] == [None, min(benchmark_design.config.hardware.leak_values)]
-    assert all(h.v0 == d.built.supply and h.state == "recovered" and 0 < h.released < 0.2 for h in d.hot_plug)
+    # (released: when the supervisor let the NIC go; 0 when it never had to act)
+    assert all(h.v0 == d.built.supply and h.state == "recovered" and 0 <= h.released < 0.2 for h in d.hot_plug)
     assert "hot plug (ngspice, blocked patch charged to 15 V" in summary_text(benchmark_design)
     js = summary_dict(benchmark_design)["patches"][0]["hot_plug"]
     assert [h["state"] for h in js] == ["recovered", "recovered"]
