@@ -251,8 +251,8 @@ def test_stability_requirements_come_from_the_config():
     assert lo < -0.034 and hi > 0.034
     assert decay is not None and decay.stable
     # one op-amp model (no spread) is enough to show the wider requirement fails
-    # (a drift 1 % beyond the nearer end of the exact drift range)
-    d_wide = round(min(-lo, hi) + 0.01, 3)
+    # (a drift well beyond the nearer end of the exact drift range: the nominal op-amp alone holds a wider range)
+    d_wide = 0.2
     wide = dataclasses.replace(cfg, stability=StabilityOptions(drift=d_wide, gbw_spread=1.0, model_variants=False))
     ok, _, coupled, m, decay, decay_v = verify_designs(wide, targets, shunts)
     assert not ok and not m.stable and m.drift == d_wide and decay is None and decay_v == {}

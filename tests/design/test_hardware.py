@@ -426,9 +426,10 @@ def test_netlist_for_building_swing_agrees_with_the_prediction_and_clips_where_p
     lines += ["+ )", "Rs s 0 1"]
     levels = (1.0, clip_ratio / 1.2, clip_ratio * 1.2)
     save = []
+    amps = [o.designator.lower() for o in head.opamps]  # the NIC op-amps of the built circuit
     for j, lev in enumerate(levels):
         lines += [f"G{j} 0 a{j} s 0 {lev!r}", f"Cp{j} a{j} 0 {d.Cp!r}", f"X{j} a{j} 0 SHUNT_{d.name}_build"]
-        save += [f"v(x{j}.u1_o)", f"v(x{j}.u2_o)"]
+        save += [f"v(x{j}.{u}_o)" for u in amps]
     lines += [".options pivrel=1", ".save " + " ".join(save), ".end"]
     tstop = T_RAMP + T_SETTLE + T_WIN
     vec = run_batch("\n".join(lines) + "\n", [f"tran 10u {tstop!r} 0 5u uic"], ["time", *save], timeout=180)[0].vectors
@@ -440,9 +441,9 @@ def test_netlist_for_building_swing_agrees_with_the_prediction_and_clips_where_p
         return math.sqrt(np.trapezoid(y**2, tt[win]) / (tt[win][-1] - tt[win][0]))
 
     pred = {o.designator: o.v_rms for o in head.opamps}
-    for u in ("u1", "u2"):
+    for u in amps:
         assert ac(vec[f"v(x0.{u}_o)"]) == pytest.approx(pred[u.upper()], rel=0.10)
-    peak = [max(np.max(np.abs(vec[f"v(x{j}.{u}_o)"][win])) for u in ("u1", "u2")) for j in range(3)]
+    peak = [max(np.max(np.abs(vec[f"v(x{j}.{u}_o)"][win])) for u in amps) for j in range(3)]
     assert peak[1] < 0.99 * swing < peak[2], (peak, swing)  # soft rails: within 1 % of the rail is clipping
 
 
