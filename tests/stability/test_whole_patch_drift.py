@@ -187,3 +187,30 @@ def test_loss_floor_verdict_against_state_space(three):
         assert r.n_rhp_zeros == n, (floor, r.status, n)
         verdicts[floor] = r.stable
     assert verdicts == {None: True, 0.002: False}
+
+
+def test_the_former_benchmark_design_leans_on_the_plates_low_frequency_damping():
+    # the Eq. (38) design the benchmark job recommended before the loss floor (ideal values, its DC path Rn), on all
+    # six benchmark patches: with the band's damping on every mode it holds on the modal plate; with the modes below
+    # 50 Hz at a loss factor of 0.005 its negative DC conductance (with a 1 Mohm leak still 1/Rn + 1 uS < 0) drives
+    # them: growing zeros, as many as the state space's growing poles with the same per-mode damping
+    from shuntcircuit.circuits.topologies import with_leak
+    from shuntcircuit.config import benchmark_config
+
+    cfg = benchmark_config()
+    plate, patches = cfg.plate, cfg.piezo_patches()
+    b = coupled.LoopModel(plate, patches, f_cut=F_CUT).basis
+    former = eq38(Cn=-1.088e-07, Ro=2810.0, Lo1=2.879, Co=-4.222e-08, Lo2=0.1099, Rn=-3.333e5)
+    counts = {}
+    for floor in (None, 0.005):
+        kw = {} if floor is None else {"loss_floor": floor, "f_floor": 50.0}
+        Ys = plate_source_matrix(plate, patches, basis=b, **kw)
+        zeta = None if floor is None else modal_zetas(b, plate.eta / 2, floor, 50.0)
+        lm = coupled.LoopModel(plate, patches, f_cut=F_CUT, zeta=zeta)
+        for leak in (1e6, np.inf):
+            sh = [with_leak(former, leak)] * 6
+            r = nyquist_check_multi(Ys, sh, 1e8, drift=False)
+            assert r.n_rhp_zeros == _growing(lm, sh), (floor, leak)
+            counts[floor, leak] = r.n_rhp_zeros
+    assert counts[None, 1e6] == counts[None, np.inf] == 0
+    assert counts[0.005, 1e6] > 0 and counts[0.005, np.inf] > 0
