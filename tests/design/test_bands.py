@@ -8,8 +8,6 @@ the mode count by a brute-force double loop; the headline by ``pipeline._choice`
 
 import json
 import math
-import re
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,11 +16,9 @@ from scipy.special import spence
 from shuntcircuit.circuits.topologies import eq38
 from shuntcircuit.config import benchmark_config
 from shuntcircuit.mechanics.plate import Plate
-from shuntcircuit.spice.reader import parse_value
 from shuntcircuit.transducer import bands
 
 PLATE = Plate(1.2, 1.0, 1.5e-3, 70e9, 0.33, 2700.0, 0.04)
-P1_CIR = Path(__file__).resolve().parents[2] / "netlists" / "benchmark" / "P1.cir"
 
 
 def band_means(f, values, lo, hi):
@@ -157,12 +153,21 @@ def test_counted_modal_density_is_a_brute_force_mode_count():
     assert 0.9 < ratio < 1.0
 
 
+#: the Eq. (38) design the benchmark job recommended with C_b drift alone and no loss floor below the band (what
+#: docs/averaging.md and docs/results.md sections 3-5 describe; `[stability] drift_model = "cb"` and
+#: `[uncertainty] plate_loss_factor = 0.04` reproduce it): F, ohm, H
+FORMER_P1 = dict(
+    Cn=-108.83440614003614e-9,
+    Rn=-333.3333333333333e3,
+    Ro=2.809939734236448e3,
+    Lo1=2.879062407454339,
+    Co=-42.22009283881082e-9,
+    Lo2=109.93713590504203e-3,
+)
+
+
 def _p1_recommended():
-    text = P1_CIR.read_text(encoding="ascii")
-    assert re.search(r"^\* circuit: Cn \| Rn \| \(\(Ro \| Lo1\) \+ Co \+ Lo2\)$", text, re.M)
-    line = re.search(r"^\* element values \(SI: ohm, H, F\): (.*)$", text, re.M).group(1)
-    vals = {k.strip(): parse_value(x.strip()) for k, x in (p.split("=") for p in line.split(","))}
-    return eq38(**vals)
+    return eq38(**FORMER_P1)
 
 
 def test_benchmark_headline_is_the_linear_mean_and_the_log_mean_is_lower():

@@ -30,6 +30,18 @@ CP = 100e-9
 F = np.geomspace(10.0, 1e5, 7)
 IDEAL = ((None, None),)
 
+#: the Eq. (38) design the benchmark job recommended with C_b drift alone and no loss floor below the band (what
+#: docs/averaging.md and docs/results.md sections 3-5 describe; `[stability] drift_model = "cb"` and
+#: `[uncertainty] plate_loss_factor = 0.04` reproduce it): F, ohm, H
+FORMER_P1 = dict(
+    Cn=-108.83440614003614e-9,
+    Rn=-333.3333333333333e3,
+    Ro=2.809939734236448e3,
+    Lo1=2.879062407454339,
+    Co=-42.22009283881082e-9,
+    Lo2=109.93713590504203e-3,
+)
+
 
 def _nics(tree):
     if isinstance(tree, NIC):
@@ -238,20 +250,14 @@ def test_modal_state_checks_under_given_patch_values_scale_them_as_the_drifting_
     # a state's modal check at the values of another model scales them as the temperature model scales the
     # default one: given the default's own values it is the same check; given the strain-clamped variant's
     # (blocked capacitance 4 % lower) the range moves
-    import re
-    from pathlib import Path
-
     from shuntcircuit.design.targets import compute_targets
-    from shuntcircuit.spice.reader import parse_value
     from shuntcircuit.stability.as_built import modal_cutoff
     from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
 
     cfg = benchmark_config()
     tg = compute_targets(cfg)
     dh = dhost.DriftingHost.from_targets(cfg, tg, 0)
-    text = (Path(__file__).resolve().parents[2] / "netlists" / "benchmark" / "P1.cir").read_text()
-    line = re.search(r"^\* element values \(SI: ohm, H, F\): (.*)$", text, re.M).group(1)
-    sh = eq38(**{a.strip(): parse_value(b.strip()) for a, b in (p.split("=") for p in line.split(","))})
+    sh = eq38(**FORMER_P1)  # an Eq. (38) state (the job's former recommendation)
     gain = 1.02  # one state, its gain matched to +2 %
     res = cm.CompensationResult("one state", "scheduled", 0.0, 0.0, 0.0, 0.0, True, "", (sh,), (gain,), (), ())
     opts = CompensationOptions(option="scheduled", states=1, drift=0.01, sensor_error=0.0, temperature_step=0.0)
