@@ -17,7 +17,9 @@ from shuntcircuit.spice.reader import NetlistError, parse_netlist, parse_value
 from shuntcircuit.spice.writer import SV_RELEASE, SV_TRIP, Supervisor, netlist_text
 
 pytestmark = pytest.mark.ngspice
-NETLIST = Path(__file__).resolve().parents[2] / "netlists" / "benchmark" / "P1_build.cir"
+# the benchmark's former netlist for building (Eq. (38), two NICs, the latch supervisor): the job recommended it before
+# the plate's loss floor below the band was checked (docs/results.md sections 2a and 3); its BOM beside it
+NETLIST = Path(__file__).resolve().parent / "data" / "former_P1_build.cir"
 CP = 124.632e-9  # the blocked capacitance of the benchmark's patch P1 on its plate, F
 SUB = "SHUNT_P1_build"
 _SV_LINE = re.compile(r"^(?:[BRC]SV_\w+ |\* latch supervisor)", re.I)
@@ -204,7 +206,7 @@ def test_the_committed_bom_lists_the_supervisor_of_the_committed_netlist():
     from shuntcircuit.design.bom import read_bom_csv
 
     text = _protected()
-    bom = {ln.designator: ln for ln in read_bom_csv(NETLIST.parent / "P1_bom.csv")}
+    bom = {ln.designator: ln for ln in read_bom_csv(NETLIST.parent / "former_P1_bom.csv")}
     for d in ("RSV_t", "CSV_t", "RSV_U1", "RSV_U2"):
         assert bom[d].value == pytest.approx(_value(text, d), rel=1e-12) and bom[d].circuit == "P1_build"
     assert bom["SV_SW"].kind == "analog-switch" and "DG412" in bom["SV_SW"].note
