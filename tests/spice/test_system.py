@@ -6,6 +6,8 @@ equations with the shunt admittances from the MNA of the same netlist cards (sta
 """
 
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -183,7 +185,9 @@ def test_transient_table1_grows_build_stays_bounded(bench):
     sd_b = S.build_system(
         plate, patches, [f"{BENCH}/P{k}_build.cir" for k in range(1, 7)], f_cut=300.0, forces=pts, force_signals=(t, w)
     )
-    assert all(len(r) == 2 and all(x == pytest.approx(13.5) for x in r) for r in sd_b.opamp_rails)
+    n_amps = [len(re.findall(r"^XU\d+ ", Path(f"{BENCH}/P{k}_build.cir").read_text(), re.M)) for k in range(1, 7)]
+    assert [len(r) for r in sd_b.opamp_rails] == n_amps and min(n_amps) >= 1
+    assert all(x == pytest.approx(13.5) for r in sd_b.opamp_rails for x in r)
     rb = S.transient(sd_b, T, dt)
     assert rb.ngspice_ok and not rb.growing and not rb.latched
     assert rb.max_abs_voltage < 13.5
