@@ -54,9 +54,12 @@ def _check_models(part, spread: float) -> tuple:
     return opamp_models(part.A0, part.GBW, spread)
 
 
-def built_check(host, tree: OnePort, models, leaks, drift: float, margin: float, n_points: int = 4000):
+def built_check(
+    host, tree: OnePort, models, leaks, drift: float, margin: float, n_points: int = 4000, drift_model: str = "cb"
+):
     """The argument-principle check of a built tree on the host's infinite plate (one patch), every op-amp
-    model and leak; an :class:`~shuntcircuit.stability.as_built.AsBuiltCheck`."""
+    model and leak (the patch drifting as ``drift_model`` says); an
+    :class:`~shuntcircuit.stability.as_built.AsBuiltCheck`."""
     from shuntcircuit.stability.as_built import check_over
     from shuntcircuit.stability.nyquist import nyquist_check
 
@@ -65,7 +68,7 @@ def built_check(host, tree: OnePort, models, leaks, drift: float, margin: float,
         models,
         leaks,
         lambda m: with_opamp(tree, *m),
-        lambda t, r: nyquist_check(src, with_leak(t, r), 1e9, Cp=host.Cp, n_points=n_points),
+        lambda t, r: nyquist_check(src, with_leak(t, r), 1e9, Cp=host.Cp, n_points=n_points, drift_model=drift_model),
         drift=drift,
         margin=margin,
         host="infinite plate, one patch, as built (standard values, trimmed)",
@@ -116,6 +119,7 @@ class _BuildSettings:
     models: tuple
     drift: float
     margin: float
+    drift_model: str = "cb"
 
     @classmethod
     def of(cls, opamp, stability, hardware) -> _BuildSettings:
@@ -135,6 +139,7 @@ class _BuildSettings:
             _check_models(part, stability.gbw_spread),
             stability.required_drift,
             stability.drift_margin,
+            stability.drift_model,
         )
 
 
@@ -216,14 +221,14 @@ def _set_checks(plate, patches, built, s: _BuildSettings, modal_source, values, 
     # the cut-off follows the fastest op-amp model (docs/hardware.md: converged at GBW / 50 for the TL072)
     f_cut = max(MODAL_FCUT, max(m[1] for m in s.models if m[1] is not None) / 50.0)
     src = (
-        plate_source_matrix(plate, list(patches), f_cut=f_cut, **(values or {}))
+        plate_source_matrix(plate, list(patches), f_cut=f_cut, **(values or {}), **modal_source.options)
         if f_cut > modal_source.basis.f_cut
         else modal_source
     )
     modal = built_modal_check(src, built, s.models, s.leaks, s.drift, s.margin)
     modal_variants = {
         name: built_modal_check(
-            plate_source_matrix(plate, list(patches), f_cut=None, basis=src.basis, **vals),
+            plate_source_matrix(plate, list(patches), f_cut=None, basis=src.basis, **vals, **src.options),
             built,
             s.models,
             s.leaks,
@@ -235,12 +240,12 @@ def _set_checks(plate, patches, built, s: _BuildSettings, modal_source, values, 
     return modal, modal_variants
 
 
-def whole_patch_checks(plate, patches, trees, opamp, stability, hardware, values: dict) -> dict:
+def whole_patch_checks(plate, patches, trees, opamp, stability, hardware, values: dict, options=None) -> dict:
     """All built trees on the modal plate with the whole patch drifted (``C_b`` and ``gamma^2`` by ``1 + delta``,
     the temperature model's drift) to each end of the required range ``delta = +/-(drift + margin)``: the nominal
     single-pole op-amp and every leak, the exact C_b-drift range about that point. A check beside the job's
     C_b-drift verdicts (they move ``C_b`` alone), not part of them: ``delta -> AsBuiltCheck`` (stable when the
-    point itself is)."""
+    point itself is). ``options``: the keywords of the job's modal sources (loss floor, drift model)."""
     from shuntcircuit.stability.as_built import MODAL_FCUT
     from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
 
@@ -255,7 +260,9 @@ def whole_patch_checks(plate, patches, trees, opamp, stability, hardware, values
             "gamma": [g * float(np.sqrt(1.0 + delta)) for g in values["gamma"]],
             "stiffness": list(values["stiffness"]),
         }
-        src = plate_source_matrix(plate, list(patches), f_cut=None if basis else f_cut, basis=basis, **vals)
+        src = plate_source_matrix(
+            plate, list(patches), f_cut=None if basis else f_cut, basis=basis, **vals, **(options or {})
+        )
         basis = src.basis
         out[delta] = built_modal_check(src, trees, (nominal,), s.leaks, 0.0, 0.0)
     return out
@@ -299,14 +306,16 @@ def _one_patch_checks(
     model and ``variant_hosts``), the inductor limits and the one-patch check under each variant of a built tree
     (patch ``i``: the seeds)."""
     bt, targets = tree.built, tree.targets
-    chk = built_check(host, bt, s.models, s.leaks, s.drift, s.margin)
+    chk = built_check(host, bt, s.models, s.leaks, s.drift, s.margin, drift_model=s.drift_model)
     frac = float(fraction(i, bt))
     nominal = s.models[2] if len(s.models) > 2 else s.models[-1]
 
     def quick_on(h, t, _rng=None):
         # the nominal single-pole model on a coarser grid: one check per draw or bisection step
         t = compensate(t, targets, s.options.trim_resolution, _rng)
-        return built_check(h, t, (nominal,), s.leaks, s.drift, s.margin, n_points=1500).stable
+        return built_check(
+            h, t, (nominal,), s.leaks, s.drift, s.margin, n_points=1500, drift_model=s.drift_model
+        ).stable
 
     def quick(t, _rng=None):
         return quick_on(host, t, _rng)
@@ -323,7 +332,9 @@ def _one_patch_checks(
             rng=hardware.seed + i,
         )
     inductors = inductor_specs(bt, quick, lambda t: float(fraction(i, t)), currents=currents, steps=8)
-    variants = {n: built_check(h, bt, s.models, s.leaks, s.drift, s.margin) for n, h in variant_hosts}
+    variants = {
+        n: built_check(h, bt, s.models, s.leaks, s.drift, s.margin, drift_model=s.drift_model) for n, h in variant_hosts
+    }
     return _PatchChecks(chk, frac, mc, inductors, variants, _leak_limit(bt, s.models, host.C_LF))
 
 
@@ -473,6 +484,7 @@ def variant_checks(
     margin: float,
     n_patches: int,
     known=None,
+    drift_model: str = "cb",
 ):
     """The shunt (ideal values) on one patch of the infinite plate under each electromechanical model of
     ``values``: one :func:`~shuntcircuit.design.host.as_built_check` per variant (ideal and single-pole
@@ -505,6 +517,8 @@ def variant_checks(
     known : dict, optional
         Variant name -> an :class:`~shuntcircuit.stability.as_built.AsBuiltCheck` already made with the same
         arguments (e.g. by the search): reused, not redone.
+    drift_model : {"cb", "whole", "both"}
+        How the patch drifts in each check.
 
     Returns
     -------
@@ -518,6 +532,9 @@ def variant_checks(
         chk = (known or {}).get(name)
         if chk is None:
             host = host_model(plate, patch, band, n_patches=n_patches, **vals)
-            chk = as_built_check(host, shunt, drift=drift, margin=margin, A0=A0, GBW=GBW, spread=spread, leak=leaks)
+            chk = as_built_check(
+                host, shunt, drift=drift, margin=margin, A0=A0, GBW=GBW, spread=spread, leak=leaks,
+                drift_model=drift_model,
+            )  # fmt: skip
         out[name] = (dict(vals), chk)
     return out

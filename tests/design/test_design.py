@@ -5,6 +5,7 @@ is re-evaluated against the target by this test, the committed netlists are rege
 """
 
 import json
+import math
 import re
 from pathlib import Path
 
@@ -71,9 +72,15 @@ def test_recommended_designs_are_stable_everywhere_they_are_claimed(full):
     lo, hi = m.drift_range
     assert lo < -0.052 and hi > 0.052
     assert f"{lo:+.2%}" in Path(full.patches[0].netlists["recommended_nic"]).read_text()
-    # and with a decay-rate margin (every loop mode faster than 0.1 1/s) as built on the modal plate
+    # and with a decay-rate margin as built on the modal plate: 0.1 1/s, or 0.4 of the slowest modal decay when
+    # that is slower; with the plate's loss factor 0.005 below the band the fundamental (1, 1) mode decays at
+    # (0.005 / 2) Omega_11, Omega_11 = pi^2 sqrt(D / (rho h)) (1/Lx^2 + 1/Ly^2) (closed form)
     assert full.decay_recommended is not None and full.decay_recommended.stable
-    assert full.decay_recommended.sigma == pytest.approx(0.1)
+    pl = full.config.plate
+    D = pl.E * pl.h**3 / (12 * (1 - pl.nu**2))
+    w11 = math.pi**2 * math.sqrt(D / (pl.rho * pl.h)) * (1 / pl.Lx**2 + 1 / pl.Ly**2)
+    zeta11 = min(pl.eta, full.config.stability.plate_loss_floor) / 2
+    assert full.decay_recommended.sigma == pytest.approx(min(0.1, 0.4 * zeta11 * w11), rel=1e-9)
 
 
 @pytest.mark.ngspice
@@ -214,20 +221,18 @@ def test_stability_requirements_come_from_the_config():
     with +/-3 % drift and a 1.5x GBW spread, and fail with +/-8 % (beyond their exact drift range)."""
     import dataclasses
 
-    from shuntcircuit.circuits.topologies import eq38
     from shuntcircuit.config import HardwareOptions, StabilityOptions
     from shuntcircuit.design.targets import compute_targets
     from shuntcircuit.design.verify import verify_designs
-    from shuntcircuit.spice.reader import parse_value
+    from shuntcircuit.spice.reader import read_oneport
 
     # the recommended shunts as committed (test_committed_benchmark_netlists_are_current keeps them the job's):
     # no wait for the design job, so this runs beside it
-    shunts = []
-    for k in range(1, 7):
-        text = (ROOT / "netlists" / "benchmark" / f"P{k}.cir").read_text(encoding="ascii")
-        line = re.search(r"^\* element values \(SI: ohm, H, F\): (.*)$", text, re.M).group(1)
-        vals = {a.strip(): parse_value(b.strip()) for a, b in (p.split("=") for p in line.split(","))}
-        shunts.append(("recommended", eq38(**vals), None))
+    # (their passive form: the same element tree with the negative values)
+    shunts = [
+        ("recommended", read_oneport((ROOT / "netlists" / "benchmark" / f"P{k}_passive.cir").read_text()), None)
+        for k in range(1, 7)
+    ]
     # one leak value (lo = hi) and the default model only: the leak range and the model variants are tested
     # elsewhere; this test is about the drift, spread and margin of [stability]
     cfg = dataclasses.replace(
@@ -246,10 +251,12 @@ def test_stability_requirements_come_from_the_config():
     assert lo < -0.034 and hi > 0.034
     assert decay is not None and decay.stable
     # one op-amp model (no spread) is enough to show the wider requirement fails
-    wide = dataclasses.replace(cfg, stability=StabilityOptions(drift=0.08, gbw_spread=1.0, model_variants=False))
+    # (a drift well beyond the nearer end of the exact drift range: the nominal op-amp alone holds a wider range)
+    d_wide = 0.2
+    wide = dataclasses.replace(cfg, stability=StabilityOptions(drift=d_wide, gbw_spread=1.0, model_variants=False))
     ok, _, coupled, m, decay, decay_v = verify_designs(wide, targets, shunts)
-    assert not ok and not m.stable and m.drift == 0.08 and decay is None and decay_v == {}
-    assert hi < 0.08  # why: the exact drift range of this design ends before +8 %
+    assert not ok and not m.stable and m.drift == d_wide and decay is None and decay_v == {}
+    assert min(-lo, hi) < d_wide  # why: the exact drift range of this design ends before it
 
 
 @pytest.mark.ngspice
