@@ -287,7 +287,9 @@ IDENTIFIED_CB_FLOOR = 0.003
 #: floor of the identified ``gamma``'s relative uncertainty: the +1.2-1.4 % bias of the damping law, and some
 IDENTIFIED_GAMMA_FLOOR = 0.015
 
-_CANDIDATES = ("parallel-nc", "series-nc", "eq38-constrained", "eq38-robust")
+_CANDIDATES = ("parallel-nc", "series-nc", "eq38-constrained", "eq38-robust", "resistive", "series-rl")
+#: the fallback families: built and checked only when no set of the others holds every check, ranked after them
+FALLBACK_FAMILIES = ("resistive", "series-rl")
 
 
 @dataclass(frozen=True)
@@ -298,8 +300,10 @@ class SearchOptions:
     ----------
     include : tuple of str
         Candidate families to build, from ``"parallel-nc"``, ``"series-nc"``, ``"eq38-constrained"`` (poles
-        constrained, ideal op-amps, started from the job's Eq. (38) fit) and ``"eq38-robust"`` (designed as
-        built).
+        constrained, ideal op-amps, started from the job's Eq. (38) fit), ``"eq38-robust"`` (designed as
+        built) and the fallback families :data:`FALLBACK_FAMILIES`, ``"resistive"`` and ``"series-rl"`` (tuned
+        to the band's lowest modes), built only when no set of the others holds every check (the resistor
+        even when not listed: the job always answers).
     zeta_min : float
         Minimum damping ratio -Re(s)/|s| of every closed-loop pole, in [0, 1).
     verify_f_cut : float
@@ -320,7 +324,7 @@ class SearchOptions:
         Naming the field (``search.include`` ...), its value and the valid range.
     """
 
-    include: tuple = ("parallel-nc", "series-nc", "eq38-constrained", "eq38-robust")
+    include: tuple = ("parallel-nc", "series-nc", "eq38-constrained", "eq38-robust", "resistive", "series-rl")
     zeta_min: float = 0.005
     verify_f_cut: float = 1500.0
     max_nfev: int | None = None

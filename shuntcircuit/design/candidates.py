@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from shuntcircuit import _validation as v
-from shuntcircuit.circuits.oneport import C, OnePort, R
+from shuntcircuit.circuits.gic import GIC
+from shuntcircuit.circuits.oneport import C, L, OnePort, R
 from shuntcircuit.circuits.topologies import NO_LEAK, eq38
 from shuntcircuit.config import SearchOptions, StabilityOptions
 from shuntcircuit.design.host import (
@@ -73,6 +74,9 @@ class Candidate:
         Why a needed check could not run or decide; empty when all ran.
     not_built : str
         Why the family's search found no design (then ``shunt`` is None); empty when it did.
+    fallback : bool
+        A fallback family's design (resistive, resonant R-L): ranked after every other family, whatever its
+        fraction.
     variants : dict
         Model variant name -> its :class:`AsBuiltCheck` (one patch, infinite plate, drift relative to that
         variant's own blocked capacitance); empty when no variants are required.
@@ -93,6 +97,7 @@ class Candidate:
     not_checked: str = ""
     variants: dict = field(default_factory=dict, repr=False)
     not_built: str = ""
+    fallback: bool = False
 
     @property
     def fraction(self) -> float:
@@ -103,6 +108,16 @@ class Candidate:
         float
         """
         return self.ratio_db / self.eq6_db
+
+    @property
+    def passive(self) -> bool:
+        """No op-amp and no negative element (:func:`passive`): a fallback family, ranked after every active one.
+
+        Returns
+        -------
+        bool
+        """
+        return passive(self.shunt)
 
     @property
     def recommendable(self) -> bool:
@@ -147,6 +162,8 @@ class Candidate:
             "not_checked": self.not_checked or None,
             "model_variants": {k: c.to_dict() for k, c in self.variants.items()},
             "recommendable": self.recommendable,
+            "passive": self.passive,
+            "fallback": self.fallback,
         }
 
 
@@ -402,6 +419,159 @@ def series_nc_design(
         return _grid_best(host, lambda r: R(float(r), "R") + C(Cn, "Cn"), grid)
     rdc = v.positive("dc_resistance", dc_resistance, "ohm")
     return _grid_best(host, lambda r: R(float(r), "R") + (C(Cn, "Cn") | R(-(float(r) + rdc), "Rn")), grid)
+
+
+#: the resonant shunt is tuned to a mode of the lowest third octave of the band (short-circuit frequency from
+#: ``f_lo 2^(-1/6)`` to ``f_lo 2^(1/3)``); of those the :data:`TUNED_MODES` most strongly coupled are tried
+TUNED_MODES = 6
+
+
+def passive(shunt: OnePort | None) -> bool:
+    """Whether ``shunt`` is a passive family's design: R, L and C elements only, none negative (no op-amp).
+
+    Parameters
+    ----------
+    shunt : OnePort or None
+
+    Returns
+    -------
+    bool
+    """
+    return shunt is not None and not shunt.actives() and all(e.value > 0 for e in shunt.elements())
+
+
+def resistive_design(host: HostModel, **_) -> OnePort:
+    """The resistor with the largest band-averaged share of the Eq. (6) reduction on ``host``: a bounded search
+    in ``log10 R`` between a tenth of ``1 / (omega_hi C_b)`` and ten times ``1 / (omega_lo C_b)``. A resistor on a
+    passive plate is positive real: every loop it closes is stable.
+
+    Parameters
+    ----------
+    host : HostModel
+    **_
+        Ignored (so that every builder takes the same keywords).
+
+    Returns
+    -------
+    OnePort
+        ``R`` (ohm), named ``"R"``.
+    """
+    from scipy.optimize import minimize_scalar
+
+    lo, hi = float(host.f[0]), float(host.f[-1])
+
+    def loss(x):
+        return -_ratio_db(host, efficiency(host, R(10.0**x, "R")))
+
+    bounds = (math.log10(0.1 / (2 * math.pi * hi * host.Cp)), math.log10(10.0 / (2 * math.pi * lo * host.Cp)))
+    res = minimize_scalar(loss, bounds=bounds, method="bounded", options={"xatol": 1e-4})
+    return R(float(10.0**res.x), "R")
+
+
+def plate_modes(host: HostModel, f_cut: float) -> tuple[np.ndarray, np.ndarray]:
+    """The short-circuit modes of the host's patch alone on the modal (simply supported) plate up to ``f_cut``
+    (Hz) plus the residual modes that carry the rest of its static compliance, and each mode's effective coupling
+    in the classical form ``Y = s C_b (1 + sum k2_i w_i^2 / (s^2 + w_i^2))`` (undamped).
+
+    The patch's own stiffness ``K`` couples the plate's modes (``M (Omega^2 + (K / M) psi psi^T)``, a rank-one
+    update): its eigenvalues are the short-circuit ``w_i^2`` and the eigenvectors give the patch's coupling
+    ``psi'_i``, so ``k2_i = gamma^2 psi'_i^2 / (M w_i^2 C_b)`` and ``C_b (1 + sum k2_i)`` is the bonded
+    low-frequency capacitance (the modal basis' static compliance is exact with its residual modes).
+
+    Parameters
+    ----------
+    host : HostModel
+    f_cut : float
+        Cut-off of the retained modes, Hz.
+
+    Returns
+    -------
+    f : ndarray
+        Short-circuit frequencies, Hz, ascending.
+    k2 : ndarray
+        Effective coupling squared of each (dimensionless, >= 0).
+    """
+    from shuntcircuit.mechanics.modal_basis import modal_basis
+
+    b = modal_basis(host.plate, [host.patch], max(float(f_cut), 1.0001 * float(host.plate.natural_frequencies(1, 1))))
+    psi, M = b.psi[:, 0], b.mass
+    lam, Q = np.linalg.eigh(np.diag(b.omega**2) + (host.K / M) * np.outer(psi, psi))
+    k2 = host.gamma**2 * (Q.T @ psi) ** 2 / (M * lam * host.Cp)
+    return np.sqrt(lam) / (2.0 * math.pi), k2
+
+
+def resonant_design(host: HostModel, *, gic_resistor: float = 10e3, **_) -> tuple[OnePort, str]:
+    """The series R-L shunt tuned to one of the band's lowest modes (the maximum-damping closed form of
+    :func:`shuntcircuit.circuits.classical.mode_shunts`; Hagood and von Flotow 1991; Thomas, Ducarne and Deue
+    2012) with the patch's blocked capacitance and the modes of :func:`plate_modes`: of the :data:`TUNED_MODES`
+    most strongly coupled modes of the band's lowest third octave (else the mode nearest the band's low edge),
+    the one whose shunt has the largest band-averaged share of the Eq. (6) reduction on ``host``.
+
+    The inductor is a wound one when it can be: up to the catalogue limit, or a gapped pot-core winding
+    (:func:`shuntcircuit.design.windings.winding_spec`) whose DC resistance is at most half the shunt's ``R`` and
+    whose self-resonance is at least twice the band's top; otherwise a grounded synthetic inductor
+    (:class:`~shuntcircuit.circuits.gic.GIC`, two op-amps, the active checks apply).
+
+    Parameters
+    ----------
+    host : HostModel
+    gic_resistor : float
+        The synthetic inductor's four equal resistors, ohm.
+    **_
+        Ignored (so that every builder takes the same keywords).
+
+    Returns
+    -------
+    shunt : OnePort
+        ``R + L`` or ``R + GIC(L)`` (ohm, H; the GIC last: its terminal b is ground).
+    notes : str
+        The mode tuned to, its coupling and the inductor's construction.
+
+    Raises
+    ------
+    RuntimeError
+        When no mode of the band couples to the patch.
+    """
+    from shuntcircuit.circuits.classical import mode_shunts
+    from shuntcircuit.design.parts import CATALOGUE_INDUCTOR_MAX
+    from shuntcircuit.design.windings import winding_spec
+
+    lo, hi = float(host.f[0]), float(host.f[-1])
+    f, k2 = plate_modes(host, 4.0 * lo)
+    modes = list(zip(f.tolist(), [0.0] * f.size, k2.tolist(), strict=True))
+    near = np.flatnonzero((f >= lo * 2 ** (-1 / 6)) & (f <= lo * 2 ** (1 / 3)) & (k2 > 1e-12 * k2.max()))
+    if near.size == 0:
+        coupled_modes = np.flatnonzero(k2 > 1e-12 * k2.max())
+        if coupled_modes.size == 0:
+            raise RuntimeError("no plate mode couples to the patch: there is nothing to tune a resonant shunt to")
+        near = coupled_modes[[int(np.argmin(np.abs(f[coupled_modes] - lo)))]]
+    best = None
+    for i in near[np.argsort(-k2[near], kind="stable")][:TUNED_MODES]:
+        try:
+            _, rl = mode_shunts(host.Cp, modes, int(i))
+        except ValueError:  # the folded capacitance is not positive: no single-mode shunt for it
+            continue
+        score = _ratio_db(host, efficiency(host, R(rl.R, "R") + L(rl.L, "L")))
+        if best is None or score > best[0]:
+            best = (score, rl)
+    if best is None:
+        raise RuntimeError("no mode of the band's lowest third octave has a single-mode resonant shunt")
+    rl = best[1]
+    wound = rl.L <= CATALOGUE_INDUCTOR_MAX
+    how = "catalogue inductor"
+    if not wound:
+        try:
+            spec = winding_spec(rl.L, esr_max=rl.R, srf_min=hi)
+            wound, how = spec.meets, f"wound: {spec.text()}"
+        except ValueError as exc:  # no pot core of the table holds it
+            how = str(exc)
+    shunt = R(rl.R, "R") + (L(rl.L, "L") if wound else GIC(rl.L, gic_resistor, "G1"))
+    notes = (
+        f"tuned to the mode at {rl.f_Hz:.4g} Hz (k2 {rl.k2:.3g}, C {rl.capacitance * 1e9:.4g} nF; Hagood and von "
+        f"Flotow 1991 maximum damping); L {rl.L:.4g} H "
+        + (f"passive ({how})" if wound else f"a grounded synthetic inductor (GIC; no winding holds it: {how})")
+    )
+    return shunt, notes
 
 
 def eq38_constrained_design(

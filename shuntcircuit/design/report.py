@@ -15,6 +15,7 @@ import numpy as np
 
 from shuntcircuit import __version__
 from shuntcircuit._io import jsonable, write_text_atomic
+from shuntcircuit.design.host import GOAL
 from shuntcircuit.stability.nyquist import format_drift_range
 
 _UNITS = {"Ro": ("kohm", 1e-3), "Lo1": ("H", 1.0), "Co": ("nF", 1e9), "Lo2": ("H", 1.0), "Cn": ("nF", 1e9)}
@@ -168,6 +169,12 @@ def _group_lines(result, g) -> list[str]:
             f"  recommended: {r.label} {_values(r.oneport)}: {r.fraction:.0%} of Eq. (6) (efficiency "
             f"{r.efficiency:.1%}, RMS error to the target {r.rms_relative_error:.1%})"
         )
+        if r.candidate is not None and r.candidate.fallback:
+            out.append(
+                f"  FALLBACK ({'passive, no op-amp' if r.candidate.passive else 'active: a synthetic inductor'}): no "
+                "richer family held every check (rejected below, with what would change each); the goal of "
+                f"{GOAL:.0%} of Eq. (6) is {'met' if r.fraction >= GOAL else 'NOT met'}"
+            )
         out += _range_lines(result, r)
     out += _built_lines(result, g)
     for rj in result.rejected:
@@ -324,7 +331,11 @@ def hot_plug_text(plugs, Cp: float) -> str:
 def rejection_text(r) -> str:
     """One line for a :class:`~shuntcircuit.design.results.Rejection`: whose, which design, which check, why."""
     share = "" if math.isnan(r.fraction) else f" ({r.fraction:.0%} of the Eq. (6) reduction)"
-    return f"{r.who}: {r.design}{share}: {r.check_text}" + (f" ({r.detail})" if r.detail else "")
+    return (
+        f"{r.who}: {r.design}{share}: {r.check_text}"
+        + (f" ({r.detail})" if r.detail else "")
+        + (f"; would pass with {r.remedy}" if r.remedy else "")
+    )
 
 
 def _values(oneport) -> str:
@@ -497,6 +508,8 @@ def _choice_dict(c) -> dict | None:
         "values": c.oneport.values(),
         "realised_verdict_blocked_loop": (c.realised_verdict.to_dict() if c.realised_verdict is not None else None),
         "as_built": c.as_built.to_dict() if c.as_built is not None else None,
+        "fallback": c.candidate is not None and c.candidate.fallback,
+        "passive": c.candidate is not None and c.candidate.passive,
     }
 
 
@@ -509,6 +522,8 @@ def _patch_dict(d) -> dict:
         "fit": {"values": d.fit.values, "rms_relative_error": d.fit.rms_relative_error},
         "fitted": _choice_dict(d.fitted),
         "recommended": _choice_dict(d.recommended),
+        "goal": GOAL,
+        "goal_met": None if d.recommended is None else bool(d.recommended.fraction >= GOAL),
         "candidates": d.report.to_dict() if d.report is not None else None,
         "netlists": {k: str(p) for k, p in d.netlists.items()},
         "ngspice_vs_model_max_rel_error": d.spice_vs_model,

@@ -364,6 +364,10 @@ class Rejection:
         The design's share of the Eq. (6) reduction (NaN when it has none).
     drift_range : (float, float) or None
         The relative Cp drift range it does hold, where that decided.
+    growth : float or None
+        The largest closed-loop real part (1/s) of a growing mode, where that decided.
+    remedy : str
+        What would let it pass (:func:`~shuntcircuit.design.remedies.remedy`); empty when not known.
     """
 
     patches: tuple[str, ...]
@@ -372,6 +376,8 @@ class Rejection:
     detail: str = ""
     fraction: float = math.nan
     drift_range: tuple[float, float] | None = None
+    growth: float | None = None
+    remedy: str = ""
 
     def __post_init__(self):
         if self.check not in REJECTION_CHECKS:
@@ -397,6 +403,8 @@ class Rejection:
             "detail": self.detail,
             "fraction": None if math.isnan(self.fraction) else self.fraction,
             "drift_range": None if self.drift_range is None else list(self.drift_range),
+            "growth_per_s": self.growth,
+            "what_would_change_it": self.remedy or None,
         }
 
 

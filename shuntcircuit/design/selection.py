@@ -16,6 +16,8 @@ from shuntcircuit.design.candidates import (
     eq38_constrained_design,
     evaluate,
     parallel_nc_design,
+    resistive_design,
+    resonant_design,
     series_nc_design,
 )
 from shuntcircuit.design.host import GOAL, NC_MARGIN, HostModel, host_model
@@ -206,6 +208,56 @@ def recommend_design(
     for name, shunt in (extra or {}).items():
         cands.append(judge(name, shunt, "user design"))
     return DesignReport(tuple(cands), _recommended(cands), host, variant_hosts=judge.variants)
+
+
+def with_fallbacks(
+    report: DesignReport,
+    *,
+    stability: StabilityOptions = StabilityOptions(),
+    opamp: OpampOptions = OpampOptions(),
+    search: SearchOptions = SearchOptions(),
+    hardware: HardwareOptions = HardwareOptions(),
+) -> DesignReport:
+    """``report`` with the fallback families' candidates added (the families of ``search.include`` among
+    :data:`~shuntcircuit.config.FALLBACK_FAMILIES`; the resistor when none is listed), evaluated exactly as the
+    others (:func:`evaluate` on the report's host and model variants: coupled plate, as built, every leak and
+    drift): the resistor of the largest band-averaged share (:func:`resistive_design`) and the series R-L
+    tuned to the band's lowest modes (:func:`resonant_design`). They rank after every other family.
+
+    Parameters
+    ----------
+    report : DesignReport
+        One patch's search (:func:`recommend_design`).
+    stability, opamp, search, hardware : StabilityOptions, OpampOptions, SearchOptions, HardwareOptions
+        As :func:`recommend_design`.
+
+    Returns
+    -------
+    DesignReport
+        Its candidates followed by the fallback ones; ``best`` the best active one when there is one, else the
+        best fallback.
+    """
+    from shuntcircuit.config import FALLBACK_FAMILIES
+
+    if any(c.fallback for c in report.candidates):
+        return report
+    vhosts = [(n, h, None) for n, h in report.variant_hosts]
+    judge = _Judge.of(report.host, vhosts, stability, opamp, search, hardware)
+    families = [k for k in FALLBACK_FAMILIES if k in search.include] or ["resistive"]
+    cands = []
+    for key in families:
+        name = {"resistive": "resistive shunt (passive)", "series-rl": "resonant shunt (R-L)"}[key]
+        try:
+            if key == "resistive":
+                shunt, notes = resistive_design(judge.host), "band-averaged optimum; no op-amp"
+            else:
+                shunt, notes = resonant_design(judge.host)
+            c = judge(name, shunt, notes)
+        except RuntimeError as exc:
+            c = _failed(judge.host, name, str(exc))
+        cands.append(replace(c, fallback=True))
+    cands = [*report.candidates, *cands]
+    return replace(report, candidates=tuple(cands), best=_recommended(cands))
 
 
 def _variant_hosts(plate: Plate, patch, f_band, n_patches: int, host_kwargs: dict, variants) -> list:
@@ -430,9 +482,10 @@ def _clearance_loop(host: HostModel, req: _RobustRequest, steps, accept) -> tupl
 
 
 def _recommended(cands) -> Candidate | None:
-    """The best recommendable candidate; within one percentage point of the best, the one with the fewest
-    elements (None when none is recommendable)."""
+    """The best recommendable candidate, a fallback family's only when no other is; within one percentage point
+    of the best, the one with the fewest elements (None when none is recommendable)."""
     ok = [c for c in cands if c.recommendable and c.shunt is not None]
+    ok = [c for c in ok if not c.fallback] or ok  # a fallback family only when nothing else holds
     if not ok:
         return None
     top = max(c.fraction for c in ok)

@@ -5,8 +5,7 @@ SI units throughout.
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 from shuntcircuit.config import DesignConfig
 from shuntcircuit.design.results import Recommendation, Rejection, Targets, _names_text, _quiet
@@ -228,9 +227,9 @@ def search_designs(
     return tuple(reports)
 
 
-def _rejected_as_built(config: DesignConfig, reports, names=None) -> list[Rejection]:
+def _rejected_as_built(config: DesignConfig, reports, names=None, fallback: bool = False) -> list[Rejection]:
     """The candidates of each search (each report once) that are not recommendable, and the check that rejected
-    each; a shared search names all its patches."""
+    each, of the richer families or (``fallback``) of the fallback ones; a shared search names all its patches."""
     out: list[Rejection] = []
     seen: list = []
     names = list(names) if names is not None else [f"patch {i + 1}" for i in range(len(reports))]
@@ -240,6 +239,8 @@ def _rejected_as_built(config: DesignConfig, reports, names=None) -> list[Reject
         seen.append(r)
         who = tuple(n for n, q in zip(names, reports, strict=True) if q is r)
         for c in r.candidates:
+            if c.fallback != fallback:
+                continue
             if c.not_checked:  # could not be checked: say why, never drop it
                 out.append(Rejection(who, c.name, "not checked", c.not_checked, c.fraction))
             elif c.shunt is None:
@@ -252,6 +253,7 @@ def _rejected_as_built(config: DesignConfig, reports, names=None) -> list[Reject
                         "ideal op-amps",
                         f"worst max Re(s) {c.max_re:+.3g} 1/s, damping ratio {c.min_damping_ratio:.3g}",
                         c.fraction,
+                        growth=c.max_re if c.max_re > 0 else None,
                     )
                 )
             elif not c.recommendable and c.as_built is not None:
@@ -470,6 +472,7 @@ def _set_rejection(
         "; ".join(failed) + tail,
         pick[0].fraction,
         modal_check.drift_range,
+        growth=worst.max_real if worst.max_real > 0 else None,
     )
 
 
@@ -523,10 +526,17 @@ def recommend_shunts(config: DesignConfig, targets: Targets, say=None, fits=None
                                     pick, rejected, say)  # fmt: skip
         if found is not None:
             break
-    if found is None:  # always an answer: a resistor per patch, passive and so stable with any plate
-        say("  no active design holds every check: the best resistive shunt instead")
-        found = _verified_and_built(config, targets, base, modal, _resistive_set(config, targets), None, rejected, say)
-    found = replace(found or base, rejected=tuple(rejected))
+    if found is None:  # always an answer: the fallback families (a resistor at least), checked like any other
+        say("  no set of the richer families holds every check: the fallback families (resistive, resonant R-L)")
+        reports = _with_fallbacks(config, reports)
+        base = replace(base, reports=reports)
+        rejected += _rejected_as_built(config, reports, targets.names, fallback=True)
+        for pick in _ranked_sets(reports, fallback=True):
+            found = _verified_and_built(config, targets, base, modal, [(c.name, c.shunt, c.as_built) for c in pick],
+                                        pick, rejected, say)  # fmt: skip
+            if found is not None:
+                break
+    found = replace(found or base, rejected=tuple(_with_remedy(config, r) for r in rejected))
     for name, r in zip(targets.names, found.recommended, strict=True):
         say(
             f"  recommended {name}: "
@@ -547,10 +557,9 @@ def _verified_and_built(config, targets, base, modal, shunts, pick, rejected, sa
     drifts = base.drifts
     ok, trial, coupled, modal_check, decay, decay_v = verify_designs(config, targets, shunts, modal, say)
     if not ok:
-        cands = pick or [_Passive(label, trial[0].fraction) for label, _, _ in shunts]
-        rejected.append(_set_rejection(targets, cands, trial, drifts, coupled, modal_check, decay, modal, decay_v))
+        rejected.append(_set_rejection(targets, pick, trial, drifts, coupled, modal_check, decay, modal, decay_v))
         return None
-    chosen = trial if pick is None else tuple(replace(t, candidate=c) for t, c in zip(trial, pick, strict=True))
+    chosen = tuple(replace(t, candidate=c) for t, c in zip(trial, pick, strict=True))
     trial_rec = replace(
         base,
         recommended=tuple(chosen),
@@ -568,42 +577,37 @@ def _verified_and_built(config, targets, base, modal, shunts, pick, rejected, sa
     return replace(trial_rec, built=built)
 
 
-@dataclass(frozen=True)
-class _Passive:
-    """The resistive fallback as a set rejection names it (a candidate's name and fraction)."""
+def _with_remedy(config: DesignConfig, r: Rejection) -> Rejection:
+    """``r`` with what would let it pass (:func:`~shuntcircuit.design.remedies.remedy`)."""
+    from shuntcircuit.design.remedies import remedy
 
-    name: str
-    fraction: float
-
-
-def _resistive_set(config: DesignConfig, targets: Targets) -> list:
-    """Per patch the resistor that maximises its band-averaged share of the Eq. (6) reduction (a bounded search
-    in log R between a tenth of ``1 / (omega_hi C_b)`` and ten times ``1 / (omega_lo C_b)``); identical patches
-    share one search. A resistor is passive: every loop it closes is stable."""
-    from scipy.optimize import minimize_scalar
-
-    from shuntcircuit.circuits.oneport import R
-
-    lo, hi = targets.band
-    out, done = [], {}
-    for i, (p, Cp, Zt) in enumerate(zip(targets.patches, targets.Cp, targets.Z_target, strict=True)):
-        key = (Zt.tobytes(), float(Cp))
-        if key not in done:
-
-            def loss(x, i=i, p=p, Zt=Zt):
-                return -_choice("", R(10.0**x, "R"), None, config, targets, p, Zt).fraction
-
-            bounds = (math.log10(0.1 / (2 * math.pi * hi * Cp)), math.log10(10.0 / (2 * math.pi * lo * Cp)))
-            res = minimize_scalar(loss, bounds=bounds, method="bounded", options={"xatol": 1e-4})
-            done[key] = R(float(10.0**res.x), "R")
-        out.append(("resistive shunt (passive)", done[key], None))
-    return out
+    clips = r.check == "built circuit" and "clips" in r.detail
+    text = remedy(r.check, config, drift_range=r.drift_range, growth=r.growth, clips=clips, n_patches=len(r.patches))
+    return replace(r, remedy=text)
 
 
-def _ranked_sets(reports):
+def _with_fallbacks(config: DesignConfig, reports) -> tuple:
+    """Each search (each shared one once) with its fallback families' candidates added
+    (:func:`~shuntcircuit.design.selection.with_fallbacks`)."""
+    from shuntcircuit.design.selection import with_fallbacks
+
+    done: dict = {}
+    for r in reports:
+        if id(r) not in done:
+            done[id(r)] = with_fallbacks(
+                r, stability=config.stability, opamp=config.opamp, search=config.search, hardware=config.hardware
+            )
+    return tuple(done[id(r)] for r in reports)
+
+
+def _ranked_sets(reports, fallback: bool = False):
     """One candidate per patch, rank by rank: each search's recommendable candidates best first (a search with
-    fewer keeps its last); nothing when a search has none."""
-    ranked = [sorted((c for c in r.candidates if c.recommendable), key=lambda c: -c.fraction) for r in reports]
+    fewer keeps its last), of the richer families or (``fallback``) of the fallback ones; nothing when a search
+    has none."""
+    ranked = [
+        sorted((c for c in r.candidates if c.recommendable and c.fallback == fallback), key=lambda c: -c.fraction)
+        for r in reports
+    ]
     if any(not r for r in ranked):
         return
     for k in range(max(len(r) for r in ranked)):

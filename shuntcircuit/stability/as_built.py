@@ -366,7 +366,8 @@ class AsBuiltCheck:
 
 def check_over(models, leaks, build, check, *, drift: float, margin: float, **fields) -> AsBuiltCheck:
     """One argument-principle result per op-amp model and leak, as an :class:`AsBuiltCheck`: ``check(built, r)``
-    for ``built = build(m)`` (once per model ``m``) and every leak ``r`` (ohm; ``inf``: none).
+    for ``built = build(m)`` (once per model ``m``) and every leak ``r`` (ohm; ``inf``: none); models that
+    build the same circuit (the same ``repr``: e.g. a passive shunt, which has no op-amp) share its result.
 
     Parameters
     ----------
@@ -389,10 +390,14 @@ def check_over(models, leaks, build, check, *, drift: float, margin: float, **fi
     """
     leaks = tuple(float(r) for r in leaks)
     res, ms, ls = [], [], []
+    done: dict = {}  # a circuit the models leave the same (no op-amp in it) is checked once per leak
     for m in models:
         built = build(m)
         for r in leaks:
-            res.append(check(built, r))
+            key = (repr(built), r)
+            if key not in done:
+                done[key] = check(built, r)
+            res.append(done[key])
             ms.append(m)
             ls.append(r)
     return AsBuiltCheck(
