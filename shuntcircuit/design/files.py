@@ -137,7 +137,8 @@ def _hot_plugs(targets: Targets, built, files, config: DesignConfig, say=None) -
     """Per patch: the netlist for building (with its latch supervisor) in an ngspice hot plug of the patch charged
     to the op-amps' supply voltage (the largest an unprotected op-amp input is rated for), with no leak and with
     the smallest leak of the range: a tuple of :class:`~shuntcircuit.spice.checks.HotPlug` (None where nothing is
-    built or the op-amp is a vendor model). Identical netlists are simulated once."""
+    built, the circuit has no op-amp (a passive shunt: nothing to latch) or the op-amp is a vendor model).
+    Identical netlists are simulated once."""
     from shuntcircuit.spice.checks import hot_plug_transient
 
     say = say or _quiet
@@ -145,7 +146,7 @@ def _hot_plugs(targets: Targets, built, files, config: DesignConfig, say=None) -
     memo: dict = {}
     lo = min(config.hardware.leak_values)
     for b, fl, Cp in zip(built, files, targets.Cp, strict=True):
-        if b is None or "build" not in fl or "opamp_library" in fl or not b.built.nics():
+        if b is None or "build" not in fl or "opamp_library" in fl or not b.built.actives():
             out.append(None)
             continue
         text = Path(fl["build"]).read_text(encoding="ascii")

@@ -301,6 +301,8 @@ def _built_lines(result, g) -> list[str]:
                 out.append(f"      {c.budget.text()}")
     if d.hot_plug:
         out.append("    " + hot_plug_text(d.hot_plug, d.Cp))
+    elif not b.built.actives():
+        out.append("    hot plug: a passive shunt (no op-amp), nothing to latch")
     if d.spice_vs_model:
         build = "" if d.spice_build_vs_model is None else f", netlist for building {d.spice_build_vs_model:.1e}"
         out.append(

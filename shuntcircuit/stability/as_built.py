@@ -11,6 +11,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from shuntcircuit import _validation as v
 from shuntcircuit.circuits.topologies import NO_LEAK, with_leak
 from shuntcircuit.config import OpampOptions, StabilityOptions
@@ -125,7 +127,8 @@ class LeakLimit:
     def bench_advice(self) -> str:
         """One line for the bench: which instrument inputs the patch terminals take (ASCII)."""
         if self.smallest == 0.0 and math.isinf(self.largest):
-            return "any resistance across the patch keeps the DC root stable (net positive DC capacitance)"
+            why = "net positive DC capacitance" if self.C_net > 0 else "no slow DC root: the shunt conducts at DC"
+            return f"any resistance across the patch keeps the DC root stable ({why})"
         if math.isinf(self.smallest):
             return "the DC root is not stable at any leak: do not build"
         if math.isfinite(self.largest):
@@ -140,6 +143,13 @@ class LeakLimit:
             )
         )
         return f"holds any leak above {self.smallest:.3g} ohm across the patch (DC root): {probe}"
+
+
+def _positive_real_root(p) -> bool:
+    """Whether the real polynomial ``p`` (highest power first) has a real root ``> 0``."""
+    r = np.roots(np.trim_zeros(np.asarray(p, dtype=float), "f"))
+    scale = max(1.0, float(np.max(np.abs(r)))) if r.size else 1.0
+    return bool(np.any((np.abs(r.imag) <= 1e-9 * scale) & (r.real > 0)))
 
 
 def smallest_leak(shunt, C_dc: float) -> LeakLimit:
@@ -178,6 +188,11 @@ def smallest_leak(shunt, C_dc: float) -> LeakLimit:
         raise ValueError("the shunt has a pole at s = 0 (a DC short across the patch): no DC root to limit")
     G0 = n0 / d0
     C_net = C_dc + (n1 * d0 - n0 * d1) / d0**2
+    if C_net < 0 and G0 > 0 and not _positive_real_root(np.polyadd(np.polymul([C_dc, 0.0], den), num)):
+        # no root crosses s = 0 at any leak (G_leak + G0 > 0) and the loop without leak has no positive real root:
+        # the first-order root is not slow (e.g. a series R-L: C1 = -L / R^2 holds only for |s| << R / L), there is
+        # no DC root to lose; the band's roots are the argument principle's
+        return LeakLimit(0.0, math.inf, G0, C_net)
     if C_net < 0:  # needs G_leak + G0 < 0
         lo = math.inf if G0 >= 0 else -1.0 / G0
         return LeakLimit(lo, math.inf, G0, C_net)

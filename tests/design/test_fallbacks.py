@@ -135,3 +135,20 @@ def test_remedy_gives_the_drift_the_design_holds_and_the_damping_it_needs():
     text = remedy("ideal op-amps", cfg, growth=0.5, n_patches=6)
     assert f"{cfg.plate.eta + 1.0 / w11:.3g}" in text and "fewer than 6 patches" in text
     assert "velocity_rms" in remedy("built circuit", cfg, clips=True)
+
+
+def test_a_series_rl_has_no_dc_root_to_lose_at_any_leak():
+    from shuntcircuit.circuits.oneport import L
+    from shuntcircuit.stability.as_built import smallest_leak
+
+    # Y_sh = 1 / (R + s L) = G0 - s L / R^2 + ...: the first-order "net DC capacitance" C_dc - L / R^2 is negative,
+    # but the loop (s C + G)(R + s L) + 1 is second order with positive coefficients at every leak G >= 0
+    C, r, ind = 138.7e-9, 213.1, 3.068
+    lim = smallest_leak(R(r) + L(ind), C)
+    assert lim.C_net < 0 and lim.smallest == 0.0 and math.isinf(lim.largest)
+    assert "do not build" not in lim.bench_advice()
+    for G in (0.0, 1e-7, 1e-6, 1e-3):
+        assert np.all(np.roots(np.polyadd(np.polymul([C, G], [ind, r]), [1.0])).real < 0)
+    # a negative resistor keeps its verdict: the loop s C + G - 1 / 1000 is stable only for leaks below 1 kohm
+    neg = smallest_leak(R(-1000.0), C)
+    assert neg.smallest == 0.0 and neg.largest == pytest.approx(1000.0)
