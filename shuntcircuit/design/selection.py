@@ -117,7 +117,8 @@ class DesignReport:
         dict
             ``candidates`` (:meth:`Candidate.to_dict`), ``ranking`` (the recommendable candidates' names, best
             first, the fallback families last: the search's order on one patch, not the job's recommendation,
-            which is verified with every patch and as built), ``goal``, ``goal_met``, ``eq6_db`` (dB) and ``band_hz`` (Hz).
+            which is verified with every patch and as built), ``goal``, ``goal_met``, ``eq6_db`` (dB) and
+            ``band_hz`` (Hz).
         """
         ranked = sorted((c for c in self.candidates if c.recommendable), key=lambda c: (c.fallback, -c.fraction))
         return {
