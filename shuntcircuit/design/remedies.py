@@ -63,7 +63,12 @@ def remedy(
                 f"it does not hold its own nominal C_b with the margin (range {lo:+.2%}..{hi:+.2%}): a measured "
                 "patch (the model's C_b may be off), more plate damping or fewer patches"
             )
-    elif check in ("not built", "modal acceptance") or (check == "all patches" and growth is None):
+    elif check == "all patches" and growth is None:
+        parts.append(
+            f"it is not stable at the nominal C_b with all {n_patches} patches on the modal plate as built: more "
+            f"damping of the plate's modes ([plate] eta, now {plate.eta:g}), fewer patches, or another [opamp] part"
+        )
+    elif check in ("not built", "modal acceptance"):
         parts.append(
             f"a narrower [stability] drift (now +/-{st.required_drift:.0%}, need {need:.2%} with the margin) or a "
             "measured patch (its identified C_b narrows what the checks must cover)"

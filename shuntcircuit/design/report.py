@@ -195,7 +195,8 @@ def _range_lines(result, r) -> list[str]:
     )
     line = f"  stable: ideal op-amps, coupled plate: {coupled}"
     if r.as_built is not None:
-        line += f"; NICs on single-pole op-amps, one patch: {format_drift_range(r.as_built.drift_range, percent=True)}"
+        how = "NICs on single-pole op-amps" if r.oneport.actives() else "as built (no op-amp)"
+        line += f"; {how}, one patch: {format_drift_range(r.as_built.drift_range, percent=True)}"
     m = result.modal_recommended
     if m is not None:
         line += f", all patches (modal plate): {format_drift_range(m.drift_range, percent=True)}"
@@ -234,8 +235,9 @@ def _built_lines(result, g) -> list[str]:
         return []
     bm = result.built_modal
     out = [
-        f"  as built ({b.part} at +/-{b.supply:g} V, {cfg.hardware.resistor_series}/{cfg.hardware.capacitor_series}"
-        f", NIC gains trimmed): {'stable' if b.check.stable else 'NOT stable'} for Cp drift "
+        f"  as built ({f'{b.part} at +/-{b.supply:g} V' if b.built.actives() else 'no op-amp'}, "
+        f"{cfg.hardware.resistor_series}/{cfg.hardware.capacitor_series}{', NIC gains trimmed' if b.trims else ''}): "
+        f"{'stable' if b.check.stable else 'NOT stable'} for Cp drift "
         f"{format_drift_range(b.check.drift_range, percent=True)} (one patch)"
         + ("" if bm is None else f", {format_drift_range(bm.drift_range, percent=True)} (all patches, modal plate)")
         + f"; {b.fraction:.0%} of Eq. (6)"
@@ -262,7 +264,9 @@ def _built_lines(result, g) -> list[str]:
     if b.leak_limit is not None:
         out.append(f"    instruments: {b.leak_limit.bench_advice()}")
     heads = [p.built.headroom for p in g.patches if p.built is not None and p.built.headroom is not None]
-    if heads:
+    if heads and not b.built.actives():
+        out.append("    swing: no op-amp to clip (the BOM gives each part's voltage, current and power)")
+    elif heads:
         worst = min(heads, key=lambda h: h.headroom)
         lim, clip = worst.limiting, worst.clipping_level
         out.append(
