@@ -152,3 +152,112 @@ def test_a_series_rl_has_no_dc_root_to_lose_at_any_leak():
     # a negative resistor keeps its verdict: the loop s C + G - 1 / 1000 is stable only for leaks below 1 kohm
     neg = smallest_leak(R(-1000.0), C)
     assert neg.smallest == 0.0 and neg.largest == pytest.approx(1000.0)
+
+
+def _new_user_config(plate: dict, patches: list, **band) -> dict:
+    """The benchmark's options on another plate, made fast: few band points, the parallel NC family and the
+    fallback ones, a low coupled-plate cut-off, the default model only, no Monte Carlo, one leak, a slower op-amp
+    (the modal checks' cut-off follows its GBW: 48 kHz)."""
+    import tomllib
+
+    from shuntcircuit.config import benchmark_path
+
+    d = tomllib.loads(benchmark_path().read_text())
+    d["plate"].update(plate)
+    d["patches"] = [{"name": n, "x": x, "y": y, **({"a": a} if a else {})} for n, x, y, a in patches]
+    d["band"].update(points=40, **band)
+    d["search"] = {"include": ["parallel-nc", "resistive", "series-rl"], "verify_f_cut": 400.0}
+    d["uncertainty"]["model_variants"] = False
+    d["hardware"].update(tolerance_draws=0, leak_resistance=[1e6, 1e6])
+    d["opamp"].update(GBW=4e5, part="OPA547")
+    return d
+
+
+def _toml(d: dict) -> str:
+    def val(x):
+        if isinstance(x, bool):
+            return "true" if x else "false"
+        if isinstance(x, str):
+            return f'"{x}"'
+        if isinstance(x, list):
+            return "[" + ", ".join(val(y) for y in x) + "]"
+        return "inf" if x == math.inf else repr(x)
+
+    out = []
+    for k, tbl in d.items():
+        for row in tbl if isinstance(tbl, list) else [tbl]:
+            out.append(f"[[{k}]]" if isinstance(tbl, list) else f"[{k}]")
+            out += [f"{kk} = {val(vv)}" for kk, vv in row.items()]
+    return "\n".join(out) + "\n"
+
+
+@pytest.mark.slow
+def test_on_a_lightly_damped_plate_the_nc_family_is_rejected_and_a_fallback_recommended(tmp_path, capsys):
+    import json
+    import warnings
+
+    from shuntcircuit.cli import main
+
+    # eta 0.01 on a small plate (f(MOF = 2) far above the band: a new user sets the band from 1 kHz)
+    d = _new_user_config(
+        {"Lx": 0.4, "Ly": 0.3, "h": 3e-3, "eta": 0.01}, [("P1", 0.16, 0.12, None), ("P2", 0.28, 0.18, None)],
+        fit_from=1000.0,
+    )  # fmt: skip
+    cfg = tmp_path / "light.toml"
+    cfg.write_text(_toml(d))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the band below f(MOF = 2), the patches near an edge: said, not tested here
+        rc = main(["design", str(cfg), "--out", str(tmp_path / "out"), "--netlists", str(tmp_path / "nl"),
+                   "--no-spice", "--no-figures", "--quiet"])  # fmt: skip
+    text = capsys.readouterr().out
+    assert rc == 0, text
+    js = json.loads((tmp_path / "out" / "summary.json").read_text())
+    nc = [r for r in js["rejected"] if r["design"] == "parallel NC + R"]
+    # the NC family fails with both patches on the modal plate as built, and the job says what would change it
+    assert nc and nc[0]["check"] == "all patches" and nc[0]["what_would_change_it"], js["rejected"]
+    assert "would pass with" in text and "FALLBACK" in text and "NOT met" in text
+    for p in js["patches"]:
+        rec = p["recommended"]
+        assert rec["fallback"] and rec["label"] in ("resistive shunt (passive)", "resonant shunt (R-L)")
+        assert p["goal_met"] is False and rec["fraction_of_eq6_db"] < p["goal"]
+        # passive: the built circuit holds every C_b (a positive-real shunt on a passive plate), at every leak
+        built = p["as_built"]
+        assert rec["passive"] and built["as_built"]["stable"] and not built["clips_at_stated_level"]
+        assert built["as_built"]["drift_range"][0] <= -0.99, built["as_built"]["drift_range"]
+        assert "do not build" not in built["leak_limit"]["bench"] and not p["hot_plug"]
+    assert js["modal_built"]["stable"] and js["modal_built"]["drift_range"][0] <= -0.99
+
+
+# a small stiff plate (0.5 x 0.4 x 2 mm, f11 50 Hz, f(MOF = 2) 1.25 kHz)
+STIFF_CFG = {"Lx": 0.5, "Ly": 0.4, "h": 2e-3, "eta": 0.05}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "patches, include",
+    [
+        ([("S1", 0.17, 0.2, None), ("S2", 0.33, 0.2, None)], ["parallel-nc", "resistive", "series-rl"]),
+        # twelve patches, one 5 mm from an edge: the fallback alone (the NC search's twelve-patch checks cost more)
+        ([("T1", 0.03, 0.1, None)] + [(f"T{i + 1}", 0.1 + 0.1 * (i % 4), 0.1 + 0.1 * (i // 4), None)
+                                      for i in range(1, 12)], ["series-rl"]),
+    ],
+    ids=["stiff", "twelve-with-an-edge-patch"],
+)  # fmt: skip
+def test_plates_unlike_the_benchmark_each_get_a_recommendation(patches, include):
+    import warnings
+
+    from shuntcircuit.config import config_from_dict
+    from shuntcircuit.design.job import design
+
+    d = _new_user_config(STIFF_CFG, patches)
+    d["search"]["include"] = include
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # an edge patch is remarked on, not tested here
+        res = design(config_from_dict(d), spice=False)
+    assert all(p.recommended is not None and p.built is not None for p in res.patches)
+    assert res.modal_recommended.stable and res.built_modal.stable
+    for p in res.patches:
+        assert p.built.check.stable and not p.built.clips and np.isfinite(p.recommended.fraction)
+        assert p.recommended.candidate.fallback == (p.recommended.label.startswith(("resistive", "resonant")))
+    # every rejected family says which check rejected it and what would change that
+    assert all(r.check and r.remedy for r in res.rejected if r.check != "not checked"), res.rejected
