@@ -97,6 +97,9 @@ def _compensated(result: DesignResult) -> DesignResult:
     rec = result.recommendation
     if not comp.enabled or comp.option == "fixed" or rec is None or any(r is None for r in rec.recommended):
         return result
+    if any(not r.oneport.nics() for r in rec.recommended):  # a fallback shunt: no NIC gain to schedule
+        log.info("[design] compensation: not designed (a recommended shunt has no NIC gain to schedule)")
+        return result
     return compensate(result)
 
 
@@ -190,7 +193,8 @@ def compensate(result: DesignResult, config: DesignConfig | None = None, netlist
     Raises
     ------
     ValueError
-        When the option is ``"fixed"`` (nothing to compensate) or the job recommended nothing.
+        When the option is ``"fixed"`` (nothing to compensate), the job recommended nothing, or a shunt without a
+        NIC (a fallback: no gain to schedule).
     """
     config = result.config if config is None else config
     if config.compensation.option == "fixed":
@@ -198,6 +202,11 @@ def compensate(result: DesignResult, config: DesignConfig | None = None, netlist
     rec = result.recommendation
     if rec is None or any(r is None for r in rec.recommended):
         raise ValueError("the job recommended no design for every patch: there is nothing to compensate")
+    if any(not r.oneport.nics() for r in rec.recommended):
+        raise ValueError(
+            "the job recommended a fallback shunt without a NIC (no richer family held every check): there is no "
+            "NIC gain to schedule; see the rejected families in the summary for what would change that"
+        )
     config = replace(config, compensation=replace(config.compensation, enabled=True))
     clock = _Clock()
     comp = compensation_stage(config, result.targets, rec, log.info)
