@@ -315,7 +315,8 @@ def stability_margin(
     Returns
     -------
     dict
-        ``min_damping_ratio``, ``max_re`` (1/s), ``scenarios`` (per ``(Cp scale, leak)``: the same two values, or
+        ``min_damping_ratio``, ``max_re`` (1/s), ``f_max_re`` (Hz, the frequency of the pole of largest real part;
+        absent when no scenario has poles), ``scenarios`` (per ``(Cp scale, leak)``: these values, or
         ``error`` when the loop has no state-space form: then worst values ``-inf`` / ``inf``), ``neutral`` and
         ``f_cut`` (Hz).
 
@@ -334,6 +335,8 @@ def stability_margin(
             if "error" in fig:  # no state-space form: not a usable design
                 worst_z, worst_re = -math.inf, math.inf
             else:
+                if fig["max_re"] > worst_re:
+                    out["f_max_re"] = fig["f_max_re"]
                 worst_z, worst_re = min(worst_z, fig["min_damping_ratio"]), max(worst_re, fig["max_re"])
     out["min_damping_ratio"] = worst_z
     out["max_re"] = worst_re
@@ -385,7 +388,8 @@ def _pole_figures(P: np.ndarray) -> dict:
     Q = np.where(np.abs(P) <= 1e-9 * scale_s, 0.0, P)
     aq = np.abs(Q)
     z = float(np.min(np.divide(-Q.real, aq, out=np.zeros(Q.size), where=aq > 0)))
-    return {"min_damping_ratio": z, "max_re": float(np.max(Q.real))}
+    k = int(np.argmax(Q.real))
+    return {"min_damping_ratio": z, "max_re": float(Q.real[k]), "f_max_re": float(abs(Q.imag[k])) / (2.0 * math.pi)}
 
 
 #: the NC + R designs keep this much more than ``drift`` from their bounds (more than the default drift margin: the

@@ -7,7 +7,11 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["remedy"]
+__all__ = ["remedy", "ETA_PLAUSIBLE"]
+
+#: the largest plate loss factor a remedy proposes (heavily damped sandwich or viscoelastic-coated panels reach
+#: a few tenths); beyond it the plate's damping is no remedy
+ETA_PLAUSIBLE = 0.3
 
 
 def remedy(
@@ -16,6 +20,7 @@ def remedy(
     *,
     drift_range=None,
     growth: float | None = None,
+    growth_hz: float | None = None,
     clips: bool = False,
     n_patches: int = 1,
 ) -> str:
@@ -31,6 +36,8 @@ def remedy(
         The relative ``C_b`` drift range the design holds, where that decided.
     growth : float, optional
         The largest closed-loop real part found, 1/s (> 0: a growing mode).
+    growth_hz : float, optional
+        That pole's frequency, Hz (unknown: the plate's fundamental, which gives the largest damping needed).
     clips : bool
         The built circuit clips at the stated level.
     n_patches : int
@@ -75,13 +82,24 @@ def remedy(
         )
     if growth is not None and math.isfinite(growth) and growth > 0:
         w11 = 2.0 * math.pi * float(plate.natural_frequencies(1, 1))
-        eta = plate.eta + 2.0 * growth / w11
-        parts.append(
-            f"more damping of the plate's low modes: a mode grows at {growth:.3g} 1/s; a loss factor of about "
-            f"{eta:.3g} (now {plate.eta:g}; [plate] eta, exact if the growing mode is the fundamental at "
-            f"{w11 / (2 * math.pi):.3g} Hz, less for a higher one) would damp it"
-            + (f", or fewer than {n_patches} patches" if n_patches > 1 else "")
+        known = growth_hz is not None and growth_hz > 0
+        w = 2.0 * math.pi * growth_hz if known else w11
+        # a mode at w decays at (eta / 2) w: the loss factor that turns a growth sigma into decay is eta + 2 sigma / w
+        eta = plate.eta + 2.0 * growth / w
+        where = (
+            f"at {w / (2 * math.pi):.4g} Hz" if known else f"if it is the fundamental at {w11 / (2 * math.pi):.3g} Hz"
         )
+        fewer = f", or fewer than {n_patches} patches" if n_patches > 1 else ""
+        if eta <= ETA_PLAUSIBLE:
+            parts.append(
+                f"more damping of the plate's modes: a mode grows at {growth:.3g} 1/s ({where}); a loss factor of "
+                f"about {eta:.3g} there (now {plate.eta:g}, [plate] eta) would damp it{fewer}"
+            )
+        else:
+            parts.append(
+                f"nothing in the plate's damping: a mode grows at {growth:.3g} 1/s ({where}), a loss factor of "
+                f"{eta:.3g} would be needed; the family does not suit this plate and patch{fewer}"
+            )
     if check == "not checked":
         parts.append("a check that decides (it met a NaN or could not decide): the design is never recommended so")
     if check == "built circuit" and not clips and not parts:

@@ -15,6 +15,7 @@ import numpy as np
 
 from shuntcircuit import __version__
 from shuntcircuit._io import jsonable, write_text_atomic
+from shuntcircuit.design.candidates import passive
 from shuntcircuit.design.host import GOAL
 from shuntcircuit.stability.nyquist import format_drift_range
 
@@ -195,7 +196,7 @@ def _range_lines(result, r) -> list[str]:
     )
     line = f"  stable: ideal op-amps, coupled plate: {coupled}"
     if r.as_built is not None:
-        how = "NICs on single-pole op-amps" if r.oneport.actives() else "as built (no op-amp)"
+        how = "as built (no op-amp)" if passive(r.oneport) else "NICs on single-pole op-amps"
         line += f"; {how}, one patch: {format_drift_range(r.as_built.drift_range, percent=True)}"
     m = result.modal_recommended
     if m is not None:

@@ -366,6 +366,8 @@ class Rejection:
         The relative Cp drift range it does hold, where that decided.
     growth : float or None
         The largest closed-loop real part (1/s) of a growing mode, where that decided.
+    growth_hz : float or None
+        That pole's frequency ``|Im s| / 2 pi`` (Hz), where known.
     remedy : str
         What would let it pass (:func:`~shuntcircuit.design.remedies.remedy`); empty when not known.
     """
@@ -378,6 +380,7 @@ class Rejection:
     drift_range: tuple[float, float] | None = None
     growth: float | None = None
     remedy: str = ""
+    growth_hz: float | None = None
 
     def __post_init__(self):
         if self.check not in REJECTION_CHECKS:
@@ -404,6 +407,7 @@ class Rejection:
             "fraction": None if math.isnan(self.fraction) else self.fraction,
             "drift_range": None if self.drift_range is None else list(self.drift_range),
             "growth_per_s": self.growth,
+            "growth_hz": self.growth_hz,
             "what_would_change_it": self.remedy or None,
         }
 

@@ -254,6 +254,7 @@ def _rejected_as_built(config: DesignConfig, reports, names=None, fallback: bool
                         f"worst max Re(s) {c.max_re:+.3g} 1/s, damping ratio {c.min_damping_ratio:.3g}",
                         c.fraction,
                         growth=c.max_re if c.max_re > 0 else None,
+                        growth_hz=c.stability.get("f_max_re") if c.max_re > 0 else None,
                     )
                 )
             elif not c.recommendable and c.as_built is not None:
@@ -582,7 +583,10 @@ def _with_remedy(config: DesignConfig, r: Rejection) -> Rejection:
     from shuntcircuit.design.remedies import remedy
 
     clips = r.check == "built circuit" and "clips" in r.detail
-    text = remedy(r.check, config, drift_range=r.drift_range, growth=r.growth, clips=clips, n_patches=len(r.patches))
+    text = remedy(
+        r.check, config, drift_range=r.drift_range, growth=r.growth, growth_hz=r.growth_hz, clips=clips,
+        n_patches=len(r.patches),
+    )  # fmt: skip
     return replace(r, remedy=text)
 
 

@@ -134,6 +134,11 @@ def test_remedy_gives_the_drift_the_design_holds_and_the_damping_it_needs():
     w11 = 2 * math.pi * float(cfg.plate.natural_frequencies(1, 1))
     text = remedy("ideal op-amps", cfg, growth=0.5, n_patches=6)
     assert f"{cfg.plate.eta + 1.0 / w11:.3g}" in text and "fewer than 6 patches" in text
+    # at a known frequency: eta + 2 sigma / omega there; a growth no damping holds is said to be one
+    assert f"{cfg.plate.eta + 2 * 3.0 / (2 * math.pi * 500.0):.3g}" in remedy(
+        "ideal op-amps", cfg, growth=3.0, growth_hz=500
+    )
+    assert "does not suit" in remedy("ideal op-amps", cfg, growth=2e3, growth_hz=50.0)
     assert "velocity_rms" in remedy("built circuit", cfg, clips=True)
 
 
@@ -261,3 +266,8 @@ def test_plates_unlike_the_benchmark_each_get_a_recommendation(patches, include)
         assert p.recommended.candidate.fallback == (p.recommended.label.startswith(("resistive", "resonant")))
     # every rejected family says which check rejected it and what would change that
     assert all(r.check and r.remedy for r in res.rejected if r.check != "not checked"), res.rejected
+    if all(not p.recommended.oneport.nics() for p in res.patches):  # nothing for a drift schedule to set
+        from shuntcircuit.design.job import compensate
+
+        with pytest.raises(ValueError, match="no NIC gain to schedule"):
+            compensate(res)
