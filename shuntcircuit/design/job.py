@@ -97,7 +97,7 @@ def _compensated(result: DesignResult) -> DesignResult:
     rec = result.recommendation
     if not comp.enabled or comp.option == "fixed" or rec is None or any(r is None for r in rec.recommended):
         return result
-    if any(not r.oneport.nics() for r in rec.recommended):  # a fallback shunt: no NIC gain to schedule
+    if not all(_has_nic(r.oneport) for r in rec.recommended):  # a fallback shunt: no NIC gain to schedule
         log.info("[design] compensation: not designed (a recommended shunt has no NIC gain to schedule)")
         return result
     return compensate(result)
@@ -202,7 +202,7 @@ def compensate(result: DesignResult, config: DesignConfig | None = None, netlist
     rec = result.recommendation
     if rec is None or any(r is None for r in rec.recommended):
         raise ValueError("the job recommended no design for every patch: there is nothing to compensate")
-    if any(not r.oneport.nics() for r in rec.recommended):
+    if not all(_has_nic(r.oneport) for r in rec.recommended):
         raise ValueError(
             "the job recommended a fallback shunt without a NIC (no richer family held every check): there is no "
             "NIC gain to schedule; see the rejected families in the summary for what would change that"
@@ -224,6 +224,11 @@ def compensate(result: DesignResult, config: DesignConfig | None = None, netlist
         Path(folder).mkdir(parents=True, exist_ok=True)
         patches = _scheduled_files(Path(folder), config, result.patches, comp)
     return replace(result, config=config, compensation=comp, timings=timings, cpu_timings=cpu, patches=patches)
+
+
+def _has_nic(shunt) -> bool:
+    """Whether ``shunt`` (ideal values) is built with a NIC: a negative element (realised by one) or a NIC node."""
+    return bool(shunt.nics()) or any(e.value < 0 for e in shunt.elements())
 
 
 def _scheduled_files(out_dir: Path, config: DesignConfig, patches, compensated) -> tuple:

@@ -266,7 +266,7 @@ def test_plates_unlike_the_benchmark_each_get_a_recommendation(patches, include)
         assert p.recommended.candidate.fallback == (p.recommended.label.startswith(("resistive", "resonant")))
     # every rejected family says which check rejected it and what would change that
     assert all(r.check and r.remedy for r in res.rejected if r.check != "not checked"), res.rejected
-    if all(not p.recommended.oneport.nics() for p in res.patches):  # nothing for a drift schedule to set
+    if all(cd.passive(p.recommended.oneport) for p in res.patches):  # no NIC gain for a drift schedule to set
         from shuntcircuit.design.job import compensate
 
         with pytest.raises(ValueError, match="no NIC gain to schedule"):
