@@ -111,12 +111,18 @@ def _build_note(b, config: DesignConfig, modal, stem: str, scheduled: bool, vali
     mrng = "none" if modal is None or modal.drift_range is None else "({:+.2%}, {:+.2%})".format(*modal.drift_range)
     lo, hi = min(config.hardware.leak_values), max(config.hardware.leak_values)
     verdict = "STABLE AS BUILT" if ok else "NOT STABLE AS BUILT OR CLIPS - DO NOT BUILD"
+    part = f"{b.part} +/-{b.supply:g} V" if b.built.actives() else "no op-amp"
+    trimmed = ", R2 trimmed" if b.trims else ""
     note = (
-        f"For building: {verdict}. {b.part} +/-{b.supply:g} V, {config.hardware.resistor_series}/"
-        f"{config.hardware.capacitor_series} values, R2 trimmed ({stem}_bom.csv); leak {lo:.3g}..{hi:.3g} ohm; "
+        f"For building: {verdict}. {part}, {config.hardware.resistor_series}/"
+        f"{config.hardware.capacitor_series} values{trimmed} ({stem}_bom.csv); leak {lo:.3g}..{hi:.3g} ohm; "
         f"stable for Cp drift {rng} (one patch) and {mrng} (all patches, modal plate); {b.fraction:.0%} of Eq. (6)"
         + ("" if not scheduled else " at unit gain")
-        + ("" if b.headroom is None else f"; headroom {b.headroom.headroom:.2f} at {b.headroom.excitation.describe()}")
+        + (
+            ""
+            if b.headroom is None or not b.built.actives()
+            else f"; headroom {b.headroom.headroom:.2f} at {b.headroom.excitation.describe()}"
+        )
     )
     if len(note) > 300:  # the long form of the level: keep the header line within the writer's limit
         note = note.split("; headroom")[0] + (

@@ -231,6 +231,8 @@ def test_on_a_lightly_damped_plate_the_nc_family_is_rejected_and_a_fallback_reco
         assert built["as_built"]["drift_range"][0] <= -0.99, built["as_built"]["drift_range"]
         assert "do not build" not in built["leak_limit"]["bench"] and not p["hot_plug"]
     assert js["modal_built"]["stable"] and js["modal_built"]["drift_range"][0] <= -0.99
+    head = (tmp_path / "nl" / d["design"]["name"] / "P1_build.cir").read_text().split(".subckt")[0]
+    assert "STABLE AS BUILT. no op-amp" in head and "R2 trimmed" not in head and "DO NOT BUILD" not in head
 
 
 # a small stiff plate (0.5 x 0.4 x 2 mm, f11 50 Hz, f(MOF = 2) 1.25 kHz)
