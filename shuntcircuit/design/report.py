@@ -15,6 +15,8 @@ import numpy as np
 
 from shuntcircuit import __version__
 from shuntcircuit._io import jsonable, write_text_atomic
+from shuntcircuit.design.candidates import passive
+from shuntcircuit.design.host import GOAL
 from shuntcircuit.stability.nyquist import format_drift_range
 
 _UNITS = {"Ro": ("kohm", 1e-3), "Lo1": ("H", 1.0), "Co": ("nF", 1e9), "Lo2": ("H", 1.0), "Cn": ("nF", 1e9)}
@@ -178,6 +180,12 @@ def _group_lines(result, g) -> list[str]:
             f"  recommended: {r.label} {_values(r.oneport)}: {r.fraction:.0%} of Eq. (6) (efficiency "
             f"{r.efficiency:.1%}, RMS error to the target {r.rms_relative_error:.1%})"
         )
+        if r.candidate is not None and r.candidate.fallback:
+            out.append(
+                f"  FALLBACK ({'passive, no op-amp' if r.candidate.passive else 'active: a synthetic inductor'}): no "
+                "richer family held every check (rejected below, with what would change each); the goal of "
+                f"{GOAL:.0%} of Eq. (6) is {'met' if r.fraction >= GOAL else 'NOT met'}"
+            )
         out += _range_lines(result, r)
     out += _built_lines(result, g)
     for rj in result.rejected:
@@ -198,7 +206,8 @@ def _range_lines(result, r) -> list[str]:
     )
     line = f"  stable: ideal op-amps, coupled plate: {coupled}"
     if r.as_built is not None:
-        line += f"; NICs on single-pole op-amps, one patch: {format_drift_range(r.as_built.drift_range, percent=True)}"
+        how = "as built (no op-amp)" if passive(r.oneport) else "NICs on single-pole op-amps"
+        line += f"; {how}, one patch: {format_drift_range(r.as_built.drift_range, percent=True)}"
     m = result.modal_recommended
     if m is not None:
         line += f", all patches (modal plate): {format_drift_range(m.drift_range, percent=True)}"
@@ -237,8 +246,9 @@ def _built_lines(result, g) -> list[str]:
         return []
     bm = result.built_modal
     out = [
-        f"  as built ({b.part} at +/-{b.supply:g} V, {cfg.hardware.resistor_series}/{cfg.hardware.capacitor_series}"
-        f", NIC gains trimmed): {'stable' if b.check.stable else 'NOT stable'} for Cp drift "
+        f"  as built ({f'{b.part} at +/-{b.supply:g} V' if b.built.actives() else 'no op-amp'}, "
+        f"{cfg.hardware.resistor_series}/{cfg.hardware.capacitor_series}{', NIC gains trimmed' if b.trims else ''}): "
+        f"{'stable' if b.check.stable else 'NOT stable'} for Cp drift "
         f"{format_drift_range(b.check.drift_range, percent=True)} (one patch)"
         + ("" if bm is None else f", {format_drift_range(bm.drift_range, percent=True)} (all patches, modal plate)")
         + f"; {b.fraction:.0%} of Eq. (6)"
@@ -269,7 +279,9 @@ def _built_lines(result, g) -> list[str]:
     if b.leak_limit is not None:
         out.append(f"    instruments: {b.leak_limit.bench_advice()}")
     heads = [p.built.headroom for p in g.patches if p.built is not None and p.built.headroom is not None]
-    if heads:
+    if heads and not b.built.actives():
+        out.append("    swing: no op-amp to clip (the BOM gives each part's voltage, current and power)")
+    elif heads:
         worst = min(heads, key=lambda h: h.headroom)
         lim, clip = worst.limiting, worst.clipping_level
         out.append(
@@ -314,6 +326,8 @@ def _built_lines(result, g) -> list[str]:
             )
     if d.hot_plug:
         out.append("    " + hot_plug_text(d.hot_plug, d.Cp))
+    elif not b.built.actives():
+        out.append("    hot plug: a passive shunt (no op-amp), nothing to latch")
     if d.spice_vs_model:
         build = "" if d.spice_build_vs_model is None else f", netlist for building {d.spice_build_vs_model:.1e}"
         out.append(
@@ -344,7 +358,11 @@ def hot_plug_text(plugs, Cp: float) -> str:
 def rejection_text(r) -> str:
     """One line for a :class:`~shuntcircuit.design.results.Rejection`: whose, which design, which check, why."""
     share = "" if math.isnan(r.fraction) else f" ({r.fraction:.0%} of the Eq. (6) reduction)"
-    return f"{r.who}: {r.design}{share}: {r.check_text}" + (f" ({r.detail})" if r.detail else "")
+    return (
+        f"{r.who}: {r.design}{share}: {r.check_text}"
+        + (f" ({r.detail})" if r.detail else "")
+        + (f"; would pass with {r.remedy}" if r.remedy else "")
+    )
 
 
 def _values(oneport) -> str:
@@ -517,6 +535,8 @@ def _choice_dict(c) -> dict | None:
         "values": c.oneport.values(),
         "realised_verdict_blocked_loop": (c.realised_verdict.to_dict() if c.realised_verdict is not None else None),
         "as_built": c.as_built.to_dict() if c.as_built is not None else None,
+        "fallback": c.candidate is not None and c.candidate.fallback,
+        "passive": c.candidate is not None and c.candidate.passive,
     }
 
 
@@ -529,6 +549,8 @@ def _patch_dict(d) -> dict:
         "fit": {"values": d.fit.values, "rms_relative_error": d.fit.rms_relative_error},
         "fitted": _choice_dict(d.fitted),
         "recommended": _choice_dict(d.recommended),
+        "goal": GOAL,
+        "goal_met": None if d.recommended is None else bool(d.recommended.fraction >= GOAL),
         "candidates": d.report.to_dict() if d.report is not None else None,
         "netlists": {k: str(p) for k, p in d.netlists.items()},
         "ngspice_vs_model_max_rel_error": d.spice_vs_model,
