@@ -429,6 +429,9 @@ class HardwareOptions:
     ----------
     leak_resistance : (float, float)
         Range of the leakage resistance across each patch, ohm: ``0 < lo <= hi``, ``hi`` may be ``inf``.
+        Default ``(1e7, inf)``: a 10x probe, cables and board. A 1 Mohm scope or DAQ input (``1e6``) costs the
+        benchmark its Eq. (38) design under the plate's loss factor below the band (docs/results.md, section 2a);
+        the summary's ``instruments:`` line and the BOM's ``Rleak_min`` say what each circuit holds.
     dc_ratio : float
         Net negative DC conductance of a negative-DC-capacitance shunt, in units of the largest leak
         conductance ``1 / lo`` (dimensionless, in (1, 1000]).
@@ -454,7 +457,7 @@ class HardwareOptions:
         Naming the field (``hardware.leak_resistance`` ...), its value and the valid range.
     """
 
-    leak_resistance: tuple = (1e6, math.inf)
+    leak_resistance: tuple = (1e7, math.inf)
     dc_ratio: float = 3.0
     resistor_series: str = "E96"
     capacitor_series: str = "E24"

@@ -165,12 +165,14 @@ class _PatchChecks(NamedTuple):
     leak_limit: object
 
 
-def _leak_limit(tree: OnePort, models, C_dc: float):
-    """The tightest :class:`~shuntcircuit.stability.as_built.LeakLimit` of ``tree`` over the op-amp ``models``."""
+def _leak_limit(tree: OnePort, models, C_dc: float, leaks=()):
+    """The tightest :class:`~shuntcircuit.stability.as_built.LeakLimit` of ``tree`` over the op-amp ``models``,
+    with the smallest of the checks' ``leaks`` (ohm) as its ``checked_from``."""
     from shuntcircuit.stability.as_built import smallest_leak
 
     limits = [smallest_leak(with_opamp(tree, *m), C_dc) for m in models]
-    return max(limits, key=lambda lim: (lim.smallest, -lim.largest))
+    lim = max(limits, key=lambda lim: (lim.smallest, -lim.largest))
+    return dataclasses.replace(lim, checked_from=float(min(leaks))) if leaks else lim
 
 
 def _built_tree(shunt: OnePort, part, nic_ratio: float, options: BomOptions) -> _Tree:
@@ -335,7 +337,7 @@ def _one_patch_checks(
     variants = {
         n: built_check(h, bt, s.models, s.leaks, s.drift, s.margin, drift_model=s.drift_model) for n, h in variant_hosts
     }
-    return _PatchChecks(chk, frac, mc, inductors, variants, _leak_limit(bt, s.models, host.C_LF))
+    return _PatchChecks(chk, frac, mc, inductors, variants, _leak_limit(bt, s.models, host.C_LF, s.leaks))
 
 
 def _built_shunt(name: str, s: _BuildSettings, tree: _Tree, trims, lines, pc: _PatchChecks, head, level):
@@ -348,10 +350,11 @@ def _built_shunt(name: str, s: _BuildSettings, tree: _Tree, trims, lines, pc: _P
         )
     lines = with_inductor_specs(lines, pc.inductors)
     lim = pc.leak_limit
-    if lim is not None and 0.0 < lim.smallest < float("inf"):
+    if lim is not None and 0.0 < lim.bench_minimum < float("inf"):
         lines = (*lines, bom_mod.BomLine(
-            name, "Rleak_min", "bench-limit", value=lim.smallest, unit="ohm", nodes=("a", "b"),
-            note="smallest resistance across the patch (instrument input, cable, board) the DC root holds; "
+            name, "Rleak_min", "bench-limit", value=lim.bench_minimum, unit="ohm", nodes=("a", "b"),
+            note="smallest resistance across the patch (instrument input, cable, board) the circuit holds "
+            "(the DC root and the checked leak range); "
             + lim.bench_advice().split(": ")[-1],
         ))  # fmt: skip
     return BuiltShunt(

@@ -131,10 +131,10 @@ def _build_note(b, config: DesignConfig, modal, stem: str, scheduled: bool, vali
     if scheduled:
         add = f"; scheduled compensation: NIC R2 per temperature state in {b.name}_schedule.csv (these are gain 1)"
         note += add if len(note) + len(add) <= room else f"; R2 per state: {b.name}_schedule.csv"
-    if b.leak_limit is not None and math.isfinite(b.leak_limit.smallest) and b.leak_limit.smallest > 0:
+    if b.leak_limit is not None and math.isfinite(b.leak_limit.bench_minimum) and b.leak_limit.bench_minimum > 0:
         # last and only where it fits: the header keeps room for a vendor model's line, and the BOM's
         # Rleak_min line always has it with the advice
-        add = f"; leak >= {b.leak_limit.smallest:.3g} ohm"
+        add = f"; leak >= {b.leak_limit.bench_minimum:.3g} ohm"
         note += add if len(note) + len(add) <= room else ""
     return note
 

@@ -583,6 +583,8 @@ class BuiltShunt:
                 if self.leak_limit is None
                 else {
                     "smallest_ohm": self.leak_limit.smallest,
+                    "checked_from_ohm": self.leak_limit.checked_from,
+                    "bench_minimum_ohm": self.leak_limit.bench_minimum,
                     "largest_ohm": self.leak_limit.largest,
                     "dc_conductance_S": self.leak_limit.G0,
                     "net_dc_capacitance_F": self.leak_limit.C_net,

@@ -112,12 +112,22 @@ class LeakLimit:
         The shunt's DC conductance, S.
     C_net : float
         ``C_dc + C1``, the loop's net DC capacitance, F.
+    checked_from : float
+        The smallest leak the band's checks were run with, ohm (0: not stated): below it the DC root may hold
+        while nothing else was checked, so the bench advice holds the larger of the two.
     """
 
     smallest: float
     largest: float
     G0: float
     C_net: float
+    checked_from: float = 0.0
+
+    @property
+    def bench_minimum(self) -> float:
+        """The smallest leak across the patch the circuit is known to hold, ohm: the larger of the DC root's
+        :attr:`smallest` and :attr:`checked_from`."""
+        return max(self.smallest, self.checked_from)
 
     def holds(self, r_leak: float) -> bool:
         """Whether the DC root is stable with ``r_leak`` (ohm, ``inf``: no leak) across the patch."""
@@ -133,15 +143,17 @@ class LeakLimit:
             return "the DC root is not stable at any leak: do not build"
         if math.isfinite(self.largest):
             return f"needs a leak below {self.largest:.3g} ohm across the patch (a bleed resistor)"
+        lo = self.bench_minimum
         probe = (
             "a 1 Mohm scope or DAQ input is fine"
-            if self.smallest < 1e6
-            else (
-                "measure with a 10x probe (>= 10 Mohm)"
-                if self.smallest < 1e7
-                else "measure with >= 100 Mohm inputs only"
-            )
+            if lo < 1e6
+            else ("measure with a 10x probe (>= 10 Mohm)" if lo <= 1e7 else "measure with >= 100 Mohm inputs only")
         )
+        if self.checked_from > self.smallest:
+            return (
+                f"checked with leaks from {self.checked_from:.3g} ohm across the patch (the DC root alone holds "
+                f"down to {self.smallest:.3g} ohm; below the checked range nothing else is known): {probe}"
+            )
         return f"holds any leak above {self.smallest:.3g} ohm across the patch (DC root): {probe}"
 
 
