@@ -368,6 +368,9 @@ class HotPlug:
         Node -> its voltage at the end of the run, V (``a`` and each op-amp output against its reference).
     t_end : float
         Simulated time reached, s.
+    input_peak : float
+        Largest ``|V(pin) - V(ref)|`` over the run of any op-amp input pin (+ or -) against its reference, V (to
+        compare with the part's input rating: the supply, or the supply plus a clamp's 0.3 V).
     """
 
     v0: float
@@ -381,12 +384,13 @@ class HotPlug:
     reset_time: float | None = None
     released: float | None = None
     method: str = "trap"
+    input_peak: float = math.nan
 
 
-def _opamp_outputs(netlist_text: str, subckt: str) -> tuple[list[tuple[str, str]], bool]:
+def _opamp_outputs(netlist_text: str, subckt: str, inputs: bool = False):
     """(output, reference) node names, in the testbench's naming, of every op-amp instance in ``subckt``
     (the writer's op-amp subcircuits have the pins ``inp inn out ref``), and whether it holds the writer's
-    latch supervisor."""
+    latch supervisor; with ``inputs`` also the (+, -) input pins of each and whether it holds the fail-safe."""
     subs = parse_netlist(netlist_text)
     key = subckt.upper()
     if key not in subs:
@@ -404,7 +408,15 @@ def _opamp_outputs(netlist_text: str, subckt: str) -> tuple[list[tuple[str, str]
     ]
     if not outs:
         raise ValueError(f"subckt: {subckt!r} holds no op-amp instance (pins inp inn out ref): nothing can latch")
-    return outs, any(n.lower() == "bsv_st" for n in top.supervisor)
+    supervised = any(n.lower() == "bsv_st" for n in top.supervisor)
+    if not inputs:
+        return outs, supervised
+    pins = [
+        (name(c.nodes[0]), name(c.nodes[1]))
+        for c in top.cards
+        if c.kind == "X" and c.extra[0] in subs and subs[c.extra[0]].ports[2:3] == ("out",)
+    ]
+    return outs, supervised, pins, any(n.lower() == "bsv_fsst" for n in top.supervisor)
 
 
 def hot_plug_transient(
@@ -470,7 +482,7 @@ def hot_plug_transient(
         leak = v.positive("leak", leak, "ohm")
     if not isinstance(subckt, str):
         raise TypeError(f"subckt must be a string; got {type(subckt).__name__}")
-    outs, supervised = _opamp_outputs(netlist_text, subckt)
+    outs, supervised, pins, _ = _opamp_outputs(netlist_text, subckt, inputs=True)
     if v_rail is None:
         m = _RAILS_RE.search(netlist_text)
         if not m:
@@ -478,6 +490,9 @@ def hot_plug_transient(
         v_rail = float(m.group(1))
     v_rail = v.positive("v_rail", v_rail, "V")
     probes = ["V(a)"] + [f"V({o})" if r == "0" else f"V({o},{r})" for o, r in outs]
+    n_out = len(probes)
+    for (ip, im), (_, r) in zip(pins, outs, strict=True):
+        probes += [f"V({ip})" if r == "0" else f"V({ip},{r})", f"V({im})" if r == "0" else f"V({im},{r})"]
     if supervised:
         probes.append("V(X1.SV_q)")  # the supervisor's switch control (spice.writer.Supervisor)
     # ngspice may stop with "timestep too small" where a supervisor's switch closes (seen at a few plug
@@ -517,6 +532,8 @@ def hot_plug_transient(
         on = cols[:, -1] > 0.5
         cols = cols[:, :-1]
         sv = (float(np.sum(np.diff(t)[on[:-1]])), float(t[on].max()) if on.any() else 0.0)
+    input_peak = float(np.abs(cols[:, n_out:]).max())
+    cols = cols[:, :n_out]
     rail = (np.abs(cols[:, 1:]) > v_rail - RAIL_MARGIN).any(axis=1)
     dt = np.diff(t)
     time_on_rail = float(np.sum(dt[rail[:-1]]))
@@ -542,6 +559,7 @@ def hot_plug_transient(
         reset_time=None if sv is None else sv[0],
         released=None if sv is None else sv[1],
         method=method if tstep == 1e-4 else f"{method}, 10 us",
+        input_peak=input_peak,
     )
 
 
@@ -608,7 +626,286 @@ def latch_threshold(
     return {"threshold": hi, "bracket": (lo, hi), "runs": runs}
 
 
+# ---------------------------------------------------------------------------------------------------------
+# the fail-safe: growth caught, the shunt latched passive
+@dataclasses.dataclass(frozen=True)
+class FailSafeRun:
+    """One transient of a shunt with the writer's fail-safe (:func:`failsafe_transient`). SI units.
+
+    Attributes
+    ----------
+    tripped : bool
+        The fail-safe's switches closed (its switch control above half) at some time.
+    t_trip : float or None
+        The first instant they were closed, s.
+    t_cross : float or None
+        The first instant any op-amp output passed the fail-safe's threshold ``v_threshold``, s.
+    v_threshold : float
+        The fail-safe's detection level, V (read from the netlist).
+    growth_rate : float
+        Growth rate of the op-amp outputs' envelope before the crossing, 1/s (a least-squares line through the log
+        of the envelope's peaks per window from 1 % to half the threshold, below the limiters; NaN when the
+        envelope does not get there in three windows).
+    growth_frequency : float
+        Frequency of the growing oscillation, Hz (from the zero crossings of the largest output over the same
+        span; NaN as above).
+    peak_output, peak_patch : float
+        Largest ``|V(out) - V(ref)|`` of any op-amp, and largest ``|V(a)|``, over the run, V.
+    final_output, final_patch : float
+        The same over the last tenth of the run, V.
+    decaying : bool
+        The envelope of the patch voltage and the outputs over the last tenth is at most 1 % above that over the
+        tenth before it, or below 50 mV (the op-amps' DC offsets): bounded and settling, not growing.
+    latched : bool
+        The switches are still closed at the end.
+    t_end : float
+        Simulated time reached, s.
+    """
+
+    tripped: bool
+    t_trip: float | None
+    t_cross: float | None
+    v_threshold: float
+    growth_rate: float
+    growth_frequency: float
+    peak_output: float
+    peak_patch: float
+    final_output: float
+    final_patch: float
+    decaying: bool
+    latched: bool
+    t_end: float
+
+    @property
+    def time_to_safe(self) -> float | None:
+        """Time from the first crossing of the threshold to the trip, s (None if either is missing)."""
+        if self.t_trip is None or self.t_cross is None:
+            return None
+        return self.t_trip - self.t_cross
+
+    @property
+    def safe(self) -> bool:
+        """Tripped, latched at the end, and settling (the passive state reached)."""
+        return self.tripped and self.latched and self.decaying
+
+
+_FS_LEVEL_RE = re.compile(r"^BSV_FSdet \S+ \S+ V = 0\.5\*\(1\+tanh\(\(.*\)-([0-9.eE+-]+[a-z]*)\)/", re.M | re.I)
+
+
+def _window_peaks(t: np.ndarray, x: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray]:
+    """Peak of ``|x|`` per window of ``width`` s: (window centres, peaks)."""
+    k = np.floor((t - t[0]) / width).astype(int)
+    n = int(k.max()) + 1
+    peaks = np.zeros(n)
+    np.maximum.at(peaks, k, np.abs(x))
+    return t[0] + (np.arange(n) + 0.5) * width, peaks
+
+
+def failsafe_transient(
+    netlist_text: str,
+    subckt: str,
+    Cp: float,
+    tstop: float,
+    *,
+    v0: float = 0.0,
+    drive: tuple[float, float] | None = None,
+    leak: float | None = None,
+    max_step: float = 2e-6,
+    window: float | None = None,
+) -> FailSafeRun:
+    """A shunt with the writer's fail-safe (:class:`shuntcircuit.spice.writer.FailSafe`) on a blocked patch, in
+    ngspice: does it catch a growth, latch, and end in its passive state; does it stay out at a steady level?
+
+    Deck: the netlist text, ``Cp a 0``, an optional leak, ``X1 a 0 <subckt>``, an optional sinusoidal current
+    ``drive = (amplitude A, frequency Hz)`` into ``a`` (a cosine from t = 0: the patch's charge source at a
+    vibration level),
+    ``.options pivrel=1 reltol=1e-5``, ``.ic V(a)=v0`` (a kick that starts a growth), ``tran`` with ``uic`` (the
+    rest of the shunt discharged) and largest step ``max_step``. For a growth of the plate's modes (the patch on the
+    plate), see :func:`shuntcircuit.spice.system.transient` with ``probes``.
+
+    Parameters
+    ----------
+    netlist_text : str
+        A netlist with the fail-safe (screened by the reader's whitelist).
+    subckt : str
+        The two-terminal shunt subcircuit.
+    Cp : float
+        Patch (blocked) capacitance, F.
+    tstop : float
+        Simulated time, s.
+    v0 : float
+        Patch voltage at t = 0, V.
+    drive : (float, float), optional
+        Amplitude (A) and frequency (Hz) of a sinusoidal current into the patch node.
+    leak : float, optional
+        Leak resistance across the patch, ohm.
+    max_step : float
+        Largest time step (and output step), s.
+    window : float, optional
+        Window of the envelope's peaks, s (default: 20 steps).
+
+    Returns
+    -------
+    FailSafeRun
+
+    Raises
+    ------
+    TypeError, ValueError
+        Bad values (named), a netlist outside the whitelist, no fail-safe in ``subckt``.
+    RuntimeError
+        ngspice gave no usable transient.
+    SpiceError
+        ngspice is missing, cannot be started or times out.
+    """
+    from shuntcircuit.spice.reader import parse_value
+
+    Cp = v.positive("Cp", Cp, "F")
+    tstop = v.positive("tstop", tstop, "s")
+    v0 = v.finite("v0", v0, "V")
+    max_step = v.positive("max_step", max_step, "s")
+    if leak is not None:
+        leak = v.positive("leak", leak, "ohm")
+    if drive is not None:
+        if not isinstance(drive, tuple | list) or len(drive) != 2:
+            raise ValueError(f"drive must be (amplitude A, frequency Hz); got {drive!r}")
+        drive = (v.finite("drive amplitude", drive[0], "A"), v.positive("drive frequency", drive[1], "Hz"))
+    window = 20 * max_step if window is None else v.positive("window", window, "s")
+    outs, _, _, has_fs = _opamp_outputs(netlist_text, subckt, inputs=True)
+    if not has_fs:
+        raise ValueError(f"subckt: {subckt!r} holds no fail-safe (spice.writer.FailSafe)")
+    m = _FS_LEVEL_RE.search(netlist_text)
+    if m is None:
+        raise ValueError("netlist_text: the fail-safe's detector line (BSV_FSdet) is not in the writer's form")
+    v_th = parse_value(m.group(1), "fail-safe threshold")
+    probes = ["V(a)"] + [f"V({o})" if r == "0" else f"V({o},{r})" for o, r in outs] + ["V(X1.SV_FSq)"]
+    deck = "\n".join(
+        [
+            "* shuntcircuit fail-safe transient: the shunt with its fail-safe on a blocked patch",
+            netlist_text,
+            f"Cp a 0 {_num(Cp)}",
+            "" if leak is None else f"Rleak a 0 {_num(leak)}",
+            f"X1 a 0 {subckt}",
+            # a cosine: its charge, a sine, has no DC part for the shunt's slow DC pole to carry
+            "" if drive is None else f"Idrive 0 a SIN(0 {_num(drive[0])} {_num(drive[1])} 0 0 90)",
+            ".options pivrel=1 reltol=1e-5",
+            f".ic V(a)={_num(v0)}",
+            ".control",
+            f"tran {_num(max_step)} {_num(tstop)} 0 {_num(max_step)} uic",
+            f"wrdata fs.txt {' '.join(probes)}",
+            ".endc",
+            ".end",
+            "",
+        ]
+    )
+    out, files = run_deck(deck, timeout=300)
+    try:
+        d = np.loadtxt(files["fs.txt"].splitlines(), ndmin=2)
+    except (KeyError, ValueError) as exc:
+        raise RuntimeError(f"ngspice gave no fail-safe transient: {out[-400:]}") from exc
+    t, cols = d[:, 0], d[:, 1::2]
+    if t.size < 10 or not np.isfinite(cols).all():
+        raise RuntimeError(f"fail-safe transient unusable ({t.size} points or non-finite): {out[-400:]}")
+    va, ops, q = cols[:, 0], cols[:, 1:-1], cols[:, -1]
+    big = np.abs(ops).max(axis=1)
+    on = q > 0.5
+    t_trip = float(t[on][0]) if on.any() else None
+    over = big > v_th
+    t_cross = float(t[over][0]) if over.any() else None
+    rate = freq = math.nan
+    if t_cross is not None:
+        tc, pk = _window_peaks(t, big, window)
+        # the small-signal growth: the envelope from 1 % to half the threshold (below the limiters)
+        start, stop = np.nonzero(pk >= 0.01 * v_th)[0], np.nonzero(pk >= 0.5 * v_th)[0]
+        sel = np.arange(start[0], stop[0]) if start.size and stop.size else np.array([], dtype=int)
+        if sel.size >= 3:
+            rate = float(np.polyfit(tc[sel], np.log(pk[sel]), 1)[0])
+            i = int(np.argmax(np.abs(ops[np.searchsorted(t, t_cross)])))
+            span = (t >= tc[sel[0]]) & (t <= tc[sel[-1]])
+            x = ops[span, i]
+            zc = np.nonzero(np.diff(np.signbit(x)))[0]
+            if zc.size >= 3:
+                freq = float((zc.size - 1) / (2.0 * (t[span][zc[-1]] - t[span][zc[0]])))
+    T = t[-1]
+    last = t >= t[0] + 0.9 * (T - t[0])
+    prev = (t >= t[0] + 0.8 * (T - t[0])) & ~last
+    env_last = max(float(np.abs(va[last]).max()), float(np.abs(ops[last]).max()))
+    env_prev = max(float(np.abs(va[prev]).max()), float(np.abs(ops[prev]).max()))
+    return FailSafeRun(
+        tripped=t_trip is not None,
+        t_trip=t_trip,
+        t_cross=t_cross,
+        v_threshold=float(v_th),
+        growth_rate=rate,
+        growth_frequency=freq,
+        peak_output=float(big.max()),
+        peak_patch=float(np.abs(va).max()),
+        final_output=float(np.abs(ops[last]).max()),
+        final_patch=float(np.abs(va[last]).max()),
+        decaying=bool(env_last <= 1.01 * env_prev or env_last < 0.05),
+        latched=bool(on[-1]),
+        t_end=float(T),
+    )
+
+
+_FS_TRIGGER_RE = re.compile(r"^(BSV_FSst) (\S+) (\S+) V = .*$", re.M | re.I)
+
+
+def failsafe_impedance(netlist_text: str, subckt: str, f) -> np.ndarray:
+    """Impedance (ohm) of the shunt in its fail-safe's latched state, from ngspice AC about that operating point.
+
+    The fail-safe's trigger (``BSV_FSst``) is replaced by a 1 V source, so the operating point is the latched
+    state (every NIC a follower, ``r_safe`` across the terminals) with the op-amps' macro-models linearised
+    there; a 1 A AC current into ``a`` (``b`` grounded) gives ``Z = V(a)``. A passive safe state has
+    ``Re Z >= 0`` at every frequency.
+
+    Parameters
+    ----------
+    netlist_text : str
+        A netlist with the writer's fail-safe (screened by the reader's whitelist first).
+    subckt : str
+        The two-terminal shunt subcircuit.
+    f : array_like
+        Frequencies, Hz (> 0; evaluated as one ``ac lin`` per point).
+
+    Returns
+    -------
+    ndarray of complex, the shape of ``f``
+
+    Raises
+    ------
+    ValueError
+        No fail-safe in the netlist, bad frequencies, a netlist outside the whitelist.
+    SpiceError
+        ngspice failed.
+    """
+    from shuntcircuit.spice.runner import run_batch
+
+    _, _, _, has_fs = _opamp_outputs(netlist_text, subckt, inputs=True)
+    if not has_fs:
+        raise ValueError(f"subckt: {subckt!r} holds no fail-safe (spice.writer.FailSafe)")
+    fa = np.asarray(f, dtype=float)
+    if fa.size == 0 or not np.all(np.isfinite(fa)) or not np.all(fa > 0):
+        raise ValueError("f must be finite frequencies > 0 (Hz)")
+    forced = _FS_TRIGGER_RE.sub(lambda m: f"V{m.group(1)} {m.group(2)} {m.group(3)} DC 1", netlist_text)
+    deck = "\n".join(
+        [
+            "* shuntcircuit: the shunt in its fail-safe's latched state",
+            forced,
+            f"X1 a 0 {subckt}",
+            "I1 0 a DC 0 AC 1",
+            ".options pivrel=1",
+            ".end",
+            "",
+        ]
+    )
+    plots = run_batch(deck, [f"ac lin 1 {_num(x)} {_num(x)}" for x in fa.ravel()], ["frequency", "v(a)"])
+    return np.array([complex(p.vectors["v(a)"][0]) for p in plots]).reshape(fa.shape)
+
+
 __all__ = [
+    "failsafe_impedance",
+    "FailSafeRun",
+    "failsafe_transient",
     "HotPlug",
     "hot_plug_transient",
     "latch_threshold",

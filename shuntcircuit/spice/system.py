@@ -1310,6 +1310,8 @@ class TransientResult:
         Modal velocities ``u_i`` (m/s) when asked for (``velocities=True``).
     options : tuple of (str, str)
         The ngspice ``.options`` the run used.
+    probes : dict of str to ndarray
+        The node voltages asked for with ``probes`` (V), by the name given.
     """
 
     t: np.ndarray
@@ -1324,6 +1326,7 @@ class TransientResult:
     ngspice_ok: bool
     velocities: np.ndarray | None = None
     options: tuple = ()
+    probes: dict = field(default_factory=dict)
 
     @property
     def n_steps(self) -> int:
@@ -1371,6 +1374,7 @@ def transient(
     max_step: float | None = None,
     options=None,
     velocities: bool = False,
+    probes=(),
 ) -> TransientResult:
     """Transient of ``sd`` (built with ``force_signals``) from rest to ``t_stop``.
 
@@ -1392,6 +1396,9 @@ def transient(
         (numbers > 0) and ``method`` ("trap" or "gear"). Costs and accuracy: ``docs/system.md``.
     velocities : bool
         Also return the modal velocities (all modes; for energies from the time series).
+    probes : sequence of str
+        Further node voltages to return (:attr:`TransientResult.probes`), as ngspice names them, e.g.
+        ``"xs1.sv_fsq"`` (the fail-safe's switch control in patch 1's shunt); identifiers and dots only.
 
     Returns
     -------
@@ -1427,6 +1434,11 @@ def transient(
     nm = sd.basis.n_modes
     if velocities:
         vec += [f"i(vu{i + 1})" for i in range(nm)]
+    probes = tuple(probes)
+    for p_ in probes:
+        if not isinstance(p_, str) or not re.fullmatch(r"[A-Za-z_][\w.]*", p_):
+            raise ValueError(f"probes: each must be a node name (letters, digits, _ and .); got {p_!r}")
+    vec += [f"v({p_.lower()})" for p_ in probes]
     cmd = f"tran {format_value(t_step)} {format_value(t_stop)} 0 {format_value(t_max)} uic"
     t0 = time.perf_counter()
     ok = True
@@ -1483,6 +1495,7 @@ def transient(
         ngspice_ok=ok,
         velocities=np.stack([np.real(pl.vectors[f"i(vu{i + 1})"]) for i in range(nm)], axis=1) if velocities else None,
         options=opts,
+        probes={p_: np.real(pl.vectors[f"v({p_.lower()})"]) for p_ in probes},
     )
 
 

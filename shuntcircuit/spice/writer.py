@@ -776,9 +776,9 @@ class Supervisor:
         return self.tau * math.log(SV_TRIP / SV_RELEASE)
 
 
-def _trigger_constants(w: float) -> tuple[float, float]:
+def _trigger_constants(w: float, trip: float = SV_TRIP, release: float = SV_RELEASE) -> tuple[float, float]:
     """Centre ``c`` and feedback ``h`` of the smooth trigger ``q = g(f - c + h q)``, ``g(x) = (1 + tanh(x/w))/2``,
-    whose folds (where it jumps: ``h g'(x) = 1``, at ``x = -/+ x0``) lie at ``f = SV_TRIP`` and ``SV_RELEASE``."""
+    whose folds (where it jumps: ``h g'(x) = 1``, at ``x = -/+ x0``) lie at ``f = trip`` and ``release``."""
 
     def x0(h):
         return w * math.acosh(math.sqrt(h / (2 * w)))
@@ -786,9 +786,9 @@ def _trigger_constants(w: float) -> tuple[float, float]:
     lo, hi = 2 * w * 1.0001, 10.0
     for _ in range(80):  # the fold gap h tanh(x0/w) - 2 x0 grows with h
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if mid * math.tanh(x0(mid) / w) - 2 * x0(mid) < SV_TRIP - SV_RELEASE else (lo, mid)
+        lo, hi = (mid, hi) if mid * math.tanh(x0(mid) / w) - 2 * x0(mid) < trip - release else (lo, mid)
     h = 0.5 * (lo + hi)
-    return SV_TRIP + x0(h) + h * 0.5 * (1 - math.tanh(x0(h) / w)), h
+    return trip + x0(h) + h * 0.5 * (1 - math.tanh(x0(h) / w)), h
 
 
 def _supervisor_lines(em, sup: Supervisor, nics: list[tuple]) -> list[str]:
@@ -827,6 +827,215 @@ def _supervisor_lines(em, sup: Supervisor, nics: list[tuple]) -> list[str]:
 
 
 # ---------------------------------------------------------------------------------------------------------
+# the fail-safe: growth detected, the shunt latched into a passive state
+FS_TRIP = 0.1
+"""The fail-safe's trigger trips when its RC node passes this fraction of the detector's 1 V flag."""
+FS_RELEASE = 0.05
+"""... and would release below this fraction; once tripped the latch resistor holds the node at
+``1 / (1 + FS_LATCH)`` (0.25), far above it: latched until the shunt's supply is cycled (or a reset button)."""
+FS_LATCH = 3.0
+"""Latch resistor of the fail-safe's RC node (to the trigger's output) in units of the timer resistor: before a
+trip the node settles at ``FS_LATCH / (1 + FS_LATCH)`` = 3/4 of the flag's duty, after it at 1/4 with no flag."""
+
+
+@dataclass(frozen=True)
+class FailSafe:
+    """A fail-safe for a shunt that may be unstable (e.g. a scheduled trim state off by one): it detects growth
+    and latches the shunt into a passive state until reset.
+
+    Detection: window comparators flag any NIC op-amp output beyond ``+/- v_threshold`` (against its reference,
+    the same outputs as :class:`Supervisor`'s, but a lower level: well above the swing at the stated vibration
+    level, below the rails). The flag (1 V) charges an RC through ``r_timer``; a latch resistor
+    ``FS_LATCH r_timer`` from the trigger's output to the RC node makes it a set-reset latch. Before a trip the
+    node settles at 3/4 of the flag's duty cycle ``d`` (the fraction of time some output is beyond the threshold),
+    with time constant ``tau = 3/4 r_timer c_timer``; the Schmitt trigger trips at :data:`FS_TRIP` (0.1): after
+    ``t_hold`` with the flag on throughout, later for a duty ``d`` below 1, never for ``d`` below
+    ``FS_TRIP (1 + FS_LATCH) / FS_LATCH`` = 0.133 (the time average: ngspice's unequal steps crowd the flag's
+    edges). A sinusoid of amplitude ``A`` has ``d = 1 - (2/pi) asin(v_threshold / A)``: it trips from ``A = 1.022
+    v_threshold``. A single burst of the flag shorter than ``t_hold`` does not trip it (a hot plug: the outputs on
+    the rails for about 20 ms until :class:`Supervisor` resets them).
+
+    Safe state (latched, switches of ``r_on`` each, closed only while tripped): every NIC's op-amp holds its
+    output at its reference in negative feedback, so that no NIC converts anything. A NIC with its port at the +
+    input (``scs``) has that input's pin (behind the :class:`InputClamp` resistor, which the fail-safe needs) tied
+    to the reference: a non-inverting amplifier of 0 V, and its reference impedance ``Zn`` is a passive ``Zn`` from
+    the port to (AC) ground, in parallel with the clamp resistor. A NIC with its port at the - input (``ocs``) has
+    ``R1`` and ``Zn`` shorted: a follower of its reference that holds its port there (a short, of impedance
+    ``(r_on + r_out) / (1 + A(s))``, an R || L). And ``r_safe`` is switched across the terminals. What remains is
+    the shunt's positive R, L, C with each NIC replaced by its ``Zn`` to ground or a short: a passive one-port, so
+    patch, plate and shunt are stable. (A unity follower with ``Zn`` from its output back to the port would not do:
+    it bootstraps ``Zn`` into ``Zn (1 + A(s))``, a negative resistance ``-omega_t / (omega^2 C)`` at high
+    frequency.) Written as the supervisor's behavioural forms
+    (smooth flag and trigger, switches ``I = V x V(ctrl)^4 / r_on``), open at rest: no small-signal effect, dropped
+    by the reader like the supervisor (:func:`shuntcircuit.spice.reader.parse_netlist`). SI units (V, s, ohm, F).
+
+    Attributes
+    ----------
+    v_threshold : float
+        Detection level of the window comparators, V (>= 2.8 V: the flag's level/width of 14 keeps it below
+        1e-12 at rest).
+    t_hold : float
+        Time the flag must be on without a break before the trip, s.
+    r_safe : float
+        Resistor across the terminals in the safe state, ohm.
+    r_on : float
+        On-resistance of each switch, ohm (DG412 at +/-15 V: 35 ohm max).
+    c_timer : float
+        Capacitor of the detection RC, F.
+    """
+
+    v_threshold: float
+    t_hold: float = 0.1
+    r_safe: float = 10e3
+    r_on: float = 35.0
+    c_timer: float = 1e-6
+
+    def __post_init__(self):
+        for name, unit in (("v_threshold", "V"), ("t_hold", "s"), ("r_safe", "ohm"), ("r_on", "ohm"),
+                           ("c_timer", "F")):  # fmt: skip
+            object.__setattr__(self, name, v.positive(name, getattr(self, name), unit))
+        if self.v_threshold < 2.8:
+            raise ValueError(
+                f"v_threshold must be >= 2.8 V (the flag's smooth step of 0.2 V must be off at rest); "
+                f"got {self.v_threshold!r} V"
+            )
+
+    @property
+    def hold_fraction(self) -> float:
+        """Level the RC node settles at per unit of the flag's duty cycle before a trip: ``FS_LATCH / (1 + FS_LATCH)``."""
+        return FS_LATCH / (1.0 + FS_LATCH)
+
+    @property
+    def tau(self) -> float:
+        """Time constant of the detection RC before a trip, s (``t_hold = tau ln(k / (k - FS_TRIP))``, k = 3/4)."""
+        k = self.hold_fraction
+        return self.t_hold / math.log(k / (k - FS_TRIP))
+
+    @property
+    def r_timer(self) -> float:
+        """Resistor from the flag to the RC node, ohm."""
+        return self.tau / (self.hold_fraction * self.c_timer)
+
+    @property
+    def r_latch(self) -> float:
+        """Resistor from the trigger's output to the RC node, ohm (``FS_LATCH r_timer``)."""
+        return FS_LATCH * self.r_timer
+
+    @property
+    def min_duty(self) -> float:
+        """Smallest duty cycle of the flag that trips the fail-safe (held long enough): ``FS_TRIP / hold_fraction``."""
+        return FS_TRIP / self.hold_fraction
+
+    @property
+    def min_amplitude(self) -> float:
+        """Smallest amplitude of a steady sinusoid at an op-amp output that trips it, V:
+        ``v_threshold / sin(pi/2 (1 - min_duty))``."""
+        return self.v_threshold / math.sin(0.5 * math.pi * (1.0 - self.min_duty))
+
+
+def _failsafe_lines(em, fs: FailSafe, nics: list[tuple]) -> list[str]:
+    """Cards of the fail-safe inside the shunt subcircuit; ``nics``: (name, orientation, port, output, ref)."""
+    fv = format_value
+    flags = [f"abs(V({o},{r}))" for _, _, _, o, r in nics]
+    arg = flags[-1]
+    for f_ in reversed(flags[:-1]):
+        arg = f"max({f_},{arg})"
+    det, rc, st, q = (em.node(x) for x in ("SV_FSdet", "SV_FSf", "SV_FSst", "SV_FSq"))
+    w_det, w_st = 0.2, 0.005  # a trigger at 0.1 needs the narrower step to be off at rest (level/width >= 14)
+    c, h = _trigger_constants(w_st, FS_TRIP, FS_RELEASE)
+    inst = em.inst
+    out = [
+        f"* fail-safe: window comparators |V(out,ref)| > {fv(fs.v_threshold)} V on every NIC op-amp; RC "
+        f"{fv(fs.r_timer)} ohm, {fv(fs.c_timer)} F with a {fv(fs.r_latch)} ohm latch from the trigger (trips at "
+        f"{FS_TRIP:g}: after {fv(fs.t_hold)} s on the threshold, or a duty above {fs.min_duty:.3g}); latched: every "
+        f"NIC output held at its ref (scs: + pin to ref; ocs: R1 and Zn shorted) and {fv(fs.r_safe)} ohm across a-b",
+        f"{inst('BSV_FSdet', 'fail-safe')} {det} b V = 0.5*(1+tanh(({arg}-{fv(fs.v_threshold)})/{w_det:g}))",
+        f"{inst('RSV_FSt', 'fail-safe')} {det} {rc} {fv(fs.r_timer)}",
+        f"{inst('CSV_FSt', 'fail-safe')} {rc} b {fv(fs.c_timer)}",
+        f"{inst('BSV_FSst', 'fail-safe')} {st} b V = 0.5*(1+tanh((V({rc},b)-{c:.6g}+{h:.6g}*V({q},b))/{w_st:g}))",
+        f"{inst('RSV_FSq', 'fail-safe')} {st} {q} 1k",
+        f"{inst('CSV_FSq', 'fail-safe')} {q} b 10n",
+        f"{inst('RSV_FSl', 'fail-safe')} {q} {rc} {fv(fs.r_latch)}",
+    ]
+
+    def switch(tag, p, n, r):
+        x = em.node(f"SV_FS{tag}")
+        return [
+            f"{inst(f'BSV_FS{tag}', 'fail-safe')} {p} {x} I = V({p},{x})*pow(V({q},b),4)/{fv(fs.r_on)}",
+            f"{inst(f'RSV_FS{tag}', 'fail-safe')} {x} {n} {fv(r)}",
+        ]
+
+    for u, orient, port, o, ref in nics:
+        if orient == "ocs":  # a follower of its reference: + input (tap) to ref, output to the port (- input)
+            out += switch(f"{u}m", em.taps[u], ref, 1.0) + switch(f"{u}z", o, port, 1.0)
+        else:  # + input pin (behind the clamp's resistor) to ref: the output held at ref, Zn from the port to it
+            out += switch(u, em.pins[u], ref, 1.0)
+    out += switch("a", "a", "b", fs.r_safe)
+    return out
+
+
+# ---------------------------------------------------------------------------------------------------------
+# op-amp input protection: a series resistor and clamps at the port-side input of every NIC op-amp
+@dataclass(frozen=True)
+class InputClamp:
+    """Protection of the op-amp input that sees the patch (the port-side input of every NIC): a series resistor
+    ``r_series`` from the port to the pin and a Schottky pair (e.g. BAT54S) from the pin to the supplies.
+
+    In the netlist the pin node ``<U>_ip`` carries the op-amp input; the clamp is a behavioural soft limit (the
+    form of the macro-model's rail clamp, :func:`macromodel_subckt`) of conductance ``1 / r_diode`` outside
+    ``ref +/- (supply + v_knee)`` with a knee of width ``v_width``: at rest it conducts ~e^(-supply/v_width)
+    (nothing), so the small-signal circuit is the unprotected one (the series resistor carries only the input
+    bias current). A charge of ``V`` volts on the patch drives at most ``(V - supply) / r_series`` into the
+    clamp. SI units (ohm, V).
+
+    Attributes
+    ----------
+    supply : float
+        The op-amps' symmetric supply, V (the clamps go to the supply pins).
+    r_series : float
+        Series resistor, ohm.
+    v_knee : float
+        Clamp conduction beyond the supply, V (a BAT54 at 0.1-1 mA: 0.15-0.25 V; the soft knee conducts
+        ``v_width ln 2 / r_diode`` = 1.7 mA at ``supply + v_knee``).
+    r_diode : float
+        Clamp conductance's inverse beyond the knee, ohm (BAT54: about 20 ohm at a few mA).
+    v_width : float
+        Width of the knee, V (a sharper one costs ngspice its initial timepoint at a 100 V plug).
+    """
+
+    supply: float
+    r_series: float = 22e3
+    v_knee: float = 0.1
+    r_diode: float = 20.0
+    v_width: float = 0.05
+
+    def __post_init__(self):
+        for name, unit in (("supply", "V"), ("r_series", "ohm"), ("v_knee", "V"), ("r_diode", "ohm"),
+                           ("v_width", "V")):  # fmt: skip
+            object.__setattr__(self, name, v.positive(name, getattr(self, name), unit))
+
+    @property
+    def v_clamp(self) -> float:
+        """Where the clamp starts to conduct, V against the reference (``supply + v_knee``)."""
+        return self.supply + self.v_knee
+
+
+def _clamp_lines(em, cl: InputClamp, u: str, port: str, pin: str, ref: str) -> list[str]:
+    """The series resistor and the clamp of NIC ``u``'s port-side op-amp input (``pin``)."""
+    hi, w, g = cl.v_clamp, cl.v_width, 1.0 / cl.r_diode
+    up = f"(V({pin},{ref})-({hi!r}))/{w!r}"
+    dn = f"((-{hi!r})-V({pin},{ref}))/{w!r}"
+
+    def softplus(x):
+        return f"(max({x},0)+ln(1+exp(-abs({x}))))"
+
+    return [
+        f"{em.inst(f'RIN_{u}', f'NIC {u!r} input resistor')} {port} {pin} {format_value(cl.r_series)}",
+        f"{em.inst(f'BIN_{u}', f'NIC {u!r} input clamp')} {pin} {ref} I = {g!r}*{w!r}*({softplus(up)}-{softplus(dn)})",
+    ]
+
+
+# ---------------------------------------------------------------------------------------------------------
 # the writer
 class _Emitter:
     def __init__(self, name):
@@ -836,6 +1045,9 @@ class _Emitter:
         self.counter = 0
         self.name = name
         self.nics: list[tuple] = []  # (name, orientation, port, output, ref) of every NIC op-amp
+        self.taps: dict[str, str] = {}  # NIC name -> its divider tap (the op-amp input that is not the port)
+        self.clamp: InputClamp | None = None  # input protection of the port-side op-amp inputs
+        self.pins: dict[str, str] = {}  # NIC name -> its port-side op-amp input pin (behind the clamp's resistor)
 
     def inst(self, inst: str, origin: str) -> str:
         key = inst.lower()  # ngspice is case-insensitive
@@ -887,8 +1099,18 @@ class _Emitter:
             if part.role == "opamp":
                 inp, inn, o, b = part.nodes
                 orient = getattr(node, "orientation", "scs")
-                self.nics.append((u, orient, inn if orient == "ocs" else inp, o, b))
-                return [f"{self.inst('X' + u, f'NIC {u!r}')} {inp} {inn} {o} {b} {opamps[u]}"]
+                port = inn if orient == "ocs" else inp
+                self.nics.append((u, orient, port, o, b))
+                self.taps[u] = inp if orient == "ocs" else inn
+                if self.clamp is None:
+                    return [f"{self.inst('X' + u, f'NIC {u!r}')} {inp} {inn} {o} {b} {opamps[u]}"]
+                pin = self.node(f"{u}_ip")
+                self.pins[u] = pin
+                pins = (inp, pin) if orient == "ocs" else (pin, inn)
+                return [
+                    f"{self.inst('X' + u, f'NIC {u!r}')} {pins[0]} {pins[1]} {o} {b} {opamps[u]}",
+                    *_clamp_lines(self, self.clamp, u, port, pin, b),
+                ]
             n1, n2 = part.nodes
             return [
                 f"{self.inst(f'{part.role}_{u}', f'NIC {u!r} {part.role}')} {n1} {n2} "
@@ -932,6 +1154,8 @@ def netlist_text(
     dc_errors: bool = True,
     vendor_pins=None,
     supervisor: Supervisor | None = None,
+    failsafe: FailSafe | None = None,
+    input_clamp: InputClamp | None = None,
 ) -> str:
     """SPICE text of ``.subckt SHUNT_<name> a b`` realising ``oneport`` (deterministic: same input, same bytes).
 
@@ -984,6 +1208,12 @@ def netlist_text(
     supervisor : Supervisor, optional
         ``'catalogue'``/``'vendor'`` only, with at least one NIC: the latch supervisor written into the shunt
         subcircuit (:class:`Supervisor`).
+    failsafe : FailSafe, optional
+        ``'catalogue'``/``'vendor'`` only, with NICs and no GIC: the fail-safe written into the shunt subcircuit
+        (:class:`FailSafe`: growth detected, the shunt latched passive).
+    input_clamp : InputClamp, optional
+        ``'catalogue'``/``'vendor'`` only: a series resistor and clamps at the port-side input of every NIC
+        op-amp (:class:`InputClamp`).
 
     Returns
     -------
@@ -1037,6 +1267,12 @@ def netlist_text(
             raise TypeError(f"supervisor must be a Supervisor; got {type(supervisor).__name__}")
         if opamp not in ("catalogue", "vendor"):
             raise ValueError(f"supervisor needs op-amps with rails (opamp 'catalogue' or 'vendor'); got {opamp!r}")
+    for what, obj, kind in (("failsafe", failsafe, FailSafe), ("input_clamp", input_clamp, InputClamp)):
+        if obj is not None:
+            if not isinstance(obj, kind):
+                raise TypeError(f"{what} must be a {kind.__name__}; got {type(obj).__name__}")
+            if opamp not in ("catalogue", "vendor"):
+                raise ValueError(f"{what} needs op-amps with rails (opamp 'catalogue' or 'vendor'); got {opamp!r}")
     if generator is not None:
         check_comment(generator, "generator")
     if note is not None:
@@ -1098,11 +1334,21 @@ def netlist_text(
         opamps[act.name] = models[params]
 
     em = _Emitter(name)
+    em.clamp = input_clamp
     em.emit(tree, "a", "b", opamps)
     if supervisor is not None:
         if not em.nics:
             raise ValueError("supervisor: the circuit has no NIC to supervise")
         em.lines += _supervisor_lines(em, supervisor, em.nics)
+    if failsafe is not None:
+        if not em.nics:
+            raise ValueError("failsafe: the circuit has no NIC")
+        gics = [x.name for x in actives if isinstance(x, GIC)]
+        if gics:
+            raise ValueError(f"failsafe: GIC {', '.join(gics)} has no passive state here; only NICs are made passive")
+        if input_clamp is None:
+            raise ValueError("failsafe needs input_clamp: its safe state grounds the op-amp pin behind the resistor")
+        em.lines += _failsafe_lines(em, failsafe, em.nics)
 
     hdr = [
         f"* {sub}: two-terminal shunt subcircuit (terminals a, b) for ngspice",
@@ -1453,4 +1699,9 @@ __all__ = [
     "Supervisor",
     "SV_TRIP",
     "SV_RELEASE",
+    "FailSafe",
+    "FS_TRIP",
+    "FS_RELEASE",
+    "FS_LATCH",
+    "InputClamp",
 ]
