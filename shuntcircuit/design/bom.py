@@ -54,6 +54,8 @@ __all__ = [
     "read_bom_csv",
     "bom_to_dict",
     "supervisor_bom_lines",
+    "failsafe_bom_lines",
+    "clamp_bom_lines",
 ]
 
 KINDS = (
@@ -67,6 +69,7 @@ KINDS = (
     "bench-limit",
     "comparator",
     "analog-switch",
+    "diode",
 )
 """Kinds of :class:`BomLine`."""
 
@@ -89,8 +92,10 @@ class BomLine:
         The netlist element name (``Ro``, ``R1_U2``, ``Cn``), the op-amp's NIC/GIC name (``U1``, ``G1A``), or a
         trimmer's ``<part>_T``.
     kind : {"resistor", "capacitor", "inductor", "op-amp", "trimmer", "digital-potentiometer", "temperature-sensor", \
-"bench-limit", "comparator", "analog-switch"}
-        (``comparator``, ``analog-switch``: the latch supervisor, :class:`shuntcircuit.spice.writer.Supervisor`;
+"bench-limit", "comparator", "analog-switch", "diode"}
+        (``comparator``, ``analog-switch``: the latch supervisor, :class:`shuntcircuit.spice.writer.Supervisor`, and
+        the fail-safe, :class:`shuntcircuit.spice.writer.FailSafe`; ``diode``: the op-amp input clamps,
+        :class:`shuntcircuit.spice.writer.InputClamp`;
         ``digital-potentiometer`` and ``temperature-sensor``: the parts of a scheduled drift compensation,
         :mod:`shuntcircuit.design.schedule`; ``bench-limit``: not a part but what the bench must respect, e.g.
         ``Rleak_min``, the smallest resistance an instrument may put across the patch)
@@ -738,6 +743,160 @@ def supervisor_bom_lines(sup, circuit: str, nics) -> tuple[BomLine, ...]:
                 series="E24",
                 tolerance=0.05,
                 note=f"series resistor of the switch that {what} ({u}) during a reset",
+            )
+        )
+    return tuple(lines)
+
+
+def failsafe_bom_lines(fs, circuit: str, nics) -> tuple[BomLine, ...]:
+    """The parts of the fail-safe of a netlist for building (docs/hardware.md, the fail-safe).
+
+    Parameters
+    ----------
+    fs : shuntcircuit.spice.writer.FailSafe
+        The fail-safe written into the netlist.
+    circuit : str
+        The netlist name (``SHUNT_<circuit>``).
+    nics : sequence of (str, str)
+        (name, orientation) of each NIC it makes passive, in netlist order.
+
+    Returns
+    -------
+    tuple of BomLine
+        The window comparators, the latching trigger, the RC and its latch resistor (E96 1 %), the switches and
+        the safe-state resistor (E24, 5 %); SI values.
+    """
+    from shuntcircuit.circuits.values import round_to_series
+    from shuntcircuit.spice.writer import FS_TRIP
+
+    names = ", ".join(u for u, _ in nics)
+    n_sw = 1 + sum(2 if o == "ocs" else 1 for _, o in nics)
+
+    def e96(designator, value, nodes, note):
+        return BomLine(
+            circuit,
+            designator,
+            "resistor",
+            value=value,
+            rounded=float(round_to_series(value, "E96")),
+            unit="ohm",
+            series="E96",
+            tolerance=0.01,
+            nodes=nodes,
+            note=note,
+        )
+
+    return (
+        BomLine(
+            circuit,
+            "FS_WIN",
+            "comparator",
+            note=(
+                f"LM339 quad comparator: window |V(out) - V(ref)| > {fs.v_threshold:.3g} V on the outputs of {names} "
+                "(the fail-safe's growth detector; open-collector wired-OR flag)"
+            ),
+        ),
+        BomLine(
+            circuit,
+            "FS_TRIG",
+            "comparator",
+            note=(
+                f"LM393 (one half): the fail-safe's latching trigger, trips at {FS_TRIP:g} of the flag; latched by "
+                "RSV_FSl until a power cycle or the reset button (a push button across CSV_FSt)"
+            ),
+        ),
+        e96(
+            "RSV_FSt",
+            fs.r_timer,
+            ("SV_FSdet", "SV_FSf"),
+            f"fail-safe RC: trips after {fs.t_hold * 1e3:g} ms on the threshold",
+        ),
+        e96("RSV_FSl", fs.r_latch, ("SV_FSq", "SV_FSf"), "fail-safe latch: holds the RC node at 1/4 once tripped"),
+        BomLine(
+            circuit,
+            "CSV_FSt",
+            "capacitor",
+            value=fs.c_timer,
+            rounded=fs.c_timer,
+            unit="F",
+            series="E6",
+            tolerance=0.1,
+            nodes=("SV_FSf", "b"),
+            note="fail-safe RC (timing only: film, e.g. PET)",
+        ),
+        BomLine(
+            circuit,
+            "FS_SW",
+            "analog-switch",
+            note=(
+                f"DG412 quad SPST analog switch at +/-15 V ({n_sw} used; {fs.r_on:g} ohm max on): the safe state, "
+                "each NIC output held at its reference and the safe resistor across the patch, closed while latched"
+            ),
+        ),
+        BomLine(
+            circuit,
+            "RSV_FSa",
+            "resistor",
+            value=fs.r_safe,
+            rounded=float(round_to_series(fs.r_safe, "E24")),
+            unit="ohm",
+            series="E24",
+            tolerance=0.05,
+            nodes=("SV_FSa", "b"),
+            note="the fail-safe's passive shunt across the patch while latched",
+        ),
+    )
+
+
+def clamp_bom_lines(clamp, circuit: str, nics) -> tuple[BomLine, ...]:
+    """The op-amp input protection of a netlist for building: per NIC a series resistor and a Schottky pair.
+
+    Parameters
+    ----------
+    clamp : shuntcircuit.spice.writer.InputClamp
+        The protection written into the netlist.
+    circuit : str
+        The netlist name (``SHUNT_<circuit>``).
+    nics : sequence of (str, str, str)
+        (NIC name, its port node, its op-amp pin node) in netlist order (the ``RIN_<U>`` cards of the netlist).
+
+    Returns
+    -------
+    tuple of BomLine
+        Per NIC: ``RIN_<U>`` (E24, 1 %, thin film) and ``DIN_<U>`` (BAT54S: series pair from the pin to the
+        supplies); SI values.
+    """
+    from shuntcircuit.circuits.values import round_to_series
+
+    lines = []
+    for u, port, pin in nics:
+        lines.append(
+            BomLine(
+                circuit,
+                f"RIN_{u}",
+                "resistor",
+                value=clamp.r_series,
+                rounded=float(round_to_series(clamp.r_series, "E24")),
+                unit="ohm",
+                series="E24",
+                tolerance=0.01,
+                nodes=(port, pin),
+                note=(
+                    f"input protection of {u}: in series with its port-side op-amp input; a 100 V patch drives "
+                    f"{(100.0 - clamp.supply) / clamp.r_series * 1e3:.1f} mA into the clamp"
+                ),
+            )
+        )
+        lines.append(
+            BomLine(
+                circuit,
+                f"DIN_{u}",
+                "diode",
+                nodes=(pin, "supplies"),
+                note=(
+                    f"BAT54S Schottky pair from {pin} to +/-{clamp.supply:g} V: the pin stays within the supply "
+                    "+ 0.3 V (the TL07x input range is the supply)"
+                ),
             )
         )
     return tuple(lines)

@@ -56,13 +56,16 @@ def _write_build_files(
         )
         check = f"ngspice with {libname} included (the stability CLI reads the catalogue macro-model only)"
     from shuntcircuit.circuits.nic import NIC
-    from shuntcircuit.circuits.opamps import opamp_by_name
-    from shuntcircuit.spice.writer import Supervisor
+    from shuntcircuit.spice.writer import InputClamp, Supervisor
 
     # a circuit with NICs gets the latch supervisor, detecting 1 V inside the catalogue part's swing
-    # (docs/hardware.md, the latched state); a passive one has nothing to latch
+    # (docs/hardware.md, the latched state), and the op-amp input clamps (a charged patch above the supply);
+    # a scheduled one also the fail-safe (a state off: growth); a passive one has nothing to latch
     nics = any(isinstance(x, NIC) for x in b.built.actives())
-    sup = Supervisor(v_detect=opamp_by_name(b.part).swing_at(b.supply) - 1.0) if nics else None
+    swing = opamp_swing_of(b)
+    sup = Supervisor(v_detect=swing - 1.0) if nics else None
+    clamp = InputClamp(b.supply) if nics else None
+    fs = failsafe_for(b) if nics and schedule else None
     path = write_netlist(
         b.built,
         out_dir / f"{sub}.cir",
@@ -70,6 +73,8 @@ def _write_build_files(
         form="tree",
         supply=b.supply,
         supervisor=sup,
+        failsafe=fs,
+        input_clamp=clamp,
         generator=netlist_generator(config),
         note=note,
         check=check,
@@ -77,10 +82,16 @@ def _write_build_files(
     )
     lines = tuple(b.bom)
     if sup is not None:
-        from shuntcircuit.design.bom import supervisor_bom_lines
+        import re
+
+        from shuntcircuit.design.bom import clamp_bom_lines, failsafe_bom_lines, supervisor_bom_lines
 
         orients = [(x.name, getattr(x, "orientation", "scs")) for x in b.built.actives() if isinstance(x, NIC)]
         lines += supervisor_bom_lines(sup, sub, orients)
+        pins = re.findall(r"^RIN_(\w+) (\S+) (\S+) ", Path(path).read_text(encoding="ascii"), re.M)
+        lines += clamp_bom_lines(clamp, sub, pins)
+        if fs is not None:
+            lines += failsafe_bom_lines(fs, sub, orients)
     if schedule:
         from shuntcircuit._io import write_text_atomic
         from shuntcircuit.design.schedule import schedule_bom_lines, schedule_csv_text
@@ -100,6 +111,39 @@ def _write_build_files(
     bom = write_bom_csv(lines, out_dir / f"{stem}_bom.csv")
     files = {"build": Path(path), "bom": Path(bom), **files}
     return files if stem == b.name else {("scheduled_" + k if k != "schedule" else k): p for k, p in files.items()}
+
+
+#: the fail-safe's threshold over the largest op-amp output peak at the stated level (its crest-factor peak)
+FAILSAFE_MARGIN = 1.6
+
+
+def opamp_swing_of(b) -> float:
+    """The output swing of a built circuit's catalogue op-amp at its supply, V."""
+    from shuntcircuit.circuits.opamps import opamp_by_name
+
+    return float(opamp_by_name(b.part).swing_at(b.supply))
+
+
+def failsafe_for(b):
+    """The fail-safe of a scheduled built circuit: its threshold :data:`FAILSAFE_MARGIN` times the largest op-amp
+    output peak at the stated level (``b.headroom``), at most 2 V inside the swing (the latch supervisor watches
+    the last volt), at least the writer's 2.8 V; half the swing when the swing was not computed.
+
+    Parameters
+    ----------
+    b : BuiltShunt
+        The built circuit (``part``, ``supply``, ``headroom``).
+
+    Returns
+    -------
+    shuntcircuit.spice.writer.FailSafe
+    """
+    from shuntcircuit.spice.writer import FailSafe
+
+    swing = opamp_swing_of(b)
+    peaks = [] if b.headroom is None else [o.v_peak for o in b.headroom.opamps]
+    level = FAILSAFE_MARGIN * max(peaks) if peaks else 0.5 * swing
+    return FailSafe(v_threshold=float(max(2.8, min(level, swing - 2.0))))
 
 
 def _build_note(b, config: DesignConfig, modal, stem: str, scheduled: bool, valid: bool, room: int = 390) -> str:
@@ -133,31 +177,132 @@ def _build_note(b, config: DesignConfig, modal, stem: str, scheduled: bool, vali
     return note
 
 
-def _hot_plugs(targets: Targets, built, files, config: DesignConfig, say=None) -> list:
+#: the stated knock on the plate: a half-sine force pulse of this impulse (N s; a fingertip tap, 10 g at 1 m/s) ...
+IMPACT_IMPULSE = 0.01
+#: ... and duration (s) ...
+IMPACT_DURATION = 1e-3
+#: ... at this point, as fractions of the plate's sides (off every symmetry line: it drives every mode)
+IMPACT_POINT = (0.3, 0.37)
+#: plate modes kept in the open-circuit run up to this frequency (Hz; the rest lumped into residual modes: the
+#: patches' open-circuit voltages within about 8 % of the 3 kHz basis's on the benchmark, docs/hardware.md)
+IMPACT_F_OPEN = 1000.0
+#: ... and in the runs with the netlists for building (the recovery is the low modes': 94 ms on the rails at
+#: 100 Hz and at 500 Hz on the benchmark)
+IMPACT_F_BUILT = 100.0
+#: bracket of the largest recovered impulse, in units of IMPACT_IMPULSE, and its final ratio
+IMPACT_BRACKET = (1.0, 16.0)
+IMPACT_RATIO = 2.0
+
+
+def _impact_check(targets: Targets, built, files, config: DesignConfig, say) -> list:
+    """The stated knock on the plate (:data:`IMPACT_IMPULSE` ...): each patch's open-circuit voltage (all ports
+    open), the netlists for building on all patches under it, and the largest impulse they recover from (a
+    bisection to a factor :data:`IMPACT_RATIO`): per patch an :class:`~shuntcircuit.design.results.ImpactCheck`
+    (None each when some patch has no netlist for building or a vendor model)."""
+    from shuntcircuit.design.results import ImpactCheck
+    from shuntcircuit.spice import system as S
+    from shuntcircuit.stability.nyquist_matrix import plate_source_matrix
+
+    n = len(built)
+    plate = config.plate
+    pt = (IMPACT_POINT[0] * plate.Lx, IMPACT_POINT[1] * plate.Ly)
+    vals = targets.patch_values()
+    src = plate_source_matrix(plate, list(targets.patches), f_cut=config.band.f_max, **vals)
+    kw = {"Cp": vals["Cp"], "gamma": vals["gamma"], "stiffness": vals["stiffness"]}
+    voc = S.open_circuit_voltages(
+        plate,
+        list(targets.patches),
+        IMPACT_IMPULSE,
+        IMPACT_DURATION,
+        pt,
+        0.1,
+        basis=S.reduce_basis(src.basis, f_lo=0.0, f_hi=IMPACT_F_OPEN),
+        **kw,
+    )
+    say(
+        f"  ngspice impact {IMPACT_IMPULSE:g} N s over {1e3 * IMPACT_DURATION:g} ms at ({pt[0]:.3g}, {pt[1]:.3g}) m, "
+        "open circuit: " + ", ".join(f"{nm} {x:.2f} V" for nm, x in zip(targets.names, voc, strict=True))
+    )
+    if any(b is None or "build" not in fl or "opamp_library" in fl for b, fl in zip(built, files, strict=True)):
+        return [ImpactCheck(IMPACT_IMPULSE, IMPACT_DURATION, pt, float(x)) for x in voc]
+    shunts = [str(fl["build"]) for fl in files]
+    basis = S.reduce_basis(src.basis, f_lo=0.0, f_hi=IMPACT_F_BUILT)
+    opts = {"basis": basis, "max_step": 5e-4, **kw}
+    res = S.impact_threshold(
+        plate,
+        list(targets.patches),
+        shunts,
+        IMPACT_DURATION,
+        pt,
+        0.2,
+        j_lo=IMPACT_BRACKET[0] * IMPACT_IMPULSE,
+        j_hi=IMPACT_BRACKET[1] * IMPACT_IMPULSE,
+        rel_tol=IMPACT_RATIO - 1.0,
+        **opts,
+    )
+    runs = {r.impulse: r for r in res["runs"]}
+    stated = runs.get(IMPACT_IMPULSE)
+    best = runs.get(res["largest"])
+    say(
+        f"  ngspice impact with the netlists for building: the stated {IMPACT_IMPULSE:g} N s "
+        + ("(not run)" if stated is None else stated.state)
+        + f"; largest recovered {res['largest']:.3g} N s"
+        + ("" if best is None else f", back to normal after {1e3 * best.recovery_time:.0f} ms")
+    )
+    return [
+        ImpactCheck(
+            IMPACT_IMPULSE,
+            IMPACT_DURATION,
+            pt,
+            float(voc[i]),
+            stated=stated,
+            largest=float(res["largest"]),
+            bracket=tuple(res["bracket"]),
+            recovery_time=math.nan if best is None else float(best.recovery_time),
+            f_modes=IMPACT_F_BUILT,
+        )
+        for i in range(n)
+    ]
+
+
+def _bench_transients(targets: Targets, built, files, config: DesignConfig, say=None) -> list:
+    """Per patch ``(hot plugs, impact)``: the stated knock (:func:`_impact_check`) and the hot plugs of
+    :func:`_hot_plugs` at each patch's open-circuit voltage under it."""
+    say = say or _quiet
+    if not any(b is not None and b.built.nics() for b in built):
+        return [(None, None)] * len(built)
+    impacts = _impact_check(targets, built, files, config, say)
+    plugs = _hot_plugs(targets, built, files, config, say, [c.open_circuit_voltage for c in impacts])
+    return list(zip(plugs, impacts, strict=True))
+
+
+def _hot_plugs(targets: Targets, built, files, config: DesignConfig, say=None, voltages=None) -> list:
     """Per patch: the netlist for building (with its latch supervisor) in an ngspice hot plug of the patch charged
-    to the op-amps' supply voltage (the largest an unprotected op-amp input is rated for), with no leak and with
-    the smallest leak of the range: a tuple of :class:`~shuntcircuit.spice.checks.HotPlug` (None where nothing is
-    built or the op-amp is a vendor model). Identical netlists are simulated once."""
+    to ``voltages`` (per patch, V; default the op-amps' supply voltage, the largest an unprotected op-amp input is
+    rated for), with no leak and with the smallest leak of the range: a tuple of
+    :class:`~shuntcircuit.spice.checks.HotPlug` (None where nothing is built or the op-amp is a vendor model).
+    Identical netlists are simulated once."""
     from shuntcircuit.spice.checks import hot_plug_transient
 
     say = say or _quiet
     out: list = []
     memo: dict = {}
     lo = min(config.hardware.leak_values)
-    for b, fl, Cp in zip(built, files, targets.Cp, strict=True):
+    for i, (b, fl, Cp) in enumerate(zip(built, files, targets.Cp, strict=True)):
         if b is None or "build" not in fl or "opamp_library" in fl or not b.built.nics():
             out.append(None)
             continue
+        v0 = float(b.supply) if voltages is None else float(voltages[i])
         text = Path(fl["build"]).read_text(encoding="ascii")
         body = text.split(f".subckt SHUNT_{b.name}_build", 1)[-1]
-        key = (body, float(Cp), float(b.supply))
+        key = (body, float(Cp), v0)
         if key not in memo:
             memo[key] = tuple(
-                hot_plug_transient(text, f"SHUNT_{b.name}_build", float(Cp), float(b.supply), leak=r)
+                hot_plug_transient(text, f"SHUNT_{b.name}_build", float(Cp), v0, leak=r)
                 for r in ((None,) if lo == math.inf else (None, lo))
             )
         out.append(memo[key])
-        say(f"  ngspice {b.name}_build hot plug at {b.supply:g} V: " + ", ".join(h.state for h in memo[key]))
+        say(f"  ngspice {b.name}_build hot plug at {v0:.3g} V: " + ", ".join(h.state for h in memo[key]))
     return out
 
 

@@ -20,8 +20,8 @@ from pathlib import Path
 from shuntcircuit.config import DesignConfig
 from shuntcircuit.design.build import compensation_stage
 from shuntcircuit.design.files import (
+    _bench_transients,
     _compare_build_netlists,
-    _hot_plugs,
     _write_build_files,
     _write_patch_netlists,
     compare_with_ngspice,
@@ -132,7 +132,7 @@ def _design(config: DesignConfig, netlist_dir: Path, spice: bool, recommend: boo
     out_dir.mkdir(parents=True, exist_ok=True)
     files = [_patch_files(out_dir, config, targets, i, fitted[i], coupled_fitted, rec) for i in range(n)]
     clock.lap("netlists")
-    checks = _ngspice_checks(targets, rec, files, say, config) if spice else [({}, {}, None, None)] * n
+    checks = _ngspice_checks(targets, rec, files, say, config) if spice else [({}, {}, None, (None, None))] * n
     clock.lap("ngspice")
     patches = tuple(_patch_design(targets, i, fits[i], fitted[i], rec, files[i], checks[i], out_dir) for i in range(n))
     clock.total()
@@ -312,7 +312,7 @@ def _ngspice_checks(targets, rec: Recommendation, files, say, config: DesignConf
     agreement, vs_target = compare_with_ngspice(targets, [nl for nl, _ in files], say)
     built = (None,) * len(files) if rec.built is None else rec.built.shunts
     build = _compare_build_netlists(targets, built, [bf for _, bf in files], say)
-    plugs = _hot_plugs(targets, built, [bf for _, bf in files], config, say)
+    plugs = _bench_transients(targets, built, [bf for _, bf in files], config, say)
     return list(zip(agreement, vs_target, build, plugs, strict=True))
 
 
@@ -322,7 +322,7 @@ def _patch_design(targets, i: int, fit, fitted, rec: Recommendation, files, chec
     netlists, build_files = files
     paths = {k: v[0] for k, v in netlists.items()}
     texts = {k: Path(p).read_text() for k, p in {**paths, **build_files}.items()}
-    agreement, vs_target, build_agreement, plugs = checks
+    agreement, vs_target, build_agreement, (plugs, impact) = checks
     return PatchDesign(
         targets.names[i],
         targets.patches[i],
@@ -340,4 +340,5 @@ def _patch_design(targets, i: int, fit, fitted, rec: Recommendation, files, chec
         build_agreement,
         texts=texts,
         hot_plug=() if plugs is None else plugs,
+        impact=impact,
     )

@@ -292,8 +292,10 @@ def _built_lines(result, g) -> list[str]:
             )
             if c.budget is not None:
                 out.append(f"      {c.budget.text()}")
+    if d.impact is not None:
+        out.append("    " + impact_text(d.impact))
     if d.hot_plug:
-        out.append("    " + hot_plug_text(d.hot_plug, d.Cp))
+        out.append("    " + hot_plug_text(d.hot_plug, d.Cp, d.impact))
     if d.spice_vs_model:
         build = "" if d.spice_build_vs_model is None else f", netlist for building {d.spice_build_vs_model:.1e}"
         out.append(
@@ -303,8 +305,10 @@ def _built_lines(result, g) -> list[str]:
     return out
 
 
-def hot_plug_text(plugs, Cp: float) -> str:
-    """One line for the hot plugs of a netlist for building: the charge, the outcome per leak, the recovery time."""
+def hot_plug_text(plugs, Cp: float, impact=None) -> str:
+    """One line for the hot plugs of a netlist for building: the charge, the outcome per leak, the recovery time,
+    the largest voltage on an op-amp input pin; ``impact`` (:class:`~shuntcircuit.design.results.ImpactCheck`)
+    when the charge is the patch's open-circuit voltage under the stated knock."""
     v0 = plugs[0].v0
 
     def one(h) -> str:
@@ -315,10 +319,34 @@ def hot_plug_text(plugs, Cp: float) -> str:
             return f"{leak}: recovers, the supervisor releasing at {1e3 * h.released:.1f} ms"
         return f"{leak}: recovers, off the rails after {1e3 * h.last_on_rail:.1f} ms"
 
-    return (
-        f"hot plug (ngspice, blocked patch charged to {v0:g} V = {1e6 * v0 * Cp:.2f} uC, the op-amps' supply; latch "
-        "supervisor in the netlist): " + "; ".join(one(h) for h in plugs)
+    why = (
+        "the op-amps' supply" if impact is None else f"its open-circuit voltage under the {impact.impulse:g} N s knock"
     )
+    pins = max((h.input_peak for h in plugs if h.input_peak == h.input_peak), default=math.nan)
+    return (
+        f"hot plug (ngspice, blocked patch charged to {v0:.3g} V = {1e6 * v0 * Cp:.2f} uC, {why}; latch "
+        "supervisor and input clamps in the netlist): "
+        + "; ".join(one(h) for h in plugs)
+        + ("" if pins != pins else f"; op-amp input pins at most {pins:.2f} V")
+    )
+
+
+def impact_text(c) -> str:
+    """One line for the knock on the plate (:class:`~shuntcircuit.design.results.ImpactCheck`): the stated pulse,
+    the patch's open-circuit voltage, the outcome with the netlists for building, the largest impulse recovered."""
+    head = (
+        f"impact (ngspice, whole system: half-sine {c.impulse:g} N s over {1e3 * c.duration:g} ms at "
+        f"({c.point[0]:.3g}, {c.point[1]:.3g}) m): open-circuit voltage {c.open_circuit_voltage:.2f} V"
+    )
+    if c.stated is None:
+        return head + "; the netlists for building not run"
+    lo, hi = c.bracket
+    largest = (
+        f"largest recovered {c.largest:.3g} N s (not recovered: {'none tried' if hi is None else f'{hi:.3g} N s'}; "
+        f"plate modes to {c.f_modes:g} Hz, the rest lumped)"
+    )
+    rec = "" if c.recovery_time != c.recovery_time else f", back to normal after {1e3 * c.recovery_time:.0f} ms"
+    return head + f"; with the netlists for building on all patches: {c.stated.state}; " + largest + rec
 
 
 def rejection_text(r) -> str:
@@ -522,9 +550,24 @@ def _patch_dict(d) -> dict:
                 "state": h.state,
                 "last_on_rail_s": h.last_on_rail,
                 "released_s": h.released,
+                "input_pin_peak_V": h.input_peak,
             }
             for h in d.hot_plug
         ],
+        "impact": None
+        if d.impact is None
+        else {
+            "impulse_N_s": d.impact.impulse,
+            "duration_s": d.impact.duration,
+            "point_m": list(d.impact.point),
+            "open_circuit_voltage_V": d.impact.open_circuit_voltage,
+            "stated_state": None if d.impact.stated is None else d.impact.stated.state,
+            "stated_recovery_s": None if d.impact.stated is None else d.impact.stated.recovery_time,
+            "largest_recovered_N_s": d.impact.largest,
+            "bracket_N_s": list(d.impact.bracket),
+            "recovery_s": d.impact.recovery_time,
+            "plate_modes_to_hz": d.impact.f_modes,
+        },
         "ngspice_vs_target_rms_rel_error": d.spice_vs_target,
     }
 

@@ -88,6 +88,42 @@ class ShuntChoice:
 
 
 @dataclass(frozen=True)
+class ImpactCheck:
+    """A knock on the plate with the netlists for building on all patches (whole-system deck in ngspice). SI units.
+
+    Attributes
+    ----------
+    impulse, duration : float
+        The stated half-sine pulse: impulse (N s) and duration (s).
+    point : (float, float)
+        Where it strikes, m.
+    open_circuit_voltage : float
+        This patch's largest open-circuit voltage under the stated pulse, V (all ports open; the hot plug's
+        voltage).
+    stated : ImpactRun or None
+        The netlists for building under the stated pulse (:func:`shuntcircuit.spice.system.impact_transient`).
+    largest : float
+        The largest impulse seen to recover, N s (bisection, :func:`shuntcircuit.spice.system.impact_threshold`).
+    bracket : tuple
+        (recovered, not recovered) impulses, N s (None for a side not seen).
+    recovery_time : float
+        Back in normal operation after the largest recovered impulse, s.
+    f_modes : float
+        Plate modes kept in the deck up to this frequency (the others lumped into residual modes), Hz.
+    """
+
+    impulse: float
+    duration: float
+    point: tuple
+    open_circuit_voltage: float
+    stated: object = None
+    largest: float = math.nan
+    bracket: tuple = (None, None)
+    recovery_time: float = math.nan
+    f_modes: float = math.nan
+
+
+@dataclass(frozen=True)
 class PatchDesign:
     """Result for one patch: target, paper-style fit, verdicts, recommended stable shunt, netlists, ngspice.
 
@@ -126,9 +162,11 @@ class PatchDesign:
     texts : dict
         Netlist key (as :attr:`netlists` and :attr:`build_files`) -> the SPICE text of that file.
     hot_plug : tuple of HotPlug
-        The netlist for building in an ngspice hot plug of the patch charged to the op-amps' supply voltage, with
-        no leak and with the smallest leak of the range (:func:`shuntcircuit.spice.checks.hot_plug_transient`;
-        empty when not run).
+        The netlist for building in an ngspice hot plug of the patch charged to its open-circuit voltage under the
+        stated impact (:attr:`impact`; the op-amps' supply voltage when that was not run), with no leak and with
+        the smallest leak of the range (:func:`shuntcircuit.spice.checks.hot_plug_transient`; empty when not run).
+    impact : ImpactCheck or None
+        The stated knock on the plate and the largest one the netlists for building recover from.
     """
 
     name: str
@@ -147,6 +185,7 @@ class PatchDesign:
     spice_build_vs_model: float | None = None
     texts: dict = field(default_factory=dict, repr=False)
     hot_plug: tuple = ()
+    impact: ImpactCheck | None = None
 
     def netlist_text(self, key: str = "recommended") -> str:
         """The SPICE text of one of the patch's netlists.

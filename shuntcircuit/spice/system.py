@@ -83,6 +83,11 @@ __all__ = [
     "ShuntFile",
     "SystemDeck",
     "build_system",
+    "half_sine_amplitude",
+    "ImpactRun",
+    "impact_transient",
+    "impact_threshold",
+    "open_circuit_voltages",
     "ac_admittance_matrix",
     "ac_response",
     "ACResponse",
@@ -428,6 +433,11 @@ def _signal_sources(t: np.ndarray, signals: list) -> tuple[list[str], tuple]:
     return lines, tuple(tables)
 
 
+def half_sine_amplitude(impulse: float, duration: float) -> float:
+    """Peak force of a half-sine pulse of ``impulse`` (N s) over ``duration`` (s): ``pi J / (2 T)``, N."""
+    return math.pi * v.finite("impulse", impulse, "N s") / (2.0 * v.positive("duration", duration, "s"))
+
+
 def build_system(
     plate: Plate,
     patches,
@@ -443,6 +453,7 @@ def build_system(
     zeta: float | None = None,
     forces=None,
     force_signals=None,
+    impacts=None,
     modal_drive: bool = False,
     modal_signals=None,
     noopac: bool = False,
@@ -476,6 +487,11 @@ def build_system(
     forces : sequence of (x, y), optional
         Point-force positions, m (strictly inside the plate). Each is a voltage source ``VF<j>`` on node
         ``f<j>`` (1 V = 1 N): AC magnitude 1 without ``force_signals``.
+    impacts : sequence of (float, float), optional
+        Per force point a half-sine pulse ``(impulse J in N s, duration T in s)``: ``F(t) = (pi J / (2 T))
+        sin(pi t / T)`` for ``0 <= t <= T``, zero after (:func:`half_sine_amplitude`), written exactly as two
+        series SIN sources, the second delayed by ``T`` (their sum vanishes after ``T``; ngspice places a
+        breakpoint there). Not with ``force_signals``.
     force_signals : (t, w), optional
         Transient force waveforms: ``t`` (s, shape (n_t,), increasing from 0) and ``w`` (N, shape
         (n_forces, n_t)), joined linearly (e.g. from :func:`random_forces`): one XSPICE ``filesource`` reads
@@ -544,6 +560,17 @@ def build_system(
             )
         if t_sig[0] != 0.0 or not np.all(np.diff(t_sig) > 0) or not np.all(np.isfinite(w_sig)):
             raise ValueError("force_signals: t must start at 0 s and increase strictly; w must be finite (N)")
+    if impacts is not None:
+        if force_signals is not None:
+            raise ValueError("give force_signals or impacts, not both")
+        impacts = [tuple(x) for x in impacts]
+        if len(impacts) != F.shape[0] or any(len(x) != 2 for x in impacts):
+            raise ValueError(
+                f"impacts must give (impulse N s, duration s) for each of the {F.shape[0]} forces; got {impacts!r}"
+            )
+        impacts = [
+            (v.finite("impact impulse", j_, "N s"), v.positive("impact duration", d_, "s")) for j_, d_ in impacts
+        ]
     modal_drive = bool(modal_drive) or modal_signals is not None
     if modal_drive and drive_residual:
         raise ValueError(
@@ -639,7 +666,14 @@ def build_system(
                     n_el += 1
     signals = []  # (node, waveform) of the table source
     for j in range(F.shape[0]):
-        if force_signals is None:
+        if impacts is not None:
+            imp, dur = impacts[j]
+            amp, fr = fmt(half_sine_amplitude(imp, dur)), fmt(0.5 / dur)
+            lines.append(f"* force {j + 1}: half-sine pulse, impulse {imp!r} N s over {dur!r} s")
+            lines.append(f"VF{j + 1} f{j + 1} g{j + 1} dc 0 SIN(0 {amp} {fr} 0)")
+            lines.append(f"VG{j + 1} g{j + 1} 0 dc 0 SIN(0 {amp} {fr} {fmt(dur)})")
+            n_el += 2
+        elif force_signals is None:
             lines.append(f"VF{j + 1} f{j + 1} 0 dc 0 ac 1")
             n_el += 1
         else:
@@ -1497,6 +1531,273 @@ def transient(
         options=opts,
         probes={p_: np.real(pl.vectors[f"v({p_.lower()})"]) for p_ in probes},
     )
+
+
+# ------------------------------------------------------------------------------------------ impact on the plate
+
+
+#: an op-amp output within this many volts of its rail is "on the rail" (V; as spice.checks.RAIL_MARGIN)
+IMPACT_RAIL_MARGIN = 0.5
+
+
+@dataclass(frozen=True)
+class ImpactRun:
+    """One impact transient of the whole system (:func:`impact_transient`). SI units.
+
+    Attributes
+    ----------
+    impulse, duration : float
+        The half-sine pulse: impulse (N s) and duration (s).
+    point : (float, float)
+        Where it strikes, m.
+    state : str
+        ``"recovered"``: no op-amp output on its rail and no latch supervisor's or fail-safe's switch closed in the
+        last quarter of the run, not growing; ``"latched"``: some output on its rail through the last quarter;
+        ``"held"``: a supervisor's switches still closed in the last quarter; ``"growing"``; ``"undecided"``;
+        ``"aborted"`` (ngspice stopped early).
+    last_on_rail : float
+        The last instant any op-amp output was within :data:`IMPACT_RAIL_MARGIN` of its rail, s (0 if never).
+    last_reset : float
+        The last instant any latch supervisor's switches were closed, s (0 if never or none).
+    settled : float
+        The last instant any op-amp output was beyond 1 V, s.
+    peak_patch, peak_output : float
+        Largest ``|V|`` of any patch and of any op-amp output (against its reference), V.
+    t_end : float
+        Simulated time reached, s.
+    failsafe_tripped : bool
+        A fail-safe (:class:`shuntcircuit.spice.writer.FailSafe`) in some shunt latched.
+    """
+
+    impulse: float
+    duration: float
+    point: tuple
+    state: str
+    last_on_rail: float
+    last_reset: float
+    settled: float
+    peak_patch: float
+    peak_output: float
+    t_end: float
+    failsafe_tripped: bool = False
+
+    @property
+    def recovery_time(self) -> float:
+        """When the shunts were back in normal operation: the later of the last instant on a rail and the last
+        instant a supervisor's switches were closed, s."""
+        return max(self.last_on_rail, self.last_reset)
+
+
+def _impact_deck(plate, patches, shunts, impulse, duration, point, **kw) -> tuple[SystemDeck, list]:
+    sd = build_system(plate, patches, shunts, forces=[point], impacts=[(impulse, duration)], **kw)
+    sh = _shunt_list(shunts, sd.n_patches)
+    probes = []
+    for k, s in enumerate(sh):
+        if isinstance(s, ShuntFile):
+            low = s.text.lower()
+            if "\nbsv_st " in low:
+                probes.append((f"xs{k + 1}.sv_q", "reset"))
+            if "\nbsv_fsst " in low:
+                probes.append((f"xs{k + 1}.sv_fsq", "failsafe"))
+    return sd, probes
+
+
+def impact_transient(
+    plate: Plate,
+    patches,
+    shunts,
+    impulse: float,
+    duration: float,
+    point,
+    t_stop: float,
+    *,
+    max_step: float = 2e-4,
+    timeout: float = 600.0,
+    **deck_options,
+) -> ImpactRun:
+    """An impact on the plate: a half-sine force pulse at ``point`` in the whole-system deck with the shunts,
+    from rest, in ngspice; does every shunt come back to normal operation?
+
+    Parameters
+    ----------
+    plate : Plate
+    patches : sequence of PatchGeometry or piezo.Patch
+    shunts
+        As for :func:`build_system` (e.g. the netlists for building, with their latch supervisors).
+    impulse : float
+        Impulse of the pulse, N s.
+    duration : float
+        Its duration, s (> 0).
+    point : (float, float)
+        Where it strikes, m (strictly inside the plate).
+    t_stop : float
+        Simulated time, s; the final state is judged on the last quarter, so give at least four times the
+        recovery expected (about 50 ms after a latch reset).
+    max_step : float
+        Largest time step and print step, s (if ngspice stops early: again with Gear integration, then with a
+        fifth of it).
+    timeout : float
+        Seconds allowed for each ngspice run.
+    **deck_options
+        Further keywords of :func:`build_system` (``basis`` or ``f_cut``, ``Cp``, ``gamma``, ``stiffness``,
+        ``zeta``, ...).
+
+    Returns
+    -------
+    ImpactRun
+
+    Raises
+    ------
+    TypeError, ValueError
+        As :func:`build_system`; bad times.
+    SpiceError
+        ngspice could not be started or timed out.
+    """
+    t_stop = v.positive("t_stop", t_stop, "s")
+    max_step = v.positive("max_step", max_step, "s")
+    pt = tuple(float(x) for x in point)
+    sd, probes = _impact_deck(plate, patches, shunts, impulse, duration, pt, **deck_options)
+    # ngspice may stop with "timestep too small" where a supervisor's switches close: again with Gear
+    # integration, then with a step five times shorter (as spice.checks.hot_plug_transient)
+    for opts, step in ((None, max_step), ({"method": "gear"}, max_step), (None, max_step / 5)):
+        tr = transient(sd, t_stop, step, timeout=timeout, options=opts, probes=[p for p, _ in probes])
+        if tr.ngspice_ok:
+            break
+    t = tr.t
+    on = np.zeros(t.size, dtype=bool)
+    big = np.zeros(t.size, dtype=bool)
+    peak_out = 0.0
+    for outs, rails in zip(tr.opamp_out, sd.opamp_rails, strict=True):
+        for i, rail in enumerate(rails):
+            x = np.abs(outs[:, i])
+            peak_out = max(peak_out, float(np.nanmax(x)))
+            big |= x > 1.0
+            if rail is not None:
+                on |= x > rail - IMPACT_RAIL_MARGIN
+    tail = t >= t[0] + 0.75 * (t[-1] - t[0])
+    reset = np.zeros(t.size, dtype=bool)
+    tripped = False
+    for name, kind in probes:
+        closed = tr.probes[name] > 0.5
+        if kind == "reset":
+            reset |= closed
+        else:
+            tripped |= bool(closed.any())
+            reset |= closed
+    if not tr.ngspice_ok:
+        state = "aborted"
+    elif on[tail].all():
+        state = "latched"
+    elif reset[tail].any():
+        state = "held"
+    elif tr.growing:
+        state = "growing"
+    elif not on[tail].any():
+        state = "recovered"
+    else:
+        state = "undecided"
+    return ImpactRun(
+        impulse=float(impulse),
+        duration=float(duration),
+        point=pt,
+        state=state,
+        last_on_rail=float(t[on].max()) if on.any() else 0.0,
+        last_reset=float(t[reset].max()) if reset.any() else 0.0,
+        settled=float(t[big].max()) if big.any() else 0.0,
+        peak_patch=float(np.nanmax(np.abs(tr.voltages))),
+        peak_output=peak_out,
+        t_end=float(t[-1]),
+        failsafe_tripped=tripped,
+    )
+
+
+def impact_threshold(
+    plate: Plate,
+    patches,
+    shunts,
+    duration: float,
+    point,
+    t_stop: float,
+    *,
+    j_lo: float,
+    j_hi: float,
+    rel_tol: float = 0.25,
+    **options,
+) -> dict:
+    """The largest impulse the shunts recover from, by bisection of :func:`impact_transient` (geometric, between
+    ``j_lo`` and ``j_hi``), assuming one threshold (recovered below, not above).
+
+    Parameters
+    ----------
+    plate, patches, shunts, duration, point, t_stop
+        As for :func:`impact_transient`.
+    j_lo, j_hi : float
+        Bracket, N s (0 < j_lo < j_hi).
+    rel_tol : float
+        Stop when ``j_hi / j_lo <= 1 + rel_tol``.
+    **options
+        Further keywords of :func:`impact_transient`.
+
+    Returns
+    -------
+    dict
+        ``largest`` (N s: the largest impulse seen to recover; 0 if ``j_lo`` does not, ``j_hi`` if it does),
+        ``bracket`` (recovered, not recovered; None for a side not seen), ``runs`` (:class:`ImpactRun`, in order).
+
+    Raises
+    ------
+    ValueError
+        Bad bracket or tolerance; as :func:`impact_transient`.
+    """
+    j_lo = v.positive("j_lo", j_lo, "N s")
+    j_hi = v.positive("j_hi", j_hi, "N s")
+    rel_tol = v.positive("rel_tol", rel_tol)
+    if not j_lo < j_hi:
+        raise ValueError(f"j_lo must be < j_hi; got j_lo = {j_lo} N s, j_hi = {j_hi} N s")
+    runs: list[ImpactRun] = []
+
+    def ok(j):
+        r = impact_transient(plate, patches, shunts, j, duration, point, t_stop, **options)
+        runs.append(r)
+        return r.state == "recovered"
+
+    if ok(j_hi):
+        return {"largest": j_hi, "bracket": (j_hi, None), "runs": runs}
+    if not ok(j_lo):
+        return {"largest": 0.0, "bracket": (None, j_lo), "runs": runs}
+    lo, hi = j_lo, j_hi
+    while hi / lo > 1.0 + rel_tol:
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return {"largest": lo, "bracket": (lo, hi), "runs": runs}
+
+
+def open_circuit_voltages(
+    plate: Plate, patches, impulse: float, duration: float, point, t_stop: float, *, max_step: float = 2e-4, **kw
+) -> np.ndarray:
+    """Largest open-circuit voltage of each patch under an impact (a half-sine pulse at ``point``), V.
+
+    The whole-system deck with every port open (:data:`OPEN`: only the leak ``open_leak``), driven by the pulse from
+    rest: the patches' voltages are the modal response, ``V_k = gamma_k Theta_k / Cp_k`` with the open patches'
+    own coupling included. What a patch charged by a knock brings to a hot plug.
+
+    Parameters
+    ----------
+    plate, patches, impulse, duration, point, t_stop, max_step
+        As for :func:`impact_transient` (no shunts).
+    **kw
+        Further keywords of :func:`build_system`.
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        ``max_t |V_k(t)|``, V.
+    """
+    pt = tuple(float(x) for x in point)
+    n = len(patch_geometries(plate, patches))
+    sd = build_system(plate, patches, [OPEN] * n, forces=[pt], impacts=[(impulse, duration)], **kw)
+    tr = transient(sd, v.positive("t_stop", t_stop, "s"), v.positive("max_step", max_step, "s"))
+    return np.nanmax(np.abs(tr.voltages), axis=0)
 
 
 # ------------------------------------------------------------------------------------------ time-series statistics

@@ -902,7 +902,7 @@ class FailSafe:
 
     @property
     def hold_fraction(self) -> float:
-        """Level the RC node settles at per unit of the flag's duty cycle before a trip: ``FS_LATCH / (1 + FS_LATCH)``."""
+        """Level the RC node settles at per unit of the flag's duty before a trip: ``FS_LATCH / (1 + FS_LATCH)``."""
         return FS_LATCH / (1.0 + FS_LATCH)
 
     @property

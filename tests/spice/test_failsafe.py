@@ -140,7 +140,9 @@ def test_the_input_clamp_holds_the_pins_within_the_supply_at_a_hot_plug(v0):
     u2 = NIC(C(220e-9, "Cn") | R(165e3, "Rn"), 10e3, 4.95e3, name="U2")
     tree = ((R(2.8e3, "Ro") | L(2.7, "Lo1")) + L(120e-3, "Lo2") + u1) | u2
     kw = {"form": "tree", "opamp": "catalogue", "part": "TL072", "supervisor": Supervisor(12.5)}
-    protected = sc.hot_plug_transient(netlist_text(tree, "S", input_clamp=InputClamp(15.0), **kw), SUB, CP, v0, tstop=0.2)
+    protected = sc.hot_plug_transient(
+        netlist_text(tree, "S", input_clamp=InputClamp(15.0), **kw), SUB, CP, v0, tstop=0.2
+    )
     assert protected.state == "recovered" and protected.input_peak < 15.0 + 0.3
     bare = sc.hot_plug_transient(netlist_text(tree, "S", **kw), SUB, CP, v0, tstop=0.2)
     assert bare.state == "recovered" and bare.input_peak > abs(v0)  # without it the pins see the patch
