@@ -189,9 +189,10 @@ IMPACT_F_OPEN = 1000.0
 #: ... and in the runs with the netlists for building (the recovery is the low modes': 94 ms on the rails at
 #: 100 Hz and at 500 Hz on the benchmark)
 IMPACT_F_BUILT = 100.0
-#: bracket of the largest recovered impulse, in units of IMPACT_IMPULSE, and its final ratio
-IMPACT_BRACKET = (1.0, 16.0)
-IMPACT_RATIO = 2.0
+#: bracket of the largest recovered impulse, in units of IMPACT_IMPULSE, and its final ratio (two runs: each costs
+#: 2-10 s of ngspice with six macro-model shunts)
+IMPACT_BRACKET = (1.0, 4.0)
+IMPACT_RATIO = 4.0
 
 
 def _impact_check(targets: Targets, built, files, config: DesignConfig, say) -> list:
@@ -247,6 +248,7 @@ def _impact_check(targets: Targets, built, files, config: DesignConfig, say) -> 
         f"  ngspice impact with the netlists for building: the stated {IMPACT_IMPULSE:g} N s "
         + ("(not run)" if stated is None else stated.state)
         + f"; largest recovered {res['largest']:.3g} N s"
+        + ("" if res["undecided"] is None else f" (ngspice did not finish {res['undecided']:.3g} N s)")
         + ("" if best is None else f", back to normal after {1e3 * best.recovery_time:.0f} ms")
     )
     return [
@@ -258,6 +260,7 @@ def _impact_check(targets: Targets, built, files, config: DesignConfig, say) -> 
             stated=stated,
             largest=float(res["largest"]),
             bracket=tuple(res["bracket"]),
+            undecided=res["undecided"],
             recovery_time=math.nan if best is None else float(best.recovery_time),
             f_modes=IMPACT_F_BUILT,
         )

@@ -342,8 +342,9 @@ def impact_text(c) -> str:
         return head + "; the netlists for building not run"
     lo, hi = c.bracket
     largest = (
-        f"largest recovered {c.largest:.3g} N s (not recovered: {'none tried' if hi is None else f'{hi:.3g} N s'}; "
-        f"plate modes to {c.f_modes:g} Hz, the rest lumped)"
+        f"largest recovered {c.largest:.3g} N s (not recovered: {'none tried' if hi is None else f'{hi:.3g} N s'}"
+        + ("" if c.undecided is None else f"; ngspice did not finish {c.undecided:.3g} N s: undecided")
+        + f"; plate modes to {c.f_modes:g} Hz, the rest lumped)"
     )
     rec = "" if c.recovery_time != c.recovery_time else f", back to normal after {1e3 * c.recovery_time:.0f} ms"
     return head + f"; with the netlists for building on all patches: {c.stated.state}; " + largest + rec
@@ -566,6 +567,7 @@ def _patch_dict(d) -> dict:
             "largest_recovered_N_s": d.impact.largest,
             "bracket_N_s": list(d.impact.bracket),
             "recovery_s": d.impact.recovery_time,
+            "undecided_N_s": d.impact.undecided,
             "plate_modes_to_hz": d.impact.f_modes,
         },
         "ngspice_vs_target_rms_rel_error": d.spice_vs_target,

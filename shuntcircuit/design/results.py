@@ -108,6 +108,8 @@ class ImpactCheck:
         (recovered, not recovered) impulses, N s (None for a side not seen).
     recovery_time : float
         Back in normal operation after the largest recovered impulse, s.
+    undecided : float or None
+        An impulse whose run ngspice did not finish (the bisection stopped there), N s.
     f_modes : float
         Plate modes kept in the deck up to this frequency (the others lumped into residual modes), Hz.
     """
@@ -121,6 +123,7 @@ class ImpactCheck:
     bracket: tuple = (None, None)
     recovery_time: float = math.nan
     f_modes: float = math.nan
+    undecided: float | None = None
 
 
 @dataclass(frozen=True)

@@ -692,8 +692,24 @@ class FailSafeRun:
 _FS_LEVEL_RE = re.compile(r"^BSV_FSdet \S+ \S+ V = 0\.5\*\(1\+tanh\(\(.*\)-([0-9.eE+-]+[a-z]*)\)/", re.M | re.I)
 
 
-def _window_peaks(t: np.ndarray, x: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray]:
-    """Peak of ``|x|`` per window of ``width`` s: (window centres, peaks)."""
+def failsafe_threshold(netlist_text: str) -> float:
+    """The detection level (V) of the writer's fail-safe in a netlist (its ``BSV_FSdet`` line).
+
+    Raises
+    ------
+    ValueError
+        The netlist has no fail-safe detector in the writer's form.
+    """
+    from shuntcircuit.spice.reader import parse_value
+
+    m = _FS_LEVEL_RE.search(netlist_text)
+    if m is None:
+        raise ValueError("netlist_text: no fail-safe detector line (BSV_FSdet) in the writer's form")
+    return parse_value(m.group(1), "fail-safe threshold")
+
+
+def window_peaks(t: np.ndarray, x: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray]:
+    """Peak of ``|x|`` per window of ``width`` s: (window centres, peaks), s and the unit of ``x``."""
     k = np.floor((t - t[0]) / width).astype(int)
     n = int(k.max()) + 1
     peaks = np.zeros(n)
@@ -757,8 +773,6 @@ def failsafe_transient(
     SpiceError
         ngspice is missing, cannot be started or times out.
     """
-    from shuntcircuit.spice.reader import parse_value
-
     Cp = v.positive("Cp", Cp, "F")
     tstop = v.positive("tstop", tstop, "s")
     v0 = v.finite("v0", v0, "V")
@@ -773,10 +787,7 @@ def failsafe_transient(
     outs, _, _, has_fs = _opamp_outputs(netlist_text, subckt, inputs=True)
     if not has_fs:
         raise ValueError(f"subckt: {subckt!r} holds no fail-safe (spice.writer.FailSafe)")
-    m = _FS_LEVEL_RE.search(netlist_text)
-    if m is None:
-        raise ValueError("netlist_text: the fail-safe's detector line (BSV_FSdet) is not in the writer's form")
-    v_th = parse_value(m.group(1), "fail-safe threshold")
+    v_th = failsafe_threshold(netlist_text)
     probes = ["V(a)"] + [f"V({o})" if r == "0" else f"V({o},{r})" for o, r in outs] + ["V(X1.SV_FSq)"]
     deck = "\n".join(
         [
@@ -813,7 +824,7 @@ def failsafe_transient(
     t_cross = float(t[over][0]) if over.any() else None
     rate = freq = math.nan
     if t_cross is not None:
-        tc, pk = _window_peaks(t, big, window)
+        tc, pk = window_peaks(t, big, window)
         # the small-signal growth: the envelope from 1 % to half the threshold (below the limiters)
         start, stop = np.nonzero(pk >= 0.01 * v_th)[0], np.nonzero(pk >= 0.5 * v_th)[0]
         sel = np.arange(start[0], stop[0]) if start.size and stop.size else np.array([], dtype=int)
@@ -903,6 +914,8 @@ def failsafe_impedance(netlist_text: str, subckt: str, f) -> np.ndarray:
 
 
 __all__ = [
+    "failsafe_threshold",
+    "window_peaks",
     "failsafe_impedance",
     "FailSafeRun",
     "failsafe_transient",

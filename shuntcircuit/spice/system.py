@@ -1634,8 +1634,8 @@ def impact_transient(
         Simulated time, s; the final state is judged on the last quarter, so give at least four times the
         recovery expected (about 50 ms after a latch reset).
     max_step : float
-        Largest time step and print step, s (if ngspice stops early: again with Gear integration, then with a
-        fifth of it).
+        Largest time step and print step, s (if ngspice stops early: again with Gear integration and
+        ``trtol=1``, then Gear with ``reltol=1e-4``).
     timeout : float
         Seconds allowed for each ngspice run.
     **deck_options
@@ -1657,9 +1657,15 @@ def impact_transient(
     max_step = v.positive("max_step", max_step, "s")
     pt = tuple(float(x) for x in point)
     sd, probes = _impact_deck(plate, patches, shunts, impulse, duration, pt, **deck_options)
-    # ngspice may stop with "timestep too small" where a supervisor's switches close: again with Gear
-    # integration, then with a step five times shorter (as spice.checks.hot_plug_transient)
-    for opts, step in ((None, max_step), ({"method": "gear"}, max_step), (None, max_step / 5)):
+    # ngspice may stop with "timestep too small" where the op-amps leave their rails or a supervisor's switches
+    # close: again with Gear integration and a loose truncation-error tolerance, then Gear with a tight reltol
+    # (on the benchmark a 0.02 N s knock needed the second: the first and plain Gear stopped at 29 ms)
+    ladder = (
+        (None, max_step),
+        ({"method": "gear", "trtol": 1}, max_step),
+        ({"method": "gear", "reltol": 1e-4}, max_step),
+    )
+    for opts, step in ladder:
         tr = transient(sd, t_stop, step, timeout=timeout, options=opts, probes=[p for p, _ in probes])
         if tr.ngspice_ok:
             break
@@ -1742,7 +1748,9 @@ def impact_threshold(
     -------
     dict
         ``largest`` (N s: the largest impulse seen to recover; 0 if ``j_lo`` does not, ``j_hi`` if it does),
-        ``bracket`` (recovered, not recovered; None for a side not seen), ``runs`` (:class:`ImpactRun`, in order).
+        ``bracket`` (recovered, not recovered; None for a side not seen), ``runs`` (:class:`ImpactRun`, in order),
+        ``undecided`` (the impulse of a run that ended ``"aborted"`` or ``"undecided"``, where the bisection
+        stopped; None).
 
     Raises
     ------
@@ -1756,20 +1764,31 @@ def impact_threshold(
         raise ValueError(f"j_lo must be < j_hi; got j_lo = {j_lo} N s, j_hi = {j_hi} N s")
     runs: list[ImpactRun] = []
 
+    class _Undecided(Exception):
+        pass
+
     def ok(j):
         r = impact_transient(plate, patches, shunts, j, duration, point, t_stop, **options)
         runs.append(r)
+        if r.state in ("aborted", "undecided"):
+            raise _Undecided
         return r.state == "recovered"
 
-    if ok(j_hi):
-        return {"largest": j_hi, "bracket": (j_hi, None), "runs": runs}
-    if not ok(j_lo):
-        return {"largest": 0.0, "bracket": (None, j_lo), "runs": runs}
-    lo, hi = j_lo, j_hi
-    while hi / lo > 1.0 + rel_tol:
-        mid = math.sqrt(lo * hi)
-        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
-    return {"largest": lo, "bracket": (lo, hi), "runs": runs}
+    lo, hi = None, None
+    try:
+        if ok(j_hi):
+            return {"largest": j_hi, "bracket": (j_hi, None), "runs": runs, "undecided": None}
+        hi = j_hi
+        if not ok(j_lo):
+            return {"largest": 0.0, "bracket": (None, j_lo), "runs": runs, "undecided": None}
+        lo = j_lo
+        while hi / lo > 1.0 + rel_tol:
+            mid = math.sqrt(lo * hi)
+            lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    except _Undecided:
+        # a run ngspice did not finish (or still switching): the bracket so far, and that impulse named
+        return {"largest": 0.0 if lo is None else lo, "bracket": (lo, hi), "runs": runs, "undecided": runs[-1].impulse}
+    return {"largest": lo, "bracket": (lo, hi), "runs": runs, "undecided": None}
 
 
 def open_circuit_voltages(

@@ -638,18 +638,26 @@ def test_trim_procedure_says_which_measurement_removes_which_uncertainty():
 
 
 @pytest.mark.ngspice
-def test_the_job_hot_plugs_each_netlist_for_building_at_the_supply_voltage(benchmark_design):
-    # the netlist for building carries the latch supervisor: a patch charged to the op-amps' supply recovers,
-    # with no leak and with the range's smallest leak (without the supervisor it latches from about 3.2 V:
-    # tests/spice/test_hot_plug.py)
+def test_the_job_knocks_the_plate_and_hot_plugs_at_the_open_circuit_voltage(benchmark_design):
+    # the stated knock (a 0.01 N s half-sine) leaves each open patch charged to its open-circuit voltage; the
+    # netlist for building (latch supervisor, input clamps) recovers from a hot plug of that charge, with no leak
+    # and with the range's smallest leak, and all six recover from the knock itself on the plate
     from shuntcircuit.design.report import summary_dict, summary_text
 
     d = benchmark_design.patches[0]
+    c = d.impact
+    assert c is not None and c.impulse == 0.01 and 1.0 < c.open_circuit_voltage < 15.0
     assert [h.leak for h in d.hot_plug] == [None, min(benchmark_design.config.hardware.leak_values)]
-    assert all(h.v0 == d.built.supply and h.state == "recovered" and 0 < h.released < 0.2 for h in d.hot_plug)
-    assert "hot plug (ngspice, blocked patch charged to 15 V" in summary_text(benchmark_design)
-    js = summary_dict(benchmark_design)["patches"][0]["hot_plug"]
-    assert [h["state"] for h in js] == ["recovered", "recovered"]
+    assert all(h.v0 == pytest.approx(c.open_circuit_voltage) and h.state == "recovered" for h in d.hot_plug)
+    assert all(h.input_peak < d.built.supply + 0.3 for h in d.hot_plug)
+    assert c.stated.state == "recovered" and c.largest >= c.impulse and 0 < c.recovery_time < 0.2
+    vocs = [p.impact.open_circuit_voltage for p in benchmark_design.patches]
+    assert len(set(vocs)) == len(vocs)  # one knock at one point: each patch its own voltage
+    text = summary_text(benchmark_design)
+    assert "its open-circuit voltage under the 0.01 N s knock" in text and "impact (ngspice, whole system" in text
+    js = summary_dict(benchmark_design)["patches"][0]
+    assert [h["state"] for h in js["hot_plug"]] == ["recovered", "recovered"]
+    assert js["impact"]["stated_state"] == "recovered" and js["impact"]["largest_recovered_N_s"] >= 0.01
 
 
 @pytest.mark.ngspice
