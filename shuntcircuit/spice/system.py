@@ -1775,13 +1775,13 @@ def impact_threshold(
         return r.state == "recovered"
 
     lo, hi = None, None
-    try:
-        if ok(j_hi):
-            return {"largest": j_hi, "bracket": (j_hi, None), "runs": runs, "undecided": None}
-        hi = j_hi
+    try:  # the lower end first: it is usually the stated knock, whose outcome is wanted in any case
         if not ok(j_lo):
             return {"largest": 0.0, "bracket": (None, j_lo), "runs": runs, "undecided": None}
         lo = j_lo
+        if ok(j_hi):
+            return {"largest": j_hi, "bracket": (j_hi, None), "runs": runs, "undecided": None}
+        hi = j_hi
         while hi / lo > 1.0 + rel_tol:
             mid = math.sqrt(lo * hi)
             lo, hi = (mid, hi) if ok(mid) else (lo, mid)

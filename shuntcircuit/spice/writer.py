@@ -881,14 +881,15 @@ class FailSafe:
     r_on : float
         On-resistance of each switch, ohm (DG412 at +/-15 V: 35 ohm max).
     c_timer : float
-        Capacitor of the detection RC, F.
+        Capacitor of the detection RC, F (10 uF keeps the RC resistors below 0.3 Mohm at 0.1 s, so that a
+        bipolar comparator's 25 nA bias moves the 0.1 V trip level by less than 3 %).
     """
 
     v_threshold: float
     t_hold: float = 0.1
     r_safe: float = 10e3
     r_on: float = 35.0
-    c_timer: float = 1e-6
+    c_timer: float = 10e-6
 
     def __post_init__(self):
         for name, unit in (("v_threshold", "V"), ("t_hold", "s"), ("r_safe", "ohm"), ("r_on", "ohm"),

@@ -123,9 +123,9 @@ def test_a_steady_level_trips_only_above_the_threshold(factor, trips):
     # 1/1.6 is the stated level's peak under the design's rule (threshold 1.6 x that peak): no false alarm
     fs = FailSafe(7.9, t_hold=2e-3)
     text = _text(fs=fs)
-    probe = sc.failsafe_transient(text, SUB, CP, 0.01, drive=(1e-4, 500.0), max_step=2e-5)
+    probe = sc.failsafe_transient(text, SUB, CP, 6e-3, drive=(1e-4, 500.0), max_step=2e-5)
     gain = probe.final_output / 1e-4  # steady and linear below the threshold: V per A
-    r = sc.failsafe_transient(text, SUB, CP, 0.03, drive=(factor * fs.v_threshold / gain, 500.0), max_step=2e-5)
+    r = sc.failsafe_transient(text, SUB, CP, 0.02, drive=(factor * fs.v_threshold / gain, 500.0), max_step=2e-5)
     assert r.peak_output == pytest.approx(factor * fs.v_threshold, rel=0.05)  # the start-up overshoot
     assert r.tripped is trips
     if trips:  # the sinusoid's duty above the threshold exceeds min_duty from 1.022 x the threshold
