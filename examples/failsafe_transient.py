@@ -60,7 +60,11 @@ def slow_case(cfg, tg, netlists: Path, drift: float, impulse: float, seconds: fl
     sd = S.build_system(cfg.plate, list(tg.patches), files, basis=basis, Cp=Cp, gamma=gamma,
                         stiffness=vals["stiffness"], forces=[pt], impacts=[(impulse, 1e-3)])  # fmt: skip
     probes = [f"xs{k + 1}.sv_fsq" for k in range(len(files))]
-    return row.state, S.transient(sd, seconds, 2.5e-4, probes=probes)
+    for opts in (None, {"method": "gear", "trtol": 1}):  # as spice.system.impact_transient, when ngspice stops
+        tr = S.transient(sd, seconds, 2.5e-4, probes=probes, options=opts)
+        if tr.ngspice_ok:
+            break
+    return row.state, tr
 
 
 def main(argv=None) -> int:
@@ -89,18 +93,24 @@ def main(argv=None) -> int:
         q = np.stack(list(tr.probes.values()), axis=1)
         v_th = sc.failsafe_threshold(build)
         tc, pk = sc.window_peaks(t, out, 0.05)
-        sel = (tc > 0.3) & (pk < 0.8 * v_th) & (pk > 0.1 * v_th)
-        sel &= tc < (tc[np.argmax(pk > v_th * 0.8)] if (pk > 0.8 * v_th).any() else np.inf)
+        after = tc > 0.3  # past the kick's own transient
+        high = after & (pk > 0.8 * v_th)
+        t_high = float(tc[high][0]) if high.any() else math.inf
+        sel = after & (tc < t_high) & (pk > 0.1 * v_th)
         rate = float(np.polyfit(tc[sel], np.log(pk[sel]), 1)[0]) if sel.sum() >= 3 else math.nan
+        over = (t > 0.3) & (out > v_th)
+        t_cross = float(t[over][0]) if over.any() else math.nan
+
         trips = [float(t[c > 0.5][0]) if (c > 0.5).any() else None for c in q.T]
         late = t > 0.9 * t[-1]
         print(
             f"slow: drift {args.drift:+.1%}, state {state} (one below the selected), kick {args.impulse:g} N s; "
             f"threshold {v_th:g} V; envelope growth {rate:.3g} 1/s (after 0.3 s, below 0.8 x threshold); "
+            f"outputs past the threshold from {t_cross:.3f} s; "
             f"fail-safes tripped at "
             + ", ".join("never" if x is None else f"{x:.3f} s" for x in trips)
             + f"; at the end: patches within {np.abs(tr.voltages[late]).max():.3g} V, op-amps {out[late].max():.3g} V"
-            + ("" if tr.ngspice_ok else " (ngspice stopped early)")
+            + ("" if tr.ngspice_ok else f" (ngspice stopped at {t[-1]:.3f} s)")
             + f" ({tr.wall_time:.0f} s)"
         )
     if args.fast_seconds > 0:

@@ -189,10 +189,13 @@ IMPACT_F_OPEN = 1000.0
 #: ... and in the runs with the netlists for building (the recovery is the low modes': 94 ms on the rails at
 #: 100 Hz and at 500 Hz on the benchmark)
 IMPACT_F_BUILT = 100.0
-#: bracket of the largest recovered impulse, in units of IMPACT_IMPULSE, and its final ratio (two runs: each costs
-#: 2-10 s of ngspice with six macro-model shunts)
+#: bracket of the largest recovered impulse, in units of IMPACT_IMPULSE, and its final ratio (three runs, each
+#: 1-10 s of ngspice with six macro-model shunts)
 IMPACT_BRACKET = (1.0, 4.0)
-IMPACT_RATIO = 4.0
+#: simulated time of each run, s (judged on its last quarter: a 0.02 N s knock on the benchmark is off the rails
+#: after 0.25 s, one latch reset on the way)
+IMPACT_T_STOP = 0.4
+IMPACT_RATIO = 2.0
 
 
 def _impact_check(targets: Targets, built, files, config: DesignConfig, say) -> list:
@@ -235,7 +238,7 @@ def _impact_check(targets: Targets, built, files, config: DesignConfig, say) -> 
         shunts,
         IMPACT_DURATION,
         pt,
-        0.2,
+        IMPACT_T_STOP,
         j_lo=IMPACT_BRACKET[0] * IMPACT_IMPULSE,
         j_hi=IMPACT_BRACKET[1] * IMPACT_IMPULSE,
         rel_tol=IMPACT_RATIO - 1.0,
@@ -248,7 +251,11 @@ def _impact_check(targets: Targets, built, files, config: DesignConfig, say) -> 
         f"  ngspice impact with the netlists for building: the stated {IMPACT_IMPULSE:g} N s "
         + ("(not run)" if stated is None else stated.state)
         + f"; largest recovered {res['largest']:.3g} N s"
-        + ("" if res["undecided"] is None else f" (ngspice did not finish {res['undecided']:.3g} N s)")
+        + (
+            ""
+            if res["undecided"] is None
+            else f" ({res['undecided']:.3g} N s undecided: not finished or still switching)"
+        )
         + ("" if best is None else f", back to normal after {1e3 * best.recovery_time:.0f} ms")
     )
     return [

@@ -343,7 +343,11 @@ def impact_text(c) -> str:
     lo, hi = c.bracket
     largest = (
         f"largest recovered {c.largest:.3g} N s (not recovered: {'none tried' if hi is None else f'{hi:.3g} N s'}"
-        + ("" if c.undecided is None else f"; ngspice did not finish {c.undecided:.3g} N s: undecided")
+        + (
+            ""
+            if c.undecided is None
+            else f"; {c.undecided:.3g} N s undecided: ngspice did not finish or still switching"
+        )
         + f"; plate modes to {c.f_modes:g} Hz, the rest lumped)"
     )
     rec = "" if c.recovery_time != c.recovery_time else f", back to normal after {1e3 * c.recovery_time:.0f} ms"

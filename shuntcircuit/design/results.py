@@ -103,13 +103,13 @@ class ImpactCheck:
     stated : ImpactRun or None
         The netlists for building under the stated pulse (:func:`shuntcircuit.spice.system.impact_transient`).
     largest : float
-        The largest impulse seen to recover, N s (bisection, :func:`shuntcircuit.spice.system.impact_threshold`).
+        The largest impulse shown to recover, N s (bisection, :func:`shuntcircuit.spice.system.impact_threshold`).
     bracket : tuple
         (recovered, not recovered) impulses, N s (None for a side not seen).
     recovery_time : float
         Back in normal operation after the largest recovered impulse, s.
     undecided : float or None
-        An impulse whose run ngspice did not finish (the bisection stopped there), N s.
+        The smallest impulse whose run ngspice did not finish or that was still switching at its end, N s.
     f_modes : float
         Plate modes kept in the deck up to this frequency (the others lumped into residual modes), Hz.
     """

@@ -1730,8 +1730,9 @@ def impact_threshold(
     rel_tol: float = 0.25,
     **options,
 ) -> dict:
-    """The largest impulse the shunts recover from, by bisection of :func:`impact_transient` (geometric, between
-    ``j_lo`` and ``j_hi``), assuming one threshold (recovered below, not above).
+    """The largest impulse the shunts are shown to recover from, by bisection of :func:`impact_transient`
+    (geometric, between ``j_lo`` and ``j_hi``), assuming one threshold (recovered below, not above); a run that
+    ngspice did not finish, or that is still switching at its end, counts as not shown to recover.
 
     Parameters
     ----------
@@ -1749,8 +1750,7 @@ def impact_threshold(
     dict
         ``largest`` (N s: the largest impulse seen to recover; 0 if ``j_lo`` does not, ``j_hi`` if it does),
         ``bracket`` (recovered, not recovered; None for a side not seen), ``runs`` (:class:`ImpactRun`, in order),
-        ``undecided`` (the impulse of a run that ended ``"aborted"`` or ``"undecided"``, where the bisection
-        stopped; None).
+        ``undecided`` (the smallest impulse whose run ended ``"aborted"`` or ``"undecided"``, None if none).
 
     Raises
     ------
@@ -1764,31 +1764,25 @@ def impact_threshold(
         raise ValueError(f"j_lo must be < j_hi; got j_lo = {j_lo} N s, j_hi = {j_hi} N s")
     runs: list[ImpactRun] = []
 
-    class _Undecided(Exception):
-        pass
-
     def ok(j):
         r = impact_transient(plate, patches, shunts, j, duration, point, t_stop, **options)
         runs.append(r)
-        if r.state in ("aborted", "undecided"):
-            raise _Undecided
-        return r.state == "recovered"
+        return r.state == "recovered"  # aborted or undecided: not shown to recover
 
-    lo, hi = None, None
-    try:  # the lower end first: it is usually the stated knock, whose outcome is wanted in any case
-        if not ok(j_lo):
-            return {"largest": 0.0, "bracket": (None, j_lo), "runs": runs, "undecided": None}
-        lo = j_lo
-        if ok(j_hi):
-            return {"largest": j_hi, "bracket": (j_hi, None), "runs": runs, "undecided": None}
-        hi = j_hi
-        while hi / lo > 1.0 + rel_tol:
-            mid = math.sqrt(lo * hi)
-            lo, hi = (mid, hi) if ok(mid) else (lo, mid)
-    except _Undecided:
-        # a run ngspice did not finish (or still switching): the bracket so far, and that impulse named
-        return {"largest": 0.0 if lo is None else lo, "bracket": (lo, hi), "runs": runs, "undecided": runs[-1].impulse}
-    return {"largest": lo, "bracket": (lo, hi), "runs": runs, "undecided": None}
+    def undecided():
+        bad = [r.impulse for r in runs if r.state in ("aborted", "undecided")]
+        return min(bad) if bad else None
+
+    # the lower end first: it is usually the stated knock, whose outcome is wanted in any case
+    if not ok(j_lo):
+        return {"largest": 0.0, "bracket": (None, j_lo), "runs": runs, "undecided": undecided()}
+    if ok(j_hi):
+        return {"largest": j_hi, "bracket": (j_hi, None), "runs": runs, "undecided": None}
+    lo, hi = j_lo, j_hi
+    while hi / lo > 1.0 + rel_tol:
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return {"largest": lo, "bracket": (lo, hi), "runs": runs, "undecided": undecided()}
 
 
 def open_circuit_voltages(

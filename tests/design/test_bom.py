@@ -514,7 +514,7 @@ def test_bad_arguments_name_the_parameter():
     with pytest.raises(ValueError, match="verify_frequency"):
         plan_trims(tree, lambda t: True, verify_frequency=-1.0)
     with pytest.raises(ValueError, match="kind"):
-        BomLine(circuit="S", designator="R1", kind="diode")
+        BomLine(circuit="S", designator="R1", kind="thyristor")
     with pytest.raises(ValueError, match="note"):
         BomLine(circuit="S", designator="R1", kind="resistor", note="two\nlines")
     with pytest.raises(ValueError, match="dielectric is for capacitors only"):
