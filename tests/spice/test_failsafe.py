@@ -146,3 +146,28 @@ def test_the_input_clamp_holds_the_pins_within_the_supply_at_a_hot_plug(v0):
     assert protected.state == "recovered" and protected.input_peak < 15.0 + 0.3
     bare = sc.hot_plug_transient(netlist_text(tree, "S", **kw), SUB, CP, v0, tstop=0.2)
     assert bare.state == "recovered" and bare.input_peak > abs(v0)  # without it the pins see the patch
+
+
+def test_the_committed_scheduled_build_carries_the_failsafe_and_its_parts():
+    import csv
+    from pathlib import Path
+
+    from shuntcircuit.design.files import FAILSAFE_MARGIN
+
+    root = Path(__file__).resolve().parents[2] / "netlists" / "compensated" / "benchmark"
+    text = (root / "P1_scheduled_build.cir").read_text()
+    v_th = sc.failsafe_threshold(text)
+    # the design's rule: 1.6 x the stated level's largest op-amp peak, which the header's headroom gives
+    # (swing / headroom = the peak); within the rounding of the header's two decimals
+    headroom = float(re.search(r"headroom ([0-9.]+) at", text).group(1))
+    assert v_th == pytest.approx(FAILSAFE_MARGIN * 13.5 / headroom, rel=3e-3)
+    sub = parse_netlist(text)["SHUNT_P1_SCHEDULED_BUILD"]
+    assert "BSV_FSst" in sub.supervisor and "RSV_FSa" in sub.supervisor
+    with (root / "P1_scheduled_bom.csv").open() as fh:
+        bom = {r["designator"]: r for r in csv.DictReader(fh)}
+    fs = FailSafe(v_th)
+    assert float(bom["RSV_FSt"]["value"]) == pytest.approx(fs.r_timer)
+    assert float(bom["RSV_FSl"]["value"]) == pytest.approx(fs.r_latch)
+    assert {"FS_WIN", "FS_TRIG", "FS_SW", "RSV_FSa", "RIN_U1", "DIN_U1", "RIN_U2", "DIN_U2"} <= set(bom)
+    fixed = (root / "P1_build.cir").read_text()
+    assert "BSV_FSdet" not in fixed and "RIN_U2 a U2_ip 22k" in fixed  # the fixed build: clamps, no fail-safe
