@@ -650,7 +650,11 @@ def test_the_job_knocks_the_plate_and_hot_plugs_at_the_open_circuit_voltage(benc
     assert [h.leak for h in d.hot_plug] == [None, min(benchmark_design.config.hardware.leak_values)]
     assert all(h.v0 == pytest.approx(c.open_circuit_voltage) and h.state == "recovered" for h in d.hot_plug)
     assert all(h.input_peak < d.built.supply + 0.3 for h in d.hot_plug)
-    assert c.stated.state == "recovered" and c.largest >= c.impulse and 0 < c.recovery_time < 0.2
+    from shuntcircuit.design.files import IMPACT_T_STOP
+
+    # judged on the last quarter of each run: back to normal within its first three quarters
+    assert c.stated.state == "recovered" and c.largest >= c.impulse and 0 < c.recovery_time < 0.75 * IMPACT_T_STOP
+    assert c.stated.recovery_time <= c.recovery_time  # a larger knock takes longer
     vocs = [p.impact.open_circuit_voltage for p in benchmark_design.patches]
     assert len(set(vocs)) == len(vocs)  # one knock at one point: each patch its own voltage
     text = summary_text(benchmark_design)
