@@ -189,9 +189,9 @@ IMPACT_F_OPEN = 1000.0
 #: ... and in the runs with the netlists for building (the recovery is the low modes': 94 ms on the rails at
 #: 100 Hz and at 500 Hz on the benchmark)
 IMPACT_F_BUILT = 100.0
-#: bracket of the largest recovered impulse, in units of IMPACT_IMPULSE, and its final ratio (three runs, each
-#: 1-10 s of ngspice with six macro-model shunts)
-IMPACT_BRACKET = (1.0, 4.0)
+#: bracket of the largest recovered impulse, in units of IMPACT_IMPULSE, and its final ratio (each run 1-10 s of
+#: ngspice with six macro-model shunts: two runs when the upper end recovers; a wider bracket bisects further)
+IMPACT_BRACKET = (1.0, 2.0)
 #: simulated time of each run, s (judged on its last quarter: a 0.02 N s knock on the benchmark is off the rails
 #: after 0.25 s, one latch reset on the way)
 IMPACT_T_STOP = 0.4

@@ -89,6 +89,7 @@ def test_the_safe_state_is_passive():
     np.testing.assert_allclose(Z[lo], Zc[lo], rtol=0.01)
 
 
+@pytest.mark.slow  # about 1 s (1.5k steps of 4 us), more on a loaded machine
 def test_a_fast_growth_is_caught_and_ends_passive():
     # the trim state of gain 0.995 on the patch at -5.1 % (4 states too high): the blocked loop grows at high
     # frequency; the project's MNA poles of the same netlist (the reader's linearised macro-models) say how fast
