@@ -277,12 +277,20 @@ def _impact_check(targets: Targets, built, files, config: DesignConfig, say) -> 
 
 def _bench_transients(targets: Targets, built, files, config: DesignConfig, say=None) -> list:
     """Per patch ``(hot plugs, impact)``: the stated knock (:func:`_impact_check`) and the hot plugs of
-    :func:`_hot_plugs` at each patch's open-circuit voltage under it."""
+    :func:`_hot_plugs` at each patch's open-circuit voltage under it (at the supply voltage, the impact None,
+    when the knock cannot be simulated: the reason is said)."""
     say = say or _quiet
     if not any(b is not None and b.built.nics() for b in built):
         return [(None, None)] * len(built)
-    impacts = _impact_check(targets, built, files, config, say)
-    plugs = _hot_plugs(targets, built, files, config, say, [c.open_circuit_voltage for c in impacts])
+    from shuntcircuit.spice.runner import SpiceError
+
+    try:
+        impacts = _impact_check(targets, built, files, config, say)
+    except (SpiceError, ValueError, RuntimeError) as exc:  # a check that cannot run must not end the job
+        say(f"  ngspice impact not run: {exc}")
+        impacts = [None] * len(built)
+    voltages = None if impacts[0] is None else [c.open_circuit_voltage for c in impacts]
+    plugs = _hot_plugs(targets, built, files, config, say, voltages)
     return list(zip(plugs, impacts, strict=True))
 
 
