@@ -84,8 +84,12 @@ def remedy(
         w11 = 2.0 * math.pi * float(plate.natural_frequencies(1, 1))
         known = growth_hz is not None and growth_hz > 0
         w = 2.0 * math.pi * growth_hz if known else w11
+        # below the band the modal checks damp the plate at its loss floor, not at [plate] eta
+        below = w / (2.0 * math.pi) < config.band.f_min
+        eta_now = min(plate.eta, st.plate_loss_floor) if below else plate.eta
+        key = "[uncertainty] plate_loss_factor, below the band" if below else "[plate] eta"
         # a mode at w decays at (eta / 2) w: the loss factor that turns a growth sigma into decay is eta + 2 sigma / w
-        eta = plate.eta + 2.0 * growth / w
+        eta = eta_now + 2.0 * growth / w
         where = (
             f"at {w / (2 * math.pi):.4g} Hz" if known else f"if it is the fundamental at {w11 / (2 * math.pi):.3g} Hz"
         )
@@ -93,7 +97,7 @@ def remedy(
         if eta <= ETA_PLAUSIBLE:
             parts.append(
                 f"more damping of the plate's modes: a mode grows at {growth:.3g} 1/s ({where}); a loss factor of "
-                f"about {eta:.3g} there (now {plate.eta:g}, [plate] eta) would damp it{fewer}"
+                f"about {eta:.3g} there (now {eta_now:g}, {key}) would damp it{fewer}"
             )
         else:
             parts.append(

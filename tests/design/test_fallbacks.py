@@ -130,10 +130,13 @@ def test_remedy_gives_the_drift_the_design_holds_and_the_damping_it_needs():
     cfg = benchmark_config()
     text = remedy("as built, one patch", cfg, drift_range=(-0.031, 0.04))
     assert "+/-2.90%" in text and "[stability] drift" in text  # 3.1 % less the 0.2 % margin
-    # a mode growing at 0.5 1/s: the loss factor that damps it at the fundamental is eta + 2 sigma / omega_11
+    # a mode growing at 0.5 1/s: the loss factor that damps it at the fundamental (6.2 Hz, below the band: the
+    # modal checks damp it at the loss floor) is eta_floor + 2 sigma / omega_11
     w11 = 2 * math.pi * float(cfg.plate.natural_frequencies(1, 1))
+    assert w11 / (2 * math.pi) < cfg.band.f_min
     text = remedy("ideal op-amps", cfg, growth=0.5, n_patches=6)
-    assert f"{cfg.plate.eta + 1.0 / w11:.3g}" in text and "fewer than 6 patches" in text
+    eta_lf = min(cfg.plate.eta, cfg.stability.plate_loss_floor)
+    assert f"{eta_lf + 1.0 / w11:.3g}" in text and "fewer than 6 patches" in text and "plate_loss_factor" in text
     # at a known frequency: eta + 2 sigma / omega there; a growth no damping holds is said to be one
     assert f"{cfg.plate.eta + 2 * 3.0 / (2 * math.pi * 500.0):.3g}" in remedy(
         "ideal op-amps", cfg, growth=3.0, growth_hz=500

@@ -688,9 +688,11 @@ def test_scheduled_states_as_built_in_the_time_domain():
 
     cfg = benchmark_config()
     tg = compute_targets(cfg)
-    rows = ex.read_schedule(Path(COMPENSATED) / "P1_schedule.csv")
+    # a schedule the job designed before the plate's loss floor ruled schedules out on the benchmark
+    data = Path(__file__).resolve().parent / "data"
+    rows = ex.read_schedule(data / "former_compensated" / "P1_schedule.csv")
     assert len(rows) == cfg.compensation.states and ex.state_at(rows, 0.05) is rows[-1]
-    text = (Path(COMPENSATED) / "P1_build.cir").read_text()
+    text = (data / "former_P1_build.cir").read_text()
     out = ex.state_netlist_text(text, rows[0], "P1_build")
     from shuntcircuit.spice.reader import parse_value
 
@@ -702,7 +704,7 @@ def test_scheduled_states_as_built_in_the_time_domain():
     runs = {}
     for label, pick in (("selected", ex.state_at), ("coldest", lambda r, _d: r[0])):
         with __import__("tempfile").TemporaryDirectory() as work:
-            runs[label] = ex.run(cfg, tg, Path(COMPENSATED), 0.05, pick, 0.03, 250.0, 0, Path(work))
+            runs[label] = ex.run(cfg, tg, data / "former_compensated", 0.05, pick, 0.03, 250.0, 0, Path(work))
     (st_sel, tr_sel), (st_cold, tr_cold) = runs["selected"], runs["coldest"]
     assert set(st_sel) == {rows[-1].state} and set(st_cold) == {0}
     assert tr_sel.ngspice_ok and not tr_sel.growing and not tr_sel.latched and tr_sel.max_abs_voltage < 13.0
