@@ -162,11 +162,8 @@ def test_cheap_proxy_verdict_agrees_with_the_full_model_on_the_candidates(benchm
     }
     leak = benchmark_design.config.hardware.leak_values
     full = [c for c in rep.candidates if c.shunt is not None]  # verdicts of the full model (evaluate)
-    # the Eq. (38) family designed as built has none: no design holds the plate's loss factor 0.005 below the band
-    # with a 1 Mohm leak (docs/stability.md 6b); the other three families and the three extra designs remain
-    assert [c.name for c in rep.candidates if c.shunt is None] == ["eq38 robust as built"]
     full += [evaluate(host, sh, name, leak=leak) for name, sh in extra.items()]
-    assert len(full) == 6
+    assert len(full) == 7
     verdicts = set()
     for c in full:
         proxy = evaluate(host, c.shunt, c.name, f_cut=PROXY_FCUT, leak=leak)
@@ -183,10 +180,11 @@ def test_cheap_proxy_verdict_agrees_with_the_full_model_on_the_candidates(benchm
     # modes grow: never stable (docs/hardware.md)
     assert not names["series NC + R"].stable and names["parallel NC + R"].stable
     assert not names["eq38 fit (paper)"].stable
-    # with real op-amps the pole-constrained Eq. (38) design loses its drift robustness; the parallel NC + R,
-    # positive real at any plate damping, is recommended
+    # with real op-amps the pole-constrained Eq. (38) design loses its drift robustness; the one designed as
+    # built keeps it and is recommended (docs/stable_designs.md)
     assert not names["eq38 constrained"].recommendable
-    assert rep.best.name == "parallel NC + R"
+    assert names["eq38 robust as built"].recommendable
+    assert rep.best.name == "eq38 robust as built"
 
 
 # ------------------------------------------------------------------ designed as built (argument principle)
@@ -320,12 +318,10 @@ def test_as_built_robustness_example_runs(benchmark_design, capsys):
     args = ["--members", "1", "--draws", "3", "--tol", "0.001", "--netlists", str(benchmark_design.netlist_dir)]
     assert mod.main(args) == 0
     out = capsys.readouterr().out
-    # the plate scatter: the member's drift range and the count (a study, not a requirement: on this member the
-    # parallel NC + R holds -3.9 % .. +inf with C_b drift alone, the benchmark plate -9.2 %)
+    # the plate scatter: the member's drift range and the count (a study, not a requirement)
     assert re.search(r"member  0: .* drift [+-]\d\.\d{4} \.\. ", out) and "cover +/-5 %: " in out
-    # the tolerance study perturbs an Eq. (38) design's elements; the benchmark now recommends the parallel NC + R
-    # (docs/results.md section 2a)
-    assert "skipped: the study perturbs the elements of an Eq. (38) design" in out
+    # a 0.1 % tolerance is well inside the recommended design's drift margin (>= 0.2 % by construction)
+    assert "3 of 3 draws stable" in out
 
 
 def test_required_damping_never_exceeds_the_plates_own():

@@ -119,14 +119,14 @@ def test_benchmark_recommended_design_as_built(benchmark_design):
         assert b is not None and b.part == "TL072"
         assert b.check.stable, b.check.to_dict()
         assert set(b.check.leaks) == {math.inf, lo}
-        assert b.fraction > 0.3 and not b.clips  # the parallel NC + R: 35 % (docs/results.md section 2a)
+        assert b.fraction > 0.5 and not b.clips  # Eq. (38) as built: 59 % (docs/results.md section 2a)
         # every fixed part is a standard value of its series
         for ln in b.bom:
             if ln.kind in ("resistor", "capacitor"):
                 decade = 10 ** math.floor(math.log10(ln.rounded) + 1e-12)
                 mant = round(ln.rounded / decade, 2)
                 assert mant in E_SERIES[ln.series] or mant == 10.0, (ln.designator, ln.rounded)
-        assert {t.designator for t in b.trims} == {"R2_U1"}  # one NIC
+        assert {t.designator for t in b.trims} == {"R2_U1", "R2_U2"}  # two NICs
         assert b.monte_carlo is not None and b.monte_carlo.yield_fraction >= 0.9
         assert all(i.esr_max > 10.0 for i in b.inductors)
         assert d.build_files["build"].exists() and d.build_files["bom"].exists()
@@ -168,7 +168,7 @@ def _transient(netlist, subckt, leak, tstop=10.0):
     return d[:, 0], d[:, 1], {u: d[:, 3 + 2 * k] for k, u in enumerate(amps)}
 
 
-@pytest.mark.parametrize("leak", [None, 1e6])
+@pytest.mark.parametrize("leak", [None, 1e7, 1e6])
 def test_netlist_for_building_survives_10_s_with_bias_offset_charge_and_leak(benchmark_design, leak):
     from shuntcircuit.circuits.opamps import opamp_by_name
 
@@ -178,8 +178,15 @@ def test_netlist_for_building_survives_10_s_with_bias_offset_charge_and_leak(ben
     assert "TL072 macro-model" in path.read_text() and "ib = 65p A" in path.read_text()
     # the patch charged to 1 V with the shunt at its DC equilibrium (charge built up slowly, e.g. pyroelectric)
     t, va, outs = _transient(path, f"SHUNT_{d.name}_build", leak)
+    peak = max(np.abs(u).max() for u in outs.values())
+    if leak is not None and not d.built.leak_limit.holds(leak):
+        # below the smallest leak the DC root holds (the summary's instruments line: a 1 Mohm input), the slow
+        # root grows and an op-amp runs to its rail, as the closed form says (ngspice may stop there)
+        assert leak < d.built.leak_limit.smallest and peak > swing - 1.0
+        return
     assert outs and t[-1] == pytest.approx(10.0, rel=1e-3)
-    assert max(np.abs(u).max() for u in outs.values()) < swing - 1.0  # never near a rail
+    assert leak is None or leak >= d.built.leak_limit.bench_minimum
+    assert peak < swing - 1.0  # never near a rail
     late = t > 2.0
     # settles to the DC offsets (mV: vos x NIC gain, bias currents through the DC path), no ramp, no latch
     assert np.abs(va[late]).max() < 0.05 and all(np.abs(u[late]).max() < 0.1 for u in outs.values())
