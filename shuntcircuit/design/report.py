@@ -319,10 +319,11 @@ def _built_lines(result, g) -> list[str]:
             if c.budget is not None:
                 out.append(f"      {c.budget.text()}")
         if comp[1] is None and cfg.compensation.option == "scheduled":
+            co = cfg.compensation
+            tried = (co.states,) if co.states is not None else co.state_choices
             out.append(
-                "    scheduled compensation: none designed (no state design passed the checks for any number of "
-                f"states tried, {', '.join(str(k) for k in cfg.compensation.state_choices)}; the fixed shunt above "
-                "stands)"
+                "    scheduled compensation: none designed (no state design passed the checks with "
+                f"{' or '.join(str(k) for k in tried)} states; the fixed shunt above stands)"
             )
     if d.impact is not None:
         out.append("    " + impact_text(d.impact))

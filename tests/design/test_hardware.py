@@ -479,7 +479,7 @@ def test_compensation_fractions_under_the_other_model_variants_are_recomputed(be
     """The job's fractions are the default model's; the same circuit with the patch following each other model
     variant (its own electromechanics drifting as a whole, its own Eq. 6), recomputed by the second route of the
     test below: the host rebuilt from the variant's C_b, gamma and K at each drift. (No trim schedule holds the
-    plate's loss floor with a 1 Mohm leak on the benchmark: only the fixed shunt's.)"""
+    plate's loss floor on the benchmark: only the fixed shunt's.)"""
 
     from shuntcircuit.design.report import summary_dict, summary_text
     from shuntcircuit.design.targets import compute_targets
@@ -505,7 +505,7 @@ def test_compensation_fractions_under_the_other_model_variants_are_recomputed(be
 
 
 def test_benchmark_compensation_says_no_schedule_holds_and_the_fixed_worst_case_is_recomputed(benchmark_compensation):
-    # the job's drift-as-a-whole stage: with the plate's loss factor 0.005 below the band and a 1 Mohm leak no
+    # the job's drift-as-a-whole stage: with the plate's loss factor 0.005 below the band no
     # Eq. (38) trim state holds (docs/stability.md 6b), so the job says so and keeps the fixed shunt; the fixed
     # shunt's worst case is recomputed here by a second route (the host with C_b and gamma^2 scaled by 1 + delta:
     # constant k31)
