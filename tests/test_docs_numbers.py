@@ -92,6 +92,7 @@ NUMBERS = [
      (*HEADROOM, "excitation", "crest_factor"), ".0f"),
     (README, "| 1 mm/s band-rms plate velocity over 194.6 Hz .. 3 kHz, crest factor 4; clipping from 5.06 mm/s |",
      (*HEADROOM, "clipping_level", "velocity_rms_m_s"), "1e3*.2f"),
+    (README, "six trim states, 67.0 % at the worst drift", (*SCHED, "worst"), "100*.1f"),
     # ---- docs/results.md -------------------------------------------------------------------------------------
     (RESULTS, NOW, (*VALUES, "Rn"), "1e-6*.2f"),
     (RESULTS, NOW, (*REC, "fraction_of_eq6_db"), "100*.0f"),
@@ -103,6 +104,11 @@ NUMBERS = [
      ".3f"),
     (RESULTS, NOW_ROW, ("modal_built", "models", 1, "leak_ohm"),
      "1e-6*.0f"),
+    (RESULTS, "six trim states: **67.0 % at the worst point of +/-5 % drift** (nominal 67.3 %; 61.0 % if the patch",
+     (*SCHED, "worst"), "100*.1f"),
+    (RESULTS, "six trim states: **67.0 % at the worst point of +/-5 % drift** (nominal 67.3 %; 61.0 % if the patch",
+     (*SCHED, "nominal"), "100*.1f"),
+    (RESULTS, "the six-state schedule 67.0 % at the worst drift", (*SCHED, "worst"), "100*.1f"),
     # 1. the benchmark
     (RESULTS, "eta 0.04 (MOF = 2 at 194.6 Hz)", ("f_mof2_hz",), ".1f"),
     (RESULTS, "covers +/-5 % plus a 0.2 % margin", ("inputs", "stability", "drift"), "100*.0f"),

@@ -476,39 +476,44 @@ def _whole_patch_fraction(cfg, targets, em, delta, shunt):
 
 
 def test_compensation_fractions_under_the_other_model_variants_are_recomputed(benchmark_compensation):
-    """The job's fractions are the default model's; the same circuit with the patch following each other model
+    """The job's fractions are the default model's; the same circuits with the patch following each other model
     variant (its own electromechanics drifting as a whole, its own Eq. 6), recomputed by the second route of the
-    test below: the host rebuilt from the variant's C_b, gamma and K at each drift. (No trim schedule holds the
-    plate's loss floor on the benchmark: only the fixed shunt's.)"""
+    test below: the host rebuilt from the variant's C_b, gamma and K at each drift."""
 
     from shuntcircuit.design.report import summary_dict, summary_text
     from shuntcircuit.design.targets import compute_targets
 
     cfg = benchmark_compensation.config
     fixed, sched, _ = benchmark_compensation.compensation["P1"]
-    assert sched is None
     t = compute_targets(cfg)
     names = [n for n, _ in t.variants]
-    assert [n for n, _, _ in fixed.variant_worst] == names
-    D = cfg.compensation.drift
-    for (name, ems), (_, w_f, d_f) in zip(t.variants, fixed.variant_worst, strict=True):
+    assert [n for n, _, _ in sched.variant_worst] == names == [n for n, _, _ in fixed.variant_worst]
+    K, D, o = cfg.compensation.states, cfg.compensation.drift, cfg.compensation
+    step = 4e-3 * (o.sensor_error + o.temperature_step)
+    cells = [(-D + 2 * D * k / K - step, -D + 2 * D * (k + 1) / K + step) for k in range(K)]
+    for (name, ems), (_, w_s, d_s), (_, w_f, d_f) in zip(
+        t.variants, sched.variant_worst, fixed.variant_worst, strict=True
+    ):
 
         def frac(delta, shunt, em=ems[0]):
             return _whole_patch_fraction(cfg, t, em, delta, shunt)
 
         assert abs(d_f) <= D and frac(d_f, benchmark_compensation.patches[0].recommended.oneport) == pytest.approx(
             w_f, rel=1e-6
-        ), name
+        )
+        holding = [k for k, (a, b) in enumerate(cells) if a - 1e-9 <= d_s <= b + 1e-9]
+        assert holding and min(frac(d_s, sched.shunts[k]) for k in holding) == pytest.approx(w_s, abs=2e-3), name
+        # the variants' worst lies below the default model's on the benchmark (61.0 % against 67.0 %)
+        assert w_s < sched.worst
     assert "if the patch follows another model variant" in summary_text(benchmark_compensation)
-    js = summary_dict(benchmark_compensation)["compensation"]["P1"]["fixed"]["worst_if_the_patch_follows"]
+    js = summary_dict(benchmark_compensation)["compensation"]["P1"]["compensated"]["worst_if_the_patch_follows"]
     assert set(js) == set(names) and all(0 < x["worst"] < 1 for x in js.values())
 
 
-def test_benchmark_compensation_says_no_schedule_holds_and_the_fixed_worst_case_is_recomputed(benchmark_compensation):
-    # the job's drift-as-a-whole stage: with the plate's loss factor 0.005 below the band no
-    # Eq. (38) trim state holds (docs/stability.md 6b), so the job says so and keeps the fixed shunt; the fixed
-    # shunt's worst case is recomputed here by a second route (the host with C_b and gamma^2 scaled by 1 + delta:
-    # constant k31)
+def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_recomputed(benchmark_compensation):
+    # the job's drift-as-a-whole stage: the scheduled compensation of the benchmark config beats the fixed shunt's
+    # worst case over +/-5 % by far, stable with a safe schedule; the fixed shunt's worst case is
+    # recomputed here by a second route (the host with C_b and gamma^2 scaled by 1 + delta: constant k31)
 
     from shuntcircuit.design.report import summary_dict, summary_text
     from shuntcircuit.design.targets import compute_targets
@@ -517,9 +522,19 @@ def test_benchmark_compensation_says_no_schedule_holds_and_the_fixed_worst_case_
     comp = benchmark_compensation.compensation
     assert list(comp) == [d.name for d in benchmark_compensation.patches]
     fixed, sched, table = comp["P1"]
-    assert sched is None
-    assert "scheduled compensation: none designed" in summary_text(benchmark_compensation)
-    assert summary_dict(benchmark_compensation)["compensation"]["P1"]["compensated"] is None
+    K = cfg.compensation.states
+    assert sched.option == "scheduled" and len(sched.shunts) == K == len(sched.gains)
+    # the schedule lifts the worst case by more than 5 points of the Eq. (6) reduction (67.0 % against 56.5 %:
+    # docs/results.md, section 2a)
+    assert sched.stable and sched.schedule.safe and sched.worst > fixed.worst + 0.05
+    # what is built is the scheduled design itself (its own TL072 circuit, trims and BOM), stable as built over
+    # what each state holds, on one patch and with all six on the modal plate
+    assert sched.built is not None and sched.built.stable and sched.built_modal.stable
+    assert repr(sched.nominal_shunt) != repr(benchmark_compensation.patches[0].recommended.oneport)
+    # every state with all six patches on the modal plate (the one-patch design alone oscillates there)
+    assert any(
+        e.startswith("all patches on the modal plate, every state over its cell: stable") for e in sched.evidence
+    )
     assert fixed.stable and fixed.nominal == pytest.approx(
         benchmark_compensation.patches[0].recommended.fraction, abs=0.02
     )
@@ -532,6 +547,80 @@ def test_benchmark_compensation_says_no_schedule_holds_and_the_fixed_worst_case_
         return _whole_patch_fraction(cfg, t, em, delta, shunt)
 
     assert frac(d, benchmark_compensation.patches[0].recommended.oneport) == pytest.approx(fixed.worst, rel=1e-6)
+    # the scheduled worst case by the same second route: equal cells of 2 D / K, each selection widened by the
+    # drift over sensor error + update step (4e-3/K, linear); at the reported worst drift the states whose
+    # widened selection holds it, each state realised at unit NIC gain with its scaled elements (the job scales
+    # R2: the same ideal impedance, single-pole dynamics within 2e-3 of the fraction)
+
+    D, o = 0.05, cfg.compensation
+    step = 4e-3 * (o.sensor_error + o.temperature_step)
+    cells = [(-D + 2 * D * k / K - step, -D + 2 * D * (k + 1) / K + step) for k in range(K)]
+    dw = sched.worst_drift
+    holding = [k for k, (a, b) in enumerate(cells) if a - 1e-9 <= dw <= b + 1e-9]
+    assert holding
+    assert min(frac(dw, sched.shunts[k]) for k in holding) == pytest.approx(sched.worst, abs=2e-3)
+    for delta, k in ((-D, 0), (D, K - 1)):  # the range's ends, each with the state selected there
+        assert frac(delta, sched.shunts[k]) >= sched.worst - 2e-3
+    assert f"{sched.name}: worst {sched.worst:.1%} of Eq. (6)" in summary_text(benchmark_compensation)
+    assert summary_dict(benchmark_compensation)["compensation"]["P1"]["compensated"]["worst"] == sched.worst
+    # the code table the controller writes, in the files and the bill of materials: states contiguous in
+    # temperature over 12.5-37.5 degC (C_b linear in T at 4e-3/K for PZT-5A: delta = 4e-3 (T - 25)), codes rising
+    # from 0 to steps - 1, every NIC gain resistor at the state's gain times its built value
+    import csv
+
+    from shuntcircuit.design.bom import read_bom_csv
+
+    steps = cfg.compensation.steps
+    assert len(table) == K and table[0].code == 0 and table[-1].code == steps - 1
+    assert table[0].temperature[0] == pytest.approx(12.5, abs=1e-6) and table[-1].temperature[1] == pytest.approx(37.5)
+    for a, b in zip(table, table[1:], strict=False):
+        assert b.temperature[0] == pytest.approx(a.temperature[1], abs=1e-9) and b.code > a.code
+    d0 = benchmark_compensation.patches[0]
+    built = {t.designator: t.target for t in sched.built.trims}  # each NIC's R2 as set on the built circuit
+    assert set(built) == {"R2_U1", "R2_U2"}
+    for r in table:
+        assert r.drift[0] == pytest.approx(4e-3 * (r.temperature[0] - 25.0), rel=1e-6, abs=1e-9)
+        for name, val in r.R2.items():
+            assert val == pytest.approx(r.gain * built[name], rel=1e-12)
+    rows = list(csv.DictReader(d0.build_files["schedule"].read_text().splitlines()))
+    assert [int(x["code"]) for x in rows] == [r.code for r in table]
+    assert not [ln for ln in read_bom_csv(d0.build_files["bom"]) if ln.kind == "digital-potentiometer"]
+    assert "scheduled compensation" in d0.build_files["scheduled_build"].read_text()
+    bom = read_bom_csv(d0.build_files["scheduled_bom"])
+    pots = [ln for ln in bom if ln.kind == "digital-potentiometer"]
+    assert {ln.fixed_part for ln in pots} == set(table[0].R2)
+    # the states as built (TL072 figures, standard values, trimmed, each code scaling R2) under all four models,
+    # and their tolerance Monte Carlo over states and models: safe, every draw passes
+    assert [s.model for s in sched.built_states] == [n for n, _ in hw.MODEL_VARIANTS]
+    assert all(s.safe for s in sched.built_states)
+    assert sched.built_monte_carlo.n == cfg.hardware.tolerance_draws and sched.built_monte_carlo.yield_fraction == 1
+    assert summary_dict(benchmark_compensation)["compensation"]["P1"]["compensated"]["built_states"][
+        hw.MODEL_VARIANTS[0][0]
+    ]["schedule_safe"]
+    # the check can fail: the same states with their codes in reverse order (each state's gain matched to the
+    # other end of the range) are not safe
+    import dataclasses
+
+    from shuntcircuit.circuits.opamps import opamp_by_name
+    from shuntcircuit.design.drift_host import DriftingHost
+    from shuntcircuit.design.schedule import built_state_checks
+    from shuntcircuit.stability.as_built import opamp_models
+
+    part = opamp_by_name(cfg.opamp.part)
+    rev = dataclasses.replace(sched, gains=tuple(reversed(sched.gains)))
+    dh = DriftingHost.from_targets(cfg, t, 0)
+    (bad,) = built_state_checks(
+        rev,
+        dh,
+        cfg.compensation,
+        sched.built.built,
+        [("default", benchmark_compensation.patches[0].report.host)],
+        models=opamp_models(part.A0, part.GBW, cfg.stability.gbw_spread)[:2],
+        leaks=cfg.hardware.leak_values,
+    )
+    assert not bad.safe and bad.schedule.messages and not all(bad.schedule.covered)
+    (sensor,) = [ln for ln in bom if ln.kind == "temperature-sensor"]
+    assert sensor.note.startswith(cfg.compensation.sensor) and "error <= 0.25 K" in sensor.note
 
 
 def test_monte_carlo_draws_cycle_over_the_models():

@@ -150,13 +150,13 @@ def test_the_input_clamp_holds_the_pins_within_the_supply_at_a_hot_plug(v0):
     assert bare.state == "recovered" and bare.input_peak > abs(v0)  # without it the pins see the patch
 
 
-def test_a_scheduled_build_carries_the_failsafe_and_its_parts():
+def test_the_committed_scheduled_build_carries_the_failsafe_and_its_parts():
     import csv
     from pathlib import Path
 
     from shuntcircuit.design.files import FAILSAFE_MARGIN
 
-    data = Path(__file__).resolve().parent / "data" / "former_compensated"
+    data = Path(__file__).resolve().parents[2] / "netlists" / "compensated" / "benchmark"  # the job's own
     text = (data / "P1_scheduled_build.cir").read_text()
     v_th = sc.failsafe_threshold(text)
     # the design's rule: 1.6 x the stated level's largest op-amp peak, which the header's headroom gives

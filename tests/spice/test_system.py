@@ -691,7 +691,7 @@ def test_scheduled_states_as_built_in_the_time_domain():
     # a schedule the job designed before the plate's loss floor ruled schedules out on the benchmark
     data = Path(__file__).resolve().parent / "data"
     rows = ex.read_schedule(data / "former_compensated" / "P1_schedule.csv")
-    assert len(rows) == cfg.compensation.states and ex.state_at(rows, 0.05) is rows[-1]
+    assert len(rows) == 10 and ex.state_at(rows, 0.05) is rows[-1]  # that schedule's ten states
     text = (data / "former_P1_build.cir").read_text()
     out = ex.state_netlist_text(text, rows[0], "P1_build")
     from shuntcircuit.spice.reader import parse_value
