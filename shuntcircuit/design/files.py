@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from shuntcircuit.config import DesignConfig
+from shuntcircuit.design.hardware import failsafe_for, opamp_swing_of
 from shuntcircuit.design.results import ShuntChoice, Targets, _quiet
 
 
@@ -111,39 +112,6 @@ def _write_build_files(
     bom = write_bom_csv(lines, out_dir / f"{stem}_bom.csv")
     files = {"build": Path(path), "bom": Path(bom), **files}
     return files if stem == b.name else {("scheduled_" + k if k != "schedule" else k): p for k, p in files.items()}
-
-
-#: the fail-safe's threshold over the largest op-amp output peak at the stated level (its crest-factor peak)
-FAILSAFE_MARGIN = 1.6
-
-
-def opamp_swing_of(b) -> float:
-    """The output swing of a built circuit's catalogue op-amp at its supply, V."""
-    from shuntcircuit.circuits.opamps import opamp_by_name
-
-    return float(opamp_by_name(b.part).swing_at(b.supply))
-
-
-def failsafe_for(b):
-    """The fail-safe of a scheduled built circuit: its threshold :data:`FAILSAFE_MARGIN` times the largest op-amp
-    output peak at the stated level (``b.headroom``), at most 2 V inside the swing (the latch supervisor watches
-    the last volt), at least the writer's 2.8 V; half the swing when the swing was not computed.
-
-    Parameters
-    ----------
-    b : BuiltShunt
-        The built circuit (``part``, ``supply``, ``headroom``).
-
-    Returns
-    -------
-    shuntcircuit.spice.writer.FailSafe
-    """
-    from shuntcircuit.spice.writer import FailSafe
-
-    swing = opamp_swing_of(b)
-    peaks = [] if b.headroom is None else [o.v_peak for o in b.headroom.opamps]
-    level = FAILSAFE_MARGIN * max(peaks) if peaks else 0.5 * swing
-    return FailSafe(v_threshold=float(max(2.8, min(level, swing - 2.0))))
 
 
 def _build_note(b, config: DesignConfig, modal, stem: str, scheduled: bool, valid: bool, room: int = 390) -> str:

@@ -318,6 +318,15 @@ def _built_lines(result, g) -> list[str]:
             )
             if c.budget is not None:
                 out.append(f"      {c.budget.text()}")
+            if c is comp[1] and c.built is not None and c.built.built.nics():
+                from shuntcircuit.design.hardware import failsafe_for
+
+                fs = failsafe_for(c.built)
+                out.append(
+                    f"      fail-safe in {d.name}_scheduled_build.cir: an NIC output beyond +/-{fs.v_threshold:.3g} V "
+                    f"for {fs.t_hold:.3g} s (a state off, growing) latches the shunt passive ({fs.r_safe:.3g} ohm "
+                    "across the patch) until reset (docs/hardware.md)"
+                )
         if comp[1] is None and cfg.compensation.option == "scheduled":
             co = cfg.compensation
             tried = (co.states,) if co.states is not None else co.state_choices

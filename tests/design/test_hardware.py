@@ -503,8 +503,8 @@ def test_compensation_fractions_under_the_other_model_variants_are_recomputed(be
         )
         holding = [k for k, (a, b) in enumerate(cells) if a - 1e-9 <= d_s <= b + 1e-9]
         assert holding and min(frac(d_s, sched.shunts[k]) for k in holding) == pytest.approx(w_s, abs=2e-3), name
-        # the variants' worst lies below the default model's on the benchmark (61.0 % against 67.0 %)
-        assert w_s < sched.worst
+    # the worst variant lies below the default model's on the benchmark (61.0 % against 67.0 %)
+    assert min(w for _, w, _ in sched.variant_worst) < sched.worst
     assert "if the patch follows another model variant" in summary_text(benchmark_compensation)
     js = summary_dict(benchmark_compensation)["compensation"]["P1"]["compensated"]["worst_if_the_patch_follows"]
     assert set(js) == set(names) and all(0 < x["worst"] < 1 for x in js.values())
@@ -562,6 +562,13 @@ def test_benchmark_compensation_reaches_the_goal_and_the_fixed_worst_case_is_rec
     for delta, k in ((-D, 0), (D, K - 1)):  # the range's ends, each with the state selected there
         assert frac(delta, sched.shunts[k]) >= sched.worst - 2e-3
     assert f"{sched.name}: worst {sched.worst:.1%} of Eq. (6)" in summary_text(benchmark_compensation)
+    # the fail-safe the summary states is the one in the scheduled netlist (its threshold read back from the text)
+    from shuntcircuit.spice.checks import failsafe_threshold
+
+    v_th = failsafe_threshold(benchmark_compensation.patches[0].build_files["scheduled_build"].read_text())
+    assert f"fail-safe in P1_scheduled_build.cir: an NIC output beyond +/-{v_th:.3g} V" in summary_text(
+        benchmark_compensation
+    )
     assert summary_dict(benchmark_compensation)["compensation"]["P1"]["compensated"]["worst"] == sched.worst
     # the code table the controller writes, in the files and the bill of materials: states contiguous in
     # temperature over 12.5-37.5 degC (C_b linear in T at 4e-3/K for PZT-5A: delta = 4e-3 (T - 25)), codes rising

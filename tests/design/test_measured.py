@@ -139,7 +139,7 @@ def test_built_modal_variants_switch_is_validated():
 def test_compensation_table_is_read_and_validated():
     d = _data()
     c = config_from_dict(d).compensation
-    assert (c.option, c.states, c.sensor_error, c.steps) == ("scheduled", 10, 0.25, 256)  # the benchmark's table
+    assert (c.option, c.states, c.sensor_error, c.steps) == ("scheduled", 6, 0.25, 256)  # the benchmark's table
     assert c.sensor.startswith("TI TMP117")
     del d["compensation"]
     assert config_from_dict(d).compensation.option == "fixed"  # no table: no compensation

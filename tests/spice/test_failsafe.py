@@ -154,7 +154,7 @@ def test_the_committed_scheduled_build_carries_the_failsafe_and_its_parts():
     import csv
     from pathlib import Path
 
-    from shuntcircuit.design.files import FAILSAFE_MARGIN
+    from shuntcircuit.design.hardware import FAILSAFE_MARGIN
 
     data = Path(__file__).resolve().parents[2] / "netlists" / "compensated" / "benchmark"  # the job's own
     text = (data / "P1_scheduled_build.cir").read_text()
