@@ -83,12 +83,19 @@ def test_parallel_nc_outside_its_bound_is_flagged_unstable(host):
     assert not c.stable and c.max_re > 0
 
 
+@pytest.fixture(scope="module")
+def nc_search():
+    """The NC-family search on the six-patch plate's host (parallel and series NC, verified to 400 Hz), shared by
+    the tests below that read its report. Treat as read-only."""
+    opts = SearchOptions(include=("parallel-nc", "series-nc"), verify_f_cut=400.0)
+    return recommend_design(PLATE, PATCH, search=opts, n_points=300)
+
+
 @pytest.mark.slow
-def test_paper_style_eq38_fit_is_reported_unstable_and_never_recommended():
+def test_paper_style_eq38_fit_is_reported_unstable_and_never_recommended(nc_search):
     from shuntcircuit.circuits.fitting import default_cn, fit_eq38
 
-    opts = SearchOptions(include=("parallel-nc", "series-nc"), verify_f_cut=400.0)
-    rep = recommend_design(PLATE, PATCH, search=opts, n_points=300)
+    rep = nc_search
     fit = fit_eq38(rep.host.f, rep.host.Z_target, default_cn(rep.host.Cp))
     paper = evaluate(rep.host, fit.oneport, "eq38 fit (paper)", f_cut=400.0)
     assert paper.fraction > 0.9  # close to the target ...
@@ -106,10 +113,8 @@ def test_paper_style_eq38_fit_is_reported_unstable_and_never_recommended():
 
 
 @pytest.mark.slow
-def test_recommended_design_survives_cp_drift_on_the_six_patch_plate():
-    opts = SearchOptions(include=("parallel-nc", "series-nc"), verify_f_cut=400.0)
-    rep = recommend_design(PLATE, PATCH, search=opts, n_points=300)
-    rec = rep.best
+def test_recommended_design_survives_cp_drift_on_the_six_patch_plate(nc_search):
+    rec = nc_search.best
     assert rec is not None
     patches = [Patch(PatchGeometry(x, y, 0.05), 0.2e-3) for y in (0.33, 0.67) for x in (0.3, 0.6, 0.9)]
     em = PATCH.electromechanics(PLATE)
