@@ -7,6 +7,7 @@ from closed forms (series RLC) or from the OnePort tree evaluation (independent 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import re
 
@@ -46,6 +47,14 @@ def _rel(a, b):
 
 def _z(values, f):
     return eq38(**values).impedance(f)
+
+
+@functools.cache
+def _self_fit(patch):
+    """The fit of Table 1's own noise-free curve of ``patch`` from the default starts (no paper start), which
+    several tests read: computed once per process (the result is frozen)."""
+    vals = dict(PAPER_TABLE1[patch])
+    return fit_eq38(F_PAPER, _z(vals, F_PAPER), vals["Cn"], include_paper_start=False)
 
 
 # ------------------------------------------------------------------------------------------------ model
@@ -88,8 +97,7 @@ def test_paper_table1_transcription():
 @pytest.mark.parametrize("patch", ["P1", "P4"])  # one of each of Table 1's two groups
 def test_recovers_table1_values_from_their_own_curve(patch):
     vals = dict(PAPER_TABLE1[patch])
-    Z = _z(vals, F_PAPER)
-    res = fit_eq38(F_PAPER, Z, vals["Cn"], include_paper_start=False)
+    res = _self_fit(patch)
     assert res.success
     for k in FITTED:
         assert _rel(res.values[k], vals[k]) < 1e-6, k
@@ -300,7 +308,7 @@ def test_undetermined_element_is_flagged_and_tidied():
     for k in ("Ro", "Co", "Lo2"):
         assert _rel(tidy.values[k], gen[k]) < 1e-2, k
     # and a well-determined fit is left alone
-    full = fit_eq38(F_PAPER, _z(P1, F_PAPER), P1["Cn"], include_paper_start=False)
+    full = _self_fit("P1")
     assert full.undetermined == () and full.tidied == ()
 
 
