@@ -55,11 +55,20 @@ def benchmark_compensation(benchmark_design, tmp_path_factory):
     return compensate(benchmark_design, netlist_dir=tmp_path_factory.mktemp("benchmark-compensation"))
 
 
+@pytest.fixture(scope="session")
+def benchmark_figures(benchmark_design, tmp_path_factory):
+    """The benchmark job's figures without the Monte Carlo ensemble (``write_figures(..., ensemble=False)``),
+    drawn once for the tests that read them: file name -> path. Treat as read-only (copy a file to change it)."""
+    from shuntcircuit.design.report import write_figures
+
+    return write_figures(benchmark_design, tmp_path_factory.mktemp("benchmark-figures"), ensemble=False)
+
+
 def pytest_collection_modifyitems(config, items):
     # under pytest-xdist (`make test` runs two workers), every test that needs the benchmark design runs on
     # one worker, so the search is computed once per session there too; and it is slow by definition (the
     # search alone takes minutes), so `make test-fast` (`-m "not slow"`) leaves it out
     for item in items:
-        if {"benchmark_design", "benchmark_compensation"} & set(getattr(item, "fixturenames", ())):
+        if {"benchmark_design", "benchmark_compensation", "benchmark_figures"} & set(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.xdist_group("benchmark-design"))
             item.add_marker(pytest.mark.slow)

@@ -99,10 +99,8 @@ def test_every_written_netlist_agrees_with_its_symbolic_model_in_ngspice(full):
 
 
 @pytest.mark.slow
-def test_figures_include_the_drift_criterion_of_the_recommended_shunt(full, tmp_path):
-    from shuntcircuit.design.report import write_figures
-
-    paths = write_figures(full, tmp_path, ensemble=False)
+def test_figures_include_the_drift_criterion_of_the_recommended_shunt(benchmark_figures):
+    paths = benchmark_figures  # write_figures(full, ..., ensemble=False), drawn once for the session
     assert set(paths) >= {"fig3_energy_ratio.png", "fig11_fit_P1.png", "drift_P1.png"}
     assert paths["drift_P1.png"].stat().st_size > 10_000
 

@@ -18,7 +18,6 @@ from shuntcircuit.design.report import (
     remove_stale_outputs,
     summary_dict,
     summary_text,
-    write_figures,
     write_summary,
 )
 
@@ -113,7 +112,7 @@ def test_drifts_are_fractions_in_json_and_percent_in_text(benchmark_design):
     assert not re.search(r"[+-]\d+\.\d{4} \.\. [+-]\d+\.\d{4}", text)  # no fraction range left in the text
 
 
-def test_rerun_removes_stale_outputs_and_keeps_foreign_files(benchmark_design, tmp_path):
+def test_rerun_removes_stale_outputs_and_keeps_foreign_files(benchmark_design, benchmark_figures, tmp_path):
     r = benchmark_design
     nd = _netlist_copy(r, tmp_path)
     out = tmp_path / "out"
@@ -129,8 +128,9 @@ def test_rerun_removes_stale_outputs_and_keeps_foreign_files(benchmark_design, t
     shutil.copy(real, nd / "P9.cir")
     (nd / "notes.cir").write_text("* my own notes\nR1 a b 1k\n.end\n")
     (out / "notes.txt").write_text("mine")
-    # this run: figures and summary again (no new design)
-    figs = write_figures(r, out, ensemble=False)
+    # this run: figures and summary again (no new design); the figures are write_figures(r, ..., ensemble=False)
+    # of this same result, drawn once for the session and copied in
+    figs = {name: Path(shutil.copy(p, out / name)) for name, p in benchmark_figures.items()}
     write_summary(r, out, files=figs.values(), netlist_dir=nd)
     current = read_manifest(out)
     removed = remove_stale_outputs(previous, current)
