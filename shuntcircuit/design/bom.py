@@ -655,6 +655,30 @@ def bom_to_dict(lines: Iterable[BomLine]) -> dict:
     )
 
 
+def _e96_resistor(circuit: str, designator: str, value: float, nodes, note: str) -> BomLine:
+    """A 1 % E96 resistor line of a supervisor or fail-safe (ohm)."""
+    return BomLine(
+        circuit,
+        designator,
+        "resistor",
+        value=value,
+        rounded=float(round_to_series(value, "E96")),
+        unit="ohm",
+        series="E96",
+        tolerance=0.01,
+        nodes=nodes,
+        note=note,
+    )
+
+
+def _timing_capacitor(circuit: str, designator: str, value: float, nodes, note: str) -> BomLine:
+    """A timing capacitor line (F, E6, 10 %) of a supervisor or fail-safe RC."""
+    return BomLine(
+        circuit, designator, "capacitor", value=value, rounded=value, unit="F", series="E6", tolerance=0.1,
+        nodes=nodes, note=note,
+    )  # fmt: skip
+
+
 def supervisor_bom_lines(sup, circuit: str, nics) -> tuple[BomLine, ...]:
     """The parts of the latch supervisor of a netlist for building (docs/hardware.md, the latched state).
 
@@ -673,8 +697,6 @@ def supervisor_bom_lines(sup, circuit: str, nics) -> tuple[BomLine, ...]:
         The window comparators, the trigger, the RC (resistor E96 1 %, film capacitor), the switches and one
         series resistor per NIC (E24, 5 %); SI values.
     """
-    from shuntcircuit.circuits.values import round_to_series
-
     names = ", ".join(u for u, _ in nics)
     lines = [
         BomLine(
@@ -695,30 +717,14 @@ def supervisor_bom_lines(sup, circuit: str, nics) -> tuple[BomLine, ...]:
                 "releases at 0.15 of the flag"
             ),
         ),
-        BomLine(
+        _e96_resistor(
             circuit,
             "RSV_t",
-            "resistor",
-            value=sup.r_timer,
-            rounded=float(round_to_series(sup.r_timer, "E96")),
-            unit="ohm",
-            series="E96",
-            tolerance=0.01,
-            nodes=("SV_det", "SV_f"),
-            note=f"supervisor RC: {sup.t_detect * 1e3:g} ms on a rail before the reset",
+            sup.r_timer,
+            ("SV_det", "SV_f"),
+            f"supervisor RC: {sup.t_detect * 1e3:g} ms on a rail before the reset",
         ),
-        BomLine(
-            circuit,
-            "CSV_t",
-            "capacitor",
-            value=sup.c_timer,
-            rounded=sup.c_timer,
-            unit="F",
-            series="E6",
-            tolerance=0.1,
-            nodes=("SV_f", "b"),
-            note="supervisor RC (timing only: film, e.g. PET)",
-        ),
+        _timing_capacitor(circuit, "CSV_t", sup.c_timer, ("SV_f", "b"), "supervisor RC (timing only: film, e.g. PET)"),
         BomLine(
             circuit,
             "SV_SW",
@@ -766,25 +772,13 @@ def failsafe_bom_lines(fs, circuit: str, nics) -> tuple[BomLine, ...]:
         The window comparators, the latching trigger, the RC and its latch resistor (E96 1 %), the switches and
         the safe-state resistor (E24, 5 %); SI values.
     """
-    from shuntcircuit.circuits.values import round_to_series
     from shuntcircuit.spice.writer import FS_TRIP
 
     names = ", ".join(u for u, _ in nics)
     n_sw = 1 + sum(2 if o == "ocs" else 1 for _, o in nics)
 
     def e96(designator, value, nodes, note):
-        return BomLine(
-            circuit,
-            designator,
-            "resistor",
-            value=value,
-            rounded=float(round_to_series(value, "E96")),
-            unit="ohm",
-            series="E96",
-            tolerance=0.01,
-            nodes=nodes,
-            note=note,
-        )
+        return _e96_resistor(circuit, designator, value, nodes, note)
 
     return (
         BomLine(
@@ -812,17 +806,8 @@ def failsafe_bom_lines(fs, circuit: str, nics) -> tuple[BomLine, ...]:
             f"fail-safe RC: trips after {fs.t_hold * 1e3:g} ms on the threshold",
         ),
         e96("RSV_FSl", fs.r_latch, ("SV_FSq", "SV_FSf"), "fail-safe latch: holds the RC node at 1/4 once tripped"),
-        BomLine(
-            circuit,
-            "CSV_FSt",
-            "capacitor",
-            value=fs.c_timer,
-            rounded=fs.c_timer,
-            unit="F",
-            series="E6",
-            tolerance=0.1,
-            nodes=("SV_FSf", "b"),
-            note="fail-safe RC (timing only: film, e.g. PET)",
+        _timing_capacitor(
+            circuit, "CSV_FSt", fs.c_timer, ("SV_FSf", "b"), "fail-safe RC (timing only: film, e.g. PET)"
         ),
         BomLine(
             circuit,
@@ -866,8 +851,6 @@ def clamp_bom_lines(clamp, circuit: str, nics) -> tuple[BomLine, ...]:
         Per NIC: ``RIN_<U>`` (E24, 1 %, thin film) and ``DIN_<U>`` (BAT54S: series pair from the pin to the
         supplies); SI values.
     """
-    from shuntcircuit.circuits.values import round_to_series
-
     lines = []
     for u, port, pin in nics:
         lines.append(
