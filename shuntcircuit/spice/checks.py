@@ -419,6 +419,46 @@ def _opamp_outputs(netlist_text: str, subckt: str, inputs: bool = False):
     return outs, supervised, pins, any(n.lower() == "bsv_fsst" for n in top.supervisor)
 
 
+def _blocked_patch_run(
+    what: str, netlist_text: str, subckt: str, Cp, leak, v0, extra: str, options: str, tran: str, probes
+) -> tuple[np.ndarray, np.ndarray, str]:
+    """One ngspice transient of ``subckt`` on a blocked patch ``Cp`` (F) charged to ``v0`` (V) at t = 0, with an
+    optional leak (ohm) and ``extra`` cards: ``(t, columns of probes, ngspice output)``.
+
+    Raises
+    ------
+    RuntimeError
+        ngspice wrote no data, or too few or non-finite points.
+    """
+    deck = "\n".join(
+        [
+            f"* shuntcircuit {what}: the shunt on its blocked patch",
+            netlist_text,
+            f"Cp a 0 {_num(Cp)}",
+            "" if leak is None else f"Rleak a 0 {_num(leak)}",
+            f"X1 a 0 {subckt}",
+            extra,
+            f".options {options}",
+            f".ic V(a)={_num(v0)}",
+            ".control",
+            tran,
+            f"wrdata tran.txt {' '.join(probes)}",
+            ".endc",
+            ".end",
+            "",
+        ]
+    )
+    out, files = run_deck(deck, timeout=300)
+    try:
+        d = np.loadtxt(files["tran.txt"].splitlines(), ndmin=2)
+    except (KeyError, ValueError) as exc:
+        raise RuntimeError(f"ngspice gave no {what} transient: {out[-400:]}") from exc
+    t, cols = d[:, 0], d[:, 1::2]  # wrdata writes a time column before every vector
+    if t.size < 10 or not np.isfinite(cols).all():
+        raise RuntimeError(f"{what} transient unusable ({t.size} points or non-finite): {out[-400:]}")
+    return t, cols, out
+
+
 def hot_plug_transient(
     netlist_text: str,
     subckt: str,
@@ -498,35 +538,12 @@ def hot_plug_transient(
     # ngspice may stop with "timestep too small" where a supervisor's switch closes (seen at a few plug
     # voltages, not at their neighbours): run again with Gear integration, then with a 10 us output step
     for method, tstep in (("trap", 1e-4), ("gear", 1e-4), ("trap", 1e-5)):
-        deck = "\n".join(
-            [
-                "* shuntcircuit hot plug: the charged patch onto the discharged shunt",
-                netlist_text,
-                f"Cp a 0 {_num(Cp)}",
-                "" if leak is None else f"Rleak a 0 {_num(leak)}",
-                f"X1 a 0 {subckt}",
-                extra,
-                f".options pivrel=1 reltol=1e-5 method={method}",
-                f".ic V(a)={_num(v0)}",
-                ".control",
-                f"tran {_num(tstep)} {_num(tstop)} 0 1e-3 uic",
-                f"wrdata tran.txt {' '.join(probes)}",
-                ".endc",
-                ".end",
-                "",
-            ]
-        )
-        out, files = run_deck(deck, timeout=300)
-        try:
-            d = np.loadtxt(files["tran.txt"].splitlines(), ndmin=2)
-        except (KeyError, ValueError) as exc:
-            raise RuntimeError(f"ngspice gave no hot-plug transient: {out[-400:]}") from exc
-        if d[-1, 0] >= 0.99 * tstop:
+        t, cols, out = _blocked_patch_run(
+            "hot-plug", netlist_text, subckt, Cp, leak, v0, extra, f"pivrel=1 reltol=1e-5 method={method}",
+            f"tran {_num(tstep)} {_num(tstop)} 0 1e-3 uic", probes,
+        )  # fmt: skip
+        if t[-1] >= 0.99 * tstop:
             break
-    t = d[:, 0]
-    cols = d[:, 1::2]  # wrdata writes a time column before every vector
-    if t.size < 10 or not np.isfinite(cols).all():
-        raise RuntimeError(f"hot-plug transient unusable ({t.size} points or non-finite): {out[-400:]}")
     sv = None
     if supervised:
         on = cols[:, -1] > 0.5
@@ -789,33 +806,12 @@ def failsafe_transient(
         raise ValueError(f"subckt: {subckt!r} holds no fail-safe (spice.writer.FailSafe)")
     v_th = failsafe_threshold(netlist_text)
     probes = ["V(a)"] + [f"V({o})" if r == "0" else f"V({o},{r})" for o, r in outs] + ["V(X1.SV_FSq)"]
-    deck = "\n".join(
-        [
-            "* shuntcircuit fail-safe transient: the shunt with its fail-safe on a blocked patch",
-            netlist_text,
-            f"Cp a 0 {_num(Cp)}",
-            "" if leak is None else f"Rleak a 0 {_num(leak)}",
-            f"X1 a 0 {subckt}",
-            # a cosine: its charge, a sine, has no DC part for the shunt's slow DC pole to carry
-            "" if drive is None else f"Idrive 0 a SIN(0 {_num(drive[0])} {_num(drive[1])} 0 0 90)",
-            ".options pivrel=1 reltol=1e-5",
-            f".ic V(a)={_num(v0)}",
-            ".control",
-            f"tran {_num(max_step)} {_num(tstop)} 0 {_num(max_step)} uic",
-            f"wrdata fs.txt {' '.join(probes)}",
-            ".endc",
-            ".end",
-            "",
-        ]
-    )
-    out, files = run_deck(deck, timeout=300)
-    try:
-        d = np.loadtxt(files["fs.txt"].splitlines(), ndmin=2)
-    except (KeyError, ValueError) as exc:
-        raise RuntimeError(f"ngspice gave no fail-safe transient: {out[-400:]}") from exc
-    t, cols = d[:, 0], d[:, 1::2]
-    if t.size < 10 or not np.isfinite(cols).all():
-        raise RuntimeError(f"fail-safe transient unusable ({t.size} points or non-finite): {out[-400:]}")
+    # a cosine drive: its charge, a sine, has no DC part for the shunt's slow DC pole to carry
+    drive_card = "" if drive is None else f"Idrive 0 a SIN(0 {_num(drive[0])} {_num(drive[1])} 0 0 90)"
+    t, cols, out = _blocked_patch_run(
+        "fail-safe", netlist_text, subckt, Cp, leak, v0, drive_card, "pivrel=1 reltol=1e-5",
+        f"tran {_num(max_step)} {_num(tstop)} 0 {_num(max_step)} uic", probes,
+    )  # fmt: skip
     va, ops, q = cols[:, 0], cols[:, 1:-1], cols[:, -1]
     big = np.abs(ops).max(axis=1)
     on = q > 0.5
