@@ -791,13 +791,19 @@ def _trigger_constants(w: float, trip: float = SV_TRIP, release: float = SV_RELE
     return trip + x0(h) + h * 0.5 * (1 - math.tanh(x0(h) / w)), h
 
 
-def _supervisor_lines(em, sup: Supervisor, nics: list[tuple]) -> list[str]:
-    """Cards of the supervisor inside the shunt subcircuit; ``nics``: (name, orientation, port, output, ref)."""
-    fv = format_value
+def _largest_output(nics: list[tuple]) -> str:
+    """The B-source expression of the largest ``abs(V(output, ref))`` of the NICs (nested ``max``)."""
     flags = [f"abs(V({o},{r}))" for _, _, _, o, r in nics]
     arg = flags[-1]
     for f_ in reversed(flags[:-1]):
         arg = f"max({f_},{arg})"
+    return arg
+
+
+def _supervisor_lines(em, sup: Supervisor, nics: list[tuple]) -> list[str]:
+    """Cards of the supervisor inside the shunt subcircuit; ``nics``: (name, orientation, port, output, ref)."""
+    fv = format_value
+    arg = _largest_output(nics)
     det, rc, st, q = (em.node(x) for x in ("SV_det", "SV_f", "SV_st", "SV_q"))
     w_det, w_st = 0.2, 0.04  # smooth steps (V): ngspice keeps its time step, a real comparator is sharper
     c, h = _trigger_constants(w_st)
@@ -937,10 +943,7 @@ class FailSafe:
 def _failsafe_lines(em, fs: FailSafe, nics: list[tuple]) -> list[str]:
     """Cards of the fail-safe inside the shunt subcircuit; ``nics``: (name, orientation, port, output, ref)."""
     fv = format_value
-    flags = [f"abs(V({o},{r}))" for _, _, _, o, r in nics]
-    arg = flags[-1]
-    for f_ in reversed(flags[:-1]):
-        arg = f"max({f_},{arg})"
+    arg = _largest_output(nics)
     det, rc, st, q = (em.node(x) for x in ("SV_FSdet", "SV_FSf", "SV_FSst", "SV_FSq"))
     w_det, w_st = 0.2, 0.005  # a trigger at 0.1 needs the narrower step to be off at rest (level/width >= 14)
     c, h = _trigger_constants(w_st, FS_TRIP, FS_RELEASE)
